@@ -1,0 +1,247 @@
+"""Datasets as frozen, validated dataclasses (SPEC §2).
+
+- :class:`Transitions`: flat ``(s, a, r, s', terminated, truncated)`` rows, the input of LSTDQ.
+- :class:`Trajectories`: a list of episodes, each a :class:`Transitions`.
+- :class:`Triplets`: ``(s, a, s')`` rows, the unit of the transfer method of thesis §4.3.
+
+Every array is checked on construction: 2-D observations/actions with matching row counts, float
+dtype, finite values. Arrays are stored read-only, so a dataset cannot change after validation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from frugalrl._validation import FloatArray, as_float_array, check_rows
+from frugalrl.errors import EmptyDataError, ShapeError
+
+__all__ = ["Trajectories", "Transitions", "Triplets"]
+
+BoolArray = NDArray[np.bool_]
+
+
+def _rows2d(name: str, x: Any) -> FloatArray:
+    arr = as_float_array(name, x, ndim=(1, 2))
+    if arr.ndim == 1:
+        arr = arr.reshape(-1, 1)
+    return arr
+
+
+def _freeze(obj: object, name: str, value: NDArray[Any]) -> None:
+    value = np.array(value, copy=True)
+    value.setflags(write=False)
+    object.__setattr__(obj, name, value)
+
+
+@dataclass(frozen=True, eq=False)
+class Triplets:
+    """Transition triplets ``z = (s, a, s')`` (thesis §4.3). 1-D inputs are read as one column."""
+
+    obs: FloatArray
+    """(n, d_s) states ``s``."""
+    acts: FloatArray
+    """(n, d_a) actions ``a`` (discrete actions encoded as floats, e.g. one-hot)."""
+    next_obs: FloatArray
+    """(n, d_s) successor states ``s'``."""
+
+    def __post_init__(self) -> None:
+        obs = _rows2d("obs", self.obs)
+        acts = _rows2d("acts", self.acts)
+        next_obs = _rows2d("next_obs", self.next_obs)
+        n = obs.shape[0]
+        check_rows("acts", acts, n)
+        check_rows("next_obs", next_obs, n)
+        if next_obs.shape[1] != obs.shape[1]:
+            raise ShapeError(
+                f"next_obs has {next_obs.shape[1]} columns but obs has {obs.shape[1]}"
+            )
+        _freeze(self, "obs", obs)
+        _freeze(self, "acts", acts)
+        _freeze(self, "next_obs", next_obs)
+
+    def __len__(self) -> int:
+        return int(self.obs.shape[0])
+
+    @property
+    def obs_dim(self) -> int:
+        """Dimension of a state."""
+        return int(self.obs.shape[1])
+
+    @property
+    def act_dim(self) -> int:
+        """Dimension of an action."""
+        return int(self.acts.shape[1])
+
+    def stacked(self) -> FloatArray:
+        """(n, 2 d_s + d_a) array ``[s, a, s']``, the triplet as one vector."""
+        return np.hstack([self.obs, self.acts, self.next_obs])
+
+    @classmethod
+    def from_stacked(cls, z: Any, obs_dim: int, act_dim: int) -> Triplets:
+        """Inverse of :meth:`stacked`."""
+        z = as_float_array("z", z, ndim=2)
+        if z.shape[1] != 2 * obs_dim + act_dim:
+            raise ShapeError(
+                f"stacked triplets need {2 * obs_dim + act_dim} columns, got {z.shape[1]}"
+            )
+        return cls(z[:, :obs_dim], z[:, obs_dim : obs_dim + act_dim], z[:, obs_dim + act_dim :])
+
+    def __getitem__(self, idx: Any) -> Triplets:
+        return Triplets(self.obs[idx], self.acts[idx], self.next_obs[idx])
+
+    def require_nonempty(self) -> Triplets:
+        """Return ``self``, or raise :class:`EmptyDataError` if there are no rows."""
+        if len(self) == 0:
+            raise EmptyDataError("the triplet dataset is empty")
+        return self
+
+    @staticmethod
+    def concatenate(parts: Sequence[Triplets]) -> Triplets:
+        """Row-wise concatenation of triplet sets of equal dimensions."""
+        if not parts:
+            raise EmptyDataError("nothing to concatenate")
+        dims = {(p.obs_dim, p.act_dim) for p in parts}
+        if len(dims) > 1:
+            raise ShapeError(f"cannot concatenate triplets of different dimensions {sorted(dims)}")
+        return Triplets(
+            np.vstack([p.obs for p in parts]),
+            np.vstack([p.acts for p in parts]),
+            np.vstack([p.next_obs for p in parts]),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Transitions:
+    """Flat transitions ``(s, a, r, s', terminated, truncated)``; 1-D obs/acts are one column."""
+
+    obs: FloatArray
+    """(n, d_s) states."""
+    acts: FloatArray
+    """(n, d_a) actions."""
+    rews: FloatArray
+    """(n,) rewards."""
+    next_obs: FloatArray
+    """(n, d_s) successor states."""
+    terminated: BoolArray
+    """(n,) True where ``next_obs`` is terminal (no bootstrapping past it)."""
+    truncated: BoolArray
+    """(n,) True where the episode was cut (time limit) after this step."""
+
+    def __post_init__(self) -> None:
+        obs = _rows2d("obs", self.obs)
+        n = obs.shape[0]
+        acts = _rows2d("acts", self.acts)
+        next_obs = _rows2d("next_obs", self.next_obs)
+        rews = as_float_array("rews", self.rews, ndim=1)
+        check_rows("acts", acts, n)
+        check_rows("rews", rews, n)
+        check_rows("next_obs", next_obs, n)
+        if next_obs.shape[1] != obs.shape[1]:
+            raise ShapeError(
+                f"next_obs has {next_obs.shape[1]} columns but obs has {obs.shape[1]}"
+            )
+        flags = {}
+        for name in ("terminated", "truncated"):
+            raw = np.asarray(getattr(self, name))
+            if raw.ndim != 1:
+                raise ShapeError(f"{name} must be 1-D, got shape {raw.shape}")
+            if raw.dtype != np.bool_ and not np.all(np.isin(raw, (0, 1))):
+                raise ShapeError(f"{name} must be boolean")
+            check_rows(name, raw, n)
+            flags[name] = raw.astype(np.bool_)
+        _freeze(self, "obs", obs)
+        _freeze(self, "acts", acts)
+        _freeze(self, "rews", rews)
+        _freeze(self, "next_obs", next_obs)
+        _freeze(self, "terminated", flags["terminated"])
+        _freeze(self, "truncated", flags["truncated"])
+
+    def __len__(self) -> int:
+        return int(self.obs.shape[0])
+
+    @property
+    def obs_dim(self) -> int:
+        """Dimension of a state."""
+        return int(self.obs.shape[1])
+
+    @property
+    def act_dim(self) -> int:
+        """Dimension of an action."""
+        return int(self.acts.shape[1])
+
+    @property
+    def dones(self) -> BoolArray:
+        """(n,) episode ends: terminated or truncated."""
+        return np.logical_or(self.terminated, self.truncated)
+
+    def __getitem__(self, idx: Any) -> Transitions:
+        return Transitions(
+            self.obs[idx],
+            self.acts[idx],
+            np.atleast_1d(self.rews[idx]),
+            self.next_obs[idx],
+            np.atleast_1d(self.terminated[idx]),
+            np.atleast_1d(self.truncated[idx]),
+        )
+
+    def triplets(self) -> Triplets:
+        """The ``(s, a, s')`` part of these transitions."""
+        return Triplets(self.obs, self.acts, self.next_obs)
+
+    def require_nonempty(self) -> Transitions:
+        """Return ``self``, or raise :class:`EmptyDataError` if there are no rows."""
+        if len(self) == 0:
+            raise EmptyDataError("the transition dataset is empty")
+        return self
+
+    @staticmethod
+    def concatenate(parts: Sequence[Transitions]) -> Transitions:
+        """Row-wise concatenation of transition sets of equal dimensions."""
+        if not parts:
+            raise EmptyDataError("nothing to concatenate")
+        dims = {(p.obs_dim, p.act_dim) for p in parts}
+        if len(dims) > 1:
+            raise ShapeError(
+                f"cannot concatenate transitions of different dimensions {sorted(dims)}"
+            )
+        return Transitions(
+            **{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(parts[0])}
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectories:
+    """Episodes, each a :class:`Transitions` with rows in time order."""
+
+    episodes: tuple[Transitions, ...]
+    """The episodes, in collection order."""
+
+    def __post_init__(self) -> None:
+        eps = tuple(self.episodes)
+        for i, ep in enumerate(eps):
+            if not isinstance(ep, Transitions):
+                raise ShapeError(f"episode {i} is a {type(ep).__name__}, expected Transitions")
+        dims = {(e.obs_dim, e.act_dim) for e in eps}
+        if len(dims) > 1:
+            raise ShapeError(f"episodes have different dimensions {sorted(dims)}")
+        object.__setattr__(self, "episodes", eps)
+
+    def __len__(self) -> int:
+        return len(self.episodes)
+
+    def __iter__(self) -> Iterator[Transitions]:
+        return iter(self.episodes)
+
+    @property
+    def lengths(self) -> NDArray[np.int64]:
+        """(n_episodes,) number of steps of each episode."""
+        return np.array([len(e) for e in self.episodes], dtype=np.int64)
+
+    def flatten(self) -> Transitions:
+        """All steps of all episodes as one :class:`Transitions`."""
+        return Transitions.concatenate(self.episodes)
