@@ -24,7 +24,8 @@ __all__ = [
 
 def check_finite(name: str, x: NDArray[Any]) -> None:
     """Raise :class:`NonFiniteError` if ``x`` holds NaN or inf."""
-    if x.dtype.kind in "fc" and not np.all(np.isfinite(x)):
+    # The sum is finite iff (barring overflow) every entry is: a cheap first test on big arrays.
+    if x.dtype.kind in "fc" and not np.isfinite(x.sum()) and not np.all(np.isfinite(x)):
         bad = int(np.size(x) - np.count_nonzero(np.isfinite(x)))
         raise NonFiniteError(f"{name} holds {bad} NaN or infinite value(s); clean the data first")
 

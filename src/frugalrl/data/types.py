@@ -57,9 +57,7 @@ class Triplets:
         check_rows("acts", acts, n)
         check_rows("next_obs", next_obs, n)
         if next_obs.shape[1] != obs.shape[1]:
-            raise ShapeError(
-                f"next_obs has {next_obs.shape[1]} columns but obs has {obs.shape[1]}"
-            )
+            raise ShapeError(f"next_obs has {next_obs.shape[1]} columns but obs has {obs.shape[1]}")
         _freeze(self, "obs", obs)
         _freeze(self, "acts", acts)
         _freeze(self, "next_obs", next_obs)
@@ -142,9 +140,7 @@ class Transitions:
         check_rows("rews", rews, n)
         check_rows("next_obs", next_obs, n)
         if next_obs.shape[1] != obs.shape[1]:
-            raise ShapeError(
-                f"next_obs has {next_obs.shape[1]} columns but obs has {obs.shape[1]}"
-            )
+            raise ShapeError(f"next_obs has {next_obs.shape[1]} columns but obs has {obs.shape[1]}")
         flags = {}
         for name in ("terminated", "truncated"):
             raw = np.asarray(getattr(self, name))
@@ -210,7 +206,10 @@ class Transitions:
                 f"cannot concatenate transitions of different dimensions {sorted(dims)}"
             )
         return Transitions(
-            **{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(parts[0])}
+            **{
+                f.name: np.concatenate([getattr(p, f.name) for p in parts])
+                for f in fields(parts[0])
+            }
         )
 
 

@@ -9,10 +9,11 @@ Closed forms, all pure functions of the system and a discount ``γ ∈ [0, 1)``:
 - :func:`optimal_gain`: the discounted optimal feedback ``u = ū - K (x - x̄)``, from the discounted
   Riccati equation, solved as ``scipy.linalg.solve_discrete_are`` on ``(√γ A, √γ B)``. (A.5)-(A.7)
   print the undiscounted case ``γ = 1``.
-- :func:`affine_policy_q` / :func:`affine_policy_value`: the exact Q-function and value function of
-  any affine policy ``u = -K x + k`` under Gaussian noise, from ``scipy.linalg.solve_discrete_lyapunov``
-  on the augmented state ``[x; 1]``. They are :class:`QuadraticForm` objects that evaluate on batches
-  and convert to coefficients of :func:`frugalrl.features.quadratic_features`.
+- :func:`affine_policy_q` / :func:`affine_policy_value`: the exact Q-function and value function
+  of any affine policy ``u = -K x + k`` under Gaussian noise, from
+  ``scipy.linalg.solve_discrete_lyapunov`` on the augmented state ``[x; 1]``. They are
+  :class:`QuadraticForm` objects that evaluate on batches and convert to coefficients of
+  :func:`frugalrl.features.quadratic_features`.
 - :func:`lqg_step` and :class:`BatchedLQG`: a vectorized simulator of many rollouts at once.
 """
 
@@ -24,7 +25,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from frugalrl._validation import FloatArray, as_float_array, check_discount
+from frugalrl._validation import FloatArray, as_float_array, check_discount, check_positive
 from frugalrl.errors import NotStabilizableError, ParameterError, ShapeError
 
 __all__ = [
@@ -100,7 +101,10 @@ class LQGSystem:
         if A.shape != (n, n):
             raise ShapeError(f"A must be square, got shape {A.shape}")
         B = as_float_array("B", self.B, ndim=(0, 1, 2))
-        B = B.reshape(n, -1) if B.ndim < 2 else B
+        if B.ndim < 2:
+            if B.size == 0 or B.size % n:
+                raise ShapeError(f"B must have shape ({n}, m) to match A, got {np.shape(self.B)}")
+            B = B.reshape(n, -1)
         if B.shape[0] != n or B.shape[1] == 0:
             raise ShapeError(f"B must have shape ({n}, m) to match A, got {np.shape(self.B)}")
         m = B.shape[1]
@@ -139,9 +143,13 @@ class LQGSystem:
         return LQGSystem(self.A, self.B, self.Q, self.R, self.V, np.atleast_1d(goal))
 
     def with_dynamics(self, A: Any | None = None, B: Any | None = None) -> LQGSystem:
-        """The same costs, noise and goal with other dynamics (e.g. the perturbed LQG of Fig 3.2)."""
+        """The same costs, noise and goal with other dynamics (the perturbed LQG of Fig 3.2)."""
         return LQGSystem(
-            self.A if A is None else A, self.B if B is None else B, self.Q, self.R, self.V,
+            self.A if A is None else A,
+            self.B if B is None else B,
+            self.Q,
+            self.R,
+            self.V,
             self.goal,
         )
 
@@ -158,15 +166,28 @@ class LQGSystem:
         return W
 
 
+def _rows(name: str, x: Any, d: int) -> FloatArray:
+    """``x`` as an (N, d) float array; a 1-D input of length d is one row, for d == 1 a batch."""
+    arr = as_float_array(name, x, ndim=(0, 1, 2))
+    if arr.ndim == 2:
+        if arr.shape[1] != d:
+            raise ShapeError(f"{name} must have {d} columns, got shape {arr.shape}")
+        return arr
+    if arr.size % d:
+        raise ShapeError(f"{name} must have {d} columns, got shape {arr.shape}")
+    return arr.reshape(-1, d)
+
+
 def lqg_reward(system: LQGSystem, x: Any, u: Any) -> FloatArray:
     """Batched reward ``-(x-x̄)ᵀQ(x-x̄) - (u-ū)ᵀR(u-ū)`` (A.10) for ``x`` (N, n), ``u`` (N, m)."""
-    x = np.asarray(x, dtype=np.float64).reshape(-1, system.state_dim)
-    u = np.asarray(u, dtype=np.float64).reshape(-1, system.action_dim)
+    x = _rows("x", x, system.state_dim)
+    u = _rows("u", u, system.action_dim)
     if x.shape[0] != u.shape[0]:
         raise ShapeError(f"x has {x.shape[0]} rows but u has {u.shape[0]}")
     dx = x - system.goal
     du = u - system.u_bar
-    return -np.einsum("ni,ij,nj->n", dx, system.Q, dx) - np.einsum("ni,ij,nj->n", du, system.R, du)
+    cost = np.einsum("ni,ij,nj->n", dx, system.Q, dx) + np.einsum("ni,ij,nj->n", du, system.R, du)
+    return np.asarray(-cost, dtype=np.float64)
 
 
 def lqg_step(system: LQGSystem, x: FloatArray, u: FloatArray, noise: FloatArray) -> FloatArray:
@@ -209,7 +230,7 @@ def riccati_solution(system: LQGSystem, gamma: float) -> FloatArray:
 def optimal_gain(system: LQGSystem, gamma: float) -> FloatArray:
     """Discounted optimal gain ``K`` (m, n): the optimal policy is ``u = ū - K (x - x̄)`` (A.5).
 
-    Scalar ``A = B = Q = R = 1``, ``γ = 0.9`` gives ``K ≈ 0.588``, i.e. ``π^E(s) ≈ -0.588 s`` (3.58).
+    Scalar ``A = B = Q = R = 1``, ``γ = 0.9`` gives ``K ≈ 0.588``: ``π^E(s) ≈ -0.588 s`` (3.58).
     """
     gamma = check_discount(gamma)
     P = riccati_solution(system, gamma)
@@ -251,14 +272,17 @@ class QuadraticForm:
     def __call__(self, *parts: Any) -> FloatArray:
         """Evaluate on a batch: ``f(y)`` with ``y`` (N, d), or ``f(x, u)`` with the parts
         concatenated column-wise. Returns (N,)."""
-        cols = [np.asarray(p, dtype=np.float64) for p in parts]
-        n_rows = max(c.reshape(c.shape[0] if c.ndim else 1, -1).shape[0] for c in cols)
-        cols = [c.reshape(n_rows, -1) for c in cols]
+        cols = [as_float_array(f"input {i}", p, ndim=(0, 1, 2)) for i, p in enumerate(parts)]
+        cols = [c.reshape(-1, 1) if c.ndim < 2 else c for c in cols]
+        if len({c.shape[0] for c in cols}) > 1:
+            raise ShapeError(f"inputs have different numbers of rows {[c.shape for c in cols]}")
         y = np.hstack(cols)
         if y.shape[1] != self.dim:
             raise ShapeError(f"quadratic form takes {self.dim} input columns, got {y.shape[1]}")
         Hyy, hy, c = self.H[:-1, :-1], self.H[:-1, -1], self.H[-1, -1]
-        return np.einsum("ni,ij,nj->n", y, Hyy, y) + 2.0 * (y @ hy) + c
+        return np.asarray(
+            np.einsum("ni,ij,nj->n", y, Hyy, y) + 2.0 * (y @ hy) + c, dtype=np.float64
+        )
 
     def feature_coefficients(self, *, linear: bool = True, constant: bool = True) -> FloatArray:
         """Coefficients ``ω`` with ``f(y) = quadratic_features(y, linear=..., constant=...) @ ω``.
@@ -290,7 +314,10 @@ def _affine_policy_matrix(system: LQGSystem, K: Any, k: Any | None) -> FloatArra
     if K_arr.size != m * n:
         raise ShapeError(f"the policy gain K must have shape ({m}, {n}), got {K_arr.shape}")
     K = K_arr.reshape(m, n)
-    k = np.zeros(m) if k is None else np.atleast_1d(as_float_array("k", k)).reshape(m)
+    k = np.zeros(m) if k is None else np.atleast_1d(as_float_array("k", k))
+    if k.size != m:
+        raise ShapeError(f"the policy offset k must have {m} entries, got shape {k.shape}")
+    k = k.reshape(m)
     # Π maps [x; 1] to [x; u; 1] under u = -K x + k.
     Pi = np.zeros((n + m + 1, n + 1))
     Pi[:n, :n] = np.eye(n)
@@ -341,9 +368,7 @@ def affine_policy_value(
     return QuadraticForm(H)
 
 
-def affine_policy_q(
-    system: LQGSystem, K: Any, gamma: float, k: Any | None = None
-) -> QuadraticForm:
+def affine_policy_q(system: LQGSystem, K: Any, gamma: float, k: Any | None = None) -> QuadraticForm:
     """Exact Q-function ``Q^π(x, u) = r(x, u) + γ E[V^π(x')]`` of ``u = -K x + k`` (2.x, A.10).
 
     Returned as a :class:`QuadraticForm` over ``[x; u]``; evaluate it as ``q(x, u)``.
@@ -372,11 +397,18 @@ class BatchedLQG:
     ) -> None:
         self.system = system
         n = system.state_dim
-        self.init_low = np.broadcast_to(np.asarray(init_low, dtype=np.float64), (n,)).copy()
-        self.init_high = np.broadcast_to(np.asarray(init_high, dtype=np.float64), (n,)).copy()
+        bounds = []
+        for name, value in (("init_low", init_low), ("init_high", init_high)):
+            arr = as_float_array(name, value, ndim=(0, 1))
+            if arr.size not in (1, n):
+                raise ShapeError(f"{name} must be a scalar or have {n} entries, got {arr.shape}")
+            bounds.append(np.broadcast_to(arr.reshape(-1), (n,)).copy())
+        self.init_low, self.init_high = bounds
         if np.any(self.init_high < self.init_low):
             raise ParameterError("init_high must be >= init_low")
-        self.state_bound = state_bound
+        self.state_bound = (
+            None if state_bound is None else check_positive("state_bound", state_bound)
+        )
         # A square root of V that also works when V is only semi-definite.
         w, U = np.linalg.eigh(system.V)
         self._noise_chol = U * np.sqrt(np.clip(w, 0.0, None)) if np.any(system.V) else None
@@ -392,16 +424,19 @@ class BatchedLQG:
         return self.system.action_dim
 
     def reset(self, n: int, rng: np.random.Generator) -> FloatArray:
-        """``n`` initial states drawn uniformly from ``[init_low, init_high]``, shape (n, state_dim)."""
+        """``n`` initial states, uniform on ``[init_low, init_high]``, shape (n, state_dim)."""
         if n <= 0:
             raise ParameterError(f"the number of rollouts must be >= 1, got {n}")
-        return rng.uniform(self.init_low, self.init_high, size=(n, self.state_dim))
+        return np.asarray(
+            rng.uniform(self.init_low, self.init_high, size=(n, self.state_dim)), dtype=np.float64
+        )
 
     def sample_noise(self, n: int, rng: np.random.Generator) -> FloatArray:
         """Process noise for ``n`` rollouts, shape (n, state_dim)."""
         if self._noise_chol is None:
             return np.zeros((n, self.state_dim))
-        return rng.standard_normal((n, self.state_dim)) @ self._noise_chol.T
+        noise = rng.standard_normal((n, self.state_dim)) @ self._noise_chol.T
+        return np.asarray(noise, dtype=np.float64)
 
     def step(
         self, x: FloatArray, u: FloatArray, rng: np.random.Generator

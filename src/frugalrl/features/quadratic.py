@@ -1,4 +1,4 @@
-"""Quadratic basis functions (SPEC §3): the Q-features ``ψ`` of the LQG experiments (thesis §3.4.3)."""
+"""Quadratic basis functions (SPEC §3): the Q-features ``ψ`` of the LQG experiments (§3.4.3)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 
 from frugalrl._validation import FloatArray, as_float_array
 
-__all__ = ["quadratic_features", "quadratic_feature_dim"]
+__all__ = ["quadratic_feature_dim", "quadratic_features"]
 
 
 def quadratic_feature_dim(d: int, *, linear: bool = False, constant: bool = False) -> int:
@@ -16,9 +16,7 @@ def quadratic_feature_dim(d: int, *, linear: bool = False, constant: bool = Fals
     return d * (d + 1) // 2 + (d if linear else 0) + (1 if constant else 0)
 
 
-def quadratic_features(
-    *parts: Any, linear: bool = False, constant: bool = False
-) -> FloatArray:
+def quadratic_features(*parts: Any, linear: bool = False, constant: bool = False) -> FloatArray:
     """Batched quadratic basis of ``y = [parts...]`` (columns concatenated), shape (n, D).
 
     Column order: squares ``y_i²`` (i = 0..d-1), cross terms ``y_i y_j`` for i < j in row-major

@@ -102,8 +102,13 @@ def lstdq_factorize(
         raise ShapeError(f"psi_next has shape {psi_next.shape}, expected {psi.shape}")
     if ridge < 0 or not np.isfinite(ridge):
         raise ParameterError(f"ridge must be a finite number >= 0, got {ridge!r}")
+    if not (np.isfinite(max_condition) and max_condition > 1):
+        raise ParameterError(f"max_condition must be a finite number > 1, got {max_condition!r}")
     if terminated is not None:
-        term = np.asarray(terminated, dtype=bool).reshape(-1)
+        raw = np.asarray(terminated).reshape(-1)
+        if raw.dtype != np.bool_ and not np.all(np.isin(raw, (0, 1))):
+            raise ShapeError("terminated must hold booleans (or 0/1)")
+        term = raw.astype(bool)
         check_rows("terminated", term, psi.shape[0])
         psi_next = np.where(term[:, None], 0.0, psi_next)
     n, d = psi.shape

@@ -1,0 +1,200 @@
+"""The ``frugalrl`` command line.
+
+``frugalrl envs`` lists the registered environments, ``frugalrl list`` the experiments,
+``frugalrl run NAME`` runs one experiment (``--quick``, ``--set field=value``, ``--show-config``,
+``--out DIR``, ``--workers``, ``--backend``, ``--resume``), and ``frugalrl demo`` runs the quick
+presets of the flagship experiments. Errors in the input end with a one-line message and exit
+status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from frugalrl import __version__
+from frugalrl.errors import FrugalError
+
+__all__ = ["main"]
+
+#: Flagship experiments the demo runs in their quick presets (those that are registered).
+DEMO_EXPERIMENTS = ("lqg-basics", "irl-sample-efficiency", "irl-landscape", "tl-prediction")
+
+
+def _cmd_envs(_: argparse.Namespace) -> int:
+    from frugalrl.envs import ENV_DESCRIPTIONS
+
+    width = max(len(k) for k in ENV_DESCRIPTIONS)
+    for env_id, text in ENV_DESCRIPTIONS.items():
+        print(f"{env_id:<{width}}  {text}")
+    return 0
+
+
+def _cmd_list(_: argparse.Namespace) -> int:
+    from frugalrl.experiments import list_experiments
+
+    exps = list_experiments()
+    width = max(len(e.name) for e in exps)
+    for e in exps:
+        print(f"{e.name:<{width}}  {e.thesis_ref:<12} {e.title}")
+    return 0
+
+
+def _seeds(args: argparse.Namespace) -> list[int] | None:
+    from frugalrl.errors import ConfigError
+
+    if args.seed_list:
+        try:
+            return [int(s) for s in args.seed_list.split(",") if s.strip()]
+        except ValueError:
+            raise ConfigError(f"--seed-list takes integers separated by commas, got "
+                              f"{args.seed_list!r}") from None
+    if args.seeds is not None:
+        if args.seeds < 1:
+            raise ConfigError(f"--seeds must be >= 1, got {args.seeds}")
+        return list(range(args.seeds))
+    return None
+
+
+def _run_one(name: str, args: argparse.Namespace, out: Path, quick: bool) -> Path:
+    from frugalrl.experiments import get_experiment
+    from frugalrl.experiments.config import config_to_dict, parse_overrides, resolve_config
+    from frugalrl.runner import run_experiment
+
+    exp = get_experiment(name)
+    config = resolve_config(
+        exp.config_cls,
+        preset=exp.quick if quick else None,
+        overrides=parse_overrides(getattr(args, "set", None) or []),
+    )
+    seeds = _seeds(args) if hasattr(args, "seeds") else None
+    if seeds is None:
+        seeds = list(range(exp.quick_seeds if quick else exp.default_seeds))
+    if getattr(args, "show_config", False):
+        print(json.dumps({"experiment": name, "seeds": seeds, **config_to_dict(config)},
+                         indent=2))
+        return out
+    summary = run_experiment(
+        name,
+        config,
+        out,
+        seeds=seeds,
+        backend=args.backend,
+        workers=args.workers,
+        ray_address=args.ray_address,
+        resume=args.resume,
+        force=args.force,
+        progress=not args.no_progress,
+    )
+    print(f"{name}: {summary.outcome.measured}")
+    print(f"  {summary.n_units} units ({summary.n_computed} computed) in "
+          f"{summary.seconds:.1f} s -> {summary.out_dir}")
+    return out
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    out = Path(args.out) if args.out else Path("runs") / args.name
+    _run_one(args.name, args, out, args.quick)
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from frugalrl.experiments import list_experiments
+
+    names = {e.name for e in list_experiments()}
+    root = Path(args.out)
+    # The demo is meant to be re-run: start afresh unless asked to resume.
+    args.force = not args.resume
+    for name in DEMO_EXPERIMENTS:
+        if name in names:
+            _run_one(name, args, root / name, quick=True)
+    from frugalrl.report import write_report
+
+    path = write_report(root)
+    print(f"report: {path}")
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from frugalrl.report import write_report
+
+    path = write_report(args.dir, args.output)
+    print(f"report: {path}")
+    return 0
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes for the local backend (default: number of cores)")
+    p.add_argument("--backend", choices=("local", "serial", "ray"), default="local",
+                   help="where units run (default: local process pool)")
+    p.add_argument("--ray-address", default=None,
+                   help="address of an existing Ray cluster (with --backend ray)")
+    p.add_argument("--resume", action="store_true", help="skip units already finished in --out")
+    p.add_argument("--force", action="store_true", help="discard what --out holds and restart")
+    p.add_argument("--no-progress", action="store_true", help="hide progress bars")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``frugalrl`` command."""
+    parser = argparse.ArgumentParser(
+        prog="frugalrl",
+        description="Reinforcement learning on a sample budget: sample-aware inverse RL and "
+        "cross-domain instance transfer (see README).",
+    )
+    parser.add_argument("--version", action="version", version=f"frugalrl {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("envs", help="list the registered Gymnasium environments")
+    p.set_defaults(func=_cmd_envs)
+
+    p = sub.add_parser("list", help="list the experiments")
+    p.set_defaults(func=_cmd_list)
+
+    p = sub.add_parser("run", help="run one experiment")
+    p.add_argument("name", help="experiment name (see 'frugalrl list')")
+    p.add_argument("--quick", action="store_true", help="the quick preset (under a minute)")
+    p.add_argument("--set", action="append", metavar="FIELD=VALUE", default=[],
+                   help="override a config field (repeatable)")
+    p.add_argument("--show-config", action="store_true",
+                   help="print the resolved config as JSON and exit")
+    p.add_argument("--out", default=None, help="output folder (default: runs/NAME)")
+    p.add_argument("--seeds", type=int, default=None, help="number of runs (seeds 0..N-1)")
+    p.add_argument("--seed-list", default=None, help="explicit seeds, e.g. 3,5,7")
+    _add_run_options(p)
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("demo", help="run the quick presets of the flagship experiments")
+    p.add_argument("--out", default="frugalrl-demo", help="output folder (default: frugalrl-demo)")
+    _add_run_options(p)
+    p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser("report", help="write report.html for the runs under a folder")
+    p.add_argument("dir", help="folder holding one or more runs (results.json)")
+    p.add_argument("--output", default=None, help="path of the page (default: DIR/report.html)")
+    p.set_defaults(func=_cmd_report)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``frugalrl`` console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    try:
+        return int(args.func(args))
+    except FrugalError as exc:
+        print(f"frugalrl: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("frugalrl: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

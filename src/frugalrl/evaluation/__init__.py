@@ -1,0 +1,25 @@
+"""Evaluation (SPEC §8): returns of episodes, policy evaluation in Gymnasium envs, Student-t
+confidence intervals over runs and aggregated learning curves."""
+
+from __future__ import annotations
+
+from frugalrl.evaluation.returns import (
+    EpisodeStats,
+    discounted_returns,
+    evaluate_policy,
+    rewards_to_go,
+    trajectory_returns,
+    undiscounted_returns,
+)
+from frugalrl.evaluation.stats import CurveStats, mean_ci
+
+__all__ = [
+    "CurveStats",
+    "EpisodeStats",
+    "discounted_returns",
+    "evaluate_policy",
+    "mean_ci",
+    "rewards_to_go",
+    "trajectory_returns",
+    "undiscounted_returns",
+]

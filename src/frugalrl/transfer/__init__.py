@@ -1,0 +1,118 @@
+"""Cross-domain instance transfer with a generative adversarial autoencoder (GAAN; thesis §4.3,
+Algorithm 3, Table 4.2; SPEC §6).
+
+Work on normalized triplets (:class:`frugalrl.data.Triplets`): learn a target transition model
+(:func:`fit_transition_model`, 4.30), then an inter-task mapping from a source domain to the target
+(:func:`fit_gaan`, 4.29-4.34), use the :class:`Mapping` to turn plentiful source triplets into
+synthetic target ones, :func:`pool` them with the few real target triplets, and train a transition
+model on the pool. :class:`ModelEnv` / :class:`ModelVecEnv` turn a learned model into an
+environment (continuous Mountain Car reward, termination and start states by default) that
+stable-baselines3 trains in unchanged. :func:`prediction_errors` with the persistence and linear
+references measures models (§4.3.2.1). :mod:`frugalrl.transfer.io` saves and loads models.
+"""
+
+from __future__ import annotations
+
+from frugalrl.transfer.actions import (
+    decode_discrete_actions,
+    encode_discrete_actions,
+    encoded_action_dim,
+)
+from frugalrl.transfer.config import (
+    GAANConfig,
+    NetworkConfig,
+    TrainSettings,
+    TransitionModelConfig,
+)
+from frugalrl.transfer.io import (
+    load_mapping,
+    load_transition_model,
+    save_mapping,
+    save_transition_model,
+)
+from frugalrl.transfer.mapping import Mapping
+from frugalrl.transfer.model_env import (
+    ArrayNormalizer,
+    IdentityNormalizer,
+    ModelEnv,
+    ModelVecEnv,
+    TaskSpec,
+    mountain_car_task,
+)
+from frugalrl.transfer.models import (
+    BranchedMLP,
+    Discriminator,
+    TransitionModel,
+    TripletAutoencoder,
+    TripletDims,
+)
+from frugalrl.transfer.predictors import (
+    LinearPredictor,
+    PersistencePredictor,
+    Predictor,
+    compare_predictors,
+    fit_linear_model,
+    prediction_errors,
+    reference_predictors,
+)
+from frugalrl.transfer.train import (
+    AutoencoderLoss,
+    GAANHistory,
+    GAANResult,
+    autoencoder_loss,
+    discriminator_accuracy,
+    discriminator_loss,
+    fit_gaan,
+    fit_multi_source,
+    fit_transition_model,
+    make_negatives,
+    pool,
+    pretrain_discriminator,
+    transition_loss,
+)
+
+__all__ = [
+    "ArrayNormalizer",
+    "AutoencoderLoss",
+    "BranchedMLP",
+    "Discriminator",
+    "GAANConfig",
+    "GAANHistory",
+    "GAANResult",
+    "IdentityNormalizer",
+    "LinearPredictor",
+    "Mapping",
+    "ModelEnv",
+    "ModelVecEnv",
+    "NetworkConfig",
+    "PersistencePredictor",
+    "Predictor",
+    "TaskSpec",
+    "TrainSettings",
+    "TransitionModel",
+    "TransitionModelConfig",
+    "TripletAutoencoder",
+    "TripletDims",
+    "autoencoder_loss",
+    "compare_predictors",
+    "decode_discrete_actions",
+    "discriminator_accuracy",
+    "discriminator_loss",
+    "encode_discrete_actions",
+    "encoded_action_dim",
+    "fit_gaan",
+    "fit_linear_model",
+    "fit_multi_source",
+    "fit_transition_model",
+    "load_mapping",
+    "load_transition_model",
+    "make_negatives",
+    "mountain_car_task",
+    "pool",
+    "prediction_errors",
+    "pretrain_discriminator",
+    "reference_predictors",
+    "save_mapping",
+    "save_transition_model",
+    "transition_loss",
+]

@@ -1,0 +1,456 @@
+"""A learned transition model as an environment (thesis §4.3.2.2; SPEC §6).
+
+:class:`ModelEnv` (a ``gymnasium.Env``) and :class:`ModelVecEnv` (a stable-baselines3 ``VecEnv``
+stepping many copies in one forward pass) replace the real target dynamics by a
+:class:`~frugalrl.transfer.Predictor` working on normalized triplets, and keep everything else of
+the target task, which §4.3.2.2 assumes known: reward, termination, initial-state distribution,
+observation/action spaces, state bounds and the step limit. These pieces are a :class:`TaskSpec`
+of small batched callables; :func:`mountain_car_task` gives continuous Mountain Car
+(``MountainCarContinuous-v0``, thesis Appendix A.2, eqs. A.12-A.17), the target of §4.3.2.
+
+One step, from the real (unnormalized) state ``s`` and action ``a``:
+
+1. ``a_c = clip(a, action bounds)`` (the real env clips the force the same way);
+2. ``s' = obs_normalizer.inverse_transform(model.predict(obs_normalizer.transform(s),
+   act_normalizer.transform(a_c)))``;
+3. ``s' ← task.clip_state(s')`` (Mountain Car: bounds, and zero velocity against the left wall);
+4. ``terminated = task.terminated(s')``, ``reward = task.reward(s, a, s', terminated)`` — the
+   reward sees the action as given, like the real env (−0.1 a² uses the unclipped action);
+5. truncated once ``max_episode_steps`` steps have been taken (999, as ``MountainCarContinuous-v0``
+   is registered).
+
+Normalizers are any objects with ``transform`` / ``inverse_transform`` on arrays
+(:class:`ArrayNormalizer`), e.g. the per-part normalizers of :mod:`frugalrl.data`; without one
+the model is assumed to work in real units (:class:`IdentityNormalizer`).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.error import ResetNeeded
+from numpy.typing import NDArray
+from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
+
+from frugalrl._validation import FloatArray, as_float_array
+from frugalrl.errors import NonFiniteError, ParameterError, ShapeError
+from frugalrl.transfer.predictors import Predictor
+
+__all__ = [
+    "ArrayNormalizer",
+    "IdentityNormalizer",
+    "ModelEnv",
+    "ModelVecEnv",
+    "TaskSpec",
+    "mountain_car_task",
+]
+
+BoolArray = NDArray[np.bool_]
+InitialStateFn = Callable[[np.random.Generator, int], FloatArray]
+RewardFn = Callable[[FloatArray, FloatArray, FloatArray, BoolArray], FloatArray]
+TerminationFn = Callable[[FloatArray], BoolArray]
+ClipStateFn = Callable[[FloatArray], FloatArray]
+
+
+@runtime_checkable
+class ArrayNormalizer(Protocol):
+    """Maps real-unit rows (n, d) to normalized rows and back."""
+
+    def transform(self, x: FloatArray) -> FloatArray:
+        """Real units → normalized."""
+        ...
+
+    def inverse_transform(self, x: FloatArray) -> FloatArray:
+        """Normalized → real units."""
+        ...
+
+
+class IdentityNormalizer:
+    """The normalizer that changes nothing (for models trained in real units)."""
+
+    def transform(self, x: FloatArray) -> FloatArray:
+        """Return ``x``."""
+        return x
+
+    def inverse_transform(self, x: FloatArray) -> FloatArray:
+        """Return ``x``."""
+        return x
+
+
+@dataclass(frozen=True, eq=False)
+class TaskSpec:
+    """The known parts of the target task. Every callable works on batches of rows."""
+
+    obs_low: FloatArray
+    """(d_s,) lower state bounds (also the observation space's)."""
+    obs_high: FloatArray
+    """(d_s,) upper state bounds."""
+    act_low: FloatArray
+    """(d_a,) lower action bounds (also the action space's)."""
+    act_high: FloatArray
+    """(d_a,) upper action bounds."""
+    initial_state: InitialStateFn
+    """``(rng, n) -> (n, d_s)`` draws of the initial-state distribution."""
+    reward: RewardFn
+    """``(s, a, s', terminated) -> (n,)`` rewards; ``a`` as given by the agent (unclipped)."""
+    terminated: TerminationFn
+    """``s' -> (n,)`` bool, True where the episode ends in a terminal state."""
+    clip_state: ClipStateFn | None = None
+    """``s' -> s'`` projection onto valid states; None clips to ``[obs_low, obs_high]``."""
+    max_episode_steps: int = 999
+    """Steps after which an episode is truncated."""
+
+    def __post_init__(self) -> None:
+        for name in ("obs_low", "obs_high", "act_low", "act_high"):
+            arr = as_float_array(name, getattr(self, name), ndim=(0, 1)).reshape(-1).copy()
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        if self.obs_low.shape != self.obs_high.shape or np.any(self.obs_low > self.obs_high):
+            raise ShapeError("obs_low and obs_high must have equal shapes with low <= high")
+        if self.act_low.shape != self.act_high.shape or np.any(self.act_low > self.act_high):
+            raise ShapeError("act_low and act_high must have equal shapes with low <= high")
+        for name in ("initial_state", "reward", "terminated"):
+            if not callable(getattr(self, name)):
+                raise ParameterError(f"{name} must be callable")
+        if self.clip_state is not None and not callable(self.clip_state):
+            raise ParameterError("clip_state must be callable or None")
+        steps = self.max_episode_steps
+        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+            raise ParameterError(f"max_episode_steps must be a positive integer, got {steps!r}")
+
+    @property
+    def obs_dim(self) -> int:
+        """State dimension."""
+        return int(self.obs_low.size)
+
+    @property
+    def act_dim(self) -> int:
+        """Action dimension."""
+        return int(self.act_low.size)
+
+
+# ---- continuous Mountain Car (gymnasium continuous_mountain_car.py; thesis A.12-A.17) ---------
+
+_MC_MIN_POSITION, _MC_MAX_POSITION, _MC_MAX_SPEED = -1.2, 0.6, 0.07
+
+
+def _f32(x: float) -> float:
+    return float(np.float32(x))  # the real env's bounds are float32
+
+
+def _mc_initial_state(
+    rng: np.random.Generator, n: int, *, low: float, high: float
+) -> FloatArray:
+    out = np.zeros((n, 2))
+    out[:, 0] = rng.uniform(low=low, high=high, size=n)
+    return out
+
+
+def _mc_clip_state(next_obs: FloatArray) -> FloatArray:
+    out = np.array(next_obs, dtype=np.float64, copy=True)
+    out[:, 1] = np.clip(out[:, 1], _f32(-_MC_MAX_SPEED), _f32(_MC_MAX_SPEED))
+    out[:, 0] = np.clip(out[:, 0], _f32(_MC_MIN_POSITION), _f32(_MC_MAX_POSITION))
+    wall = (out[:, 0] <= _f32(_MC_MIN_POSITION)) & (out[:, 1] < 0)
+    out[wall, 1] = 0.0  # the real env stops the car against the left wall
+    return out
+
+
+def _mc_terminated(next_obs: FloatArray, *, goal_position: float,
+                   goal_velocity: float) -> BoolArray:
+    return np.asarray((next_obs[:, 0] >= goal_position) & (next_obs[:, 1] >= goal_velocity))
+
+
+def _mc_reward(obs: FloatArray, acts: FloatArray, next_obs: FloatArray,
+               terminated: BoolArray) -> FloatArray:
+    # (A.16): +100 on reaching the goal, −0.1 a² every step.
+    return np.asarray(100.0 * terminated - 0.1 * acts[:, 0] ** 2, dtype=np.float64)
+
+
+def mountain_car_task(
+    *,
+    goal_position: float = 0.45,
+    goal_velocity: float = 0.0,
+    initial_low: float = -0.6,
+    initial_high: float = -0.4,
+    max_episode_steps: int = 999,
+) -> TaskSpec:
+    """Continuous Mountain Car as in gymnasium's ``MountainCarContinuous-v0``.
+
+    States ``(x, v) ∈ [−1.2, 0.6] × [−0.07, 0.07]`` (A.14), action ``a ∈ [−1, 1]`` (A.15); start at
+    ``x ~ U[−0.6, −0.4]``, ``v = 0``; terminated when ``x ≥ 0.45`` and ``v ≥ goal_velocity``
+    (A.17; the printed "≠" is a typo for reaching the goal); reward ``100·1[terminated] − 0.1 a²``
+    (A.16); velocity and position clipped to their bounds, velocity zeroed against the left wall.
+    """
+    return TaskSpec(
+        obs_low=np.array([_MC_MIN_POSITION, -_MC_MAX_SPEED], dtype=np.float32),
+        obs_high=np.array([_MC_MAX_POSITION, _MC_MAX_SPEED], dtype=np.float32),
+        act_low=np.array([-1.0]),
+        act_high=np.array([1.0]),
+        initial_state=functools.partial(_mc_initial_state, low=initial_low, high=initial_high),
+        reward=_mc_reward,
+        terminated=functools.partial(
+            _mc_terminated, goal_position=goal_position, goal_velocity=goal_velocity
+        ),
+        clip_state=_mc_clip_state,
+        max_episode_steps=max_episode_steps,
+    )
+
+
+# ---- the shared batched step ------------------------------------------------------------------
+
+
+class _ModelDynamics:
+    """Batched step of a learned model inside a :class:`TaskSpec` (steps 1-4 of the module doc)."""
+
+    def __init__(
+        self,
+        model: Predictor,
+        task: TaskSpec,
+        obs_normalizer: ArrayNormalizer | None,
+        act_normalizer: ArrayNormalizer | None,
+    ) -> None:
+        if not isinstance(model, Predictor):
+            raise ParameterError(
+                f"model must have predict(obs, acts), got {type(model).__name__}"
+            )
+        if not isinstance(task, TaskSpec):
+            raise ParameterError(f"task must be a TaskSpec, got {type(task).__name__}")
+        self.model = model
+        self.task = task
+        self.obs_norm = obs_normalizer if obs_normalizer is not None else IdentityNormalizer()
+        self.act_norm = act_normalizer if act_normalizer is not None else IdentityNormalizer()
+        for name, norm in (("obs_normalizer", self.obs_norm), ("act_normalizer", self.act_norm)):
+            if not isinstance(norm, ArrayNormalizer):
+                raise ParameterError(
+                    f"{name} needs transform and inverse_transform methods, got "
+                    f"{type(norm).__name__}"
+                )
+        # The real env computes in float64 and returns float32; clip to the float32 bounds.
+        self.obs_low = task.obs_low.astype(np.float32).astype(np.float64)
+        self.obs_high = task.obs_high.astype(np.float32).astype(np.float64)
+        probe = self.model.predict(
+            self.obs_norm.transform(np.zeros((1, task.obs_dim))),
+            self.act_norm.transform(np.zeros((1, task.act_dim))),
+        )
+        if np.shape(probe) != (1, task.obs_dim):
+            raise ShapeError(
+                f"the model predicts next states of shape {np.shape(probe)[1:]} for the task's "
+                f"{task.obs_dim}-dimensional states and {task.act_dim}-dimensional actions; "
+                "use a model trained for this task"
+            )
+
+    def observation_space(self) -> spaces.Box:
+        return spaces.Box(self.task.obs_low.astype(np.float32),
+                          self.task.obs_high.astype(np.float32), dtype=np.float32)
+
+    def action_space(self) -> spaces.Box:
+        return spaces.Box(self.task.act_low.astype(np.float32),
+                          self.task.act_high.astype(np.float32), dtype=np.float32)
+
+    def initial(self, rng: np.random.Generator, n: int) -> FloatArray:
+        s0 = np.asarray(self.task.initial_state(rng, n), dtype=np.float64)
+        if s0.shape != (n, self.task.obs_dim):
+            raise ShapeError(f"initial_state returned shape {s0.shape}, expected "
+                             f"{(n, self.task.obs_dim)}")
+        return self.clip(s0)
+
+    def clip(self, s: FloatArray) -> FloatArray:
+        if self.task.clip_state is not None:
+            s = np.asarray(self.task.clip_state(s), dtype=np.float64)
+        return np.clip(s, self.obs_low, self.obs_high)
+
+    def step(self, obs: FloatArray, acts: Any) -> tuple[FloatArray, FloatArray, BoolArray]:
+        n, d_a = obs.shape[0], self.task.act_dim
+        a = as_float_array("action", acts)
+        if a.size != n * d_a:
+            raise ShapeError(f"expected {n} action(s) of dimension {d_a}, got shape {a.shape}")
+        a = a.reshape(n, d_a)
+        a_clipped = np.clip(a, self.task.act_low, self.task.act_high)
+        pred = self.model.predict(self.obs_norm.transform(obs), self.act_norm.transform(a_clipped))
+        nxt = np.asarray(self.obs_norm.inverse_transform(np.asarray(pred)), dtype=np.float64)
+        if not np.all(np.isfinite(nxt)):
+            raise NonFiniteError(
+                "the transition model predicted NaN or infinite next states; retrain it or "
+                "check the normalizers"
+            )
+        nxt = self.clip(nxt)
+        terminated = np.asarray(self.task.terminated(nxt), dtype=np.bool_).reshape(n)
+        reward = np.asarray(self.task.reward(obs, a, nxt, terminated), dtype=np.float64)
+        return nxt, reward.reshape(n), terminated
+
+
+class ModelEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+    """A ``gymnasium.Env`` whose dynamics are a learned model (see the module docstring).
+
+    ``model``: a :class:`~frugalrl.transfer.Predictor` on normalized rows (e.g. a
+    :class:`~frugalrl.transfer.TransitionModel`); ``task``: reward, termination, start states and
+    bounds (default :func:`mountain_car_task`); ``max_episode_steps`` overrides the task's.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012 - gymnasium's convention
+
+    def __init__(
+        self,
+        model: Predictor,
+        *,
+        task: TaskSpec | None = None,
+        obs_normalizer: ArrayNormalizer | None = None,
+        act_normalizer: ArrayNormalizer | None = None,
+        max_episode_steps: int | None = None,
+    ) -> None:
+        task = task if task is not None else mountain_car_task()
+        if max_episode_steps is not None:
+            task = _with_steps(task, max_episode_steps)
+        self._dyn = _ModelDynamics(model, task, obs_normalizer, act_normalizer)
+        self.task = task
+        self.max_episode_steps = task.max_episode_steps
+        self.observation_space = self._dyn.observation_space()
+        self.action_space = self._dyn.action_space()
+        self.render_mode = None
+        self._state: FloatArray | None = None
+        self._elapsed = 0
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Draw a start state from the task's initial-state distribution."""
+        super().reset(seed=seed)
+        self._state = self._dyn.initial(self.np_random, 1)
+        self._elapsed = 0
+        return self._state[0].astype(np.float32), {}
+
+    def step(
+        self, action: NDArray[np.float32]
+    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """One model step: ``(obs, reward, terminated, truncated, info)``."""
+        if self._state is None:
+            raise ResetNeeded("call reset() before step()")
+        nxt, reward, terminated = self._dyn.step(self._state, action)
+        self._elapsed += 1
+        self._state = nxt.astype(np.float32).astype(np.float64)
+        truncated = self._elapsed >= self.max_episode_steps
+        return self._state[0].astype(np.float32), float(reward[0]), bool(terminated[0]), \
+            truncated, {}
+
+
+def _with_steps(task: TaskSpec, steps: int) -> TaskSpec:
+    return TaskSpec(
+        obs_low=task.obs_low, obs_high=task.obs_high, act_low=task.act_low,
+        act_high=task.act_high, initial_state=task.initial_state, reward=task.reward,
+        terminated=task.terminated, clip_state=task.clip_state, max_episode_steps=steps,
+    )
+
+
+class ModelVecEnv(VecEnv):
+    """``num_envs`` copies of :class:`ModelEnv` stepped in one batched model call, as a
+    stable-baselines3 ``VecEnv`` (SB3 algorithms take it unchanged).
+
+    Finished environments are reset automatically, SB3-style: their last observation is in
+    ``infos[i]["terminal_observation"]`` and ``infos[i]["TimeLimit.truncated"]`` tells a time
+    limit from a terminal state. All copies share one random generator, seeded by ``seed`` or by
+    :meth:`seed` (SB3 gives env ``i`` the seed ``seed + i``; here the list seeds the shared
+    generator) at the next :meth:`reset`.
+    """
+
+    def __init__(
+        self,
+        model: Predictor,
+        num_envs: int,
+        *,
+        task: TaskSpec | None = None,
+        obs_normalizer: ArrayNormalizer | None = None,
+        act_normalizer: ArrayNormalizer | None = None,
+        max_episode_steps: int | None = None,
+        seed: int | None = None,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ParameterError(f"num_envs must be a positive integer, got {num_envs!r}")
+        task = task if task is not None else mountain_car_task()
+        if max_episode_steps is not None:
+            task = _with_steps(task, max_episode_steps)
+        self._dyn = _ModelDynamics(model, task, obs_normalizer, act_normalizer)
+        self.task = task
+        self.max_episode_steps = task.max_episode_steps
+        self.render_mode = None
+        super().__init__(num_envs, self._dyn.observation_space(), self._dyn.action_space())
+        self._rng = np.random.default_rng(seed)
+        self._state = self._dyn.initial(self._rng, num_envs)
+        self._elapsed = np.zeros(num_envs, dtype=np.int64)
+        self._actions: NDArray[Any] | None = None
+
+    def reset(self) -> NDArray[np.float32]:
+        """Reset every copy; returns (num_envs, d_s) observations."""
+        if any(s is not None for s in self._seeds):
+            self._rng = np.random.default_rng([0 if s is None else int(s) for s in self._seeds])
+        self._reset_seeds()
+        self._reset_options()
+        self._state = self._dyn.initial(self._rng, self.num_envs)
+        self._elapsed[:] = 0
+        self.reset_infos = [{} for _ in range(self.num_envs)]
+        return self._state.astype(np.float32)
+
+    def step_async(self, actions: NDArray[Any]) -> None:
+        """Store the (num_envs, d_a) actions for :meth:`step_wait`."""
+        self._actions = np.asarray(actions)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        """Step all copies at once; returns ``(obs, rewards, dones, infos)``."""
+        if self._actions is None:
+            raise ParameterError("step_wait() called without step_async(actions)")
+        nxt, reward, terminated = self._dyn.step(self._state, self._actions)
+        self._actions = None
+        self._elapsed += 1
+        truncated = self._elapsed >= self.max_episode_steps
+        dones = terminated | truncated
+        nxt = nxt.astype(np.float32).astype(np.float64)
+        obs = nxt.astype(np.float32)
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        done_idx = np.flatnonzero(dones)
+        if done_idx.size:
+            for i in done_idx:
+                infos[i]["terminal_observation"] = obs[i].copy()
+                infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+            fresh = self._dyn.initial(self._rng, done_idx.size)
+            nxt[done_idx] = fresh
+            obs[done_idx] = fresh.astype(np.float32)
+            self._elapsed[done_idx] = 0
+        self._state = nxt
+        return obs, reward.astype(np.float32), dones, infos
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        """The attribute of this (shared) environment, once per index."""
+        value = getattr(self, attr_name)
+        return [value for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        """Set the attribute on the shared environment (all copies)."""
+        setattr(self, attr_name, value)
+
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None,
+        **method_kwargs: Any,
+    ) -> list[Any]:
+        """Call a method of the shared environment once per index."""
+        method = getattr(self, method_name)
+        return [method(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
+
+    def env_is_wrapped(
+        self, wrapper_class: type[gym.Wrapper[Any, Any, Any, Any]],
+        indices: VecEnvIndices = None,
+    ) -> list[bool]:
+        """Model envs are never gymnasium-wrapped."""
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self) -> Sequence[NDArray[Any] | None]:
+        """No rendering."""
+        return [None for _ in range(self.num_envs)]

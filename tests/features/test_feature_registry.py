@@ -1,0 +1,103 @@
+"""Tests of frugalrl.features.make_features: short names, specs, import paths, bad configs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from frugalrl.errors import ConfigError
+from frugalrl.features import (
+    FEATURE_NAMES,
+    ActionBlockFeatures,
+    CallableFeatures,
+    ConcatFeatures,
+    LinearFeatures,
+    PolynomialFeatures,
+    QuadraticFeatures,
+    RBFFeatures,
+    make_features,
+)
+
+
+def sum_and_product(s: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """A plain feature function for the import-path tests."""
+    return np.hstack([s + a, s * a])
+
+
+PREBUILT = QuadraticFeatures(constant=True)
+
+
+def not_features() -> int:
+    return 3
+
+
+def test_short_names() -> None:
+    assert set(FEATURE_NAMES) == {
+        "linear",
+        "quadratic",
+        "polynomial",
+        "rbf",
+        "rbf_grid",
+        "concat",
+        "action_block",
+    }
+    assert make_features("quadratic", linear=True) == QuadraticFeatures(linear=True)
+    assert make_features("linear") == LinearFeatures()
+    assert make_features("polynomial", degree=3) == PolynomialFeatures(3)
+    rbf = make_features("rbf", centers=[[0.0], [1.0]], widths=0.5)
+    assert isinstance(rbf, RBFFeatures) and rbf.n_centers == 2
+    grid = make_features("rbf_grid", low=[-1, -1], high=[1, 1], n_per_dim=3)
+    assert isinstance(grid, RBFFeatures) and grid.n_centers == 9
+
+
+def test_specs_for_concat_and_action_block() -> None:
+    cat = make_features("concat", parts=["linear", {"name": "quadratic", "constant": True}])
+    assert isinstance(cat, ConcatFeatures)
+    s, a = np.array([[2.0]]), np.array([[3.0]])
+    np.testing.assert_array_equal(cat(s, a), [[2.0, 3.0, 4.0, 9.0, 6.0, 1.0]])
+    block = make_features("action_block", state={"name": "linear", "constant": True}, n_actions=2)
+    assert isinstance(block, ActionBlockFeatures)
+    np.testing.assert_array_equal(block(s, np.array([1.0])), [[0.0, 0.0, 2.0, 1.0]])
+
+
+def test_import_paths() -> None:
+    f = make_features(f"{__name__}:sum_and_product", dim=2)
+    assert isinstance(f, CallableFeatures)
+    np.testing.assert_array_equal(f(np.array([[2.0]]), np.array([[3.0]])), [[5.0, 6.0]])
+    assert make_features(f"{__name__}:PREBUILT") is PREBUILT
+    poly = make_features("frugalrl.features:PolynomialFeatures", degree=2, constant=True)
+    assert poly == PolynomialFeatures(2, constant=True)
+    grid = make_features("frugalrl.features:RBFFeatures.grid", low=0, high=1, n_per_dim=4)
+    assert isinstance(grid, RBFFeatures)
+
+
+@pytest.mark.parametrize(
+    ("name", "kwargs", "match"),
+    [
+        ("cubic", {}, "unknown features 'cubic'; known: action_block"),
+        ("quadratic", {"degree": 2}, "bad arguments for features 'quadratic'"),
+        ("polynomial", {}, "bad arguments"),
+        ("polynomial", {"degree": 0}, "cannot build features 'polynomial'.*degree"),
+        ("concat", {}, "parts="),
+        ("concat", {"parts": [{"kind": "linear"}]}, "concat part 0"),
+        ("concat", {"parts": ["nope"]}, "unknown features 'nope'"),
+        ("action_block", {"state": "linear"}, "n_actions"),
+        ("no_such_module_xyz:f", {}, "cannot import module 'no_such_module_xyz'"),
+        ("frugalrl.features:nothing", {}, "has no attribute 'nothing'"),
+        ("frugalrl.features:", {}, "must look like"),
+        (f"{__name__}:sum_and_product", {}, "pass dim="),
+        (f"{__name__}:sum_and_product", {"dim": 2, "scale": 3}, "takes only dim"),
+        (f"{__name__}:sum_and_product", {"dim": 0}, "cannot wrap.*dim must be"),
+        (f"{__name__}:PREBUILT", {"linear": True}, "already a feature map"),
+        (f"{__name__}:not_features", {}, "built a int, not a feature map"),
+        (f"{__name__}:__doc__", {}, "is a str, not a feature map"),
+    ],
+)
+def test_bad_configs(name: str, kwargs: dict[str, object], match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        make_features(name, **kwargs)
+
+
+def test_name_must_be_string() -> None:
+    with pytest.raises(ConfigError, match="must be a string"):
+        make_features(3)  # type: ignore[arg-type]
