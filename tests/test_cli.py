@@ -47,8 +47,23 @@ def test_show_config_prints_resolved_json(capsys: pytest.CaptureFixture[str]) ->
 
 def test_run_writes_outputs_and_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "run"
-    assert main(["run", "selftest", "--quick", "--out", str(out), "--backend", "serial",
-                 "--no-progress", "--seed-list", "4,7"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "selftest",
+                "--quick",
+                "--out",
+                str(out),
+                "--backend",
+                "serial",
+                "--no-progress",
+                "--seed-list",
+                "4,7",
+            ]
+        )
+        == 0
+    )
     assert (out / "results.json").exists()
     assert json.loads((out / "manifest.json").read_text())["seeds"] == [4, 7]
     assert main(["report", str(tmp_path)]) == 0

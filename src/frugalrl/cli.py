@@ -14,6 +14,7 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from frugalrl import __version__
 from frugalrl.errors import FrugalError
@@ -50,8 +51,9 @@ def _seeds(args: argparse.Namespace) -> list[int] | None:
         try:
             return [int(s) for s in args.seed_list.split(",") if s.strip()]
         except ValueError:
-            raise ConfigError(f"--seed-list takes integers separated by commas, got "
-                              f"{args.seed_list!r}") from None
+            raise ConfigError(
+                f"--seed-list takes integers separated by commas, got {args.seed_list!r}"
+            ) from None
     if args.seeds is not None:
         if args.seeds < 1:
             raise ConfigError(f"--seeds must be >= 1, got {args.seeds}")
@@ -65,7 +67,7 @@ def _run_one(name: str, args: argparse.Namespace, out: Path, quick: bool) -> Pat
     from frugalrl.runner import run_experiment
 
     exp = get_experiment(name)
-    config = resolve_config(
+    config: Any = resolve_config(
         exp.config_cls,
         preset=exp.quick if quick else None,
         overrides=parse_overrides(getattr(args, "set", None) or []),
@@ -74,8 +76,7 @@ def _run_one(name: str, args: argparse.Namespace, out: Path, quick: bool) -> Pat
     if seeds is None:
         seeds = list(range(exp.quick_seeds if quick else exp.default_seeds))
     if getattr(args, "show_config", False):
-        print(json.dumps({"experiment": name, "seeds": seeds, **config_to_dict(config)},
-                         indent=2))
+        print(json.dumps({"experiment": name, "seeds": seeds, **config_to_dict(config)}, indent=2))
         return out
     summary = run_experiment(
         name,
@@ -90,8 +91,10 @@ def _run_one(name: str, args: argparse.Namespace, out: Path, quick: bool) -> Pat
         progress=not args.no_progress,
     )
     print(f"{name}: {summary.outcome.measured}")
-    print(f"  {summary.n_units} units ({summary.n_computed} computed) in "
-          f"{summary.seconds:.1f} s -> {summary.out_dir}")
+    print(
+        f"  {summary.n_units} units ({summary.n_computed} computed) in "
+        f"{summary.seconds:.1f} s -> {summary.out_dir}"
+    )
     return out
 
 
@@ -127,12 +130,23 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 
 def _add_run_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--workers", type=int, default=None,
-                   help="worker processes for the local backend (default: number of cores)")
-    p.add_argument("--backend", choices=("local", "serial", "ray"), default="local",
-                   help="where units run (default: local process pool)")
-    p.add_argument("--ray-address", default=None,
-                   help="address of an existing Ray cluster (with --backend ray)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="worker processes for the local backend (default: number of cores)",
+    )
+    p.add_argument(
+        "--backend",
+        choices=("local", "serial", "ray"),
+        default="local",
+        help="where units run (default: local process pool)",
+    )
+    p.add_argument(
+        "--ray-address",
+        default=None,
+        help="address of an existing Ray cluster (with --backend ray)",
+    )
     p.add_argument("--resume", action="store_true", help="skip units already finished in --out")
     p.add_argument("--force", action="store_true", help="discard what --out holds and restart")
     p.add_argument("--no-progress", action="store_true", help="hide progress bars")
@@ -157,10 +171,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="run one experiment")
     p.add_argument("name", help="experiment name (see 'frugalrl list')")
     p.add_argument("--quick", action="store_true", help="the quick preset (under a minute)")
-    p.add_argument("--set", action="append", metavar="FIELD=VALUE", default=[],
-                   help="override a config field (repeatable)")
-    p.add_argument("--show-config", action="store_true",
-                   help="print the resolved config as JSON and exit")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="FIELD=VALUE",
+        default=[],
+        help="override a config field (repeatable)",
+    )
+    p.add_argument(
+        "--show-config", action="store_true", help="print the resolved config as JSON and exit"
+    )
     p.add_argument("--out", default=None, help="output folder (default: runs/NAME)")
     p.add_argument("--seeds", type=int, default=None, help="number of runs (seeds 0..N-1)")
     p.add_argument("--seed-list", default=None, help="explicit seeds, e.g. 3,5,7")

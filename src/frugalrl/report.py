@@ -58,15 +58,16 @@ def _section(run_dir: Path, anchor: str) -> str:
     vtext = {True: "reproduced", False: "not reproduced"}.get(verdict, "see measured outcome")
     parts = [
         f'<h2 id="{anchor}">{html.escape(str(doc.get("title", run_dir.name)))} '
-        f'<small>({html.escape(str(doc.get("thesis_ref", "")))})</small></h2>',
+        f"<small>({html.escape(str(doc.get('thesis_ref', '')))})</small></h2>",
         f'<p class="claim"><b>Thesis claim.</b> {html.escape(str(doc.get("claim", "")))}</p>',
         f'<p class="measured"><b>Measured.</b> {html.escape(str(doc.get("measured", "")))}</p>',
         f'<p>Verdict: <span class="{vclass}">{vtext}</span></p>',
     ]
     numbers = doc.get("key_numbers") or {}
     if numbers:
-        rows = "".join(f"<tr><td>{html.escape(str(k))}</td><td>{_fmt(v)}</td></tr>"
-                       for k, v in numbers.items())
+        rows = "".join(
+            f"<tr><td>{html.escape(str(k))}</td><td>{_fmt(v)}</td></tr>" for k, v in numbers.items()
+        )
         parts.append(f"<table><tr><th>quantity</th><th>value</th></tr>{rows}</table>")
     if doc.get("notes"):
         parts.append(f"<p><b>Notes.</b> {html.escape(str(doc['notes']))}</p>")
@@ -79,8 +80,7 @@ def _section(run_dir: Path, anchor: str) -> str:
     config = json.dumps(doc.get("config", {}), indent=2)
     prov = json.dumps(doc.get("provenance", {}), indent=2)
     parts.append(f"<details><summary>Config</summary><pre>{html.escape(config)}</pre></details>")
-    parts.append(f"<details><summary>Provenance</summary><pre>{html.escape(prov)}</pre>"
-                 "</details>")
+    parts.append(f"<details><summary>Provenance</summary><pre>{html.escape(prov)}</pre></details>")
     return "\n".join(parts)
 
 
@@ -90,12 +90,16 @@ def render_report(root: str | os.PathLike[str], *, title: str = "frugalrl report
     if not runs:
         raise DataFormatError(f"no run (results.json) found under {root}")
     anchors = [f"run-{i}" for i in range(len(runs))]
-    toc = "".join(f'<li><a href="#{a}">{html.escape(str(r.relative_to(root)) or r.name)}</a>'
-                  "</li>" for a, r in zip(anchors, runs))
-    body = "\n".join(_section(r, a) for r, a in zip(runs, anchors))
-    return (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
-            f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>"
-            f"<h1>{html.escape(title)}</h1><nav><ul>{toc}</ul></nav>{body}</body></html>\n")
+    toc = "".join(
+        f'<li><a href="#{a}">{html.escape(str(r.relative_to(root)) or r.name)}</a></li>'
+        for a, r in zip(anchors, runs, strict=True)
+    )
+    body = "\n".join(_section(r, a) for r, a in zip(runs, anchors, strict=True))
+    return (
+        f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
+        f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>"
+        f"<h1>{html.escape(title)}</h1><nav><ul>{toc}</ul></nav>{body}</body></html>\n"
+    )
 
 
 def write_report(root: str | os.PathLike[str], out: str | os.PathLike[str] | None = None) -> Path:

@@ -135,7 +135,9 @@ def test_one_dimensional_inputs_are_one_column() -> None:
     assert z.obs.shape == (4, 1) and z.obs_dim == 1 and z.act_dim == 1
 
 
-@pytest.mark.xfail(strict=True, reason="types.py: integer indexing reads the row as a column")
 def test_integer_index_gives_one_row() -> None:
-    z = Triplets(np.zeros((4, 3)), np.zeros((4, 1)), np.zeros((4, 3)))
+    obs = np.arange(12.0).reshape(4, 3)
+    z = Triplets(obs, np.zeros((4, 1)), obs + 1)
     assert z[0].obs.shape == (1, 3)
+    np.testing.assert_array_equal(z[-1].obs, obs[-1:])
+    np.testing.assert_array_equal(z[np.int64(2)].next_obs, obs[2:3] + 1)

@@ -70,7 +70,8 @@ def test_grad_log_prob_matches_finite_differences(
         e = np.zeros(n_params)
         e[j] = h
         fd = (
-            pol.with_params(eta + e).log_prob(obs, act) - pol.with_params(eta - e).log_prob(obs, act)
+            pol.with_params(eta + e).log_prob(obs, act)
+            - pol.with_params(eta - e).log_prob(obs, act)
         ) / (2 * h)
         np.testing.assert_allclose(grad[:, j], fd, rtol=1e-5, atol=1e-6)
 
@@ -87,13 +88,17 @@ def test_sample_statistics_and_determinism() -> None:
 
 def test_custom_features() -> None:
     pol = LinearGaussianPolicy(
-        3, 1, params=np.array([1.0, 0.0, 2.0]), features=lambda x: quadratic_features(x, linear=True)
+        3,
+        1,
+        params=np.array([1.0, 0.0, 2.0]),
+        features=lambda x: quadratic_features(x, linear=True),
     )
     # quadratic_features of a scalar with linear=True: [s², s]; wrong k=3 must be caught.
     with pytest.raises(ShapeError, match="features must map"):
         pol.mean(np.array([[1.0]]))
-    pol2 = LinearGaussianPolicy(2, 1, params=np.array([1.0, 2.0]),
-                                features=lambda x: quadratic_features(x, linear=True))
+    pol2 = LinearGaussianPolicy(
+        2, 1, params=np.array([1.0, 2.0]), features=lambda x: quadratic_features(x, linear=True)
+    )
     np.testing.assert_allclose(pol2.mean(np.array([[3.0]])), [[9.0 + 6.0]])
 
 

@@ -27,8 +27,7 @@ def _draws(out: Path) -> dict[str, list[float]]:
 def test_serial_and_local_pool_give_identical_results(tmp_path: Path) -> None:
     cfg = SelftestConfig()
     a = run_experiment("selftest", cfg, tmp_path / "a", backend="serial", progress=False)
-    b = run_experiment("selftest", cfg, tmp_path / "b", backend="local", workers=2,
-                       progress=False)
+    b = run_experiment("selftest", cfg, tmp_path / "b", backend="local", workers=2, progress=False)
     assert a.n_units == b.n_units == 6
     assert _draws(tmp_path / "a") == _draws(tmp_path / "b")
     for name in ("results.json", "summary.md", "units.csv", "manifest.json"):
@@ -48,13 +47,19 @@ def test_existing_run_is_refused_without_resume_or_force(tmp_path: Path) -> None
     with pytest.raises(ConfigError, match="--resume"):
         run_experiment("selftest", cfg, tmp_path, backend="serial", progress=False)
     with pytest.raises(ConfigError, match="another config"):
-        run_experiment("selftest", SelftestConfig(n_draws=9), tmp_path, backend="serial",
-                       progress=False)
-    again = run_experiment("selftest", cfg, tmp_path, backend="serial", resume=True,
-                           progress=False)
+        run_experiment(
+            "selftest", SelftestConfig(n_draws=9), tmp_path, backend="serial", progress=False
+        )
+    again = run_experiment("selftest", cfg, tmp_path, backend="serial", resume=True, progress=False)
     assert again.n_computed == 0
-    forced = run_experiment("selftest", SelftestConfig(n_draws=9), tmp_path, backend="serial",
-                            force=True, progress=False)
+    forced = run_experiment(
+        "selftest",
+        SelftestConfig(n_draws=9),
+        tmp_path,
+        backend="serial",
+        force=True,
+        progress=False,
+    )
     assert forced.n_computed == forced.n_units
 
 
@@ -65,8 +70,9 @@ def test_corrupt_unit_is_recomputed_with_a_warning(tmp_path: Path) -> None:
     victim = sorted((tmp_path / "units").glob("*.npz"))[0]
     victim.write_bytes(b"garbage")
     with pytest.warns(UnitFileWarning, match="corrupt"):
-        again = run_experiment("selftest", cfg, tmp_path, backend="serial", resume=True,
-                               progress=False)
+        again = run_experiment(
+            "selftest", cfg, tmp_path, backend="serial", resume=True, progress=False
+        )
     assert again.n_computed == 1
     assert _draws(tmp_path) == before
 
@@ -77,10 +83,26 @@ def test_killed_run_resumes_to_the_uninterrupted_result(tmp_path: Path) -> None:
     cfg = SelftestConfig(sleep=0.3)
     run_experiment("selftest", cfg, ref, backend="serial", progress=False)
     out = tmp_path / "killed"
-    cmd = [sys.executable, "-m", "frugalrl.cli", "run", "selftest", "--set", "sleep=0.3",
-           "--out", str(out), "--backend", "serial", "--no-progress"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    cmd = [
+        sys.executable,
+        "-m",
+        "frugalrl.cli",
+        "run",
+        "selftest",
+        "--set",
+        "sleep=0.3",
+        "--out",
+        str(out),
+        "--backend",
+        "serial",
+        "--no-progress",
+    ]
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
     deadline = time.time() + 60
     while time.time() < deadline and len(list((out / "units").glob("*.json"))) < 2:
         time.sleep(0.05)
@@ -119,3 +141,32 @@ def test_quick_preset_resolves() -> None:
     cfg = resolve_config(exp.config_cls, preset=exp.quick)
     assert cfg.n_draws == 3
     assert np.isfinite(cfg.sleep)
+
+
+def test_ray_backend_matches_serial(tmp_path: Path) -> None:
+    try:
+        import ray
+    except ImportError:
+        if os.environ.get("CI"):
+            pytest.fail("CI installs the ray extra; it must be importable")
+        pytest.skip("ray is not installed")
+    cfg = SelftestConfig()
+    run_experiment("selftest", cfg, tmp_path / "serial", backend="serial", progress=False)
+    try:
+        run_experiment("selftest", cfg, tmp_path / "ray", backend="ray", workers=2, progress=False)
+    finally:
+        ray.shutdown()
+    assert _draws(tmp_path / "serial") == _draws(tmp_path / "ray")
+
+
+def test_unreachable_ray_address_is_a_clear_error(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    with pytest.raises(ConfigError, match="cannot connect to Ray"):
+        run_experiment(
+            "selftest",
+            SelftestConfig(),
+            tmp_path,
+            backend="ray",
+            ray_address="127.0.0.1:1",
+            progress=False,
+        )

@@ -30,6 +30,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike
+from tqdm.auto import tqdm
 
 from frugalrl._validation import FloatArray
 from frugalrl.data.types import Trajectories, Transitions, Triplets
@@ -233,8 +234,6 @@ def collect(
     low = None if box is None else box.low.reshape(-1).astype(np.float64)
     high = None if box is None else box.high.reshape(-1).astype(np.float64)
     actor = _make_actor(policy, act_codec, rng)
-
-    from tqdm.auto import tqdm
 
     total = n_steps if n_steps is not None else n_episodes
     episodes: list[Transitions] = []

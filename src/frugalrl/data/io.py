@@ -152,11 +152,13 @@ def _read_all(path: Path) -> dict[str, np.ndarray[Any, Any]]:
             "or another kind of file"
         )
     try:
-        loaded = np.load(path, allow_pickle=False)
-        if not isinstance(loaded, np.lib.npyio.NpzFile):
-            raise DataFormatError(f"{path} is a single .npy array, not a frugalrl .npz dataset")
-        with loaded as npz:
-            return {k: npz[k] for k in npz.files}
+        # Our own file handle: np.load leaks its handle when the zip directory is unreadable.
+        with open(path, "rb") as fh:
+            loaded = np.load(fh, allow_pickle=False)
+            if not isinstance(loaded, np.lib.npyio.NpzFile):
+                raise DataFormatError(f"{path} is not a frugalrl .npz dataset")
+            with loaded as npz:
+                return {k: npz[k] for k in npz.files}
     except DataFormatError:
         raise
     except ValueError as exc:

@@ -32,6 +32,14 @@ def _rows2d(name: str, x: Any) -> FloatArray:
     return arr
 
 
+def _row_index(idx: Any) -> Any:
+    """An integer index selects one row but keeps the 2-D shape."""
+    if isinstance(idx, int | np.integer):
+        i = int(idx)
+        return slice(i, i + 1) if i != -1 else slice(-1, None)
+    return idx
+
+
 def _freeze(obj: object, name: str, value: NDArray[Any]) -> None:
     value = np.array(value, copy=True)
     value.setflags(write=False)
@@ -45,7 +53,9 @@ class Triplets:
     obs: FloatArray
     """(n, d_s) states ``s``."""
     acts: FloatArray
-    """(n, d_a) actions ``a`` (discrete actions encoded as floats, e.g. one-hot)."""
+    """(n, d_a) actions ``a`` (discrete actions as float codes: see
+    :func:`frugalrl.transfer.encode_discrete_actions`; :func:`frugalrl.data.collect` stores the
+    index)."""
     next_obs: FloatArray
     """(n, d_s) successor states ``s'``."""
 
@@ -90,6 +100,7 @@ class Triplets:
         return cls(z[:, :obs_dim], z[:, obs_dim : obs_dim + act_dim], z[:, obs_dim + act_dim :])
 
     def __getitem__(self, idx: Any) -> Triplets:
+        idx = _row_index(idx)
         return Triplets(self.obs[idx], self.acts[idx], self.next_obs[idx])
 
     def require_nonempty(self) -> Triplets:
@@ -176,6 +187,7 @@ class Transitions:
         return np.logical_or(self.terminated, self.truncated)
 
     def __getitem__(self, idx: Any) -> Transitions:
+        idx = _row_index(idx)
         return Transitions(
             self.obs[idx],
             self.acts[idx],

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
+from numpy.typing import ArrayLike
 
 from frugalrl._validation import FloatArray, as_float_array, check_discount, check_positive
 from frugalrl.errors import NotStabilizableError, ParameterError, ShapeError
@@ -73,7 +74,7 @@ def equilibrium_action(A: Any, B: Any, goal: Any) -> FloatArray:
     return np.asarray(u_bar, dtype=np.float64)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class LQGSystem:
     """A discrete-time LQG problem ``x' = A x + B u + v``, ``v ~ N(0, V)`` (A.1, A.10, A.11).
 
@@ -88,14 +89,29 @@ class LQGSystem:
     """(n, n) symmetric positive semi-definite state-cost matrix."""
     R: FloatArray
     """(m, m) symmetric positive-definite action-cost matrix."""
-    V: FloatArray = field(default_factory=lambda: np.zeros((0, 0)))
+    V: FloatArray
     """(n, n) process-noise covariance (zero noise when omitted)."""
-    goal: FloatArray = field(default_factory=lambda: np.zeros(0))
+    goal: FloatArray
     """(n,) goal state ``x̄``; the origin when omitted."""
     u_bar: FloatArray = field(init=False)
     """(m,) equilibrium action ``ū`` of the goal, derived."""
 
-    def __post_init__(self) -> None:
+    def __init__(
+        self,
+        A: ArrayLike,
+        B: ArrayLike,
+        Q: ArrayLike,
+        R: ArrayLike,
+        V: ArrayLike | None = None,
+        goal: ArrayLike | None = None,
+    ) -> None:
+        for name, value in (("A", A), ("B", B), ("Q", Q), ("R", R)):
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "V", np.zeros((0, 0)) if V is None else V)
+        object.__setattr__(self, "goal", np.zeros(0) if goal is None else goal)
+        self._validate()
+
+    def _validate(self) -> None:
         A = np.atleast_2d(as_float_array("A", self.A, ndim=(0, 1, 2)))
         n = A.shape[0]
         if A.shape != (n, n):

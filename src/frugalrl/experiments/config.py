@@ -11,6 +11,7 @@ from __future__ import annotations
 import ast
 import dataclasses
 import hashlib
+import itertools
 import json
 import math
 import types
@@ -37,10 +38,10 @@ def _coerce(name: str, tp: Any, value: Any) -> Any:
     origin = typing.get_origin(tp)
     args = typing.get_args(tp)
     if origin in (typing.Union, types.UnionType):
-        if value is None or (isinstance(value, str) and value.lower() in ("none", "null")):
-            if type(None) in args:
-                return None
-        errors = []
+        is_none = value is None or (isinstance(value, str) and value.lower() in ("none", "null"))
+        if is_none and type(None) in args:
+            return None
+        errors: list[str] = []
         for arg in args:
             if arg is type(None):
                 continue
@@ -73,7 +74,10 @@ def _coerce(name: str, tp: Any, value: Any) -> Any:
         if origin is tuple and args and (len(args) != 2 or args[1] is not Ellipsis):
             if len(items) != len(args):
                 raise ConfigError(f"{name} needs {len(args)} items, got {len(items)}")
-            return tuple(_coerce(f"{name}[{i}]", a, v) for i, (a, v) in enumerate(zip(args, items)))
+            return tuple(
+                _coerce(f"{name}[{i}]", a, v)
+                for i, (a, v) in enumerate(zip(args, items, strict=True))
+            )
         item_tp = args[0] if args else Any
         out = [_coerce(f"{name}[{i}]", item_tp, v) for i, v in enumerate(items)]
         return tuple(out) if origin is tuple else out
@@ -109,12 +113,12 @@ def _coerce(name: str, tp: Any, value: Any) -> Any:
             return float(value)
         if isinstance(value, str):
             try:
-                out = float(value)
+                number = float(value)
             except ValueError:
                 raise ConfigError(f"{name} must be a number, got {value!r}") from None
-            if math.isnan(out):
+            if math.isnan(number):
                 raise ConfigError(f"{name} must be a number, got NaN")
-            return out
+            return number
         raise ConfigError(f"{name} must be a number, got {value!r}")
     if tp is str:
         if not isinstance(value, str):
@@ -199,7 +203,7 @@ def field_docs(cls: type) -> dict[str, str]:
     tree = ast.parse(inspect.cleandoc("\n" + source) if source.startswith(" ") else source)
     docs: dict[str, str] = {}
     body = tree.body[0].body if tree.body and isinstance(tree.body[0], ast.ClassDef) else []
-    for prev, node in zip(body, body[1:]):
+    for prev, node in itertools.pairwise(body):
         if (
             isinstance(prev, ast.AnnAssign)
             and isinstance(prev.target, ast.Name)

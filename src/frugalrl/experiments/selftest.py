@@ -62,8 +62,12 @@ def _aggregate(config: SelftestConfig, results: Mapping[str, UnitResult]) -> Out
     return Outcome(
         results={"unit_means": {k: float(np.mean(r["draws"])) for k, r in results.items()}},
         measured=measured,
-        tables={"units": (("key", "mean"), [(k, float(np.mean(r["draws"])))
-                                            for k, r in results.items()])},
+        tables={
+            "units": (
+                ("key", "mean"),
+                [(k, float(np.mean(r["draws"]))) for k, r in results.items()],
+            )
+        },
         key_numbers={"units": len(results)},
     )
 

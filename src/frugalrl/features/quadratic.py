@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from frugalrl._validation import FloatArray, as_float_array
+from frugalrl.errors import ShapeError
 
 __all__ = ["quadratic_feature_dim", "quadratic_features"]
 
@@ -24,8 +25,12 @@ def quadratic_features(*parts: Any, linear: bool = False, constant: bool = False
     ``quadratic_features(s, a)`` is exactly ``ψ = [s², a², s·a]`` (thesis §3.4.3.1). This is the
     ordering of :meth:`frugalrl.envs.QuadraticForm.feature_coefficients`.
     """
+    if not parts:
+        raise ShapeError("quadratic_features needs at least one input array")
     cols = [as_float_array(f"part {i}", p, ndim=(1, 2)) for i, p in enumerate(parts)]
     cols = [c.reshape(-1, 1) if c.ndim == 1 else c for c in cols]
+    if len({c.shape[0] for c in cols}) > 1:
+        raise ShapeError(f"inputs have different numbers of rows: {[c.shape for c in cols]}")
     y = np.hstack(cols)
     d = y.shape[1]
     iu, ju = np.triu_indices(d, k=1)

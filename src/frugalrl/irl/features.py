@@ -98,7 +98,7 @@ class QuadraticFormFeatures:
                 f"got {s.shape} and {a.shape}"
             )
         z = np.hstack([s, a, np.ones((s.shape[0], 1))])
-        return np.einsum("ni,kij,nj->nk", z, self.matrices, z)
+        return np.asarray(np.einsum("ni,kij,nj->nk", z, self.matrices, z), dtype=np.float64)
 
     def describe(self) -> dict[str, Any]:
         """JSON-able description."""
@@ -123,8 +123,10 @@ class QuadraticQFeatures:
     def __call__(self, states: Any, actions: Any) -> FloatArray:
         """``ψ(s, a)``: (n, d_ω)."""
         return quadratic_features(
-            _rows("states", states), _rows("actions", actions),
-            linear=self.linear, constant=self.constant,
+            _rows("states", states),
+            _rows("actions", actions),
+            linear=self.linear,
+            constant=self.constant,
         )
 
     def describe(self) -> dict[str, Any]:

@@ -158,8 +158,7 @@ def resolve_solver(problem: IRLProblem, solver: SolverName) -> Literal["exact", 
     if solver == "exact":
         if not exact_solver_available(problem):
             why = (
-                "the learner policy is not a LinearPolicyClass or ψ is not quadratic in the "
-                "action"
+                "the learner policy is not a LinearPolicyClass or ψ is not quadratic in the action"
                 if problem.quadratic is None
                 else "a vector η with distance='w2' has no closed form; use distance='w2_squared'"
             )
@@ -189,18 +188,24 @@ class _Batch:
     max_curvature: FloatArray  # (K,) largest eigenvalue of P (≥ 0 ⇒ unbounded)
 
 
-def _linear_actions(problem: IRLProblem, etas: FloatArray) -> FloatArray:
+def _linear_diffs(problem: IRLProblem, etas: FloatArray) -> FloatArray:
+    """``π_η(s) - π^E(s)`` for a batch (K, p) of linear-policy parameters: (K, d_a, n_IRL)."""
     x = problem.policy_state_features
     assert x is not None
     k = etas.shape[0]
-    return np.einsum("kij,nj->kni", etas.reshape(k, problem.action_dim, -1), x)
+    acts = etas.reshape(k, problem.action_dim, -1) @ x.T
+    return np.asarray(acts - problem.expert_actions.T[None], dtype=np.float64)
 
 
 def _f_linear(problem: IRLProblem, etas: FloatArray) -> FloatArray:
     """``f(η)`` for a batch (K, p) of linear-policy parameters: (K,)."""
-    diff = _linear_actions(problem, etas) - problem.expert_actions[None]
-    sq = np.sum(diff**2, axis=2)
-    per_state = sq if problem.distance == "w2_squared" else np.sqrt(sq)
+    diff = _linear_diffs(problem, etas)
+    if problem.action_dim == 1:
+        d = diff[:, 0, :]
+        per_state = d * d if problem.distance == "w2_squared" else np.abs(d)
+    else:
+        sq = np.sum(diff**2, axis=1)
+        per_state = sq if problem.distance == "w2_squared" else np.sqrt(sq)
     return np.asarray(problem.weight * per_state.sum(axis=1), dtype=np.float64)
 
 
@@ -208,13 +213,13 @@ def _f_grad_linear(problem: IRLProblem, etas: FloatArray) -> FloatArray:
     """``∇f(η)`` for a batch (K, p) of linear-policy parameters: (K, p)."""
     x = problem.policy_state_features
     assert x is not None
-    diff = _linear_actions(problem, etas) - problem.expert_actions[None]
+    diff = _linear_diffs(problem, etas)
     if problem.distance == "w2_squared":
         coef = 2.0 * diff
     else:
-        norm = np.sqrt(np.sum(diff**2, axis=2, keepdims=True))
+        norm = np.sqrt(np.sum(diff**2, axis=1, keepdims=True))
         coef = np.divide(diff, norm, out=np.zeros_like(diff), where=norm > 0)
-    g = problem.weight * np.einsum("kni,nj->kij", coef, x)
+    g = problem.weight * (coef @ x)  # (K, d_a, d_x)
     return np.asarray(g.reshape(etas.shape[0], -1), dtype=np.float64)
 
 
@@ -324,7 +329,7 @@ def _exact_batch(problem: IRLProblem, omegas: FloatArray, slacks: FloatArray) ->
                 pick = np.argmax(fv, axis=1)
                 eta_star = cand[np.arange(cand.shape[0]), pick][:, None]
             else:
-                center = np.linalg.solve(qd.G, qd.h)
+                center = np.asarray(np.linalg.solve(qd.G, qd.h), dtype=np.float64)
                 eta_star = _max_convex_on_ellipsoid(Ef, mf, rf, qd.G, center)
             fval = _f_linear(problem, eta_star)
             dm = eta_star - mf
@@ -361,9 +366,7 @@ def _q_action_gradient(problem: IRLProblem, actions: FloatArray, omega: FloatArr
         blocks.append(actions - h * e)
     acts = np.vstack(blocks)
     states = np.tile(problem.irl_states, (2 * d_a, 1))
-    q = (np.asarray(problem.q_features(states, acts), dtype=np.float64) @ omega).reshape(
-        2 * d_a, n
-    )
+    q = (np.asarray(problem.q_features(states, acts), dtype=np.float64) @ omega).reshape(2 * d_a, n)
     return np.asarray((q[0::2] - q[1::2]).T / (2.0 * h), dtype=np.float64)
 
 
@@ -412,7 +415,11 @@ def _general(
     best_f = -math.inf
     for x0 in starts:
         res = scipy.optimize.minimize(
-            lambda e: -f(e), x0, jac=lambda e: -f_grad(e), method="SLSQP", bounds=bounds,
+            lambda e: -f(e),
+            x0,
+            jac=lambda e: -f_grad(e),
+            method="SLSQP",
+            bounds=bounds,
             constraints=[{"type": "ineq", "fun": neg_g, "jac": neg_g_grad}],
             options={"maxiter": options.maxiter, "ftol": options.ftol},
         )
@@ -427,9 +434,13 @@ def _general(
     if best_eta is None:
         return None, "infeasible", _INFEASIBLE_REASON
     if np.any(np.abs(best_eta - eta_e) >= 0.999 * half):
-        return None, "unbounded", (
-            f"the inner maximizer reached the search box |η - η^E| ≤ {half:.3g} "
-            "(InnerOptions.eta_bound): " + _UNBOUNDED_REASON
+        return (
+            None,
+            "unbounded",
+            (
+                f"the inner maximizer reached the search box |η - η^E| ≤ {half:.3g} "
+                "(InnerOptions.eta_bound): " + _UNBOUNDED_REASON
+            ),
         )
     return best_eta, "optimal", ""
 
@@ -482,31 +493,50 @@ def _solve(
                 else ""
             )
             return InnerSolution(
-                theta, gamma, float(b.values[0]), b.etas[0].copy(), "optimal", note, lam,
-                float(b.constraint[0]), "exact",
+                theta,
+                gamma,
+                float(b.values[0]),
+                b.etas[0].copy(),
+                "optimal",
+                note,
+                lam,
+                float(b.constraint[0]),
+                "exact",
             )
         if code == STATUS_CODES["unbounded"]:
             reason = (
                 f"{_UNBOUNDED_REASON}; largest curvature of agg_s Q̂(s, π_η(s)) in η is "
                 f"{float(b.max_curvature[0]):.4g} ≥ 0"
             )
-            return InnerSolution(theta, gamma, math.inf, None, "unbounded", reason, 0.0, 0.0,
-                                 "exact")
+            return InnerSolution(
+                theta, gamma, math.inf, None, "unbounded", reason, 0.0, 0.0, "exact"
+            )
         return InnerSolution(
-            theta, gamma, _infeasible_value(problem), None, "infeasible",
-            _INFEASIBLE_REASON + _infeasible_note(problem), 0.0, 0.0, "exact",
+            theta,
+            gamma,
+            _infeasible_value(problem),
+            None,
+            "infeasible",
+            _INFEASIBLE_REASON + _infeasible_note(problem),
+            0.0,
+            0.0,
+            "exact",
         )
     eta, status, reason = _general(problem, omega, slack, options)
     if status == "optimal":
         assert eta is not None
         lam = _general_multiplier(problem, omega, eta)
-        g_val = -float(problem.learner_q_features(eta) @ omega - omega @ problem.expert_q_features
-                       + slack)
-        note = "the constraint gradient vanishes at η*: F is not differentiable here" if math.isinf(
-            lam
-        ) else ""
-        return InnerSolution(theta, gamma, problem.distance_value(eta), eta, "optimal", note, lam,
-                             g_val, "general")
+        g_val = -float(
+            problem.learner_q_features(eta) @ omega - omega @ problem.expert_q_features + slack
+        )
+        note = (
+            "the constraint gradient vanishes at η*: F is not differentiable here"
+            if math.isinf(lam)
+            else ""
+        )
+        return InnerSolution(
+            theta, gamma, problem.distance_value(eta), eta, "optimal", note, lam, g_val, "general"
+        )
     value = math.inf if status == "unbounded" else _infeasible_value(problem)
     if status == "infeasible":
         reason += _infeasible_note(problem)
@@ -538,9 +568,7 @@ def potential(
     return _solve(problem, t, g, expert_q(problem, g), which, options or InnerOptions())
 
 
-def _gradient_from(
-    problem: IRLProblem, sol: InnerSolution, eq: ExpertQ
-) -> PotentialGradient:
+def _gradient_from(problem: IRLProblem, sol: InnerSolution, eq: ExpertQ) -> PotentialGradient:
     zeros = np.zeros(problem.reward_dim)
     if not sol.finite or math.isinf(sol.multiplier):
         return PotentialGradient(sol, zeros, 0.0, False)

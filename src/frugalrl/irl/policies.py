@@ -100,7 +100,9 @@ class LinearPolicyClass:
             raise ParameterError("features must be a callable states (n, d_s) -> (n, d_x)")
 
     @classmethod
-    def identity(cls, state_dim: int, action_dim: int, *, offset: bool = False) -> LinearPolicyClass:
+    def identity(
+        cls, state_dim: int, action_dim: int, *, offset: bool = False
+    ) -> LinearPolicyClass:
         """``π_η(s) = η s`` (§3.4.3.1), or ``π_η(s) = η [s; 1]`` with ``offset=True``."""
         if int(state_dim) < 1:
             raise ParameterError(f"state_dim must be >= 1, got {state_dim}")
@@ -141,7 +143,8 @@ class LinearPolicyClass:
         x = self.state_features(states)
         eye = np.eye(self.action_dim)
         # J[n, i, (k, j)] = δ_ik x[n, j]
-        return np.einsum("ik,nj->nikj", eye, x).reshape(x.shape[0], self.action_dim, -1)
+        J = np.einsum("ik,nj->nikj", eye, x).reshape(x.shape[0], self.action_dim, -1)
+        return np.asarray(J, dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -190,7 +193,8 @@ def fit_expert_policy(
     cls = policy_features or LinearPolicyClass.identity(s.shape[1], a.shape[1])
     if cls.action_dim != a.shape[1]:
         raise ShapeError(
-            f"the policy class has action_dim {cls.action_dim} but actions have {a.shape[1]} columns"
+            f"the policy class has action_dim {cls.action_dim} but actions have "
+            f"{a.shape[1]} columns"
         )
     x = cls.state_features(s)
     rank = int(np.linalg.matrix_rank(x))

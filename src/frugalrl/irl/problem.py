@@ -41,20 +41,21 @@ from frugalrl.errors import (
 )
 from frugalrl.irl.features import StateActionFeatureFn
 from frugalrl.irl.policies import ExpertPolicy, LinearPolicyClass, ParametricPolicy
-from frugalrl.rl.lstdq import lstdq_factorize
+from frugalrl.rl.lstdq import MAX_CONDITION
 
 __all__ = [
     "Aggregate",
     "Distance",
     "ExpertQ",
-    "InfeasibleAs",
     "IRLProblem",
+    "InfeasibleAs",
     "QuadraticInEta",
     "SlackScaling",
     "ThetaSet",
     "epsilon",
     "epsilon_dgamma",
     "expert_q",
+    "expert_q_batch",
     "project_ball",
     "project_gamma",
     "project_simplex",
@@ -83,10 +84,7 @@ def epsilon(n: float, gamma: Any, c: float) -> Any:
         raise ParameterError(f"the sample count n must be > 0, got {n!r}")
     if c <= 0 or not math.isfinite(c):
         raise ParameterError(f"the constant c must be a finite number > 0, got {c!r}")
-    if math.isinf(n):
-        out = np.zeros_like(g)
-    else:
-        out = g * c / ((1.0 - g) * math.sqrt(n))
+    out = np.zeros_like(g) if math.isinf(n) else g * c / ((1.0 - g) * math.sqrt(n))
     return float(out) if out.ndim == 0 else out
 
 
@@ -114,10 +112,10 @@ def project_simplex(theta: Any) -> FloatArray:
     css = np.cumsum(u, axis=1) - 1.0
     idx = np.arange(1, d + 1)
     cond = u - css / idx > 0
-    rho = d - 1 - np.argmax(cond[:, ::-1], axis=1)
+    rho = (d - 1) - np.argmax(cond[:, ::-1], axis=1)
     tau = css[np.arange(v2.shape[0]), rho] / (rho + 1)
     out = np.maximum(v2 - tau[:, None], 0.0)
-    return out[0] if single else out
+    return np.asarray(out[0] if single else out, dtype=np.float64)
 
 
 def project_ball(theta: Any, radius: float = 1.0) -> FloatArray:
@@ -146,7 +144,9 @@ def _rows(name: str, x: Any, *, allow_empty: bool = True) -> FloatArray:
     return arr.reshape(-1, 1) if arr.ndim == 1 else arr
 
 
-def _call_expert(expert: ExpertPolicy, states: FloatArray, action_dim: int, where: str) -> FloatArray:
+def _call_expert(
+    expert: ExpertPolicy, states: FloatArray, action_dim: int, where: str
+) -> FloatArray:
     try:
         raw = expert(states)
     except FrugalError:
@@ -244,10 +244,10 @@ def _quadratic_in_action(
     diag = ((plus + minus) / 2.0 - c) / h**2  # (d_a, n, d_ω)
     for i in range(d_a):
         M[:, :, i, i] = diag[i]
-    for k, (i, j) in enumerate(zip(iu, ju, strict=True)):
-        cross = (vals[1 + 2 * d_a + k] - plus[i] - plus[j] + c) / (2.0 * h**2)
-        M[:, :, i, j] = cross
-        M[:, :, j, i] = cross
+    for k, (ii, jj) in enumerate(zip(iu.tolist(), ju.tolist(), strict=True)):
+        cross = (vals[1 + 2 * d_a + k] - plus[ii] - plus[jj] + c) / (2.0 * h**2)
+        M[:, :, ii, jj] = cross
+        M[:, :, jj, ii] = cross
     scale = 1.0 + float(np.max(np.abs(vals)))
     for a_chk, v_chk in ((expert_actions, vals[-2]), (check, vals[-1])):
         recon = c + np.einsum("nki,ni->nk", L, a_chk) + np.einsum("ni,nkij,nj->nk", a_chk, M, a_chk)
@@ -293,8 +293,9 @@ class IRLProblem:
     aggregate: Aggregate = "sum"
     """``agg`` over D_IRL in ``f`` and ``g``: ``"sum"`` as printed in (3.55), or ``"mean"``."""
     slack: SlackScaling = "once"
-    """``"once"``: one ``2(ε₁+ε₂)`` as printed in (3.55); ``"per_state"``: ``|D_IRL|·2(ε₁+ε₂)`` with
-    a sum, the per-state bound (3.47)/(3.50) summed over D_IRL (identical to ``"once"`` with mean)."""
+    """``"once"``: one ``2(ε₁+ε₂)`` as printed in (3.55); ``"per_state"``: ``|D_IRL|·2(ε₁+ε₂)``
+    with a sum, the per-state bound (3.47)/(3.50) summed over D_IRL (same as ``"once"`` with a
+    mean)."""
     distance: Distance = "w2"
     """Per-state distance: ``"w2"`` = ‖π^E(s) - π_η(s)‖ as printed in (3.55), or ``"w2_squared"``
     (3.38)."""
@@ -385,7 +386,9 @@ class IRLProblem:
 
         # LSTDQ features and moments.
         psi = _call_features("Q features ψ", self.q_features, lstd.obs, lstd.acts, None)
-        psi_next = _call_features("Q features ψ", self.q_features, lstd.next_obs, a_next, psi.shape[1])
+        psi_next = _call_features(
+            "Q features ψ", self.q_features, lstd.next_obs, a_next, psi.shape[1]
+        )
         if self.lstd_terminated is not None:
             term = np.asarray(self.lstd_terminated, dtype=bool).reshape(-1)
             check_rows("lstd_terminated", term, len(lstd))
@@ -447,13 +450,21 @@ class IRLProblem:
                 G = np.kron(np.eye(d_a), gram)
                 h = weight * (a_irl.T @ x_irl).reshape(-1)
                 quad = QuadraticInEta(
-                    const=weight * c.sum(axis=0), lin=lin, quad=quad_t, G=G, h=h,
+                    const=weight * c.sum(axis=0),
+                    lin=lin,
+                    quad=quad_t,
+                    G=G,
+                    h=h,
                     f_const=float(weight * np.sum(a_irl**2)),
                 )
 
         for name, value in (
-            ("psi", psi), ("psi_next", psi_next), ("lstd_reward_moments", B),
-            ("lstd_cross_moments", C), ("expert_actions", a_irl), ("expert_q_features", q_e),
+            ("psi", psi),
+            ("psi_next", psi_next),
+            ("lstd_reward_moments", B),
+            ("lstd_cross_moments", C),
+            ("expert_actions", a_irl),
+            ("expert_q_features", q_e),
             ("fitted_expert_eta", eta_e),
         ):
             value = np.array(value, dtype=np.float64)
@@ -477,8 +488,11 @@ class IRLProblem:
     def _check_scalars(self, n_irl: int) -> None:
         set_ = object.__setattr__
         for name, allowed in (
-            ("aggregate", Aggregate), ("slack", SlackScaling), ("distance", Distance),
-            ("theta_set", ThetaSet), ("infeasible_as", InfeasibleAs),
+            ("aggregate", Aggregate),
+            ("slack", SlackScaling),
+            ("distance", Distance),
+            ("theta_set", ThetaSet),
+            ("infeasible_as", InfeasibleAs),
         ):
             if getattr(self, name) not in get_args(allowed):
                 raise ParameterError(
@@ -491,7 +505,9 @@ class IRLProblem:
         set_(self, "N", int(n))
         m = float(self.M)
         if not m > 0 or math.isnan(m):
-            raise ParameterError(f"M (forward sample budget of ε₁) must be > 0 or math.inf, got {m!r}")
+            raise ParameterError(
+                f"M (forward sample budget of ε₁) must be > 0 or math.inf, got {m!r}"
+            )
         set_(self, "M", m)
         c2 = self.c1 if self.c2 is None else self.c2
         for name, c in (("c1", self.c1), ("c2", c2)):
@@ -501,7 +517,9 @@ class IRLProblem:
         set_(self, "c2", float(c2))
         ridge = float(self.lstd_ridge)
         if not (math.isfinite(ridge) and ridge >= 0):
-            raise ParameterError(f"lstd_ridge must be a finite number >= 0, got {self.lstd_ridge!r}")
+            raise ParameterError(
+                f"lstd_ridge must be a finite number >= 0, got {self.lstd_ridge!r}"
+            )
         set_(self, "lstd_ridge", ridge)
 
     def _expert_parameters(
@@ -631,17 +649,48 @@ class ExpertQ:
         return np.asarray(t @ self.weights.T, dtype=np.float64)
 
 
+def expert_q_batch(problem: IRLProblem, gammas: Any) -> list[ExpertQ]:
+    """:func:`expert_q` for many discounts at once (one batched solve of the stacked ``Â(γ)``)."""
+    g = np.asarray(gammas, dtype=np.float64).reshape(-1)
+    for v in g:
+        check_discount(float(v))
+    d = problem.q_dim
+    base = problem.psi.T @ problem.psi / problem.psi.shape[0] + problem.lstd_ridge * np.eye(d)
+    A = base[None] - g[:, None, None] * problem.lstd_cross_moments[None]
+    cond = np.linalg.cond(A)
+    bad = ~np.isfinite(cond) | (cond > MAX_CONDITION)
+    if np.any(bad):
+        i = int(np.flatnonzero(bad)[0])
+        raise IllConditionedError(
+            f"the LSTDQ matrix Â(γ={g[i]:.4g}) (d={d}, n={problem.psi.shape[0]}) has condition "
+            f"number {cond[i]:.3g} > {MAX_CONDITION:.0e}: the Q features are linearly dependent "
+            "on D_LSTD or the data do not explore enough; add exploration noise, remove "
+            "redundant features, or set lstd_ridge"
+        )
+    W = np.linalg.solve(
+        A, np.broadcast_to(problem.lstd_reward_moments, (g.size, d, problem.reward_dim))
+    )
+    dW = np.linalg.solve(A, problem.lstd_cross_moments[None] @ W)
+    out = []
+    for i in range(g.size):
+        wi, dwi = W[i].copy(), dW[i].copy()
+        wi.setflags(write=False)
+        dwi.setflags(write=False)
+        out.append(
+            ExpertQ(gamma=float(g[i]), weights=wi, weights_dgamma=dwi, condition=float(cond[i]))
+        )
+    return out
+
+
 def expert_q(problem: IRLProblem, gamma: float) -> ExpertQ:
-    """One LSTDQ factorization of ``Â(γ) = Ψᵀ(Ψ - γΨ')/n`` serving every θ (2.33, §3.4.2.4).
+    """LSTDQ estimate of the expert's Q-function for every reward ``φᵀθ`` at one γ (§3.4.2.4).
+
+    Solves ``Â(γ) W = ΨᵀΦ/n`` with ``Â(γ) = Ψᵀ(Ψ - γΨ')/n (+ ridge·I)`` (2.33): the same system as
+    :func:`frugalrl.rl.lstdq.lstdq_factorize` (``W = fac.solve(Φ)``, tested equal), solved by
+    numpy directly because many tiny LAPACK ``getrs`` calls are slow under a multi-threaded BLAS.
 
     Raises:
-        IllConditionedError: ``Â(γ)`` is (nearly) singular for this dataset; see
-            :func:`frugalrl.rl.lstdq.lstdq_factorize`.
+        IllConditionedError: ``Â(γ)`` is (nearly) singular for this dataset (condition number above
+            :data:`frugalrl.rl.lstdq.MAX_CONDITION`).
     """
-    g = check_discount(gamma)
-    fac = lstdq_factorize(problem.psi, problem.psi_next, g, ridge=problem.lstd_ridge)
-    W = fac.solve_moments(problem.lstd_reward_moments)
-    dW = fac.solve_moments(problem.lstd_cross_moments @ W)
-    for arr in (W, dW):
-        arr.setflags(write=False)
-    return ExpertQ(gamma=g, weights=W, weights_dgamma=dW, condition=fac.condition)
+    return expert_q_batch(problem, [gamma])[0]

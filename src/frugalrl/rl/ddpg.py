@@ -137,8 +137,15 @@ class DDPGConfig:
             raise ParameterError(f"tau must lie in (0, 1], got {self.tau}")
         for name in ("actor_layers", "critic_layers"):
             layers = getattr(self, name)
-            if not isinstance(layers, tuple) or not all(
-                isinstance(u, int) and u >= 1 for u in layers
+            if isinstance(layers, list):  # e.g. read back from JSON
+                layers = tuple(layers)
+                object.__setattr__(self, name, layers)
+            if (
+                not isinstance(layers, tuple)
+                or not layers
+                or not all(
+                    isinstance(u, int) and not isinstance(u, bool) and u >= 1 for u in layers
+                )
             ):
                 raise ConfigError(f"{name} must be a tuple of positive ints, got {layers!r}")
         for name in (

@@ -38,7 +38,7 @@ from frugalrl.experiments.base import (
 from frugalrl.experiments.config import config_from_dict, config_hash, config_to_dict
 from frugalrl.runner.store import RunStore
 
-__all__ = ["RunSummary", "Backend", "run_experiment", "run_unit_by_name", "write_outcome"]
+__all__ = ["Backend", "RunSummary", "run_experiment", "run_unit_by_name", "write_outcome"]
 
 Backend = Literal["serial", "local", "ray"]
 
@@ -54,7 +54,11 @@ def _set_threads(threads: int) -> None:
 
 
 def run_unit_by_name(
-    name: str, config_dict: Mapping[str, Any], unit: Unit, *, threads: int = 1,
+    name: str,
+    config_dict: Mapping[str, Any],
+    unit: Unit,
+    *,
+    threads: int = 1,
     progress: bool = False,
 ) -> tuple[UnitResult, float]:
     """Run one unit of experiment ``name`` (the worker entry point of every backend).
@@ -63,7 +67,7 @@ def run_unit_by_name(
     """
     _set_threads(threads)
     exp = get_experiment(name)
-    config = config_from_dict(exp.config_cls, config_dict)
+    config: Any = config_from_dict(exp.config_cls, config_dict)
     seq = unit_seed_sequence(name, unit)
     ctx = UnitContext(
         rng=np.random.default_rng(seq),
@@ -111,19 +115,44 @@ def _check_units(units: Sequence[Unit]) -> None:
         raise ConfigError("the experiment has no units for this config")
 
 
+def _probe_ray_address(address: str, timeout: float = 5.0) -> None:
+    """Fail fast on an unreachable ``host:port`` (Ray itself retries for minutes)."""
+    import socket
+
+    target = address.removeprefix("ray://")
+    host, sep, port = target.rpartition(":")
+    if not sep or not port.isdigit():
+        if address == "auto":
+            return
+        raise ConfigError(
+            f"--ray-address must be host:port, ray://host:port or auto, got {address!r}"
+        )
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout):
+            pass
+    except OSError as exc:
+        raise ConfigError(f"cannot connect to Ray at {address}: {exc}") from None
+
+
 def _ray_runner(address: str | None, workers: int) -> Any:
     try:
         import ray
     except ImportError:
-        raise ConfigError(
-            "the ray backend needs Ray: pip install 'frugalrl[ray]'"
-        ) from None
+        raise ConfigError("the ray backend needs Ray: pip install 'frugalrl[ray]'") from None
     if not ray.is_initialized():
+        if address:
+            _probe_ray_address(address)
         try:
             if address:
-                ray.init(address=address, log_to_driver=False, include_dashboard=False)
+                ray.init(address=address, log_to_driver=False)
             else:
-                ray.init(num_cpus=workers, log_to_driver=False, include_dashboard=False)
+                # A private local cluster on the loopback interface only.
+                ray.init(
+                    num_cpus=workers,
+                    log_to_driver=False,
+                    include_dashboard=False,
+                    _node_ip_address="127.0.0.1",
+                )
         except Exception as exc:  # ray raises ConnectionError, RuntimeError, ...
             raise ConfigError(f"cannot connect to Ray at {address or 'local'}: {exc}") from None
     return ray
@@ -188,25 +217,32 @@ def run_experiment(
             results[unit.key] = stored
 
     def finish(unit: Unit, result: UnitResult, seconds: float) -> None:
-        store.save_unit(unit.key, result, {"seed": unit.seed, "params": dict(unit.params),
-                                           "seconds": seconds})
+        store.save_unit(
+            unit.key, result, {"seed": unit.seed, "params": dict(unit.params), "seconds": seconds}
+        )
         results[unit.key] = result
 
-    bar = tqdm(total=len(units), initial=len(units) - len(todo), desc=name, unit="unit",
-               disable=not progress, leave=False)
+    bar = tqdm(
+        total=len(units),
+        initial=len(units) - len(todo),
+        desc=name,
+        unit="unit",
+        disable=not progress,
+        leave=False,
+    )
     try:
         if backend == "serial" or (backend == "local" and (workers == 1 or len(todo) <= 1)):
             for unit in todo:
-                res, secs = run_unit_by_name(name, cfg_dict, unit, threads=threads_per_worker,
-                                             progress=progress)
+                res, secs = run_unit_by_name(
+                    name, cfg_dict, unit, threads=threads_per_worker, progress=progress
+                )
                 finish(unit, res, secs)
                 bar.update(1)
         elif backend == "local":
             ctx = get_context("spawn")
             with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx) as pool:
                 pending: dict[Future[tuple[UnitResult, float]], Unit] = {
-                    pool.submit(run_unit_by_name, name, cfg_dict, u,
-                                threads=threads_per_worker): u
+                    pool.submit(run_unit_by_name, name, cfg_dict, u, threads=threads_per_worker): u
                     for u in todo
                 }
                 while pending:
@@ -323,6 +359,9 @@ def write_outcome(
     if outcome.notes:
         lines += ["**Notes.** " + outcome.notes, ""]
     lines += [f"![{f}]({f})" for f in figure_files]
-    lines += ["", f"Config hash `{manifest.get('config_hash')}`, seeds {manifest.get('seeds')}, "
-              f"frugalrl {manifest.get('frugalrl_version')}."]
+    lines += [
+        "",
+        f"Config hash `{manifest.get('config_hash')}`, seeds {manifest.get('seeds')}, "
+        f"frugalrl {manifest.get('frugalrl_version')}.",
+    ]
     atomic_write_text(out_dir / "summary.md", "\n".join(lines) + "\n")

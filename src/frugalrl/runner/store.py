@@ -65,7 +65,9 @@ class RunStore:
             probe.write_bytes(b"")
             probe.unlink()
         except OSError as exc:
-            raise ConfigError(f"cannot write to output folder {self.root}: {exc.strerror}") from None
+            raise ConfigError(
+                f"cannot write to output folder {self.root}: {exc.strerror}"
+            ) from None
 
     def read_manifest(self) -> dict[str, Any] | None:
         """The stored manifest, or None if there is none."""

@@ -7,7 +7,8 @@ Work on normalized triplets (:class:`frugalrl.data.Triplets`): learn a target tr
 synthetic target ones, :func:`pool` them with the few real target triplets, and train a transition
 model on the pool. :class:`ModelEnv` / :class:`ModelVecEnv` turn a learned model into an
 environment (continuous Mountain Car reward, termination and start states by default) that
-stable-baselines3 trains in unchanged. :func:`prediction_errors` with the persistence and linear
+stable-baselines3 trains in unchanged; importing this package registers ``ModelEnv`` with Gymnasium
+as ``frugalrl/ModelEnv-v0``. :func:`prediction_errors` with the persistence and linear
 references measures models (§4.3.2.1). :mod:`frugalrl.transfer.io` saves and loads models.
 """
 
@@ -32,6 +33,7 @@ from frugalrl.transfer.io import (
 )
 from frugalrl.transfer.mapping import Mapping
 from frugalrl.transfer.model_env import (
+    MODEL_ENV_ID,
     ArrayNormalizer,
     IdentityNormalizer,
     ModelEnv,
@@ -72,6 +74,7 @@ from frugalrl.transfer.train import (
 )
 
 __all__ = [
+    "MODEL_ENV_ID",
     "ArrayNormalizer",
     "AutoencoderLoss",
     "BranchedMLP",

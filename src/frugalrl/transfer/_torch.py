@@ -107,9 +107,9 @@ def run_epochs(
     """Minimize ``batch_loss(indices)[0]`` over ``epochs`` shuffled passes over ``n`` rows.
 
     ``batch_loss`` returns ``n_terms`` scalar tensors: the first is minimized, all are recorded.
-    Returns (epochs, n_terms) per-epoch means (rows weighted equally). ``on_epoch`` runs before each epoch
-    (e.g. to redraw negatives). Raises :class:`NonFiniteError` as soon as an epoch's recorded
-    values are NaN or infinite.
+    Returns (epochs, n_terms) per-epoch means (rows weighted equally). ``on_epoch`` runs before
+    each epoch (e.g. to redraw negatives). Raises :class:`NonFiniteError` as soon as an epoch's
+    recorded values are NaN or infinite.
     """
     history: FloatArray = np.empty((epochs, n_terms), dtype=np.float64)
     for epoch in range(epochs):
@@ -119,7 +119,7 @@ def run_epochs(
         for idx in minibatches(n, batch_size, generator, device):
             terms = batch_loss(idx)
             optimizer.zero_grad(set_to_none=True)
-            terms[0].backward()
+            terms[0].backward()  # type: ignore[no-untyped-call]
             optimizer.step()
             record = torch.stack([t.detach() for t in terms]).to(torch.float64) * idx.numel()
             total = record if total is None else total + record

@@ -69,9 +69,9 @@ def encode_discrete_actions(
         )
     ints = idx.astype(np.int64)
     if resolved == "signed":
-        out: FloatArray = (2.0 * ints - 1.0).reshape(-1, 1)
+        out: FloatArray = np.asarray(2.0 * ints - 1.0, dtype=np.float64).reshape(-1, 1)
         return out
-    onehot: FloatArray = np.eye(n_actions, dtype=np.float64)[ints]
+    onehot: FloatArray = np.asarray(np.eye(n_actions, dtype=np.float64)[ints], dtype=np.float64)
     return onehot
 
 
@@ -88,5 +88,5 @@ def decode_discrete_actions(
     if x.shape[1] != want:
         raise ShapeError(f"encoded actions need {want} column(s) for {resolved!r}, got {x.shape}")
     if resolved == "signed":
-        return (x[:, 0] >= 0).astype(np.int64)
-    return np.argmax(x, axis=1).astype(np.int64)
+        return np.asarray(x[:, 0] >= 0, dtype=np.int64)
+    return np.asarray(np.argmax(x, axis=1), dtype=np.int64)

@@ -114,12 +114,14 @@ class NetworkConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dict (tuples become lists)."""
-        return _jsonable(asdict(self))
+        out: dict[str, Any] = _jsonable(asdict(self))
+        return out
 
     @classmethod
     def from_dict(cls, data: Any) -> NetworkConfig:
         """Inverse of :meth:`to_dict`; unknown fields raise :class:`ConfigError`."""
-        return _build(cls, data, "NetworkConfig")
+        out: NetworkConfig = _build(cls, data, "NetworkConfig")
+        return out
 
 
 @dataclass(frozen=True)
@@ -154,13 +156,15 @@ class TransitionModelConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able nested dict (tuples become lists)."""
-        return _jsonable(asdict(self))
+        out: dict[str, Any] = _jsonable(asdict(self))
+        return out
 
     @classmethod
     def from_dict(cls, data: Any) -> TransitionModelConfig:
         """Inverse of :meth:`to_dict`; missing fields take defaults, unknown ones raise
         :class:`ConfigError`."""
-        return _build(cls, data, "TransitionModelConfig")
+        out: TransitionModelConfig = _build(cls, data, "TransitionModelConfig")
+        return out
 
 
 @dataclass(frozen=True)
@@ -174,9 +178,7 @@ class GAANConfig:
     discriminator_pretrain: TrainSettings = TrainSettings(lr=0.00256, batch_size=237, epochs=23)
     """Pre-training of ``D̂_T`` on target data (line 7); Table 4.2: lr 0.00256, batch 237,
     23 epochs."""
-    discriminator_adversarial: TrainSettings = TrainSettings(
-        lr=0.00256, batch_size=176, epochs=18
-    )
+    discriminator_adversarial: TrainSettings = TrainSettings(lr=0.00256, batch_size=176, epochs=18)
     """Training of ``D̂_T`` on ``D_T`` vs ``M(D_S)`` in each iteration (line 12); Table 4.2:
     lr 0.00256, batch 176, 18 epochs."""
     autoencoder: TrainSettings = TrainSettings(lr=0.00256, batch_size=237, epochs=68)
@@ -235,13 +237,15 @@ class GAANConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able nested dict (tuples become lists)."""
-        return _jsonable(asdict(self))
+        out: dict[str, Any] = _jsonable(asdict(self))
+        return out
 
     @classmethod
     def from_dict(cls, data: Any) -> GAANConfig:
         """Inverse of :meth:`to_dict`; missing fields take defaults, unknown ones raise
         :class:`ConfigError`."""
-        return _build(cls, data, "GAANConfig")
+        out: GAANConfig = _build(cls, data, "GAANConfig")
+        return out
 
 
 def _jsonable(obj: Any) -> Any:
@@ -285,4 +289,3 @@ def _build(cls: Any, data: Any, where: str) -> Any:
         raise ConfigError(f"invalid {where}: {exc}") from None
     except TypeError as exc:  # e.g. an unorderable value type in a check
         raise ConfigError(f"invalid {where}: {exc}") from None
-

@@ -204,7 +204,8 @@ def load_transition_model(
     predict_delta = meta.get("predict_delta")
     if not isinstance(predict_delta, bool):
         raise DataFormatError(f"{directory / META_FILE} has no boolean 'predict_delta'")
-    model = TransitionModel(dims.obs_dim, dims.act_dim, network=network,
-                            predict_delta=predict_delta)
+    model = TransitionModel(
+        dims.obs_dim, dims.act_dim, network=network, predict_delta=predict_delta
+    )
     _load_state(model, state, directory)
     return model.eval()

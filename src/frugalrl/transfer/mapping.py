@@ -46,7 +46,10 @@ class Mapping:
         return self.autoencoder.target
 
     def to_target(
-        self, source: Triplets, *, batch_size: int = _DEFAULT_BATCH,
+        self,
+        source: Triplets,
+        *,
+        batch_size: int = _DEFAULT_BATCH,
         torch_threads: int | None = None,
     ) -> Triplets:
         """``M(z_S)``: synthetic target triplets, one per source triplet."""
@@ -56,7 +59,10 @@ class Mapping:
         return Triplets.from_stacked(z, d.obs_dim, d.act_dim)
 
     def to_source(
-        self, target: Triplets, *, batch_size: int = _DEFAULT_BATCH,
+        self,
+        target: Triplets,
+        *,
+        batch_size: int = _DEFAULT_BATCH,
         torch_threads: int | None = None,
     ) -> Triplets:
         """``M⁻¹(z_T)``: the inverse mapping, target triplets to source triplets."""
@@ -66,20 +72,24 @@ class Mapping:
         return Triplets.from_stacked(z, d.obs_dim, d.act_dim)
 
     def encode(
-        self, z_source: FloatArray, *, batch_size: int = _DEFAULT_BATCH,
+        self,
+        z_source: FloatArray,
+        *,
+        batch_size: int = _DEFAULT_BATCH,
         torch_threads: int | None = None,
     ) -> FloatArray:
         """``M`` on stacked source rows (n, 2 d_s + d_a) → stacked target rows."""
-        return self._run(self.autoencoder.encoder, "z_source", z_source, batch_size,
-                         torch_threads)
+        return self._run(self.autoencoder.encoder, "z_source", z_source, batch_size, torch_threads)
 
     def decode(
-        self, z_target: FloatArray, *, batch_size: int = _DEFAULT_BATCH,
+        self,
+        z_target: FloatArray,
+        *,
+        batch_size: int = _DEFAULT_BATCH,
         torch_threads: int | None = None,
     ) -> FloatArray:
         """``M⁻¹`` on stacked target rows → stacked source rows."""
-        return self._run(self.autoencoder.decoder, "z_target", z_target, batch_size,
-                         torch_threads)
+        return self._run(self.autoencoder.decoder, "z_target", z_target, batch_size, torch_threads)
 
     def _check(self, what: str, triplets: object, dims: TripletDims) -> None:
         if not isinstance(triplets, Triplets):
@@ -87,7 +97,11 @@ class Mapping:
         dims.check(triplets, f"{what} triplets")
 
     def _run(
-        self, net: BranchedMLP, name: str, z: FloatArray, batch_size: int,
+        self,
+        net: BranchedMLP,
+        name: str,
+        z: FloatArray,
+        batch_size: int,
         threads: int | None,
     ) -> FloatArray:
         z = as_float_array(name, z, ndim=2)
@@ -112,5 +126,7 @@ class Mapping:
 
     def __repr__(self) -> str:
         s, t = self.source_dims, self.target_dims
-        return (f"Mapping(source=(obs {s.obs_dim}, act {s.act_dim}), "
-                f"target=(obs {t.obs_dim}, act {t.act_dim}))")
+        return (
+            f"Mapping(source=(obs {s.obs_dim}, act {s.act_dim}), "
+            f"target=(obs {t.obs_dim}, act {t.act_dim}))"
+        )

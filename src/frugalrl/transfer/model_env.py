@@ -44,6 +44,7 @@ from frugalrl.errors import NonFiniteError, ParameterError, ShapeError
 from frugalrl.transfer.predictors import Predictor
 
 __all__ = [
+    "MODEL_ENV_ID",
     "ArrayNormalizer",
     "IdentityNormalizer",
     "ModelEnv",
@@ -145,9 +146,7 @@ def _f32(x: float) -> float:
     return float(np.float32(x))  # the real env's bounds are float32
 
 
-def _mc_initial_state(
-    rng: np.random.Generator, n: int, *, low: float, high: float
-) -> FloatArray:
+def _mc_initial_state(rng: np.random.Generator, n: int, *, low: float, high: float) -> FloatArray:
     out = np.zeros((n, 2))
     out[:, 0] = rng.uniform(low=low, high=high, size=n)
     return out
@@ -162,13 +161,15 @@ def _mc_clip_state(next_obs: FloatArray) -> FloatArray:
     return out
 
 
-def _mc_terminated(next_obs: FloatArray, *, goal_position: float,
-                   goal_velocity: float) -> BoolArray:
+def _mc_terminated(
+    next_obs: FloatArray, *, goal_position: float, goal_velocity: float
+) -> BoolArray:
     return np.asarray((next_obs[:, 0] >= goal_position) & (next_obs[:, 1] >= goal_velocity))
 
 
-def _mc_reward(obs: FloatArray, acts: FloatArray, next_obs: FloatArray,
-               terminated: BoolArray) -> FloatArray:
+def _mc_reward(
+    obs: FloatArray, acts: FloatArray, next_obs: FloatArray, terminated: BoolArray
+) -> FloatArray:
     # (A.16): +100 on reaching the goal, −0.1 a² every step.
     return np.asarray(100.0 * terminated - 0.1 * acts[:, 0] ** 2, dtype=np.float64)
 
@@ -217,9 +218,7 @@ class _ModelDynamics:
         act_normalizer: ArrayNormalizer | None,
     ) -> None:
         if not isinstance(model, Predictor):
-            raise ParameterError(
-                f"model must have predict(obs, acts), got {type(model).__name__}"
-            )
+            raise ParameterError(f"model must have predict(obs, acts), got {type(model).__name__}")
         if not isinstance(task, TaskSpec):
             raise ParameterError(f"task must be a TaskSpec, got {type(task).__name__}")
         self.model = model
@@ -231,6 +230,13 @@ class _ModelDynamics:
                 raise ParameterError(
                     f"{name} needs transform and inverse_transform methods, got "
                     f"{type(norm).__name__}"
+                )
+        for attr, want in (("obs_dim", task.obs_dim), ("act_dim", task.act_dim)):
+            have = getattr(model, attr, want)
+            if isinstance(have, int) and have != want:
+                raise ShapeError(
+                    f"the model has {attr}={have} but the task has {attr}={want}; use a model "
+                    "trained for this task"
                 )
         # The real env computes in float64 and returns float32; clip to the float32 bounds.
         self.obs_low = task.obs_low.astype(np.float32).astype(np.float64)
@@ -247,18 +253,25 @@ class _ModelDynamics:
             )
 
     def observation_space(self) -> spaces.Box:
-        return spaces.Box(self.task.obs_low.astype(np.float32),
-                          self.task.obs_high.astype(np.float32), dtype=np.float32)
+        return spaces.Box(
+            self.task.obs_low.astype(np.float32),
+            self.task.obs_high.astype(np.float32),
+            dtype=np.float32,
+        )
 
     def action_space(self) -> spaces.Box:
-        return spaces.Box(self.task.act_low.astype(np.float32),
-                          self.task.act_high.astype(np.float32), dtype=np.float32)
+        return spaces.Box(
+            self.task.act_low.astype(np.float32),
+            self.task.act_high.astype(np.float32),
+            dtype=np.float32,
+        )
 
     def initial(self, rng: np.random.Generator, n: int) -> FloatArray:
         s0 = np.asarray(self.task.initial_state(rng, n), dtype=np.float64)
         if s0.shape != (n, self.task.obs_dim):
-            raise ShapeError(f"initial_state returned shape {s0.shape}, expected "
-                             f"{(n, self.task.obs_dim)}")
+            raise ShapeError(
+                f"initial_state returned shape {s0.shape}, expected {(n, self.task.obs_dim)}"
+            )
         return self.clip(s0)
 
     def clip(self, s: FloatArray) -> FloatArray:
@@ -286,7 +299,7 @@ class _ModelDynamics:
         return nxt, reward.reshape(n), terminated
 
 
-class ModelEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+class ModelEnv(gym.Env[NDArray[Any], NDArray[Any]]):
     """A ``gymnasium.Env`` whose dynamics are a learned model (see the module docstring).
 
     ``model``: a :class:`~frugalrl.transfer.Predictor` on normalized rows (e.g. a
@@ -336,15 +349,26 @@ class ModelEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._elapsed += 1
         self._state = nxt.astype(np.float32).astype(np.float64)
         truncated = self._elapsed >= self.max_episode_steps
-        return self._state[0].astype(np.float32), float(reward[0]), bool(terminated[0]), \
-            truncated, {}
+        return (
+            self._state[0].astype(np.float32),
+            float(reward[0]),
+            bool(terminated[0]),
+            truncated,
+            {},
+        )
 
 
 def _with_steps(task: TaskSpec, steps: int) -> TaskSpec:
     return TaskSpec(
-        obs_low=task.obs_low, obs_high=task.obs_high, act_low=task.act_low,
-        act_high=task.act_high, initial_state=task.initial_state, reward=task.reward,
-        terminated=task.terminated, clip_state=task.clip_state, max_episode_steps=steps,
+        obs_low=task.obs_low,
+        obs_high=task.obs_high,
+        act_low=task.act_low,
+        act_high=task.act_high,
+        initial_state=task.initial_state,
+        reward=task.reward,
+        terminated=task.terminated,
+        clip_state=task.clip_state,
+        max_episode_steps=steps,
     )
 
 
@@ -437,7 +461,10 @@ class ModelVecEnv(VecEnv):
         setattr(self, attr_name, value)
 
     def env_method(
-        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None,
+        self,
+        method_name: str,
+        *method_args: Any,
+        indices: VecEnvIndices = None,
         **method_kwargs: Any,
     ) -> list[Any]:
         """Call a method of the shared environment once per index."""
@@ -445,7 +472,8 @@ class ModelVecEnv(VecEnv):
         return [method(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
 
     def env_is_wrapped(
-        self, wrapper_class: type[gym.Wrapper[Any, Any, Any, Any]],
+        self,
+        wrapper_class: type[gym.Wrapper[Any, Any, Any, Any]],
         indices: VecEnvIndices = None,
     ) -> list[bool]:
         """Model envs are never gymnasium-wrapped."""
@@ -454,3 +482,10 @@ class ModelVecEnv(VecEnv):
     def get_images(self) -> Sequence[NDArray[Any] | None]:
         """No rendering."""
         return [None for _ in range(self.num_envs)]
+
+
+MODEL_ENV_ID = "frugalrl/ModelEnv-v0"
+"""Gymnasium id of :class:`ModelEnv`: ``gymnasium.make(MODEL_ENV_ID, model=..., ...)``."""
+
+if MODEL_ENV_ID not in gym.registry:
+    gym.register(id=MODEL_ENV_ID, entry_point="frugalrl.transfer.model_env:ModelEnv")

@@ -17,6 +17,7 @@ torch's global random state.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -101,7 +102,7 @@ def _reset_linear(layer: nn.Linear, generator: torch.Generator) -> None:
 
 def _mlp(widths: Sequence[int], activation: str, *, last_activation: bool) -> nn.Sequential:
     layers: list[nn.Module] = []
-    for i, (w_in, w_out) in enumerate(zip(widths[:-1], widths[1:], strict=True)):
+    for i, (w_in, w_out) in enumerate(itertools.pairwise(widths)):
         layers.append(nn.Linear(w_in, w_out))
         if last_activation or i < len(widths) - 2:
             layers.append(_ACTIVATIONS[activation]())
@@ -147,7 +148,7 @@ class BranchedMLP(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """(B, in_dim) stacked rows → (B, out_dim)."""
-        return self.forward_parts(torch.split(x, self.part_dims, dim=1))
+        return self.forward_parts(torch.split(x, list(self.part_dims), dim=1))
 
     def forward_parts(self, parts: Sequence[torch.Tensor]) -> torch.Tensor:
         """The same on the parts given separately, ``parts[i]`` of shape (B, part_dims[i])."""
@@ -182,7 +183,9 @@ class TransitionModel(nn.Module):
         self.network = network if network is not None else NetworkConfig()
         self.predict_delta = bool(predict_delta)
         self.net = BranchedMLP(
-            (self.dims.obs_dim, self.dims.act_dim), self.dims.obs_dim, self.network,
+            (self.dims.obs_dim, self.dims.act_dim),
+            self.dims.obs_dim,
+            self.network,
             generator=generator,
         )
 
@@ -273,11 +276,17 @@ class TripletAutoencoder(nn.Module):
         self.network = network if network is not None else NetworkConfig()
         out = self.network.autoencoder_output
         self.encoder = BranchedMLP(
-            source.parts, target.stacked_dim, self.network, output_activation=out,
+            source.parts,
+            target.stacked_dim,
+            self.network,
+            output_activation=out,
             generator=generator,
         )
         self.decoder = BranchedMLP(
-            target.parts, source.stacked_dim, self.network, output_activation=out,
+            target.parts,
+            source.stacked_dim,
+            self.network,
+            output_activation=out,
             generator=generator,
         )
 

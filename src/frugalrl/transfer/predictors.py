@@ -111,7 +111,7 @@ def fit_linear_model(triplets: Triplets, *, ridge: float = 0.0) -> LinearPredict
         X = np.vstack([X, reg])
         Y = np.vstack([Y, np.zeros((reg.shape[0], Y.shape[1]))])
     W, *_ = np.linalg.lstsq(X, Y, rcond=None)
-    return LinearPredictor(W, triplets.obs_dim, triplets.act_dim)
+    return LinearPredictor(np.asarray(W, dtype=np.float64), triplets.obs_dim, triplets.act_dim)
 
 
 def prediction_errors(predictor: Predictor, triplets: Triplets) -> FloatArray:

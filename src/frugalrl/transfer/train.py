@@ -31,7 +31,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import torch
-import torch.nn.functional as F
+from torch.nn import functional
 from tqdm.auto import tqdm
 
 from frugalrl._validation import FloatArray
@@ -115,16 +115,20 @@ def autoencoder_loss(
     cfg = config if config is not None else GAANConfig()
     target = autoencoder.target
     if transition_model.dims != target:
-        raise ShapeError(f"transition model dims {transition_model.dims} differ from the "
-                         f"autoencoder's target dims {target}")
+        raise ShapeError(
+            f"transition model dims {transition_model.dims} differ from the "
+            f"autoencoder's target dims {target}"
+        )
     if discriminator.dims != target:
-        raise ShapeError(f"discriminator dims {discriminator.dims} differ from the "
-                         f"autoencoder's target dims {target}")
+        raise ShapeError(
+            f"discriminator dims {discriminator.dims} differ from the "
+            f"autoencoder's target dims {target}"
+        )
     z_target, z_rec = autoencoder(z_source)
-    s_hat, a_hat, s_next_hat = torch.split(z_target, target.parts, dim=1)
+    s_hat, a_hat, s_next_hat = torch.split(z_target, list(target.parts), dim=1)
     j_r = _reduce((z_source - z_rec).abs(), cfg.loss_reduction)
     j_t = _reduce((transition_model(s_hat, a_hat) - s_next_hat) ** 2, cfg.loss_reduction)
-    j_d = F.softplus(-discriminator(z_target)).mean()  # −log σ(logit), stably
+    j_d = functional.softplus(-discriminator(z_target)).mean()  # −log σ(logit), stably
     rec, mod, adv = cfg.lambda_r * j_r, cfg.lambda_t * j_t, cfg.lambda_d * j_d
     return AutoencoderLoss(rec + mod + adv, rec, mod, adv)
 
@@ -135,9 +139,9 @@ def discriminator_loss(
     """``−(4.32)``: ``−mean log D̂_T(z_T) − mean log(1 − D̂_T(ẑ_T))`` over real and fake rows."""
     ones = torch.ones(real.shape[0], device=real.device)
     zeros = torch.zeros(fake.shape[0], device=fake.device)
-    return F.binary_cross_entropy_with_logits(
+    return functional.binary_cross_entropy_with_logits(
         discriminator(real), ones
-    ) + F.binary_cross_entropy_with_logits(discriminator(fake), zeros)
+    ) + functional.binary_cross_entropy_with_logits(discriminator(fake), zeros)
 
 
 def discriminator_accuracy(
@@ -219,15 +223,19 @@ def _fit_discriminator(
         batch["x"] = torch.cat([real, fake], dim=0)
         batch["y"] = torch.cat([torch.ones(n_r, device=device), torch.zeros(n_f, device=device)])
         # Weights N/n_class make the minibatch mean an unbiased estimate of −(4.32).
-        batch["w"] = torch.cat([torch.full((n_r,), total / n_r, device=device),
-                                torch.full((n_f,), total / n_f, device=device)])
+        batch["w"] = torch.cat(
+            [
+                torch.full((n_r,), total / n_r, device=device),
+                torch.full((n_f,), total / n_f, device=device),
+            ]
+        )
 
     draw()
     n = batch["x"].shape[0]
 
     def loss(idx: torch.Tensor) -> tuple[torch.Tensor]:
         logits = discriminator(batch["x"][idx])
-        bce = F.binary_cross_entropy_with_logits(logits, batch["y"][idx], reduction="none")
+        bce = functional.binary_cross_entropy_with_logits(logits, batch["y"][idx], reduction="none")
         return ((batch["w"][idx] * bce).mean(),)
 
     first = [True]
@@ -238,8 +246,17 @@ def _fit_discriminator(
         else:
             draw()
 
-    return run_epochs(optimizer, n, settings.batch_size, settings.epochs, loss, generator,
-                      what="discriminator", device=device, on_epoch=on_epoch)[:, 0]
+    return run_epochs(
+        optimizer,
+        n,
+        settings.batch_size,
+        settings.epochs,
+        loss,
+        generator,
+        what="discriminator",
+        device=device,
+        on_epoch=on_epoch,
+    )[:, 0]
 
 
 # --------------------------------------------------------------------------------------------
@@ -278,8 +295,11 @@ def fit_transition_model(
     dev = cfg.device
     with torch_threads(cfg.torch_threads):
         model = TransitionModel(
-            triplets.obs_dim, triplets.act_dim, network=cfg.network,
-            predict_delta=cfg.predict_delta, generator=make_generator(init_seed),
+            triplets.obs_dim,
+            triplets.act_dim,
+            network=cfg.network,
+            predict_delta=cfg.predict_delta,
+            generator=make_generator(init_seed),
         ).to(dev)
         obs, acts = to_tensor(triplets.obs, dev), to_tensor(triplets.acts, dev)
         next_obs = to_tensor(triplets.next_obs, dev)
@@ -289,8 +309,14 @@ def fit_transition_model(
             return (transition_loss(model, obs[idx], acts[idx], next_obs[idx]),)
 
         history = run_epochs(
-            optimizer, len(triplets), cfg.train.batch_size, cfg.train.epochs, loss,
-            make_generator(shuffle_seed, dev), what="transition model", device=dev,
+            optimizer,
+            len(triplets),
+            cfg.train.batch_size,
+            cfg.train.epochs,
+            loss,
+            make_generator(shuffle_seed, dev),
+            what="transition model",
+            device=dev,
         )[:, 0]
     return model.eval(), history
 
@@ -335,12 +361,15 @@ def pretrain_discriminator(
             def make_fake() -> torch.Tensor:
                 return make_negatives(z_real, dims, cfg.pretrain_negatives, g_draw)
 
-        disc = Discriminator(dims, network=cfg.network,
-                             generator=make_generator(init_seed)).to(dev)
+        disc = Discriminator(dims, network=cfg.network, generator=make_generator(init_seed)).to(dev)
         optimizer = adam(list(disc.parameters()), cfg.discriminator_pretrain.lr)
         history = _fit_discriminator(
-            disc, z_real, make_fake, cfg.discriminator_pretrain,
-            make_generator(shuffle_seed, dev), optimizer,
+            disc,
+            z_real,
+            make_fake,
+            cfg.discriminator_pretrain,
+            make_generator(shuffle_seed, dev),
+            optimizer,
         )
     return disc.eval(), history
 
@@ -383,9 +412,15 @@ class GAANHistory:
 
     def __post_init__(self) -> None:
         for f in (
-            "transition_loss", "pretrain_loss", "autoencoder_total",
-            "autoencoder_reconstruction", "autoencoder_model", "autoencoder_adversarial",
-            "discriminator_loss", "discriminator_accuracy_before", "discriminator_accuracy",
+            "transition_loss",
+            "pretrain_loss",
+            "autoencoder_total",
+            "autoencoder_reconstruction",
+            "autoencoder_model",
+            "autoencoder_adversarial",
+            "discriminator_loss",
+            "discriminator_accuracy_before",
+            "discriminator_accuracy",
         ):
             object.__setattr__(self, f, _frozen_array(getattr(self, f)))
 
@@ -437,8 +472,13 @@ def fit_gaan(
     src_dims, tgt_dims = TripletDims.of(source), TripletDims.of(target)
     s_model, s_disc, s_ae, s_ae_batches, s_disc_batches = child_seeds(seed, 5)
     dev = cfg.device
-    seconds = {"transition": 0.0, "pretrain": 0.0, "autoencoder": 0.0, "discriminator": 0.0,
-               "mapping": 0.0}
+    seconds = {
+        "transition": 0.0,
+        "pretrain": 0.0,
+        "autoencoder": 0.0,
+        "discriminator": 0.0,
+        "mapping": 0.0,
+    }
     clock = time.perf_counter()
 
     def lap(phase: str) -> None:
@@ -453,8 +493,10 @@ def fit_gaan(
             model, t_hist = fit_transition_model(target, t_cfg, seed=s_model)
         else:
             if not isinstance(transition_model, TransitionModel):
-                raise ParameterError("transition_model must be a TransitionModel, got "
-                                     f"{type(transition_model).__name__}")
+                raise ParameterError(
+                    "transition_model must be a TransitionModel, got "
+                    f"{type(transition_model).__name__}"
+                )
             if transition_model.dims != tgt_dims:
                 raise ShapeError(
                     f"the transition model is for obs_dim={transition_model.obs_dim}, "
@@ -474,7 +516,8 @@ def fit_gaan(
             with torch.no_grad():
                 negatives = Triplets.from_stacked(
                     autoencoder.encoder(z_s).double().cpu().numpy(),
-                    tgt_dims.obs_dim, tgt_dims.act_dim,
+                    tgt_dims.obs_dim,
+                    tgt_dims.act_dim,
                 )
         disc, pre_hist = pretrain_discriminator(target, cfg, seed=s_disc, negatives=negatives)
         disc.train()
@@ -497,8 +540,15 @@ def fit_gaan(
             with frozen(model, disc):  # line 9: (4.34) with T̂_T and D̂_T fixed
                 autoencoder.train()
                 ae_hist[it] = run_epochs(
-                    ae_opt, len(source), cfg.autoencoder.batch_size, cfg.autoencoder.epochs,
-                    ae_loss, g_ae, what="autoencoder", device=dev, n_terms=4,
+                    ae_opt,
+                    len(source),
+                    cfg.autoencoder.batch_size,
+                    cfg.autoencoder.epochs,
+                    ae_loss,
+                    g_ae,
+                    what="autoencoder",
+                    device=dev,
+                    n_terms=4,
                 )
             lap("autoencoder")
             autoencoder.eval()

@@ -1,0 +1,128 @@
+"""Sample-aware inverse reinforcement learning (thesis §3.4, SPEC §5).
+
+Find reward weights θ and a discount γ for ``r_θ = φᵀθ`` such that a learner trained on
+``(r_θ, γ)`` with a limited sample budget stays close to the expert: the min-max program (3.55),
+
+    min_{θ ∈ Θ, γ ∈ [0, γ_max]} F(θ, γ),   F(θ, γ) = max_{η : g(θ, γ, η) ≤ 0} f(η),
+
+with ``f`` the Wasserstein distance between expert and learner actions on ``D_IRL`` and ``g ≤ 0``
+the relaxed greedy constraint (3.43) on the LSTDQ estimate of the expert's Q-function.
+
+Typical use::
+
+    problem = scalar_lqg_irl_problem(0.0, rng=np.random.default_rng(0))
+    grid = potential_grid(problem, np.linspace(0, 0.99, 100), np.linspace(0, 1, 101))  # Fig 3.1
+    result = solve_irl_grid_refine(problem)
+    reward = result.reward_function()          # r_θ*(s, a) with result.gamma
+    env = learned_reward_wrapper(env, result)  # any Gymnasium env with the learned reward
+
+Modules: :mod:`~frugalrl.irl.problem` (problem, ε (3.52), projections, per-γ LSTDQ),
+:mod:`~frugalrl.irl.inner` (``F`` and its envelope gradient, exact and general solvers),
+:mod:`~frugalrl.irl.outer` (grids and the projected-gradient loop 3.57),
+:mod:`~frugalrl.irl.result` (result, persistence, learned reward),
+:mod:`~frugalrl.irl.policies`, :mod:`~frugalrl.irl.features`,
+:mod:`~frugalrl.irl.lqg_settings` (the thesis settings). See ``docs/irl.md``.
+"""
+
+from __future__ import annotations
+
+from frugalrl.irl.features import QuadraticFormFeatures, QuadraticQFeatures, StateActionFeatureFn
+from frugalrl.irl.inner import (
+    STATUS_CODES,
+    InnerOptions,
+    InnerSolution,
+    InnerStatus,
+    PotentialGradient,
+    SolverName,
+    exact_solver_available,
+    potential,
+    potential_gradient,
+    resolve_solver,
+)
+from frugalrl.irl.lqg_settings import expert_and_features, lqg_irl_problem, scalar_lqg_irl_problem
+from frugalrl.irl.outer import (
+    OuterOptions,
+    PotentialGrid,
+    potential_grid,
+    simplex_lattice,
+    solve_irl,
+    solve_irl_grid_refine,
+    two_feature_thetas,
+)
+from frugalrl.irl.policies import (
+    ExpertPolicy,
+    LinearPolicy,
+    LinearPolicyClass,
+    ParametricPolicy,
+    StateFeatureFn,
+    fit_expert_policy,
+)
+from frugalrl.irl.problem import (
+    Aggregate,
+    Distance,
+    ExpertQ,
+    InfeasibleAs,
+    IRLProblem,
+    QuadraticInEta,
+    SlackScaling,
+    ThetaSet,
+    epsilon,
+    epsilon_dgamma,
+    expert_q,
+    project_ball,
+    project_gamma,
+    project_simplex,
+    project_theta,
+)
+from frugalrl.irl.result import IRLHistory, IRLResult, LearnedReward, learned_reward_wrapper
+
+__all__ = [
+    "STATUS_CODES",
+    "Aggregate",
+    "Distance",
+    "ExpertPolicy",
+    "ExpertQ",
+    "IRLHistory",
+    "IRLProblem",
+    "IRLResult",
+    "InfeasibleAs",
+    "InnerOptions",
+    "InnerSolution",
+    "InnerStatus",
+    "LearnedReward",
+    "LinearPolicy",
+    "LinearPolicyClass",
+    "OuterOptions",
+    "ParametricPolicy",
+    "PotentialGradient",
+    "PotentialGrid",
+    "QuadraticFormFeatures",
+    "QuadraticInEta",
+    "QuadraticQFeatures",
+    "SlackScaling",
+    "SolverName",
+    "StateActionFeatureFn",
+    "StateFeatureFn",
+    "ThetaSet",
+    "epsilon",
+    "epsilon_dgamma",
+    "exact_solver_available",
+    "expert_and_features",
+    "expert_q",
+    "fit_expert_policy",
+    "learned_reward_wrapper",
+    "lqg_irl_problem",
+    "potential",
+    "potential_gradient",
+    "potential_grid",
+    "project_ball",
+    "project_gamma",
+    "project_simplex",
+    "project_theta",
+    "resolve_solver",
+    "scalar_lqg_irl_problem",
+    "simplex_lattice",
+    "solve_irl",
+    "solve_irl_grid_refine",
+    "two_feature_thetas",
+]

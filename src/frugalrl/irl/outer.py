@@ -1,0 +1,605 @@
+"""Outer minimization of sample-aware IRL: ``min_{θ ∈ Θ, γ ∈ [0, γ_max]} F(θ, γ)`` (thesis
+§3.4.2.5, eq. 3.57), and the vectorized evaluation of ``F`` on (γ, θ) grids (Fig 3.1).
+
+- :func:`potential_grid` evaluates ``F`` on a whole grid; with the closed-form inner solver it
+  needs one LSTDQ factorization per γ and is vectorized over every θ.
+- :func:`solve_irl` runs the projected-gradient iteration (3.57): ``θ ← proj_Θ(θ - t α_θ dF/dθ)``
+  and ``γ ← proj_[0, γ_max](γ - t α_γ dF/dγ)`` with the envelope-theorem derivatives of
+  :func:`frugalrl.irl.potential_gradient`. The learning rates of (3.57) are ``t·α_θ`` and
+  ``t·α_γ``: ``α`` are fixed preconditioners and the scale ``t`` is adapted by an Armijo
+  backtracking line search (grown after each accepted step), because ``F`` is nonconvex and not
+  differentiable everywhere (it has cusps where the feasible set degenerates). It stops on a
+  small gradient mapping, a tiny step, ``F`` at its lower bound 0, a failed line search, or the
+  iteration cap; several start points may be given and the best run is kept.
+- :func:`solve_irl_grid_refine` takes the lowest grid points as start points (the landscape is
+  nonconvex).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.optimize
+
+from frugalrl._validation import FloatArray, as_float_array, check_discount
+from frugalrl.errors import InfeasibleError, ParameterError, ShapeError
+from frugalrl.irl.features import QuadraticFormFeatures
+from frugalrl.irl.inner import (
+    _INFEASIBLE_REASON,
+    _UNBOUNDED_REASON,
+    STATUS_CODES,
+    InnerOptions,
+    InnerSolution,
+    PotentialGradient,
+    SolverName,
+    _exact_batch,
+    _gradient_from,
+    _solve,
+    resolve_solver,
+)
+from frugalrl.irl.problem import (
+    IRLProblem,
+    expert_q,
+    expert_q_batch,
+    project_gamma,
+    project_theta,
+)
+from frugalrl.irl.result import IRLHistory, IRLResult
+
+__all__ = [
+    "OuterOptions",
+    "PotentialGrid",
+    "potential_grid",
+    "simplex_lattice",
+    "solve_irl",
+    "solve_irl_grid_refine",
+    "two_feature_thetas",
+]
+
+
+def two_feature_thetas(theta0: Any) -> FloatArray:
+    """Weights ``(θ₀, 1 - θ₀)`` of a 2-feature reward on the simplex (Fig 3.1 plots θ₀): (T, 2)."""
+    t0 = as_float_array("theta0", theta0, ndim=(0, 1)).reshape(-1)
+    if t0.size == 0:
+        raise ShapeError("theta0 must hold at least one value")
+    if np.any(t0 < 0) or np.any(t0 > 1):
+        raise ParameterError("θ₀ values must lie in [0, 1] to be on the simplex")
+    return np.stack([t0, 1.0 - t0], axis=1)
+
+
+def simplex_lattice(dim: int, resolution: int) -> FloatArray:
+    """All points of the simplex in ``R^dim`` with coordinates ``k/resolution``: (T, dim)."""
+    if dim < 1 or resolution < 1:
+        raise ParameterError("dim and resolution must be >= 1")
+    pts = [
+        c for c in itertools.product(range(resolution + 1), repeat=dim - 1) if sum(c) <= resolution
+    ]
+    arr = np.array([[*c, resolution - sum(c)] for c in pts], dtype=np.float64)
+    return arr / resolution
+
+
+@dataclass(frozen=True, eq=False)
+class PotentialGrid:
+    """``F`` on a (γ, θ) grid (Fig 3.1), with the inner maximizers and statuses."""
+
+    gammas: FloatArray
+    """(G,) discounts."""
+    thetas: FloatArray
+    """(T, d_θ) reward weights."""
+    values: FloatArray
+    """(G, T) ``F(θ_j, γ_i)``; ``±∞`` where the inner problem is unbounded or infeasible."""
+    etas: FloatArray
+    """(G, T, d_η) maximizers ``η*`` (zeros where ``status`` is not optimal)."""
+    status: Any
+    """(G, T) int8 :data:`~frugalrl.irl.STATUS_CODES`: 0 optimal, 1 unbounded, 2 infeasible."""
+    multipliers: FloatArray
+    """(G, T) KKT multipliers ``λ*``."""
+    solver: str
+    """Inner solver used."""
+    reasons: dict[str, str] = field(default_factory=dict)
+    """Reason for each non-optimal status present in the grid."""
+
+    def argmin(self) -> tuple[int, int]:
+        """Indices ``(i, j)`` of the smallest finite ``F``.
+
+        Raises:
+            InfeasibleError: no grid point has a finite ``F``.
+        """
+        finite = np.isfinite(self.values)
+        if not np.any(finite):
+            raise InfeasibleError(
+                "F is infinite at every grid point: " + "; ".join(self.reasons.values())
+            )
+        flat = np.where(finite, self.values, np.inf)
+        i, j = np.unravel_index(int(np.argmin(flat)), flat.shape)
+        return int(i), int(j)
+
+    def best(self) -> tuple[float, FloatArray, float]:
+        """``(γ, θ, F)`` at the grid minimum."""
+        i, j = self.argmin()
+        return float(self.gammas[i]), self.thetas[j].copy(), float(self.values[i, j])
+
+    def lowest(self, k: int) -> list[tuple[int, int]]:
+        """Indices of the ``k`` smallest finite values, smallest first."""
+        flat = np.where(np.isfinite(self.values), self.values, np.inf).reshape(-1)
+        order = np.argsort(flat, kind="stable")[:k]
+        order = order[np.isfinite(flat[order])]
+        return [divmod(int(o), self.values.shape[1]) for o in order]
+
+
+def _as_thetas(problem: IRLProblem, thetas: Any) -> FloatArray:
+    t = as_float_array("thetas", thetas, ndim=(1, 2))
+    if t.ndim == 1:
+        if problem.reward_dim != 2 or problem.theta_set != "simplex":
+            raise ShapeError(
+                "a 1-D thetas is read as θ₀ values of a 2-feature simplex reward; this problem "
+                f"has d_θ = {problem.reward_dim} on a {problem.theta_set}: pass (T, d_θ) weights"
+            )
+        return two_feature_thetas(t)
+    if t.shape[1] != problem.reward_dim or t.shape[0] == 0:
+        raise ShapeError(f"thetas must have shape (T, {problem.reward_dim}), got {t.shape}")
+    return t
+
+
+def _as_gammas(gammas: Any) -> FloatArray:
+    g = as_float_array("gammas", gammas, ndim=(0, 1)).reshape(-1)
+    if g.size == 0:
+        raise ShapeError("gammas must hold at least one discount")
+    for v in g:
+        check_discount(float(v), name="every grid gamma")
+    return g
+
+
+def potential_grid(
+    problem: IRLProblem,
+    gammas: Any,
+    thetas: Any,
+    *,
+    solver: SolverName = "auto",
+    options: InnerOptions | None = None,
+    max_chunk_elements: int = 4_000_000,
+) -> PotentialGrid:
+    """``F(θ, γ)`` on the grid ``gammas × thetas`` (Fig 3.1).
+
+    Args:
+        problem: the IRL problem.
+        gammas: (G,) discounts in [0, 1).
+        thetas: (T, d_θ) weights, or (T,) values of θ₀ for a 2-feature simplex reward
+            (``θ = (θ₀, 1 - θ₀)``, the convention of Fig 3.1).
+        solver: inner solver; ``"auto"`` uses the closed form when it applies (vectorized over
+            every θ of a γ row), the SLSQP multi-start otherwise (one point at a time).
+        options: settings of the general solver.
+        max_chunk_elements: memory bound of the vectorized evaluation (points × D_IRL states).
+    """
+    g = _as_gammas(gammas)
+    th = _as_thetas(problem, thetas)
+    which = resolve_solver(problem, solver)
+    opts = options or InnerOptions()
+    G, T, p = g.size, th.shape[0], problem.n_params
+    values = np.empty((G, T))
+    etas = np.zeros((G, T, p))
+    status = np.zeros((G, T), dtype=np.int8)
+    mult = np.zeros((G, T))
+    reasons: dict[str, str] = {}
+    if which == "exact":
+        n_i = problem.irl_states.shape[0]
+        rows = max(1, max_chunk_elements // max(1, T * n_i * problem.action_dim * 2))
+        for start in range(0, G, rows):
+            block = g[start : start + rows]
+            omegas = np.concatenate([eq.omega(th) for eq in expert_q_batch(problem, block)])
+            slacks = np.repeat(np.asarray(problem.slack_value(block), dtype=np.float64), T)
+            b = _exact_batch(problem, omegas, slacks.reshape(-1))
+            sl = slice(start, start + block.size)
+            values[sl] = b.values.reshape(block.size, T)
+            etas[sl] = b.etas.reshape(block.size, T, p)
+            status[sl] = b.status.reshape(block.size, T)
+            mult[sl] = b.multipliers.reshape(block.size, T)
+        if np.any(status == STATUS_CODES["unbounded"]):
+            reasons["unbounded"] = _UNBOUNDED_REASON
+        if np.any(status == STATUS_CODES["infeasible"]):
+            reasons["infeasible"] = _INFEASIBLE_REASON
+    else:
+        for i, gi in enumerate(g):
+            eq = expert_q(problem, float(gi))
+            for j in range(T):
+                sol = _solve(problem, th[j], float(gi), eq, "general", opts)
+                values[i, j] = sol.value
+                status[i, j] = STATUS_CODES[sol.status]
+                mult[i, j] = sol.multiplier
+                if sol.eta is not None:
+                    etas[i, j] = sol.eta
+                if sol.status != "optimal":
+                    reasons.setdefault(sol.status, sol.reason)
+    for arr in (g, th, values, etas, status, mult):
+        arr.setflags(write=False)
+    return PotentialGrid(g, th, values, etas, status, mult, which, reasons)
+
+
+@dataclass(frozen=True)
+class OuterOptions:
+    """Settings of the projected-gradient outer loop (3.57)."""
+
+    step_theta: float = 1.0
+    """Preconditioner ``α_θ`` of the θ step (the learning rate is ``t·α_θ``)."""
+    step_gamma: float = 1.0
+    """Preconditioner ``α_γ`` of the γ step (the learning rate is ``t·α_γ``)."""
+    initial_step: float = 0.05
+    """Length of the first trial step (in the α-scaled norm); fixes the initial scale ``t``."""
+    max_iter: int = 300
+    """Cap on accepted iterations per start."""
+    gtol: float = 1e-8
+    """Stop when the gradient mapping ``‖x - proj(x - tα∇F)‖/t`` (α-scaled) is below this."""
+    xtol: float = 1e-10
+    """Steps (and sampling radii) shorter than this count as no progress."""
+    ftol: float = 1e-12
+    """Stop when ``F ≤ ftol`` (``F ≥ 0`` always: its lower bound is reached)."""
+    backtrack: float = 0.5
+    """Factor applied to ``t`` after a rejected trial step."""
+    armijo: float = 1e-4
+    """Sufficient-decrease constant σ: accept if ``F⁺ ≤ F - σ‖Δx‖²/t`` (α-scaled)."""
+    max_backtracks: int = 60
+    """Rejected trials before the line search gives up."""
+    grow: float = 2.0
+    """Factor applied to ``t`` after an accepted step."""
+    nonsmooth: bool = True
+    """When a gradient step fails (F has kinks: where the inner maximizer jumps between two
+    boundary points, e.g. the valley where Q̂'s greedy policy equals the expert), take a
+    gradient-sampling step instead: the min-norm element of the convex hull of gradients at
+    random points within ``sampling_radius`` (Burke, Lewis & Overton 2005); the radius shrinks
+    tenfold when no descent is found, down to ``xtol``. False: plain (3.57) only."""
+    sampling_radius: float = 1e-3
+    """Initial sampling radius of the gradient-sampling steps."""
+    seed: int = 0
+    """Seed of the gradient-sampling points (runs are deterministic for a fixed seed)."""
+    solver: SolverName = "auto"
+    """Inner solver."""
+    inner: InnerOptions = field(default_factory=InnerOptions)
+    """Settings of the general inner solver."""
+
+    def __post_init__(self) -> None:
+        positive = (
+            "step_theta",
+            "step_gamma",
+            "initial_step",
+            "gtol",
+            "xtol",
+            "armijo",
+            "sampling_radius",
+        )
+        for name in positive:
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v > 0):
+                raise ParameterError(f"OuterOptions.{name} must be a finite number > 0, got {v!r}")
+        if not 0 < self.backtrack < 1:
+            raise ParameterError(f"OuterOptions.backtrack must lie in (0, 1), got {self.backtrack}")
+        if self.grow < 1:
+            raise ParameterError(f"OuterOptions.grow must be >= 1, got {self.grow}")
+        if self.max_iter < 0 or self.max_backtracks < 1:
+            raise ParameterError("max_iter must be >= 0 and max_backtracks >= 1")
+        if self.ftol < 0:
+            raise ParameterError("OuterOptions.ftol must be >= 0")
+
+
+@dataclass
+class _Run:
+    theta: list[FloatArray]
+    gamma: list[float]
+    value: list[float]
+    gtheta: list[FloatArray]
+    ggamma: list[float]
+    step: list[float]
+    final: PotentialGradient
+    converged: bool
+    reason: str
+    n_sampling_steps: int = 0
+
+
+def _evaluate(
+    problem: IRLProblem, theta: FloatArray, gamma: float, opts: OuterOptions, which: Any
+) -> PotentialGradient:
+    eq = expert_q(problem, gamma)
+    sol = _solve(problem, theta, gamma, eq, which, opts.inner)
+    return _gradient_from(problem, sol, eq)
+
+
+class _Stepper:
+    """Projected steps and the Armijo line search in the α-scaled metric."""
+
+    def __init__(self, problem: IRLProblem, opts: OuterOptions, which: Any) -> None:
+        self.problem, self.opts, self.which = problem, opts, which
+
+    def move(
+        self, theta: FloatArray, gamma: float, dt: FloatArray, dg: float, t: float
+    ) -> tuple[FloatArray, float]:
+        o = self.opts
+        th = project_theta(theta - t * o.step_theta * dt, self.problem.theta_set)
+        return th, project_gamma(gamma - t * o.step_gamma * dg, self.problem.gamma_max)
+
+    def dist2(self, dth: FloatArray, dga: float) -> float:
+        o = self.opts
+        return float(dth @ dth) / o.step_theta**2 + dga**2 / o.step_gamma**2
+
+    def search(
+        self, theta: FloatArray, gamma: float, F: float, dt: FloatArray, dg: float, t: float
+    ) -> tuple[FloatArray, float, PotentialGradient, float] | None:
+        """Backtracking from scale ``t`` along ``-(dt, dg)``; ``None`` if no acceptable step
+        longer than ``xtol`` is found."""
+        o = self.opts
+        for _ in range(o.max_backtracks):
+            th_new, ga_new = self.move(theta, gamma, dt, dg, t)
+            dth, dga = th_new - theta, ga_new - gamma
+            if math.sqrt(float(dth @ dth) + dga**2) <= o.xtol:
+                return None
+            cand = _evaluate(self.problem, th_new, ga_new, o, self.which)
+            if cand.solution.finite and (
+                cand.solution.value <= F - o.armijo * self.dist2(dth, dga) / t
+            ):
+                return th_new, ga_new, cand, t
+            t *= o.backtrack
+        return None
+
+
+def _min_norm_in_hull(grads: FloatArray) -> FloatArray:
+    """Min-norm point of the convex hull of the rows of ``grads`` (small NNLS)."""
+    m, n = grads.shape
+    big = 1e3 * max(1.0, float(np.max(np.abs(grads))))
+    A = np.vstack([grads.T, np.full((1, m), big)])
+    b = np.concatenate([np.zeros(n), [big]])
+    lam, _ = scipy.optimize.nnls(A, b)
+    total = float(lam.sum())
+    lam = lam / total if total > 0 else np.full(m, 1.0 / m)
+    return np.asarray(lam @ grads, dtype=np.float64)
+
+
+def _sampling_step(
+    st: _Stepper,
+    theta: FloatArray,
+    gamma: float,
+    cur: PotentialGradient,
+    radius: float,
+    rng: np.random.Generator,
+) -> tuple[tuple[FloatArray, float, PotentialGradient, float] | None, float]:
+    """One gradient-sampling step; shrinks the radius until a descent step is found or the radius
+    drops below ``xtol``. Returns ``(step or None, radius)``."""
+    problem, o = st.problem, st.opts
+    d = problem.reward_dim
+    F = cur.solution.value
+    while radius > o.xtol:
+        grads = [np.concatenate([cur.dtheta, [cur.dgamma]])] if cur.differentiable else []
+        for _ in range(2 * (d + 1)):
+            u = rng.standard_normal(d + 1)
+            u *= radius * rng.uniform() ** (1.0 / (d + 1)) / np.linalg.norm(u)
+            th_s = project_theta(theta + o.step_theta * u[:d], problem.theta_set)
+            ga_s = project_gamma(gamma + o.step_gamma * u[d], problem.gamma_max)
+            ev = _evaluate(problem, th_s, ga_s, o, st.which)
+            if ev.differentiable:
+                grads.append(np.concatenate([ev.dtheta, [ev.dgamma]]))
+        if grads:
+            g = np.array(grads)
+            scaled = g * np.concatenate([np.full(d, o.step_theta), [o.step_gamma]])
+            if problem.theta_set == "simplex":  # only moves within Σθ = 1 matter
+                scaled[:, :d] -= scaled[:, :d].mean(axis=1, keepdims=True)
+            dirn = _min_norm_in_hull(scaled)
+            norm = float(np.linalg.norm(dirn))
+            if norm > o.gtol:
+                dt = dirn[:d] / o.step_theta
+                dg = float(dirn[d]) / o.step_gamma
+                step = st.search(theta, gamma, F, dt, dg, 10.0 * radius / norm)
+                if step is not None:
+                    return step, radius
+        radius *= 0.1
+    return None, radius
+
+
+def _descend(
+    problem: IRLProblem, theta0: FloatArray, gamma0: float, opts: OuterOptions, which: Any
+) -> _Run:
+    st = _Stepper(problem, opts, which)
+    theta = project_theta(theta0, problem.theta_set)
+    gamma = project_gamma(gamma0, problem.gamma_max)
+    cur = _evaluate(problem, theta, gamma, opts, which)
+    run = _Run(
+        [theta], [gamma], [cur.solution.value], [cur.dtheta], [cur.dgamma], [0.0], cur, False, ""
+    )
+    if not cur.solution.finite:
+        run.reason = f"the start point has F = {cur.solution.value} ({cur.solution.reason})"
+        return run
+    rng = np.random.default_rng(opts.seed)
+    radius = opts.sampling_radius
+    kink_mode = False
+    gnorm = math.sqrt(
+        opts.step_theta**2 * float(cur.dtheta @ cur.dtheta) + opts.step_gamma**2 * cur.dgamma**2
+    )
+    t = opts.initial_step / gnorm if gnorm > 0 else 1.0
+    for _ in range(opts.max_iter):
+        F = cur.solution.value
+        if opts.ftol >= F:
+            run.converged, run.reason = True, f"F = {F:.3g} reached its lower bound 0"
+            return run
+        step = None
+        why = ""
+        if kink_mode and opts.nonsmooth:
+            step, radius = _sampling_step(st, theta, gamma, cur, radius, rng)
+            if step is not None:
+                run.n_sampling_steps += 1
+                radius = min(radius * 2.0, opts.sampling_radius)
+            else:
+                kink_mode = False
+                radius = opts.sampling_radius
+        if step is None and cur.differentiable:
+            th_full, ga_full = st.move(theta, gamma, cur.dtheta, cur.dgamma, t)
+            if math.sqrt(st.dist2(th_full - theta, ga_full - gamma)) / t <= opts.gtol:
+                run.converged, run.reason = True, "stationary: gradient mapping below gtol"
+                return run
+            step = st.search(theta, gamma, F, cur.dtheta, cur.dgamma, t)
+            why = "the gradient step found no decrease (a kink of F)"
+        elif step is None:
+            why = (
+                "F is not differentiable here ("
+                + (cur.solution.reason or "single-point feasible set")
+                + ")"
+            )
+        if step is None:
+            if not opts.nonsmooth:
+                run.converged, run.reason = True, why + "; stopped (nonsmooth=False)"
+                return run
+            step, radius = _sampling_step(st, theta, gamma, cur, radius, rng)
+            if step is None:
+                run.converged = True
+                run.reason = (
+                    why + "; no descent direction from sampled gradients down to radius "
+                    f"{opts.xtol:g}: Clarke-stationary within tolerance"
+                )
+                return run
+            run.n_sampling_steps += 1
+            kink_mode = True
+        theta, gamma, cur, t = step
+        run.theta.append(theta)
+        run.gamma.append(gamma)
+        run.value.append(cur.solution.value)
+        run.gtheta.append(cur.dtheta)
+        run.ggamma.append(cur.dgamma)
+        run.step.append(t)
+        run.final = cur
+        t *= opts.grow
+    run.reason = f"iteration cap max_iter={opts.max_iter} reached"
+    return run
+
+
+def _default_start(problem: IRLProblem) -> tuple[FloatArray, float]:
+    d = problem.reward_dim
+    theta = (
+        np.full(d, 1.0 / d) if problem.theta_set == "simplex" else np.full(d, 1.0 / math.sqrt(d))
+    )
+    return theta, 0.5 * problem.gamma_max
+
+
+def _settings(problem: IRLProblem, opts: OuterOptions, extra: dict[str, Any]) -> dict[str, Any]:
+    return {"problem": problem.summary(), "outer": dataclasses.asdict(opts), **extra}
+
+
+def solve_irl(
+    problem: IRLProblem,
+    *,
+    starts: Sequence[tuple[Any, float]] | None = None,
+    options: OuterOptions | None = None,
+    _extra_settings: dict[str, Any] | None = None,
+) -> IRLResult:
+    """Solve ``min_{θ ∈ Θ, γ ∈ [0, γ_max]} F(θ, γ)`` by projected gradient steps (3.57).
+
+    Args:
+        problem: the IRL problem.
+        starts: start points ``(θ, γ)`` (projected onto Θ × [0, γ_max]); the center of Θ with
+            ``γ_max/2`` when omitted. The run ending with the lowest ``F`` is returned.
+        options: outer-loop settings.
+
+    Raises:
+        InfeasibleError: ``F`` is infinite at every start point.
+    """
+    opts = options or OuterOptions()
+    which = resolve_solver(problem, opts.solver)
+    pts = list(starts) if starts is not None else [_default_start(problem)]
+    if not pts:
+        raise ParameterError("starts must hold at least one (theta, gamma) pair")
+    runs: list[_Run] = []
+    start_arr = []
+    for theta0, gamma0 in pts:
+        th0 = problem.check_theta(theta0)
+        g0 = float(gamma0)
+        if not (math.isfinite(g0) and 0 <= g0 < 1):
+            raise ParameterError(f"a start γ must lie in [0, 1), got {gamma0!r}")
+        start_arr.append(np.concatenate([th0, [g0]]))
+        runs.append(_descend(problem, th0, g0, opts, which))
+    finals = np.array(
+        [r.final.solution.value if r.final.solution.finite else math.inf for r in runs]
+    )
+    if not np.any(np.isfinite(finals)):
+        raise InfeasibleError(
+            "F is infinite at every start point: " + "; ".join(r.reason for r in runs)
+        )
+    best = runs[int(np.argmin(finals))]
+    sol: InnerSolution = best.final.solution
+    assert sol.eta is not None
+    history = IRLHistory(
+        np.array(best.theta),
+        np.array(best.gamma),
+        np.array(best.value),
+        np.array(best.gtheta),
+        np.array(best.ggamma),
+        np.array(best.step),
+    )
+    rf = problem.reward_features
+    return IRLResult(
+        theta=sol.theta,
+        gamma=sol.gamma,
+        eta=sol.eta,
+        value=sol.value,
+        multiplier=sol.multiplier,
+        inner_status=sol.status,
+        converged=best.converged,
+        stop_reason=best.reason,
+        n_iterations=len(best.theta) - 1,
+        history=history,
+        start_points=np.array(start_arr),
+        start_values=finals,
+        settings=_settings(
+            problem, opts, {"n_sampling_steps": best.n_sampling_steps, **(_extra_settings or {})}
+        ),
+        reward_features=rf if isinstance(rf, QuadraticFormFeatures) else None,
+    )
+
+
+def solve_irl_grid_refine(
+    problem: IRLProblem,
+    gammas: Any | None = None,
+    thetas: Any | None = None,
+    *,
+    n_starts: int = 1,
+    grid: PotentialGrid | None = None,
+    options: OuterOptions | None = None,
+) -> IRLResult:
+    """Grid search then refinement: the ``n_starts`` lowest grid points start :func:`solve_irl`.
+
+    Defaults: 100 discounts in ``[0, γ_max]``; θ₀ in ``{0, 0.01, ..., 1}`` for a 2-feature simplex
+    reward, the lattice of step 0.1 on a larger simplex (pass ``thetas`` for a ball). A
+    precomputed ``grid`` may be passed instead. The grid minimum is recorded in
+    ``result.settings["grid"]``.
+    """
+    opts = options or OuterOptions()
+    if n_starts < 1:
+        raise ParameterError(f"n_starts must be >= 1, got {n_starts}")
+    if grid is None:
+        gs = np.linspace(0.0, problem.gamma_max, 100) if gammas is None else gammas
+        if thetas is None:
+            if problem.theta_set != "simplex":
+                raise ParameterError("pass thetas: there is no default grid on a ball")
+            ths: Any = (
+                np.linspace(0.0, 1.0, 101)
+                if problem.reward_dim == 2
+                else simplex_lattice(problem.reward_dim, 10)
+            )
+        else:
+            ths = thetas
+        grid = potential_grid(problem, gs, ths, solver=opts.solver, options=opts.inner)
+    picks = grid.lowest(n_starts)
+    if not picks:
+        grid.argmin()  # raises InfeasibleError with the reasons
+    starts = [(grid.thetas[j], float(grid.gammas[i])) for i, j in picks]
+    g_best, th_best, f_best = grid.best()
+    extra = {
+        "grid": {
+            "shape": list(grid.values.shape),
+            "gamma_range": [float(grid.gammas.min()), float(grid.gammas.max())],
+            "argmin_gamma": g_best,
+            "argmin_theta": th_best.tolist(),
+            "argmin_value": f_best,
+            "solver": grid.solver,
+        }
+    }
+    return solve_irl(problem, starts=starts, options=opts, _extra_settings=extra)

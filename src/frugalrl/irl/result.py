@@ -1,0 +1,324 @@
+"""Result of sample-aware IRL and the learned reward it defines (thesis §3.4, SPEC §5).
+
+:class:`IRLResult` holds ``(θ*, γ*, η*, F*)``, the optimization history and a JSON-able summary of
+the problem settings; it saves to ``<prefix>.json`` + ``<prefix>.npz`` (atomic writes, no pickle)
+and loads back. The learned reward ``r_θ*(s, a) = φ(s, a)ᵀθ*`` with discount ``γ*`` is available
+as a pure batched function (:class:`LearnedReward`) and as a Gymnasium wrapper
+(:func:`learned_reward_wrapper`, built on :class:`frugalrl.envs.RewardFunctionWrapper`), so any
+forward learner (REINFORCE, SB3) trains on ``(r_θ*, γ*)``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from frugalrl._io import atomic_save_npz, atomic_write_json
+from frugalrl._validation import FloatArray, as_float_array, check_discount
+from frugalrl.envs.wrappers import RewardFunctionWrapper
+from frugalrl.errors import DataFormatError, NonFiniteError, ParameterError, ShapeError
+from frugalrl.irl.features import QuadraticFormFeatures, StateActionFeatureFn
+
+__all__ = [
+    "FORMAT_NAME",
+    "FORMAT_VERSION",
+    "IRLHistory",
+    "IRLResult",
+    "LearnedReward",
+    "learned_reward_wrapper",
+]
+
+FORMAT_NAME = "frugalrl.irl.IRLResult"
+"""``format`` field of a saved result."""
+FORMAT_VERSION = 1
+"""``version`` field of a saved result."""
+
+
+def _frozen(name: str, x: Any, ndim: int) -> FloatArray:
+    arr = np.array(as_float_array(name, x, ndim=ndim, finite=False), dtype=np.float64)
+    if np.any(np.isnan(arr)):
+        raise NonFiniteError(f"{name} holds NaN")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class IRLHistory:
+    """Accepted iterates of the outer loop (3.57), the start point first."""
+
+    theta: FloatArray
+    """(k, d_θ) reward weights."""
+    gamma: FloatArray
+    """(k,) discount factors."""
+    value: FloatArray
+    """(k,) ``F(θ, γ)``."""
+    grad_theta: FloatArray
+    """(k, d_θ) ``dF/dθ``."""
+    grad_gamma: FloatArray
+    """(k,) ``dF/dγ``."""
+    step: FloatArray
+    """(k,) step scale ``t`` used to reach each iterate (0 for the start)."""
+
+    def __post_init__(self) -> None:
+        theta = _frozen("history.theta", self.theta, 2)
+        k = theta.shape[0]
+        object.__setattr__(self, "theta", theta)
+        object.__setattr__(self, "grad_theta", _frozen("history.grad_theta", self.grad_theta, 2))
+        for name in ("gamma", "value", "grad_gamma", "step"):
+            arr = _frozen(f"history.{name}", getattr(self, name), 1)
+            if arr.shape != (k,):
+                raise ShapeError(f"history.{name} has shape {arr.shape}, expected ({k},)")
+            object.__setattr__(self, name, arr)
+        if self.grad_theta.shape != theta.shape:
+            raise ShapeError("history.grad_theta must have the shape of history.theta")
+
+    def __len__(self) -> int:
+        return int(self.theta.shape[0])
+
+
+@dataclass(frozen=True, eq=False)
+class LearnedReward:
+    """The learned reward ``r_θ(s, a) = φ(s, a)ᵀθ`` with its discount γ: a pure batched function."""
+
+    features: StateActionFeatureFn
+    """Reward features ``φ``: (s, a) → (n, d_θ)."""
+    theta: FloatArray
+    """(d_θ,) weights."""
+    gamma: float
+    """Discount factor to learn with."""
+
+    def __post_init__(self) -> None:
+        t = as_float_array("theta", self.theta, ndim=(0, 1)).reshape(-1).copy()
+        t.setflags(write=False)
+        object.__setattr__(self, "theta", t)
+        object.__setattr__(self, "gamma", check_discount(self.gamma))
+
+    def __call__(self, states: Any, actions: Any) -> FloatArray:
+        """Rewards for (n, d_s) states and (n, d_a) actions: (n,)."""
+        phi = np.asarray(self.features(states, actions), dtype=np.float64)
+        phi = phi.reshape(-1, 1) if phi.ndim == 1 else phi
+        if phi.ndim != 2 or phi.shape[1] != self.theta.size:
+            raise ShapeError(
+                f"the reward features returned shape {phi.shape}, expected (n, {self.theta.size})"
+            )
+        r = phi @ self.theta
+        if not np.all(np.isfinite(r)):
+            raise NonFiniteError("the learned reward is NaN or infinite on this batch")
+        return np.asarray(r, dtype=np.float64)
+
+
+@dataclass(frozen=True, eq=False)
+class IRLResult:
+    """Solution ``(θ*, γ*)`` of (3.55)-(3.57) with the inner maximizer and the history."""
+
+    theta: FloatArray
+    """(d_θ,) reward weights ``θ*``."""
+    gamma: float
+    """Discount factor ``γ*``."""
+    eta: FloatArray
+    """(d_η,) inner maximizer ``η*(θ*, γ*)``: the worst learner policy compatible with (3.55)."""
+    value: float
+    """``F(θ*, γ*)`` (finite)."""
+    multiplier: float
+    """KKT multiplier ``λ*`` at the solution (``inf`` where F is not differentiable)."""
+    inner_status: str
+    """Status of the inner problem at the solution (``"optimal"``)."""
+    converged: bool
+    """Whether the outer loop met a stopping tolerance (not the iteration cap)."""
+    stop_reason: str
+    """Why the outer loop stopped."""
+    n_iterations: int
+    """Accepted outer iterations of the best start."""
+    history: IRLHistory
+    """Iterates of the best start."""
+    start_points: FloatArray
+    """(S, d_θ + 1) start points ``[θ, γ]`` of every run."""
+    start_values: FloatArray
+    """(S,) final ``F`` of every run (``inf`` for a run whose start had infinite F)."""
+    settings: dict[str, Any] = field(default_factory=dict)
+    """JSON-able summary of the problem and solver options."""
+    reward_features: QuadraticFormFeatures | None = None
+    """The reward features when they are serializable quadratic forms (saved with the result)."""
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "theta", _frozen("theta", self.theta, 1))
+        set_(self, "eta", _frozen("eta", self.eta, 1))
+        set_(self, "start_points", _frozen("start_points", self.start_points, 2))
+        set_(self, "start_values", _frozen("start_values", self.start_values, 1))
+        set_(self, "gamma", check_discount(self.gamma))
+        if not math.isfinite(float(self.value)):
+            raise NonFiniteError(f"an IRLResult needs a finite F, got {self.value}")
+        if self.start_points.shape[0] != self.start_values.shape[0]:
+            raise ShapeError("start_points and start_values must have the same number of rows")
+        if self.history.theta.shape[1] != self.theta.size:
+            raise ShapeError("the history's θ dimension does not match θ*")
+        try:
+            json.dumps(self.settings, allow_nan=False)
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(f"settings must be JSON-able without NaN/inf: {exc}") from None
+        if self.reward_features is not None and self.reward_features.dim != self.theta.size:
+            raise ShapeError("reward_features has a different dimension than θ*")
+
+    # ---- the learned reward ----
+    def reward_function(self, reward_features: StateActionFeatureFn | None = None) -> LearnedReward:
+        """``r_θ*(s, a) = φ(s, a)ᵀθ*`` with ``γ*``; ``φ`` defaults to the saved features."""
+        phi = reward_features if reward_features is not None else self.reward_features
+        if phi is None:
+            raise ParameterError(
+                "this result does not carry its reward features (they were not quadratic forms); "
+                "pass reward_features=φ, the callable used to build the IRLProblem"
+            )
+        return LearnedReward(phi, self.theta, self.gamma)
+
+    # ---- persistence ----
+    def save(self, path_prefix: str | Path) -> tuple[Path, Path]:
+        """Write ``<prefix>.json`` (scalars, settings) and ``<prefix>.npz`` (arrays), atomically.
+
+        Returns the two paths.
+        """
+        js, npz = _paths(path_prefix)
+        rf = self.reward_features
+        meta = {
+            "format": FORMAT_NAME,
+            "version": FORMAT_VERSION,
+            "theta": self.theta.tolist(),
+            "gamma": self.gamma,
+            "eta": self.eta.tolist(),
+            "value": float(self.value),
+            "multiplier": "inf" if math.isinf(self.multiplier) else float(self.multiplier),
+            "inner_status": self.inner_status,
+            "converged": bool(self.converged),
+            "stop_reason": self.stop_reason,
+            "n_iterations": int(self.n_iterations),
+            "settings": self.settings,
+            "reward_features": None
+            if rf is None
+            else {"state_dim": rf.state_dim, "names": list(rf.names)},
+        }
+        arrays: dict[str, Any] = {
+            "history_theta": self.history.theta,
+            "history_gamma": self.history.gamma,
+            "history_value": self.history.value,
+            "history_grad_theta": self.history.grad_theta,
+            "history_grad_gamma": self.history.grad_gamma,
+            "history_step": self.history.step,
+            "start_points": self.start_points,
+            "start_values": self.start_values,
+        }
+        if rf is not None:
+            arrays["reward_matrices"] = rf.matrices
+        atomic_save_npz(npz, **arrays)
+        atomic_write_json(js, meta)
+        return js, npz
+
+    @classmethod
+    def load(cls, path_prefix: str | Path) -> IRLResult:
+        """Read a result written by :meth:`save`.
+
+        Raises:
+            DataFormatError: a file is missing, corrupt, of another format or version, or its
+                arrays do not match its metadata.
+        """
+        js, npz = _paths(path_prefix)
+        try:
+            meta = json.loads(js.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise DataFormatError(f"no IRL result metadata at {js}") from None
+        except (OSError, ValueError) as exc:
+            raise DataFormatError(f"{js} is not a readable JSON file: {exc}") from None
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
+            raise DataFormatError(f"{js} is not an IRLResult file (format {FORMAT_NAME!r})")
+        if meta.get("version") != FORMAT_VERSION:
+            raise DataFormatError(
+                f"{js} has format version {meta.get('version')!r}; this frugalrl reads "
+                f"version {FORMAT_VERSION}"
+            )
+        try:
+            with np.load(npz, allow_pickle=False) as data:
+                arrays = {k: np.array(data[k]) for k in data.files}
+        except FileNotFoundError:
+            raise DataFormatError(f"no IRL result arrays at {npz}") from None
+        except (OSError, ValueError) as exc:
+            raise DataFormatError(f"{npz} is not a readable npz file: {exc}") from None
+        try:
+            history = IRLHistory(
+                arrays["history_theta"],
+                arrays["history_gamma"],
+                arrays["history_value"],
+                arrays["history_grad_theta"],
+                arrays["history_grad_gamma"],
+                arrays["history_step"],
+            )
+            rf_meta = meta["reward_features"]
+            rf = None
+            if rf_meta is not None:
+                rf = QuadraticFormFeatures(
+                    arrays["reward_matrices"], int(rf_meta["state_dim"]), tuple(rf_meta["names"])
+                )
+            mult = meta["multiplier"]
+            return cls(
+                theta=np.asarray(meta["theta"], dtype=np.float64),
+                gamma=float(meta["gamma"]),
+                eta=np.asarray(meta["eta"], dtype=np.float64),
+                value=float(meta["value"]),
+                multiplier=math.inf if mult == "inf" else float(mult),
+                inner_status=str(meta["inner_status"]),
+                converged=bool(meta["converged"]),
+                stop_reason=str(meta["stop_reason"]),
+                n_iterations=int(meta["n_iterations"]),
+                history=history,
+                start_points=arrays["start_points"],
+                start_values=arrays["start_values"],
+                settings=dict(meta["settings"]),
+                reward_features=rf,
+            )
+        except KeyError as exc:
+            raise DataFormatError(f"the saved IRL result at {js} lacks the entry {exc}") from None
+        except (ShapeError, NonFiniteError, ParameterError, TypeError, ValueError) as exc:
+            if isinstance(exc, DataFormatError):
+                raise
+            raise DataFormatError(f"the saved IRL result at {js} is inconsistent: {exc}") from None
+
+
+def _paths(path_prefix: str | Path) -> tuple[Path, Path]:
+    p = Path(path_prefix)
+    if p.suffix in (".json", ".npz"):
+        p = p.with_suffix("")
+    return p.with_name(p.name + ".json"), p.with_name(p.name + ".npz")
+
+
+@dataclass(frozen=True, eq=False)
+class _WrapperReward:
+    """Adapter from :class:`LearnedReward` to the wrapper's ``reward_fn(obs, action, next_obs)``."""
+
+    reward: LearnedReward
+    """The learned reward (its ``gamma`` is the discount to learn with)."""
+
+    @property
+    def gamma(self) -> float:
+        """Discount ``γ*`` to learn with."""
+        return self.reward.gamma
+
+    def __call__(self, obs: FloatArray, action: FloatArray, next_obs: FloatArray) -> FloatArray:
+        return self.reward(obs, action)
+
+
+def learned_reward_wrapper(
+    env: gym.Env[Any, Any],
+    result: IRLResult,
+    reward_features: StateActionFeatureFn | None = None,
+) -> RewardFunctionWrapper:
+    """Wrap ``env`` so that its reward is ``φ(s, a)ᵀθ*`` (s the state before the step).
+
+    The original reward is kept in ``info["original_reward"]``; the discount to learn with is
+    ``result.gamma`` (also ``wrapper.reward_fn.gamma``). Built on
+    :class:`frugalrl.envs.RewardFunctionWrapper`.
+    """
+    return RewardFunctionWrapper(env, _WrapperReward(result.reward_function(reward_features)))

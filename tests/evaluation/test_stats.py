@@ -1,0 +1,129 @@
+"""Tests of Student-t confidence intervals and learning-curve aggregation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from frugalrl.errors import EmptyDataError, NonFiniteError, ParameterError, ShapeError
+from frugalrl.evaluation.stats import CurveStats, mean_ci
+
+runs = arrays(np.float64, st.integers(2, 12), elements=st.floats(-1e3, 1e3, allow_nan=False))
+
+
+def test_mean_ci_hand_computed() -> None:
+    # x = 1..4: mean 2.5, s = sqrt(5/3), t_{0.975, 3} = 3.182446305284263
+    mean, lo, hi = mean_ci([1.0, 2.0, 3.0, 4.0])
+    half = 3.182446305284263 * np.sqrt(5.0 / 3.0) / 2.0
+    assert float(mean) == 2.5
+    assert float(lo) == pytest.approx(2.5 - half, rel=1e-12)
+    assert float(hi) == pytest.approx(2.5 + half, rel=1e-12)
+    # two runs 0 and 2 at 90 %: t_{0.95, 1} = 6.313751514675043, s = sqrt(2), sem = 1
+    _, lo, hi = mean_ci([0.0, 2.0], confidence=0.9)
+    assert float(hi) - 1.0 == pytest.approx(6.313751514675043, rel=1e-12)
+
+
+def test_mean_ci_along_axis() -> None:
+    x = np.array([[1.0, 10.0], [3.0, 10.0]])
+    mean, lo, hi = mean_ci(x, axis=0)
+    np.testing.assert_allclose(mean, [2.0, 10.0])
+    np.testing.assert_allclose(lo[1], hi[1])  # zero spread: zero width
+    m1, _, _ = mean_ci(x, axis=1)
+    np.testing.assert_allclose(m1, [5.5, 6.5])
+
+
+@settings(max_examples=60, deadline=None)
+@given(x=runs, shift=st.floats(-1e3, 1e3), c=st.floats(0.5, 0.99))
+def test_mean_ci_properties(x: np.ndarray, shift: float, c: float) -> None:
+    mean, lo, hi = mean_ci(x, confidence=c)
+    assert lo <= mean <= hi
+    m2, lo2, hi2 = mean_ci(x + shift, confidence=c)  # shift-equivariant
+    assert float(m2) == pytest.approx(float(mean) + shift, abs=1e-6)
+    assert float(hi2 - lo2) == pytest.approx(float(hi - lo), rel=1e-6, abs=1e-6)
+    _, lo_w, hi_w = mean_ci(x, confidence=min(0.999, c + 0.005))  # more confidence, wider
+    assert hi_w - lo_w >= hi - lo - 1e-9
+
+
+def test_mean_ci_single_and_bad_input() -> None:
+    with pytest.raises(ParameterError, match="at least 2 runs"):
+        mean_ci([1.0])
+    mean, lo, hi = mean_ci([1.0], allow_single=True)
+    assert float(mean) == 1.0 and lo == -np.inf and hi == np.inf
+    with pytest.raises(EmptyDataError):
+        mean_ci(np.zeros((0,)))
+    with pytest.raises(NonFiniteError):
+        mean_ci([1.0, np.nan])
+    with pytest.raises(ParameterError, match="confidence"):
+        mean_ci([1.0, 2.0], confidence=1.0)
+    with pytest.raises(ShapeError):
+        mean_ci(3.0)
+
+
+def test_curve_stats_identical_grids() -> None:
+    xs = [np.array([0, 10, 20]), np.array([0, 10, 20])]
+    ys = [np.array([0.0, 1.0, 2.0]), np.array([2.0, 3.0, 4.0])]
+    cs = CurveStats.from_runs(xs, ys)
+    np.testing.assert_array_equal(cs.x, [0, 10, 20])
+    np.testing.assert_allclose(cs.mean, [1.0, 2.0, 3.0])
+    assert cs.n_runs == 2
+    _, lo, hi = mean_ci(np.vstack(ys))
+    np.testing.assert_allclose(cs.lo, lo)
+    np.testing.assert_allclose(cs.hi, hi)
+
+
+def test_curve_stats_interpolates_onto_common_range() -> None:
+    xs = [np.array([0.0, 10.0, 20.0]), np.array([5.0, 15.0, 30.0])]
+    ys = [np.array([0.0, 10.0, 20.0]), np.array([5.0, 15.0, 30.0])]  # y = x in both runs
+    cs = CurveStats.from_runs(xs, ys)
+    np.testing.assert_array_equal(cs.x, [5.0, 10.0, 15.0, 20.0])  # union inside [5, 20]
+    np.testing.assert_allclose(cs.values, [cs.x, cs.x])
+    np.testing.assert_allclose(cs.lo, cs.x)  # identical runs: zero width
+    grid = CurveStats.from_runs(xs, ys, grid=[6.0, 12.5])
+    np.testing.assert_allclose(grid.mean, [6.0, 12.5])
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    slopes=st.lists(st.floats(-5, 5), min_size=2, max_size=5),
+    n_points=st.integers(2, 10),
+)
+def test_curve_stats_linear_curves_are_exact(slopes: list[float], n_points: int) -> None:
+    rng = np.random.default_rng(len(slopes) * 100 + n_points)
+    xs = [
+        np.sort(rng.choice(np.arange(1, 100), n_points, replace=False)).astype(float)
+        for _ in slopes
+    ]
+    xs = [np.concatenate([[0.0], x, [100.0]]) for x in xs]
+    ys = [a * x for a, x in zip(slopes, xs, strict=True)]
+    cs = CurveStats.from_runs(xs, ys, grid=np.linspace(0, 100, 11))
+    np.testing.assert_allclose(cs.mean, np.mean(slopes) * np.linspace(0, 100, 11), atol=1e-9)
+
+
+def test_curve_stats_bad_input() -> None:
+    with pytest.raises(ParameterError, match="extrapolated"):
+        CurveStats.from_runs([[0, 1], [0, 2]], [[0, 1], [0, 2]], grid=[0, 2])
+    with pytest.raises(ParameterError, match="strictly increasing"):
+        CurveStats.from_runs([[0, 0, 1], [0, 1, 2]], [[0, 1, 2], [0, 1, 2]])
+    with pytest.raises(ParameterError, match="no common"):
+        CurveStats.from_runs([[0, 1], [2, 3]], [[0, 1], [2, 3]])
+    with pytest.raises(ShapeError, match="x has shape"):
+        CurveStats.from_runs([[0, 1]], [[0, 1, 2]])
+    with pytest.raises(ShapeError, match="y arrays"):
+        CurveStats.from_runs([[0, 1]], [])
+    with pytest.raises(EmptyDataError):
+        CurveStats.from_runs([], [])
+    with pytest.raises(ParameterError, match="at least 2 runs"):
+        CurveStats.from_runs([[0, 1]], [[0, 1]])
+    single = CurveStats.from_runs([[0, 1]], [[0, 1]], allow_single=True)
+    assert np.all(np.isinf(single.hi))
+
+
+def test_curve_stats_to_dict() -> None:
+    import json
+
+    cs = CurveStats.from_runs([[0, 1], [0, 1]], [[0.0, 1.0], [1.0, 2.0]])
+    d = json.loads(json.dumps(cs.to_dict()))
+    assert d["mean"] == [0.5, 1.5] and d["confidence"] == 0.95
