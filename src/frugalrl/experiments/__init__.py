@@ -5,6 +5,7 @@ Importing this package registers the built-in experiments; :func:`list_experimen
 is and :mod:`frugalrl.runner` for how it runs.
 """
 
+from frugalrl.experiments import lqg_basics as _lqg_basics  # noqa: F401
 from frugalrl.experiments import selftest as _selftest  # noqa: F401
 from frugalrl.experiments.base import (
     Experiment,

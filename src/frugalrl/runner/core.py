@@ -298,6 +298,10 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
+def _md_cell(text: str) -> str:
+    return str(text).replace("|", "\\|")
+
+
 def write_outcome(
     exp: Experiment, config: Any, outcome: Outcome, out_dir: Path, manifest: Mapping[str, Any]
 ) -> None:
@@ -354,7 +358,9 @@ def write_outcome(
     ]
     if outcome.key_numbers:
         lines += ["| quantity | value |", "|---|---|"]
-        lines += [f"| {k} | {_fmt(v)} |" for k, v in outcome.key_numbers.items()]
+        lines += [
+            f"| {_md_cell(k)} | {_md_cell(_fmt(v))} |" for k, v in outcome.key_numbers.items()
+        ]
         lines.append("")
     if outcome.notes:
         lines += ["**Notes.** " + outcome.notes, ""]

@@ -21,7 +21,7 @@ from frugalrl.transfer.models import BranchedMLP, TripletAutoencoder, TripletDim
 
 __all__ = ["Mapping"]
 
-_DEFAULT_BATCH = 2048  # rows per forward pass: fits in cache, measured fastest on one thread
+_DEFAULT_BATCH = 4096  # rows per forward pass; 1k-8k measured fastest on one CPU thread
 
 
 class Mapping:

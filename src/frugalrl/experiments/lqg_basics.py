@@ -1,0 +1,210 @@
+"""``lqg-basics``: the foundation end to end on the scalar LQG (thesis §3.4.3.1, eq. 3.58).
+
+Per run: solve the discounted Riccati equation for the expert gain; collect expert demonstrations
+with exploration noise (``D_LSTD`` as in §3.4.3.1: 40 initial states, H = 5); estimate the expert's
+Q-function by LSTDQ and compare it with the exact closed form; train REINFORCE on the real reward
+and record the learned parameter against the samples used.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from frugalrl.envs.lqg import BatchedLQG, affine_policy_q, lqg_reward, optimal_gain
+from frugalrl.envs.scalar import scalar_lqg_system
+from frugalrl.evaluation.plotting import band_figure
+from frugalrl.evaluation.stats import CurveStats, mean_ci
+from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.features.quadratic import quadratic_features
+from frugalrl.rl.lstdq import lstdq
+from frugalrl.rl.policies import LinearGaussianPolicy
+from frugalrl.rl.reinforce import ReinforceConfig, reinforce
+
+__all__ = ["LQGBasicsConfig"]
+
+
+@dataclass(frozen=True)
+class LQGBasicsConfig:
+    """Settings of the scalar-LQG foundation demo."""
+
+    gamma: float = 0.9
+    """Discount of the expert and of the learner (γ^E of §3.4.3.1)."""
+    n_starts: int = 40
+    """Initial states of the demonstrations, uniform on [-1, 1] (D_LSTD of §3.4.3.1)."""
+    demo_horizon: int = 5
+    """Steps per demonstration (H = 5 in §3.4.3.1)."""
+    action_noise_std: float = 0.2
+    """Std of the Gaussian noise on the expert's actions (exploration for LSTDQ)."""
+    sample_budget: int = 120_000
+    """REINFORCE sample budget (one environment step = one sample)."""
+    horizon: int = 30
+    """REINFORCE trajectory length."""
+    trajectories_per_update: int = 20
+    """Trajectories per REINFORCE gradient step."""
+    learning_rate: float = 0.02
+    """REINFORCE initial step size."""
+    lr_decay: float = 0.99
+    """Exponential decay of the step size per update."""
+    policy_std: float = 0.3
+    """Std of the learner's Gaussian policy N(η s, σ²)."""
+    tolerance: float = 0.05
+    """A run 'reaches the expert' when |η - η*| stays below this."""
+
+
+def _units(config: LQGBasicsConfig, seeds: Sequence[int]) -> list[Unit]:
+    return [Unit(key=f"seed={s}", seed=s) for s in seeds]
+
+
+def _run_unit(config: LQGBasicsConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
+    system = scalar_lqg_system()
+    K = optimal_gain(system, config.gamma)
+    sim = BatchedLQG(system)
+    # Expert demonstrations with exploration noise, then LSTDQ of the expert (2.31-2.34).
+    x = sim.reset(config.n_starts, ctx.rng)
+    obs, acts, nxt = [], [], []
+    for _ in range(config.demo_horizon):
+        u = -x @ K.T + config.action_noise_std * ctx.rng.standard_normal((x.shape[0], 1))
+        x_next, _ = sim.step(x, u, ctx.rng)
+        obs.append(x)
+        acts.append(u)
+        nxt.append(x_next)
+        x = x_next
+    s, a, s2 = np.vstack(obs), np.vstack(acts), np.vstack(nxt)
+    omega = lstdq(
+        quadratic_features(s, a),
+        quadratic_features(s2, -s2 @ K.T),
+        lqg_reward(system, s, a),
+        config.gamma,
+    )
+    exact = affine_policy_q(system, K, config.gamma).feature_coefficients(
+        linear=False, constant=False
+    )
+    rcfg = ReinforceConfig(
+        sample_budget=config.sample_budget,
+        horizon=config.horizon,
+        trajectories_per_update=config.trajectories_per_update,
+        gamma=config.gamma,
+        learning_rate=config.learning_rate,
+        lr_schedule="exponential",
+        lr_decay=config.lr_decay,
+        max_grad_norm=10.0,
+        fixed_init_states=20,
+        eval_every=5,
+    )
+    res = reinforce(
+        sim,
+        LinearGaussianPolicy(1, 1, std=config.policy_std),
+        rcfg,
+        seed=ctx.seed,
+        progress=ctx.progress,
+    )
+    return {
+        "expert_gain": float(K[0, 0]),
+        "lstdq_omega": omega,
+        "exact_omega": exact,
+        "samples": res.curve.samples.astype(np.float64),
+        "eta": res.curve.params[:, 0],
+        "eval_return": res.curve.eval_return,
+    }
+
+
+def _samples_to_reach(samples: np.ndarray, err: np.ndarray, tol: float) -> float:
+    inside = err < tol
+    for i in range(len(err)):
+        if inside[i:].all():
+            return float(samples[i])
+    return float("inf")
+
+
+def _aggregate(config: LQGBasicsConfig, results: Mapping[str, UnitResult]) -> Outcome:
+    runs = list(results.values())
+    K = runs[0]["expert_gain"]
+    eta_star = -K
+    lstdq_err = max(float(np.max(np.abs(r["lstdq_omega"] - r["exact_omega"]))) for r in runs)
+    finals = np.array([r["eta"][-1] for r in runs])
+    reach = [
+        _samples_to_reach(r["samples"], np.abs(r["eta"] - eta_star), config.tolerance) for r in runs
+    ]
+    eta_curves = CurveStats.from_runs(
+        [r["samples"] for r in runs], [r["eta"] for r in runs], allow_single=True
+    )
+    ret_curves = CurveStats.from_runs(
+        [r["samples"] for r in runs], [r["eval_return"] for r in runs], allow_single=True
+    )
+    fig = band_figure(
+        [
+            ("Learned parameter η", {"REINFORCE, real reward": eta_curves}, "samples", "η"),
+            (
+                "Discounted return",
+                {"REINFORCE, real reward": ret_curves},
+                "samples",
+                "average discounted return",
+            ),
+        ],
+        hlines=[{f"expert η* = {eta_star:.4f}": eta_star}, {}],
+        suptitle="Scalar LQG (A=B=Q=R=1, γ=0.9)",
+    )
+    if len(finals) >= 2:
+        m, lo, hi = (float(v) for v in mean_ci(finals))
+        final_text = f"{m:.4f} (95% CI {lo:.4f} to {hi:.4f})"
+    else:
+        m = float(finals[0])
+        final_text = f"{m:.4f}"
+    ok = abs(K - 0.588) < 5e-4 and abs(m - eta_star) < config.tolerance
+    reached = sum(np.isfinite(reach))
+    return Outcome(
+        results={
+            "expert_gain": K,
+            "lstdq_max_coef_error": lstdq_err,
+            "final_eta": finals.tolist(),
+            "samples_to_tolerance": reach,
+        },
+        measured=(
+            f"expert gain K = {K:.4f} (3.58 prints ≈ 0.58); LSTDQ max coefficient error vs the "
+            f"exact Q: {lstdq_err:.2e}; REINFORCE final η = {final_text} vs η* = {eta_star:.4f}, "
+            f"{reached}/{len(runs)} runs within {config.tolerance} by the end"
+        ),
+        figures={"learning_curve": fig},
+        tables={
+            "runs": (
+                ("run", "final_eta", "samples_to_tolerance"),
+                [
+                    (k, float(r["eta"][-1]), s)
+                    for (k, r), s in zip(results.items(), reach, strict=True)
+                ],
+            ),
+            "eta_curve": (
+                ("samples", "mean", "lo", "hi"),
+                list(zip(eta_curves.x, eta_curves.mean, eta_curves.lo, eta_curves.hi, strict=True)),
+            ),
+        },
+        key_numbers={
+            "expert gain K": K,
+            "LSTDQ max |ω - ω_exact|": lstdq_err,
+            "final η (mean)": m,
+            "runs within tolerance": f"{reached}/{len(runs)}",
+        },
+        reproduced=ok,
+    )
+
+
+register(
+    Experiment(
+        name="lqg-basics",
+        title="Scalar LQG: Riccati expert, LSTDQ, REINFORCE",
+        thesis_ref="§3.4.3.1, (3.58)",
+        claim="For A = B = Q = R = 1 and γ^E = 0.9 the expert policy is π^E(s) ≈ -0.58 s; "
+        "LSTDQ with ψ = [s², a², sa] represents the exact expert Q-function, and REINFORCE on "
+        "the real reward recovers the optimal parameter.",
+        config_cls=LQGBasicsConfig,
+        units=_units,
+        run_unit=_run_unit,
+        aggregate=_aggregate,
+        quick={"sample_budget": 100_000},
+        default_seeds=10,
+        quick_seeds=3,
+    )
+)
