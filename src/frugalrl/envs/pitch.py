@@ -36,7 +36,6 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
 from frugalrl._validation import FloatArray, as_float_array, check_positive
 from frugalrl.envs.lqg import LQGSystem, equilibrium_action
@@ -112,6 +111,8 @@ def discretize_zoh(A: Any, B: Any, dt: float) -> tuple[FloatArray, FloatArray]:
     if B_arr.shape[0] != n or B_arr.shape[1] == 0:
         raise ShapeError(f"B must have shape ({n}, m) to match A, got {np.shape(B)}")
     m = B_arr.shape[1]
+    import scipy.signal  # imported here: it costs ~0.6 s at start-up
+
     A_d, B_d, *_ = scipy.signal.cont2discrete(
         (A_arr, B_arr, np.eye(n), np.zeros((n, m))), dt, method="zoh"
     )

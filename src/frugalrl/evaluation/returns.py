@@ -20,7 +20,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
 from frugalrl._validation import FloatArray, as_float_array, check_discount
@@ -81,6 +80,8 @@ def rewards_to_go(rewards: ArrayLike, gamma: float) -> FloatArray:
     """
     g = check_discount(gamma, allow_one=True)
     r = _reward_rows(rewards, None)
+    import scipy.signal  # imported here: it costs ~0.6 s at start-up
+
     out = scipy.signal.lfilter([1.0], [1.0, -g], r[:, ::-1], axis=1)[:, ::-1]
     return np.ascontiguousarray(out, dtype=np.float64)
 

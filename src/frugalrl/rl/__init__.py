@@ -1,16 +1,8 @@
 """Forward RL (SPEC §4, thesis Chapter 2): LSTDQ and LSPI, tabular policy and value iteration,
 REINFORCE with linear-Gaussian policies, and DDPG through Stable-Baselines3."""
 
-from frugalrl.rl.ddpg import (
-    THESIS_DDPG,
-    AnnealedActionNoise,
-    DDPGConfig,
-    DDPGTrainingCurve,
-    load_ddpg,
-    make_ddpg,
-    save_ddpg,
-    train_ddpg,
-)
+from typing import TYPE_CHECKING, Any
+
 from frugalrl.rl.lspi import (
     DiscreteLSPIResult,
     QuadraticLSPIResult,
@@ -44,6 +36,39 @@ from frugalrl.rl.tabular import (
     sample_transitions,
     value_iteration,
 )
+
+if TYPE_CHECKING:
+    from frugalrl.rl.ddpg import (
+        THESIS_DDPG,
+        AnnealedActionNoise,
+        DDPGConfig,
+        DDPGTrainingCurve,
+        load_ddpg,
+        make_ddpg,
+        save_ddpg,
+        train_ddpg,
+    )
+
+# DDPG pulls in torch and Stable-Baselines3 (seconds of import time): load it on first use only.
+_LAZY_DDPG = {
+    "THESIS_DDPG",
+    "AnnealedActionNoise",
+    "DDPGConfig",
+    "DDPGTrainingCurve",
+    "load_ddpg",
+    "make_ddpg",
+    "save_ddpg",
+    "train_ddpg",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY_DDPG:
+        from frugalrl.rl import ddpg
+
+        return getattr(ddpg, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "THESIS_DDPG",

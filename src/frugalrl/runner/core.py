@@ -13,6 +13,7 @@ import io
 import math
 import os
 import platform
+import sys
 import time
 from collections.abc import Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -44,13 +45,10 @@ Backend = Literal["serial", "local", "ray"]
 
 
 def _set_threads(threads: int) -> None:
+    # torch reads OMP_NUM_THREADS when it is first imported; set it now if already imported.
     os.environ["OMP_NUM_THREADS"] = str(threads)
-    try:
-        import torch
-
-        torch.set_num_threads(threads)
-    except ImportError:  # pragma: no cover - torch is a core dependency
-        pass
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(threads)
 
 
 def run_unit_by_name(
