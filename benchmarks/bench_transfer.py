@@ -121,13 +121,15 @@ def main() -> None:
     big = random_triplets(n_map, 3, 1, rng)
     stacked = big.stacked()
     results["mapping_triplets_per_s"] = {}
-    for threads in (1, 2):
-        enc = best_rate(n_map, lambda t=threads: mapping.encode(stacked, torch_threads=t))
-        full = best_rate(n_map, lambda t=threads: mapping.to_target(big, torch_threads=t))
+    # Two threads can be 10-100x slower while another process is busy: time them on a slice.
+    for threads, rows in ((1, n_map), (2, n_map // 10)):
+        part, z = big[:rows], stacked[:rows]
+        enc = best_rate(rows, lambda t=threads, z=z: mapping.encode(z, torch_threads=t))
+        full = best_rate(rows, lambda t=threads, p=part: mapping.to_target(p, torch_threads=t))
         results["mapping_triplets_per_s"][f"{threads}_threads"] = {"encode": enc, "to_target": full}
         print(
-            f"mapping, {threads} thread(s): encode {enc:,.0f} /s, to_target (with Triplets "
-            f"validation) {full:,.0f} /s"
+            f"mapping, {threads} thread(s), {rows:,} rows: encode {enc:,.0f} /s, to_target "
+            f"(incl. Triplets validation) {full:,.0f} /s"
         )
 
     obs_norm = BoundsMinMax(MC_LOW, MC_HIGH)

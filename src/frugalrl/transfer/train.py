@@ -238,13 +238,13 @@ def _fit_discriminator(
         bce = functional.binary_cross_entropy_with_logits(logits, batch["y"][idx], reduction="none")
         return ((batch["w"][idx] * bce).mean(),)
 
-    first = [True]
+    started = False
 
-    def on_epoch() -> None:
-        if first[0]:
-            first[0] = False
-        else:
+    def on_epoch() -> None:  # the first epoch uses the draw above (it fixed n)
+        nonlocal started
+        if started:
             draw()
+        started = True
 
     return run_epochs(
         optimizer,
