@@ -26,11 +26,15 @@ DEMO_EXPERIMENTS = ("lqg-basics", "irl-sample-efficiency", "irl-landscape", "tl-
 
 
 def _cmd_envs(_: argparse.Namespace) -> int:
-    from frugalrl.envs import ENV_DESCRIPTIONS
+    from frugalrl.envs import ENV_DESCRIPTIONS, GYMNASIUM_THESIS_ENVS
 
-    width = max(len(k) for k in ENV_DESCRIPTIONS)
+    width = max(len(k) for k in [*ENV_DESCRIPTIONS, *GYMNASIUM_THESIS_ENVS])
+    print("registered by frugalrl:")
     for env_id, text in ENV_DESCRIPTIONS.items():
-        print(f"{env_id:<{width}}  {text}")
+        print(f"  {env_id:<{width}}  {text}")
+    print("Gymnasium classic control, used as they are:")
+    for env_id, text in GYMNASIUM_THESIS_ENVS.items():
+        print(f"  {env_id:<{width}}  {text}")
     return 0
 
 
