@@ -116,7 +116,7 @@ def test_unbounded_when_q_hat_is_convex_in_the_action(
 ) -> None:
     p = random_problem(0, d_s=1, d_a=1, concave=False)
     for solver in ("exact", "general"):
-        sol = potential(p, np.array([0.3, 0.3, 0.4]), 0.0, solver=solver)  # type: ignore[arg-type]
+        sol = potential(p, np.array([0.3, 0.3, 0.4]), 0.0, solver=solver)
         assert sol.status == "unbounded"
         assert sol.value == math.inf and sol.eta is None
         assert "unbounded" in sol.reason
@@ -136,7 +136,7 @@ def _non_representable(scalar0: IRLProblem, infeasible_as: str) -> IRLProblem:
     from frugalrl.irl import QuadraticFormFeatures
 
     K = -scalar0.fitted_expert_eta[0]
-    expert = LinearPolicy(LinearPolicyClass.identity(1, 1, offset=True), [-K, 0.3])
+    expert = LinearPolicy(LinearPolicyClass.identity(1, 1, offset=True), np.array([-K, 0.3]))
     # r(s, a) = -(a - (-K s + 0.3))² - s²
     H = np.array([[-1.0 - K * K, -K, 0.3 * K], [-K, -1.0, 0.3], [0.3 * K, 0.3, -0.09]])
     phi = QuadraticFormFeatures(H[None], 1)
@@ -156,7 +156,7 @@ def test_infeasible_inner_problem(scalar0: IRLProblem) -> None:
     p = _non_representable(scalar0, "exclude")
     assert not p.expert_representable
     for solver in ("exact", "general"):
-        sol = potential(p, np.array([1.0]), 0.0, solver=solver)  # type: ignore[arg-type]
+        sol = potential(p, np.array([1.0]), 0.0, solver=solver)
         assert sol.status == "infeasible", solver
         assert sol.value == math.inf and "+∞" in sol.reason
     sup = _non_representable(scalar0, "sup")
@@ -180,13 +180,16 @@ def test_potential_is_never_nan(scalar0: IRLProblem, theta0: float, gamma: float
 def _fd_gradient(
     p: IRLProblem, theta: np.ndarray, gamma: float, solver: str, h: float = 1e-6
 ) -> tuple[np.ndarray, float]:
-    def F(t: np.ndarray, g: float) -> float:
+    def pot(t: np.ndarray, g: float) -> float:
         return potential(p, t, g, solver=solver).value  # type: ignore[arg-type]
 
     dt = np.array(
-        [(F(theta + h * e, gamma) - F(theta - h * e, gamma)) / (2 * h) for e in np.eye(theta.size)]
+        [
+            (pot(theta + h * e, gamma) - pot(theta - h * e, gamma)) / (2 * h)
+            for e in np.eye(theta.size)
+        ]
     )
-    dg = (F(theta, gamma + h) - F(theta, gamma - h)) / (2 * h)
+    dg = (pot(theta, gamma + h) - pot(theta, gamma - h)) / (2 * h)
     return dt, dg
 
 
@@ -300,3 +303,40 @@ def test_inner_options_validated() -> None:
     for kw in bad:
         with pytest.raises(ParameterError):
             InnerOptions(**kw)
+
+
+def test_exact_vector_solutions_are_feasible(random_problem: Callable[..., IRLProblem]) -> None:
+    """η* lies on the ellipsoid (g(η*) ≈ 0, never > 0), including near-hard secular cases."""
+    from frugalrl.irl import scalar_lqg_irl_problem
+
+    p = scalar_lqg_irl_problem(
+        0.4, rng=np.random.default_rng(2), distance="w2_squared", policy_offset=True
+    )
+    # (γ^E, r^E): Q̂'s greedy policy is the expert, f is constant on the ellipsoid (hard case).
+    for theta0, gamma in ((1.0, 0.9), (0.5, 0.5), (0.0, 0.3)):
+        sol = potential(p, np.array([theta0, 1 - theta0]), gamma)
+        assert sol.finite and sol.constraint <= 1e-10 * (1 + sol.value)
+    q = random_problem(3, d_s=2, d_a=2)
+    for gamma in (0.0, 0.4, 0.8):
+        sol = potential(q, np.array([0.2, 0.3, 0.5]), gamma)
+        if sol.finite:
+            assert abs(sol.constraint) <= 1e-9 * (1 + sol.value)
+
+
+def test_offset_without_linear_psi_changes_nothing() -> None:
+    """With ψ = [s², a², sa] and W₂², P = ω₂Σxxᵀ is proportional to f's Gram matrix and the
+    ellipsoid's center has zero offset, so F with π = η[s; 1] equals F with π = ηs (docs/irl.md)."""
+    from frugalrl.irl import potential_grid, scalar_lqg_irl_problem
+
+    gam, th = np.linspace(0, 0.99, 12), np.linspace(0, 1, 11)
+    for goal in (0.0, 0.4):
+        kw = {"rng": np.random.default_rng(2), "distance": "w2_squared"}
+        a = potential_grid(scalar_lqg_irl_problem(goal, **kw), gam, th)  # type: ignore[arg-type]
+        kw["rng"] = np.random.default_rng(2)
+        b = potential_grid(
+            scalar_lqg_irl_problem(goal, policy_offset=True, **kw),  # type: ignore[arg-type]
+            gam,
+            th,
+        )
+        big = a.values > 1e-3
+        np.testing.assert_allclose(b.values[big], a.values[big], rtol=1e-9)

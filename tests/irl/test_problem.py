@@ -273,3 +273,8 @@ def test_lstd_terminated_zeroes_next_features(scalar0: IRLProblem) -> None:
     assert np.all(p.psi_next[term] == 0)
     assert not np.all(p.psi_next[~term] == 0)
     assert isinstance(p.lstd, Triplets)
+
+
+def test_info_must_be_json_able(scalar0: IRLProblem) -> None:
+    with pytest.raises(ParameterError, match="JSON"):
+        IRLProblem(**_kwargs(scalar0, info={"system": object()}))

@@ -277,6 +277,10 @@ def _max_convex_on_ellipsoid(
     hard_u = rest_u.copy()
     hard_u[:, -1] += tau
     u_eig = np.where(hard[:, None], hard_u, u_eig)
+    # The maximum lies on ‖u‖ = 1. Near the hard case μ - λ_i is at the rounding level of λ and
+    # ‖u‖ can miss 1 by ~1e-3: renormalizing keeps η* exactly on the ellipsoid (feasible).
+    norm = np.linalg.norm(u_eig, axis=1, keepdims=True)
+    u_eig = np.divide(u_eig, norm, out=u_eig.copy(), where=norm > 0)
     u = np.einsum("kij,kj->ki", V, u_eig)
     eta = m + sr[:, None] * np.einsum("kji,kj->ki", Linv, u)  # L⁻ᵀ u
     return np.asarray(eta, dtype=np.float64)

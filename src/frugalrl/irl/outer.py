@@ -422,6 +422,19 @@ def _descend(
         if opts.ftol >= F:
             run.converged, run.reason = True, f"F = {F:.3g} reached its lower bound 0"
             return run
+        if (
+            not cur.differentiable
+            and math.isinf(cur.solution.multiplier)
+            and problem.expert_representable
+        ):
+            # The feasible set is a single point, which must be η^E (it is always feasible when
+            # the expert is in the class): F = f(η^E) is F's lower bound everywhere.
+            run.converged = True
+            run.reason = (
+                "global minimum (to rounding): the feasible set is numerically the single point "
+                "η^E, so F = f(η^E), F's lower bound"
+            )
+            return run
         step = None
         why = ""
         if kink_mode and opts.nonsmooth:

@@ -21,6 +21,7 @@ inner feasible set is worth to the outer minimization).
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -483,7 +484,14 @@ class IRLProblem:
         set_(self, "slack_scale", kappa)
         set_(self, "expert_residual", rms)
         set_(self, "expert_representable", bool(representable))
-        set_(self, "info", dict(self.info))
+        try:
+            info = dict(self.info)
+            json.dumps(info, allow_nan=False)
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(
+                f"info must be a JSON-able mapping without NaN/inf: {exc}"
+            ) from None
+        set_(self, "info", info)
 
     def _check_scalars(self, n_irl: int) -> None:
         set_ = object.__setattr__

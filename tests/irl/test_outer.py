@@ -1,0 +1,158 @@
+"""Outer problem (3.57), potential grids (Fig 3.1) and the thesis's x̄ = 0 claim."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from frugalrl.errors import InfeasibleError, ParameterError, ShapeError
+from frugalrl.irl import (
+    STATUS_CODES,
+    IRLProblem,
+    OuterOptions,
+    potential,
+    potential_grid,
+    scalar_lqg_irl_problem,
+    simplex_lattice,
+    solve_irl,
+    solve_irl_grid_refine,
+    two_feature_thetas,
+)
+
+GAMMAS = np.linspace(0.0, 0.99, 100)
+THETA0 = np.linspace(0.0, 1.0, 101)
+
+
+def test_grid_matches_pointwise_evaluation(scalar0: IRLProblem) -> None:
+    gammas, th0 = np.array([0.0, 0.3, 0.9]), np.array([0.0, 0.25, 1.0])
+    grid = potential_grid(scalar0, gammas, th0)
+    assert grid.values.shape == (3, 3) and grid.etas.shape == (3, 3, 1)
+    for i, g in enumerate(gammas):
+        for j, t in enumerate(th0):
+            sol = potential(scalar0, [t, 1 - t], g)
+            assert grid.values[i, j] == pytest.approx(sol.value, rel=1e-10, abs=1e-12)
+            assert grid.multipliers[i, j] == pytest.approx(sol.multiplier, rel=1e-8)
+    general = potential_grid(scalar0, gammas[1:], th0[1:], solver="general")
+    np.testing.assert_allclose(general.values, grid.values[1:, 1:], rtol=1e-6)
+
+
+def test_grid_in_chunks_equals_one_block(scalar0: IRLProblem) -> None:
+    a = potential_grid(scalar0, GAMMAS[::10], THETA0[::10])
+    b = potential_grid(scalar0, GAMMAS[::10], THETA0[::10], max_chunk_elements=1)
+    np.testing.assert_array_equal(a.values, b.values)
+
+
+def test_fig31_goal_zero_grid_optimum(scalar0: IRLProblem) -> None:
+    """§3.4.3.1: at x̄ = 0 the optimum is γ* = 0 with r_θ* = Q^{π^E} (θ₀ = 0) and η* = expert."""
+    grid = potential_grid(scalar0, GAMMAS, THETA0)
+    gamma, theta, value = grid.best()
+    assert gamma == 0.0
+    assert theta[0] == 0.0 and theta[1] == 1.0
+    assert value < 1e-4
+    i, j = grid.argmin()
+    assert grid.etas[i, j, 0] == pytest.approx(scalar0.fitted_expert_eta[0], abs=1e-6)
+    assert grid.etas[i, j, 0] == pytest.approx(-0.588, abs=1e-3)
+    # The real reward at the expert's discount is nearly as good (only the slack separates it).
+    j1 = int(np.argmin(np.abs(THETA0 - 1.0)))
+    i9 = int(np.argmin(np.abs(GAMMAS - 0.9)))
+    assert grid.values[i9, j1] < 0.05 * grid.values[0, j1]
+
+
+def test_fig31_goal_zero_solver(scalar0: IRLProblem) -> None:
+    for result in (solve_irl(scalar0), solve_irl_grid_refine(scalar0)):
+        assert result.gamma == pytest.approx(0.0, abs=1e-3)
+        assert result.theta[0] == pytest.approx(0.0, abs=1e-3)
+        assert result.eta[0] == pytest.approx(-0.588, abs=2e-3)
+        assert result.value < 1e-3
+        assert result.converged
+
+
+def test_default_seed_goal_04_moves_to_expert_discount_and_real_reward() -> None:
+    """Measured, default interpretation, seed 0 (docs/irl.md): at x̄ = 0.4 the grid argmin is
+    (γ^E, r^E) as the thesis claims. Over 50 seeds this holds only for a minority; see the doc."""
+    p = scalar_lqg_irl_problem(0.4, rng=np.random.default_rng(0))
+    gamma, theta, _ = potential_grid(p, GAMMAS, THETA0).best()
+    assert gamma == pytest.approx(0.9, abs=0.05)
+    assert theta[0] >= 0.95
+
+
+def test_outer_loop_decreases_and_respects_the_sets(scalar0: IRLProblem) -> None:
+    p = scalar_lqg_irl_problem(0.2, rng=np.random.default_rng(1), gamma_max=0.95)
+    res = solve_irl(p, starts=[([0.5, 0.5], 0.8), ([2.0, -1.0], 1.0 - 1e-9)])
+    h = res.history
+    assert np.all(np.diff(h.value) <= 1e-12)
+    assert np.all(h.gamma >= 0) and np.all(h.gamma <= 0.95)
+    np.testing.assert_allclose(h.theta.sum(axis=1), 1.0)
+    assert np.all(h.theta >= 0)
+    assert res.value == pytest.approx(min(res.start_values))
+    assert res.value == pytest.approx(potential(p, res.theta, res.gamma).value)
+    assert res.start_points.shape == (2, 3)
+    assert math.isfinite(res.value) and res.inner_status == "optimal"
+
+
+def test_plain_gradient_steps_without_nonsmooth_fallback(scalar0: IRLProblem) -> None:
+    res = solve_irl(scalar0, options=OuterOptions(nonsmooth=False, max_iter=50))
+    smooth = solve_irl(scalar0)
+    assert res.settings["n_sampling_steps"] == 0
+    assert res.value >= smooth.value - 1e-12
+    assert np.all(np.diff(res.history.value) <= 1e-12)
+
+
+def test_solver_is_deterministic() -> None:
+    def run() -> tuple[np.ndarray, float, float]:
+        p = scalar_lqg_irl_problem(0.3, rng=np.random.default_rng(3))
+        r = solve_irl(p)
+        return r.theta, r.gamma, r.value
+
+    a, b = run(), run()
+    np.testing.assert_array_equal(a[0], b[0])
+    assert a[1] == b[1] and a[2] == b[2]
+
+
+def test_grid_refine_improves_on_the_grid() -> None:
+    p = scalar_lqg_irl_problem(0.2, rng=np.random.default_rng(0))
+    grid = potential_grid(p, GAMMAS, THETA0)
+    res = solve_irl_grid_refine(p, grid=grid, n_starts=2)
+    assert res.value <= grid.best()[2] + 1e-12
+    assert res.settings["grid"]["argmin_value"] == pytest.approx(grid.best()[2])
+    assert res.start_points.shape[0] == 2
+
+
+def test_all_starts_infinite_raises(random_problem: Callable[..., IRLProblem]) -> None:
+    p = random_problem(0, d_s=1, d_a=1, concave=False)
+    with pytest.raises(InfeasibleError, match="every start"):
+        solve_irl(p, starts=[(np.ones(3) / 3, 0.0)])
+    grid = potential_grid(p, [0.0, 0.5], np.ones((1, 3)) / 3)
+    assert np.all(grid.status == STATUS_CODES["unbounded"]) and "unbounded" in grid.reasons
+    with pytest.raises(InfeasibleError, match="infinite at every grid point"):
+        grid.argmin()
+
+
+def test_vector_eta_outer_loop(random_problem: Callable[..., IRLProblem]) -> None:
+    p = random_problem(1, d_s=2, d_a=1)
+    grid = potential_grid(p, np.linspace(0, 0.9, 10), simplex_lattice(3, 4))
+    res = solve_irl_grid_refine(p, grid=grid)
+    assert res.value <= grid.best()[2] + 1e-12
+    assert res.eta.shape == (2,)
+
+
+def test_grid_helpers_and_bad_input(scalar0: IRLProblem) -> None:
+    np.testing.assert_allclose(two_feature_thetas([0.0, 0.3]), [[0.0, 1.0], [0.3, 0.7]])
+    lat = simplex_lattice(3, 2)
+    assert lat.shape == (6, 3)
+    np.testing.assert_allclose(lat.sum(axis=1), 1.0)
+    with pytest.raises(ParameterError, match="θ₀"):
+        two_feature_thetas([1.5])
+    with pytest.raises(ShapeError, match="thetas"):
+        potential_grid(scalar0, [0.5], np.ones((2, 3)))
+    with pytest.raises(ParameterError, match="gamma"):
+        potential_grid(scalar0, [0.5, 1.0], THETA0)
+    with pytest.raises(ParameterError, match="start"):
+        solve_irl(scalar0, starts=[([0.5, 0.5], 1.0)])
+    with pytest.raises(ParameterError, match="backtrack"):
+        OuterOptions(backtrack=1.0)
+    with pytest.raises(ParameterError, match="initial_step"):
+        OuterOptions(initial_step=0.0)
