@@ -96,7 +96,7 @@ def _run_unit(config: LQGBasicsConfig, unit: Unit, ctx: UnitContext) -> UnitResu
     )
     res = reinforce(
         sim,
-        LinearGaussianPolicy(1, 1, std=config.policy_std),
+        LinearGaussianPolicy(1, 1, std=np.array([config.policy_std])),
         rcfg,
         seed=ctx.seed,
         progress=ctx.progress,
