@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import Any, ClassVar, Self
 
 import numpy as np
 from numpy.typing import NDArray
@@ -46,31 +46,28 @@ def _freeze(obj: object, name: str, value: NDArray[Any]) -> None:
     object.__setattr__(obj, name, value)
 
 
-@dataclass(frozen=True, eq=False)
-class Triplets:
-    """Transition triplets ``z = (s, a, s')`` (thesis §4.3). 1-D inputs are read as one column."""
+def _state_action_rows(
+    obs: Any, acts: Any, next_obs: Any
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Validate the ``(s, a, s')`` columns shared by every row dataset."""
+    obs2 = _rows2d("obs", obs)
+    acts2 = _rows2d("acts", acts)
+    next2 = _rows2d("next_obs", next_obs)
+    n = obs2.shape[0]
+    check_rows("acts", acts2, n)
+    check_rows("next_obs", next2, n)
+    if next2.shape[1] != obs2.shape[1]:
+        raise ShapeError(f"next_obs has {next2.shape[1]} columns but obs has {obs2.shape[1]}")
+    return obs2, acts2, next2
+
+
+class _RowDataset:
+    """Behaviour shared by the row datasets: length, dimensions, row selection, concatenation."""
 
     obs: FloatArray
-    """(n, d_s) states ``s``."""
     acts: FloatArray
-    """(n, d_a) actions ``a`` (discrete actions as float codes: see
-    :func:`frugalrl.transfer.encode_discrete_actions`; :func:`frugalrl.data.collect` stores the
-    index)."""
-    next_obs: FloatArray
-    """(n, d_s) successor states ``s'``."""
-
-    def __post_init__(self) -> None:
-        obs = _rows2d("obs", self.obs)
-        acts = _rows2d("acts", self.acts)
-        next_obs = _rows2d("next_obs", self.next_obs)
-        n = obs.shape[0]
-        check_rows("acts", acts, n)
-        check_rows("next_obs", next_obs, n)
-        if next_obs.shape[1] != obs.shape[1]:
-            raise ShapeError(f"next_obs has {next_obs.shape[1]} columns but obs has {obs.shape[1]}")
-        _freeze(self, "obs", obs)
-        _freeze(self, "acts", acts)
-        _freeze(self, "next_obs", next_obs)
+    _noun: ClassVar[str]
+    __dataclass_fields__: ClassVar[dict[str, Any]]  # every subclass is a dataclass
 
     def __len__(self) -> int:
         return int(self.obs.shape[0])
@@ -84,6 +81,52 @@ class Triplets:
     def act_dim(self) -> int:
         """Dimension of an action."""
         return int(self.acts.shape[1])
+
+    def __getitem__(self, idx: Any) -> Self:
+        """Rows ``idx`` (an integer keeps one row, 2-D)."""
+        idx = _row_index(idx)
+        return type(self)(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
+
+    def require_nonempty(self) -> Self:
+        """Return ``self``, or raise :class:`EmptyDataError` if there are no rows."""
+        if len(self) == 0:
+            raise EmptyDataError(f"the {self._noun} dataset is empty")
+        return self
+
+    @classmethod
+    def concatenate(cls, parts: Sequence[Self]) -> Self:
+        """Row-wise concatenation of datasets of equal dimensions."""
+        if not parts:
+            raise EmptyDataError("nothing to concatenate")
+        dims = {(p.obs_dim, p.act_dim) for p in parts}
+        if len(dims) > 1:
+            raise ShapeError(
+                f"cannot concatenate {cls._noun}s of different dimensions {sorted(dims)}"
+            )
+        names = [f.name for f in fields(parts[0])]
+        return cls(**{k: np.concatenate([getattr(p, k) for p in parts]) for k in names})
+
+
+@dataclass(frozen=True, eq=False)
+class Triplets(_RowDataset):
+    """Transition triplets ``z = (s, a, s')`` (thesis §4.3). 1-D inputs are read as one column."""
+
+    obs: FloatArray
+    """(n, d_s) states ``s``."""
+    acts: FloatArray
+    """(n, d_a) actions ``a`` (discrete actions as float codes: see
+    :func:`frugalrl.transfer.encode_discrete_actions`; :func:`frugalrl.data.collect` stores the
+    index)."""
+    next_obs: FloatArray
+    """(n, d_s) successor states ``s'``."""
+
+    _noun: ClassVar[str] = "triplet"
+
+    def __post_init__(self) -> None:
+        obs, acts, next_obs = _state_action_rows(self.obs, self.acts, self.next_obs)
+        _freeze(self, "obs", obs)
+        _freeze(self, "acts", acts)
+        _freeze(self, "next_obs", next_obs)
 
     def stacked(self) -> FloatArray:
         """(n, 2 d_s + d_a) array ``[s, a, s']``, the triplet as one vector."""
@@ -99,33 +142,9 @@ class Triplets:
             )
         return cls(z[:, :obs_dim], z[:, obs_dim : obs_dim + act_dim], z[:, obs_dim + act_dim :])
 
-    def __getitem__(self, idx: Any) -> Triplets:
-        idx = _row_index(idx)
-        return Triplets(self.obs[idx], self.acts[idx], self.next_obs[idx])
-
-    def require_nonempty(self) -> Triplets:
-        """Return ``self``, or raise :class:`EmptyDataError` if there are no rows."""
-        if len(self) == 0:
-            raise EmptyDataError("the triplet dataset is empty")
-        return self
-
-    @staticmethod
-    def concatenate(parts: Sequence[Triplets]) -> Triplets:
-        """Row-wise concatenation of triplet sets of equal dimensions."""
-        if not parts:
-            raise EmptyDataError("nothing to concatenate")
-        dims = {(p.obs_dim, p.act_dim) for p in parts}
-        if len(dims) > 1:
-            raise ShapeError(f"cannot concatenate triplets of different dimensions {sorted(dims)}")
-        return Triplets(
-            np.vstack([p.obs for p in parts]),
-            np.vstack([p.acts for p in parts]),
-            np.vstack([p.next_obs for p in parts]),
-        )
-
 
 @dataclass(frozen=True, eq=False)
-class Transitions:
+class Transitions(_RowDataset):
     """Flat transitions ``(s, a, r, s', terminated, truncated)``; 1-D obs/acts are one column."""
 
     obs: FloatArray
@@ -141,17 +160,13 @@ class Transitions:
     truncated: BoolArray
     """(n,) True where the episode was cut (time limit) after this step."""
 
+    _noun: ClassVar[str] = "transition"
+
     def __post_init__(self) -> None:
-        obs = _rows2d("obs", self.obs)
+        obs, acts, next_obs = _state_action_rows(self.obs, self.acts, self.next_obs)
         n = obs.shape[0]
-        acts = _rows2d("acts", self.acts)
-        next_obs = _rows2d("next_obs", self.next_obs)
         rews = as_float_array("rews", self.rews, ndim=1)
-        check_rows("acts", acts, n)
         check_rows("rews", rews, n)
-        check_rows("next_obs", next_obs, n)
-        if next_obs.shape[1] != obs.shape[1]:
-            raise ShapeError(f"next_obs has {next_obs.shape[1]} columns but obs has {obs.shape[1]}")
         flags = {}
         for name in ("terminated", "truncated"):
             raw = np.asarray(getattr(self, name))
@@ -168,61 +183,14 @@ class Transitions:
         _freeze(self, "terminated", flags["terminated"])
         _freeze(self, "truncated", flags["truncated"])
 
-    def __len__(self) -> int:
-        return int(self.obs.shape[0])
-
-    @property
-    def obs_dim(self) -> int:
-        """Dimension of a state."""
-        return int(self.obs.shape[1])
-
-    @property
-    def act_dim(self) -> int:
-        """Dimension of an action."""
-        return int(self.acts.shape[1])
-
     @property
     def dones(self) -> BoolArray:
         """(n,) episode ends: terminated or truncated."""
         return np.logical_or(self.terminated, self.truncated)
 
-    def __getitem__(self, idx: Any) -> Transitions:
-        idx = _row_index(idx)
-        return Transitions(
-            self.obs[idx],
-            self.acts[idx],
-            np.atleast_1d(self.rews[idx]),
-            self.next_obs[idx],
-            np.atleast_1d(self.terminated[idx]),
-            np.atleast_1d(self.truncated[idx]),
-        )
-
     def triplets(self) -> Triplets:
         """The ``(s, a, s')`` part of these transitions."""
         return Triplets(self.obs, self.acts, self.next_obs)
-
-    def require_nonempty(self) -> Transitions:
-        """Return ``self``, or raise :class:`EmptyDataError` if there are no rows."""
-        if len(self) == 0:
-            raise EmptyDataError("the transition dataset is empty")
-        return self
-
-    @staticmethod
-    def concatenate(parts: Sequence[Transitions]) -> Transitions:
-        """Row-wise concatenation of transition sets of equal dimensions."""
-        if not parts:
-            raise EmptyDataError("nothing to concatenate")
-        dims = {(p.obs_dim, p.act_dim) for p in parts}
-        if len(dims) > 1:
-            raise ShapeError(
-                f"cannot concatenate transitions of different dimensions {sorted(dims)}"
-            )
-        return Transitions(
-            **{
-                f.name: np.concatenate([getattr(p, f.name) for p in parts])
-                for f in fields(parts[0])
-            }
-        )
 
 
 @dataclass(frozen=True, eq=False)
