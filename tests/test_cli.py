@@ -91,3 +91,25 @@ def test_bad_input_gives_one_line_error_and_status_2(
     assert message in err
     assert err.count("\n") == 1 and "Traceback" not in err
     assert not (tmp_path / "o" / "results.json").exists()
+
+
+def test_demo_runs_the_listed_experiments_and_writes_the_report(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # The real demo list is smoke-tested preset by preset; here: the wiring, twice (re-runnable).
+    import frugalrl.cli as cli
+
+    monkeypatch.setattr(cli, "DEMO_EXPERIMENTS", ("selftest", "not-registered"))
+    out = tmp_path / "demo"
+    for _ in range(2):
+        assert main(["demo", "--out", str(out), "--backend", "serial", "--no-progress"]) == 0
+    assert (out / "selftest" / "results.json").exists()
+    assert "report:" in capsys.readouterr().out
+    assert "Runner self-test" in (out / "report.html").read_text()
+
+
+def test_demo_lists_the_flagship_experiments() -> None:
+    import frugalrl.cli as cli
+
+    for name in ("irl-sample-efficiency", "irl-landscape", "tl-prediction"):
+        assert name in cli.DEMO_EXPERIMENTS
