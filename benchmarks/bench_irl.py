@@ -112,7 +112,9 @@ def interpretations(seeds: int, markdown: bool) -> None:
                 gamma, theta, _ = potential_grid(p, GAMMAS, THETA0).best()
                 res[seed, k] = gamma, theta[0]
         zero = float(np.mean((res[:, 0, 0] == 0.0) & (res[:, 0, 1] == 0.0)))
-        real = float(np.mean((np.abs(res[:, -1, 0] - 0.9) <= 0.05) & (res[:, -1, 1] >= 0.95)))
+        real = float(
+            np.mean((np.abs(res[:, -1, 0] - 0.9) <= 0.05 + 1e-9) & (res[:, -1, 1] >= 0.95 - 1e-9))
+        )
         s0 = " ".join(f"({res[0, k, 0]:.2f}, {res[0, k, 1]:.2f})" for k in range(len(GOALS)))
         med = " ".join(
             f"({np.median(res[:, k, 0]):.2f}, {np.median(res[:, k, 1]):.2f})"

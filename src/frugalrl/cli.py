@@ -156,8 +156,27 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="hide progress bars")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of the ``frugalrl`` command."""
+#: Subcommands implemented by an entry module with ``add_arguments(parser)`` and ``main(args)``.
+#: Their modules import torch, so they are loaded only when their subcommand is used.
+ENTRY_COMMANDS = {
+    "irl": ("frugalrl.irl.entry", "sample-aware IRL on your own demonstrations (--config FILE)"),
+    "transfer": ("frugalrl.transfer.entry", "fit GAAN mappings from source datasets to a target"),
+}
+
+
+def _entry_module(name: str) -> Any:
+    import importlib
+
+    return importlib.import_module(ENTRY_COMMANDS[name][0])
+
+
+def _cmd_entry(args: argparse.Namespace) -> int:
+    return int(_entry_module(args.command).main(args))
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser of the ``frugalrl`` command (``argv`` selects which entry
+    subcommand's arguments to load)."""
     parser = argparse.ArgumentParser(
         prog="frugalrl",
         description="Reinforcement learning on a sample budget: sample-aware inverse RL and "
@@ -200,12 +219,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("dir", help="folder holding one or more runs (results.json)")
     p.add_argument("--output", default=None, help="path of the page (default: DIR/report.html)")
     p.set_defaults(func=_cmd_report)
+
+    chosen = next((a for a in (argv or []) if not a.startswith("-")), None)
+    for name, (_, help_text) in ENTRY_COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        if name == chosen:
+            _entry_module(name).add_arguments(p)
+        p.set_defaults(func=_cmd_entry)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``frugalrl`` console script; returns the exit status."""
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()

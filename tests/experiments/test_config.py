@@ -97,3 +97,17 @@ def test_field_docs_reads_the_docstring_of_each_field() -> None:
     docs = field_docs(Cfg)
     assert docs["lr"] == "Learning rate."
     assert set(docs) == {"n", "lr", "flag", "goals", "mode", "budget", "name"}
+
+
+@dataclass(frozen=True)
+class Derived(Cfg):
+    """A config that inherits fields."""
+
+    extra: int = 1
+    """An extra field."""
+
+
+def test_field_docs_include_inherited_fields() -> None:
+    docs = field_docs(Derived)
+    assert docs["extra"] == "An extra field."
+    assert docs["lr"] == "Learning rate."

@@ -117,8 +117,7 @@ def heatmap_figure(
 
     xs, ys = np.asarray(x, float), np.asarray(y, float)
     fig, axes = new_figure(len(panels), width=4.2, height=3.6)
-    cmap = plt.get_cmap("viridis").copy()
-    cmap.set_bad("0.75")
+    cmap = plt.get_cmap("viridis").with_extremes(bad="0.75")
     for k, (title, z) in enumerate(panels):
         ax = axes[k]
         zz = np.ma.masked_invalid(np.asarray(z, float))

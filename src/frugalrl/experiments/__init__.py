@@ -5,8 +5,17 @@ Importing this package registers the built-in experiments; :func:`list_experimen
 is and :mod:`frugalrl.runner` for how it runs.
 """
 
+from frugalrl.experiments import irl_landscape as _irl_landscape  # noqa: F401
+from frugalrl.experiments import irl_mountaincar as _irl_mountaincar  # noqa: F401
+from frugalrl.experiments import irl_pitch as _irl_pitch  # noqa: F401
+from frugalrl.experiments import irl_sample_efficiency as _irl_sample_efficiency  # noqa: F401
+from frugalrl.experiments import irl_vs_real as _irl_vs_real  # noqa: F401
 from frugalrl.experiments import lqg_basics as _lqg_basics  # noqa: F401
 from frugalrl.experiments import selftest as _selftest  # noqa: F401
+from frugalrl.experiments import transfer_control as _transfer_control  # noqa: F401
+from frugalrl.experiments import transfer_prediction as _transfer_prediction  # noqa: F401
+from frugalrl.experiments import transfer_synthetic_budget as _transfer_synthetic  # noqa: F401
+from frugalrl.experiments import transfer_target_budget as _transfer_target  # noqa: F401
 from frugalrl.experiments.base import (
     Experiment,
     Outcome,

@@ -193,23 +193,28 @@ def config_hash(config: Any) -> str:
 
 
 def field_docs(cls: type) -> dict[str, str]:
-    """Docstrings of the fields of a dataclass (the string literal after each field)."""
+    """Docstrings of the fields of a dataclass (the string literal after each field), including
+    fields inherited from base classes."""
     import inspect
 
-    try:
-        source = inspect.getsource(cls)
-    except (OSError, TypeError):
-        return {}
-    tree = ast.parse(inspect.cleandoc("\n" + source) if source.startswith(" ") else source)
     docs: dict[str, str] = {}
-    body = tree.body[0].body if tree.body and isinstance(tree.body[0], ast.ClassDef) else []
-    for prev, node in itertools.pairwise(body):
-        if (
-            isinstance(prev, ast.AnnAssign)
-            and isinstance(prev.target, ast.Name)
-            and isinstance(node, ast.Expr)
-            and isinstance(node.value, ast.Constant)
-            and isinstance(node.value.value, str)
-        ):
-            docs[prev.target.id] = " ".join(node.value.value.split())
+    for klass in reversed(cls.__mro__):
+        if klass is object:
+            continue
+        try:
+            source = inspect.getsource(klass)
+        except (OSError, TypeError):
+            continue
+        tree = ast.parse(inspect.cleandoc("\n" + source) if source.startswith(" ") else source)
+        node0 = tree.body[0] if tree.body else None
+        body = node0.body if isinstance(node0, ast.ClassDef) else []
+        for prev, node in itertools.pairwise(body):
+            if (
+                isinstance(prev, ast.AnnAssign)
+                and isinstance(prev.target, ast.Name)
+                and isinstance(node, ast.Expr)
+                and isinstance(node.value, ast.Constant)
+                and isinstance(node.value.value, str)
+            ):
+                docs[prev.target.id] = " ".join(node.value.value.split())
     return docs

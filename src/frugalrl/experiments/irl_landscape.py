@@ -1,0 +1,406 @@
+"""``irl-landscape``: the potential ``F(θ, γ)`` of sample-aware IRL over (γ, θ₀) for shifted goals
+(thesis §3.4.3.1, Fig 3.1; SPEC §7).
+
+Setting (thesis defaults, config fields): scalar LQG ``A = B = Q = R = 1``, expert optimal at
+``γ^E = 0.9`` (``π^E(s) ≈ -0.588 s``, 3.58), ``φ = [-s² - a², Q_x̄^{π^E}]`` with
+``θ = (θ₀, 1 - θ₀)`` (θ₀ the weight of ``-s² - a²``), ``D_LSTD`` 40 initial states ``U[-1, 1]`` ×
+``H = 5`` expert steps with action noise ``N(0, 0.05)``, ``D_IRL`` 200 states ``U[-1, 1]``,
+``N = 200``, ``c = 0.01``, ``M = ∞``; ``F`` on 100 γ ∈ [0, 0.99] × 101 θ₀ ∈ [0, 1] for each goal
+x̄ ∈ {0, 0.1, 0.2, 0.3, 0.4}.
+
+Units are *data seed × interpretation variant* (:data:`~frugalrl.experiments.irl_common.
+LANDSCAPE_VARIANTS`; ``docs/irl.md`` explains and measures each): every goal of a unit uses the
+same data, drawn with ``numpy.random.default_rng(seed)`` (the goal only changes the feature
+``Q_x̄^{π^E}``), so variants are compared on identical data and data seed ``s`` is the seed of
+the tables in ``docs/irl.md``. The thesis claims: at x̄ = 0 the argmin is ``γ* = 0`` with
+``r_θ* = Q^{π^E}`` (θ₀* = 0); as x̄ grows the argmin moves towards the expert's
+``(γ^E, r^E)`` (θ₀* = 1), which it selects at x̄ = 0.4.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from frugalrl.errors import ConfigError
+from frugalrl.evaluation.plotting import heatmap_figure, new_figure
+from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.irl_common import LANDSCAPE_VARIANTS, VARIANT_LABELS, check_variants
+from frugalrl.irl import potential_grid, scalar_lqg_irl_problem
+
+__all__ = ["LandscapeConfig", "claim_hits"]
+
+
+@dataclass(frozen=True)
+class LandscapeConfig:
+    """Settings of Fig 3.1 (defaults: the thesis's)."""
+
+    goals: tuple[float, ...] = (0.0, 0.1, 0.2, 0.3, 0.4)
+    """Shifted goals x̄ of the feature ``Q_x̄^{π^E}``, one heat map each."""
+    variants: tuple[str, ...] = ("literal", "exact_repr", "exact_repr_mean")
+    """Interpretations of the setting (keys of ``LANDSCAPE_VARIANTS``): ``literal`` = the text as
+    printed; ``exact_repr`` = ψ with linear and constant terms and a learner with an offset (ψ
+    represents ``Q_x̄^{π^E}`` exactly), W₂²; ``exact_repr_mean`` = the same with a mean over
+    D_IRL (the per-state slack). Others: mean, per_state, w2_squared, noise_variance, psi_affine,
+    q_feature_expert."""
+    n_gammas: int = 100
+    """Grid discounts, evenly spaced in ``[0, gamma_max]``."""
+    gamma_max: float = 0.99
+    """Largest grid discount (γ ∈ [0, 1) in the thesis)."""
+    n_theta0: int = 101
+    """Grid values of θ₀, evenly spaced in [0, 1]."""
+    N: int = 200
+    """IRL sample count in ε₂(N, γ) ("200 states ... making N = 200")."""
+    M: float = math.inf
+    """Forward-learning budget in ε₁(M, γ); ``inf`` makes ε₁ = 0 (the thesis's M = ∞)."""
+    c: float = 0.01
+    """Constant of ε (3.52), used for c₁ and c₂ (only c₁ = 0.01 is given)."""
+    n_lstd_starts: int = 40
+    """Initial states of D_LSTD, uniform on [-1, 1]."""
+    lstd_horizon: int = 5
+    """Expert steps per D_LSTD initial state (H = 5)."""
+    expert_noise: float = 0.05
+    """The 0.05 of the expert's action noise N(0, 0.05) (a std unless the variant says not)."""
+    n_irl: int = 200
+    """States of D_IRL, uniform on [-1, 1]."""
+    gamma_expert: float = 0.9
+    """Discount γ^E the expert is optimal for (3.58)."""
+    claim_goal: float = 0.4
+    """Goal at which the thesis claims the argmin is ``(γ^E, r^E)``."""
+    claim_gamma_tol: float = 0.05
+    """A hit at x̄ = 0 needs γ* ≤ this; at ``claim_goal`` ``|γ* - γ^E|`` ≤ this."""
+    claim_theta_tol: float = 0.05
+    """A hit at x̄ = 0 needs θ₀* ≤ this (r = Q^{π^E}); at ``claim_goal`` θ₀* ≥ 1 - this."""
+    verdict_variant: str = "literal"
+    """Variant whose hit rates decide ``reproduced`` (the others are reported beside it)."""
+    verdict_share: float = 0.5
+    """``reproduced`` needs both claims in at least this share of the data seeds."""
+
+    def __post_init__(self) -> None:
+        check_variants(self.variants)
+        if self.verdict_variant not in self.variants:
+            raise ConfigError(
+                f"verdict_variant {self.verdict_variant!r} must be one of variants "
+                f"{list(self.variants)}"
+            )
+        if not self.goals or 0.0 not in self.goals:
+            raise ConfigError("goals must include 0.0 (the expert's own goal, the first claim)")
+        if self.claim_goal not in self.goals:
+            raise ConfigError(f"claim_goal {self.claim_goal} must be one of goals {self.goals}")
+        if self.n_gammas < 2 or self.n_theta0 < 2:
+            raise ConfigError("n_gammas and n_theta0 must be >= 2")
+        if not 0.0 < self.verdict_share <= 1.0:
+            raise ConfigError(f"verdict_share must lie in (0, 1], got {self.verdict_share}")
+
+
+def _grid_axes(config: LandscapeConfig) -> tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]:
+    return (
+        np.linspace(0.0, config.gamma_max, config.n_gammas),
+        np.linspace(0.0, 1.0, config.n_theta0),
+    )
+
+
+def _units(config: LandscapeConfig, seeds: Sequence[int]) -> list[Unit]:
+    first = min(seeds)
+    return [
+        Unit(
+            key=f"variant={v}/seed={s}",
+            seed=s,
+            params={"variant": v, "store_grid": s == first},
+        )
+        for v in config.variants
+        for s in seeds
+    ]
+
+
+def _run_unit(config: LandscapeConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
+    del ctx  # the data seed is the run seed itself (see the module docstring)
+    variant = str(unit.params["variant"])
+    gammas, theta0 = _grid_axes(config)
+    argmin = np.zeros((len(config.goals), 4))  # γ*, θ₀*, F*, η*₀
+    ref = np.zeros((len(config.goals), 2))  # F(γ^E, θ₀ = 1), F(0, θ₀ = 0)
+    grids = []
+    i_e = int(np.argmin(np.abs(gammas - config.gamma_expert)))
+    for k, goal in enumerate(config.goals):
+        problem = scalar_lqg_irl_problem(
+            goal,
+            rng=np.random.default_rng(unit.seed),
+            n_lstd_starts=config.n_lstd_starts,
+            horizon=config.lstd_horizon,
+            expert_noise=config.expert_noise,
+            n_irl=config.n_irl,
+            N=config.N,
+            M=config.M,
+            c1=config.c,
+            c2=config.c,
+            gamma_expert=config.gamma_expert,
+            gamma_max=config.gamma_max,
+            **LANDSCAPE_VARIANTS[variant],
+        )
+        grid = potential_grid(problem, gammas, theta0)
+        i, j = grid.argmin()
+        argmin[k] = gammas[i], theta0[j], grid.values[i, j], grid.etas[i, j, 0]
+        ref[k] = grid.values[i_e, -1], grid.values[0, 0]
+        grids.append(grid.values.astype(np.float32))
+    out: UnitResult = {"variant": variant, "argmin": argmin, "reference_values": ref}
+    if unit.params.get("store_grid"):
+        out["grids"] = np.stack(grids)
+    return out
+
+
+def claim_hits(config: LandscapeConfig, argmin: np.ndarray[Any, Any]) -> tuple[Any, Any]:
+    """Per data seed, whether the x̄ = 0 claim (γ* ≈ 0, θ₀* ≈ 0) and the ``claim_goal`` claim
+    (γ* ≈ γ^E, θ₀* ≈ 1) hold, from ``argmin`` (seeds, goals, ≥ 2) of ``(γ*, θ₀*)``."""
+    k0 = config.goals.index(0.0)
+    kc = config.goals.index(config.claim_goal)
+    eps = 1e-9
+    zero = (argmin[:, k0, 0] <= config.claim_gamma_tol + eps) & (
+        argmin[:, k0, 1] <= config.claim_theta_tol + eps
+    )
+    real = (np.abs(argmin[:, kc, 0] - config.gamma_expert) <= config.claim_gamma_tol + eps) & (
+        argmin[:, kc, 1] >= 1.0 - config.claim_theta_tol - eps
+    )
+    return zero, real
+
+
+def _drift_figure(config: LandscapeConfig, per_variant: Mapping[str, np.ndarray[Any, Any]]) -> Any:
+    fig, axes = new_figure(2, width=5.0, height=3.6)
+    goals = np.asarray(config.goals)
+    for v, arr in per_variant.items():
+        for p, (ax, what) in enumerate(zip(axes, ("γ*", "θ₀*"), strict=True)):
+            med = np.median(arr[:, :, p], axis=0)
+            lo, hi = np.percentile(arr[:, :, p], [25, 75], axis=0)
+            (line,) = ax.plot(goals, med, marker="o", label=f"{VARIANT_LABELS[v]} (n={len(arr)})")
+            if len(arr) > 1:
+                ax.fill_between(goals, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
+            ax.set_xlabel("goal x̄")
+            ax.set_ylabel(f"argmin {what} (median, IQR)")
+    axes[0].axhline(config.gamma_expert, color="k", ls="--", lw=1, label="γ^E")
+    axes[1].axhline(1.0, color="k", ls=":", lw=1, label="θ₀ = 1: r^E")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[0].set_title("Fig 3.1 argmin: discount", fontsize=10)
+    axes[1].set_title("Fig 3.1 argmin: weight of -s² - a²", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def _heatmaps(
+    config: LandscapeConfig, variant: str, grids: np.ndarray[Any, Any], argmins: Any, seed0: int
+) -> Any:
+    gammas, theta0 = _grid_axes(config)
+    panels = []
+    for k, goal in enumerate(config.goals):
+        z = np.asarray(grids[k], dtype=np.float64)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            logz = np.where(np.isfinite(z) & (z > 0), np.log10(np.maximum(z, 1e-300)), np.nan)
+        panels.append((f"x̄ = {goal:g}", logz))
+    marks = [(float(argmins[0][k, 1]), float(argmins[0][k, 0])) for k in range(len(config.goals))]
+    fig = heatmap_figure(
+        panels,
+        x=theta0,
+        y=gammas,
+        xlabel="θ₀ (weight of -s² - a²)",
+        ylabel="γ",
+        marks=marks,
+        colorbar_label="log₁₀ F",
+    )
+    # Every seed's argmin as a dot: how stable the landscape's minimum is across data draws.
+    all_pts = np.stack(argmins)  # (seeds, goals, 4)
+    for k in range(len(config.goals)):
+        ax = fig.axes[k]
+        ax.scatter(
+            all_pts[:, k, 1], all_pts[:, k, 0], s=9, c="white", edgecolors="k", lw=0.4, zorder=3
+        )
+    fig.suptitle(
+        f"F(θ, γ), {VARIANT_LABELS[variant]}; data seed {seed0} (★ its argmin, dots: argmins "
+        f"of all {len(argmins)} seeds; grey: F = +∞)",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    return fig
+
+
+def _aggregate(config: LandscapeConfig, results: Mapping[str, UnitResult]) -> Outcome:
+    per_variant: dict[str, list[tuple[int, UnitResult]]] = {v: [] for v in config.variants}
+    for key, r in results.items():
+        seed = int(key.rsplit("seed=", 1)[1])
+        per_variant[str(r["variant"])].append((seed, r))
+    arrays: dict[str, np.ndarray[Any, Any]] = {}
+    figures: dict[str, Any] = {}
+    rows_argmin: list[tuple[Any, ...]] = []
+    rows_summary: list[tuple[Any, ...]] = []
+    stats: dict[str, Any] = {}
+    k0 = config.goals.index(0.0)
+    kc = config.goals.index(config.claim_goal)
+    for v, items in per_variant.items():
+        items.sort(key=lambda t: t[0])
+        seeds = [s for s, _ in items]
+        arr = np.stack([np.asarray(r["argmin"]) for _, r in items])  # (S, goals, 4)
+        arrays[v] = arr
+        zero, real = claim_hits(config, arr)
+        first = items[0][1]
+        if "grids" in first:
+            figures[f"landscape_{v}"] = _heatmaps(
+                config,
+                v,
+                np.asarray(first["grids"]),
+                [np.asarray(r["argmin"]) for _, r in items],
+                seeds[0],
+            )
+        for s, r in items:
+            a = np.asarray(r["argmin"])
+            ref = np.asarray(r["reference_values"])
+            for k, goal in enumerate(config.goals):
+                rows_argmin.append(
+                    (v, s, goal, a[k, 0], a[k, 1], a[k, 2], a[k, 3], ref[k, 0], ref[k, 1])
+                )
+        medians = np.median(arr[:, :, :2], axis=0)
+        for k, goal in enumerate(config.goals):
+            rows_summary.append(
+                (
+                    v,
+                    goal,
+                    float(medians[k, 0]),
+                    float(medians[k, 1]),
+                    float(np.mean(arr[:, k, 0])),
+                    float(np.mean(arr[:, k, 1])),
+                    len(seeds),
+                )
+            )
+        stats[v] = {
+            "label": VARIANT_LABELS[v],
+            "seeds": seeds,
+            "argmin_per_goal_first_seed": {
+                f"{g:g}": {"gamma": float(arr[0, k, 0]), "theta0": float(arr[0, k, 1])}
+                for k, g in enumerate(config.goals)
+            },
+            "median_argmin_per_goal": {
+                f"{g:g}": {"gamma": float(medians[k, 0]), "theta0": float(medians[k, 1])}
+                for k, g in enumerate(config.goals)
+            },
+            "argmin_per_seed": {
+                str(s): {
+                    f"{g:g}": [float(arr[i, k, 0]), float(arr[i, k, 1])]
+                    for k, g in enumerate(config.goals)
+                }
+                for i, s in enumerate(seeds)
+            },
+            "hits_goal0": int(zero.sum()),
+            "hits_claim_goal": int(real.sum()),
+            "share_goal0": float(zero.mean()),
+            "share_claim_goal": float(real.mean()),
+            "eta_at_goal0_argmin": float(np.median(arr[:, k0, 3])),
+        }
+    figures["argmin_drift"] = _drift_figure(config, arrays)
+
+    verdict = stats[config.verdict_variant]
+    reproduced = (
+        verdict["share_goal0"] >= config.verdict_share
+        and verdict["share_claim_goal"] >= config.verdict_share
+    )
+    n = len(verdict["seeds"])
+    zero_part = "; ".join(f"{v} {s['hits_goal0']}/{len(s['seeds'])}" for v, s in stats.items())
+    real_part = "; ".join(
+        f"{v} {s['hits_claim_goal']}/{len(s['seeds'])} ({s['share_claim_goal']:.0%})"
+        for v, s in stats.items()
+    )
+    lit = stats[config.verdict_variant]["median_argmin_per_goal"]
+    drift = ", ".join(f"{g}: ({lit[g]['gamma']:.2f}, {lit[g]['theta0']:.2f})" for g in lit)
+    measured = (
+        f"x̄ = 0 → argmin γ* ≤ {config.claim_gamma_tol:g}, θ₀* ≤ {config.claim_theta_tol:g} "
+        f"(r = Q^π^E, η* = {verdict['eta_at_goal0_argmin']:.4f}) in {zero_part} data seeds. "
+        f"x̄ = {config.claim_goal:g} → (γ^E ± {config.claim_gamma_tol:g}, θ₀* ≥ "
+        f"{1 - config.claim_theta_tol:g}) in {real_part}. Median argmin (γ*, θ₀*) per goal, "
+        f"{config.verdict_variant}: {drift}."
+    )
+    notes = (
+        "Each unit is one data seed × one interpretation; D_LSTD and D_IRL are drawn with "
+        "`numpy.random.default_rng(seed)` and shared by every goal and variant of that seed. "
+        "Under the literal setting a goal shift reaches the landscape only through the "
+        "least-squares projection of Q_x̄'s linear and constant terms onto ψ = [s², a², sa], so "
+        "the x̄ = 0.4 claim depends on the data draw; with ψ able to represent Q_x̄ and a learner "
+        "with an offset (exact_repr) it holds for every seed. See docs/irl.md."
+    )
+    key_numbers: dict[str, Any] = {
+        f"x̄=0 hits ({config.verdict_variant})": f"{verdict['hits_goal0']}/{n}",
+        f"x̄={config.claim_goal:g} hits ({config.verdict_variant})": (
+            f"{verdict['hits_claim_goal']}/{n}"
+        ),
+    }
+    for v, s in stats.items():
+        if v != config.verdict_variant:
+            key_numbers[f"x̄={config.claim_goal:g} hits ({v})"] = (
+                f"{s['hits_claim_goal']}/{len(s['seeds'])}"
+            )
+    first_seed = verdict["argmin_per_goal_first_seed"]
+    key_numbers[f"argmins seed {verdict['seeds'][0]} ({config.verdict_variant})"] = " ".join(
+        f"({first_seed[g]['gamma']:.2f}, {first_seed[g]['theta0']:.2f})" for g in first_seed
+    )
+    return Outcome(
+        results={
+            "goals": list(config.goals),
+            "gammas": [0.0, config.gamma_max, config.n_gammas],
+            "variants": stats,
+            "claim_goal": config.claim_goal,
+            "goal0_index": k0,
+            "claim_goal_index": kc,
+        },
+        measured=measured,
+        figures=figures,
+        tables={
+            "argmins": (
+                (
+                    "variant",
+                    "seed",
+                    "goal",
+                    "gamma_star",
+                    "theta0_star",
+                    "F_star",
+                    "eta_star0",
+                    "F_at_gammaE_theta0_1",
+                    "F_at_gamma0_theta0_0",
+                ),
+                rows_argmin,
+            ),
+            "argmin_summary": (
+                (
+                    "variant",
+                    "goal",
+                    "median_gamma_star",
+                    "median_theta0_star",
+                    "mean_gamma_star",
+                    "mean_theta0_star",
+                    "n_seeds",
+                ),
+                rows_summary,
+            ),
+        },
+        key_numbers=key_numbers,
+        reproduced=bool(reproduced),
+        notes=notes,
+    )
+
+
+register(
+    Experiment(
+        name="irl-landscape",
+        title="Sample-aware IRL landscape F(θ, γ) on the scalar LQG",
+        thesis_ref="Fig 3.1",
+        claim="With N = 200, c = 0.01 and M = ∞, the min-max (3.55) picks γ* = 0 and "
+        "r_θ* = Q^{π^E} when the Q feature's goal is the expert's (x̄ = 0), and moves towards the "
+        "expert's (γ^E, r^E), selecting it at x̄ = 0.4, as the goal x̄ of the Q feature moves away.",
+        config_cls=LandscapeConfig,
+        units=_units,
+        run_unit=_run_unit,
+        aggregate=_aggregate,
+        quick={},
+        default_seeds=50,
+        quick_seeds=3,
+    )
+)

@@ -1,0 +1,308 @@
+"""``irl-sample-efficiency``: the IRL reward and discount against the real reward with longer
+horizons, REINFORCE on the scalar LQG (thesis §3.4.3.1, Fig 3.3; SPEC §7).
+
+Per run (seed), one unit per setting:
+
+- ``irl``: solve (3.55) at x̄ = 0 (N = 200, c = 0.01, M = ∞; Fig 3.1's grid, then the outer loop
+  3.57) from this unit's seeded ``D_LSTD``/``D_IRL``, giving ``(γ*, θ*)`` (γ* = 0, θ* = (0, 1),
+  i.e. ``r = Q^{π^E}``, in every seed measured); then REINFORCE with horizon H = 1 on
+  ``r_θ* = φᵀθ*`` with discount γ*;
+- ``real_H{h}``: REINFORCE on the real reward ``-s² - a²`` with γ^E = 0.9 and horizon
+  h ∈ {2, 6, 10}.
+
+Each REINFORCE run starts at η = 0 and uses 20 fixed initial states U[-1, 1] (one trajectory each
+per update, "we randomly select 20 initial states"); the curve records the learned gain and the
+mean policy's discounted return under the real reward. Reported: the samples from which the gain
+stays within 5 % of the expert's (-0.588), per run, with CIs, and the sample ratios real-H / IRL.
+A short horizon biases REINFORCE on the real reward: its objective ``J_H(η)`` peaks away from the
+expert's gain (:func:`~frugalrl.experiments.irl_common.scalar_reinforce_optimum`, reported as the
+limit each setting converges to).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from frugalrl.envs.lqg import optimal_gain
+from frugalrl.envs.scalar import scalar_lqg_system
+from frugalrl.errors import ConfigError
+from frugalrl.evaluation.plotting import band_figure
+from frugalrl.evaluation.stats import CurveStats
+from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.irl_common import (
+    ScalarReinforceFields,
+    StateActionReward,
+    ci_text,
+    curves_table,
+    fmt_samples,
+    run_scalar_reinforce,
+    samples_to_reach,
+    scalar_reinforce_optimum,
+    solve_scalar_irl,
+)
+
+__all__ = ["SampleEfficiencyConfig", "reach_ratios"]
+
+
+@dataclass(frozen=True)
+class SampleEfficiencyConfig(ScalarReinforceFields):
+    """Settings of Fig 3.3 (see ScalarReinforceFields for the REINFORCE and IRL fields)."""
+
+    real_horizons: tuple[int, ...] = (2, 6, 10)
+    """Horizons H of REINFORCE on the real reward ("H ∈ 2, 6, 10")."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not self.real_horizons or any(h < 1 for h in self.real_horizons):
+            raise ConfigError(f"real_horizons must be integers >= 1, got {self.real_horizons}")
+        if len(set(self.real_horizons)) != len(self.real_horizons):
+            raise ConfigError(f"real_horizons lists a horizon twice: {self.real_horizons}")
+
+
+def _settings(config: SampleEfficiencyConfig) -> list[str]:
+    return ["irl", *(f"real_H{h}" for h in config.real_horizons)]
+
+
+def _units(config: SampleEfficiencyConfig, seeds: Sequence[int]) -> list[Unit]:
+    return [
+        Unit(key=f"setting={k}/seed={s}", seed=s, params={"setting": k})
+        for k in _settings(config)
+        for s in seeds
+    ]
+
+
+def _run_unit(config: SampleEfficiencyConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
+    setting = str(unit.params["setting"])
+    system = scalar_lqg_system()
+    if setting == "irl":
+        res = solve_scalar_irl(
+            ctx.rng,
+            variant=config.irl_variant,
+            n_gammas=config.irl_n_gammas,
+            n_theta0=config.irl_n_theta0,
+            gamma_expert=config.gamma_expert,
+        )
+        reward = res.reward_function()
+        curve = run_scalar_reinforce(
+            system,
+            config,
+            horizon=config.irl_horizon,
+            gamma=res.gamma,
+            seed=ctx.seed,
+            eval_seed=unit.seed,
+            reward_fn=StateActionReward(reward),
+            progress=ctx.progress,
+        )
+        assert res.reward_features is not None
+        H = np.tensordot(res.theta, res.reward_features.matrices, axes=1)
+        # Greedy one-step limit of REINFORCE on r_θ* from zero-mean states: η = -H_sa / H_aa.
+        limit = float(-H[0, 1] / H[1, 1]) if H[1, 1] < 0 else math.nan
+        return {
+            "setting": setting,
+            "horizon": config.irl_horizon,
+            "gamma": res.gamma,
+            "theta": res.theta,
+            "irl_eta": res.eta,
+            "irl_value": res.value,
+            "limit": limit,
+            **curve,
+        }
+    h = int(setting.removeprefix("real_H"))
+    curve = run_scalar_reinforce(
+        system,
+        config,
+        horizon=h,
+        gamma=config.gamma_expert,
+        seed=ctx.seed,
+        eval_seed=unit.seed,
+        progress=ctx.progress,
+    )
+    limit = scalar_reinforce_optimum(
+        horizon=h, gamma=config.gamma_expert, policy_std=config.policy_std
+    )
+    return {"setting": setting, "horizon": h, "gamma": config.gamma_expert, "limit": limit, **curve}
+
+
+def reach_ratios(real: Sequence[float], irl: Sequence[float]) -> tuple[list[float], int]:
+    """Paired ratios ``real / irl`` of samples-to-tolerance per seed where both reached, and the
+    number of seeds where the IRL run reached but the real one did not (its ratio exceeds
+    ``budget / irl``)."""
+    ratios: list[float] = []
+    never = 0
+    for r, i in zip(real, irl, strict=True):
+        if math.isfinite(i) and i > 0:
+            if math.isfinite(r):
+                ratios.append(r / i)
+            else:
+                never += 1
+    return ratios, never
+
+
+def _by_seed(results: Mapping[str, UnitResult], setting: str) -> list[tuple[int, UnitResult]]:
+    out = [(int(k.rsplit("seed=", 1)[1]), r) for k, r in results.items() if r["setting"] == setting]
+    return sorted(out, key=lambda t: t[0])
+
+
+def _aggregate(config: SampleEfficiencyConfig, results: Mapping[str, UnitResult]) -> Outcome:
+    eta_e = -float(optimal_gain(scalar_lqg_system(), config.gamma_expert)[0, 0])
+    settings = _settings(config)
+    runs = {k: _by_seed(results, k) for k in settings}
+    single = min(len(v) for v in runs.values()) < 2
+    labels = {"irl": f"IRL reward, H = {config.irl_horizon}"}
+    labels.update({f"real_H{h}": f"real reward, H = {h}" for h in config.real_horizons})
+    eta_curves: dict[str, CurveStats] = {}
+    ret_curves: dict[str, CurveStats] = {}
+    reach: dict[str, list[float]] = {}
+    per_setting: dict[str, Any] = {}
+    rows_runs: list[tuple[Any, ...]] = []
+    for k in settings:
+        items = runs[k]
+        xs = [np.asarray(r["samples"]) for _, r in items]
+        eta_curves[labels[k]] = CurveStats.from_runs(
+            xs, [np.asarray(r["eta"]) for _, r in items], allow_single=single
+        )
+        ret_curves[labels[k]] = CurveStats.from_runs(
+            xs, [np.asarray(r["eval_return"]) for _, r in items], allow_single=single
+        )
+        reach[k] = [
+            samples_to_reach(r["samples"], r["eta"], eta_e, config.tolerance) for _, r in items
+        ]
+        finals = [float(np.asarray(r["eta"])[-1]) for _, r in items]
+        c = eta_curves[labels[k]]
+        mean_reach = samples_to_reach(c.x, c.mean, eta_e, config.tolerance)
+        fin_reach = [v for v in reach[k] if math.isfinite(v)]
+        per_setting[k] = {
+            "label": labels[k],
+            "horizon": int(items[0][1]["horizon"]),
+            "samples_to_tolerance": reach[k],
+            "n_reached": len(fin_reach),
+            "n_runs": len(items),
+            "median_samples_to_tolerance": float(np.median(reach[k])),
+            "mean_samples_to_tolerance_reached": float(np.mean(fin_reach)) if fin_reach else None,
+            "mean_curve_samples_to_tolerance": mean_reach,
+            "final_eta": finals,
+            "limit": float(np.mean([float(r["limit"]) for _, r in items])),
+        }
+        if k == "irl":
+            per_setting[k]["gamma_star"] = [float(r["gamma"]) for _, r in items]
+            per_setting[k]["theta_star"] = [np.asarray(r["theta"]).tolist() for _, r in items]
+        for (s, r), rt in zip(items, reach[k], strict=True):
+            rows_runs.append(
+                (k, s, float(r["gamma"]), float(np.asarray(r["eta"])[-1]), rt, float(r["limit"]))
+            )
+    ratios: dict[str, Any] = {}
+    for h in config.real_horizons:
+        k = f"real_H{h}"
+        rs, never = reach_ratios(reach[k], reach["irl"])
+        ratios[k] = {"ratios": rs, "n_real_never": never, "text": ci_text(rs)}
+
+    band = {f"expert η^E = {eta_e:.4f}": eta_e}
+    band[f"±{config.tolerance:.0%}"] = eta_e * (1 - config.tolerance)
+    band["_tolerance_hi"] = eta_e * (1 + config.tolerance)
+    fig = band_figure(
+        [
+            ("Learned parameter η", eta_curves, "samples", "η"),
+            ("Discounted return (real reward, γ^E)", ret_curves, "samples", "return"),
+        ],
+        hlines=[band, {}],
+        suptitle="Scalar LQG: IRL reward (γ*, θ*) vs real reward with horizons H (Fig 3.3)",
+    )
+    for ax in fig.axes[:2]:
+        ax.set_xscale("symlog", linthresh=max(100.0, config.sample_budget / 200))
+        ax.set_xlim(left=0.0)
+    fig.axes[0].legend(loc="upper right", fontsize=8)
+
+    irl = per_setting["irl"]
+    g_stars = irl["gamma_star"]
+    th_stars = np.asarray(irl["theta_star"])
+    solver_text = (
+        f"IRL solve: γ* = {np.median(g_stars):.2f} (range {min(g_stars):.2f}–{max(g_stars):.2f}), "
+        f"θ₀* = {np.median(th_stars[:, 0]):.2f} over {len(g_stars)} seeds"
+    )
+    parts = []
+    for k in settings:
+        p = per_setting[k]
+        reached = [v for v in p["samples_to_tolerance"] if math.isfinite(v)]
+        parts.append(
+            f"{p['label']}: {p['n_reached']}/{p['n_runs']} runs reach and stay within "
+            f"{config.tolerance:.0%} of η^E"
+            + (f", after {ci_text(reached, samples=True)} samples" if reached else "")
+            + f" (limit of REINFORCE {p['limit']:.3f})"
+        )
+    ratio_text = "; ".join(
+        f"H = {h}: {ratios[f'real_H{h}']['text']}"
+        + (
+            f", and {ratios[f'real_H{h}']['n_real_never']} seeds where only IRL reached"
+            if ratios[f"real_H{h}"]["n_real_never"]
+            else ""
+        )
+        for h in config.real_horizons
+    )
+    med_irl = irl["median_samples_to_tolerance"]
+    faster = all(
+        per_setting[f"real_H{h}"]["median_samples_to_tolerance"] > med_irl
+        for h in config.real_horizons
+    )
+    reproduced = bool(irl["n_reached"] * 2 >= irl["n_runs"] and faster)
+    measured = (
+        f"{solver_text}. "
+        + "; ".join(parts)
+        + f". Sample ratio real-H / IRL (paired seeds where both reached): {ratio_text}."
+    )
+    key_numbers: dict[str, Any] = {
+        "γ* (median)": float(np.median(g_stars)),
+        "IRL median samples to ±5 %": fmt_samples(med_irl),
+    }
+    for h in config.real_horizons:
+        p = per_setting[f"real_H{h}"]
+        key_numbers[f"real H={h} median samples to ±5 %"] = fmt_samples(
+            p["median_samples_to_tolerance"]
+        )
+        key_numbers[f"real H={h} runs reaching"] = f"{p['n_reached']}/{p['n_runs']}"
+    t_eta = curves_table(eta_curves, label="setting")
+    t_ret = curves_table(ret_curves, label="setting")
+    return Outcome(
+        results={"expert_eta": eta_e, "settings": per_setting, "ratios": ratios},
+        measured=measured,
+        figures={"sample_efficiency": fig},
+        tables={
+            "runs": (
+                ("setting", "seed", "gamma", "final_eta", "samples_to_tolerance", "limit"),
+                rows_runs,
+            ),
+            "eta_curves": t_eta,
+            "return_curves": t_ret,
+        },
+        key_numbers=key_numbers,
+        reproduced=reproduced,
+        notes=(
+            "Samples to tolerance: the first evaluation point from which |η - η^E| ≤ "
+            f"{config.tolerance:g}·|η^E| holds to the end of the budget (∞ if not at the end). "
+            "'limit' is where REINFORCE converges: the maximizer of the exact expected objective "
+            "J_H(η) with the policy noise (real reward), or the greedy gain of r_θ* (IRL, H = 1)."
+        ),
+    )
+
+
+register(
+    Experiment(
+        name="irl-sample-efficiency",
+        title="IRL reward vs real reward: samples to the expert's gain (scalar LQG)",
+        thesis_ref="Fig 3.3",
+        claim="With (γ*, θ*) from (3.55) at x̄ = 0, REINFORCE with H = 1 on the IRL reward "
+        "converges to the expert's policy parameter much faster (in samples) than REINFORCE "
+        "with H ∈ {2, 6, 10} on the real reward (γ^E, r^E).",
+        config_cls=SampleEfficiencyConfig,
+        units=_units,
+        run_unit=_run_unit,
+        aggregate=_aggregate,
+        quick={"sample_budget": 12_000, "eval_horizon": 30, "n_eval_states": 20},
+        default_seeds=10,
+        quick_seeds=3,
+    )
+)

@@ -1,0 +1,296 @@
+"""``irl-vs-real``: REINFORCE on the IRL reward against the real reward, in the environment of
+the IRL phase and in a perturbed one (thesis §3.4.3.1, Fig 3.2; SPEC §7).
+
+Rewards: the IRL reward ``r_θ* = φᵀθ*`` with its discount γ*, solved (3.55) at x̄ = 0 from each
+unit's seeded data in the *original* scalar LQG (Fig 3.1's setting: γ* = 0 and θ* = (0, 1), i.e.
+``Q_0^{π^E}``, so H = 1 suffices), and the real reward ``-s² - a²`` with γ^E = 0.9 and a longer
+horizon. Environments: the original scalar LQG (A = 1) and the perturbed one (A × 0.85), whose
+optimal gain at γ^E is -0.474 instead of -0.588: there the IRL reward, learned in the original
+environment, is biased. Each REINFORCE run starts at η = 0 from 20 fixed initial states; the
+curves are the learned gain and the discounted return under the real reward of the environment
+the learner is in (10 runs, 95 % CI).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from frugalrl.envs.lqg import LQGSystem, optimal_gain
+from frugalrl.envs.scalar import PERTURBED_A_SCALE, scalar_lqg_system
+from frugalrl.errors import ConfigError
+from frugalrl.evaluation.plotting import band_figure
+from frugalrl.evaluation.stats import CurveStats, mean_ci
+from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.irl_common import (
+    ScalarReinforceFields,
+    StateActionReward,
+    ci_text,
+    curves_table,
+    find_crossover,
+    fmt_samples,
+    run_scalar_reinforce,
+    samples_to_reach,
+    solve_scalar_irl,
+)
+
+__all__ = ["IRLvsRealConfig"]
+
+ENVS = ("same", "perturbed")
+REWARDS = ("irl", "real")
+
+
+@dataclass(frozen=True)
+class IRLvsRealConfig(ScalarReinforceFields):
+    """Settings of Fig 3.2 (see ScalarReinforceFields for the REINFORCE and IRL fields)."""
+
+    sample_budget: int = 100_000
+    """Learning samples per run."""
+    real_horizon: int = 20
+    """REINFORCE horizon on the real reward (not stated; 0.9²⁰ ≈ 0.12, and the finite-horizon
+    optimum is within 0.6 % of the expert's gain at σ = 0.3)."""
+    a_scale: float = PERTURBED_A_SCALE
+    """Factor on A of the perturbed environment (0.85)."""
+    early_samples: int = 1_000
+    """"Limited samples": the sample count at which the two rewards' returns are compared."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.real_horizon < 1:
+            raise ConfigError(f"real_horizon must be >= 1, got {self.real_horizon}")
+        if not 0 < self.early_samples < self.sample_budget:
+            raise ConfigError("early_samples must lie between 0 and sample_budget")
+
+
+def _system(config: IRLvsRealConfig, env: str) -> LQGSystem:
+    return scalar_lqg_system(a_scale=config.a_scale if env == "perturbed" else 1.0)
+
+
+def _units(config: IRLvsRealConfig, seeds: Sequence[int]) -> list[Unit]:
+    return [
+        Unit(key=f"env={e}/reward={r}/seed={s}", seed=s, params={"env": e, "reward": r})
+        for e in ENVS
+        for r in REWARDS
+        for s in seeds
+    ]
+
+
+def _run_unit(config: IRLvsRealConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
+    env, kind = str(unit.params["env"]), str(unit.params["reward"])
+    system = _system(config, env)
+    out: dict[str, Any] = {"env": env, "reward": kind}
+    if kind == "irl":
+        # Solved in the original environment whatever the learner's environment is.
+        res = solve_scalar_irl(
+            ctx.rng,
+            variant=config.irl_variant,
+            n_gammas=config.irl_n_gammas,
+            n_theta0=config.irl_n_theta0,
+            gamma_expert=config.gamma_expert,
+        )
+        curve = run_scalar_reinforce(
+            system,
+            config,
+            horizon=config.irl_horizon,
+            gamma=res.gamma,
+            seed=ctx.seed,
+            eval_seed=unit.seed,
+            reward_fn=StateActionReward(res.reward_function()),
+            progress=ctx.progress,
+        )
+        out.update({"gamma": res.gamma, "theta": res.theta, "irl_eta": res.eta})
+    else:
+        curve = run_scalar_reinforce(
+            system,
+            config,
+            horizon=config.real_horizon,
+            gamma=config.gamma_expert,
+            seed=ctx.seed,
+            eval_seed=unit.seed,
+            progress=ctx.progress,
+        )
+        out["gamma"] = config.gamma_expert
+    return {**out, **curve}
+
+
+def _runs(results: Mapping[str, UnitResult], env: str, kind: str) -> list[UnitResult]:
+    items = [
+        (int(k.rsplit("seed=", 1)[1]), r)
+        for k, r in results.items()
+        if r["env"] == env and r["reward"] == kind
+    ]
+    return [r for _, r in sorted(items, key=lambda t: t[0])]
+
+
+def _at(c: CurveStats, x: float) -> tuple[float, float, float]:
+    vals = np.array([np.interp(x, c.x, v) for v in c.values])
+    if vals.size < 2:
+        return float(vals[0]), -np.inf, np.inf
+    m, lo, hi = mean_ci(vals)
+    return float(m), float(lo), float(hi)
+
+
+def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Outcome:
+    eta_e = -float(optimal_gain(scalar_lqg_system(), config.gamma_expert)[0, 0])
+    labels = {
+        "irl": f"IRL reward (γ*, H = {config.irl_horizon})",
+        "real": f"real reward (γ^E, H = {config.real_horizon})",
+    }
+    eta_panels, ret_panels, eta_lines = [], [], []
+    env_stats: dict[str, Any] = {}
+    tables: dict[str, Any] = {}
+    rows_runs: list[tuple[Any, ...]] = []
+    for env in ENVS:
+        opt = -float(optimal_gain(_system(config, env), config.gamma_expert)[0, 0])
+        runs = {k: _runs(results, env, k) for k in REWARDS}
+        single = min(len(v) for v in runs.values()) < 2
+        end = min(float(np.asarray(r["samples"])[-1]) for v in runs.values() for r in v)
+        grid = np.unique(
+            np.concatenate([np.asarray(r["samples"]) for v in runs.values() for r in v])
+        )
+        grid = grid[grid <= end]
+        eta_c, ret_c = {}, {}
+        stats: dict[str, Any] = {"optimal_eta": opt}
+        for k in REWARDS:
+            xs = [np.asarray(r["samples"]) for r in runs[k]]
+            eta_c[labels[k]] = CurveStats.from_runs(
+                xs, [np.asarray(r["eta"]) for r in runs[k]], grid=grid, allow_single=single
+            )
+            ret_c[labels[k]] = CurveStats.from_runs(
+                xs, [np.asarray(r["eval_return"]) for r in runs[k]], grid=grid, allow_single=single
+            )
+            finals = np.array([float(np.asarray(r["eta"])[-1]) for r in runs[k]])
+            reach = [
+                samples_to_reach(r["samples"], r["eta"], opt, config.tolerance) for r in runs[k]
+            ]
+            early = _at(ret_c[labels[k]], config.early_samples)
+            final_ret = _at(ret_c[labels[k]], end)
+            stats[k] = {
+                "final_eta": finals.tolist(),
+                "final_eta_mean": float(finals.mean()),
+                "final_within_tolerance_of_optimum": bool(
+                    abs(finals.mean() - opt) <= config.tolerance * abs(opt)
+                ),
+                "samples_to_tolerance_of_optimum": reach,
+                "median_samples_to_tolerance": float(np.median(reach)),
+                "return_at_early_samples": early,
+                "final_return": final_ret,
+            }
+            if k == "irl":
+                stats[k]["gamma_star"] = [float(r["gamma"]) for r in runs[k]]
+                stats[k]["theta_star"] = [np.asarray(r["theta"]).tolist() for r in runs[k]]
+            for s, (r, rt) in enumerate(zip(runs[k], reach, strict=True)):
+                rows_runs.append((env, k, s, float(r["gamma"]), float(r["eta"][-1]), rt))
+        cross = find_crossover(
+            grid, ret_c[labels["irl"]].mean, ret_c[labels["real"]].mean, atol=1e-9
+        )
+        stats["return_crossover"] = {
+            "kind": cross.kind,
+            "samples": cross.x,
+            "text": cross.describe("the IRL reward", "the real reward"),
+        }
+        env_stats[env] = stats
+        title = (
+            "same env as IRL (A = 1)" if env == "same" else f"perturbed env (A × {config.a_scale})"
+        )
+        eta_panels.append((f"Learned parameter, {title}", eta_c, "samples", "η"))
+        ret_panels.append((f"Discounted return, {title}", ret_c, "samples", "return"))
+        lines = {f"optimum of this env ({opt:.3f})": opt}
+        if env == "perturbed":
+            lines[f"expert of the IRL env ({eta_e:.3f})"] = eta_e
+        eta_lines.append(lines)
+        tables[f"eta_curves_{env}"] = curves_table(eta_c, label="reward")
+        tables[f"return_curves_{env}"] = curves_table(ret_c, label="reward")
+    fig_eta = band_figure(eta_panels, hlines=eta_lines, suptitle="Fig 3.2 (top): learned gain")
+    fig_ret = band_figure(ret_panels, suptitle="Fig 3.2 (bottom): return under the real reward")
+    for fig in (fig_eta, fig_ret):
+        for ax in fig.axes[:2]:
+            ax.set_xscale("symlog", linthresh=max(100.0, config.sample_budget / 500))
+            ax.set_xlim(left=0.0)
+    tables["runs"] = (
+        ("env", "reward", "run", "gamma", "final_eta", "samples_to_tolerance_of_env_optimum"),
+        rows_runs,
+    )
+
+    same, pert = env_stats["same"], env_stats["perturbed"]
+    both_recover = (
+        same["irl"]["final_within_tolerance_of_optimum"]
+        and same["real"]["final_within_tolerance_of_optimum"]
+    )
+    irl_fewer = (
+        same["irl"]["median_samples_to_tolerance"] < same["real"]["median_samples_to_tolerance"]
+    )
+    real_correct = pert["real"]["final_within_tolerance_of_optimum"]
+    irl_biased = not pert["irl"]["final_within_tolerance_of_optimum"]
+    irl_early = (
+        pert["irl"]["return_at_early_samples"][0] > pert["real"]["return_at_early_samples"][0]
+    )
+    overtakes = pert["return_crossover"]["kind"] == "crossover"
+    reproduced = bool(both_recover and irl_fewer and real_correct and irl_early and overtakes)
+
+    def fin(env: dict[str, Any], k: str) -> str:
+        return ci_text(env[k]["final_eta"], digits=3)
+
+    def early_text(env: dict[str, Any], k: str) -> str:
+        m, lo, hi = env[k]["return_at_early_samples"]
+        return f"{m:.3f}" + (f" ({lo:.3f} to {hi:.3f})" if np.isfinite(lo) else "")
+
+    g_stars = same["irl"]["gamma_star"] + pert["irl"]["gamma_star"]
+    measured = (
+        f"IRL solve: γ* = {np.median(g_stars):.2f} in all runs (range {min(g_stars):.2f}–"
+        f"{max(g_stars):.2f}). Same env (optimum {same['optimal_eta']:.3f}): final η IRL "
+        f"{fin(same, 'irl')}, real {fin(same, 'real')} — both within {config.tolerance:.0%}: "
+        f"{both_recover}; samples to ±{config.tolerance:.0%} (median) IRL "
+        f"{fmt_samples(same['irl']['median_samples_to_tolerance'])} vs real "
+        f"{fmt_samples(same['real']['median_samples_to_tolerance'])}. Perturbed env (optimum "
+        f"{pert['optimal_eta']:.3f}): final η real {fin(pert, 'real')} (within "
+        f"{config.tolerance:.0%}: {real_correct}), IRL {fin(pert, 'irl')} (biased: "
+        f"{irl_biased}); return at {fmt_samples(config.early_samples)} samples IRL "
+        f"{early_text(pert, 'irl')} vs real {early_text(pert, 'real')}; "
+        f"{pert['return_crossover']['text']}. Same env: "
+        f"{same['return_crossover']['text']}."
+    )
+    return Outcome(
+        results={"expert_eta": eta_e, "envs": env_stats},
+        measured=measured,
+        figures={"parameter": fig_eta, "return": fig_ret},
+        tables=tables,
+        key_numbers={
+            "same env: both recover the optimum": both_recover,
+            "same env: IRL needs fewer samples": irl_fewer,
+            "perturbed: real recovers its optimum": real_correct,
+            "perturbed: IRL better at early samples": irl_early,
+            "perturbed: real overtakes at": fmt_samples(pert["return_crossover"]["samples"])
+            if overtakes
+            else pert["return_crossover"]["kind"],
+        },
+        reproduced=reproduced,
+        notes=(
+            "Curves of both rewards are interpolated on the union of their evaluation points. "
+            "Samples to tolerance: the first evaluation point from which the gain stays within "
+            f"{config.tolerance:g}·|η*| of the environment's optimum η* to the end of the budget."
+        ),
+    )
+
+
+register(
+    Experiment(
+        name="irl-vs-real",
+        title="REINFORCE on the IRL reward vs the real reward, same and perturbed env",
+        thesis_ref="Fig 3.2",
+        claim="In the environment of the IRL phase both rewards recover the optimal parameter but "
+        "the IRL reward Q_0^{π^E} needs fewer samples; in the perturbed environment (A × 0.85) the "
+        "real reward recovers the correct parameter while the biased IRL reward performs better "
+        "when samples are limited, the bias showing as samples grow.",
+        config_cls=IRLvsRealConfig,
+        units=_units,
+        run_unit=_run_unit,
+        aggregate=_aggregate,
+        quick={"sample_budget": 20_000, "eval_horizon": 30, "n_eval_states": 20},
+        default_seeds=10,
+        quick_seeds=2,
+    )
+)

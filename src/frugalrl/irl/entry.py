@@ -1,0 +1,890 @@
+"""``frugalrl irl --config FILE.toml [--out DIR]``: sample-aware IRL (thesis §3.4, SPEC §5) from a
+configuration file, for users with expert demonstrations but no reward.
+
+The TOML file names the expert data, the expert policy (fitted from the demonstrations when only
+demonstrations exist), the reward features φ, the Q features ψ, the learner's policy features,
+the constants of (3.52)/(3.55) and the solver; the command solves ``min_{θ, γ} F(θ, γ)`` and
+writes the result. Layout (every key except ``data.path``, ``reward_features`` and ``q_features``
+is optional; the values shown are the defaults)::
+
+    [data]
+    path = "demos.npz"        # frugalrl .npz (relative to the TOML file) or "minari:DATASET_ID"
+    irl_states = "data"       # D_IRL: "data" (the demonstrations' states) or another .npz
+    max_irl_states = 0        # > 0: a random subset of that many D_IRL states (with `seed`)
+    seed = 0
+
+    [expert]
+    policy = "fit"            # "fit": least squares of the demonstrated actions on the learner's
+                              # policy features; or "package.module:callable" (states -> actions)
+    # kwargs = {...}          # with a callable: it is a factory called with these arguments
+    # eta = [-0.5884]         # or explicit parameters in the learner's class
+
+    [reward_features]         # φ(s, a): a frugalrl feature name or "package.module:factory",
+    name = "..."              # the other keys are its keyword arguments (make_features)
+    [q_features]              # ψ(s, a) of LSTDQ, e.g. name = "quadratic"
+    name = "quadratic"
+    [policy_features]         # x(s) of the learner π_η(s) = η x(s)
+    name = "linear"
+
+    [irl]                     # IRLProblem fields
+    N = 0                     # IRL sample count of ε₂ (0: |D_IRL|)
+    M = "inf"                 # forward budget of ε₁ ("inf" or a number > 0)
+    c1 = 0.01
+    c2 = 0.01
+    theta_set = "simplex"     # or "ball"
+    gamma_max = 0.99
+    aggregate = "sum"         # or "mean"
+    slack = "once"            # or "per_state"
+    distance = "w2"           # or "w2_squared"
+    infeasible_as = "exclude" # or "sup"
+    lstd_ridge = 0.0
+
+    [solver]
+    method = "grid_refine"    # grid of F, then the outer loop (3.57); or "gradient" (3.57 only)
+    n_gammas = 100            # grid discounts in [0, gamma_max]
+    n_thetas = 101            # grid values of θ₀ (two reward features on the simplex)
+    lattice_resolution = 10   # simplex lattice step 1/resolution (more than two features)
+    n_starts = 1              # lowest grid points refined
+    inner = "auto"            # inner solver: "auto", "exact" or "general"
+    n_restarts = 8            # SLSQP starts of the general inner solver
+    max_iter = 300
+    step_theta = 1.0
+    step_gamma = 1.0
+    nonsmooth = true
+    seed = 0
+    # start_theta = [0.5, 0.5]   # method = "gradient": start point (default: center of Θ)
+    # start_gamma = 0.495
+
+    [output]
+    dir = "irl-out"           # --out overrides
+
+Outputs (all computed before the first file is written; every file written atomically):
+``irl_result.json`` + ``irl_result.npz`` (:meth:`IRLResult.save`; ``IRLResult.load`` reads them
+back, with the reward features when they are quadratic forms), ``results.json`` (θ*, γ*, η*, F*,
+λ*, stop reason, data and expert summary, the resolved configuration), ``summary.md``,
+``history.png`` (F, γ and θ along the outer iterations) and, for a 2-feature grid,
+``landscape.png``. Bad input — unknown keys, values of the wrong type, missing files, feature
+dimensions that do not fit the data — raises a :class:`~frugalrl.errors.FrugalError` naming the
+key or the problem (the CLI prints it on one line), and nothing is written.
+
+:func:`write_scalar_lqg_demo` writes the demonstrations of the shipped example
+(``examples/irl_scalar_lqg.toml``): the Fig 3.1 ``D_LSTD`` of the scalar LQG, without rewards.
+:func:`lqg_reward_features` builds ``φ = [r₀, Q_x̄^{π^E}]`` (§3.4.3) for an LQG model.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import io
+import json
+import math
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from frugalrl._io import atomic_write_bytes, atomic_write_json, atomic_write_text
+from frugalrl._validation import FloatArray, as_float_array
+from frugalrl.data.io import load_npz, save_npz
+from frugalrl.data.types import Trajectories, Transitions, Triplets
+from frugalrl.envs.lqg import BatchedLQG, LQGSystem, optimal_gain
+from frugalrl.errors import ConfigError, DataFormatError, FrugalError, ShapeError
+from frugalrl.features.registry import make_features
+from frugalrl.irl.features import QuadraticFormFeatures
+from frugalrl.irl.inner import InnerOptions
+from frugalrl.irl.lqg_settings import QFeaturePolicy, expert_and_features
+from frugalrl.irl.outer import (
+    OuterOptions,
+    PotentialGrid,
+    potential_grid,
+    simplex_lattice,
+    solve_irl,
+    solve_irl_grid_refine,
+)
+from frugalrl.irl.policies import LinearPolicy, LinearPolicyClass, fit_expert_policy
+from frugalrl.irl.problem import IRLProblem
+from frugalrl.irl.result import IRLResult
+
+__all__ = [
+    "IRLRunConfig",
+    "IRLRunOutput",
+    "LQGRewardFeatures",
+    "add_arguments",
+    "build_problem",
+    "load_config",
+    "lqg_reward_features",
+    "main",
+    "run_config",
+    "write_outputs",
+    "write_scalar_lqg_demo",
+]
+
+_REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class _Key:
+    kind: str
+    """``int``, ``float``, ``float_inf`` (a number or "inf"), ``str``, ``bool``, ``choice``,
+    ``floats`` (a list of numbers), ``table`` (any TOML table)."""
+    default: Any = _REQUIRED
+    choices: tuple[str, ...] = ()
+    minimum: float | None = None
+    exclusive: bool = False
+
+
+_SCHEMA: dict[str, dict[str, _Key]] = {
+    "data": {
+        "path": _Key("str"),
+        "irl_states": _Key("str", "data"),
+        "max_irl_states": _Key("int", 0, minimum=0),
+        "seed": _Key("int", 0, minimum=0),
+    },
+    "expert": {
+        "policy": _Key("str", "fit"),
+        "kwargs": _Key("table", None),
+        "eta": _Key("floats", None),
+    },
+    "irl": {
+        "N": _Key("int", 0, minimum=0),
+        "M": _Key("float_inf", math.inf, minimum=0.0, exclusive=True),
+        "c1": _Key("float", 0.01, minimum=0.0, exclusive=True),
+        "c2": _Key("float", None, minimum=0.0, exclusive=True),
+        "theta_set": _Key("choice", "simplex", choices=("simplex", "ball")),
+        "gamma_max": _Key("float", 0.99, minimum=0.0, exclusive=True),
+        "aggregate": _Key("choice", "sum", choices=("sum", "mean")),
+        "slack": _Key("choice", "once", choices=("once", "per_state")),
+        "distance": _Key("choice", "w2", choices=("w2", "w2_squared")),
+        "infeasible_as": _Key("choice", "exclude", choices=("exclude", "sup")),
+        "lstd_ridge": _Key("float", 0.0, minimum=0.0),
+    },
+    "solver": {
+        "method": _Key("choice", "grid_refine", choices=("grid_refine", "gradient")),
+        "n_gammas": _Key("int", 100, minimum=2),
+        "n_thetas": _Key("int", 101, minimum=2),
+        "lattice_resolution": _Key("int", 10, minimum=1),
+        "n_starts": _Key("int", 1, minimum=1),
+        "inner": _Key("choice", "auto", choices=("auto", "exact", "general")),
+        "n_restarts": _Key("int", 8, minimum=1),
+        "max_iter": _Key("int", 300, minimum=0),
+        "step_theta": _Key("float", 1.0, minimum=0.0, exclusive=True),
+        "step_gamma": _Key("float", 1.0, minimum=0.0, exclusive=True),
+        "initial_step": _Key("float", 0.05, minimum=0.0, exclusive=True),
+        "gtol": _Key("float", 1e-8, minimum=0.0, exclusive=True),
+        "nonsmooth": _Key("bool", True),
+        "seed": _Key("int", 0, minimum=0),
+        "start_theta": _Key("floats", None),
+        "start_gamma": _Key("float", None, minimum=0.0),
+    },
+    "output": {"dir": _Key("str", None)},
+}
+_FEATURE_SECTIONS = ("reward_features", "q_features", "policy_features")
+_FEATURE_DEFAULTS: dict[str, Any] = {
+    "reward_features": _REQUIRED,
+    "q_features": _REQUIRED,
+    "policy_features": {"name": "linear"},
+}
+
+
+def _parse_value(where: str, key: _Key, value: Any) -> Any:
+    kind = key.kind
+    if kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where} must be an integer, got {value!r}")
+        out: Any = int(value)
+    elif kind in ("float", "float_inf"):
+        if kind == "float_inf" and isinstance(value, str) and value.strip().lower() == "inf":
+            out = math.inf
+        elif isinstance(value, bool) or not isinstance(value, int | float):
+            extra = ' or "inf"' if kind == "float_inf" else ""
+            raise ConfigError(f"{where} must be a number{extra}, got {value!r}")
+        else:
+            out = float(value)
+            if not math.isfinite(out):
+                raise ConfigError(f"{where} must be a finite number, got {value!r}")
+    elif kind in ("str", "choice"):
+        if not isinstance(value, str):
+            raise ConfigError(f"{where} must be a string, got {value!r}")
+        out = value
+        if kind == "choice" and value not in key.choices:
+            raise ConfigError(f"{where} must be one of {list(key.choices)}, got {value!r}")
+    elif kind == "bool":
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where} must be true or false, got {value!r}")
+        out = value
+    elif kind == "floats":
+        if not isinstance(value, list) or not value:
+            raise ConfigError(f"{where} must be a non-empty list of numbers, got {value!r}")
+        for i, v in enumerate(value):
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise ConfigError(f"{where}[{i}] must be a finite number, got {v!r}")
+        out = tuple(float(v) for v in value)
+    elif kind == "table":
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where} must be a table of keyword arguments, got {value!r}")
+        out = dict(value)
+    else:  # pragma: no cover - schema error
+        raise AssertionError(kind)
+    if key.minimum is not None and kind in ("int", "float", "float_inf"):
+        bad = out <= key.minimum if key.exclusive else out < key.minimum
+        if bad:
+            op = ">" if key.exclusive else ">="
+            raise ConfigError(f"{where} must be {op} {key.minimum:g}, got {value!r}")
+    return out
+
+
+def _parse_section(name: str, table: Any) -> dict[str, Any]:
+    schema = _SCHEMA[name]
+    if not isinstance(table, dict):
+        raise ConfigError(f"[{name}] must be a table, got {table!r}")
+    unknown = sorted(set(table) - set(schema))
+    if unknown:
+        raise ConfigError(
+            f"unknown key {unknown[0]!r} in [{name}]; allowed keys: {', '.join(schema)}"
+        )
+    out = {}
+    for key, spec in schema.items():
+        if key in table:
+            out[key] = _parse_value(f"[{name}] {key}", spec, table[key])
+        elif spec.default is _REQUIRED:
+            raise ConfigError(f"[{name}] needs the key {key!r}")
+        else:
+            out[key] = spec.default
+    return out
+
+
+def _parse_feature_spec(name: str, value: Any) -> dict[str, Any]:
+    if isinstance(value, str):
+        return {"name": value}
+    if not isinstance(value, dict):
+        raise ConfigError(
+            f"[{name}] must be a feature name or a table with a 'name' key, got {value!r}"
+        )
+    if "name" not in value or not isinstance(value["name"], str):
+        raise ConfigError(f"[{name}] needs a string key 'name' (a feature name or 'module:attr')")
+    return dict(value)
+
+
+@dataclass(frozen=True)
+class IRLRunConfig:
+    """A parsed and validated ``frugalrl irl`` configuration (see the module docstring)."""
+
+    path: Path
+    """The TOML file."""
+    data: dict[str, Any]
+    """``[data]`` values."""
+    expert: dict[str, Any]
+    """``[expert]`` values."""
+    features: dict[str, dict[str, Any]]
+    """Feature specs of ``reward_features``, ``q_features`` and ``policy_features``."""
+    irl: dict[str, Any]
+    """``[irl]`` values."""
+    solver: dict[str, Any]
+    """``[solver]`` values."""
+    output: dict[str, Any] = field(default_factory=dict)
+    """``[output]`` values."""
+
+    @property
+    def base_dir(self) -> Path:
+        """Directory relative paths are resolved against (the TOML file's)."""
+        return self.path.parent
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able form (infinite M as the string ``"inf"``)."""
+
+        def clean(v: Any) -> Any:
+            if isinstance(v, dict):
+                return {k: clean(x) for k, x in v.items()}
+            if isinstance(v, list | tuple):
+                return [clean(x) for x in v]
+            if isinstance(v, float) and not math.isfinite(v):
+                return "inf" if v > 0 else "-inf"
+            if isinstance(v, str | int | float | bool) or v is None:
+                return v
+            return str(v)
+
+        out: dict[str, Any] = clean(
+            {
+                "config": str(self.path),
+                "data": self.data,
+                "expert": self.expert,
+                **self.features,
+                "irl": self.irl,
+                "solver": self.solver,
+                "output": self.output,
+            }
+        )
+        return out
+
+
+def load_config(path: str | Path) -> IRLRunConfig:
+    """Read and validate a ``frugalrl irl`` TOML file (no data is loaded yet).
+
+    Raises:
+        ConfigError: the file is missing or not TOML, a section or key is unknown, a value has
+            the wrong type or range, or a required key is absent.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"config file {p} does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"cannot read config file {p}: {exc}") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p} is not valid TOML: {exc}") from None
+    allowed = (*_SCHEMA, *_FEATURE_SECTIONS)
+    unknown = sorted(set(doc) - set(allowed))
+    if unknown:
+        raise ConfigError(
+            f"unknown section or key {unknown[0]!r} in {p}; allowed: {', '.join(allowed)}"
+        )
+    if "data" not in doc:
+        raise ConfigError(f"{p} needs a [data] section with path = ... (the expert data)")
+    sections = {name: _parse_section(name, doc.get(name, {})) for name in _SCHEMA}
+    features = {}
+    for name in _FEATURE_SECTIONS:
+        if name in doc:
+            features[name] = _parse_feature_spec(name, doc[name])
+        elif _FEATURE_DEFAULTS[name] is _REQUIRED:
+            raise ConfigError(
+                f"{p} needs a [{name}] section (name = a feature name or module:attr)"
+            )
+        else:
+            features[name] = dict(_FEATURE_DEFAULTS[name])
+    irl = sections["irl"]
+    if irl["gamma_max"] >= 1.0:
+        raise ConfigError(f"[irl] gamma_max must be < 1, got {irl['gamma_max']}")
+    solver = sections["solver"]
+    if solver["start_gamma"] is not None and solver["start_gamma"] >= 1.0:
+        raise ConfigError(f"[solver] start_gamma must be < 1, got {solver['start_gamma']}")
+    if (solver["start_theta"] is None) != (solver["start_gamma"] is None):
+        raise ConfigError("[solver] start_theta and start_gamma go together: give both or none")
+    if solver["method"] == "grid_refine" and irl["theta_set"] == "ball":
+        raise ConfigError(
+            '[solver] method = "grid_refine" has no default grid on a ball; use '
+            'method = "gradient" with theta_set = "ball"'
+        )
+    if sections["expert"]["policy"] == "fit" and sections["expert"]["kwargs"] is not None:
+        raise ConfigError('[expert] kwargs only go with policy = "package.module:callable"')
+    return IRLRunConfig(
+        path=p,
+        data=sections["data"],
+        expert=sections["expert"],
+        features=features,
+        irl=irl,
+        solver=solver,
+        output=sections["output"],
+    )
+
+
+# -- building the problem -----------------------------------------------------------------------
+
+
+def _resolve(cfg: IRLRunConfig, path: str) -> Path:
+    p = Path(path).expanduser()
+    return p if p.is_absolute() else cfg.base_dir / p
+
+
+def _load_rows(cfg: IRLRunConfig, spec: str, what: str) -> tuple[Triplets, Any, str]:
+    """Triplets, terminated flags (or None) and a description of a data source."""
+    if spec.startswith("minari:"):
+        from frugalrl.data.minari_io import from_minari
+
+        dataset_id = spec.removeprefix("minari:")
+        if not dataset_id:
+            raise ConfigError(
+                f"{what}: 'minari:' needs a dataset id, e.g. 'minari:D4RL/door/human-v2'"
+            )
+        data: Any = from_minari(dataset_id)
+        source = spec
+    else:
+        p = _resolve(cfg, spec)
+        if not p.is_file():
+            raise DataFormatError(f"{what}: no such file {p}")
+        data = load_npz(p).data
+        source = str(p)
+    if isinstance(data, Trajectories):
+        if len(data) == 0:
+            raise DataFormatError(f"{what}: {source} holds no episodes")
+        data = data.flatten()
+    if isinstance(data, Transitions):
+        return Triplets(data.obs, data.acts, data.next_obs), np.asarray(data.terminated), source
+    return data, None, source
+
+
+def _features(cfg: IRLRunConfig, section: str) -> Any:
+    spec = dict(cfg.features[section])
+    name = spec.pop("name")
+    try:
+        return make_features(name, **spec)
+    except FrugalError as exc:
+        raise type(exc)(f"[{section}] {exc}") from None
+
+
+def _probe(section: str, fn: Callable[..., Any], *parts: FloatArray) -> FloatArray:
+    try:
+        out = np.asarray(fn(*parts), dtype=np.float64)
+    except FrugalError as exc:
+        dims = " and ".join(f"{p.shape[1]}-D" for p in parts)
+        raise type(exc)(f"[{section}] does not fit the data ({dims} inputs): {exc}") from None
+    except Exception as exc:  # a user's feature function failed: say which section
+        raise ConfigError(f"[{section}] failed on the data: {type(exc).__name__}: {exc}") from None
+    out = out.reshape(-1, 1) if out.ndim == 1 else out
+    if out.ndim != 2 or out.shape[0] != parts[0].shape[0]:
+        raise ShapeError(
+            f"[{section}] returned shape {out.shape} for {parts[0].shape[0]} rows; expected "
+            f"({parts[0].shape[0]}, d)"
+        )
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class _StateFeatures:
+    fn: Any
+
+    def __call__(self, states: FloatArray) -> FloatArray:
+        return np.asarray(self.fn(states), dtype=np.float64)
+
+
+def _import_attr(path: str, what: str) -> Any:
+    module_name, _, attr = path.partition(":")
+    if not module_name or not attr:
+        raise ConfigError(
+            f"{what} must be 'fit' or look like 'package.module:callable', got {path!r}"
+        )
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ConfigError(f"{what}: cannot import {module_name!r}: {exc}") from None
+    obj: Any = module
+    for part in attr.split("."):
+        if not hasattr(obj, part):
+            raise ConfigError(f"{what}: module {module_name!r} has no attribute {attr!r}")
+        obj = getattr(obj, part)
+    return obj
+
+
+def build_problem(cfg: IRLRunConfig) -> tuple[IRLProblem, dict[str, Any]]:
+    """Load the data and build the :class:`IRLProblem` of a configuration.
+
+    Returns the problem and a JSON-able description of the data and the expert.
+    """
+    lstd, terminated, source = _load_rows(cfg, cfg.data["path"], "[data] path")
+    if len(lstd) == 0:
+        raise DataFormatError(f"[data] path: {source} holds no transitions")
+    d_s, d_a = lstd.obs_dim, lstd.act_dim
+    if cfg.data["irl_states"] == "data":
+        irl_states = lstd.obs
+        irl_source = "the demonstrations' states"
+    else:
+        other, _, irl_source = _load_rows(cfg, cfg.data["irl_states"], "[data] irl_states")
+        irl_states = other.obs
+        if irl_states.shape[1] != d_s:
+            raise ShapeError(
+                f"[data] irl_states: {irl_source} has {irl_states.shape[1]}-D states but the "
+                f"demonstrations have {d_s}-D states"
+            )
+    cap = cfg.data["max_irl_states"]
+    if cap and irl_states.shape[0] > cap:
+        pick = np.random.default_rng(cfg.data["seed"]).choice(
+            irl_states.shape[0], size=cap, replace=False
+        )
+        irl_states = irl_states[np.sort(pick)]
+    probe_s, probe_a = lstd.obs[: min(4, len(lstd))], lstd.acts[: min(4, len(lstd))]
+
+    phi = _features(cfg, "reward_features")
+    psi = _features(cfg, "q_features")
+    x_fn = _features(cfg, "policy_features")
+    d_theta = _probe("reward_features", phi, probe_s, probe_a).shape[1]
+    _probe("q_features", psi, probe_s, probe_a)
+    d_x = _probe("policy_features", x_fn, probe_s).shape[1]
+    policy = LinearPolicyClass(
+        d_a, d_x, _StateFeatures(x_fn), name=str(cfg.features["policy_features"]["name"])
+    )
+
+    ex = cfg.expert
+    expert_eta = None
+    if ex["eta"] is not None:
+        if len(ex["eta"]) != policy.n_params:
+            raise ShapeError(
+                f"[expert] eta has {len(ex['eta'])} entries but the learner class has "
+                f"{policy.n_params} parameters ({d_a} action(s) × {d_x} policy features)"
+            )
+        expert: Any = LinearPolicy(policy, np.asarray(ex["eta"]))
+        expert_eta = np.asarray(ex["eta"])
+        kind = "given parameters"
+    elif ex["policy"] == "fit":
+        expert = fit_expert_policy(lstd.obs, lstd.acts, policy)
+        expert_eta = expert.eta
+        kind = "least-squares fit of the demonstrations on the policy features"
+    else:
+        obj = _import_attr(ex["policy"], "[expert] policy")
+        if ex["kwargs"] is not None:
+            try:
+                obj = obj(**ex["kwargs"])
+            except FrugalError as exc:
+                raise type(exc)(f"[expert] {exc}") from None
+            except TypeError as exc:
+                raise ConfigError(f"[expert] kwargs do not fit {ex['policy']}: {exc}") from None
+        if not callable(obj):
+            raise ConfigError(f"[expert] policy {ex['policy']!r} is not callable")
+        a = _probe("expert", obj, probe_s)
+        if a.shape[1] != d_a:
+            raise ShapeError(
+                f"[expert] policy returns {a.shape[1]}-D actions but the demonstrations have "
+                f"{d_a}-D actions"
+            )
+        expert = obj
+        kind = f"callable {ex['policy']}"
+    irl = cfg.irl
+    problem = IRLProblem(
+        expert=expert,
+        lstd=lstd,
+        irl_states=irl_states,
+        reward_features=phi,
+        q_features=psi,
+        policy=policy,
+        N=irl["N"] or None,
+        M=irl["M"],
+        c1=irl["c1"],
+        c2=irl["c2"],
+        theta_set=irl["theta_set"],
+        gamma_max=irl["gamma_max"],
+        aggregate=irl["aggregate"],
+        slack=irl["slack"],
+        distance=irl["distance"],
+        infeasible_as=irl["infeasible_as"],
+        lstd_terminated=terminated,
+        lstd_ridge=irl["lstd_ridge"],
+        expert_eta=expert_eta,
+        info={"config": str(cfg.path), "data": source},
+    )
+    info = {
+        "data": source,
+        "n_lstd": len(lstd),
+        "irl_states": irl_source,
+        "n_irl": int(irl_states.shape[0]),
+        "state_dim": d_s,
+        "action_dim": d_a,
+        "reward_dim": d_theta,
+        "q_dim": problem.q_dim,
+        "policy_features_dim": d_x,
+        "expert": kind,
+        "expert_eta": problem.fitted_expert_eta.tolist(),
+        "expert_in_learner_class": problem.expert_representable,
+        "expert_fit_rms": problem.expert_residual,
+        "exact_inner_solver": problem.quadratic is not None,
+    }
+    return problem, info
+
+
+# -- solving and writing ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class IRLRunOutput:
+    """What :func:`run_config` computed."""
+
+    problem: IRLProblem
+    """The problem."""
+    result: IRLResult
+    """The solution."""
+    grid: PotentialGrid | None
+    """The grid of ``F`` (method ``grid_refine``)."""
+    info: dict[str, Any]
+    """Data and expert description."""
+
+
+def run_config(cfg: IRLRunConfig) -> IRLRunOutput:
+    """Build the problem of ``cfg`` and solve it (nothing is written)."""
+    problem, info = build_problem(cfg)
+    s = cfg.solver
+    opts = OuterOptions(
+        step_theta=s["step_theta"],
+        step_gamma=s["step_gamma"],
+        initial_step=s["initial_step"],
+        max_iter=s["max_iter"],
+        gtol=s["gtol"],
+        nonsmooth=s["nonsmooth"],
+        seed=s["seed"],
+        solver=s["inner"],
+        inner=InnerOptions(n_restarts=s["n_restarts"], seed=s["seed"]),
+    )
+    grid = None
+    if s["method"] == "grid_refine":
+        gammas = np.linspace(0.0, problem.gamma_max, s["n_gammas"])
+        thetas: Any = (
+            np.linspace(0.0, 1.0, s["n_thetas"])
+            if problem.reward_dim == 2
+            else simplex_lattice(problem.reward_dim, s["lattice_resolution"])
+        )
+        grid = potential_grid(problem, gammas, thetas, solver=s["inner"], options=opts.inner)
+        result = solve_irl_grid_refine(problem, grid=grid, n_starts=s["n_starts"], options=opts)
+    else:
+        starts = None
+        if s["start_theta"] is not None:
+            if len(s["start_theta"]) != problem.reward_dim:
+                raise ShapeError(
+                    f"[solver] start_theta has {len(s['start_theta'])} entries but there are "
+                    f"{problem.reward_dim} reward features"
+                )
+            starts = [(np.asarray(s["start_theta"]), float(s["start_gamma"]))]
+        result = solve_irl(problem, starts=starts, options=opts)
+    return IRLRunOutput(problem, result, grid, info)
+
+
+def _png(fig: Any) -> bytes:
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _history_png(result: IRLResult) -> bytes:
+    from frugalrl.evaluation.plotting import new_figure
+
+    h = result.history
+    it = np.arange(len(h))
+    fig, axes = new_figure(3, width=4.2, height=3.4)
+    vals = np.asarray(h.value)
+    axes[0].plot(it, vals, marker=".")
+    if np.all(vals > 0):
+        axes[0].set_yscale("log")
+    axes[0].set_title("F(θ, γ) along the outer loop (3.57)", fontsize=9)
+    axes[1].plot(it, h.gamma, marker=".", color="C1")
+    axes[1].set_title("γ", fontsize=9)
+    for j in range(h.theta.shape[1]):
+        axes[2].plot(it, h.theta[:, j], marker=".", label=f"θ_{j}")
+    axes[2].set_title("θ", fontsize=9)
+    axes[2].legend(fontsize=7)
+    for ax in axes:
+        ax.set_xlabel("accepted iteration")
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return _png(fig)
+
+
+def _landscape_png(grid: PotentialGrid, result: IRLResult) -> bytes:
+    from frugalrl.evaluation.plotting import heatmap_figure
+
+    z = np.asarray(grid.values, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        logz = np.where(np.isfinite(z) & (z > 0), np.log10(np.maximum(z, 1e-300)), np.nan)
+    fig = heatmap_figure(
+        [("log₁₀ F(θ, γ) on the grid", logz)],
+        x=grid.thetas[:, 0],
+        y=grid.gammas,
+        xlabel="θ₀",
+        ylabel="γ",
+        marks=[(float(result.theta[0]), float(result.gamma))],
+        colorbar_label="log₁₀ F",
+    )
+    return _png(fig)
+
+
+def _summary_md(cfg: IRLRunConfig, out: IRLRunOutput, files: list[str]) -> str:
+    r, info = out.result, out.info
+    names = list(r.reward_features.names) if r.reward_features is not None else None
+    theta = ", ".join(f"{t:.4g}" for t in r.theta)
+    lines = [
+        "# Sample-aware IRL result (thesis §3.4)",
+        "",
+        f"Config `{cfg.path}`; data `{info['data']}` ({info['n_lstd']} transitions, "
+        f"{info['state_dim']}-D states, {info['action_dim']}-D actions); D_IRL: "
+        f"{info['n_irl']} states ({info['irl_states']}).",
+        f"Expert: {info['expert']}; η^E = {np.round(info['expert_eta'], 4).tolist()} "
+        f"(in the learner's class: {info['expert_in_learner_class']}).",
+        "",
+        "| quantity | value |",
+        "|---|---|",
+        f"| θ* (reward weights) | [{theta}]" + (f" on {names}" if names else "") + " |",
+        f"| γ* (discount to learn with) | {r.gamma:.4g} |",
+        f"| η* (worst learner compatible with (3.55)) | {np.round(r.eta, 4).tolist()} |",
+        f"| F* = max distance to the expert | {r.value:.4g} |",
+        f"| λ* | {r.multiplier:.4g} |",
+        f"| outer loop | {r.n_iterations} iterations, converged: {r.converged} |",
+        f"| stop reason | {r.stop_reason} |",
+        "",
+        "Use it: `IRLResult.load('irl_result')` → `result.reward_function()` (r_θ*(s, a) with "
+        "`.gamma = γ*`) or `frugalrl.irl.learned_reward_wrapper(env, result)`.",
+        "",
+    ]
+    lines += [f"![{f}]({f})" for f in files if f.endswith(".png")]
+    return "\n".join(lines) + "\n"
+
+
+def write_outputs(cfg: IRLRunConfig, out: IRLRunOutput, out_dir: Path) -> list[Path]:
+    """Write every output of a solved configuration into ``out_dir``; returns the paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    r = out.result
+    pngs = {"history.png": _history_png(r)}
+    if (
+        out.grid is not None
+        and out.grid.thetas.shape[1] == 2
+        and out.problem.theta_set == "simplex"
+    ):
+        pngs["landscape.png"] = _landscape_png(out.grid, r)
+    names = list(r.reward_features.names) if r.reward_features is not None else None
+    results = {
+        "theta": r.theta.tolist(),
+        "reward_feature_names": names,
+        "gamma": r.gamma,
+        "eta": r.eta.tolist(),
+        "value": r.value,
+        "multiplier": "inf" if math.isinf(r.multiplier) else r.multiplier,
+        "converged": r.converged,
+        "stop_reason": r.stop_reason,
+        "n_iterations": r.n_iterations,
+        "grid_argmin": None
+        if out.grid is None
+        else {
+            "gamma": out.grid.best()[0],
+            "theta": out.grid.best()[1].tolist(),
+            "value": out.grid.best()[2],
+        },
+        "data": out.info,
+        "problem": out.problem.summary(),
+        "config": cfg.to_dict(),
+        "files": ["irl_result.json", "irl_result.npz", *pngs, "summary.md"],
+    }
+    text = json.dumps(results, allow_nan=False, default=str)  # fail before writing anything
+    summary = _summary_md(cfg, out, list(pngs))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = list(r.save(out_dir / "irl_result"))
+    for fname, data in pngs.items():
+        atomic_write_bytes(out_dir / fname, data)
+        written.append(out_dir / fname)
+    atomic_write_json(out_dir / "results.json", json.loads(text))
+    atomic_write_text(out_dir / "summary.md", summary)
+    written += [out_dir / "results.json", out_dir / "summary.md"]
+    return written
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``frugalrl irl`` options (``--config FILE.toml``, ``--out DIR``) to ``parser``."""
+    parser.add_argument(
+        "--config", required=True, metavar="FILE.toml", help="IRL configuration (see docs/irl.md)"
+    )
+    parser.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="output folder (default: [output] dir of the config, else irl-out)",
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run ``frugalrl irl``: read the config, solve, write the outputs, print one line.
+
+    Bad input raises :class:`~frugalrl.errors.FrugalError` (the CLI turns it into a one-line
+    message and exit status 2) before any file is written.
+    """
+    cfg = load_config(args.config)
+    out_dir = Path(args.out) if getattr(args, "out", None) else Path(cfg.output["dir"] or "irl-out")
+    out = run_config(cfg)
+    write_outputs(cfg, out, out_dir)
+    r = out.result
+    print(
+        f"frugalrl irl: θ* = {np.round(r.theta, 4).tolist()}, γ* = {r.gamma:.4g}, "
+        f"η* = {np.round(r.eta, 4).tolist()}, F* = {r.value:.4g} -> {out_dir}"
+    )
+    return 0
+
+
+# -- the shipped example: demonstrations and reward features of an LQG --------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class LQGRewardFeatures(QuadraticFormFeatures):
+    """:class:`~frugalrl.irl.QuadraticFormFeatures` usable as a frugalrl feature map (it has
+    ``out_dim``), so a TOML file can name it through :func:`lqg_reward_features`."""
+
+    def out_dim(self, *part_dims: int) -> int:
+        """Number of features, whatever the inputs."""
+        return self.dim
+
+
+def lqg_reward_features(
+    *,
+    A: Any,
+    B: Any,
+    Q: Any,
+    R: Any,
+    goal: Any = 0.0,
+    gamma_expert: float = 0.9,
+    q_feature_gamma: float | None = None,
+    q_feature_policy: QFeaturePolicy = "shifted_expert",
+) -> LQGRewardFeatures:
+    """``φ = [r₀, Q_x̄^{π^E}]`` (§3.4.3) of the LQG ``x' = Ax + Bu`` with costs ``Q``, ``R``:
+    ``r₀ = -xᵀQx - uᵀRu`` and the exact Q-function of the expert of the problem shifted to
+    ``goal`` (:func:`frugalrl.irl.expert_and_features`). Scalars are read as 1 × 1 matrices.
+    Name it in a TOML file as ``name = "frugalrl.irl.entry:lqg_reward_features"``."""
+
+    def mat(name: str, v: Any) -> FloatArray:
+        arr = as_float_array(name, v, ndim=(0, 1, 2))
+        return arr.reshape(1, 1) if arr.ndim == 0 else np.atleast_2d(arr)
+
+    system = LQGSystem(mat("A", A), mat("B", B), mat("Q", Q), mat("R", R))
+    _, phi, _ = expert_and_features(
+        system,
+        np.atleast_1d(np.asarray(goal, dtype=np.float64)),
+        gamma_expert=gamma_expert,
+        q_feature_gamma=q_feature_gamma,
+        q_feature_policy=q_feature_policy,
+    )
+    return LQGRewardFeatures(phi.matrices, phi.state_dim, phi.names)
+
+
+def write_scalar_lqg_demo(
+    path: str | Path,
+    *,
+    seed: int = 0,
+    n_starts: int = 40,
+    horizon: int = 5,
+    noise_std: float = 0.05,
+    gamma_expert: float = 0.9,
+) -> Path:
+    """Write expert demonstrations of the scalar LQG ``A = B = Q = R = 1`` (§3.4.3.1) to ``path``
+    (a frugalrl ``.npz`` of :class:`Triplets`, no rewards): ``n_starts`` initial states U[-1, 1],
+    each followed for ``horizon`` steps by the expert ``u = -K s`` optimal at ``gamma_expert``
+    with action noise N(0, noise_std²) — the ``D_LSTD`` of Fig 3.1."""
+    one = np.ones((1, 1))
+    system = LQGSystem(one, one, one, one)
+    K = optimal_gain(system, gamma_expert)
+    rng = np.random.default_rng(seed)
+    sim = BatchedLQG(system)
+    s = sim.reset(int(n_starts), rng)
+    obs, acts, nxt = [], [], []
+    for _ in range(int(horizon)):
+        a = -s @ K.T + float(noise_std) * rng.standard_normal((s.shape[0], 1))
+        s_next, _ = sim.step(s, a, rng)
+        obs.append(s)
+        acts.append(a)
+        nxt.append(s_next)
+        s = s_next
+    p = Path(path)
+    save_npz(
+        p,
+        Triplets(np.vstack(obs), np.vstack(acts), np.vstack(nxt)),
+        metadata={
+            "what": "expert demonstrations of the scalar LQG A = B = Q = R = 1 (thesis §3.4.3.1)",
+            "expert_gain": float(K[0, 0]),
+            "gamma_expert": float(gamma_expert),
+            "n_starts": int(n_starts),
+            "horizon": int(horizon),
+            "action_noise_std": float(noise_std),
+            "seed": int(seed),
+        },
+    )
+    return p
