@@ -22,6 +22,7 @@ from typing import Any, TypeVar
 from frugalrl.errors import ConfigError
 
 __all__ = [
+    "coerce_value",
     "config_from_dict",
     "config_hash",
     "config_to_dict",
@@ -33,8 +34,10 @@ __all__ = [
 C = TypeVar("C")
 
 
-def _coerce(name: str, tp: Any, value: Any) -> Any:
-    """Convert ``value`` (a Python object or a string from the command line) to type ``tp``."""
+def coerce_value(name: str, tp: Any, value: Any) -> Any:
+    """Convert ``value`` (a Python object or a string from the command line) to type ``tp``
+    (``int``, ``float``, ``bool``, ``str``, ``Literal``, unions with ``None``, lists and tuples);
+    a value that does not fit raises :class:`ConfigError` naming ``name``."""
     origin = typing.get_origin(tp)
     args = typing.get_args(tp)
     if origin in (typing.Union, types.UnionType):
@@ -46,7 +49,7 @@ def _coerce(name: str, tp: Any, value: Any) -> Any:
             if arg is type(None):
                 continue
             try:
-                return _coerce(name, arg, value)
+                return coerce_value(name, arg, value)
             except ConfigError as exc:
                 errors.append(str(exc))
         raise ConfigError(f"{name}: {value!r} matches none of {tp}")
@@ -75,11 +78,11 @@ def _coerce(name: str, tp: Any, value: Any) -> Any:
             if len(items) != len(args):
                 raise ConfigError(f"{name} needs {len(args)} items, got {len(items)}")
             return tuple(
-                _coerce(f"{name}[{i}]", a, v)
+                coerce_value(f"{name}[{i}]", a, v)
                 for i, (a, v) in enumerate(zip(args, items, strict=True))
             )
         item_tp = args[0] if args else Any
-        out = [_coerce(f"{name}[{i}]", item_tp, v) for i, v in enumerate(items)]
+        out = [coerce_value(f"{name}[{i}]", item_tp, v) for i, v in enumerate(items)]
         return tuple(out) if origin is tuple else out
     if tp is Any:
         return value
@@ -161,7 +164,7 @@ def resolve_config(
                     f"unknown config field {key!r} for {cls.__name__}; fields are: "
                     + ", ".join(sorted(types_))
                 )
-            values[key] = _coerce(key, types_[key], value)
+            values[key] = coerce_value(key, types_[key], value)
     try:
         return cls(**values)
     except (TypeError, ValueError) as exc:
