@@ -1,0 +1,630 @@
+"""Shared pieces of the GAAN instance-transfer experiments (thesis §4.3.2, Figs 4.3-4.7;
+SPEC §6-§8).
+
+- **Datasets by random exploration**, generated once and cached (:func:`exploration_triplets`):
+  uniform random actions from the env's own initial states (:func:`frugalrl.data.
+  random_exploration_triplets`), stored as ``.npz`` under :func:`cache_dir`, keyed by env id, size,
+  seed and episode length, written atomically; a corrupt or mismatched cache file is recomputed.
+- **Per-domain normalization** (:func:`fit_normalizer`): z-score by default, fitted on the domain's
+  training pool (5 000 triplets), the reading of §4.3.2 that matches SPEC §8's persistence figure
+  (``docs/transfer.md`` gives the measurements behind the choice).
+- **The data of one run** (:func:`target_data`, :func:`source_data`): the target pool whose first
+  ``L`` rows are the target set ``D_T`` of size ``L`` (exactly what an ``L``-step random-exploration
+  run with the same seed collects), the held-out test set, and normalized source sets.
+- **The thesis's model names** ``T_L^S`` (:func:`model_label`) and the training pools behind them
+  (:func:`mixed_training_set`).
+- **Error summaries** with the persistence and linear least-squares references beside every model
+  (:func:`error_summary`, :func:`reference_errors`).
+- **Time to goal** of control policies in the real env (:class:`TimeToGoal`,
+  :func:`time_to_goal`, :func:`evaluate_time_to_goal`): failures are kept, as the step limit and a
+  ``reached = False`` flag, never dropped.
+
+Seeds: every dataset and model seed is derived from the *run* seed (``unit.seed``) and a role
+name (:func:`derive_seed`), so units of the same run share identical data and target-only models.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+import zlib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from frugalrl._validation import FloatArray
+from frugalrl.data.collect import random_exploration_triplets
+from frugalrl.data.io import load_npz, save_npz
+from frugalrl.data.normalize import TripletNormalizer
+from frugalrl.data.types import Triplets
+from frugalrl.errors import ConfigError, DataFormatError, ParameterError, ShapeError
+
+if TYPE_CHECKING:  # frugalrl.transfer imports torch and stable-baselines3: load it lazily
+    from frugalrl.transfer.config import GAANConfig
+    from frugalrl.transfer.predictors import Predictor
+
+__all__ = [
+    "CACHE_ENV_VAR",
+    "DATASET_CACHE_VERSION",
+    "CacheWarning",
+    "TargetData",
+    "TimeToGoal",
+    "TransferConfig",
+    "beats",
+    "cache_dir",
+    "cache_path",
+    "check_target_sizes",
+    "derive_seed",
+    "error_summary",
+    "evaluate_time_to_goal",
+    "exploration_triplets",
+    "fit_normalizer",
+    "gaan_config",
+    "mixed_training_set",
+    "model_errors",
+    "model_label",
+    "pooled",
+    "reduced_settings",
+    "reference_errors",
+    "settings_note",
+    "short_name",
+    "shuffled",
+    "source_data",
+    "target_data",
+    "time_to_goal",
+]
+
+CACHE_ENV_VAR = "FRUGALRL_CACHE"
+"""Environment variable naming the cache folder (default ``$XDG_CACHE_HOME/frugalrl`` or
+``~/.cache/frugalrl``)."""
+DATASET_CACHE_VERSION = 1
+"""Bumped whenever the way cached datasets are generated changes (old files are then ignored)."""
+
+Normalization = Literal["zscore", "minmax"]
+NegativeScheme = Literal["box_and_shuffled", "box", "shuffled", "encoder"]
+"""The choices of :attr:`frugalrl.transfer.GAANConfig.pretrain_negatives` (validated there)."""
+Reduction = Literal["sum", "mean"]
+"""The choices of :attr:`frugalrl.transfer.GAANConfig.loss_reduction`."""
+
+_SHORT_NAMES = {"Pendulum-v1": "pend", "CartPole-v1": "cp", "MountainCarContinuous-v0": "mc"}
+
+
+class CacheWarning(UserWarning):
+    """A cached dataset was unreadable or did not match its key and is being recomputed."""
+
+
+# --------------------------------------------------------------------------------------------
+# configuration shared by the transfer experiments
+
+
+@dataclass(frozen=True)
+class TransferConfig:
+    """Settings shared by the transfer experiments. Defaults are the thesis's (§4.3.2,
+    Table 4.2); the ``--quick`` presets shrink epochs, iterations and the test set, so quick
+    numbers are smoke-run numbers, not the thesis's."""
+
+    target_env: str = "MountainCarContinuous-v0"
+    """Gymnasium id of the target task (the thesis's continuous Mountain Car)."""
+    source_size: int = 5000
+    """Random-exploration triplets per source domain (§4.3.2.1: 5 000)."""
+    target_pool_size: int = 5000
+    """Size of the largest target set; a target set of ``L`` triplets is its first ``L`` rows,
+    i.e. what an ``L``-step random-exploration run with the same seed collects. The target
+    normalizer is fitted on this pool (see ``docs/transfer.md``)."""
+    test_size: int = 50_000
+    """Target test triplets, never used in training (§4.3.2.1: 50 000), from their own seed."""
+    episode_length: int | None = None
+    """Cut random-exploration episodes after this many steps; None keeps each env's own time
+    limit (999 for Mountain Car, 200 for Pendulum, 500 for CartPole). The thesis is silent."""
+    normalization: Normalization = "zscore"
+    """Per-domain normalization of the triplets (§4.3.2 says only "normalized"): ``"zscore"``
+    (matches SPEC §8's persistence figure best) or ``"minmax"`` (to [-1, 1] from the pool)."""
+    predict_delta: bool = False
+    """Transition models predict ``s' − s`` instead of ``s'`` (4.30 predicts ``s'``)."""
+    transition_epochs: int = 100
+    """Epochs of every transition model (Table 4.2: 100; lr 0.001, batch 100)."""
+    disc_pretrain_epochs: int = 23
+    """Epochs of discriminator pre-training (Table 4.2: 23; lr 0.00256, batch 237)."""
+    disc_adversarial_epochs: int = 18
+    """Epochs of adversarial discriminator training per iteration (Table 4.2: 18; batch 176)."""
+    autoencoder_epochs: int = 68
+    """Autoencoder epochs per adversarial iteration (Table 4.2: 68; lr 0.00256, batch 237)."""
+    adversarial_iterations: int = 20
+    """Iterations of Algorithm 3's loop (Table 4.2: 20)."""
+    pretrain_negatives: NegativeScheme = "box_and_shuffled"
+    """Fakes of discriminator pre-training (the thesis is silent; see GAANConfig)."""
+    loss_reduction: Reduction = "sum"
+    """Per-triplet combination of columns in (4.29) and (4.31) (see GAANConfig)."""
+    use_cache: bool = True
+    """Read and write generated datasets in the cache folder (``$FRUGALRL_CACHE``)."""
+
+    def __post_init__(self) -> None:
+        for name in ("source_size", "target_pool_size", "test_size"):
+            _check_count(name, getattr(self, name))
+        if self.episode_length is not None:
+            _check_count("episode_length", self.episode_length)
+        for name in (
+            "transition_epochs",
+            "disc_pretrain_epochs",
+            "disc_adversarial_epochs",
+            "autoencoder_epochs",
+            "adversarial_iterations",
+        ):
+            _check_count(name, getattr(self, name), minimum=0)
+
+
+def _check_count(name: str, value: object, *, minimum: int = 1) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ConfigError(f"{name} must be an integer >= {minimum}, got {value!r}")
+
+
+def check_target_sizes(name: str, sizes: Sequence[int], pool: int) -> None:
+    """Every size in ``sizes`` must be a positive integer no larger than ``pool``."""
+    if not sizes:
+        raise ConfigError(f"{name} must list at least one target size")
+    for s in sizes:
+        _check_count(f"{name} entry", s)
+        if s > pool:
+            raise ConfigError(
+                f"{name} holds {s} but target_pool_size is {pool}; raise target_pool_size"
+            )
+
+
+def gaan_config(config: TransferConfig) -> GAANConfig:
+    """The :class:`GAANConfig` of Table 4.2 with the experiment's epochs and choices."""
+    from frugalrl.transfer.config import GAANConfig
+
+    base = GAANConfig()
+    transition = replace(
+        base.transition,
+        train=replace(base.transition.train, epochs=config.transition_epochs),
+        predict_delta=config.predict_delta,
+    )
+    return replace(
+        base,
+        transition=transition,
+        discriminator_pretrain=replace(
+            base.discriminator_pretrain, epochs=config.disc_pretrain_epochs
+        ),
+        discriminator_adversarial=replace(
+            base.discriminator_adversarial, epochs=config.disc_adversarial_epochs
+        ),
+        autoencoder=replace(base.autoencoder, epochs=config.autoencoder_epochs),
+        adversarial_iterations=config.adversarial_iterations,
+        pretrain_negatives=config.pretrain_negatives,
+        loss_reduction=config.loss_reduction,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# seeds and names
+
+
+def derive_seed(run_seed: int, *parts: str | int) -> int:
+    """A 31-bit seed from the run seed and role names (the same inputs, the same seed)."""
+    words = [int(run_seed)] + [
+        zlib.crc32(p.encode()) if isinstance(p, str) else int(p) for p in parts
+    ]
+    return int(np.random.SeedSequence(words).generate_state(1)[0] >> 1)
+
+
+def short_name(env_id: str) -> str:
+    """The thesis's short domain name: ``pend``, ``cp``, ``mc``; else the lower-cased id stem."""
+    if env_id in _SHORT_NAMES:
+        return _SHORT_NAMES[env_id]
+    stem = env_id.split("/")[-1].split("-v")[0]
+    return "".join(c for c in stem.lower() if c.isalnum()) or "src"
+
+
+def model_label(target: int, synthetic: int = 0, source: str | None = None) -> str:
+    """The thesis's name ``T_L^S`` of a model trained on ``L`` target and ``S`` synthetic
+    triplets from ``source`` (§4.3.2: an index is omitted when it is 0).
+
+    ``model_label(200) == "T_200"``, ``model_label(0, 5000, "pend") == "T_pend^5000"``,
+    ``model_label(200, 10000, "multi") == "T_multi_200^10000"``.
+    """
+    for name, v in (("target", target), ("synthetic", synthetic)):
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 0:
+            raise ParameterError(f"{name} must be a count >= 0, got {v!r}")
+    if target == 0 and synthetic == 0:
+        raise ParameterError("a model needs target or synthetic triplets (both counts are 0)")
+    if synthetic == 0:
+        return f"T_{target}"
+    if not source:
+        raise ParameterError("a model with synthetic triplets needs the source's name")
+    return f"T_{source}^{synthetic}" if target == 0 else f"T_{source}_{target}^{synthetic}"
+
+
+def mixed_training_set(
+    target: Triplets, n_target: int, synthetic: Sequence[Triplets], n_synthetic: int
+) -> Triplets:
+    """The pool of ``T_L^S``: the first ``n_target`` target rows followed by the first
+    ``n_synthetic`` rows of each synthetic set (for several sources, ``S`` per source, so
+    ``T_multi_200^10000`` takes 5 000 from each of two sources)."""
+    if n_target > len(target):
+        raise ParameterError(f"asked for {n_target} target rows, only {len(target)} exist")
+    parts: list[Triplets] = [target[:n_target]] if n_target > 0 else []
+    for i, syn in enumerate(synthetic):
+        if n_synthetic > len(syn):
+            raise ParameterError(
+                f"asked for {n_synthetic} synthetic rows of set {i}, only {len(syn)} exist"
+            )
+        if n_synthetic > 0:
+            parts.append(syn[:n_synthetic])
+    if not parts:
+        raise ParameterError("the training set would be empty (no target or synthetic rows)")
+    return Triplets.concatenate(parts)
+
+
+# --------------------------------------------------------------------------------------------
+# cached random-exploration datasets
+
+
+def cache_dir() -> Path:
+    """The cache folder: ``$FRUGALRL_CACHE``, else ``$XDG_CACHE_HOME/frugalrl``, else
+    ``~/.cache/frugalrl``."""
+    explicit = os.environ.get(CACHE_ENV_VAR)
+    if explicit:
+        return Path(explicit).expanduser()
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    base = Path(xdg).expanduser() if xdg else Path.home() / ".cache"
+    return base / "frugalrl"
+
+
+def _cache_key(env_id: str, n: int, seed: int, episode_length: int | None) -> dict[str, Any]:
+    return {
+        "generator": "frugalrl.random_exploration_triplets",
+        "cache_version": DATASET_CACHE_VERSION,
+        "env_id": env_id,
+        "n": int(n),
+        "seed": int(seed),
+        "episode_length": episode_length,
+        "gymnasium_version": gym.__version__,
+    }
+
+
+def cache_path(env_id: str, n: int, seed: int, *, episode_length: int | None = None) -> Path:
+    """Where :func:`exploration_triplets` caches a dataset."""
+    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in env_id)
+    ep = "env" if episode_length is None else str(int(episode_length))
+    name = f"{safe}__n{int(n)}__seed{int(seed)}__ep{ep}__v{DATASET_CACHE_VERSION}.npz"
+    return cache_dir() / "datasets" / name
+
+
+def _encode_actions(env: gym.Env[Any, Any], raw: Triplets) -> Triplets:
+    from frugalrl.transfer.actions import encode_discrete_actions
+
+    space = env.action_space
+    if isinstance(space, gym.spaces.Discrete):
+        # Index → float code (2 actions: ±1, else one-hot), frugalrl.transfer.actions.
+        acts = encode_discrete_actions(raw.acts - float(space.start), int(space.n))
+        return Triplets(raw.obs, acts, raw.next_obs)
+    return raw
+
+
+def exploration_triplets(
+    env_id: str,
+    n: int,
+    seed: int,
+    *,
+    episode_length: int | None = None,
+    use_cache: bool = True,
+) -> Triplets:
+    """``n`` random-exploration triplets of ``env_id`` in real units (thesis §4.3.2), with
+    discrete actions encoded as floats (two actions: ``-1``/``+1``).
+
+    Deterministic in ``(env_id, n, seed, episode_length)``. With ``use_cache`` the dataset is read
+    from :func:`cache_path` if present and valid, else generated and written there atomically; an
+    unreadable or mismatched file gives a :class:`CacheWarning` and is regenerated.
+    """
+    _check_count("n", n)
+    key = _cache_key(env_id, n, seed, episode_length)
+    path = cache_path(env_id, n, seed, episode_length=episode_length)
+    if use_cache and path.exists():
+        try:
+            loaded = load_npz(path, kind="triplets")
+            if loaded.metadata != key or not isinstance(loaded.data, Triplets):
+                raise DataFormatError(f"{path} was written for another dataset")
+            if len(loaded.data) != n:
+                raise DataFormatError(f"{path} holds {len(loaded.data)} rows, expected {n}")
+            return loaded.data
+        except DataFormatError as exc:
+            warnings.warn(
+                f"cached dataset {path} is unusable ({exc}); regenerating it",
+                CacheWarning,
+                stacklevel=2,
+            )
+    try:
+        env = gym.make(env_id)
+    except gym.error.Error as exc:
+        raise ConfigError(f"cannot make the Gymnasium env {env_id!r}: {exc}") from None
+    try:
+        raw = random_exploration_triplets(
+            env, n, rng=np.random.default_rng(seed), episode_length=episode_length
+        )
+        data = _encode_actions(env, raw)
+    finally:
+        env.close()
+    if use_cache:
+        try:
+            save_npz(path, data, metadata=key)
+        except OSError as exc:  # a read-only cache must not stop the experiment
+            warnings.warn(
+                f"cannot write the dataset cache {path}: {exc}", CacheWarning, stacklevel=2
+            )
+    return data
+
+
+# --------------------------------------------------------------------------------------------
+# the data of one run
+
+
+def fit_normalizer(train: Triplets, kind: Normalization = "zscore") -> TripletNormalizer:
+    """Per-domain normalizer fitted on the domain's training triplets (states from ``s`` and
+    ``s'`` together, actions separately)."""
+    if kind not in ("zscore", "minmax"):
+        raise ConfigError(f"normalization must be 'zscore' or 'minmax', got {kind!r}")
+    return TripletNormalizer.from_data(train, kind=kind)
+
+
+@dataclass(frozen=True, eq=False)
+class TargetData:
+    """The normalized target data of one run."""
+
+    pool: Triplets
+    """(target_pool_size,) normalized target triplets; ``D_T`` of size ``L`` is ``pool[:L]``."""
+    test: Triplets
+    """(test_size,) normalized held-out test triplets ``D_T^test``."""
+    normalizer: TripletNormalizer
+    """The target normalizer (fitted on the raw pool)."""
+
+
+def target_data(config: TransferConfig, run_seed: int, *, include_test: bool = True) -> TargetData:
+    """Target pool and test set of run ``run_seed``, normalized with the pool's normalizer
+    (``include_test=False``: an empty test set, for experiments that do not need one)."""
+    env = config.target_env
+    pool = exploration_triplets(
+        env,
+        config.target_pool_size,
+        derive_seed(run_seed, "target-train", env),
+        episode_length=config.episode_length,
+        use_cache=config.use_cache,
+    )
+    if include_test:
+        test = exploration_triplets(
+            env,
+            config.test_size,
+            derive_seed(run_seed, "target-test", env),
+            episode_length=config.episode_length,
+            use_cache=config.use_cache,
+        )
+    else:
+        test = pool[:0]
+    norm = fit_normalizer(pool, config.normalization)
+    return TargetData(norm.transform(pool), norm.transform(test), norm)
+
+
+def source_data(config: TransferConfig, env_id: str, run_seed: int) -> Triplets:
+    """The normalized source set ``D_S`` of ``env_id`` for run ``run_seed`` (own normalizer)."""
+    raw = exploration_triplets(
+        env_id,
+        config.source_size,
+        derive_seed(run_seed, "source", env_id),
+        episode_length=config.episode_length,
+        use_cache=config.use_cache,
+    )
+    return fit_normalizer(raw, config.normalization).transform(raw)
+
+
+def shuffled(triplets: Triplets, rng: np.random.Generator) -> Triplets:
+    """The rows in a random order (synthetic budgets take nested prefixes of it)."""
+    return triplets[rng.permutation(len(triplets))]
+
+
+# --------------------------------------------------------------------------------------------
+# errors and references
+
+
+def error_summary(errors: ArrayLike) -> dict[str, float]:
+    """Median, quartiles and mean of per-sample errors ``‖T(s, a) − s'‖²`` (§4.3.2.1)."""
+    e = np.asarray(errors, dtype=np.float64).reshape(-1)
+    if e.size == 0:
+        raise ParameterError("no errors to summarize")
+    q25, q50, q75 = np.percentile(e, [25, 50, 75])
+    return {
+        "median": float(q50),
+        "q25": float(q25),
+        "q75": float(q75),
+        "mean": float(np.mean(e)),
+        "n": int(e.size),
+    }
+
+
+def reference_errors(train: Triplets, test: Triplets) -> dict[str, FloatArray]:
+    """Per-sample test errors of persistence (``ŝ' = s``) and of the least-squares affine
+    model fitted on ``train`` (SPEC §8)."""
+    from frugalrl.transfer.predictors import fit_linear_model, prediction_errors
+
+    persistence: FloatArray = np.sum((test.next_obs - test.obs) ** 2, axis=1)
+    return {
+        "persistence": persistence,
+        "linear": prediction_errors(fit_linear_model(train), test),
+    }
+
+
+def model_errors(predictor: Predictor, test: Triplets) -> FloatArray:
+    """Per-sample test errors of one model (:func:`frugalrl.transfer.prediction_errors`)."""
+    from frugalrl.transfer.predictors import prediction_errors
+
+    return prediction_errors(predictor, test)
+
+
+def beats(median: float, reference_median: float) -> bool:
+    """Whether a model's median error is strictly below a reference's."""
+    return bool(median < reference_median)
+
+
+# --------------------------------------------------------------------------------------------
+# time to goal (Fig 4.7)
+
+
+@dataclass(frozen=True, eq=False)
+class TimeToGoal:
+    """Steps to the goal in evaluation episodes; failures are kept, never dropped."""
+
+    steps: NDArray[np.int64]
+    """(n,) steps until the goal, or ``max_steps`` where the goal was not reached."""
+    reached: NDArray[np.bool_]
+    """(n,) True where the episode reached the goal within ``max_steps`` steps."""
+    max_steps: int
+    """Step limit of an evaluation episode (450 in Fig 4.7)."""
+
+    @property
+    def n(self) -> int:
+        """Number of episodes."""
+        return int(self.steps.size)
+
+    @property
+    def success_rate(self) -> float:
+        """Fraction of episodes that reached the goal."""
+        return float(np.mean(self.reached))
+
+    @property
+    def median_steps(self) -> float:
+        """Median over all episodes, failures counted as ``max_steps``."""
+        return float(np.median(self.steps))
+
+    @property
+    def median_success_steps(self) -> float | None:
+        """Median over the successful episodes only (None if there are none)."""
+        return float(np.median(self.steps[self.reached])) if self.reached.any() else None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary."""
+        return {
+            "n": self.n,
+            "max_steps": self.max_steps,
+            "success_rate": self.success_rate,
+            "median_steps": self.median_steps,
+            "median_success_steps": self.median_success_steps,
+            "failures": int(self.n - int(self.reached.sum())),
+        }
+
+
+def time_to_goal(first_goal_step: ArrayLike, max_steps: int) -> TimeToGoal:
+    """Bookkeeping of Fig 4.7: ``first_goal_step[i]`` is the step (1-based) at which episode ``i``
+    reached the goal, or 0 if it did not within ``max_steps``; failures become ``max_steps``
+    with ``reached = False``."""
+    _check_count("max_steps", max_steps)
+    raw = np.asarray(first_goal_step)
+    if raw.ndim != 1:
+        raise ShapeError(f"first_goal_step must be 1-D, got shape {raw.shape}")
+    if raw.size and (not np.all(np.isfinite(raw)) or np.any(raw != np.round(raw))):
+        raise ParameterError("first_goal_step must hold whole step counts")
+    steps = raw.astype(np.int64)
+    if np.any(steps < 0) or np.any(steps > max_steps):
+        raise ParameterError(f"goal steps must lie in 0..{max_steps} (0 = not reached)")
+    reached = steps > 0
+    return TimeToGoal(np.where(reached, steps, max_steps).astype(np.int64), reached, int(max_steps))
+
+
+BatchPolicy = Callable[[NDArray[np.float32]], ArrayLike]
+"""``obs (n, d) -> actions (n, d_a)``."""
+
+
+def _batch_actor(policy: Any) -> BatchPolicy:
+    if hasattr(policy, "predict"):
+        model = policy
+
+        def act(obs: NDArray[np.float32]) -> ArrayLike:
+            action, _ = model.predict(obs, deterministic=True)
+            return np.asarray(action)
+
+        return act
+    if callable(policy):
+        fn: BatchPolicy = policy
+        return fn
+    raise ParameterError(
+        f"policy must be an SB3 model or a callable obs -> action, got {type(policy).__name__}"
+    )
+
+
+def evaluate_time_to_goal(
+    policy: Any,
+    env_id: str,
+    n_episodes: int,
+    *,
+    max_steps: int,
+    seed: int,
+    env_kwargs: Mapping[str, Any] | None = None,
+) -> TimeToGoal:
+    """Run the deterministic ``policy`` for ``n_episodes`` episodes of the real ``env_id`` at
+    once (a synchronous Gymnasium vector env, one batched policy call per step), each cut at
+    ``max_steps`` steps; record the step at which each episode terminated (reached the goal).
+
+    Episode ``i`` is reset with seed ``s_i`` drawn from ``default_rng(seed)``, so two policies
+    evaluated with the same seed start from the same states.
+    """
+    _check_count("n_episodes", n_episodes)
+    _check_count("max_steps", max_steps)
+    actor = _batch_actor(policy)
+    envs = gym.make_vec(
+        env_id, num_envs=int(n_episodes), vectorization_mode="sync", **dict(env_kwargs or {})
+    )
+    try:
+        seeds = np.random.default_rng(seed).integers(0, 2**31 - 1, size=int(n_episodes))
+        # SyncVectorEnv takes one seed per env (the stub says int | None).
+        obs, _ = envs.reset(seed=[int(s) for s in seeds])  # type: ignore[arg-type]
+        first = np.zeros(int(n_episodes), dtype=np.int64)
+        done = np.zeros(int(n_episodes), dtype=np.bool_)
+        space = envs.single_action_space
+        for t in range(1, int(max_steps) + 1):
+            action = np.asarray(actor(np.asarray(obs, dtype=np.float32)), dtype=np.float64)
+            if isinstance(space, gym.spaces.Box):
+                action = np.clip(action.reshape(int(n_episodes), -1), space.low, space.high)
+                action = action.astype(space.dtype)
+            obs, _, terminated, truncated, _ = envs.step(action)
+            hit = np.asarray(terminated, dtype=np.bool_) & ~done
+            first[hit] = t
+            done |= np.asarray(terminated, dtype=np.bool_) | np.asarray(truncated, dtype=np.bool_)
+            if done.all():
+                break
+    finally:
+        envs.close()
+    return time_to_goal(first, int(max_steps))
+
+
+def pooled(arrays: Sequence[ArrayLike]) -> FloatArray:
+    """Concatenate per-run arrays (e.g. error samples of one model over seeds)."""
+    return np.concatenate([np.asarray(a, dtype=np.float64).reshape(-1) for a in arrays])
+
+
+def reduced_settings(config: Any) -> list[str]:
+    """The fields of ``config`` that differ from its class defaults (the thesis's settings),
+    as ``"name=value (thesis: default)"`` strings, for the quick-preset caveat in summaries."""
+    import dataclasses
+
+    out = []
+    for f in dataclasses.fields(config):
+        if f.default is dataclasses.MISSING or f.name == "use_cache":
+            continue
+        value = getattr(config, f.name)
+        if value != f.default:
+            out.append(f"{f.name}={value!r} (thesis: {f.default!r})")
+    return out
+
+
+def settings_note(config: Any) -> str:
+    """Markdown caveat naming the settings that differ from the thesis's, or ''."""
+    changed = reduced_settings(config)
+    if not changed:
+        return ""
+    return (
+        "Run with settings other than the thesis's (e.g. the --quick preset), so these numbers "
+        "are not the thesis's: " + "; ".join(changed) + "."
+    )

@@ -1,0 +1,431 @@
+"""``tl-control``: DDPG trained inside learned Mountain Car models, with and without transfer,
+then tested in the real env (thesis §4.3.2.2, Figs 4.6-4.7, Table 4.3; SPEC §7).
+
+The generative models are ``T_300``, ``T_5000``, ``T_pend_300^5000``, ``T_cp_300^5000`` and
+``T_multi_300^10000`` (built as in ``tl-prediction`` with 300 target triplets), each wrapped as a
+:class:`~frugalrl.transfer.ModelEnv` with the real task's reward, termination, start states and
+bounds (:func:`~frugalrl.transfer.mountain_car_task`); DDPG (the Table 4.3 preset,
+:data:`~frugalrl.rl.ddpg.THESIS_DDPG`: 20 iterations × 600 transitions) is trained in each and in
+the real ``MountainCarContinuous-v0``. Fig 4.6: per iteration, the mean return of the last (up to)
+100 training episodes (RLlib's ``episode_reward_mean``). Fig 4.7: each policy runs 500 real
+episodes of at most 450 steps; the time to goal is recorded with failures kept as 450
+(``reached = False``).
+
+Units (per seed): ``train=real``, ``train=T_300``, ``train=T_5000`` (one DDPG run each) and
+``train=transfer`` (two GAAN fits, then the three transfer models). All data and target-only
+models derive from the run seed, so the ``T_300`` inside ``train=transfer`` is the same network
+as in ``train=T_300``. Compute (full settings, here): ≈ 45-60 s per DDPG run and ≈ 215 s per GAAN
+fit, so ≈ 13 min per seed, ≈ 1.1 CPU-hours for the 5 seeds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
+
+import gymnasium as gym
+import numpy as np
+
+from frugalrl._validation import FloatArray
+from frugalrl.errors import ConfigError, FrugalError
+from frugalrl.evaluation.plotting import band_figure, box_figure
+from frugalrl.evaluation.stats import CurveStats
+from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.transfer_common import (
+    TargetData,
+    TimeToGoal,
+    TransferConfig,
+    check_target_sizes,
+    derive_seed,
+    evaluate_time_to_goal,
+    gaan_config,
+    mixed_training_set,
+    model_label,
+    settings_note,
+    short_name,
+    source_data,
+    target_data,
+)
+
+if TYPE_CHECKING:  # torch and stable-baselines3 load when a unit runs, not on `frugalrl list`
+    from frugalrl.rl.ddpg import DDPGConfig, DDPGTrainingCurve
+    from frugalrl.transfer.model_env import ModelEnv
+    from frugalrl.transfer.models import TransitionModel
+
+__all__ = ["ControlConfig", "control_groups", "iteration_curve"]
+
+REAL = "real env"
+_MC = "MountainCarContinuous-v0"
+
+
+@dataclass(frozen=True)
+class ControlConfig(TransferConfig):
+    """Settings of Figs 4.6-4.7 (defaults: the thesis's; see :class:`TransferConfig` for the
+    data and GAAN settings)."""
+
+    sources: tuple[str, ...] = ("Pendulum-v1", "CartPole-v1")
+    """Source domains (the thesis's inverted pendulum and cart-pole)."""
+    small_target: int = 300
+    """Target triplets of the low-data models and of the GAAN fits (``T_300``)."""
+    large_target: int = 5000
+    """Target triplets of the benchmark model ``T_5000``."""
+    ddpg_iterations: int = 20
+    """DDPG training iterations (§4.3.2.2: 20)."""
+    ddpg_steps_per_iteration: int = 600
+    """Transitions per iteration (§4.3.2.2: 600)."""
+    ddpg_learning_starts: int = 1000
+    """Uniform random warm-up steps before training (RLlib 2.2.0 default, see THESIS_DDPG)."""
+    ddpg_gradient_steps: int = 3
+    """Gradient steps per env step (Table 4.3 "Q-learning steps")."""
+    ddpg_noise_sigma: float = 0.04
+    """Ornstein-Uhlenbeck exploration noise σ in normalized action units (RLlib 2.2.0's default,
+    see :data:`frugalrl.rl.ddpg.THESIS_DDPG`; the thesis does not state it)."""
+    train_episode_steps: int = 999
+    """Step limit of training episodes, in the models and in the real env (the real env's)."""
+    eval_episodes: int = 500
+    """Real-env test episodes per policy (Fig 4.7: 500)."""
+    eval_max_steps: int = 450
+    """Step limit of a test episode (Fig 4.7: 450); not reaching the goal counts as this."""
+    smoothing_window: int = 100
+    """Training episodes averaged per point of Fig 4.6 (RLlib's ``episode_reward_mean``)."""
+    fail_below: float = 0.5
+    """A policy "fails" (the claim about ``T_300``) if its success rate is below this."""
+    like_within: float = 0.1
+    """A transfer model "reaches the goal like ``T_5000``" if its success rate is at least
+    ``fail_below`` and at least ``T_5000``'s minus this."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.target_env != _MC:
+            raise ConfigError(
+                f"tl-control uses the Mountain Car task (reward, termination, start states); "
+                f"target_env must be {_MC!r}, got {self.target_env!r}"
+            )
+        if not self.sources:
+            raise ConfigError("sources must name at least one source env")
+        check_target_sizes("small_target", [self.small_target], self.target_pool_size)
+        check_target_sizes("large_target", [self.large_target], self.target_pool_size)
+        for name in (
+            "ddpg_iterations",
+            "ddpg_steps_per_iteration",
+            "ddpg_gradient_steps",
+            "train_episode_steps",
+            "eval_episodes",
+            "eval_max_steps",
+            "smoothing_window",
+        ):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ConfigError(f"{name} must be an integer >= 1, got {v!r}")
+        if isinstance(self.ddpg_learning_starts, bool) or self.ddpg_learning_starts < 0:
+            raise ConfigError("ddpg_learning_starts must be an integer >= 0")
+        if not self.ddpg_noise_sigma >= 0:
+            raise ConfigError(f"ddpg_noise_sigma must be >= 0, got {self.ddpg_noise_sigma!r}")
+        for name in ("fail_below", "like_within"):
+            if not 0.0 <= float(getattr(self, name)) <= 1.0:
+                raise ConfigError(f"{name} must lie in [0, 1]")
+
+    def ddpg(self) -> DDPGConfig:
+        """The DDPG preset of Table 4.3 with this config's iterations and warm-up."""
+        from frugalrl.rl.ddpg import THESIS_DDPG
+
+        return replace(
+            THESIS_DDPG,
+            n_iterations=self.ddpg_iterations,
+            steps_per_iteration=self.ddpg_steps_per_iteration,
+            learning_starts=self.ddpg_learning_starts,
+            gradient_steps=self.ddpg_gradient_steps,
+            noise_sigma=self.ddpg_noise_sigma,
+        )
+
+
+def control_groups(config: ControlConfig) -> dict[str, list[str]]:
+    """Unit groups and the policies (model labels) each trains."""
+    L, big, S = config.small_target, config.large_target, config.source_size
+    names = [short_name(e) for e in config.sources]
+    transfer = [model_label(L, S, n) for n in names]
+    if len(names) > 1:
+        transfer.append(model_label(L, S * len(names), "multi"))
+    return {
+        "real": [REAL],
+        model_label(L): [model_label(L)],
+        model_label(big): [model_label(big)],
+        "transfer": transfer,
+    }
+
+
+def iteration_curve(
+    curve: DDPGTrainingCurve, n_iterations: int, steps_per_iteration: int, window: int
+) -> FloatArray:
+    """Fig 4.6's points: after each iteration, the mean return of the last ``window`` episodes
+    finished so far (NaN before the first finished episode)."""
+    out = np.full(int(n_iterations), np.nan)
+    for k in range(int(n_iterations)):
+        done = curve.returns[curve.timesteps <= (k + 1) * steps_per_iteration]
+        if done.size:
+            out[k] = float(np.mean(done[-int(window) :]))
+    return out
+
+
+def _units(config: ControlConfig, seeds: Sequence[int]) -> list[Unit]:
+    return [
+        Unit(key=f"train={g}/seed={s}", seed=s, params={"group": g})
+        for g in control_groups(config)
+        for s in seeds
+    ]
+
+
+def _model_env(config: ControlConfig, model: TransitionModel, tgt: TargetData) -> ModelEnv:
+    from frugalrl.transfer.model_env import ModelEnv, mountain_car_task
+
+    return ModelEnv(
+        model,
+        task=mountain_car_task(max_episode_steps=config.train_episode_steps),
+        obs_normalizer=tgt.normalizer.obs,
+        act_normalizer=tgt.normalizer.acts,
+    )
+
+
+def _train_and_test(
+    config: ControlConfig, env: gym.Env[Any, Any], seed: int, run_seed: int, progress: bool
+) -> tuple[FloatArray, TimeToGoal, DDPGTrainingCurve]:
+    from frugalrl.rl.ddpg import train_ddpg
+
+    ddpg = config.ddpg()
+    model, curve = train_ddpg(env, ddpg, seed=seed, progress=progress)
+    points = iteration_curve(
+        curve, ddpg.n_iterations, ddpg.steps_per_iteration, config.smoothing_window
+    )
+    ttg = evaluate_time_to_goal(
+        model,
+        config.target_env,
+        config.eval_episodes,
+        max_steps=config.eval_max_steps,
+        seed=derive_seed(run_seed, "eval"),
+    )
+    return points, ttg, curve
+
+
+def _run_unit(config: ControlConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
+    from frugalrl.transfer.train import fit_multi_source, fit_transition_model
+
+    seed, group = unit.seed, str(unit.params["group"])
+    labels = control_groups(config)[group]
+    gcfg = gaan_config(config)
+    envs: list[gym.Env[Any, Any]] = []
+    if group == "real":
+        envs.append(gym.make(config.target_env, max_episode_steps=config.train_episode_steps))
+    else:
+        tgt = target_data(config, seed, include_test=False)
+        big = group == model_label(config.large_target)
+        n = config.large_target if big else config.small_target
+        t_n, _ = fit_transition_model(
+            tgt.pool[:n], gcfg.transition, seed=derive_seed(seed, "model", n)
+        )
+        if group != "transfer":
+            envs.append(_model_env(config, t_n, tgt))
+        else:
+            L = config.small_target
+            sources = [source_data(config, e, seed) for e in config.sources]
+            fits = fit_multi_source(
+                sources,
+                tgt.pool[:L],
+                gcfg,
+                seed=derive_seed(seed, "gaan", L),
+                transition_model=t_n,
+                progress=ctx.progress,
+            )
+            synthetic = [f.mapping.to_target(s) for f, s in zip(fits, sources, strict=True)]
+            groups = [[i] for i in range(len(sources))]
+            if len(sources) > 1:
+                groups.append(list(range(len(sources))))
+            for label, idx in zip(labels, groups, strict=True):
+                train = mixed_training_set(
+                    tgt.pool, L, [synthetic[i] for i in idx], config.source_size
+                )
+                model, _ = fit_transition_model(
+                    train, gcfg.transition, seed=derive_seed(seed, "model", label)
+                )
+                envs.append(_model_env(config, model, tgt))
+    out: UnitResult = {"labels": labels}
+    for i, env in enumerate(envs):
+        points, ttg, curve = _train_and_test(
+            config, env, derive_seed(ctx.seed, "ddpg", i), seed, ctx.progress
+        )
+        env.close()
+        out[f"p{i}_curve"] = points
+        out[f"p{i}_steps"] = ttg.steps
+        out[f"p{i}_reached"] = ttg.reached
+        out[f"p{i}_train_returns"] = curve.returns
+        out[f"p{i}_train_timesteps"] = curve.timesteps.astype(np.float64)
+    return out
+
+
+def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outcome:
+    order = [lab for labs in control_groups(config).values() for lab in labs]
+    curves_by: dict[str, list[FloatArray]] = {lab: [] for lab in order}
+    steps_by: dict[str, list[np.ndarray]] = {lab: [] for lab in order}
+    reached_by: dict[str, list[np.ndarray]] = {lab: [] for lab in order}
+    for r in results.values():
+        for i, lab in enumerate(r["labels"]):
+            curves_by[lab].append(np.asarray(r[f"p{i}_curve"], dtype=np.float64))
+            steps_by[lab].append(np.asarray(r[f"p{i}_steps"]))
+            reached_by[lab].append(np.asarray(r[f"p{i}_reached"], dtype=bool))
+    labels = [lab for lab in order if steps_by[lab]]
+    iters = np.arange(1, config.ddpg_iterations + 1, dtype=np.float64)
+    bands: dict[str, CurveStats] = {}
+    for lab in labels:
+        xs, ys = [], []
+        for c in curves_by[lab]:
+            ok = np.isfinite(c)
+            if ok.any():
+                xs.append(iters[ok])
+                ys.append(c[ok])
+        if xs:
+            try:
+                bands[lab] = CurveStats.from_runs(xs, ys, allow_single=True)
+            except FrugalError:  # the runs' finished-episode ranges do not overlap
+                continue
+    figures: dict[str, Any] = {}
+    if bands:
+        figures["training_curves"] = band_figure(
+            [("Fig 4.6: DDPG training", bands, "training iteration", "episode mean reward")]
+        )
+    pooled_steps = {lab: np.concatenate(steps_by[lab]) for lab in labels}
+    figures["time_to_goal"] = box_figure(
+        {lab: pooled_steps[lab] for lab in labels},
+        ylabel="steps to goal",
+        title=f"Fig 4.7: {config.eval_episodes} real episodes per policy, "
+        f"max {config.eval_max_steps} steps (failures = {config.eval_max_steps})",
+        log=False,
+        reference={"not reached": float(config.eval_max_steps)},
+    )
+    stats: dict[str, dict[str, Any]] = {}
+    for lab in labels:
+        reached = np.concatenate(reached_by[lab])
+        steps = pooled_steps[lab]
+        per_run = [float(np.mean(r)) for r in reached_by[lab]]
+        stats[lab] = {
+            "success_rate": float(np.mean(reached)),
+            "success_rate_per_run": per_run,
+            "median_steps": float(np.median(steps)),
+            "median_steps_per_run": [float(np.median(s)) for s in steps_by[lab]],
+            "median_success_steps": float(np.median(steps[reached])) if reached.any() else None,
+            "episodes": int(steps.size),
+            "failures": int(steps.size - reached.sum()),
+        }
+    small, big = model_label(config.small_target), model_label(config.large_target)
+    transfer = control_groups(config)["transfer"]
+    have = small in stats and big in stats and all(t in stats for t in transfer)
+    reproduced: bool | None = None
+    small_fails = mixed_like_big = False
+    if have:
+        small_fails = stats[small]["success_rate"] < config.fail_below
+        # "Reach the goal consistently, like T_5000": not failing, and close to T_5000.
+        target = max(config.fail_below, stats[big]["success_rate"] - config.like_within)
+        mixed_like_big = all(stats[t]["success_rate"] >= target for t in transfer)
+        reproduced = bool(small_fails and mixed_like_big)
+    n_runs = min(len(v) for v in steps_by.values() if v)
+    measured = (
+        f"over {n_runs} run(s) × {config.eval_episodes} real episodes (max "
+        f"{config.eval_max_steps} steps): "
+        + "; ".join(
+            f"{lab}: success {stats[lab]['success_rate']:.0%}, median steps "
+            f"{stats[lab]['median_steps']:.0f}"
+            for lab in labels
+        )
+        + "."
+    )
+    if have:
+        measured += (
+            f" {small} fails (success < {config.fail_below:.0%}): {small_fails}; every transfer "
+            f"model succeeds in at least {config.fail_below:.0%} and within "
+            f"{config.like_within:.0%} of {big}'s success rate: {mixed_like_big}."
+        )
+    rows = [
+        (
+            lab,
+            s["success_rate"],
+            s["median_steps"],
+            s["median_success_steps"],
+            s["failures"],
+            s["episodes"],
+        )
+        for lab, s in stats.items()
+    ]
+    curve_rows = [
+        (lab, int(x), float(m), float(lo), float(hi))
+        for lab, c in bands.items()
+        for x, m, lo, hi in zip(c.x, c.mean, c.lo, c.hi, strict=True)
+    ]
+    notes = (
+        "Failures are kept as the step limit (not dropped); median steps count them, "
+        "median_success_steps does not. DDPG is stable-baselines3 with the Table 4.3 preset and "
+        "RLlib 2.2.0 defaults elsewhere (frugalrl.rl.ddpg)."
+    )
+    caveat = settings_note(config)
+    if caveat:
+        notes = caveat + " " + notes
+    key_numbers: dict[str, Any] = {}
+    for lab in labels:
+        key_numbers[f"{lab} success rate"] = stats[lab]["success_rate"]
+        key_numbers[f"{lab} median steps"] = stats[lab]["median_steps"]
+    return Outcome(
+        results={
+            "policies": stats,
+            "training_curves": {lab: c.to_dict() for lab, c in bands.items()},
+            "claims": {"small_target_fails": small_fails, "transfer_like_large": mixed_like_big},
+        },
+        measured=measured,
+        figures=figures,
+        tables={
+            "time_to_goal": (
+                (
+                    "policy",
+                    "success_rate",
+                    "median_steps",
+                    "median_success_steps",
+                    "failures",
+                    "episodes",
+                ),
+                rows,
+            ),
+            "training_curves": (("policy", "iteration", "mean", "lo", "hi"), curve_rows),
+        },
+        key_numbers=key_numbers,
+        reproduced=reproduced,
+        notes=notes,
+    )
+
+
+register(
+    Experiment(
+        name="tl-control",
+        title="Transfer: DDPG trained in learned Mountain Car models",
+        thesis_ref="Figs 4.6-4.7",
+        claim="DDPG trained in T_300 (300 target triplets, no transfer) does not learn to reach "
+        "the goal, while the policies trained in T_pend_300^5000, T_cp_300^5000 and "
+        "T_multi_300^10000 reach it consistently, like the policy trained in T_5000.",
+        config_cls=ControlConfig,
+        units=_units,
+        run_unit=_run_unit,
+        aggregate=_aggregate,
+        quick={
+            "test_size": 1000,
+            "transition_epochs": 3,
+            "disc_pretrain_epochs": 2,
+            "disc_adversarial_epochs": 1,
+            "autoencoder_epochs": 1,
+            "adversarial_iterations": 2,
+            "ddpg_iterations": 2,
+            "ddpg_steps_per_iteration": 200,
+            "ddpg_learning_starts": 100,
+            "ddpg_gradient_steps": 1,
+            "train_episode_steps": 100,
+            "eval_episodes": 20,
+        },
+        default_seeds=5,
+        quick_seeds=1,
+    )
+)

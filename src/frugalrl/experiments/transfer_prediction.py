@@ -1,0 +1,324 @@
+"""``tl-prediction``: prediction-error distributions of target transition models with and
+without GAAN instance transfer (thesis §4.3.2.1, Fig 4.3; SPEC §7-§8).
+
+Per run (one unit per seed): random-exploration datasets of continuous Mountain Car (target pool
+of 5 000, test set of 50 000) and of Pendulum and CartPole (5 000 each), normalized per domain;
+``T_200`` trained on the first 200 target triplets by (4.30) and used as ``T̂_T`` in Algorithm 3;
+one GAAN mapping per source (:func:`frugalrl.transfer.fit_multi_source`); then the models of
+Fig 4.3 — ``T_200``, ``T_5000``, ``T_pend^5000``, ``T_cp^5000``, ``T_pend_200^5000``,
+``T_cp_200^5000``, ``T_multi_200^10000`` — each evaluated by ``‖T(s, a) − s'‖²`` on the normalized
+test set, beside persistence and least-squares references. With ``compare_delta`` every model is
+also trained predicting ``s' − s`` (SPEC §6), reported separately.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from frugalrl.evaluation.plotting import box_figure
+from frugalrl.evaluation.stats import mean_ci
+from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.transfer_common import (
+    TransferConfig,
+    check_target_sizes,
+    derive_seed,
+    error_summary,
+    gaan_config,
+    mixed_training_set,
+    model_errors,
+    model_label,
+    reference_errors,
+    settings_note,
+    short_name,
+    source_data,
+    target_data,
+)
+
+__all__ = ["PredictionConfig", "alt_suffix", "prediction_models"]
+
+
+@dataclass(frozen=True)
+class PredictionConfig(TransferConfig):
+    """Settings of Fig 4.3 (defaults: the thesis's; see :class:`TransferConfig` for the rest)."""
+
+    sources: tuple[str, ...] = ("Pendulum-v1", "CartPole-v1")
+    """Source domains (the thesis's inverted pendulum and cart-pole)."""
+    small_target: int = 200
+    """Target triplets of the low-data models and of the GAAN fit (``T_200``)."""
+    large_target: int = 5000
+    """Target triplets of the benchmark model ``T_5000``."""
+    compare_delta: bool = True
+    """Also train every model predicting ``s' − s`` and report it beside the ``s'`` models."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_target_sizes("small_target", [self.small_target], self.target_pool_size)
+        check_target_sizes("large_target", [self.large_target], self.target_pool_size)
+        if not self.sources:
+            from frugalrl.errors import ConfigError
+
+            raise ConfigError("sources must name at least one source env")
+
+
+def prediction_models(config: PredictionConfig) -> list[tuple[str, int, int, tuple[int, ...]]]:
+    """The models of Fig 4.3 as ``(label, n_target, n_synthetic_per_source, source indices)``."""
+    L, big, S = config.small_target, config.large_target, config.source_size
+    names = [short_name(e) for e in config.sources]
+    out: list[tuple[str, int, int, tuple[int, ...]]] = [
+        (model_label(L), L, 0, ()),
+        (model_label(big), big, 0, ()),
+    ]
+    out += [(model_label(0, S, n), 0, S, (i,)) for i, n in enumerate(names)]
+    out += [(model_label(L, S, n), L, S, (i,)) for i, n in enumerate(names)]
+    if len(names) > 1:
+        out.append((model_label(L, S * len(names), "multi"), L, S, tuple(range(len(names)))))
+    return out
+
+
+def alt_suffix(config: PredictionConfig) -> str:
+    """Label suffix of the models of the other parametrization (``compare_delta``)."""
+    return " (s′)" if config.predict_delta else " (Δ)"
+
+
+def _units(config: PredictionConfig, seeds: Sequence[int]) -> list[Unit]:
+    return [Unit(key=f"seed={s}", seed=s) for s in seeds]
+
+
+def _run_unit(config: PredictionConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
+    # torch and stable-baselines3 load when a unit runs, not on `frugalrl list`
+    from frugalrl.transfer.train import fit_multi_source, fit_transition_model
+
+    seed = unit.seed
+    tgt = target_data(config, seed)
+    sources = [source_data(config, env, seed) for env in config.sources]
+    gcfg = gaan_config(config)
+    L = config.small_target
+    d_t = tgt.pool[:L]
+    t_small, _ = fit_transition_model(d_t, gcfg.transition, seed=derive_seed(seed, "model", L))
+    fits = fit_multi_source(
+        sources,
+        d_t,
+        gcfg,
+        seed=derive_seed(seed, "gaan", L),
+        transition_model=t_small,
+        progress=ctx.progress,
+    )
+    synthetic = [f.mapping.to_target(src) for f, src in zip(fits, sources, strict=True)]
+
+    labels: list[str] = []
+    errors: list[np.ndarray] = []
+    variants = [(config.predict_delta, "")]
+    if config.compare_delta:
+        variants.append((not config.predict_delta, alt_suffix(config)))
+    for delta, suffix in variants:
+        t_cfg = replace(gcfg.transition, predict_delta=delta)
+        for label, n_t, n_s, idx in prediction_models(config):
+            if label == model_label(L) and not suffix:
+                model = t_small  # T_200 is T̂_T of Algorithm 3
+            else:
+                train = mixed_training_set(tgt.pool, n_t, [synthetic[i] for i in idx], n_s)
+                model, _ = fit_transition_model(
+                    train, t_cfg, seed=derive_seed(seed, "model", n_t if not idx else label)
+                )
+            labels.append(label + suffix)
+            errors.append(model_errors(model, tgt.test))
+    refs_small = reference_errors(d_t, tgt.test)
+    refs_big = reference_errors(tgt.pool[: config.large_target], tgt.test)
+    labels += ["persistence", f"linear LS ({L})", f"linear LS ({config.large_target})"]
+    errors += [refs_small["persistence"], refs_small["linear"], refs_big["linear"]]
+    return {
+        "labels": labels,
+        "errors": np.vstack(errors).astype(np.float32),
+        "gaan_seconds": [float(sum(f.history.seconds.values())) for f in fits],
+        "final_discriminator_accuracy": [
+            float(f.history.discriminator_accuracy[-1])
+            if len(f.history.discriminator_accuracy)
+            else None
+            for f in fits
+        ],
+    }
+
+
+def _seed_medians(results: Mapping[str, UnitResult]) -> dict[str, list[float]]:
+    out: dict[str, list[float]] = {}
+    for r in results.values():
+        for label, err in zip(r["labels"], np.asarray(r["errors"]), strict=True):
+            out.setdefault(label, []).append(float(np.median(err)))
+    return out
+
+
+def _mean_text(values: Sequence[float]) -> str:
+    if len(values) < 2:
+        return f"{values[0]:.3g}"
+    m, lo, hi = (float(v) for v in mean_ci(np.asarray(values)))
+    return f"{m:.3g} (95% CI {lo:.3g}-{hi:.3g})"
+
+
+def _aggregate(config: PredictionConfig, results: Mapping[str, UnitResult]) -> Outcome:
+    runs = list(results.values())
+    labels: list[str] = list(runs[0]["labels"])
+    pooled = {
+        lab: np.concatenate([np.asarray(r["errors"])[i] for r in runs]).astype(np.float64)
+        for i, lab in enumerate(labels)
+    }
+    medians = {lab: float(np.mean(v)) for lab, v in _seed_medians(results).items()}
+    summaries = {lab: error_summary(v) for lab, v in pooled.items()}
+    models = prediction_models(config)
+    model_names = [m[0] for m in models]
+    L = config.small_target
+    persistence = medians["persistence"]
+    linear_small = medians[f"linear LS ({L})"]
+    t_small, t_big = model_label(L), model_label(config.large_target)
+    mixed = [m[0] for m in models if m[1] > 0 and m[2] > 0]
+    transfer = [m[0] for m in models if m[2] > 0]
+    multi = [m for m in mixed if m.startswith("T_multi")]
+
+    claim_mixed = all(medians[m] < medians[t_small] for m in mixed)
+    best_transfer = min(transfer, key=lambda m: medians[m])
+    claim_multi = bool(multi) and best_transfer == multi[0]
+    best_model = min(model_names, key=lambda m: medians[m])
+    claim_big = best_model == t_big
+    reproduced = claim_mixed and claim_multi and claim_big
+
+    rows = []
+    for lab in labels:
+        s = summaries[lab]
+        rows.append(
+            (
+                lab,
+                medians[lab],
+                s["median"],
+                s["q25"],
+                s["q75"],
+                s["mean"],
+                medians[lab] < persistence,
+                medians[lab] < linear_small,
+            )
+        )
+    not_beating = [m for m in model_names if medians[m] >= persistence]
+    measured = (
+        f"median test error (mean over {len(runs)} run(s)): {t_small} {medians[t_small]:.3g}, "
+        f"{t_big} {medians[t_big]:.3g}, "
+        + ", ".join(f"{m} {medians[m]:.3g}" for m in transfer)
+        + f"; persistence {persistence:.3g}, linear LS on the {L} target triplets "
+        f"{linear_small:.3g}. Mixed models below {t_small}: {claim_mixed}; best transfer model: "
+        f"{best_transfer} ({'multi as claimed' if claim_multi else 'not multi'}); best model "
+        f"overall: {best_model}. "
+        + (
+            f"Not beating persistence: {', '.join(not_beating)}."
+            if not_beating
+            else "Every model beats persistence."
+        )
+    )
+    groups = {lab: pooled[lab] for lab in model_names}
+    groups["persistence"] = pooled["persistence"]
+    groups[f"linear LS ({L})"] = pooled[f"linear LS ({L})"]
+    groups[f"linear LS ({config.large_target})"] = pooled[f"linear LS ({config.large_target})"]
+    figures = {
+        "prediction_error": box_figure(
+            groups,
+            ylabel="‖T(s,a) − s′‖² (normalized)",
+            title=f"Fig 4.3: prediction error on {config.test_size} target test triplets",
+            log=True,
+            reference={"persistence median": persistence},
+        )
+    }
+    suffix = alt_suffix(config)
+    delta_labels = [lab for lab in labels if lab.endswith(suffix)]
+    if delta_labels:
+        pairs: dict[str, np.ndarray] = {}
+        for m in model_names:
+            pairs[m] = pooled[m]
+            pairs[m + suffix] = pooled[m + suffix]
+        figures["prediction_error_delta"] = box_figure(
+            pairs,
+            ylabel="‖T(s,a) − s′‖² (normalized)",
+            title="Models predicting s′ (4.30) vs s′ − s (Δ)"
+            if not config.predict_delta
+            else "Models predicting s′ − s vs s′ (4.30)",
+            log=True,
+            reference={"persistence median": persistence},
+        )
+    key_numbers: dict[str, object] = {f"median {m}": medians[m] for m in model_names}
+    key_numbers["median persistence"] = persistence
+    key_numbers[f"median linear LS ({L})"] = linear_small
+    for m in delta_labels:
+        key_numbers[f"median {m}"] = medians[m]
+    notes = (
+        f"Errors are ‖T(s,a) − s′‖² on per-domain normalized triplets ({config.normalization}); "
+        "medians are per run, then averaged over runs; box plots pool the runs. "
+        "A model is reported as beating a reference only if its median is below the "
+        "reference's median."
+    )
+    caveat = settings_note(config)
+    if caveat:
+        notes = caveat + " " + notes
+    per_seed = _seed_medians(results)
+    return Outcome(
+        results={
+            "median_error": medians,
+            "median_error_per_run": per_seed,
+            "pooled_summary": summaries,
+            "claims": {
+                "mixed_below_target_only": claim_mixed,
+                "multi_best_transfer": claim_multi,
+                "large_target_best": claim_big,
+            },
+            "best_transfer_model": best_transfer,
+            "best_model": best_model,
+            "beats_persistence": {m: medians[m] < persistence for m in labels},
+            "beats_linear_small": {m: medians[m] < linear_small for m in labels},
+            "gaan_seconds": [r["gaan_seconds"] for r in runs],
+            "final_discriminator_accuracy": [r["final_discriminator_accuracy"] for r in runs],
+            "median_text": {m: _mean_text(per_seed[m]) for m in labels},
+        },
+        measured=measured,
+        figures=figures,
+        tables={
+            "errors": (
+                (
+                    "model",
+                    "median (mean over runs)",
+                    "pooled median",
+                    "pooled q25",
+                    "pooled q75",
+                    "pooled mean",
+                    "beats persistence",
+                    f"beats linear LS ({L})",
+                ),
+                rows,
+            )
+        },
+        key_numbers=key_numbers,
+        reproduced=reproduced,
+        notes=notes,
+    )
+
+
+register(
+    Experiment(
+        name="tl-prediction",
+        title="Transfer: prediction error of target transition models",
+        thesis_ref="Fig 4.3",
+        claim="Models trained on target and synthetic (GAAN-mapped) triplets have a lower "
+        "median prediction error than T_200 trained on the 200 target triplets alone; "
+        "T_multi_200^10000 (both sources) is the best transfer model; T_5000 is best overall.",
+        config_cls=PredictionConfig,
+        units=_units,
+        run_unit=_run_unit,
+        aggregate=_aggregate,
+        quick={
+            "test_size": 5000,
+            "transition_epochs": 5,
+            "disc_pretrain_epochs": 2,
+            "disc_adversarial_epochs": 2,
+            "autoencoder_epochs": 2,
+            "adversarial_iterations": 2,
+        },
+        default_seeds=1,
+        quick_seeds=1,
+    )
+)

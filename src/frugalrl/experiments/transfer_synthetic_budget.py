@@ -1,0 +1,256 @@
+"""``tl-synthetic-budget``: prediction error against the number of synthetic triplets mixed into
+the target data (thesis §4.3.2.1, Fig 4.4a-b; SPEC §7).
+
+A unit is one GAAN fit: (source, target size ``L``, seed). Inside it, ``T_L`` is trained on the
+first ``L`` target triplets and used as ``T̂_T`` of Algorithm 3; the source set is mapped once,
+shuffled, and transition models are trained on the ``L`` target triplets plus the first ``S``
+synthetic ones for every budget ``S`` (nested subsets; ``S = 0`` is ``T_L`` itself, no transfer),
+each from the same initial weights. Compute: one GAAN fit per unit (≈ 215 s with Table 4.2's
+settings here) plus ``len(budgets)`` transition fits (``100 · (L + S) / 100`` Adam steps each);
+the full run, 2 sources × 3 sizes × 20 seeds = 120 units, is about 7.5 CPU-hours.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from frugalrl.errors import ConfigError
+from frugalrl.evaluation.plotting import band_figure
+from frugalrl.evaluation.stats import CurveStats
+from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.transfer_common import (
+    TransferConfig,
+    check_target_sizes,
+    derive_seed,
+    gaan_config,
+    mixed_training_set,
+    model_errors,
+    reference_errors,
+    settings_note,
+    short_name,
+    shuffled,
+    source_data,
+    target_data,
+)
+
+__all__ = ["SyntheticBudgetConfig", "error_statistics", "log_axes"]
+
+Statistic = Literal["mean", "median"]
+
+
+@dataclass(frozen=True)
+class SyntheticBudgetConfig(TransferConfig):
+    """Settings of Fig 4.4 (defaults: the thesis's; see :class:`TransferConfig` for the rest)."""
+
+    sources: tuple[str, ...] = ("Pendulum-v1", "CartPole-v1")
+    """Source domains, one panel each (Fig 4.4a: pendulum, 4.4b: cart-pole)."""
+    target_sizes: tuple[int, ...] = (100, 200, 300)
+    """Target set sizes ``L``, one curve each (§4.3.2.1: 100, 200, 300)."""
+    budgets: tuple[int, ...] = (0, 250, 500, 1000, 1500, 2000, 3000, 4000, 5000)
+    """Synthetic budgets ``S`` (§4.3.2.1: "from 0 (no transfer at all) to 5000"; the grid is
+    not printed)."""
+    statistic: Statistic = "mean"
+    """Per-run summary of the test errors that is averaged over runs with a 95 % CI (both are
+    stored)."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not self.sources:
+            raise ConfigError("sources must name at least one source env")
+        check_target_sizes("target_sizes", self.target_sizes, self.target_pool_size)
+        if not self.budgets or any(
+            isinstance(b, bool) or not isinstance(b, int) or b < 0 or b > self.source_size
+            for b in self.budgets
+        ):
+            raise ConfigError(
+                f"budgets must be integers in 0..source_size={self.source_size}, got "
+                f"{self.budgets!r}"
+            )
+        if list(self.budgets) != sorted(set(self.budgets)):
+            raise ConfigError(f"budgets must be strictly increasing, got {self.budgets!r}")
+
+
+def error_statistics(errors: np.ndarray) -> dict[str, float]:
+    """Mean, median and quartiles of one model's per-sample test errors."""
+    q25, q50, q75 = np.percentile(errors, [25, 50, 75])
+    return {
+        "mean": float(np.mean(errors)),
+        "median": float(q50),
+        "q25": float(q25),
+        "q75": float(q75),
+    }
+
+
+def log_axes(fig: object) -> object:
+    """Put every axis of a figure on a log y scale (errors span orders of magnitude)."""
+    for ax in getattr(fig, "axes", []):
+        ax.set_yscale("log")
+    return fig
+
+
+def _units(config: SyntheticBudgetConfig, seeds: Sequence[int]) -> list[Unit]:
+    return [
+        Unit(
+            key=f"source={short_name(env)}/L={L}/seed={s}",
+            seed=s,
+            params={"source": env, "target_size": L},
+        )
+        for env in config.sources
+        for L in config.target_sizes
+        for s in seeds
+    ]
+
+
+def _run_unit(config: SyntheticBudgetConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
+    # torch and stable-baselines3 load when a unit runs, not on `frugalrl list`
+    from frugalrl.transfer.train import fit_gaan, fit_transition_model
+
+    seed, env, L = unit.seed, str(unit.params["source"]), int(unit.params["target_size"])
+    tgt = target_data(config, seed)
+    src = source_data(config, env, seed)
+    gcfg = gaan_config(config)
+    d_t = tgt.pool[:L]
+    model_seed = derive_seed(seed, "model", L)
+    t_l, _ = fit_transition_model(d_t, gcfg.transition, seed=model_seed)
+    fit = fit_gaan(
+        src,
+        d_t,
+        gcfg,
+        seed=derive_seed(seed, "gaan", L, env),
+        transition_model=t_l,
+        progress=ctx.progress,
+    )
+    order = np.random.default_rng(derive_seed(seed, "budget-order", env, L))
+    synthetic = shuffled(fit.mapping.to_target(src), order)
+    stats: dict[str, list[float]] = {"mean": [], "median": [], "q25": [], "q75": []}
+    for budget in config.budgets:
+        if budget == 0:
+            model = t_l
+        else:
+            train = mixed_training_set(tgt.pool, L, [synthetic], budget)
+            model, _ = fit_transition_model(train, gcfg.transition, seed=model_seed)
+        for k, v in error_statistics(model_errors(model, tgt.test)).items():
+            stats[k].append(v)
+    refs = reference_errors(d_t, tgt.test)
+    out: UnitResult = {k: np.asarray(v) for k, v in stats.items()}
+    for name, err in refs.items():
+        for k, v in error_statistics(err).items():
+            out[f"{name}_{k}"] = v
+    out["gaan_seconds"] = float(sum(fit.history.seconds.values()))
+    out["source"], out["target_size"] = env, L
+    return out
+
+
+def _aggregate(config: SyntheticBudgetConfig, results: Mapping[str, UnitResult]) -> Outcome:
+    stat = config.statistic
+    budgets = np.asarray(config.budgets, dtype=np.float64)
+    by_setting: dict[tuple[str, int], list[UnitResult]] = {}
+    for r in results.values():
+        by_setting.setdefault((str(r["source"]), int(r["target_size"])), []).append(r)
+    curves: dict[tuple[str, int], CurveStats] = {}
+    for key, runs in by_setting.items():
+        curves[key] = CurveStats.from_runs(
+            [budgets] * len(runs), [np.asarray(r[stat]) for r in runs], allow_single=True
+        )
+    all_runs = list(results.values())
+    persistence = float(np.mean([r[f"persistence_{stat}"] for r in all_runs]))
+    panels = []
+    hlines = []
+    for env in config.sources:
+        name = short_name(env)
+        panel = {f"L = {L}": curves[(env, L)] for L in config.target_sizes if (env, L) in curves}
+        panels.append(
+            (f"synthetic triplets from {name}", panel, "synthetic triplets S", f"{stat} error")
+        )
+        hlines.append({f"persistence ({persistence:.3g})": persistence})
+    fig = log_axes(
+        band_figure(panels, hlines=hlines, suptitle="Fig 4.4: error vs synthetic budget")
+    )
+
+    rows = []
+    helps: dict[str, bool] = {}
+    early: dict[str, bool] = {}
+    key_numbers: dict[str, object] = {}
+    for (env, L), c in curves.items():
+        name = f"{short_name(env)}, L={L}"
+        for x, m, lo, hi in zip(c.x, c.mean, c.lo, c.hi, strict=True):
+            rows.append((short_name(env), L, int(x), float(m), float(lo), float(hi)))
+        base = float(c.mean[0])
+        later = c.mean[1:]
+        helps[name] = bool(budgets[0] == 0 and later.size > 0 and np.all(later < base))
+        drop = base - float(np.min(c.mean))
+        early[name] = bool(later.size > 0 and drop > 0 and base - float(later[0]) >= 0.5 * drop)
+        key_numbers[f"{name}: S=0"] = base
+        key_numbers[f"{name}: S={int(budgets[-1])}"] = float(c.mean[-1])
+    reproduced = bool(helps) and all(helps.values()) and all(early.values())
+    n_runs = min(len(r) for r in by_setting.values())
+    measured = (
+        f"{stat} test error over {n_runs} run(s) per setting: "
+        + "; ".join(
+            f"{k}: {key_numbers[f'{k}: S=0']:.3g} at S=0 → "
+            f"{key_numbers[f'{k}: S={int(budgets[-1])}']:.3g} at S={int(budgets[-1])}"
+            for k in helps
+        )
+        + f" (persistence {persistence:.3g}). Synthetic data lower the error at every budget in "
+        f"{sum(helps.values())}/{len(helps)} settings; most of the gain comes with the first "
+        f"budget in {sum(early.values())}/{len(early)}."
+    )
+    notes = (
+        f"Per run, the {stat} of ‖T(s,a) − s′‖² over the test set; curves are means over runs "
+        "with Student-t 95 % CIs. Reproduced means: in every (source, L) the error at every "
+        "positive budget is below the S = 0 error, and the first budget already gives at least "
+        "half of the largest reduction."
+    )
+    caveat = settings_note(config)
+    if caveat:
+        notes = caveat + " " + notes
+    return Outcome(
+        results={
+            "statistic": stat,
+            "budgets": config.budgets,
+            "curves": {f"{short_name(e)}/L={L}": c.to_dict() for (e, L), c in curves.items()},
+            "persistence": persistence,
+            "linear": float(np.mean([r[f"linear_{stat}"] for r in all_runs])),
+            "transfer_helps_at_every_budget": helps,
+            "gain_mostly_from_first_budget": early,
+            "gaan_seconds_mean": float(np.mean([r["gaan_seconds"] for r in all_runs])),
+        },
+        measured=measured,
+        figures={"synthetic_budget": fig},
+        tables={"curves": (("source", "target_size", "budget", stat, "lo", "hi"), rows)},
+        key_numbers=key_numbers,
+        reproduced=reproduced,
+        notes=notes,
+    )
+
+
+register(
+    Experiment(
+        name="tl-synthetic-budget",
+        title="Transfer: prediction error vs synthetic budget",
+        thesis_ref="Fig 4.4",
+        claim="Adding synthetic triplets lowers the target model's prediction error for 100, 200 "
+        "and 300 target triplets and both sources; the advantage comes mostly with the first "
+        "synthetic samples and stays roughly constant for larger budgets.",
+        config_cls=SyntheticBudgetConfig,
+        units=_units,
+        run_unit=_run_unit,
+        aggregate=_aggregate,
+        quick={
+            "target_sizes": (100, 300),
+            "budgets": (0, 1000, 5000),
+            "test_size": 5000,
+            "transition_epochs": 3,
+            "disc_pretrain_epochs": 2,
+            "disc_adversarial_epochs": 1,
+            "autoencoder_epochs": 1,
+            "adversarial_iterations": 2,
+        },
+        default_seeds=20,
+        quick_seeds=2,
+    )
+)

@@ -1,0 +1,246 @@
+"""``tl-target-budget``: prediction error against the number of real target triplets at a fixed
+synthetic budget (thesis §4.3.2.1, Fig 4.5; SPEC §7).
+
+A unit is (target size ``L``, seed): ``T_L`` on the first ``L`` target triplets (also ``T̂_T`` of
+Algorithm 3), one GAAN mapping per source against it (:func:`frugalrl.transfer.
+fit_multi_source`), then ``T_src_L^S`` per source and ``T_multi_L^{S·k}`` (all sources) with the
+fixed budget ``S`` per source, beside persistence and least squares on the same ``L`` triplets.
+Compute: two GAAN fits per unit (≈ 2 × 215 s with Table 4.2's settings here); the default run,
+7 sizes × 5 seeds = 35 units, is about 4.5 CPU-hours.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from frugalrl.errors import ConfigError
+from frugalrl.evaluation.plotting import band_figure
+from frugalrl.evaluation.stats import CurveStats
+from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.transfer_common import (
+    TransferConfig,
+    check_target_sizes,
+    derive_seed,
+    gaan_config,
+    mixed_training_set,
+    model_errors,
+    reference_errors,
+    settings_note,
+    short_name,
+    shuffled,
+    source_data,
+    target_data,
+)
+from frugalrl.experiments.transfer_synthetic_budget import Statistic, error_statistics, log_axes
+
+__all__ = ["TargetBudgetConfig", "target_budget_labels"]
+
+TARGET_ONLY = "target only (T_L)"
+
+
+@dataclass(frozen=True)
+class TargetBudgetConfig(TransferConfig):
+    """Settings of Fig 4.5 (the thesis prints neither the sizes nor the budget; see
+    :class:`TransferConfig` for the rest)."""
+
+    sources: tuple[str, ...] = ("Pendulum-v1", "CartPole-v1")
+    """Source domains; one curve each, plus all of them pooled (``multi``) if more than one."""
+    target_sizes: tuple[int, ...] = (100, 200, 300, 500, 1000, 2000, 5000)
+    """Target set sizes ``L`` (x axis)."""
+    synthetic_budget: int = 5000
+    """Synthetic triplets per source mixed into every model (fixed)."""
+    statistic: Statistic = "mean"
+    """Per-run summary of the test errors ("the average prediction error", §4.3.2.1); both
+    mean and median are stored."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not self.sources:
+            raise ConfigError("sources must name at least one source env")
+        check_target_sizes("target_sizes", self.target_sizes, self.target_pool_size)
+        if list(self.target_sizes) != sorted(set(self.target_sizes)):
+            raise ConfigError(f"target_sizes must be strictly increasing: {self.target_sizes!r}")
+        b = self.synthetic_budget
+        if isinstance(b, bool) or not isinstance(b, int) or not 1 <= b <= self.source_size:
+            raise ConfigError(f"synthetic_budget must be in 1..source_size, got {b!r}")
+
+
+def target_budget_labels(config: TargetBudgetConfig) -> list[str]:
+    """Curve names: target only, one per source, and ``multi`` for several sources."""
+    names = [f"+ {config.synthetic_budget} from {short_name(e)}" for e in config.sources]
+    if len(config.sources) > 1:
+        names.append(f"+ {config.synthetic_budget} from each (multi)")
+    return [TARGET_ONLY, *names]
+
+
+def _units(config: TargetBudgetConfig, seeds: Sequence[int]) -> list[Unit]:
+    return [
+        Unit(key=f"L={L}/seed={s}", seed=s, params={"target_size": L})
+        for L in config.target_sizes
+        for s in seeds
+    ]
+
+
+def _run_unit(config: TargetBudgetConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
+    # torch and stable-baselines3 load when a unit runs, not on `frugalrl list`
+    from frugalrl.transfer.train import fit_multi_source, fit_transition_model
+
+    seed, L = unit.seed, int(unit.params["target_size"])
+    tgt = target_data(config, seed)
+    sources = [source_data(config, env, seed) for env in config.sources]
+    gcfg = gaan_config(config)
+    d_t = tgt.pool[:L]
+    model_seed = derive_seed(seed, "model", L)
+    t_l, _ = fit_transition_model(d_t, gcfg.transition, seed=model_seed)
+    fits = fit_multi_source(
+        sources,
+        d_t,
+        gcfg,
+        seed=derive_seed(seed, "gaan", L),
+        transition_model=t_l,
+        progress=ctx.progress,
+    )
+    order = np.random.default_rng(derive_seed(seed, "budget-order", L))
+    synthetic = [
+        shuffled(f.mapping.to_target(s), order) for f, s in zip(fits, sources, strict=True)
+    ]
+    groups: list[list[int]] = [[i] for i in range(len(sources))]
+    if len(sources) > 1:
+        groups.append(list(range(len(sources))))
+    stats = [error_statistics(model_errors(t_l, tgt.test))]
+    for idx in groups:
+        train = mixed_training_set(
+            tgt.pool, L, [synthetic[i] for i in idx], config.synthetic_budget
+        )
+        model, _ = fit_transition_model(train, gcfg.transition, seed=model_seed)
+        stats.append(error_statistics(model_errors(model, tgt.test)))
+    out: UnitResult = {
+        k: np.asarray([s[k] for s in stats]) for k in ("mean", "median", "q25", "q75")
+    }
+    for name, err in reference_errors(d_t, tgt.test).items():
+        for k, v in error_statistics(err).items():
+            out[f"{name}_{k}"] = v
+    out["target_size"] = L
+    out["gaan_seconds"] = [float(sum(f.history.seconds.values())) for f in fits]
+    return out
+
+
+def _aggregate(config: TargetBudgetConfig, results: Mapping[str, UnitResult]) -> Outcome:
+    stat = config.statistic
+    labels = target_budget_labels(config)
+    by_size: dict[int, list[UnitResult]] = {}
+    for r in results.values():
+        by_size.setdefault(int(r["target_size"]), []).append(r)
+    sizes = sorted(by_size)
+    n_runs = min(len(v) for v in by_size.values())
+    # Curves over L: run j of every size (runs are seeds, the same at every size).
+    xs = np.asarray(sizes, dtype=np.float64)
+    curves: dict[str, CurveStats] = {}
+    for i, lab in enumerate(labels):
+        ys = [
+            np.asarray([np.asarray(by_size[L][j][stat])[i] for L in sizes]) for j in range(n_runs)
+        ]
+        curves[lab] = CurveStats.from_runs([xs] * n_runs, ys, allow_single=True)
+    refs = {
+        name: CurveStats.from_runs(
+            [xs] * n_runs,
+            [np.asarray([by_size[L][j][f"{name}_{stat}"] for L in sizes]) for j in range(n_runs)],
+            allow_single=True,
+        )
+        for name in ("persistence", "linear")
+    }
+    panel = {**curves, "linear LS on the L target triplets": refs["linear"]}
+    persistence = float(np.mean(refs["persistence"].mean))
+    fig = log_axes(
+        band_figure(
+            [("Fig 4.5: error vs target triplets", panel, "target triplets L", f"{stat} error")],
+            hlines=[{f"persistence ({persistence:.3g})": persistence}],
+        )
+    )
+    for ax in getattr(fig, "axes", []):
+        ax.set_xscale("log")
+    import scipy.stats
+
+    decreasing: dict[str, bool] = {}
+    below_target_only: dict[str, list[bool]] = {}
+    for lab in labels[1:]:
+        m = curves[lab].mean
+        rho = float(scipy.stats.spearmanr(xs, m).statistic) if len(xs) > 2 else -1.0
+        decreasing[lab] = bool(m[-1] < m[0] and rho <= -0.8)
+        below_target_only[lab] = [bool(v) for v in m < curves[TARGET_ONLY].mean]
+    reproduced = bool(decreasing) and all(decreasing.values())
+    rows = [
+        (lab, int(x), float(mu), float(lo), float(hi))
+        for lab, c in {**curves, **refs}.items()
+        for x, mu, lo, hi in zip(c.x, c.mean, c.lo, c.hi, strict=True)
+    ]
+    key_numbers: dict[str, object] = {}
+    for lab, c in curves.items():
+        key_numbers[f"{lab}: L={sizes[0]}"] = float(c.mean[0])
+        key_numbers[f"{lab}: L={sizes[-1]}"] = float(c.mean[-1])
+    measured = (
+        f"{stat} test error over {n_runs} run(s): "
+        + "; ".join(
+            f"{lab}: {float(c.mean[0]):.3g} at L={sizes[0]} → {float(c.mean[-1]):.3g} at "
+            f"L={sizes[-1]}"
+            for lab, c in curves.items()
+        )
+        + f" (persistence {persistence:.3g}). The error falls with L (Spearman ρ ≤ −0.8 and "
+        f"last < first) for {sum(decreasing.values())}/{len(decreasing)} transfer curves; "
+        "transfer curves below target-only at "
+        + ", ".join(f"{lab}: {sum(v)}/{len(v)} sizes" for lab, v in below_target_only.items())
+        + "."
+    )
+    notes = (
+        f"Per run, the {stat} of ‖T(s,a) − s′‖² over the test set; curves are means over runs "
+        "with Student-t 95 % CIs; the synthetic budget is per source."
+    )
+    caveat = settings_note(config)
+    if caveat:
+        notes = caveat + " " + notes
+    return Outcome(
+        results={
+            "statistic": stat,
+            "target_sizes": sizes,
+            "curves": {lab: c.to_dict() for lab, c in curves.items()},
+            "references": {k: c.to_dict() for k, c in refs.items()},
+            "error_decreases_with_target_size": decreasing,
+            "transfer_below_target_only": below_target_only,
+        },
+        measured=measured,
+        figures={"target_budget": fig},
+        tables={"curves": (("model", "target_size", stat, "lo", "hi"), rows)},
+        key_numbers=key_numbers,
+        reproduced=reproduced,
+        notes=notes,
+    )
+
+
+register(
+    Experiment(
+        name="tl-target-budget",
+        title="Transfer: prediction error vs target budget",
+        thesis_ref="Fig 4.5",
+        claim="With the amount of synthetic triplets fixed, the average prediction error of the "
+        "mixed models decreases as the number of real target triplets increases.",
+        config_cls=TargetBudgetConfig,
+        units=_units,
+        run_unit=_run_unit,
+        aggregate=_aggregate,
+        quick={
+            "target_sizes": (100, 300, 1000),
+            "synthetic_budget": 2000,
+            "test_size": 5000,
+            "transition_epochs": 3,
+            "disc_pretrain_epochs": 2,
+            "disc_adversarial_epochs": 1,
+            "autoencoder_epochs": 1,
+            "adversarial_iterations": 2,
+        },
+        default_seeds=5,
+        quick_seeds=2,
+    )
+)

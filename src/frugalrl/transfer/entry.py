@@ -1,0 +1,564 @@
+"""The ``frugalrl transfer`` command: GAAN instance transfer on the user's own data (thesis §4.3,
+Algorithm 3; SPEC §0, §6, §8, §10).
+
+Given one or more source datasets (plenty of triplets from related systems) and a small target
+dataset, :func:`run_transfer`
+
+1. loads every dataset (``.npz`` written by :func:`frugalrl.data.save_npz`, or a Minari dataset id
+   as ``minari:ID``) as triplets and normalizes it per domain (the normalizer saved in the file, or
+   a z-score fitted on the domain's data; for the target, on its training split only);
+2. holds out a random ``held_out_fraction`` of the target rows for testing;
+3. trains the target transition model ``T̂_T`` on the remaining target rows (4.30) and learns one
+   mapping per source against it (:func:`~frugalrl.transfer.fit_multi_source`, Algorithm 3);
+4. maps every source set into the target domain and trains a transition model on the target rows
+   plus each source's synthetic rows, and on the target rows plus all of them;
+5. writes, to ``out``: ``synthetic.npz`` (all synthetic target triplets, in normalized target
+   units, with the target normalizer), ``mappings/<source>/`` (:func:`~frugalrl.transfer.
+   save_mapping`), ``transition_model/`` (the model trained on the target and all synthetic rows,
+   :func:`~frugalrl.transfer.save_transition_model`), and a report: ``results.json``,
+   ``summary.md`` and ``errors.png`` — the held-out error ``‖T(s, a) − s'‖²`` of the models with
+   and without transfer, beside persistence (``ŝ' = s``) and least squares fitted on the same
+   target rows.
+
+Files and normalizers: a file with a saved :class:`~frugalrl.data.TripletNormalizer` is taken to
+hold data already normalized by it (what ``save_npz(path, norm.transform(x), normalizer=norm)``
+writes), unless its metadata says ``"normalized": false``, in which case the normalizer is applied.
+Discrete actions are used as stored (the index as one column; for more than two actions one-hot
+encode them first, :func:`~frugalrl.transfer.encode_discrete_actions`).
+
+Bad input — a missing, corrupt or truncated file, NaN or infinite values, a dataset without rows,
+a saved normalizer whose dimensions differ from its data, a target too small to split, an unknown
+or ill-typed ``--set`` field — raises a :class:`~frugalrl.errors.FrugalError` before anything is
+written (the CLI prints it as one line).
+
+``--set field=value`` sets any field of :class:`~frugalrl.transfer.GAANConfig` by its dotted path,
+e.g. ``--set adversarial_iterations=5 --set autoencoder.epochs=10 --set transition.train.epochs=50
+--set network.branch_hidden=32,64``. The defaults are Table 4.2's (a full fit of 5 000 source rows
+takes ≈ 3.5 min on one CPU core).
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import math
+import os
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from frugalrl._io import atomic_write_bytes, atomic_write_json, atomic_write_text
+from frugalrl.data.io import load_npz, save_npz
+from frugalrl.data.normalize import TripletNormalizer
+from frugalrl.data.types import Trajectories, Transitions, Triplets
+from frugalrl.errors import (
+    ConfigError,
+    DataFormatError,
+    EmptyDataError,
+    ParameterError,
+    ShapeError,
+)
+from frugalrl.transfer._torch import check_seed, child_seeds
+from frugalrl.transfer.config import GAANConfig
+from frugalrl.transfer.io import save_mapping, save_transition_model
+from frugalrl.transfer.predictors import fit_linear_model, prediction_errors
+from frugalrl.transfer.train import fit_multi_source, fit_transition_model, pool
+
+__all__ = [
+    "MINARI_PREFIX",
+    "add_arguments",
+    "gaan_config_from_overrides",
+    "load_domain",
+    "main",
+    "parse_set_items",
+    "run_transfer",
+]
+
+MINARI_PREFIX = "minari:"
+"""Prefix of a Minari dataset id given as ``--source`` / ``--target``."""
+
+PathLike = str | os.PathLike[str]
+
+
+# --------------------------------------------------------------------------------------------
+# --set overrides of GAANConfig
+
+
+def parse_set_items(items: Sequence[str]) -> dict[str, str]:
+    """``["a.b=1", ...]`` → ``{"a.b": "1"}``; a malformed item raises :class:`ConfigError`."""
+    out: dict[str, str] = {}
+    for item in items:
+        key, sep, value = str(item).partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--set takes field=value, got {item!r}")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def _leaves(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        path = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(_leaves(v, path + "."))
+        else:
+            out[path] = v
+    return out
+
+
+def _coerce(key: str, current: Any, value: Any) -> Any:
+    text = value.strip() if isinstance(value, str) else None
+    if isinstance(current, bool):
+        if isinstance(value, bool):
+            return value
+        if text is not None and text.lower() in (
+            "1",
+            "true",
+            "yes",
+            "on",
+            "0",
+            "false",
+            "no",
+            "off",
+        ):
+            return text.lower() in ("1", "true", "yes", "on")
+        raise ConfigError(f"--set {key}: expected true or false, got {value!r}")
+    if isinstance(current, int):
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+        try:
+            f = float(text.replace("_", "")) if text is not None else float("nan")
+        except ValueError:
+            f = float("nan")
+        if math.isfinite(f) and f.is_integer():
+            return int(f)
+        raise ConfigError(f"--set {key}: expected an integer, got {value!r}")
+    if isinstance(current, float):
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            number = float(value)
+        else:
+            try:
+                number = float(text) if text is not None else float("nan")
+            except ValueError:
+                number = float("nan")
+        if not math.isfinite(number):
+            raise ConfigError(f"--set {key}: expected a finite number, got {value!r}")
+        return number
+    if isinstance(current, list):
+        items = value if isinstance(value, list | tuple) else (text or "").strip("[]()").split(",")
+        try:
+            return [int(str(v).strip()) for v in items if str(v).strip()]
+        except ValueError:
+            raise ConfigError(
+                f"--set {key}: expected integers separated by commas, got {value!r}"
+            ) from None
+    if isinstance(current, str):
+        return str(value).strip()
+    raise ConfigError(f"--set {key}: unsupported field type {type(current).__name__}")
+
+
+def gaan_config_from_overrides(
+    overrides: Mapping[str, Any] | None = None, *, base: GAANConfig | None = None
+) -> GAANConfig:
+    """``base`` (default: Table 4.2's :class:`GAANConfig`) with fields set by dotted path
+    (``"autoencoder.epochs"``); values may be strings from the command line. Unknown fields and
+    ill-typed or invalid values raise :class:`ConfigError` naming the field."""
+    data = (base if base is not None else GAANConfig()).to_dict()
+    leaves = _leaves(data)
+    for key, value in (overrides or {}).items():
+        if key not in leaves:
+            below = sorted(k for k in leaves if k.startswith(key + "."))
+            hint = (
+                f"{key!r} is a group; set one of its fields: {', '.join(below)}"
+                if below
+                else f"unknown GAAN config field {key!r}; fields: {', '.join(sorted(leaves))}"
+            )
+            raise ConfigError(hint)
+        parts = key.split(".")
+        node = data
+        for p in parts[:-1]:
+            node = node[p]
+        node[parts[-1]] = _coerce(key, leaves[key], value)
+    return GAANConfig.from_dict(data)
+
+
+# --------------------------------------------------------------------------------------------
+# loading datasets
+
+
+@dataclass(frozen=True, eq=False)
+class Domain:
+    """One loaded, normalized domain dataset."""
+
+    name: str
+    """Short name (file stem or Minari id), unique among the inputs."""
+    origin: str
+    """What the user passed (path or ``minari:ID``)."""
+    triplets: Triplets
+    """Normalized triplets."""
+    normalizer: TripletNormalizer | None
+    """The normalizer saved with the data (None: to be fitted)."""
+
+
+def _as_triplets(data: object, where: str) -> Triplets:
+    if isinstance(data, Triplets):
+        return data
+    if isinstance(data, Transitions):
+        return data.triplets()
+    if isinstance(data, Trajectories):
+        if len(data) == 0:
+            raise EmptyDataError(f"{where} holds no episodes; it needs at least one triplet")
+        return data.flatten().triplets()
+    raise DataFormatError(f"{where} holds {type(data).__name__}, not a frugalrl dataset")
+
+
+def _name_of(spec: str) -> str:
+    raw = spec[len(MINARI_PREFIX) :] if spec.startswith(MINARI_PREFIX) else Path(spec).stem
+    safe = "".join(c if c.isalnum() or c in "-_." else "-" for c in raw).strip("-.")
+    return safe or "dataset"
+
+
+def load_domain(spec: PathLike, *, role: str) -> Domain:
+    """Load a dataset as (possibly normalized) triplets: an ``.npz`` path, or ``minari:ID``.
+
+    ``role`` ("source 1", "target", ...) names the dataset in error messages. Raises
+    :class:`DataFormatError` for unreadable files, :class:`EmptyDataError` for datasets without
+    rows, :class:`ShapeError` for a saved normalizer of other dimensions than the data.
+    """
+    text = os.fspath(spec)
+    where = f"the {role} dataset {text!r}"
+    normalizer: TripletNormalizer | None = None
+    if text.startswith(MINARI_PREFIX):
+        from frugalrl.data.minari_io import from_minari
+
+        dataset_id = text[len(MINARI_PREFIX) :]
+        if not dataset_id:
+            raise ParameterError(f"{where}: give a Minari dataset id after {MINARI_PREFIX!r}")
+        triplets = _as_triplets(from_minari(dataset_id), where)
+    else:
+        loaded = load_npz(text)
+        triplets = _as_triplets(loaded.data, where)
+        norm = loaded.normalizer
+        if norm is not None:
+            if not isinstance(norm, TripletNormalizer):
+                raise DataFormatError(
+                    f"{where} carries a {type(norm).__name__}; a triplet dataset needs a "
+                    "TripletNormalizer (one for states, one for actions) or none"
+                )
+            if norm.obs.dim != triplets.obs_dim or norm.acts.dim != triplets.act_dim:
+                raise ShapeError(
+                    f"{where}: its saved normalizer is for states of dimension {norm.obs.dim} and "
+                    f"actions of dimension {norm.acts.dim}, but the data has "
+                    f"{triplets.obs_dim} and {triplets.act_dim}; save the data with the "
+                    "normalizer fitted on it"
+                )
+            if loaded.metadata.get("normalized") is False:
+                triplets = norm.transform(triplets)
+            normalizer = norm
+    if len(triplets) == 0:
+        raise EmptyDataError(f"{where} has no rows; it needs at least one triplet")
+    return Domain(_name_of(text), text, triplets, normalizer)
+
+
+def _unique_names(domains: Sequence[Domain]) -> list[str]:
+    seen: dict[str, int] = {}
+    out = []
+    for d in domains:
+        n = seen.get(d.name, 0) + 1
+        seen[d.name] = n
+        out.append(d.name if n == 1 else f"{d.name}_{n}")
+    return out
+
+
+def _summary(errors: np.ndarray) -> dict[str, float]:
+    q25, q50, q75 = np.percentile(errors, [25, 50, 75])
+    return {
+        "median": float(q50),
+        "q25": float(q25),
+        "q75": float(q75),
+        "mean": float(np.mean(errors)),
+        "n": int(errors.size),
+    }
+
+
+# --------------------------------------------------------------------------------------------
+# the command
+
+
+def run_transfer(
+    sources: Sequence[PathLike],
+    target: PathLike,
+    out: PathLike,
+    *,
+    overrides: Mapping[str, str] | None = None,
+    seed: int = 0,
+    held_out_fraction: float = 0.2,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """Fit the mapping(s) from ``sources`` to ``target``, write the synthetic dataset, the
+    mappings and a report of the held-out target error with and without transfer into ``out``
+    (see the module docstring); returns the report (the content of ``results.json``)."""
+    started = time.perf_counter()
+    if isinstance(sources, str | os.PathLike) or not isinstance(sources, Sequence):
+        raise ParameterError("sources must be a list of dataset paths or minari:IDs")
+    if len(sources) == 0:
+        raise EmptyDataError("no source dataset given; pass at least one --source")
+    seed = check_seed(seed)
+    frac = float(held_out_fraction)
+    if not (math.isfinite(frac) and 0.0 < frac < 1.0):
+        raise ParameterError(f"held_out_fraction must lie in (0, 1), got {held_out_fraction!r}")
+    out_dir = Path(out)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ParameterError(f"--out {out_dir} exists and is not a folder; choose another path")
+    cfg = gaan_config_from_overrides(overrides)
+
+    # Load and check everything before writing anything.
+    tgt = load_domain(target, role="target")
+    srcs = [load_domain(s, role=f"source {i + 1}") for i, s in enumerate(sources)]
+    names = _unique_names(srcs)
+    n = len(tgt.triplets)
+    n_test = max(1, round(frac * n))
+    if n - n_test < 1:
+        raise EmptyDataError(
+            f"the target dataset has {n} row(s): too few to hold out {frac:.0%} and train on "
+            "the rest; give at least 2 rows or a smaller held-out fraction"
+        )
+    split_seed, model_seed, gaan_seed, mixed_seed = child_seeds(seed, 4)
+    perm = np.random.default_rng(split_seed).permutation(n)
+    train_raw, test_raw = tgt.triplets[perm[n_test:]], tgt.triplets[perm[:n_test]]
+    if tgt.normalizer is not None:
+        t_norm, t_norm_from = tgt.normalizer, "saved with the data"
+        train, test = train_raw, test_raw
+    else:
+        t_norm, t_norm_from = (
+            TripletNormalizer.from_data(train_raw, kind="zscore"),
+            ("z-score fitted on the target training split"),
+        )
+        train, test = t_norm.transform(train_raw), t_norm.transform(test_raw)
+    src_sets: list[Triplets] = []
+    src_info: list[dict[str, Any]] = []
+    for name, d in zip(names, srcs, strict=True):
+        if d.normalizer is not None:
+            norm, how = d.normalizer, "saved with the data"
+            data = d.triplets
+        else:
+            norm, how = TripletNormalizer.from_data(d.triplets, kind="zscore"), "z-score fitted"
+            data = norm.transform(d.triplets)
+        src_sets.append(data)
+        src_info.append(
+            {
+                "name": name,
+                "origin": d.origin,
+                "rows": len(data),
+                "obs_dim": data.obs_dim,
+                "act_dim": data.act_dim,
+                "normalizer": norm.to_dict(),
+                "normalizer_source": how,
+            }
+        )
+
+    # Algorithm 3, one mapping per source, against T̂_T trained on the target training rows.
+    t_model, _ = fit_transition_model(train, cfg.transition, seed=model_seed)
+    fits = fit_multi_source(
+        src_sets, train, cfg, seed=gaan_seed, transition_model=t_model, progress=progress
+    )
+    synthetic = [f.mapping.to_target(s) for f, s in zip(fits, src_sets, strict=True)]
+    models: dict[str, Any] = {"target only": t_model}
+    for name, syn in zip(names, synthetic, strict=True):
+        models[f"target + {name}"], _ = fit_transition_model(
+            pool(train, syn), cfg.transition, seed=mixed_seed
+        )
+    if len(synthetic) > 1:
+        models["target + all sources"], _ = fit_transition_model(
+            pool(train, *synthetic), cfg.transition, seed=mixed_seed
+        )
+    errors = {label: prediction_errors(m, test) for label, m in models.items()}
+    errors["persistence"] = np.sum((test.next_obs - test.obs) ** 2, axis=1)
+    errors["linear LS"] = prediction_errors(fit_linear_model(train), test)
+    summaries = {label: _summary(e) for label, e in errors.items()}
+    persistence = summaries["persistence"]["median"]
+    linear = summaries["linear LS"]["median"]
+    model_labels = list(models)
+    best = min(model_labels, key=lambda k: summaries[k]["median"])
+
+    # Outputs (each file atomically).
+    out_dir.mkdir(parents=True, exist_ok=True)
+    all_syn = Triplets.concatenate(synthetic)
+    save_npz(
+        out_dir / "synthetic.npz",
+        all_syn,
+        normalizer=t_norm,
+        metadata={
+            "normalized": True,
+            "description": "synthetic target triplets M(D_S), normalized target units",
+            "sources": names,
+            "rows_per_source": [len(s) for s in synthetic],
+            "seed": seed,
+        },
+    )
+    mapping_dirs = {}
+    for name, fit in zip(names, fits, strict=True):
+        save_mapping(out_dir / "mappings" / name, fit.mapping)
+        mapping_dirs[name] = f"mappings/{name}"
+    final_label = "target + all sources" if len(synthetic) > 1 else f"target + {names[0]}"
+    save_transition_model(out_dir / "transition_model", models[final_label])
+    figure = "errors.png"
+    _write_figure(out_dir / figure, errors, persistence)
+
+    report: dict[str, Any] = {
+        "command": "frugalrl transfer",
+        "seed": seed,
+        "held_out_fraction": frac,
+        "target": {
+            "origin": tgt.origin,
+            "rows": n,
+            "train_rows": len(train),
+            "held_out_rows": len(test),
+            "obs_dim": train.obs_dim,
+            "act_dim": train.act_dim,
+            "normalizer": t_norm.to_dict(),
+            "normalizer_source": t_norm_from,
+        },
+        "sources": src_info,
+        "gaan_config": cfg.to_dict(),
+        "errors": summaries,
+        "best_model": best,
+        "beats_persistence": {k: summaries[k]["median"] < persistence for k in model_labels},
+        "beats_linear": {k: summaries[k]["median"] < linear for k in model_labels},
+        "transfer_helps": {
+            k: summaries[k]["median"] < summaries["target only"]["median"] for k in model_labels[1:]
+        },
+        "final_discriminator_accuracy": {
+            name: float(f.history.discriminator_accuracy[-1])
+            if len(f.history.discriminator_accuracy)
+            else None
+            for name, f in zip(names, fits, strict=True)
+        },
+        "outputs": {
+            "synthetic": "synthetic.npz",
+            "mappings": mapping_dirs,
+            "transition_model": "transition_model",
+            "transition_model_trained_on": final_label,
+            "figure": figure,
+            "summary": "summary.md",
+            "results": "results.json",
+        },
+        "seconds": round(time.perf_counter() - started, 3),
+    }
+    atomic_write_json(out_dir / "results.json", report)
+    atomic_write_text(out_dir / "summary.md", _summary_md(report))
+    return report
+
+
+def _write_figure(path: Path, errors: Mapping[str, np.ndarray], persistence: float) -> None:
+    from frugalrl.evaluation.plotting import box_figure
+
+    fig = box_figure(
+        dict(errors),
+        ylabel="‖T(s,a) − s′‖² (normalized)",
+        title="held-out target prediction error",
+        log=True,
+        reference={"persistence median": persistence},
+    )
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def _summary_md(report: Mapping[str, Any]) -> str:
+    t = report["target"]
+    lines = [
+        "# frugalrl transfer",
+        "",
+        f"Target `{t['origin']}`: {t['rows']} rows ({t['train_rows']} for training, "
+        f"{t['held_out_rows']} held out; normalizer: {t['normalizer_source']}).",
+        "Sources: "
+        + ", ".join(
+            f"`{s['origin']}` ({s['rows']} rows, as {s['name']})" for s in report["sources"]
+        )
+        + ".",
+        "",
+        "Held-out error ‖T(s,a) − s′‖² on normalized target triplets (lower is better):",
+        "",
+        "| model | median | q25 | q75 | mean | beats persistence | beats linear LS |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for label, s in report["errors"].items():
+        bp = report["beats_persistence"].get(label, "")
+        bl = report["beats_linear"].get(label, "")
+        lines.append(
+            f"| {label} | {s['median']:.4g} | {s['q25']:.4g} | {s['q75']:.4g} | {s['mean']:.4g} "
+            f"| {bp} | {bl} |"
+        )
+    helps = report["transfer_helps"]
+    lines += [
+        "",
+        f"Best model: **{report['best_model']}**. Transfer lowers the median error of the "
+        f"target-only model for: {', '.join(k for k, v in helps.items() if v) or 'none'}.",
+        "",
+        f"Outputs: `{report['outputs']['synthetic']}` (synthetic target triplets with the target "
+        f"normalizer), mappings in `mappings/`, `transition_model/` (trained on "
+        f"{report['outputs']['transition_model_trained_on']}), `results.json`.",
+        "",
+        "![errors](errors.png)",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the options of ``frugalrl transfer`` to ``parser``."""
+    parser.add_argument(
+        "--source",
+        action="append",
+        required=True,
+        metavar="DATA",
+        help="source dataset: a frugalrl .npz file or minari:DATASET_ID (repeatable)",
+    )
+    parser.add_argument(
+        "--target", required=True, metavar="DATA", help="target dataset (.npz or minari:ID)"
+    )
+    parser.add_argument("--out", required=True, help="output folder")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override a GAAN config field by dotted path, e.g. autoencoder.epochs=10 (repeatable)",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of the split and the fits")
+    parser.add_argument(
+        "--held-out",
+        type=float,
+        default=0.2,
+        dest="held_out",
+        help="fraction of the target rows held out for the report (default 0.2)",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="hide progress bars")
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run ``frugalrl transfer`` from parsed arguments; prints a short summary. A bad input
+    raises :class:`~frugalrl.errors.FrugalError` (the CLI prints it as one line)."""
+    report = run_transfer(
+        args.source,
+        args.target,
+        args.out,
+        overrides=parse_set_items(args.set or []),
+        seed=args.seed,
+        held_out_fraction=args.held_out,
+        progress=not args.no_progress,
+    )
+    errs = report["errors"]
+    print(
+        "frugalrl transfer: held-out median error "
+        + ", ".join(f"{k} {v['median']:.4g}" for k, v in errs.items())
+    )
+    print(f"  best: {report['best_model']}; outputs in {args.out} ({report['seconds']:.1f} s)")
+    return 0

@@ -1,0 +1,276 @@
+"""The ``frugalrl transfer`` entry point end to end on tiny files, its --set parsing, and every
+kind of bad input (each a FrugalError raised before anything is written)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from frugalrl.data import TripletNormalizer, Triplets, load_npz, save_npz
+from frugalrl.errors import (
+    ConfigError,
+    DataFormatError,
+    EmptyDataError,
+    FrugalError,
+    ParameterError,
+    ShapeError,
+)
+from frugalrl.transfer import load_mapping, load_transition_model
+from frugalrl.transfer.entry import (
+    add_arguments,
+    gaan_config_from_overrides,
+    load_domain,
+    main,
+    parse_set_items,
+    run_transfer,
+)
+
+TINY = {
+    "autoencoder.epochs": "1",
+    "adversarial_iterations": "1",
+    "transition.train.epochs": "2",
+    "discriminator_pretrain.epochs": "1",
+    "discriminator_adversarial.epochs": "1",
+}
+
+
+def _linear(n: int, obs_dim: int, rng: np.random.Generator, scale: float = 1.0) -> Triplets:
+    s = rng.uniform(-scale, scale, (n, obs_dim))
+    a = rng.uniform(-1, 1, (n, 1))
+    return Triplets(s, a, 0.9 * s + 0.1 * a)
+
+
+@pytest.fixture
+def files(tmp_path: Path, rng: np.random.Generator) -> dict[str, Path]:
+    paths = {
+        "src_a": tmp_path / "pend.npz",
+        "src_b": tmp_path / "cart.npz",
+        "target": tmp_path / "car.npz",
+    }
+    save_npz(paths["src_a"], _linear(90, 3, rng, scale=5.0))
+    # a source saved normalized, with its normalizer (the save_npz convention)
+    raw_b = _linear(70, 4, rng, scale=3.0)
+    norm_b = TripletNormalizer.from_data(raw_b)
+    save_npz(paths["src_b"], norm_b.transform(raw_b), normalizer=norm_b)
+    save_npz(paths["target"], _linear(40, 2, rng, scale=2.0))
+    return paths
+
+
+def test_end_to_end_writes_mappings_synthetic_data_and_report(
+    files: dict[str, Path], tmp_path: Path
+) -> None:
+    out = tmp_path / "out"
+    report = run_transfer(
+        [files["src_a"], files["src_b"]], files["target"], out, overrides=TINY, seed=3
+    )
+    assert report["target"]["train_rows"] == 32 and report["target"]["held_out_rows"] == 8
+    assert [s["name"] for s in report["sources"]] == ["pend", "cart"]
+    assert report["sources"][1]["normalizer_source"] == "saved with the data"
+    labels = set(report["errors"])
+    assert labels == {
+        "target only",
+        "target + pend",
+        "target + cart",
+        "target + all sources",
+        "persistence",
+        "linear LS",
+    }
+    assert report["errors"]["linear LS"]["median"] < 1e-12  # the data are exactly affine
+    assert set(report["beats_persistence"]) == labels - {"persistence", "linear LS"}
+    on_disk = json.loads((out / "results.json").read_text())
+    assert on_disk["errors"] == report["errors"]
+    summary = (out / "summary.md").read_text()
+    assert "persistence" in summary and "linear LS" in summary
+    assert (out / "errors.png").stat().st_size > 1000
+
+    syn = load_npz(out / "synthetic.npz")
+    assert isinstance(syn.data, Triplets) and len(syn.data) == 90 + 70
+    assert (syn.data.obs_dim, syn.data.act_dim) == (2, 1)
+    assert isinstance(syn.normalizer, TripletNormalizer)
+    assert syn.metadata["rows_per_source"] == [90, 70] and syn.metadata["normalized"] is True
+    mapping = load_mapping(out / "mappings" / "pend")
+    mapped = mapping.to_target(load_npz(files["src_a"]).data)  # type: ignore[arg-type]
+    assert (mapped.obs_dim, mapped.act_dim) == (2, 1)
+    model = load_transition_model(out / "transition_model", obs_dim=2, act_dim=1)
+    assert model.predict(np.zeros((3, 2)), np.zeros((3, 1))).shape == (3, 2)
+    assert not list(out.rglob("*.tmp"))
+
+    again = run_transfer(
+        [files["src_a"], files["src_b"]],
+        files["target"],
+        tmp_path / "again",
+        overrides=TINY,
+        seed=3,
+    )
+    assert again["errors"] == report["errors"]  # same seed, same result
+
+
+def test_cli_arguments_and_main(
+    files: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    parser = argparse.ArgumentParser(prog="frugalrl transfer")
+    add_arguments(parser)
+    argv = ["--source", str(files["src_a"]), "--target", str(files["target"])]
+    argv += ["--out", str(tmp_path / "cli"), "--seed", "1", "--held-out", "0.25", "--no-progress"]
+    for k, v in TINY.items():
+        argv += ["--set", f"{k}={v}"]
+    args = parser.parse_args(argv)
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert "held-out median error" in printed and "target + pend" in printed
+    report = json.loads((tmp_path / "cli" / "results.json").read_text())
+    assert report["held_out_fraction"] == 0.25 and report["target"]["held_out_rows"] == 10
+    assert "target + all sources" not in report["errors"]  # one source: no pooled model
+
+
+def test_set_overrides_reach_nested_fields() -> None:
+    cfg = gaan_config_from_overrides(
+        {
+            "autoencoder.epochs": "5",
+            "lambda_d": "2.5",
+            "network.branch_hidden": "16,32",
+            "transition.predict_delta": "true",
+            "pretrain_negatives": "box",
+        }
+    )
+    assert cfg.autoencoder.epochs == 5 and cfg.lambda_d == 2.5
+    assert cfg.network.branch_hidden == (16, 32)
+    assert cfg.transition.predict_delta is True and cfg.pretrain_negatives == "box"
+    assert cfg.autoencoder.lr == 0.00256  # untouched fields keep Table 4.2's values
+    assert parse_set_items(["a.b=1", " c = x "]) == {"a.b": "1", "c": "x"}
+
+
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        ({"epochs": "3"}, "unknown GAAN config field 'epochs'"),
+        ({"autoencoder": "3"}, "is a group; set one of its fields: autoencoder.batch_size"),
+        ({"autoencoder.epochs": "2.5"}, "expected an integer"),
+        ({"lambda_d": "nan"}, "finite number"),
+        ({"transition.predict_delta": "maybe"}, "true or false"),
+        ({"network.branch_hidden": "a,b"}, "integers"),
+        ({"autoencoder.epochs": "-1"}, "epochs"),
+        ({"pretrain_negatives": "nope"}, "pretrain_negatives"),
+    ],
+)
+def test_bad_set_overrides(overrides: dict[str, str], match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        gaan_config_from_overrides(overrides)
+
+
+def test_malformed_set_item() -> None:
+    with pytest.raises(ConfigError, match="field=value"):
+        parse_set_items(["no-equals-sign"])
+
+
+def _rewrite(path: Path, **changes: np.ndarray) -> None:
+    with np.load(path) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    arrays.update(changes)
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+
+
+def _bad_inputs(files: dict[str, Path], tmp_path: Path) -> dict[str, tuple[type, str, Path]]:
+    rng = np.random.default_rng(0)
+    nan = tmp_path / "nan.npz"
+    save_npz(nan, _linear(20, 2, rng))
+    obs = load_npz(nan).data.obs.copy()  # type: ignore[union-attr]
+    obs[3, 1] = np.nan
+    _rewrite(nan, obs=obs)
+    empty = tmp_path / "empty.npz"
+    save_npz(empty, Triplets(np.zeros((0, 2)), np.zeros((0, 1)), np.zeros((0, 2))))
+    mismatched = tmp_path / "mismatched.npz"
+    other = TripletNormalizer.from_data(_linear(20, 2, rng))
+    save_npz(mismatched, _linear(20, 3, rng), normalizer=other)
+    corrupt = tmp_path / "corrupt.npz"
+    corrupt.write_bytes(b"definitely not a dataset")
+    truncated = tmp_path / "truncated.npz"
+    data = files["src_a"].read_bytes()
+    truncated.write_bytes(data[: len(data) // 2])
+    return {
+        "nan": (DataFormatError, "NaN|finite", nan),
+        "empty": (EmptyDataError, "no rows", empty),
+        "mismatched": (ShapeError, "normalizer is for states of dimension 2", mismatched),
+        "corrupt": (DataFormatError, "not an .npz", corrupt),
+        "truncated": (DataFormatError, "corrupt or truncated|not a readable", truncated),
+        "missing": (DataFormatError, "no such file", tmp_path / "missing.npz"),
+    }
+
+
+@pytest.mark.parametrize("case", ["nan", "empty", "mismatched", "corrupt", "truncated", "missing"])
+@pytest.mark.parametrize("role", ["source", "target"])
+def test_bad_files_raise_before_anything_is_written(
+    files: dict[str, Path], tmp_path: Path, case: str, role: str
+) -> None:
+    error, match, bad = _bad_inputs(files, tmp_path)[case]
+    out = tmp_path / "out"
+    sources = [files["src_a"], bad] if role == "source" else [files["src_a"]]
+    target = bad if role == "target" else files["target"]
+    with pytest.raises(error, match=match) as info:
+        run_transfer(sources, target, out, overrides=TINY)
+    assert isinstance(info.value, FrugalError)
+    assert "\n" not in str(info.value)  # the CLI prints it as one line
+    assert not out.exists()
+
+
+def test_bad_arguments(files: dict[str, Path], tmp_path: Path, rng: np.random.Generator) -> None:
+    out = tmp_path / "out"
+    with pytest.raises(EmptyDataError, match="at least one --source"):
+        run_transfer([], files["target"], out)
+    with pytest.raises(ParameterError, match="list"):
+        run_transfer(str(files["src_a"]), files["target"], out)  # type: ignore[arg-type]
+    for frac in (0.0, 1.0, float("nan")):
+        with pytest.raises(ParameterError, match="held_out_fraction"):
+            run_transfer([files["src_a"]], files["target"], out, held_out_fraction=frac)
+    with pytest.raises(ParameterError, match="seed"):
+        run_transfer([files["src_a"]], files["target"], out, seed=-1)
+    one = tmp_path / "one.npz"
+    save_npz(one, _linear(1, 2, rng))
+    with pytest.raises(EmptyDataError, match="too few"):
+        run_transfer([files["src_a"]], one, out)
+    a_file = tmp_path / "file.txt"
+    a_file.write_text("x")
+    with pytest.raises(ParameterError, match="not a folder"):
+        run_transfer([files["src_a"]], files["target"], a_file)
+    with pytest.raises(ConfigError, match="unknown GAAN config field"):
+        run_transfer([files["src_a"]], files["target"], out, overrides={"bogus": "1"})
+    with pytest.raises(ParameterError, match="Minari dataset id"):
+        load_domain("minari:", role="source 1")
+    assert not out.exists()
+
+
+def test_unpickled_object_arrays_are_refused(files: dict[str, Path], tmp_path: Path) -> None:
+    bad = tmp_path / "pickled.npz"
+    with zipfile.ZipFile(files["target"]) as zf, zipfile.ZipFile(bad, "w") as out:
+        for item in zf.infolist():
+            out.writestr(item, zf.read(item.filename))
+    _rewrite(bad, obs=np.array([object()], dtype=object))
+    with pytest.raises(DataFormatError, match="pickle"):
+        load_domain(bad, role="target")
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_minari_source(
+    files: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    pytest.importorskip("minari")
+    pytest.importorskip("h5py")
+    import gymnasium as gym
+
+    from frugalrl.data import collect, to_minari
+
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    env = gym.make("Pendulum-v1")
+    trajs = collect(env, n_steps=60, rng=np.random.default_rng(0), max_episode_steps=30)
+    to_minari(trajs, "frugaltest/pendulum-v0", env=env, algorithm_name="random", author="t")
+    report = run_transfer(
+        ["minari:frugaltest/pendulum-v0"], files["target"], tmp_path / "out", overrides=TINY
+    )
+    src = report["sources"][0]
+    assert src["name"] == "frugaltest-pendulum-v0" and src["rows"] == 60 and src["obs_dim"] == 3
