@@ -46,7 +46,7 @@ def _overhead(backend: Backend, n_units: int, workers: int) -> float:
         return (time.perf_counter() - start) / n_units
 
 
-def _quick_wall(workers: int, backend: Backend) -> float:
+def _quick_wall(workers: int, backend: Backend, n_seeds: int) -> float:
     exp = get_experiment("lqg-basics")
     cfg = resolve_config(exp.config_cls, preset=exp.quick)
     with tempfile.TemporaryDirectory() as tmp:
@@ -55,7 +55,7 @@ def _quick_wall(workers: int, backend: Backend) -> float:
             "lqg-basics",
             cfg,
             Path(tmp),
-            seeds=list(range(4)),
+            seeds=list(range(n_seeds)),
             backend=backend,
             workers=workers,
             progress=False,
@@ -78,11 +78,12 @@ def main() -> None:
                 print(f"  ray, 2 CPUs       {1e3 * _overhead('ray', n, 2):7.2f} ms")
             finally:
                 ray.shutdown()
-    serial = _quick_wall(1, "serial")
-    pool = _quick_wall(2, "local")
-    print("lqg-basics quick preset, 4 seeds:")
-    print(f"  serial            {serial:7.2f} s")
-    print(f"  --workers 2       {pool:7.2f} s   (speed-up {serial / pool:.2f}x)")
+    for n_seeds in (4, 16):
+        serial = _quick_wall(1, "serial", n_seeds)
+        pool = _quick_wall(2, "local", n_seeds)
+        print(f"lqg-basics quick preset, {n_seeds} seeds:")
+        print(f"  serial            {serial:7.2f} s")
+        print(f"  --workers 2       {pool:7.2f} s   (speed-up {serial / pool:.2f}x)")
 
 
 if __name__ == "__main__":

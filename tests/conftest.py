@@ -15,3 +15,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 def rng() -> np.random.Generator:
     """A fresh, fixed-seed generator for each test."""
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _dataset_cache(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """Generated datasets go to a temporary cache, never to the user's ~/.cache."""
+    os.environ["FRUGALRL_CACHE"] = str(tmp_path_factory.mktemp("frugalrl-cache"))

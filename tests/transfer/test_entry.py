@@ -26,7 +26,6 @@ from frugalrl.transfer.entry import (
     gaan_config_from_overrides,
     load_domain,
     main,
-    parse_set_items,
     run_transfer,
 )
 
@@ -142,7 +141,6 @@ def test_set_overrides_reach_nested_fields() -> None:
     assert cfg.network.branch_hidden == (16, 32)
     assert cfg.transition.predict_delta is True and cfg.pretrain_negatives == "box"
     assert cfg.autoencoder.lr == 0.00256  # untouched fields keep Table 4.2's values
-    assert parse_set_items(["a.b=1", " c = x "]) == {"a.b": "1", "c": "x"}
 
 
 @pytest.mark.parametrize(
@@ -150,10 +148,10 @@ def test_set_overrides_reach_nested_fields() -> None:
     [
         ({"epochs": "3"}, "unknown GAAN config field 'epochs'"),
         ({"autoencoder": "3"}, "is a group; set one of its fields: autoencoder.batch_size"),
-        ({"autoencoder.epochs": "2.5"}, "expected an integer"),
-        ({"lambda_d": "nan"}, "finite number"),
+        ({"autoencoder.epochs": "2.5"}, "autoencoder.epochs must be an integer"),
+        ({"lambda_d": "nan"}, "lambda_d must be a number, got NaN"),
         ({"transition.predict_delta": "maybe"}, "true or false"),
-        ({"network.branch_hidden": "a,b"}, "integers"),
+        ({"network.branch_hidden": "a,b"}, "must be an integer"),
         ({"autoencoder.epochs": "-1"}, "epochs"),
         ({"pretrain_negatives": "nope"}, "pretrain_negatives"),
     ],
@@ -161,11 +159,6 @@ def test_set_overrides_reach_nested_fields() -> None:
 def test_bad_set_overrides(overrides: dict[str, str], match: str) -> None:
     with pytest.raises(ConfigError, match=match):
         gaan_config_from_overrides(overrides)
-
-
-def test_malformed_set_item() -> None:
-    with pytest.raises(ConfigError, match="field=value"):
-        parse_set_items(["no-equals-sign"])
 
 
 def _rewrite(path: Path, **changes: np.ndarray) -> None:

@@ -62,6 +62,7 @@ from frugalrl.errors import (
     ParameterError,
     ShapeError,
 )
+from frugalrl.experiments.config import coerce_value, parse_overrides
 from frugalrl.transfer._torch import check_seed, child_seeds
 from frugalrl.transfer.config import GAANConfig
 from frugalrl.transfer.io import save_mapping, save_transition_model
@@ -74,7 +75,6 @@ __all__ = [
     "gaan_config_from_overrides",
     "load_domain",
     "main",
-    "parse_set_items",
     "run_transfer",
 ]
 
@@ -86,17 +86,6 @@ PathLike = str | os.PathLike[str]
 
 # --------------------------------------------------------------------------------------------
 # --set overrides of GAANConfig
-
-
-def parse_set_items(items: Sequence[str]) -> dict[str, str]:
-    """``["a.b=1", ...]`` → ``{"a.b": "1"}``; a malformed item raises :class:`ConfigError`."""
-    out: dict[str, str] = {}
-    for item in items:
-        key, sep, value = str(item).partition("=")
-        if not sep or not key.strip():
-            raise ConfigError(f"--set takes field=value, got {item!r}")
-        out[key.strip()] = value.strip()
-    return out
 
 
 def _leaves(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -111,54 +100,9 @@ def _leaves(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 
 
 def _coerce(key: str, current: Any, value: Any) -> Any:
-    text = value.strip() if isinstance(value, str) else None
-    if isinstance(current, bool):
-        if isinstance(value, bool):
-            return value
-        if text is not None and text.lower() in (
-            "1",
-            "true",
-            "yes",
-            "on",
-            "0",
-            "false",
-            "no",
-            "off",
-        ):
-            return text.lower() in ("1", "true", "yes", "on")
-        raise ConfigError(f"--set {key}: expected true or false, got {value!r}")
-    if isinstance(current, int):
-        if isinstance(value, int) and not isinstance(value, bool):
-            return value
-        try:
-            f = float(text.replace("_", "")) if text is not None else float("nan")
-        except ValueError:
-            f = float("nan")
-        if math.isfinite(f) and f.is_integer():
-            return int(f)
-        raise ConfigError(f"--set {key}: expected an integer, got {value!r}")
-    if isinstance(current, float):
-        if isinstance(value, int | float) and not isinstance(value, bool):
-            number = float(value)
-        else:
-            try:
-                number = float(text) if text is not None else float("nan")
-            except ValueError:
-                number = float("nan")
-        if not math.isfinite(number):
-            raise ConfigError(f"--set {key}: expected a finite number, got {value!r}")
-        return number
-    if isinstance(current, list):
-        items = value if isinstance(value, list | tuple) else (text or "").strip("[]()").split(",")
-        try:
-            return [int(str(v).strip()) for v in items if str(v).strip()]
-        except ValueError:
-            raise ConfigError(
-                f"--set {key}: expected integers separated by commas, got {value!r}"
-            ) from None
-    if isinstance(current, str):
-        return str(value).strip()
-    raise ConfigError(f"--set {key}: unsupported field type {type(current).__name__}")
+    """``value`` converted to the type of the field's current value."""
+    tp = list[int] if isinstance(current, list) else type(current)
+    return coerce_value(f"--set {key}", tp, value)
 
 
 def gaan_config_from_overrides(
@@ -550,7 +494,7 @@ def main(args: argparse.Namespace) -> int:
         args.source,
         args.target,
         args.out,
-        overrides=parse_set_items(args.set or []),
+        overrides=parse_overrides(args.set or []),
         seed=args.seed,
         held_out_fraction=args.held_out,
         progress=not args.no_progress,
