@@ -451,3 +451,24 @@ def run_scalar_reinforce(
         "eta": np.asarray(res.curve.params[:, 0], dtype=np.float64),
         "eval_return": np.asarray(res.curve.eval_return, dtype=np.float64),
     }
+
+
+def select_runs(results: Mapping[str, Any], **match: Any) -> list[Any]:
+    """The unit results whose fields equal ``match`` (e.g. ``reward="irl"``), sorted by the seed
+    in their unit key (``.../seed=N``)."""
+    items = [
+        (int(k.rsplit("seed=", 1)[1]), r)
+        for k, r in results.items()
+        if all(r[f] == v for f, v in match.items())
+    ]
+    return [r for _, r in sorted(items, key=lambda t: t[0])]
+
+
+def curve_at(c: CurveStats, x: float) -> tuple[float, float, float]:
+    """Mean and 95 % CI over runs of a curve read at ``x`` (interpolated); a single run gives an
+    infinite interval."""
+    vals = np.array([np.interp(x, c.x, v) for v in c.values])
+    if vals.size < 2:
+        return float(vals[0]), -math.inf, math.inf
+    m, lo, hi = mean_ci(vals)
+    return float(m), float(lo), float(hi)

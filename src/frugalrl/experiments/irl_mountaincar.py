@@ -39,9 +39,15 @@ from frugalrl.envs.wrappers import RewardFunctionWrapper
 from frugalrl.errors import ConfigError, ShapeError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.returns import evaluate_policy
-from frugalrl.evaluation.stats import CurveStats, mean_ci
+from frugalrl.evaluation.stats import CurveStats
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
-from frugalrl.experiments.irl_common import curves_table, find_crossover, fmt_samples
+from frugalrl.experiments.irl_common import (
+    curve_at,
+    curves_table,
+    find_crossover,
+    fmt_samples,
+    select_runs,
+)
 from frugalrl.rl.policies import LinearGaussianPolicy
 from frugalrl.rl.reinforce import ReinforceConfig, reinforce
 
@@ -301,24 +307,11 @@ def _run_unit(config: MountainCarConfig, unit: Unit, ctx: UnitContext) -> UnitRe
 _COLUMNS = ("discounted_r0", "r0", "success", "time_to_goal")
 
 
-def _runs(results: Mapping[str, UnitResult], kind: str) -> list[UnitResult]:
-    items = [(int(k.rsplit("seed=", 1)[1]), r) for k, r in results.items() if r["reward"] == kind]
-    return [r for _, r in sorted(items, key=lambda t: t[0])]
-
-
-def _at(c: CurveStats, x: float) -> tuple[float, float, float]:
-    vals = np.array([np.interp(x, c.x, v) for v in c.values])
-    if vals.size < 2:
-        return float(vals[0]), -math.inf, math.inf
-    m, lo, hi = mean_ci(vals)
-    return float(m), float(lo), float(hi)
-
-
 def _aggregate(config: MountainCarConfig, results: Mapping[str, UnitResult]) -> Outcome:
     ref = results["reference"]
     expert = dict(zip(_COLUMNS, np.asarray(ref["expert"]).tolist(), strict=True))
     tilde = dict(zip(_COLUMNS, np.asarray(ref["perturbed"]).tolist(), strict=True))
-    runs = {k: _runs(results, k) for k in REWARDS}
+    runs = {k: select_runs(results, reward=k) for k in REWARDS}
     single = min(len(v) for v in runs.values()) < 2
     labels = {
         "r0": f"r₀ real reward (γ = {config.r0_gamma:g})",
@@ -351,7 +344,7 @@ def _aggregate(config: MountainCarConfig, results: Mapping[str, UnitResult]) -> 
         "per_run_crossover": [{"kind": c.kind, "samples": c.x} for c in per_run],
     }
     for k in REWARDS:
-        stats[k] = {c: {"final": _at(curves[c][labels[k]], end)} for c in _COLUMNS}
+        stats[k] = {c: {"final": curve_at(curves[c][labels[k]], end)} for c in _COLUMNS}
         first_success = []
         for r in runs[k]:
             ok = np.flatnonzero(np.asarray(r["evals"])[:, 2] >= 1.0)
@@ -392,7 +385,7 @@ def _aggregate(config: MountainCarConfig, results: Mapping[str, UnitResult]) -> 
         )
 
     early_x = float(grid[min(2, grid.size - 1)])
-    early = {k: _at(ret[labels[k]], early_x)[0] for k in REWARDS}
+    early = {k: curve_at(ret[labels[k]], early_x)[0] for k in REWARDS}
     r1_early = early["r1"] > early["r0"]
     reproduced = bool(r1_early and cross.kind == "crossover")
     med = {k: float(np.median(stats[k]["samples_to_full_success"])) for k in REWARDS}

@@ -35,9 +35,15 @@ from frugalrl.envs.lqg import BatchedLQG, affine_policy_q, optimal_policy
 from frugalrl.envs.pitch import PITCH_SHIFTED_GOAL, pitch_control_system
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import band_figure
-from frugalrl.evaluation.stats import CurveStats, mean_ci
+from frugalrl.evaluation.stats import CurveStats
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
-from frugalrl.experiments.irl_common import curves_table, find_crossover, fmt_samples
+from frugalrl.experiments.irl_common import (
+    curve_at,
+    curves_table,
+    find_crossover,
+    fmt_samples,
+    select_runs,
+)
 from frugalrl.features.base import LinearFeatures
 from frugalrl.rl.policies import LinearGaussianPolicy
 from frugalrl.rl.reinforce import ReinforceConfig, reinforce
@@ -187,23 +193,6 @@ def _run_unit(config: PitchConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
     }
 
 
-def _runs(results: Mapping[str, UnitResult], pol: str, kind: str) -> list[UnitResult]:
-    items = [
-        (int(k.rsplit("seed=", 1)[1]), r)
-        for k, r in results.items()
-        if r["policy"] == pol and r["reward"] == kind
-    ]
-    return [r for _, r in sorted(items, key=lambda t: t[0])]
-
-
-def _at(c: CurveStats, x: float) -> tuple[float, float, float]:
-    vals = np.array([np.interp(x, c.x, v) for v in c.values])
-    if vals.size < 2:
-        return float(vals[0]), -np.inf, np.inf
-    m, lo, hi = mean_ci(vals)
-    return float(m), float(lo), float(hi)
-
-
 def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcome:
     K, _ = optimal_policy(pitch_control_system(), config.gamma_expert)
     _, k_shift = shifted_expert_q(config.gamma_expert)
@@ -216,7 +205,7 @@ def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcom
     stats: dict[str, Any] = {}
     tables: dict[str, Any] = {}
     for pol in config.policies:
-        runs = {k: _runs(results, pol, k) for k in REWARDS}
+        runs = {k: select_runs(results, policy=pol, reward=k) for k in REWARDS}
         single = min(len(v) for v in runs.values()) < 2
         end = min(float(np.asarray(r["samples"])[-1]) for v in runs.values() for r in v)
         grid = np.unique(
@@ -254,11 +243,11 @@ def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcom
         for k in REWARDS:
             params = np.stack([np.asarray(r["final_params"]) for r in runs[k]])
             s[k] = {
-                "return_at_early_samples": _at(curves[labels[k]], config.early_samples),
-                "return_at_thesis_crossover": _at(
+                "return_at_early_samples": curve_at(curves[labels[k]], config.early_samples),
+                "return_at_thesis_crossover": curve_at(
                     curves[labels[k]], min(config.thesis_crossover, end)
                 ),
-                "final_return": _at(curves[labels[k]], end),
+                "final_return": curve_at(curves[labels[k]], end),
                 "final_params_mean": params.mean(axis=0).tolist(),
             }
         stats[pol] = s

@@ -23,17 +23,19 @@ from frugalrl.envs.lqg import LQGSystem, optimal_gain
 from frugalrl.envs.scalar import PERTURBED_A_SCALE, scalar_lqg_system
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import band_figure
-from frugalrl.evaluation.stats import CurveStats, mean_ci
+from frugalrl.evaluation.stats import CurveStats
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
 from frugalrl.experiments.irl_common import (
     ScalarReinforceFields,
     StateActionReward,
     ci_text,
+    curve_at,
     curves_table,
     find_crossover,
     fmt_samples,
     run_scalar_reinforce,
     samples_to_reach,
+    select_runs,
     solve_scalar_irl,
 )
 
@@ -116,23 +118,6 @@ def _run_unit(config: IRLvsRealConfig, unit: Unit, ctx: UnitContext) -> UnitResu
     return {**out, **curve}
 
 
-def _runs(results: Mapping[str, UnitResult], env: str, kind: str) -> list[UnitResult]:
-    items = [
-        (int(k.rsplit("seed=", 1)[1]), r)
-        for k, r in results.items()
-        if r["env"] == env and r["reward"] == kind
-    ]
-    return [r for _, r in sorted(items, key=lambda t: t[0])]
-
-
-def _at(c: CurveStats, x: float) -> tuple[float, float, float]:
-    vals = np.array([np.interp(x, c.x, v) for v in c.values])
-    if vals.size < 2:
-        return float(vals[0]), -np.inf, np.inf
-    m, lo, hi = mean_ci(vals)
-    return float(m), float(lo), float(hi)
-
-
 def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Outcome:
     eta_e = -float(optimal_gain(scalar_lqg_system(), config.gamma_expert)[0, 0])
     labels = {
@@ -145,7 +130,7 @@ def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Ou
     rows_runs: list[tuple[Any, ...]] = []
     for env in ENVS:
         opt = -float(optimal_gain(_system(config, env), config.gamma_expert)[0, 0])
-        runs = {k: _runs(results, env, k) for k in REWARDS}
+        runs = {k: select_runs(results, env=env, reward=k) for k in REWARDS}
         single = min(len(v) for v in runs.values()) < 2
         end = min(float(np.asarray(r["samples"])[-1]) for v in runs.values() for r in v)
         grid = np.unique(
@@ -166,8 +151,8 @@ def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Ou
             reach = [
                 samples_to_reach(r["samples"], r["eta"], opt, config.tolerance) for r in runs[k]
             ]
-            early = _at(ret_c[labels[k]], config.early_samples)
-            final_ret = _at(ret_c[labels[k]], end)
+            early = curve_at(ret_c[labels[k]], config.early_samples)
+            final_ret = curve_at(ret_c[labels[k]], end)
             stats[k] = {
                 "final_eta": finals.tolist(),
                 "final_eta_mean": float(finals.mean()),
