@@ -15,6 +15,7 @@ ambiguous choices (SPEC §5) over several data seeds and reports the argmin (γ*
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from typing import Any
 
@@ -131,6 +132,30 @@ def interpretations(seeds: int, markdown: bool) -> None:
             )
 
 
+def bench_pitch() -> None:
+    """Pitch-control solve (§3.4.3.2, target < 30 s) on the closed-form fast path (W₂²).
+
+    With the default W₂ the 3-D learner parameter goes through the general SLSQP solver inside
+    every potential evaluation; that solve did not finish within 300 s here, so it is not run.
+    """
+    from frugalrl.envs import PITCH_SHIFTED_GOAL, cost_equivalent_goal, pitch_control_system
+    from frugalrl.irl import lqg_irl_problem
+
+    system = pitch_control_system()
+    goal = cost_equivalent_goal(system.A, system.B, system.Q, PITCH_SHIFTED_GOAL)
+    for M in (math.inf, 1000.0):
+        prob = lqg_irl_problem(
+            system, goal, rng=np.random.default_rng(0), distance="w2_squared", M=M
+        )
+        t = time.perf_counter()
+        res = solve_irl(prob)
+        dt = time.perf_counter() - t
+        print(
+            f"pitch control (W2², M={M}) solve_irl {dt:.3f} s  γ*={res.gamma:.3f} "
+            f"θ*={np.round(res.theta, 3).tolist()} F*={res.value:.3g}"
+        )
+
+
 def main() -> None:
     """Entry point."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -143,6 +168,7 @@ def main() -> None:
         return
     bench_solve()
     bench_grid()
+    bench_pitch()
 
 
 if __name__ == "__main__":
