@@ -99,7 +99,7 @@ def test_demo_runs_the_listed_experiments_and_writes_the_report(
     # The real demo list is smoke-tested preset by preset; here: the wiring, twice (re-runnable).
     import frugalrl.cli as cli
 
-    monkeypatch.setattr(cli, "DEMO_EXPERIMENTS", ("selftest", "not-registered"))
+    monkeypatch.setattr(cli, "DEMO_EXPERIMENTS", ("selftest",))
     out = tmp_path / "demo"
     for _ in range(2):
         assert main(["demo", "--out", str(out), "--backend", "serial", "--no-progress"]) == 0
@@ -108,8 +108,11 @@ def test_demo_runs_the_listed_experiments_and_writes_the_report(
     assert "Runner self-test" in (out / "report.html").read_text()
 
 
-def test_demo_lists_the_flagship_experiments() -> None:
+def test_demo_runs_the_registered_flagship_experiments() -> None:
     import frugalrl.cli as cli
+    from frugalrl.experiments import get_experiment
 
     for name in ("irl-sample-efficiency", "irl-landscape", "tl-prediction"):
         assert name in cli.DEMO_EXPERIMENTS
+    for name in cli.DEMO_EXPERIMENTS:
+        assert get_experiment(name).name == name  # registered: the demo never skips one

@@ -109,15 +109,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from frugalrl.experiments import list_experiments
-
-    names = {e.name for e in list_experiments()}
     root = Path(args.out)
     # The demo is meant to be re-run: start afresh unless asked to resume.
     args.force = not args.resume
     for name in DEMO_EXPERIMENTS:
-        if name in names:
-            _run_one(name, args, root / name, quick=True)
+        _run_one(name, args, root / name, quick=True)
     from frugalrl.report import write_report
 
     path = write_report(root)
