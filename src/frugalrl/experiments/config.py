@@ -19,6 +19,7 @@ import typing
 from collections.abc import Mapping, Sequence
 from typing import Any, TypeVar
 
+from frugalrl._io import to_jsonable
 from frugalrl.errors import ConfigError
 
 __all__ = [
@@ -171,17 +172,9 @@ def resolve_config(
         raise ConfigError(f"invalid {cls.__name__}: {exc}") from None
 
 
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, tuple | list):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    return value
-
-
 def config_to_dict(config: Any) -> dict[str, Any]:
     """The config as a JSON-able dict (tuples become lists, inf becomes the string 'inf')."""
-    return {f.name: _jsonable(getattr(config, f.name)) for f in dataclasses.fields(config)}
+    return {f.name: to_jsonable(getattr(config, f.name)) for f in dataclasses.fields(config)}
 
 
 def config_from_dict(cls: type[C], data: Mapping[str, Any]) -> C:

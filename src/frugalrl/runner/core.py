@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 import os
 import platform
 import sys
@@ -25,7 +24,7 @@ from typing import Any, Literal
 import numpy as np
 from tqdm.auto import tqdm
 
-from frugalrl._io import atomic_write_bytes, atomic_write_json, atomic_write_text
+from frugalrl._io import atomic_write_bytes, atomic_write_json, atomic_write_text, to_jsonable
 from frugalrl.errors import ConfigError
 from frugalrl.experiments.base import (
     Experiment,
@@ -276,20 +275,6 @@ def run_experiment(
     )
 
 
-def _json_safe(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_json_safe(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _json_safe(obj.tolist())
-    if isinstance(obj, np.generic):
-        return _json_safe(obj.item())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
-    return obj
-
-
 def _fmt(value: Any) -> str:
     if isinstance(value, float):
         return f"{value:.4g}"
@@ -322,7 +307,7 @@ def write_outcome(
         writer = csv.writer(sio)
         writer.writerow(list(header))
         for row in rows:
-            writer.writerow([_json_safe(v) for v in row])
+            writer.writerow([to_jsonable(v) for v in row])
         atomic_write_text(out_dir / f"{tname}.csv", sio.getvalue())
         table_files.append(f"{tname}.csv")
     doc = {
@@ -340,7 +325,7 @@ def write_outcome(
         "config": config_to_dict(config),
         "provenance": {k: v for k, v in manifest.items() if k != "config"},
     }
-    atomic_write_json(out_dir / "results.json", _json_safe(doc))
+    atomic_write_json(out_dir / "results.json", to_jsonable(doc))
     verdict = {True: "reproduced", False: "NOT reproduced", None: "see measured outcome"}[
         outcome.reproduced
     ]

@@ -20,6 +20,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any, Literal, get_args
 
+from frugalrl._io import to_jsonable
 from frugalrl.errors import ConfigError, ParameterError
 
 __all__ = [
@@ -114,7 +115,7 @@ class NetworkConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dict (tuples become lists)."""
-        out: dict[str, Any] = _jsonable(asdict(self))
+        out: dict[str, Any] = to_jsonable(asdict(self))
         return out
 
     @classmethod
@@ -156,7 +157,7 @@ class TransitionModelConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able nested dict (tuples become lists)."""
-        out: dict[str, Any] = _jsonable(asdict(self))
+        out: dict[str, Any] = to_jsonable(asdict(self))
         return out
 
     @classmethod
@@ -237,7 +238,7 @@ class GAANConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able nested dict (tuples become lists)."""
-        out: dict[str, Any] = _jsonable(asdict(self))
+        out: dict[str, Any] = to_jsonable(asdict(self))
         return out
 
     @classmethod
@@ -246,14 +247,6 @@ class GAANConfig:
         :class:`ConfigError`."""
         out: GAANConfig = _build(cls, data, "GAANConfig")
         return out
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    return obj
 
 
 _NESTED: dict[tuple[str, str], type] = {
