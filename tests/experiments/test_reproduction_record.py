@@ -1,0 +1,120 @@
+"""The committed reproduction record (issue 11) and the tools that write it."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from frugalrl.errors import ConfigError, DataFormatError
+from frugalrl.experiments import get_experiment, resolve_config
+from frugalrl.experiments.record import (
+    DOC_FILE,
+    RECORD_FILE,
+    RecordEntry,
+    add_run,
+    check_records,
+    default_config_hash,
+    load_records,
+    mark_stale,
+    render_markdown,
+)
+from frugalrl.runner import run_experiment
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_committed_record_covers_every_experiment_at_its_current_defaults() -> None:
+    records = load_records(REPO)
+    assert check_records(records) == []
+    # The markdown is generated from the JSON and committed beside it.
+    assert (REPO / DOC_FILE).read_text(encoding="utf-8") == render_markdown(records)
+    for entry in records.values():
+        for rel in (entry.figure, entry.data):
+            if rel is not None:
+                assert (REPO / "results" / rel).is_file(), rel
+
+
+def test_committed_record_is_compact() -> None:
+    total = sum(p.stat().st_size for p in (REPO / "results").rglob("*") if p.is_file())
+    assert total < 8 * 2**20
+
+
+def _selftest_run(tmp_path: Path) -> Path:
+    exp = get_experiment("selftest")
+    out = tmp_path / "run"
+    run_experiment(
+        "selftest",
+        resolve_config(exp.config_cls),
+        out,
+        seeds=[0, 1],
+        backend="serial",
+        progress=False,
+    )
+    return out
+
+
+def test_add_run_then_mark_stale(tmp_path: Path) -> None:
+    root = tmp_path / "repo"
+    run = _selftest_run(tmp_path)
+    entry = add_run(root, run, command="frugalrl run selftest --seeds 2", wall_seconds=1.5)
+    assert entry.status == "measured"
+    assert entry.config_hash == default_config_hash("selftest")
+    assert entry.preset == "full"
+    assert entry.seeds == (0, 1)
+    assert entry.wall_seconds == 1.5
+    assert entry.data == "selftest/results.json"
+    assert (root / "results" / "selftest" / "results.json").is_file()
+    loaded = load_records(root)
+    assert loaded == {"selftest": entry}
+    doc = (root / DOC_FILE).read_text(encoding="utf-8")
+    assert "| [selftest](#selftest) |" in doc and "frugalrl run selftest --seeds 2" in doc
+
+    stale = mark_stale(root, "selftest", "defaults changed")
+    assert stale.status == "stale" and stale.measured == entry.measured
+    assert "**Stale.** defaults changed" in (root / DOC_FILE).read_text(encoding="utf-8")
+
+
+def test_a_changed_config_is_custom_and_flagged(tmp_path: Path) -> None:
+    exp = get_experiment("irl-landscape")
+    records = {
+        exp.name: RecordEntry(
+            experiment=exp.name,
+            thesis_ref=exp.thesis_ref,
+            claim=exp.claim,
+            status="measured",
+            config_hash="0" * 16,
+        )
+    }
+    problems = check_records(records)
+    assert any("irl-landscape: recorded config hash" in p for p in problems)
+    assert any("no entry" in p for p in problems)
+
+
+def test_figures_outside_the_run_folder_are_not_copied(tmp_path: Path) -> None:
+    run = _selftest_run(tmp_path)
+    secret = tmp_path / "secret.png"
+    secret.write_bytes(b"not a figure")
+    doc = json.loads((run / "results.json").read_text())
+    doc["figures"] = ["../secret.png"]
+    (run / "results.json").write_text(json.dumps(doc))
+    entry = add_run(tmp_path / "repo", run)
+    assert entry.figure is None
+    assert not (tmp_path / "repo" / "results" / "selftest" / "secret.png").exists()
+
+
+def test_bad_input(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="needs a reason"):
+        RecordEntry(experiment="x", thesis_ref="", claim="", status="stale")
+    with pytest.raises(ConfigError, match="measured or stale"):
+        RecordEntry(experiment="x", thesis_ref="", claim="", status="done")  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="not a run folder"):
+        add_run(tmp_path, tmp_path / "missing")
+    (tmp_path / RECORD_FILE).parent.mkdir(parents=True)
+    (tmp_path / RECORD_FILE).write_text("{not json")
+    with pytest.raises(DataFormatError, match="not readable JSON"):
+        load_records(tmp_path)
+    (tmp_path / RECORD_FILE).write_text(json.dumps({"format": "other"}))
+    with pytest.raises(DataFormatError, match="not a frugalrl reproduction record"):
+        load_records(tmp_path)
