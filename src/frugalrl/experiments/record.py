@@ -162,7 +162,9 @@ def _verdict(results: Mapping[str, Any], preset: str) -> str:
     if preset == "quick":
         return "indicative (quick preset)"
     reproduced = results.get("reproduced")
-    return {True: "reproduced", False: "NOT reproduced"}.get(reproduced, "see measured outcome")
+    if reproduced is True:
+        return "reproduced"
+    return "NOT reproduced" if reproduced is False else "see measured outcome"
 
 
 def _preset(name: str, manifest: Mapping[str, Any], results: Mapping[str, Any]) -> str:
