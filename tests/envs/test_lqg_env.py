@@ -36,7 +36,7 @@ def _rollout(env: LQGEnv, seed: int, actions: np.ndarray) -> tuple[np.ndarray, n
 @pytest.fixture
 def noisy_env(make_system: Callable[..., LQGSystem]) -> LQGEnv:
     system = make_system(np.random.default_rng(0), 3, 2, noise=0.1, goal=True)
-    return LQGEnv(system=system, horizon=30)
+    return LQGEnv(system=system, horizon=30, dtype=np.float64)
 
 
 def test_same_seed_same_trajectory_different_seed_differs(
@@ -99,7 +99,7 @@ def test_env_step_equals_lqg_step_property(seed: int, action: list[float]) -> No
     system = LQGSystem(
         [[0.9, 0.2], [0.0, 1.1]], [[1.0, 0.0], [0.5, 1.0]], np.eye(2), np.eye(2), 0.05 * np.eye(2)
     )
-    env = LQGEnv(system=system)
+    env = LQGEnv(system=system, dtype=np.float64)
     x, _ = env.reset(seed=seed)
     u = np.array(action)
     noise = env.simulator.sample_noise(1, copy.deepcopy(env.np_random))
@@ -127,7 +127,7 @@ def test_noise_has_the_declared_covariance() -> None:
 
 
 def test_spaces_dtype_and_truncation() -> None:
-    env = LQGEnv(system=scalar_lqg_system(), horizon=3)
+    env = LQGEnv(system=scalar_lqg_system(), horizon=3, dtype=np.float64)
     assert env.observation_space.dtype == np.float64
     assert env.action_space.dtype == np.float64
     assert np.all(np.isinf(env.observation_space.high))

@@ -1,25 +1,35 @@
 """Environments of the thesis (SPEC §1, thesis Appendix A and §3.4.3): LQG systems with closed
 forms, the scalar and pitch-control LQGs, and reward-replacing wrappers.
 
-Importing this package registers the frugalrl environments with Gymnasium (once, however many
-times it is imported):
+``import frugalrl`` (or importing this package) registers the frugalrl environments with
+Gymnasium, once however many times it is imported; ``gymnasium.register_envs(frugalrl)`` is the
+linter-friendly spelling of that import:
 
 - ``frugalrl/LQG-v0``: any LQG; matrices as keyword arguments of :class:`LQGEnv`.
 - ``frugalrl/ScalarLQG-v0``: ``A = B = Q = R = 1`` (§3.4.3.1).
 - ``frugalrl/PerturbedScalarLQG-v0``: the same with ``A`` scaled by 0.85 (Fig 3.2, right).
 - ``frugalrl/PitchControl-v0``: the 3-D aircraft pitch control (§3.4.3.2).
 
-The registered ids bound the action to ``[-1, 1]`` and the state to ``±1000`` (both clipped,
-:data:`REGISTERED_BOUNDS`), because ``gymnasium.utils.env_checker.check_env`` warns about
-unbounded or unnormalized boxes; pass ``action_bound=None, state_bound=None`` to
-``gymnasium.make`` for the unbounded LQG. The Gymnasium classic-control tasks of the thesis are
-used as they are (:data:`GYMNASIUM_THESIS_ENVS`).
+Every registered id has ``max_episode_steps = 50`` (:data:`DEFAULT_HORIZON`): ``gymnasium.make``
+wraps it in a ``TimeLimit``, ``env.spec.max_episode_steps`` is set, and
+``gymnasium.make(id, max_episode_steps=H)`` changes the horizon. Spaces are float32 (what SB3
+expects); ``gymnasium.make(id, dtype=np.float64)`` gives float64 observations and actions. The
+registered ids bound the action to ``[-1, 1]`` and the state to ``±1000`` (both clipped,
+:data:`REGISTERED_BOUNDS`), because ``check_env`` (Gymnasium's and SB3's) warns about unbounded or
+unnormalized boxes; pass ``action_bound=None, state_bound=None`` to ``gymnasium.make`` for the
+unbounded LQG. The Gymnasium classic-control tasks of the thesis are used as they are
+(:data:`GYMNASIUM_THESIS_ENVS`).
 """
 
 from __future__ import annotations
 
-import gymnasium as gym
-
+from frugalrl._registration import (
+    DEFAULT_HORIZON,
+    ENV_DESCRIPTIONS,
+    REGISTERED_BOUNDS,
+    register_envs,
+    registered_env_ids,
+)
 from frugalrl.envs.lqg import (
     BatchedLQG,
     LQGSystem,
@@ -33,7 +43,7 @@ from frugalrl.envs.lqg import (
     optimal_policy,
     riccati_solution,
 )
-from frugalrl.envs.lqg_env import DEFAULT_HORIZON, LQGEnv, noise_covariance
+from frugalrl.envs.lqg_env import LQGEnv, noise_covariance
 from frugalrl.envs.pitch import (
     PITCH_A_D_PRINTED,
     PITCH_B_D_PRINTED,
@@ -98,45 +108,12 @@ __all__ = [
     "scalar_lqg_system",
 ]
 
-REGISTERED_BOUNDS: dict[str, float] = {"action_bound": 1.0, "state_bound": 1000.0}
-"""Bounds the registered ids pass to :class:`LQGEnv`. No action sequence within the action bound
-reaches the state bound within the default 50-step horizon from ``[-1, 1]^n`` without noise (at
-most ≈ 51 for the scalar LQG, ≈ 150 for pitch control), and the expert policies of §3.4.3 act
-inside ``[-1, 1]`` there (|u| ≤ 0.59 scalar, ≤ 0.87 pitch)."""
-
-_ENTRY_POINTS: dict[str, str] = {
-    "frugalrl/LQG-v0": "frugalrl.envs.lqg_env:LQGEnv",
-    "frugalrl/ScalarLQG-v0": "frugalrl.envs.scalar:make_scalar_lqg_env",
-    "frugalrl/PerturbedScalarLQG-v0": "frugalrl.envs.scalar:make_perturbed_scalar_lqg_env",
-    "frugalrl/PitchControl-v0": "frugalrl.envs.pitch:make_pitch_control_env",
-}
-
-ENV_DESCRIPTIONS: dict[str, str] = {
-    "frugalrl/LQG-v0": "generic LQG x' = Ax + Bu + v (App. A.1); pass A, B, Q, R, V, goal",
-    "frugalrl/ScalarLQG-v0": "scalar LQG A = B = Q = R = 1; expert gain 0.588 at γ 0.9 (§3.4.3.1)",
-    "frugalrl/PerturbedScalarLQG-v0": "scalar LQG with A scaled by 0.85 (§3.4.3.1, Fig 3.2 right)",
-    "frugalrl/PitchControl-v0": "aircraft pitch control, 3-D LQG sampled at 1 s (§3.4.3.2, 3.61)",
-}
-"""One-line description of each frugalrl environment id (for ``frugalrl envs``)."""
-
 GYMNASIUM_THESIS_ENVS: dict[str, str] = {
     "MountainCarContinuous-v0": "Gymnasium's continuous Mountain Car, used as is (App. A.2)",
     "CartPole-v1": "Gymnasium's CartPole, used as is (App. A.3)",
     "Pendulum-v1": "Gymnasium's Pendulum, the thesis's inverted pendulum, used as is (App. A.4)",
 }
 """Gymnasium's own environments the thesis uses, with a one-line description each."""
-
-
-def register_envs() -> None:
-    """Register the frugalrl ids with Gymnasium; ids already registered are left as they are."""
-    for env_id, entry_point in _ENTRY_POINTS.items():
-        if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point=entry_point, kwargs=dict(REGISTERED_BOUNDS))
-
-
-def registered_env_ids() -> list[str]:
-    """The frugalrl environment ids, in the order of :data:`ENV_DESCRIPTIONS`."""
-    return list(ENV_DESCRIPTIONS)
 
 
 register_envs()

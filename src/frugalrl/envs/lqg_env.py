@@ -5,6 +5,10 @@ step delegates to :meth:`BatchedLQG.step <frugalrl.envs.lqg.BatchedLQG.step>` on
 row, with the environment's own ``np_random`` as the generator. The single-environment simulator
 and the vectorized one therefore draw initial states and process noise in exactly the same way,
 and for the same noise a step of the environment equals :func:`~frugalrl.envs.lqg.lqg_step`.
+
+The simulation always runs in float64 (so the closed forms of :mod:`frugalrl.envs.lqg` stay
+exact); only the observations returned, and the spaces, use the env's ``dtype`` (float32 by
+default, as Stable-Baselines3 expects; ``dtype=np.float64`` returns the simulated state exactly).
 """
 
 from __future__ import annotations
@@ -14,15 +18,29 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from numpy.typing import NDArray
 
+from frugalrl._registration import DEFAULT_HORIZON
 from frugalrl._validation import FloatArray, as_float_array, check_positive
 from frugalrl.envs.lqg import BatchedLQG, LQGSystem
 from frugalrl.errors import ConfigError, NonFiniteError, ParameterError, ShapeError
 
 __all__ = ["DEFAULT_HORIZON", "LQGEnv", "noise_covariance"]
 
-DEFAULT_HORIZON = 50
-"""Episode length of :class:`LQGEnv` when ``horizon`` is not given."""
+_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
+
+
+def _space_dtype(dtype: Any) -> np.dtype[Any]:
+    dt: np.dtype[Any] | None = None
+    if dtype is not None:  # np.dtype(None) is float64: refuse None rather than guess
+        try:
+            dt = np.dtype(dtype)
+        except TypeError:
+            dt = None
+    for allowed in _DTYPES:
+        if dt is not None and dt == allowed:
+            return allowed
+    raise ParameterError(f"dtype must be np.float32 (the default) or np.float64, got {dtype!r}")
 
 
 def noise_covariance(noise: Any, n: int) -> FloatArray:
@@ -52,7 +70,7 @@ def _fmt(x: FloatArray | None) -> str:
     return "None" if x is None else "[" + ", ".join(f"{v:.4f}" for v in x) + "]"
 
 
-class LQGEnv(gym.Env[FloatArray, FloatArray]):
+class LQGEnv(gym.Env[NDArray[np.floating[Any]], NDArray[np.floating[Any]]]):
     """Discrete-time linear-quadratic-Gaussian control (thesis Appendix A.1).
 
     ## Description
@@ -66,14 +84,17 @@ class LQGEnv(gym.Env[FloatArray, FloatArray]):
 
     ## Action Space
 
-    A ``Box`` of shape ``(m,)``, float64: the control ``u``. Unbounded (``±inf``) by default; with
-    ``action_bound=b`` it is ``[-b, b]^m`` and actions outside are **clipped** to it before they
-    are applied. The reward is charged on the applied (clipped) action.
+    A ``Box`` of shape ``(m,)`` and the env's ``dtype`` (float32 by default): the control ``u``.
+    Unbounded (``±inf``) by default; with ``action_bound=b`` it is ``[-b, b]^m`` and actions
+    outside are **clipped** to it before they are applied. The reward is charged on the applied
+    (clipped) action.
 
     ## Observation Space
 
-    A ``Box`` of shape ``(n,)``, float64: the full state ``x`` (the system is fully observed, so
-    the output equation A.2 is the identity).
+    A ``Box`` of shape ``(n,)`` and the env's ``dtype`` (float32 by default): the full state ``x``
+    (the system is fully observed, so the output equation A.2 is the identity). The state itself
+    is simulated in float64 (:attr:`state`); with float32 the observation is that state rounded
+    to float32, and ``dtype=np.float64`` returns it exactly.
 
     | Num | Observation | Min            | Max           |
     |-----|-------------|----------------|---------------|
@@ -95,8 +116,10 @@ class LQGEnv(gym.Env[FloatArray, FloatArray]):
 
     ## Episode End
 
-    The episode is never terminated (there is no absorbing state); it is truncated after
-    ``horizon`` steps.
+    The episode is never terminated (there is no absorbing state). It is truncated after
+    ``max_episode_steps`` steps (50 by default) by Gymnasium's ``TimeLimit`` for the registered
+    ids (``gymnasium.make(id, max_episode_steps=H)``), and after ``horizon`` steps by the env
+    itself when it is built directly.
 
     ## Arguments
 
@@ -104,7 +127,12 @@ class LQGEnv(gym.Env[FloatArray, FloatArray]):
       the scalar LQG), ``V`` (noise covariance, or a scalar variance ``V·I``; default 0) and
       ``goal`` (default the origin).
     - ``init_low``, ``init_high``: bounds of the initial-state box (scalars or ``(n,)``).
-    - ``horizon``: steps per episode (default 50).
+    - ``horizon``: steps after which the env truncates the episode itself (default 50); ``None``
+      never truncates. The registered ids set ``None`` and leave the time limit to Gymnasium's
+      ``max_episode_steps``: set their horizon with ``gymnasium.make(id, max_episode_steps=H)``
+      (a ``horizon`` passed to ``gymnasium.make`` is an extra limit inside the env, and the
+      episode ends at the shorter of the two).
+    - ``dtype``: ``np.float32`` (default) or ``np.float64``, of the spaces and observations.
     - ``state_bound``, ``action_bound``: optional symmetric bounds, see above. The registered ids
       (``frugalrl/LQG-v0`` and the others) set both, so that ``check_env`` passes without
       warnings; pass ``None`` through ``gymnasium.make`` to remove them.
@@ -112,19 +140,21 @@ class LQGEnv(gym.Env[FloatArray, FloatArray]):
 
     ```python
     >>> import gymnasium as gym
-    >>> import frugalrl.envs
+    >>> import frugalrl
     >>> env = gym.make("frugalrl/ScalarLQG-v0")
     >>> obs, info = env.reset(seed=0)
-    >>> obs.shape, obs.dtype
-    ((1,), dtype('float64'))
+    >>> obs.shape, obs.dtype, env.spec.max_episode_steps
+    ((1,), dtype('float32'), 50)
     >>> env.unwrapped.system.A
     array([[1.]])
+    >>> gym.make("frugalrl/ScalarLQG-v0", dtype=np.float64).reset(seed=0)[0].dtype
+    dtype('float64')
 
     ```
 
     ## Version History
 
-    - v0: initial version.
+    - v0: initial version (float32 spaces by default, time limit through ``max_episode_steps``).
     """
 
     # Gymnasium declares metadata as an instance attribute, so it cannot be a ClassVar here.
@@ -142,9 +172,10 @@ class LQGEnv(gym.Env[FloatArray, FloatArray]):
         goal: Any = None,
         init_low: Any = -1.0,
         init_high: Any = 1.0,
-        horizon: int = DEFAULT_HORIZON,
+        horizon: int | None = DEFAULT_HORIZON,
         state_bound: float | None = None,
         action_bound: float | None = None,
+        dtype: Any = np.float32,
         render_mode: str | None = None,
     ) -> None:
         matrices = {"A": A, "B": B, "Q": Q, "R": R, "V": V, "goal": goal}
@@ -171,8 +202,11 @@ class LQGEnv(gym.Env[FloatArray, FloatArray]):
                 f"render_mode must be None or one of {self.metadata['render_modes']}, "
                 f"got {render_mode!r}"
             )
-        if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1:
-            raise ParameterError(f"horizon must be an integer >= 1, got {horizon!r}")
+        if horizon is not None and (
+            isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 1
+        ):
+            raise ParameterError(f"horizon must be an integer >= 1 or None, got {horizon!r}")
+        space_dtype = _space_dtype(dtype)
         n, m = system.state_dim, system.action_dim
         low = _init_bound("init_low", init_low, n)
         high = _init_bound("init_high", init_high, n)
@@ -187,8 +221,11 @@ class LQGEnv(gym.Env[FloatArray, FloatArray]):
             action_bound = check_positive("action_bound", action_bound)
 
         self._sim = BatchedLQG(system, init_low=low, init_high=high, state_bound=state_bound)
-        self.horizon = int(horizon)
-        """Steps per episode; the episode is truncated after it."""
+        self.horizon = None if horizon is None else int(horizon)
+        """Steps after which the env truncates the episode itself, or ``None`` (left to a
+        ``TimeLimit``, as for the registered ids)."""
+        self.dtype = space_dtype
+        """dtype of the spaces and observations (float32 or float64)."""
         self.state_bound = state_bound
         """Symmetric bound of every state coordinate (clipped), or ``None``."""
         self.action_bound = action_bound
@@ -196,8 +233,8 @@ class LQGEnv(gym.Env[FloatArray, FloatArray]):
         self.render_mode = render_mode
         s_lim = np.inf if state_bound is None else state_bound
         a_lim = np.inf if action_bound is None else action_bound
-        self.observation_space = spaces.Box(-s_lim, s_lim, shape=(n,), dtype=np.float64)
-        self.action_space = spaces.Box(-a_lim, a_lim, shape=(m,), dtype=np.float64)
+        self.observation_space = spaces.Box(-s_lim, s_lim, shape=(n,), dtype=space_dtype)
+        self.action_space = spaces.Box(-a_lim, a_lim, shape=(m,), dtype=space_dtype)
         self._state: FloatArray | None = None
         self._last_action: FloatArray | None = None
         self._last_reward: float | None = None
@@ -220,7 +257,7 @@ class LQGEnv(gym.Env[FloatArray, FloatArray]):
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[FloatArray, dict[str, Any]]:
+    ) -> tuple[NDArray[np.floating[Any]], dict[str, Any]]:
         """Start an episode; ``options={"state": x0}`` sets the initial state instead of drawing
         it from the initial box."""
         super().reset(seed=seed)
@@ -234,7 +271,9 @@ class LQGEnv(gym.Env[FloatArray, FloatArray]):
                 raise ShapeError(
                     f"the initial state must have shape ({self.system.state_dim},), got {x0.shape}"
                 )
-            if x0 not in self.observation_space:
+            if not np.all(np.isfinite(x0)) or (
+                self.state_bound is not None and np.any(np.abs(x0) > self.state_bound)
+            ):
                 raise ParameterError(f"the initial state {x0.tolist()} is outside state_bound")
             x0 = x0.copy()
         else:
@@ -243,7 +282,20 @@ class LQGEnv(gym.Env[FloatArray, FloatArray]):
         self._t = 0
         self._last_action = None
         self._last_reward = None
-        return x0.copy(), {}
+        return self._observation(x0), {}
+
+    def _observation(self, x: FloatArray) -> NDArray[np.floating[Any]]:
+        """A copy of the state ``x`` in the space dtype."""
+        if self.dtype == np.float64:
+            return x.copy()
+        with np.errstate(over="ignore"):
+            obs = x.astype(self.dtype)
+        if not np.all(np.isfinite(obs)):
+            raise NonFiniteError(
+                f"the state diverged beyond the float32 range at step {self._t}; use a "
+                "stabilizing policy, a finite state_bound or dtype=np.float64"
+            )
+        return obs
 
     def _applied_action(self, action: Any) -> FloatArray:
         m = self.system.action_dim
@@ -256,8 +308,8 @@ class LQGEnv(gym.Env[FloatArray, FloatArray]):
         return np.asarray(u, dtype=np.float64)
 
     def step(
-        self, action: FloatArray
-    ) -> tuple[FloatArray, SupportsFloat, bool, bool, dict[str, Any]]:
+        self, action: NDArray[np.floating[Any]]
+    ) -> tuple[NDArray[np.floating[Any]], SupportsFloat, bool, bool, dict[str, Any]]:
         """Apply ``action`` (clipped to the action bound if there is one) for one step."""
         if self._state is None:
             raise ParameterError("call reset() before step()")
@@ -274,7 +326,8 @@ class LQGEnv(gym.Env[FloatArray, FloatArray]):
         self._t += 1
         self._last_action = u
         self._last_reward = float(r[0])
-        return self._state.copy(), float(r[0]), False, self._t >= self.horizon, {}
+        truncated = self.horizon is not None and self._t >= self.horizon
+        return self._observation(self._state), float(r[0]), False, truncated, {}
 
     def render(self) -> str | None:
         """With ``render_mode="ansi"``, a one-line description of the step; otherwise ``None``."""

@@ -164,6 +164,21 @@ def _act(policy: PolicyLike, obs: NDArray[Any], space: gym.Space[Any]) -> Any:
     raise ConfigError(f"unsupported action space {space}; use Box or Discrete")
 
 
+def _episode_limit(env: gym.Env[Any, Any]) -> int:
+    """The env's time limit: ``spec.max_episode_steps``, else an LQGEnv's own ``horizon``."""
+    spec = getattr(env, "spec", None)
+    spec_steps = getattr(spec, "max_episode_steps", None)
+    if spec_steps is None:
+        # A frugalrl LQGEnv built without gymnasium.make truncates itself after `horizon` steps.
+        spec_steps = getattr(getattr(env, "unwrapped", env), "horizon", None)
+    if isinstance(spec_steps, bool) or not isinstance(spec_steps, int | np.integer):
+        raise ParameterError(
+            "the env has no time limit (no spec.max_episode_steps); make it with "
+            "gymnasium.make(id, max_episode_steps=H) or pass max_steps to bound the episodes"
+        )
+    return int(spec_steps)
+
+
 def evaluate_policy(
     env: gym.Env[Any, Any],
     policy: PolicyLike,
@@ -188,7 +203,9 @@ def evaluate_policy(
         seed: seed of the episodes' reset seeds.
         gamma: discount of :attr:`EpisodeStats.discounted`, in [0, 1].
         max_steps: cut episodes after this many steps; None uses the env's registered
-            ``max_episode_steps`` (and raises :class:`ParameterError` if it has none).
+            ``max_episode_steps`` (the ``TimeLimit`` of ``gymnasium.make``), or else the
+            ``horizon`` of a frugalrl :class:`~frugalrl.envs.LQGEnv` built directly, and raises
+            :class:`ParameterError` if there is neither.
         reward_fn: evaluate under this batched reward ``r(obs, act, next_obs)`` instead of the
             env's reward.
     """
@@ -196,12 +213,7 @@ def evaluate_policy(
         raise ParameterError(f"n_episodes must be >= 1, got {n_episodes}")
     g = check_discount(gamma, allow_one=True)
     if max_steps is None:
-        spec_steps = env.spec.max_episode_steps if env.spec is not None else None
-        if spec_steps is None:
-            raise ParameterError(
-                "the env has no registered time limit; pass max_steps to bound the episodes"
-            )
-        max_steps = int(spec_steps)
+        max_steps = _episode_limit(env)
     if int(max_steps) < 1:
         raise ParameterError(f"max_steps must be >= 1, got {max_steps}")
     seeds = np.random.default_rng(seed).integers(0, 2**31 - 1, size=int(n_episodes))
