@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
@@ -16,8 +18,10 @@ from frugalrl.rl.ddpg import (
     AnnealedActionNoise,
     DDPGConfig,
     load_ddpg,
+    load_ddpg_policy,
     make_ddpg,
     save_ddpg,
+    save_ddpg_policy,
     train_ddpg,
 )
 
@@ -85,7 +89,7 @@ def test_tiny_run_on_pendulum_is_deterministic(tmp_path: Path) -> None:
     # save / load round trip predicts the same actions
     path = tmp_path / "ddpg.zip"
     save_ddpg(m1, path)
-    loaded = load_ddpg(path)
+    loaded = load_ddpg(path, trusted=True)
     obs = np.random.default_rng(0).uniform(-1, 1, size=(6, 3)).astype(np.float32)
     np.testing.assert_array_equal(
         m1.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0]
@@ -121,7 +125,7 @@ def test_corrupt_file_is_a_clear_error(tmp_path: Path) -> None:
     bad = tmp_path / "bad.zip"
     bad.write_bytes(b"not a zip archive")
     with pytest.raises(DataFormatError, match="not a readable"):
-        load_ddpg(bad)
+        load_ddpg(bad, trusted=True)
 
 
 def test_bad_input() -> None:
@@ -145,3 +149,143 @@ def test_config_to_dict_is_json_ready() -> None:
 
     d = json.loads(json.dumps(THESIS_DDPG.to_dict()))
     assert d["actor_layers"] == [32, 64] and d["gradient_steps"] == 3
+
+
+# -- safe loading ---------------------------------------------------------------------------------
+
+
+class _Touch:
+    """Unpickling this creates ``marker``: stands for any code a malicious file could run."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = str(marker)
+
+    def __reduce__(self) -> tuple[object, tuple[str, str]]:
+        return (open, (self.marker, "w"))
+
+
+def _malicious_sb3_zip(tmp_path: Path, marker: Path) -> Path:
+    """A genuine SB3 DDPG zip whose ``data`` holds a cloudpickled object that touches ``marker``."""
+    import base64
+    import json
+    import pickle
+    import zipfile
+
+    good = tmp_path / "good.zip"
+    save_ddpg(make_ddpg(gym.make("Pendulum-v1"), TINY, seed=0), good)
+    evil = tmp_path / "evil.zip"
+    with zipfile.ZipFile(good) as zin, zipfile.ZipFile(evil, "w") as zout:
+        for item in zin.infolist():
+            content = zin.read(item.filename)
+            if item.filename == "data":
+                data = json.loads(content)
+                payload = base64.b64encode(pickle.dumps(_Touch(marker))).decode()
+                data["evil"] = {":type:": "<class 'object'>", ":serialized:": payload}
+                content = json.dumps(data).encode()
+            zout.writestr(item, content)
+    return evil
+
+
+def test_load_ddpg_requires_explicit_trust_and_runs_no_code_without_it(tmp_path: Path) -> None:
+    marker = tmp_path / "code-was-run"
+    evil = _malicious_sb3_zip(tmp_path, marker)
+    with pytest.raises(ConfigError, match="trusted=True") as info:
+        load_ddpg(evil)
+    assert "\n" not in str(info.value)
+    with pytest.raises(ConfigError, match="trusted=True"):
+        load_ddpg(evil, trusted="yes")  # type: ignore[arg-type]  # only True opts in
+    assert not marker.exists()
+    # The danger is real: with trusted=True SB3's cloudpickle runs the file's code.
+    with contextlib.suppress(Exception), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        load_ddpg(evil, trusted=True)
+    assert marker.exists()
+
+
+def test_load_ddpg_missing_and_folder(tmp_path: Path) -> None:
+    with pytest.raises(DataFormatError, match="no such file"):
+        load_ddpg(tmp_path / "nothing.zip", trusted=True)
+    with pytest.raises(DataFormatError, match="folder"):
+        load_ddpg(tmp_path, trusted=True)
+    model = make_ddpg(gym.make("Pendulum-v1"), TINY, seed=0)
+    model.save(tmp_path / "sb3")  # SB3 appends .zip; load_ddpg finds it as DDPG.load does
+    assert load_ddpg(tmp_path / "sb3", trusted=True).actor is not None
+
+
+def test_policy_weights_round_trip_without_pickle(tmp_path: Path) -> None:
+    import frugalrl
+    from frugalrl.evaluation import evaluate_policy
+
+    gym.register_envs(frugalrl)
+    env = gym.make("frugalrl/PitchControl-v0")
+    model = make_ddpg(env, TINY, seed=3)
+    path = tmp_path / "policy.pt"
+    save_ddpg_policy(model, path)
+    assert [p.name for p in tmp_path.iterdir()] == ["policy.pt"]
+    actor = load_ddpg_policy(path)
+    obs = np.random.default_rng(0).uniform(-2, 2, size=(7, 3)).astype(np.float32)
+    np.testing.assert_array_equal(
+        actor.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0]
+    )
+    a = evaluate_policy(env, actor, 3, seed=0)
+    b = evaluate_policy(env, model, 3, seed=0)
+    np.testing.assert_array_equal(a.returns, b.returns)
+    assert a.lengths.tolist() == [50, 50, 50]
+
+
+def test_load_ddpg_policy_refuses_code_and_foreign_files(tmp_path: Path) -> None:
+    marker = tmp_path / "code-was-run"
+    evil = tmp_path / "evil.pt"
+    torch.save({"format": "frugalrl.ddpg_policy", "actor": _Touch(marker)}, evil)
+    with pytest.raises(DataFormatError, match="other than tensors") as info:
+        load_ddpg_policy(evil)
+    assert "\n" not in str(info.value)
+    assert not marker.exists()
+    sb3 = tmp_path / "model.zip"
+    save_ddpg(make_ddpg(gym.make("Pendulum-v1"), TINY, seed=0), sb3)
+    with pytest.raises(DataFormatError):
+        load_ddpg_policy(sb3)
+    garbage = tmp_path / "garbage.pt"
+    garbage.write_bytes(b"\x00" * 100)
+    with pytest.raises(DataFormatError, match="not a readable"):
+        load_ddpg_policy(garbage)
+    foreign = tmp_path / "foreign.pt"
+    torch.save({"weights": torch.zeros(3)}, foreign)
+    with pytest.raises(DataFormatError, match="format tag"):
+        load_ddpg_policy(foreign)
+    with pytest.raises(DataFormatError, match="folder"):
+        load_ddpg_policy(tmp_path)
+    with pytest.raises(DataFormatError, match="no such file"):
+        load_ddpg_policy(tmp_path / "missing.pt")
+    with pytest.raises(ParameterError, match="DDPG model"):
+        save_ddpg_policy("not a model", tmp_path / "x.pt")  # type: ignore[arg-type]
+    assert not (tmp_path / "x.pt").exists()
+
+
+# -- TensorBoard ----------------------------------------------------------------------------------
+
+
+def test_tensorboard_log_writes_training_curves(tmp_path: Path) -> None:
+    pytest.importorskip("tensorboard")
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    import frugalrl
+
+    gym.register_envs(frugalrl)
+    env = gym.make("frugalrl/ScalarLQG-v0", max_episode_steps=10)
+    cfg = replace(THESIS_DDPG, learning_starts=20)
+    train_ddpg(env, cfg, seed=0, total_timesteps=100, tensorboard_log=tmp_path)
+    runs = [p for p in tmp_path.iterdir() if p.is_dir()]
+    assert [p.name for p in runs] == ["DDPG_1"]
+    acc = EventAccumulator(str(runs[0]))
+    acc.Reload()
+    tags = set(acc.Tags()["scalars"])
+    assert {"rollout/ep_rew_mean", "train/actor_loss", "train/critic_loss"} <= tags
+    assert all(e.value <= 0 for e in acc.Scalars("rollout/ep_rew_mean"))
+
+
+def test_tensorboard_log_bad_folder(tmp_path: Path) -> None:
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    with pytest.raises(ConfigError, match="is a file"):
+        make_ddpg(gym.make("Pendulum-v1"), TINY, seed=0, tensorboard_log=a_file)

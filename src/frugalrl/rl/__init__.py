@@ -44,8 +44,10 @@ if TYPE_CHECKING:
         DDPGConfig,
         DDPGTrainingCurve,
         load_ddpg,
+        load_ddpg_policy,
         make_ddpg,
         save_ddpg,
+        save_ddpg_policy,
         train_ddpg,
     )
 
@@ -56,8 +58,10 @@ _LAZY_DDPG = {
     "DDPGConfig",
     "DDPGTrainingCurve",
     "load_ddpg",
+    "load_ddpg_policy",
     "make_ddpg",
     "save_ddpg",
+    "save_ddpg_policy",
     "train_ddpg",
 }
 
@@ -90,6 +94,7 @@ __all__ = [
     "greedy_affine_policy",
     "greedy_policy",
     "load_ddpg",
+    "load_ddpg_policy",
     "lspi_discrete",
     "lspi_quadratic",
     "lstdq",
@@ -104,6 +109,7 @@ __all__ = [
     "reinforce",
     "sample_transitions",
     "save_ddpg",
+    "save_ddpg_policy",
     "stacked_action_features",
     "tabular_features",
     "train_ddpg",

@@ -37,6 +37,20 @@ gives the other reading (n-step returns need stable-baselines3 >= 2.7).
 
 Not reproduced: RLlib's L2 regularization (``l2_reg = 1e-6``) of the networks.
 
+**Saving and loading.** :func:`save_ddpg` / :func:`load_ddpg` use SB3's own ``.zip`` format,
+which stores the model's settings with ``cloudpickle``: loading such a file **runs code chosen by
+whoever wrote it**, so :func:`load_ddpg` refuses unless called with ``trusted=True`` (only for
+files you or someone you trust wrote). To share or deploy a trained policy, use
+:func:`save_ddpg_policy` / :func:`load_ddpg_policy` instead: they store only the actor's weights
+(a ``state_dict``) and plain numbers describing the spaces and layers, and load them with
+``torch.load(weights_only=True)``, which never runs code from the file. The loaded actor is
+SB3's own TD3/DDPG ``Actor``, so ``predict`` gives the same actions as the trained model.
+
+**TensorBoard.** ``make_ddpg(..., tensorboard_log=DIR)`` / ``train_ddpg(..., tensorboard_log=DIR)``
+switch on SB3's TensorBoard logging of the training curves (``rollout/ep_rew_mean``,
+``train/actor_loss``, ...), as ``DDPG(..., tensorboard_log=DIR)`` does; it needs the optional
+``tensorboard`` package (``pip install 'frugalrl[tensorboard]'``).
+
 **Threads.** :func:`make_ddpg` calls ``torch.set_num_threads(config.torch_threads)`` (default 1):
 the networks are tiny, and one intra-op thread per run is fastest when runs go in parallel. This is
 process-wide torch state.
@@ -44,12 +58,15 @@ process-wide torch state.
 
 from __future__ import annotations
 
+import importlib.util
 import io
+import pickle
+import re
 import zipfile
 from dataclasses import asdict, dataclass
 from os import PathLike
 from pathlib import Path
-from typing import Any, Literal, cast
+from typing import TYPE_CHECKING, Any, Literal, cast
 
 import gymnasium as gym
 import numpy as np
@@ -65,7 +82,11 @@ from stable_baselines3.common.noise import (
 
 from frugalrl._io import atomic_open
 from frugalrl._validation import FloatArray, check_discount, check_positive
+from frugalrl.data.minari_io import MissingDependencyError
 from frugalrl.errors import ConfigError, DataFormatError, ParameterError
+
+if TYPE_CHECKING:
+    from stable_baselines3.td3.policies import Actor
 
 __all__ = [
     "THESIS_DDPG",
@@ -73,8 +94,10 @@ __all__ = [
     "DDPGConfig",
     "DDPGTrainingCurve",
     "load_ddpg",
+    "load_ddpg_policy",
     "make_ddpg",
     "save_ddpg",
+    "save_ddpg_policy",
     "train_ddpg",
 ]
 
@@ -258,14 +281,37 @@ def _action_noise(config: DDPGConfig, action_dim: int) -> ActionNoise | None:
     )
 
 
-def make_ddpg(env: Any, config: DDPGConfig = THESIS_DDPG, *, seed: int) -> DDPG:
+def _check_tensorboard(tensorboard_log: str | PathLike[str] | None) -> str | None:
+    if tensorboard_log is None:
+        return None
+    if importlib.util.find_spec("tensorboard") is None:
+        raise MissingDependencyError(
+            "tensorboard_log needs the optional package 'tensorboard'; install it with: "
+            "pip install 'frugalrl[tensorboard]'"
+        )
+    folder = Path(tensorboard_log)
+    if folder.exists() and not folder.is_dir():
+        raise ConfigError(f"tensorboard_log {folder} is a file; pass a folder for the event files")
+    return str(folder)
+
+
+def make_ddpg(
+    env: Any,
+    config: DDPGConfig = THESIS_DDPG,
+    *,
+    seed: int,
+    tensorboard_log: str | PathLike[str] | None = None,
+) -> DDPG:
     """A stable-baselines3 ``DDPG`` on ``env`` (a Gymnasium env or SB3 VecEnv) set up by ``config``.
 
     Sets ``torch.set_num_threads(config.torch_threads)``. Same ``seed``, same training.
+    ``tensorboard_log`` is SB3's: a folder where ``learn`` writes TensorBoard event files (needs
+    ``pip install 'frugalrl[tensorboard]'``, else :class:`MissingDependencyError`).
     Raises :class:`ConfigError` unless the action space is a ``Box``.
     """
     if not isinstance(env.action_space, gym.spaces.Box):
         raise ConfigError(f"DDPG needs a continuous (Box) action space, got {env.action_space}")
+    tb_folder = _check_tensorboard(tensorboard_log)
     torch.set_num_threads(config.torch_threads)
     action_dim = int(np.prod(env.action_space.shape))
     kwargs: dict[str, Any] = {}
@@ -289,6 +335,7 @@ def make_ddpg(env: Any, config: DDPGConfig = THESIS_DDPG, *, seed: int) -> DDPG:
         seed=int(seed),
         device=config.device,
         verbose=0,
+        tensorboard_log=tb_folder,
         **kwargs,
     )
 
@@ -340,6 +387,8 @@ def train_ddpg(
     callback: BaseCallback | None = None,
     progress: bool = False,
     total_timesteps: int | None = None,
+    tensorboard_log: str | PathLike[str] | None = None,
+    tb_log_name: str = "DDPG",
 ) -> tuple[DDPG, DDPGTrainingCurve]:
     """Build (:func:`make_ddpg`) and train DDPG; return the model and its episode curve.
 
@@ -350,14 +399,18 @@ def train_ddpg(
         callback: an extra SB3 callback, run after the episode recorder.
         progress: show SB3's progress bar.
         total_timesteps: override ``config.total_timesteps`` (e.g. for a smoke run).
+        tensorboard_log: folder for TensorBoard event files (SB3's ``tensorboard_log``); None
+            logs nothing.
+        tb_log_name: name of the run's sub-folder (SB3's ``tb_log_name``, numbered ``_1``,
+            ``_2``, ... as SB3 does).
     """
     steps = config.total_timesteps if total_timesteps is None else int(total_timesteps)
     if steps < 1:
         raise ParameterError(f"total_timesteps must be >= 1, got {total_timesteps}")
-    model = make_ddpg(env, config, seed=seed)
+    model = make_ddpg(env, config, seed=seed, tensorboard_log=tensorboard_log)
     recorder = _EpisodeRecorder()
     cb: BaseCallback = recorder if callback is None else CallbackList([recorder, callback])
-    model.learn(total_timesteps=steps, callback=cb, progress_bar=progress)
+    model.learn(total_timesteps=steps, callback=cb, progress_bar=progress, tb_log_name=tb_log_name)
     curve = DDPGTrainingCurve(
         np.asarray(recorder.timesteps, dtype=np.int64),
         np.asarray(recorder.returns, dtype=np.float64),
@@ -373,16 +426,190 @@ def save_ddpg(model: DDPG, path: str | PathLike[str]) -> None:
         model.save(cast(io.BufferedIOBase, fh))
 
 
-def load_ddpg(path: str | PathLike[str], env: Any | None = None, *, device: str = "cpu") -> DDPG:
-    """Load a model saved by :func:`save_ddpg` (or ``DDPG.save``).
+def load_ddpg(
+    path: str | PathLike[str],
+    env: Any | None = None,
+    *,
+    device: str = "cpu",
+    trusted: bool = False,
+) -> DDPG:
+    """Load a whole SB3 model saved by :func:`save_ddpg` or ``DDPG.save``: trusted files only.
+
+    SB3's ``.zip`` stores settings with ``cloudpickle``, and loading it runs whatever code the
+    file's author put there. Pass ``trusted=True`` to confirm the file comes from you or someone
+    you trust; without it this raises :class:`ConfigError`. To load only a policy, without
+    running code from the file, use :func:`load_ddpg_policy`.
 
     Raises :class:`DataFormatError` if the file is not a readable SB3 DDPG archive.
     """
+    p = Path(path)
+    if trusted is not True:
+        raise ConfigError(
+            f"load_ddpg({str(p)!r}) would unpickle the file, which runs any code it holds; pass "
+            "trusted=True only for files you trust, or save/load the policy weights with "
+            "save_ddpg_policy/load_ddpg_policy (no code is run)"
+        )
+    if not p.exists() and Path(f"{p}.zip").is_file():
+        p = Path(f"{p}.zip")  # DDPG.save appends .zip, and DDPG.load looks for it too
+    _check_readable_file(p)
     try:
-        return DDPG.load(Path(path), env=env, device=device)
-    except FileNotFoundError:
-        raise
-    except (zipfile.BadZipFile, EOFError, KeyError, ValueError, RuntimeError, OSError) as exc:
+        return DDPG.load(p, env=env, device=device)
+    except (
+        zipfile.BadZipFile,
+        EOFError,
+        KeyError,
+        ValueError,
+        RuntimeError,
+        OSError,
+        pickle.UnpicklingError,
+    ) as exc:
         raise DataFormatError(
             f"{path} is not a readable stable-baselines3 DDPG file ({type(exc).__name__}: {exc})"
         ) from None
+
+
+# -- pickle-free policy weights -------------------------------------------------------------------
+
+_POLICY_FORMAT = "frugalrl.ddpg_policy"
+_POLICY_FORMAT_VERSION = 1
+_ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "SiLU", "GELU")
+
+
+def _check_readable_file(p: Path) -> None:
+    if p.is_dir():
+        raise DataFormatError(f"{p} is a folder, not a saved model; pass the file inside it")
+    if not p.exists():
+        raise DataFormatError(f"{p}: no such file")
+
+
+def _box_dict(name: str, space: Any) -> dict[str, Any]:
+    if not isinstance(space, gym.spaces.Box):
+        raise ConfigError(f"save_ddpg_policy needs a Box {name} space, got {space}")
+    return {
+        "low": torch.as_tensor(np.asarray(space.low, dtype=np.float64)),
+        "high": torch.as_tensor(np.asarray(space.high, dtype=np.float64)),
+        "dtype": str(np.dtype(space.dtype)),
+    }
+
+
+def _box_from(name: str, d: Any, path: Path) -> gym.spaces.Box:
+    try:
+        low = np.asarray(d["low"].numpy(), dtype=np.float64)
+        high = np.asarray(d["high"].numpy(), dtype=np.float64)
+        dtype = np.dtype(str(d["dtype"]))
+        if dtype.kind != "f" or low.shape != high.shape or low.ndim != 1 or low.size == 0:
+            raise ValueError(f"a 1-D float box is required, got {dtype} {low.shape}/{high.shape}")
+        return gym.spaces.Box(low.astype(dtype), high.astype(dtype), dtype=dtype)
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise DataFormatError(f"{path}: the saved {name} space is malformed ({exc})") from None
+
+
+def save_ddpg_policy(model: DDPG, path: str | PathLike[str]) -> None:
+    """Save the actor of a trained DDPG for :func:`load_ddpg_policy`, atomically.
+
+    The file holds the actor's ``state_dict``, the observation and action boxes and the layer
+    sizes: tensors and plain numbers only, read back with ``torch.load(weights_only=True)``.
+    Only the policy is saved (not the critic, replay buffer or optimizer): enough to act and to
+    evaluate, not to resume training (use :func:`save_ddpg` for that).
+    """
+    if not isinstance(model, DDPG):
+        raise ParameterError(
+            f"save_ddpg_policy saves an SB3 DDPG model, got {type(model).__name__}"
+        )
+    actor = model.actor
+    activation = getattr(actor.activation_fn, "__name__", repr(actor.activation_fn))
+    if activation not in _ACTIVATIONS:
+        raise ConfigError(
+            f"the actor's activation {activation} cannot be saved without pickle; use one of "
+            f"{list(_ACTIVATIONS)}"
+        )
+    payload = {
+        "format": _POLICY_FORMAT,
+        "format_version": _POLICY_FORMAT_VERSION,
+        "frugalrl_version": _version(),
+        "net_arch": [int(u) for u in actor.net_arch],
+        "activation": activation,
+        "observation_space": _box_dict("observation", model.observation_space),
+        "action_space": _box_dict("action", model.action_space),
+        "actor": {k: v.detach().cpu() for k, v in actor.state_dict().items()},
+    }
+    with atomic_open(path, "wb") as fh:
+        torch.save(payload, fh)
+
+
+def _version() -> str:
+    from frugalrl import __version__
+
+    return __version__
+
+
+def load_ddpg_policy(path: str | PathLike[str], *, device: str = "cpu") -> Actor:
+    """Load a policy saved by :func:`save_ddpg_policy`, without running code from the file.
+
+    Returns SB3's TD3/DDPG ``Actor`` in evaluation mode: ``actor.predict(obs,
+    deterministic=True)`` gives the actions of the saved model, so it works with
+    :func:`frugalrl.evaluation.evaluate_policy` and SB3's ``evaluate_policy``.
+
+    Raises :class:`DataFormatError` for a missing, corrupt or foreign file, or one holding
+    anything but tensors and plain values (``torch.load(weights_only=True)`` refuses it).
+    """
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+    from stable_baselines3.td3.policies import Actor
+
+    p = Path(path)
+    _check_readable_file(p)
+    try:
+        payload = torch.load(p, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        found = re.search(r"Unsupported global: GLOBAL (\S+)", str(exc))
+        if found is None:
+            raise DataFormatError(
+                f"{p} is not a readable frugalrl DDPG policy file (not a torch file of tensors)"
+            ) from None
+        raise DataFormatError(
+            f"{p} holds objects other than tensors and plain values ({found.group(1)}); "
+            "refusing to load it (no code from the file was run)"
+        ) from None
+    except (RuntimeError, EOFError, OSError, ValueError, zipfile.BadZipFile) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise DataFormatError(
+            f"{p} is not a readable frugalrl DDPG policy file ({type(exc).__name__}: {first})"
+        ) from None
+    if not isinstance(payload, dict) or payload.get("format") != _POLICY_FORMAT:
+        raise DataFormatError(f"{p} is not a frugalrl DDPG policy file (no format tag)")
+    if payload.get("format_version") != _POLICY_FORMAT_VERSION:
+        raise DataFormatError(
+            f"{p} has policy format version {payload.get('format_version')!r}, this frugalrl "
+            f"reads {_POLICY_FORMAT_VERSION}"
+        )
+    obs_space = _box_from("observation", payload.get("observation_space"), p)
+    act_space = _box_from("action", payload.get("action_space"), p)
+    net_arch = payload.get("net_arch")
+    activation = payload.get("activation")
+    if (
+        not isinstance(net_arch, list)
+        or not all(isinstance(u, int) and not isinstance(u, bool) and u >= 1 for u in net_arch)
+        or activation not in _ACTIVATIONS
+    ):
+        raise DataFormatError(f"{p}: the saved layer sizes or activation are malformed")
+    extractor = FlattenExtractor(obs_space)
+    actor = Actor(
+        obs_space,
+        act_space,
+        net_arch=list(net_arch),
+        features_extractor=extractor,
+        features_dim=extractor.features_dim,
+        activation_fn=getattr(torch.nn, str(activation)),
+    )
+    weights = payload.get("actor")
+    try:
+        if not isinstance(weights, dict):
+            raise TypeError("no state_dict")
+        actor.load_state_dict(weights)
+    except (RuntimeError, TypeError, AttributeError) as exc:
+        first = str(exc).strip().splitlines()[0]
+        raise DataFormatError(
+            f"{p}: the saved weights do not fit the saved layers ({first})"
+        ) from None
+    actor.set_training_mode(False)
+    return actor.to(device)

@@ -652,6 +652,7 @@ def reinforce(
     init_states: ArrayLike | None = None,
     eval_states: ArrayLike | None = None,
     progress: bool = False,
+    logger: Any | None = None,
 ) -> ReinforceResult:
     """Train ``policy`` with REINFORCE (2.38)-(2.43) until the sample budget is spent.
 
@@ -668,6 +669,11 @@ def reinforce(
         eval_states: (k, d) evaluation initial states (BatchRollout only); None draws
             ``config.n_eval_states`` once (for Gymnasium envs: a fixed set of reset seeds).
         progress: show a tqdm progress bar over samples.
+        logger: an SB3 ``Logger``, e.g. ``stable_baselines3.common.logger.configure(folder,
+            ["tensorboard", "csv"])`` for TensorBoard curves; at every evaluation point it records
+            ``eval/return``, ``train/return`` and ``train/grad_norm`` (of the last update),
+            ``train/learning_rate`` and ``train/updates``, then dumps with ``step`` = samples
+            used. None logs nothing.
 
     Returns:
         A :class:`ReinforceResult` with the learning curve and the final policy.
@@ -730,6 +736,9 @@ def reinforce(
         [eta.copy()],
         [evaluate(policy, 0)],
     )
+    if logger is not None:
+        logger.record("eval/return", curve_returns[0])
+        logger.dump(step=0)
     train_returns: list[float] = []
     grad_norms: list[float] = []
     bar = None
@@ -791,6 +800,13 @@ def reinforce(
                 curve_updates.append(k)
                 curve_params.append(eta.copy())
                 curve_returns.append(evaluate(policy, k))
+                if logger is not None:
+                    logger.record("eval/return", curve_returns[-1])
+                    logger.record("train/return", train_returns[-1])
+                    logger.record("train/grad_norm", norm)
+                    logger.record("train/learning_rate", alpha)
+                    logger.record("train/updates", k)
+                    logger.dump(step=samples)
             if bar is not None:
                 bar.update(used)
     finally:
