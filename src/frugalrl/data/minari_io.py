@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import os
 import shutil
 from pathlib import Path
 from types import ModuleType
@@ -176,21 +177,64 @@ def to_minari(
         raise
 
 
+def _minari_root() -> Path:
+    """Minari's dataset folder, computed as Minari does but without creating it."""
+    env_root = os.environ.get("MINARI_DATASETS_PATH")
+    return Path(env_root) if env_root else Path.home() / ".minari" / "datasets"
+
+
+def _local_ids(minari_mod: ModuleType, root: Path) -> list[str]:
+    if not root.is_dir():
+        return []
+    try:
+        return sorted(minari_mod.list_local_datasets())
+    except Exception:  # a damaged root must not hide the real message
+        return []
+
+
+def _load_local(minari_mod: ModuleType, dataset_id: str) -> Any:
+    """``minari.load_dataset(dataset_id)`` of a local dataset, with messages a CLI user can act
+    on (Minari's own says "use download=True", which ``--source minari:ID`` cannot set)."""
+    root = _minari_root()
+    path = root / dataset_id
+    if not dataset_id.strip() or ".." in Path(dataset_id).parts or Path(dataset_id).is_absolute():
+        raise ParameterError(
+            f"{dataset_id!r} is not a Minari dataset id; ids look like 'namespace/name-v0', "
+            "e.g. 'mujoco/pusher/expert-v0'"
+        )
+    if not (path / "data").is_dir():
+        local = _local_ids(minari_mod, root)
+        raise DataFormatError(
+            f"the Minari dataset {dataset_id!r} is not found locally (Minari folder {root}); "
+            f"download it first with `minari download {dataset_id}` (or "
+            f"minari.download_dataset({dataset_id!r}) in Python), or set MINARI_DATASETS_PATH "
+            f"to the folder that holds it; local datasets: {local or 'none'}"
+        )
+    try:
+        return minari_mod.load_dataset(dataset_id)
+    except ImportError as exc:
+        raise MissingDependencyError(f"{exc}; {_INSTALL_HINT}") from None
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        text = " ".join(str(exc).split())[:300]
+        raise DataFormatError(
+            f"the local Minari dataset {dataset_id!r} at {path} cannot be read "
+            f"({type(exc).__name__}: {text}); delete it and download it again"
+        ) from None
+
+
 def from_minari(dataset: Any) -> Trajectories:
     """Load a Minari dataset — an id of a dataset in the local Minari root, or a
     ``minari.MinariDataset`` — as :class:`Trajectories` (one episode per Minari episode)."""
     minari_mod = _import_minari()
     if isinstance(dataset, str):
-        try:
-            ds = minari_mod.load_dataset(dataset)
-        except FileNotFoundError as exc:
-            raise DataFormatError(
-                f"{exc} Local datasets: {sorted(minari_mod.list_local_datasets())}"
-            ) from None
-        except ImportError as exc:
-            raise MissingDependencyError(f"{exc}; {_INSTALL_HINT}") from None
-    else:
+        ds = _load_local(minari_mod, dataset)
+    elif hasattr(dataset, "spec") and hasattr(dataset, "iterate_episodes"):
         ds = dataset
+    else:
+        raise ParameterError(
+            f"from_minari takes a Minari dataset id or a minari.MinariDataset, got "
+            f"{type(dataset).__name__}"
+        )
     try:
         obs_c = _Codec.of(ds.spec.observation_space, "observation")
         act_c = _Codec.of(ds.spec.action_space, "action")

@@ -25,7 +25,8 @@ from typing import Any, ClassVar, Protocol, TypeVar, cast, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from frugalrl._validation import FloatArray, as_float_array
+from frugalrl._validation import FloatArray
+from frugalrl.data._checks import numeric_array
 from frugalrl.data.types import Trajectories, Transitions, Triplets
 from frugalrl.errors import DataFormatError, EmptyDataError, ParameterError, ShapeError
 
@@ -63,7 +64,7 @@ class Normalizer(Protocol):
 
 
 def _vector(name: str, v: ArrayLike) -> FloatArray:
-    arr = as_float_array(name, v, ndim=(0, 1))
+    arr = numeric_array(name, v, ndim=(0, 1))
     arr = np.atleast_1d(arr).astype(np.float64)
     if arr.size == 0:
         raise EmptyDataError(f"{name} is empty; a normalizer needs at least one column")
@@ -74,7 +75,7 @@ def _vector(name: str, v: ArrayLike) -> FloatArray:
 
 def _columns(name: str, x: ArrayLike, dim: int, what: str) -> FloatArray:
     """``x`` as (n, dim); a 1-D input is one column (as in :mod:`frugalrl.data.types`)."""
-    arr = as_float_array(name, x, ndim=(1, 2))
+    arr = numeric_array(name, x, ndim=(1, 2))
     cols = 1 if arr.ndim == 1 else arr.shape[1]
     if cols != dim:
         raise ShapeError(
@@ -85,7 +86,7 @@ def _columns(name: str, x: ArrayLike, dim: int, what: str) -> FloatArray:
 
 
 def _data_matrix(x: ArrayLike) -> FloatArray:
-    arr = as_float_array("x", x, ndim=(1, 2), allow_empty=False)
+    arr = numeric_array("x", x, ndim=(1, 2))
     arr = arr.reshape(-1, 1) if arr.ndim == 1 else arr
     if arr.shape[0] == 0 or arr.shape[1] == 0:
         raise EmptyDataError(f"x has shape {arr.shape}; fitting a normalizer needs data")
@@ -126,8 +127,8 @@ class MinMaxNormalizer:
         Infinite bounds (CartPole's velocities) cannot be mapped to [-1, 1]:
         :class:`ParameterError`, fit :meth:`from_data` instead.
         """
-        lo = np.atleast_1d(np.asarray(low, dtype=np.float64)).ravel()
-        hi = np.atleast_1d(np.asarray(high, dtype=np.float64)).ravel()
+        lo = np.atleast_1d(numeric_array("low", low, finite=False)).ravel()
+        hi = np.atleast_1d(numeric_array("high", high, finite=False)).ravel()
         if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
             raise ParameterError(
                 "min-max bounds must be finite, got an infinite or NaN bound; "

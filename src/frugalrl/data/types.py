@@ -4,8 +4,10 @@
 - :class:`Trajectories`: a list of episodes, each a :class:`Transitions`.
 - :class:`Triplets`: ``(s, a, s')`` rows, the unit of the transfer method of thesis §4.3.
 
-Every array is checked on construction: 2-D observations/actions with matching row counts, float
-dtype, finite values. Arrays are stored read-only, so a dataset cannot change after validation.
+Every array is checked on construction: 2-D observations/actions with matching row counts and at
+least one column, numeric dtype (text, complex, structured and object arrays are refused rather
+than coerced to float), finite values. Arrays are stored read-only, so a dataset cannot change
+after validation.
 """
 
 from __future__ import annotations
@@ -17,7 +19,8 @@ from typing import Any, ClassVar, Self
 import numpy as np
 from numpy.typing import NDArray
 
-from frugalrl._validation import FloatArray, as_float_array, check_rows
+from frugalrl._validation import FloatArray, check_rows
+from frugalrl.data._checks import numeric_array, numeric_kind_problem
 from frugalrl.errors import EmptyDataError, ShapeError
 
 __all__ = ["Trajectories", "Transitions", "Triplets"]
@@ -26,9 +29,13 @@ BoolArray = NDArray[np.bool_]
 
 
 def _rows2d(name: str, x: Any) -> FloatArray:
-    arr = as_float_array(name, x, ndim=(1, 2))
+    arr = numeric_array(name, x, ndim=(1, 2))
     if arr.ndim == 1:
         arr = arr.reshape(-1, 1)
+    if arr.shape[1] == 0:
+        raise ShapeError(
+            f"{name} has shape {arr.shape}: 0 columns; every row needs at least one value"
+        )
     return arr
 
 
@@ -135,7 +142,7 @@ class Triplets(_RowDataset):
     @classmethod
     def from_stacked(cls, z: Any, obs_dim: int, act_dim: int) -> Triplets:
         """Inverse of :meth:`stacked`."""
-        z = as_float_array("z", z, ndim=2)
+        z = numeric_array("z", z, ndim=2)
         if z.shape[1] != 2 * obs_dim + act_dim:
             raise ShapeError(
                 f"stacked triplets need {2 * obs_dim + act_dim} columns, got {z.shape[1]}"
@@ -165,11 +172,17 @@ class Transitions(_RowDataset):
     def __post_init__(self) -> None:
         obs, acts, next_obs = _state_action_rows(self.obs, self.acts, self.next_obs)
         n = obs.shape[0]
-        rews = as_float_array("rews", self.rews, ndim=1)
+        rews = numeric_array("rews", self.rews, ndim=1)
         check_rows("rews", rews, n)
         flags = {}
         for name in ("terminated", "truncated"):
-            raw = np.asarray(getattr(self, name))
+            try:
+                raw = np.asarray(getattr(self, name))
+            except (TypeError, ValueError) as exc:
+                raise ShapeError(f"{name} must be a 1-D boolean array: {exc}") from None
+            problem = numeric_kind_problem(name, raw.dtype)
+            if problem is not None:
+                raise ShapeError(f"{problem} (booleans are required)")
             if raw.ndim != 1:
                 raise ShapeError(f"{name} must be 1-D, got shape {raw.shape}")
             if raw.dtype != np.bool_ and not np.all(np.isin(raw, (0, 1))):
@@ -201,6 +214,12 @@ class Trajectories:
     """The episodes, in collection order."""
 
     def __post_init__(self) -> None:
+        if isinstance(self.episodes, Transitions) or not isinstance(
+            self.episodes, Sequence | Iterator
+        ):
+            raise ShapeError(
+                f"episodes must be a sequence of Transitions, got {type(self.episodes).__name__}"
+            )
         eps = tuple(self.episodes)
         for i, ep in enumerate(eps):
             if not isinstance(ep, Transitions):
