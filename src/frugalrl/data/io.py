@@ -250,7 +250,16 @@ def _read_all(path: Path) -> dict[str, np.ndarray[Any, Any]]:
                 f"{path} holds pickled (object) arrays; frugalrl files never do, refusing to load"
             ) from None
         raise DataFormatError(f"{path} is not a readable .npz file: {_one_line(exc)}") from None
-    except (OSError, EOFError, zipfile.BadZipFile, zlib.error, KeyError, TypeError) as exc:
+    except (
+        OSError,
+        EOFError,
+        zipfile.BadZipFile,
+        zlib.error,
+        KeyError,
+        TypeError,
+        NotImplementedError,  # zipfile: unsupported compression or flags
+        RuntimeError,  # zipfile: "encrypted, password required"
+    ) as exc:
         raise DataFormatError(
             f"{path} is corrupt or truncated ({type(exc).__name__}: {_one_line(exc)}); "
             "re-create the file"

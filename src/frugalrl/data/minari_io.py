@@ -197,7 +197,12 @@ def _load_local(minari_mod: ModuleType, dataset_id: str) -> Any:
     on (Minari's own says "use download=True", which ``--source minari:ID`` cannot set)."""
     root = _minari_root()
     path = root / dataset_id
-    if not dataset_id.strip() or ".." in Path(dataset_id).parts or Path(dataset_id).is_absolute():
+    if (
+        not dataset_id.strip()
+        or not dataset_id.isprintable()
+        or ".." in Path(dataset_id).parts
+        or Path(dataset_id).is_absolute()
+    ):
         raise ParameterError(
             f"{dataset_id!r} is not a Minari dataset id; ids look like 'namespace/name-v0', "
             "e.g. 'mujoco/pusher/expert-v0'"

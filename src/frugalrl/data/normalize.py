@@ -401,8 +401,9 @@ def normalizer_from_dict(d: dict[str, Any]) -> Normalizer | TripletNormalizer:
         ZScoreNormalizer.KIND: ZScoreNormalizer,
         TripletNormalizer.KIND: TripletNormalizer,
     }
-    if not isinstance(d, dict) or d.get("kind") not in kinds:
-        got = d.get("kind") if isinstance(d, dict) else type(d).__name__
+    kind = d.get("kind") if isinstance(d, dict) else None
+    if not isinstance(kind, str) or kind not in kinds:
+        got = kind if isinstance(d, dict) else type(d).__name__
         raise DataFormatError(f"unknown normalizer kind {got!r}; expected one of {sorted(kinds)}")
     result: Normalizer | TripletNormalizer = kinds[d["kind"]].from_dict(d)
     return result
