@@ -169,8 +169,11 @@ def _episode_limit(env: gym.Env[Any, Any]) -> int:
     spec = getattr(env, "spec", None)
     spec_steps = getattr(spec, "max_episode_steps", None)
     if spec_steps is None:
+        from frugalrl.envs.lqg_env import LQGEnv
+
         # A frugalrl LQGEnv built without gymnasium.make truncates itself after `horizon` steps.
-        spec_steps = getattr(getattr(env, "unwrapped", env), "horizon", None)
+        base = getattr(env, "unwrapped", env)
+        spec_steps = base.horizon if isinstance(base, LQGEnv) else None
     if isinstance(spec_steps, bool) or not isinstance(spec_steps, int | np.integer):
         raise ParameterError(
             "the env has no time limit (no spec.max_episode_steps); make it with "
