@@ -18,7 +18,6 @@ from frugalrl.errors import (
     EmptyDataError,
     FrugalError,
     ParameterError,
-    ShapeError,
 )
 from frugalrl.transfer import load_mapping, load_transition_model
 from frugalrl.transfer.entry import (
@@ -180,7 +179,8 @@ def _bad_inputs(files: dict[str, Path], tmp_path: Path) -> dict[str, tuple[type,
     save_npz(empty, Triplets(np.zeros((0, 2)), np.zeros((0, 1)), np.zeros((0, 2))))
     mismatched = tmp_path / "mismatched.npz"
     other = TripletNormalizer.from_data(_linear(20, 2, rng))
-    save_npz(mismatched, _linear(20, 3, rng), normalizer=other)
+    save_npz(mismatched, _linear(20, 3, rng))  # save_npz refuses a mismatched normalizer
+    _rewrite(mismatched, normalizer_json=np.array(json.dumps(other.to_dict())))
     corrupt = tmp_path / "corrupt.npz"
     corrupt.write_bytes(b"definitely not a dataset")
     truncated = tmp_path / "truncated.npz"
@@ -189,7 +189,7 @@ def _bad_inputs(files: dict[str, Path], tmp_path: Path) -> dict[str, tuple[type,
     return {
         "nan": (DataFormatError, "NaN|finite", nan),
         "empty": (EmptyDataError, "no rows", empty),
-        "mismatched": (ShapeError, "normalizer is for states of dimension 2", mismatched),
+        "mismatched": (DataFormatError, "normalizer is for 2 state", mismatched),
         "corrupt": (DataFormatError, "not an .npz", corrupt),
         "truncated": (DataFormatError, "corrupt or truncated|not a readable", truncated),
         "missing": (DataFormatError, "no such file", tmp_path / "missing.npz"),
