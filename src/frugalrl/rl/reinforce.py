@@ -32,6 +32,10 @@ Baselines (:attr:`ReinforceConfig.baseline`):
 A batch baseline is estimated from the same trajectories, which biases ĝ by O(1/n); with one
 trajectory per update it makes ĝ = 0, so use ``"none"`` there.
 
+Learning curves can also go to TensorBoard or CSV the way SB3 users log: pass an SB3 logger,
+``reinforce(..., logger=stable_baselines3.common.logger.configure(folder, ["tensorboard"]))``
+(TensorBoard needs ``pip install 'frugalrl[tensorboard]'``).
+
 Two rollout back-ends share one code path through the :class:`BatchRollout` protocol
 (``reset(n, rng)``, ``step(x, u, rng) -> (x', r)``): the vectorized LQG simulator
 :class:`frugalrl.envs.lqg.BatchedLQG` (the hot path: numpy over trajectories, a Python loop only
