@@ -32,6 +32,10 @@ Baselines (:attr:`ReinforceConfig.baseline`):
 A batch baseline is estimated from the same trajectories, which biases ĝ by O(1/n); with one
 trajectory per update it makes ĝ = 0, so use ``"none"`` there.
 
+Learning curves can also go to TensorBoard or CSV the way SB3 users log: pass an SB3 logger,
+``reinforce(..., logger=stable_baselines3.common.logger.configure(folder, ["tensorboard"]))``
+(TensorBoard needs ``pip install 'frugalrl[tensorboard]'``).
+
 Two rollout back-ends share one code path through the :class:`BatchRollout` protocol
 (``reset(n, rng)``, ``step(x, u, rng) -> (x', r)``): the vectorized LQG simulator
 :class:`frugalrl.envs.lqg.BatchedLQG` (the hot path: numpy over trajectories, a Python loop only
@@ -652,6 +656,7 @@ def reinforce(
     init_states: ArrayLike | None = None,
     eval_states: ArrayLike | None = None,
     progress: bool = False,
+    logger: Any | None = None,
 ) -> ReinforceResult:
     """Train ``policy`` with REINFORCE (2.38)-(2.43) until the sample budget is spent.
 
@@ -668,6 +673,11 @@ def reinforce(
         eval_states: (k, d) evaluation initial states (BatchRollout only); None draws
             ``config.n_eval_states`` once (for Gymnasium envs: a fixed set of reset seeds).
         progress: show a tqdm progress bar over samples.
+        logger: an SB3 ``Logger``, e.g. ``stable_baselines3.common.logger.configure(folder,
+            ["tensorboard", "csv"])`` for TensorBoard curves; at every evaluation point it records
+            ``eval/return``, ``train/return`` and ``train/grad_norm`` (of the last update),
+            ``train/learning_rate`` and ``train/updates``, then dumps with ``step`` = samples
+            used. None logs nothing.
 
     Returns:
         A :class:`ReinforceResult` with the learning curve and the final policy.
@@ -730,6 +740,9 @@ def reinforce(
         [eta.copy()],
         [evaluate(policy, 0)],
     )
+    if logger is not None:
+        logger.record("eval/return", curve_returns[0])
+        logger.dump(step=0)
     train_returns: list[float] = []
     grad_norms: list[float] = []
     bar = None
@@ -791,6 +804,13 @@ def reinforce(
                 curve_updates.append(k)
                 curve_params.append(eta.copy())
                 curve_returns.append(evaluate(policy, k))
+                if logger is not None:
+                    logger.record("eval/return", curve_returns[-1])
+                    logger.record("train/return", train_returns[-1])
+                    logger.record("train/grad_norm", norm)
+                    logger.record("train/learning_rate", alpha)
+                    logger.record("train/updates", k)
+                    logger.dump(step=samples)
             if bar is not None:
                 bar.update(used)
     finally:
