@@ -93,8 +93,10 @@ def _run_one(name: str, args: argparse.Namespace, out: Path, quick: bool) -> Pat
         resume=args.resume,
         force=args.force,
         progress=not args.no_progress,
+        preset="quick" if quick else "full",
     )
     print(f"{name}: {summary.outcome.measured}")
+    print(f"  verdict: {summary.verdict}")
     print(
         f"  {summary.n_units} units ({summary.n_computed} computed) in "
         f"{summary.seconds:.1f} s -> {summary.out_dir}"
@@ -102,17 +104,31 @@ def _run_one(name: str, args: argparse.Namespace, out: Path, quick: bool) -> Pat
     return out
 
 
+def _out_path(value: str | None, option: str = "--out") -> Path | None:
+    from frugalrl.errors import ConfigError
+
+    if value is None:
+        return None
+    if not value.strip():
+        raise ConfigError(f"{option} is empty; give a folder path")
+    return Path(value)
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
-    out = Path(args.out) if args.out else Path("runs") / args.name
+    out = _out_path(args.out) or Path("runs") / args.name
     _run_one(args.name, args, out, args.quick)
     return 0
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    root = Path(args.out)
-    # The demo is meant to be re-run: start afresh unless asked to resume.
-    args.force = not args.resume
+    from frugalrl.runner.store import is_run_folder
+
+    root = _out_path(args.out) or Path("frugalrl-demo")
+    # The demo is meant to be re-run: start afresh unless asked to resume; but a folder that is
+    # not a frugalrl run is only written into with an explicit --force.
+    user_force = bool(args.force)
     for name in DEMO_EXPERIMENTS:
+        args.force = user_force or (not args.resume and is_run_folder(root / name))
         _run_one(name, args, root / name, quick=True)
     from frugalrl.report import write_report
 
@@ -124,7 +140,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     from frugalrl.report import write_report
 
-    path = write_report(args.dir, args.output)
+    path = write_report(args.dir, _out_path(args.output, "--output"))
     print(f"report: {path}")
     return 0
 

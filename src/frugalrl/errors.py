@@ -16,6 +16,7 @@ __all__ = [
     "InfeasibleError",
     "NonFiniteError",
     "NotStabilizableError",
+    "OutputError",
     "ParameterError",
     "ShapeError",
 ]
@@ -56,6 +57,11 @@ class InfeasibleError(FrugalError, ValueError):
 class DataFormatError(FrugalError, OSError):
     """A file is corrupt, truncated, of an unknown format version, or does not match what it is
     loaded for."""
+
+
+class OutputError(FrugalError, OSError):
+    """An output file or folder cannot be written: no space left, no permission, a file in the
+    way of a folder, or an output folder already used by another run."""
 
 
 class ConfigError(FrugalError, ValueError):

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from frugalrl.errors import ConfigError
+from frugalrl.errors import ConfigError, OutputError
 from frugalrl.experiments import get_experiment, resolve_config
 from frugalrl.experiments.selftest import SelftestConfig
 from frugalrl.runner import UnitFileWarning, run_experiment
@@ -132,7 +132,7 @@ def test_unwritable_output_folder_is_refused(tmp_path: Path) -> None:
     # A path below a regular file cannot be created, even by root.
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    with pytest.raises(ConfigError, match="cannot write"):
+    with pytest.raises(OutputError, match="cannot write .*Not a directory"):
         run_experiment("selftest", SelftestConfig(), blocker / "out", progress=False)
 
 

@@ -15,15 +15,17 @@ import re
 import zlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 from frugalrl.errors import ConfigError
 
 __all__ = [
+    "PRESETS",
     "Experiment",
     "Outcome",
+    "Preset",
     "Unit",
     "UnitContext",
     "UnitResult",
@@ -31,7 +33,37 @@ __all__ = [
     "list_experiments",
     "register",
     "unit_seed_sequence",
+    "verdict_label",
 ]
+
+Preset = Literal["full", "quick"]
+"""Which preset a run used: ``"full"`` (the thesis's settings, possibly with ``--set``
+overrides) or ``"quick"`` (the ``--quick`` preset, too small to decide the claim)."""
+
+PRESETS: tuple[Preset, ...] = ("full", "quick")
+
+QUICK_VERDICT = "indicative (quick preset)"
+"""How a quick run's verdict starts: a quick preset never reproduces a claim."""
+
+
+def verdict_label(reproduced: bool | None, preset: Preset) -> str:
+    """The verdict written in ``summary.md``, ``results.json`` and the report.
+
+    A full run says ``reproduced`` / ``NOT reproduced`` / ``see measured outcome``. A quick run is
+    too small to decide the claim, so it says ``indicative (quick preset)`` followed by whether its
+    numbers are consistent with the claim, and never ``reproduced``.
+    """
+    if preset not in PRESETS:
+        raise ConfigError(f"unknown preset {preset!r}; use one of {', '.join(PRESETS)}")
+    if preset == "quick":
+        detail = {
+            True: "consistent with the claim",
+            False: "not consistent with the claim",
+            None: "see measured outcome",
+        }[reproduced]
+        return f"{QUICK_VERDICT}: {detail}"
+    return {True: "reproduced", False: "NOT reproduced", None: "see measured outcome"}[reproduced]
+
 
 UnitResult = dict[str, Any]
 """What a unit returns: JSON-able scalars/lists/strings and numpy arrays."""
@@ -89,9 +121,15 @@ class Outcome:
     key_numbers: dict[str, Any] = field(default_factory=dict)
     """A few headline figures for the summary and the report (name → value)."""
     reproduced: bool | None = None
-    """Whether the thesis's claim reproduced (None: not a yes/no claim, or not decidable)."""
+    """Whether the measured numbers meet the thesis's claim (None: not a yes/no claim, or not
+    decidable, e.g. because the reference itself failed). The runner turns it into the verdict
+    with :func:`verdict_label`: in a quick run it is only indicative."""
     notes: str = ""
     """Deviations from the thesis, caveats (markdown)."""
+
+    def verdict(self, preset: Preset) -> str:
+        """The verdict of this outcome in a run with ``preset`` (:func:`verdict_label`)."""
+        return verdict_label(self.reproduced, preset)
 
 
 @dataclass(frozen=True)

@@ -4,12 +4,17 @@ Backends: ``serial`` (in this process), ``local`` (a process pool of ``workers``
 with its own torch thread setting) and ``ray`` (Ray tasks on a local Ray started here or on the
 cluster at ``ray_address``; needs ``pip install 'frugalrl[ray]'``). A unit's randomness depends only
 on the experiment name, its key and its seed, so every backend gives identical results.
+
+The output folder is locked for the whole run (:class:`~frugalrl.runner.RunStore`). Local-pool
+workers end with the parent even when it is killed (:mod:`frugalrl.runner.workers`), and an
+interrupted run (Ctrl-C, an error in a unit) stops its workers instead of waiting for the queue.
 """
 
 from __future__ import annotations
 
 import csv
 import io
+import json
 import os
 import platform
 import sys
@@ -24,19 +29,23 @@ from typing import Any, Literal
 import numpy as np
 from tqdm.auto import tqdm
 
-from frugalrl._io import atomic_write_bytes, atomic_write_json, atomic_write_text, to_jsonable
-from frugalrl.errors import ConfigError
+from frugalrl._io import atomic_write_bytes, atomic_write_text, to_jsonable
+from frugalrl.errors import ConfigError, FrugalError, OutputError
 from frugalrl.experiments.base import (
+    PRESETS,
     Experiment,
     Outcome,
+    Preset,
     Unit,
     UnitContext,
     UnitResult,
     get_experiment,
     unit_seed_sequence,
+    verdict_label,
 )
 from frugalrl.experiments.config import config_from_dict, config_hash, config_to_dict
 from frugalrl.runner.store import RunStore
+from frugalrl.runner.workers import init_worker
 
 __all__ = ["Backend", "RunSummary", "run_experiment", "run_unit_by_name", "write_outcome"]
 
@@ -90,6 +99,10 @@ class RunSummary:
     """Units computed now (the rest were resumed from disk)."""
     seconds: float
     """Wall time of the whole run."""
+    preset: Preset = "full"
+    """The preset of the run (``"quick"`` verdicts are only indicative)."""
+    verdict: str = ""
+    """The verdict written to the outputs (:func:`~frugalrl.experiments.base.verdict_label`)."""
 
 
 def _provenance() -> dict[str, Any]:
@@ -168,11 +181,15 @@ def run_experiment(
     force: bool = False,
     progress: bool = True,
     threads_per_worker: int = 1,
+    preset: Preset | None = None,
 ) -> RunSummary:
     """Run experiment ``name`` with ``config`` into ``out_dir`` and write its outputs.
 
     Args:
         seeds: run seeds; default ``range(experiment.default_seeds)``.
+        preset: ``"quick"`` or ``"full"``, recorded in the manifest, ``results.json``,
+            ``summary.md`` and the report; a quick run's verdict is only "indicative". Default:
+            ``"quick"`` when ``config`` equals the experiment's quick preset, else ``"full"``.
         backend: ``"serial"``, ``"local"`` (process pool) or ``"ray"``.
         workers: processes (local) or CPUs for a local Ray; default: the number of cores.
         resume: skip units already stored in ``out_dir``.
@@ -191,6 +208,12 @@ def run_experiment(
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
     if workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {workers}")
+    if threads_per_worker < 1:
+        raise ConfigError(f"threads_per_worker must be >= 1, got {threads_per_worker}")
+    if preset is None:
+        preset = _detect_preset(exp, config)
+    if preset not in PRESETS:
+        raise ConfigError(f"unknown preset {preset!r}; use one of {', '.join(PRESETS)}")
     units = exp.units(config, seeds)
     _check_units(units)
     cfg_dict = config_to_dict(config)
@@ -199,11 +222,99 @@ def run_experiment(
         "experiment": name,
         "config": cfg_dict,
         "config_hash": config_hash(config),
+        "preset": preset,
+        "overrides": _overrides(exp, config, preset),
         "seeds": seeds,
+        "default_seeds": exp.quick_seeds if preset == "quick" else exp.default_seeds,
         **_provenance(),
     }
     store.open(manifest, resume=resume, force=force)
+    try:
+        outcome, n_computed = _run_locked(
+            exp,
+            config,
+            cfg_dict,
+            units,
+            store,
+            manifest,
+            resume=resume,
+            backend=backend,
+            workers=workers,
+            ray_address=ray_address,
+            progress=progress,
+            threads_per_worker=threads_per_worker,
+            start=start,
+        )
+    finally:
+        store.close()
+    return RunSummary(
+        out_dir=Path(out_dir),
+        outcome=outcome,
+        n_units=len(units),
+        n_computed=n_computed,
+        seconds=time.perf_counter() - start,
+        preset=preset,
+        verdict=verdict_label(outcome.reproduced, preset),
+    )
 
+
+def _detect_preset(exp: Experiment, config: Any) -> Preset:
+    if not exp.quick:
+        return "full"
+    try:
+        from frugalrl.experiments.config import resolve_config
+
+        quick: Any = resolve_config(exp.config_cls, preset=exp.quick)
+    except (FrugalError, ImportError, TypeError):
+        return "full"
+    return "quick" if config_to_dict(quick) == config_to_dict(config) else "full"
+
+
+def _overrides(exp: Experiment, config: Any, preset: Preset) -> dict[str, Any]:
+    """Fields of ``config`` that differ from the preset's own values (what ``--set`` changed)."""
+    try:
+        from frugalrl.experiments.config import resolve_config
+
+        base = config_to_dict(
+            resolve_config(exp.config_cls, preset=exp.quick if preset == "quick" else None)
+        )
+    except (FrugalError, ImportError, TypeError):
+        return {}
+    now = config_to_dict(config)
+    return {k: v for k, v in now.items() if base.get(k, object()) != v}
+
+
+def _terminate_pool(pool: ProcessPoolExecutor) -> None:
+    """Stop a pool now: cancel what is queued and end the running workers (by default leaving a
+    ``with ProcessPoolExecutor`` block waits for every queued unit)."""
+    procs = list(getattr(pool, "_processes", {}).values())  # no public API for this
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in procs:
+        proc.join(timeout=5)
+        if proc.is_alive():
+            proc.kill()
+
+
+def _run_locked(
+    exp: Experiment,
+    config: Any,
+    cfg_dict: dict[str, Any],
+    units: list[Unit],
+    store: RunStore,
+    manifest: dict[str, Any],
+    *,
+    resume: bool,
+    backend: Backend,
+    workers: int,
+    ray_address: str | None,
+    progress: bool,
+    threads_per_worker: int,
+    start: float,
+) -> tuple[Outcome, int]:
+    name = exp.name
     results: dict[str, UnitResult] = {}
     todo: list[Unit] = []
     for unit in units:
@@ -236,8 +347,13 @@ def run_experiment(
                 finish(unit, res, secs)
                 bar.update(1)
         elif backend == "local":
-            ctx = get_context("spawn")
-            with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx) as pool:
+            pool = ProcessPoolExecutor(
+                max_workers=min(workers, len(todo)),
+                mp_context=get_context("spawn"),
+                initializer=init_worker,
+                initargs=(os.getpid(), threads_per_worker),
+            )
+            try:
                 pending: dict[Future[tuple[UnitResult, float]], Unit] = {
                     pool.submit(run_unit_by_name, name, cfg_dict, u, threads=threads_per_worker): u
                     for u in todo
@@ -249,6 +365,10 @@ def run_experiment(
                         res, secs = fut.result()
                         finish(unit, res, secs)
                         bar.update(1)
+            except BaseException:
+                _terminate_pool(pool)
+                raise
+            pool.shutdown(wait=True)
         else:
             ray = _ray_runner(ray_address, workers)
             remote = ray.remote(num_cpus=threads_per_worker)(run_unit_by_name)
@@ -265,14 +385,19 @@ def run_experiment(
 
     ordered = {u.key: results[u.key] for u in units}
     outcome = exp.aggregate(config, ordered)
-    write_outcome(exp, config, outcome, Path(out_dir), manifest)
-    return RunSummary(
-        out_dir=Path(out_dir),
-        outcome=outcome,
-        n_units=len(units),
-        n_computed=len(todo),
-        seconds=time.perf_counter() - start,
-    )
+    unit_seconds = 0.0
+    for u in units:
+        meta = store.unit_meta(u.key) or {}
+        took = meta.get("seconds")
+        unit_seconds += float(took) if isinstance(took, int | float) else 0.0
+    timing = {
+        "wall_seconds": round(time.perf_counter() - start, 3),
+        "unit_seconds": round(unit_seconds, 3),
+        "n_units": len(units),
+        "n_computed": len(todo),
+    }
+    write_outcome(exp, config, outcome, store.root, {**manifest, **timing})
+    return outcome, len(todo)
 
 
 def _fmt(value: Any) -> str:
@@ -288,19 +413,27 @@ def _md_cell(text: str) -> str:
 def write_outcome(
     exp: Experiment, config: Any, outcome: Outcome, out_dir: Path, manifest: Mapping[str, Any]
 ) -> None:
-    """Write ``results.json``, one CSV per table, one PNG per figure and ``summary.md``."""
+    """Write one PNG per figure, one CSV per table, ``summary.md`` and ``results.json``.
+
+    Every file is rendered in memory first, so an output that cannot be serialized (e.g. nested
+    too deeply) writes nothing; ``results.json`` is written last. ``manifest["preset"]`` decides
+    the verdict (:func:`~frugalrl.experiments.base.verdict_label`).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    preset: Preset = manifest.get("preset", "full")
+    verdict = verdict_label(outcome.reproduced, preset)
+    files: dict[str, bytes] = {}
     figure_files = []
     for fname, fig in outcome.figures.items():
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-        atomic_write_bytes(out_dir / f"{fname}.png", buf.getvalue())
-        figure_files.append(f"{fname}.png")
-        import matplotlib.pyplot as plt
-
         plt.close(fig)
+        files[f"{fname}.png"] = buf.getvalue()
+        figure_files.append(f"{fname}.png")
     table_files = []
     for tname, (header, rows) in outcome.tables.items():
         sio = io.StringIO()
@@ -308,15 +441,22 @@ def write_outcome(
         writer.writerow(list(header))
         for row in rows:
             writer.writerow([to_jsonable(v) for v in row])
-        atomic_write_text(out_dir / f"{tname}.csv", sio.getvalue())
+        files[f"{tname}.csv"] = sio.getvalue().encode()
         table_files.append(f"{tname}.csv")
+    seeds = list(manifest.get("seeds", []))
     doc = {
         "experiment": exp.name,
         "title": exp.title,
         "thesis_ref": exp.thesis_ref,
         "claim": exp.claim,
         "measured": outcome.measured,
-        "reproduced": outcome.reproduced,
+        "preset": preset,
+        "verdict": verdict,
+        # A quick run reproduces nothing: its yes/no is kept as claim_met only.
+        "reproduced": outcome.reproduced if preset == "full" else None,
+        "claim_met": outcome.reproduced,
+        "seeds": seeds,
+        "wall_seconds": manifest.get("wall_seconds"),
         "key_numbers": outcome.key_numbers,
         "results": outcome.results,
         "notes": outcome.notes,
@@ -325,10 +465,10 @@ def write_outcome(
         "config": config_to_dict(config),
         "provenance": {k: v for k, v in manifest.items() if k != "config"},
     }
-    atomic_write_json(out_dir / "results.json", to_jsonable(doc))
-    verdict = {True: "reproduced", False: "NOT reproduced", None: "see measured outcome"}[
-        outcome.reproduced
-    ]
+    try:
+        results_text = json.dumps(to_jsonable(doc), indent=2, allow_nan=False) + "\n"
+    except (TypeError, ValueError) as exc:
+        raise OutputError(f"the results of {exp.name} cannot be written as JSON: {exc}") from None
     lines = [
         f"# {exp.title} ({exp.thesis_ref})",
         "",
@@ -337,6 +477,16 @@ def write_outcome(
         f"**Measured.** {outcome.measured}",
         "",
         f"**Verdict.** {verdict}",
+        "",
+        f"**Preset.** {preset}"
+        + (
+            " (a small, fast configuration: its numbers are indicative, not a reproduction)"
+            if preset == "quick"
+            else ""
+        )
+        + f"; seeds {seeds}"
+        + (f"; overrides {manifest.get('overrides')}" if manifest.get("overrides") else "")
+        + ".",
         "",
     ]
     if outcome.key_numbers:
@@ -348,9 +498,14 @@ def write_outcome(
     if outcome.notes:
         lines += ["**Notes.** " + outcome.notes, ""]
     lines += [f"![{f}]({f})" for f in figure_files]
+    wall = manifest.get("wall_seconds")
     lines += [
         "",
-        f"Config hash `{manifest.get('config_hash')}`, seeds {manifest.get('seeds')}, "
-        f"frugalrl {manifest.get('frugalrl_version')}.",
+        f"Config hash `{manifest.get('config_hash')}`, preset {preset}, seeds {seeds}, "
+        + (f"wall time {float(wall):.1f} s, " if isinstance(wall, int | float) else "")
+        + f"frugalrl {manifest.get('frugalrl_version')}.",
     ]
-    atomic_write_text(out_dir / "summary.md", "\n".join(lines) + "\n")
+    files["summary.md"] = ("\n".join(lines) + "\n").encode()
+    for fname, data in files.items():
+        atomic_write_bytes(out_dir / fname, data)
+    atomic_write_text(out_dir / "results.json", results_text)

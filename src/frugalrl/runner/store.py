@@ -2,30 +2,83 @@
 
 Layout of ``--out DIR``::
 
-    manifest.json         experiment, config, config hash, frugalrl version
+    .frugalrl.lock        lock file: a run holds an exclusive flock on it while it runs
+    manifest.json         experiment, config, config hash, preset, seeds, frugalrl version
     units/<key>.npz       the unit's numpy arrays (written first)
     units/<key>.json      the unit's other values, seed, timing (written last: the commit marker)
 
 A unit counts as finished only when its JSON exists and both files load; a unit killed mid-write
 leaves at most a temporary file, which is ignored.
+
+Only one run at a time can use a folder: :meth:`RunStore.open` takes an exclusive ``flock`` on
+``.frugalrl.lock`` (released by the kernel when the process ends, even on ``SIGKILL``), and a
+second run into the same folder fails at once, ``--force`` or not. A folder that exists and is not
+a frugalrl run (no manifest, other files) is refused unless ``force``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import secrets
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
-from frugalrl._io import atomic_save_npz, atomic_write_json
-from frugalrl.errors import ConfigError, DataFormatError
+from frugalrl._io import (
+    atomic_save_npz,
+    atomic_write_json,
+    atomic_write_text,
+    output_error,
+    read_json,
+)
+from frugalrl.errors import ConfigError, DataFormatError, OutputError
 
-__all__ = ["RunStore", "UnitFileWarning"]
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX: runs are not locked
+    fcntl = None  # type: ignore[assignment]
+
+__all__ = ["LOCK_NAME", "RunStore", "UnitFileWarning", "is_run_folder"]
 
 MANIFEST_VERSION = 1
+LOCK_NAME = ".frugalrl.lock"
+"""Name of the lock file inside a run folder."""
+
+# Files a run folder may hold before its manifest exists (a run killed right after starting).
+_OWN_NAMES = {LOCK_NAME, "units"}
+_UNIT_SUFFIXES = (".json", ".npz", ".tmp")
+
+
+def _looks_like_manifest(doc: Any) -> bool:
+    return isinstance(doc, dict) and "manifest_version" in doc and "experiment" in doc
+
+
+def is_run_folder(path: str | os.PathLike[str]) -> bool:
+    """Whether ``path`` is a folder that a frugalrl run may write into without ``--force``: it
+    does not exist, is empty, holds a frugalrl ``manifest.json``, or only a lock file and an empty
+    ``units/`` (a run killed as it started)."""
+    root = Path(path)
+    if not root.exists():
+        return True
+    if not root.is_dir():
+        return False
+    manifest = root / "manifest.json"
+    if manifest.is_file():
+        try:
+            return _looks_like_manifest(read_json(manifest, what="manifest"))
+        except DataFormatError:
+            return True  # ours but corrupt: open() reports it with the fix
+    try:
+        names = {p.name for p in root.iterdir()}
+        units = root / "units"
+        units_empty = not units.is_dir() or not any(units.iterdir())
+    except OSError:
+        return False
+    return names <= _OWN_NAMES and units_empty
 
 
 class UnitFileWarning(UserWarning):
@@ -49,50 +102,136 @@ class RunStore:
     """The output folder of one experiment run."""
 
     def __init__(self, root: str | os.PathLike[str]) -> None:
+        if os.fspath(root).strip() == "":
+            raise ConfigError("the output folder (--out) is empty; give a folder path")
         self.root = Path(root)
         self.units_dir = self.root / "units"
+        self._lock: IO[bytes] | None = None
 
     @property
     def manifest_path(self) -> Path:
         """Path of ``manifest.json``."""
         return self.root / "manifest.json"
 
-    def check_writable(self) -> None:
-        """Raise :class:`ConfigError` if the folder cannot be created or written."""
-        try:
-            self.units_dir.mkdir(parents=True, exist_ok=True)
-            probe = self.root / ".write-test"
-            probe.write_bytes(b"")
-            probe.unlink()
-        except OSError as exc:
+    @property
+    def locked(self) -> bool:
+        """Whether this store holds the folder's lock."""
+        return self._lock is not None
+
+    def _check_target(self, *, force: bool) -> None:
+        if self.root.exists() and not self.root.is_dir():
+            raise OutputError(
+                f"the output folder {self.root} is an existing file; choose a folder path"
+            )
+        if not force and not is_run_folder(self.root):
             raise ConfigError(
-                f"cannot write to output folder {self.root}: {exc.strerror}"
-            ) from None
+                f"{self.root} exists and is not a frugalrl run folder (no manifest.json); choose "
+                "another --out, or --force to write into it anyway"
+            )
+
+    def check_writable(self) -> None:
+        """Create the folder and ``units/`` and check that files can be created in both (with
+        unique probe names, so concurrent runs cannot disturb each other); raise
+        :class:`OutputError` otherwise."""
+        for folder in (self.root, self.units_dir):
+            try:
+                folder.mkdir(parents=True, exist_ok=True)
+                probe = folder / f".probe-{secrets.token_hex(6)}.tmp"
+                os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+                probe.unlink()
+            except OSError as exc:
+                raise output_error(folder, exc) from None
+
+    def acquire_lock(self) -> None:
+        """Take the exclusive lock of the folder, or raise :class:`OutputError` at once if
+        another run holds it."""
+        if self._lock is not None:
+            return
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            fh = open(self.root / LOCK_NAME, "a+b")  # noqa: SIM115 - held until close()
+        except OSError as exc:
+            raise output_error(self.root, exc) from None
+        if fcntl is not None:
+            try:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                fh.seek(0)
+                holder = fh.read(32).decode(errors="replace").strip() or "?"
+                fh.close()
+                raise OutputError(
+                    f"{self.root} is in use by another frugalrl run (pid {holder}); wait for it "
+                    "to finish or choose another --out"
+                ) from None
+        with contextlib.suppress(OSError):
+            fh.truncate(0)
+            fh.write(str(os.getpid()).encode())
+            fh.flush()
+        self._lock = fh
+
+    def close(self) -> None:
+        """Release the lock (the lock file stays; it is harmless)."""
+        if self._lock is not None:
+            with contextlib.suppress(OSError):
+                self._lock.truncate(0)
+            self._lock.close()  # closing the descriptor releases the flock
+            self._lock = None
+
+    def __enter__(self) -> RunStore:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     def read_manifest(self) -> dict[str, Any] | None:
         """The stored manifest, or None if there is none."""
         if not self.manifest_path.exists():
             return None
         try:
-            data = json.loads(self.manifest_path.read_text())
-        except (OSError, ValueError) as exc:
-            raise DataFormatError(
-                f"{self.manifest_path} is corrupt ({exc}); delete the folder or use --force"
-            ) from None
+            data = read_json(self.manifest_path, what="manifest")
+        except DataFormatError as exc:
+            raise DataFormatError(f"{exc}; delete the folder or use --force") from None
         if not isinstance(data, dict):
-            raise DataFormatError(f"{self.manifest_path} is not a manifest")
+            raise DataFormatError(
+                f"{self.manifest_path} is not a frugalrl manifest; delete the folder or use --force"
+            )
         return data
 
     def open(self, manifest: dict[str, Any], *, resume: bool, force: bool) -> None:
-        """Prepare the folder for a run with ``manifest``.
+        """Lock the folder and prepare it for a run with ``manifest``.
 
-        An existing run of a different experiment or config is refused unless ``force`` (which
-        discards its units). An existing run of the same config is refused unless ``resume`` or
-        ``force``, so results are never silently mixed or overwritten.
+        A folder used by a running run is refused at once (whatever ``force`` says). A folder
+        that is not a frugalrl run is refused unless ``force``. An existing run of a different
+        experiment or config is refused unless ``force`` (which discards its units). An existing
+        run of the same config is refused unless ``resume`` or ``force``, so results are never
+        silently mixed or overwritten. Nothing in the folder changes before every check passed.
+        Call :meth:`close` (or use the store as a context manager) to release the lock.
         """
+        try:
+            text = json.dumps({"manifest_version": MANIFEST_VERSION, **manifest}, indent=2)
+        except RecursionError:
+            raise ConfigError("the run's config is nested too deeply to be stored") from None
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"the run's manifest cannot be stored as JSON: {exc}") from None
+        self._check_target(force=force)
+        self.acquire_lock()
+        try:
+            self._open_locked(manifest, text, resume=resume, force=force)
+        except BaseException:
+            self.close()
+            raise
+
+    def _open_locked(
+        self, manifest: dict[str, Any], text: str, *, resume: bool, force: bool
+    ) -> None:
         self.check_writable()
-        old = self.read_manifest()
-        if old is not None and not force:
+        old = None if force else self.read_manifest()
+        if old is not None and not _looks_like_manifest(old):
+            raise ConfigError(
+                f"{self.manifest_path} is not a frugalrl manifest; choose another --out, or "
+                "--force to write into the folder anyway"
+            )
+        if old is not None:
             same = (
                 old.get("experiment") == manifest["experiment"]
                 and old.get("config_hash") == manifest["config_hash"]
@@ -109,9 +248,13 @@ class RunStore:
                     "--force to start again"
                 )
         if force:
-            for path in self.units_dir.glob("*"):
-                path.unlink()
-        atomic_write_json(self.manifest_path, {"manifest_version": MANIFEST_VERSION, **manifest})
+            for path in self.units_dir.iterdir():
+                if path.is_file() and path.name.endswith(_UNIT_SUFFIXES):
+                    try:
+                        path.unlink()
+                    except OSError as exc:
+                        raise output_error(path, exc) from None
+        atomic_write_text(self.manifest_path, text + "\n")
 
     def _paths(self, key: str) -> tuple[Path, Path]:
         safe = key.replace("/", "__")
@@ -153,6 +296,6 @@ class RunStore:
         jpath, _ = self._paths(key)
         try:
             meta = json.loads(jpath.read_text())["meta"]
-        except (OSError, ValueError, KeyError):
+        except (OSError, ValueError, KeyError, TypeError, RecursionError):
             return None
         return meta if isinstance(meta, dict) else None
