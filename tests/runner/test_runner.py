@@ -132,7 +132,7 @@ def test_unwritable_output_folder_is_refused(tmp_path: Path) -> None:
     # A path below a regular file cannot be created, even by root.
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    with pytest.raises(OutputError, match="cannot write .*Not a directory"):
+    with pytest.raises(OutputError, match=r"cannot write .*Not a directory"):
         run_experiment("selftest", SelftestConfig(), blocker / "out", progress=False)
 
 
