@@ -326,6 +326,10 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
         target = max(config.fail_below, stats[big]["success_rate"] - config.like_within)
         mixed_like_big = all(stats[t]["success_rate"] >= target for t in transfer)
         reproduced = bool(small_fails and mixed_like_big)
+    # A comparison whose reference (DDPG trained in the real env) failed is not a verdict.
+    reference_failed = REAL in stats and stats[REAL]["success_rate"] < config.fail_below
+    if reference_failed:
+        reproduced = None
     n_runs = min(len(v) for v in steps_by.values() if v)
     measured = (
         f"over {n_runs} run(s) × {config.eval_episodes} real episodes (max "
@@ -342,6 +346,12 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
             f" {small} fails (success < {config.fail_below:.0%}): {small_fails}; every transfer "
             f"model succeeds in at least {config.fail_below:.0%} and within "
             f"{config.like_within:.0%} of {big}'s success rate: {mixed_like_big}."
+        )
+    if reference_failed:
+        measured += (
+            f" No verdict: the reference policy trained in the real env also fails (success "
+            f"{stats[REAL]['success_rate']:.0%} < {config.fail_below:.0%}), so a failing model "
+            "policy says nothing about its model; train longer (e.g. more ddpg_iterations)."
         )
     rows = [
         (
@@ -375,7 +385,11 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
         results={
             "policies": stats,
             "training_curves": {lab: c.to_dict() for lab, c in bands.items()},
-            "claims": {"small_target_fails": small_fails, "transfer_like_large": mixed_like_big},
+            "claims": {
+                "small_target_fails": small_fails,
+                "transfer_like_large": mixed_like_big,
+                "reference_failed": bool(reference_failed),
+            },
         },
         measured=measured,
         figures=figures,
