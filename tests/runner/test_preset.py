@@ -104,7 +104,7 @@ def test_quick_run_is_labelled_everywhere_and_never_reproduced(
     assert "**Verdict.** reproduced" in (full / "summary.md").read_text()
 
     page = render_report(tmp_path)
-    quick_row = next(r for r in page.split("<tr") if "quick/" in r or ">quick<" in r)
+    quick_row = next(r for r in page.split("</tr>") if ">quick</a>" in r)
     assert "indicative (quick preset)" in quick_row and "reproduced" not in quick_row
 
 
