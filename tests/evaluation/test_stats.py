@@ -1,4 +1,5 @@
-"""Tests of Student-t confidence intervals and learning-curve aggregation."""
+"""Tests of Student-t and percentile-bootstrap confidence intervals and learning-curve
+aggregation."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from frugalrl.errors import EmptyDataError, NonFiniteError, ParameterError, ShapeError
-from frugalrl.evaluation.stats import CurveStats, mean_ci
+from frugalrl.evaluation.stats import CurveStats, bootstrap_ci, mean_ci
 
 runs = arrays(np.float64, st.integers(2, 12), elements=st.floats(-1e3, 1e3, allow_nan=False))
 
@@ -65,13 +66,18 @@ def test_mean_ci_single_and_bad_input() -> None:
 def test_curve_stats_identical_grids() -> None:
     xs = [np.array([0, 10, 20]), np.array([0, 10, 20])]
     ys = [np.array([0.0, 1.0, 2.0]), np.array([2.0, 3.0, 4.0])]
-    cs = CurveStats.from_runs(xs, ys)
+    cs = CurveStats.from_runs(xs, ys, method="t")
     np.testing.assert_array_equal(cs.x, [0, 10, 20])
     np.testing.assert_allclose(cs.mean, [1.0, 2.0, 3.0])
-    assert cs.n_runs == 2
+    assert cs.n_runs == 2 and cs.method == "t"
     _, lo, hi = mean_ci(np.vstack(ys))
     np.testing.assert_allclose(cs.lo, lo)
     np.testing.assert_allclose(cs.hi, hi)
+    # The default percentile bootstrap of two runs spans (almost exactly) the two values.
+    bs = CurveStats.from_runs(xs, ys)
+    assert bs.method == "bootstrap"
+    np.testing.assert_allclose(bs.lo, ys[0])
+    np.testing.assert_allclose(bs.hi, ys[1])
 
 
 def test_curve_stats_interpolates_onto_common_range() -> None:
@@ -127,3 +133,87 @@ def test_curve_stats_to_dict() -> None:
     cs = CurveStats.from_runs([[0, 1], [0, 1]], [[0.0, 1.0], [1.0, 2.0]])
     d = json.loads(json.dumps(cs.to_dict()))
     assert d["mean"] == [0.5, 1.5] and d["confidence"] == 0.95
+
+
+def test_bootstrap_stays_in_the_range_where_student_t_leaves_it() -> None:
+    """Issue 10's case: returns of a reward <= 0, three skewed runs."""
+    returns = np.array([-3.0, -0.1, -0.05])
+    _, _, t_hi = mean_ci(returns)
+    assert float(t_hi) > 0  # the Student-t band claims positive returns are plausible
+    m, lo, hi = bootstrap_ci(returns)
+    assert returns.min() <= float(lo) <= float(m) <= float(hi) <= returns.max() < 0
+
+
+def test_bootstrap_matches_student_t_for_many_normal_runs(rng: np.random.Generator) -> None:
+    x = rng.normal(2.0, 1.0, size=(400, 3))
+    m, lo, hi = bootstrap_ci(x, axis=0, n_resamples=4000, seed=1)
+    _, t_lo, t_hi = mean_ci(x, axis=0)
+    np.testing.assert_allclose(m, x.mean(axis=0))
+    # Both estimate the same 95 % interval; half-widths agree within 10 %.
+    np.testing.assert_allclose(hi - lo, t_hi - t_lo, rtol=0.1)
+    np.testing.assert_allclose((hi + lo) / 2, m, atol=0.05)
+
+
+def test_bootstrap_is_deterministic_per_seed(rng: np.random.Generator) -> None:
+    x = rng.normal(size=(6, 4))
+    a = bootstrap_ci(x, seed=3)
+    b = bootstrap_ci(x, seed=3)
+    c = bootstrap_ci(x, seed=4)
+    for u, v in zip(a, b, strict=True):
+        np.testing.assert_array_equal(u, v)
+    assert not np.array_equal(a[1], c[1])
+    g1, g2 = np.random.default_rng(9), np.random.default_rng(9)
+    np.testing.assert_array_equal(bootstrap_ci(x, seed=g1)[2], bootstrap_ci(x, seed=g2)[2])
+
+
+def test_bootstrap_edge_cases_and_bad_input() -> None:
+    m, lo, hi = bootstrap_ci(np.full((4, 3), 2.5))
+    np.testing.assert_array_equal(lo, m)
+    np.testing.assert_array_equal(hi, m)
+    m, lo, hi = bootstrap_ci([[1.0, 2.0]], allow_single=True)
+    assert np.all(np.isinf(lo)) and np.all(np.isinf(hi))
+    with pytest.raises(ParameterError, match="at least 2 runs"):
+        bootstrap_ci([1.0])
+    with pytest.raises(ParameterError, match="n_resamples"):
+        bootstrap_ci([1.0, 2.0], n_resamples=10)
+    with pytest.raises(ParameterError, match="seed"):
+        bootstrap_ci([1.0, 2.0], seed=-1)
+    with pytest.raises(ParameterError, match="confidence"):
+        bootstrap_ci([1.0, 2.0], confidence=1.5)
+    with pytest.raises(NonFiniteError):
+        bootstrap_ci([1.0, np.nan])
+    with pytest.raises(EmptyDataError):
+        bootstrap_ci(np.zeros((0, 3)))
+    with pytest.raises(ShapeError):
+        bootstrap_ci(3.0)
+
+
+def test_curve_stats_bounds_clip_the_band() -> None:
+    xs = [np.arange(3.0)] * 3
+    ys = [np.array([-3.0, -3.0, -3.0]), np.array([-0.1, -0.1, -0.1]), np.array([0.0, 0.0, 0.0])]
+    t = CurveStats.from_runs(xs, ys, method="t")
+    assert np.all(t.hi > 0)
+    clipped = CurveStats.from_runs(xs, ys, method="t", bounds=(None, 0.0))
+    assert np.all(clipped.hi <= 0) and np.all(clipped.lo == t.lo)
+    with pytest.raises(ParameterError, match="bounds"):
+        CurveStats.from_runs(xs, ys, bounds=(1.0, 0.0))
+    with pytest.raises(ParameterError, match="method"):
+        CurveStats.from_runs(xs, ys, method="normal")  # type: ignore[arg-type]
+    d = CurveStats.from_runs(xs, ys).to_dict()
+    assert d["method"] == "bootstrap" and d["n_runs"] == 3
+
+
+def test_curve_stats_validates_its_shapes() -> None:
+    g = np.arange(3.0)
+    with pytest.raises(ShapeError, match="values"):
+        CurveStats(g, np.zeros((2, 4)), g, g, g, 0.95)
+    with pytest.raises(ShapeError, match="lo"):
+        CurveStats(g, np.zeros((2, 3)), g, g[:2], g, 0.95)
+
+
+@settings(max_examples=30, deadline=None)
+@given(runs)
+def test_bootstrap_interval_never_leaves_the_values_range(x: np.ndarray) -> None:
+    m, lo, hi = bootstrap_ci(x, n_resamples=200)
+    assert x.min() <= float(lo) <= float(m) + 1e-9 * (1 + abs(float(m)))
+    assert float(m) - 1e-9 * (1 + abs(float(m))) <= float(hi) <= x.max()

@@ -1,5 +1,6 @@
-"""Evaluation (SPEC §8): returns of episodes, policy evaluation in Gymnasium envs, Student-t
-confidence intervals over runs and aggregated learning curves."""
+"""Evaluation (SPEC §8): returns of episodes, policy evaluation in Gymnasium envs, confidence
+intervals over runs (Student t, and percentile bootstrap, which stays in the values' range) and
+aggregated learning curves."""
 
 from __future__ import annotations
 
@@ -11,11 +12,12 @@ from frugalrl.evaluation.returns import (
     trajectory_returns,
     undiscounted_returns,
 )
-from frugalrl.evaluation.stats import CurveStats, mean_ci
+from frugalrl.evaluation.stats import CurveStats, bootstrap_ci, mean_ci
 
 __all__ = [
     "CurveStats",
     "EpisodeStats",
+    "bootstrap_ci",
     "discounted_returns",
     "evaluate_policy",
     "mean_ci",

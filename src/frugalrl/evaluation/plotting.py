@@ -1,6 +1,12 @@
 """Consistent matplotlib figures for experiment outputs: curves with confidence bands, error
 distributions, heat maps. Every function draws into a new figure (Agg backend) and returns it;
-the runner saves it as PNG."""
+the runner saves it as PNG.
+
+Band figures state on each panel how the bands were computed and over how many runs
+(``bands: 95% CI of the mean, percentile bootstrap; n = 3 runs``); a curve of fewer than
+:data:`FEW_RUNS` runs is marked in the legend (``n=3 < 5``) and its band drawn hatched, since an
+interval from so few runs is rough whatever the method.
+"""
 
 from __future__ import annotations
 
@@ -10,9 +16,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from frugalrl.evaluation.stats import CurveStats
+from frugalrl.evaluation.stats import CurveStats, ci_method_label
 
-__all__ = ["band_figure", "box_figure", "heatmap_figure", "new_figure"]
+__all__ = ["FEW_RUNS", "band_caption", "band_figure", "box_figure", "heatmap_figure", "new_figure"]
+
+FEW_RUNS = 5
+"""Curves of fewer runs than this are marked on the figures."""
 
 
 def new_figure(ncols: int = 1, *, width: float = 5.5, height: float = 3.8) -> tuple[Any, Any]:
@@ -26,17 +35,40 @@ def new_figure(ncols: int = 1, *, width: float = 5.5, height: float = 3.8) -> tu
     return fig, axes[0]
 
 
+def band_caption(curves: Mapping[str, CurveStats]) -> str:
+    """The caption of a panel's bands: level, method(s) and the number(s) of runs."""
+    if not curves:
+        return ""
+    confs = sorted({c.confidence for c in curves.values()})
+    methods = sorted({ci_method_label(c.method) for c in curves.values()})
+    ns = sorted({c.n_runs for c in curves.values()})
+    level = "/".join(f"{c:.0%}" for c in confs)
+    n_text = f"n = {ns[0]}" if len(ns) == 1 else f"n = {ns[0]}-{ns[-1]}"
+    few = f" (n < {FEW_RUNS}: rough)" if ns[0] < FEW_RUNS else ""
+    return f"bands: {level} CI of the mean, {', '.join(methods)}; {n_text} runs{few}"
+
+
 def _draw_bands(ax: Any, curves: Mapping[str, CurveStats], confidence_label: bool) -> None:
     for label, c in curves.items():
-        (line,) = ax.plot(c.x, c.mean, label=f"{label} (n={c.n_runs})", lw=1.6)
+        few = c.n_runs < FEW_RUNS
+        text = f"{label} (n={c.n_runs}{f' < {FEW_RUNS}' if few else ''})"
+        (line,) = ax.plot(c.x, c.mean, label=text, lw=1.6)
         if c.n_runs > 1 and np.all(np.isfinite(c.lo)):
-            ax.fill_between(c.x, c.lo, c.hi, color=line.get_color(), alpha=0.2, lw=0)
+            ax.fill_between(
+                c.x,
+                c.lo,
+                c.hi,
+                facecolor=line.get_color(),
+                edgecolor=line.get_color() if few else "none",
+                alpha=0.2,
+                lw=0,
+                hatch="///" if few else None,
+            )
     if confidence_label and curves:
-        conf = next(iter(curves.values())).confidence
         ax.text(
             0.99,
             0.01,
-            f"bands: {conf:.0%} CI (Student t)",
+            band_caption(curves),
             transform=ax.transAxes,
             ha="right",
             va="bottom",
@@ -51,7 +83,8 @@ def band_figure(
     hlines: Sequence[Mapping[str, float]] | None = None,
     suptitle: str | None = None,
 ) -> Any:
-    """One panel per ``(title, {label: CurveStats}, xlabel, ylabel)``: mean curves with CI bands.
+    """One panel per ``(title, {label: CurveStats}, xlabel, ylabel)``: mean curves with CI bands,
+    each panel captioned with the interval method and the number of runs (:func:`band_caption`).
 
     ``hlines[i]`` maps a label to a horizontal reference line drawn in panel i (e.g. the expert
     parameter).
