@@ -29,6 +29,9 @@ def test_quick_preset_runs_and_writes_outputs(name: str, tmp_path: Path) -> None
         assert (tmp_path / table).read_text().count("\n") >= 2
     assert "**Thesis claim.**" in (tmp_path / "summary.md").read_text()
     assert summary.n_computed == summary.n_units
+    # A quick preset is recorded as such and never says "reproduced".
+    assert doc["preset"] == "quick" and doc["reproduced"] is None
+    assert doc["verdict"].startswith("indicative (quick preset)")
 
 
 def test_lqg_basics_quick_reproduces_the_expert_gain(tmp_path: Path) -> None:

@@ -128,3 +128,35 @@ def test_preset_is_detected_from_the_config_and_overrides_are_recorded(tmp_path:
             backend="serial",
             progress=False,
         )
+
+
+def test_a_seeds_only_quick_preset_is_detected(tmp_path: Path) -> None:
+    name = "test-seeds-only-quick"
+    register(
+        Experiment(
+            name=name,
+            title="Seeds-only quick preset",
+            thesis_ref="Fig 0.1",
+            claim="The toy holds.",
+            config_cls=ClaimConfig,
+            units=_units,
+            run_unit=_run_unit,
+            aggregate=_aggregate,
+            quick={},
+            default_seeds=5,
+            quick_seeds=2,
+        )
+    )
+    try:
+        kw = {"backend": "serial", "progress": False}
+        quick = run_experiment(name, ClaimConfig(), tmp_path / "q", seeds=[0, 1], **kw)
+        full = run_experiment(name, ClaimConfig(), tmp_path / "f", seeds=range(5), **kw)
+        few = run_experiment(
+            name, ClaimConfig(), tmp_path / "x", seeds=range(3), preset="full", **kw
+        )
+    finally:
+        base._REGISTRY.pop(name, None)
+    assert (quick.preset, quick.verdict[:25]) == ("quick", "indicative (quick preset)")
+    assert (full.preset, full.verdict) == ("full", "reproduced")
+    assert "the thesis's setting has 5 runs" in (tmp_path / "x" / "summary.md").read_text()
+    assert few.verdict == "reproduced"

@@ -189,7 +189,8 @@ def run_experiment(
         seeds: run seeds; default ``range(experiment.default_seeds)``.
         preset: ``"quick"`` or ``"full"``, recorded in the manifest, ``results.json``,
             ``summary.md`` and the report; a quick run's verdict is only "indicative". Default:
-            ``"quick"`` when ``config`` equals the experiment's quick preset, else ``"full"``.
+            ``"quick"`` when ``config`` equals the experiment's quick preset (and, for a quick
+            preset that only cuts the seeds, no more than its seeds are run), else ``"full"``.
         backend: ``"serial"``, ``"local"`` (process pool) or ``"ray"``.
         workers: processes (local) or CPUs for a local Ray; default: the number of cores.
         resume: skip units already stored in ``out_dir``.
@@ -211,7 +212,7 @@ def run_experiment(
     if threads_per_worker < 1:
         raise ConfigError(f"threads_per_worker must be >= 1, got {threads_per_worker}")
     if preset is None:
-        preset = _detect_preset(exp, config)
+        preset = _detect_preset(exp, config, len(seeds))
     if preset not in PRESETS:
         raise ConfigError(f"unknown preset {preset!r}; use one of {', '.join(PRESETS)}")
     units = exp.units(config, seeds)
@@ -258,16 +259,20 @@ def run_experiment(
     )
 
 
-def _detect_preset(exp: Experiment, config: Any) -> Preset:
-    if not exp.quick:
-        return "full"
+def _detect_preset(exp: Experiment, config: Any, n_seeds: int) -> Preset:
+    """``"quick"`` for the quick preset's config, or, when the quick preset changes no field,
+    for the thesis config run on no more than the quick preset's number of seeds."""
     try:
         from frugalrl.experiments.config import resolve_config
 
         quick: Any = resolve_config(exp.config_cls, preset=exp.quick)
     except (FrugalError, ImportError, TypeError):
         return "full"
-    return "quick" if config_to_dict(quick) == config_to_dict(config) else "full"
+    if config_to_dict(quick) != config_to_dict(config):
+        return "full"
+    if exp.quick:
+        return "quick"
+    return "quick" if n_seeds <= exp.quick_seeds < exp.default_seeds else "full"
 
 
 def _overrides(exp: Experiment, config: Any, preset: Preset) -> dict[str, Any]:
@@ -485,6 +490,13 @@ def write_outcome(
             else ""
         )
         + f"; seeds {seeds}"
+        + (
+            f" (the thesis's setting has {manifest.get('default_seeds')} runs)"
+            if preset == "full"
+            and isinstance(manifest.get("default_seeds"), int)
+            and len(seeds) < manifest["default_seeds"]
+            else ""
+        )
         + (f"; overrides {manifest.get('overrides')}" if manifest.get("overrides") else "")
         + ".",
         "",
