@@ -1,16 +1,17 @@
 """The ``frugalrl`` command line.
 
 ``frugalrl envs`` lists the registered environments, ``frugalrl list`` the experiments,
-``frugalrl run NAME`` runs one experiment (``--quick``, ``--set field=value``, ``--show-config``,
-``--out DIR``, ``--workers``, ``--backend``, ``--resume``), and ``frugalrl demo`` runs the quick
-presets of the flagship experiments. Errors in the input end with a one-line message and exit
-status 2, never a traceback.
+``frugalrl run NAME`` runs one experiment (``--quick``, ``--config FILE.toml``, ``--set
+field=value``, ``--show-config``, ``--allow-large``, ``--seeds N | --seed-list 1,2,3``, ``--out
+DIR``, ``--workers``, ``--backend``, ``--resume``), ``frugalrl irl`` and ``frugalrl transfer`` run
+on the user's own data with the same config and seed options (:mod:`frugalrl.config`), and
+``frugalrl demo`` runs the quick presets of the flagship experiments. Errors in the input end with
+a one-line message and exit status 2, never a traceback, and nothing is written.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -19,7 +20,7 @@ from typing import Any
 from frugalrl import __version__
 from frugalrl.errors import FrugalError
 
-__all__ = ["main"]
+__all__ = ["add_config_arguments", "main"]
 
 #: Flagship experiments the demo runs in their quick presets (those that are registered).
 DEMO_EXPERIMENTS = ("lqg-basics", "irl-sample-efficiency", "irl-landscape", "tl-prediction")
@@ -48,39 +49,53 @@ def _cmd_list(_: argparse.Namespace) -> int:
     return 0
 
 
-def _seeds(args: argparse.Namespace) -> list[int] | None:
-    from frugalrl.errors import ConfigError
-
-    if args.seed_list:
-        try:
-            return [int(s) for s in args.seed_list.split(",") if s.strip()]
-        except ValueError:
-            raise ConfigError(
-                f"--seed-list takes integers separated by commas, got {args.seed_list!r}"
-            ) from None
-    if args.seeds is not None:
-        if args.seeds < 1:
-            raise ConfigError(f"--seeds must be >= 1, got {args.seeds}")
-        return list(range(args.seeds))
-    return None
+def add_config_arguments(
+    p: argparse.ArgumentParser, *, config_help: str | None = None, set_help: str | None = None
+) -> None:
+    """The config options every command shares: ``--config FILE.toml`` (when ``config_help``
+    is given), ``--set FIELD=VALUE``, ``--show-config`` and ``--allow-large``."""
+    if config_help is not None:
+        p.add_argument("--config", default=None, metavar="FILE.toml", help=config_help)
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="FIELD=VALUE",
+        default=[],
+        help=set_help or "override a config field (repeatable)",
+    )
+    p.add_argument(
+        "--show-config",
+        action="store_true",
+        help="print every config field (type, range, value, default, docstring) and exit",
+    )
+    p.add_argument(
+        "--allow-large",
+        action="store_true",
+        help="lift the size bounds on sample budgets, widths, iterations and dataset sizes",
+    )
 
 
 def _run_one(name: str, args: argparse.Namespace, out: Path, quick: bool) -> Path:
+    from frugalrl.config import parse_overrides, seeds_from_args
     from frugalrl.experiments import get_experiment
-    from frugalrl.experiments.config import config_to_dict, parse_overrides, resolve_config
+    from frugalrl.experiments.config import describe_config, resolve_config
     from frugalrl.runner import run_experiment
 
     exp = get_experiment(name)
     config: Any = resolve_config(
         exp.config_cls,
         preset=exp.quick if quick else None,
+        config_file=getattr(args, "config", None),
         overrides=parse_overrides(getattr(args, "set", None) or []),
+        allow_large=getattr(args, "allow_large", False),
     )
-    seeds = _seeds(args) if hasattr(args, "seeds") else None
+    seeds = seeds_from_args(args)
     if seeds is None:
         seeds = list(range(exp.quick_seeds if quick else exp.default_seeds))
     if getattr(args, "show_config", False):
-        print(json.dumps({"experiment": name, "seeds": seeds, **config_to_dict(config)}, indent=2))
+        preset = " (quick preset)" if quick else ""
+        print(f"{name}: {exp.title} ({exp.thesis_ref}){preset}; seeds {seeds}")
+        print(describe_config(config))
         return out
     summary = run_experiment(
         name,
@@ -173,6 +188,8 @@ def _cmd_entry(args: argparse.Namespace) -> int:
 def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     """The argument parser of the ``frugalrl`` command (``argv`` selects which entry
     subcommand's arguments to load)."""
+    from frugalrl.config import add_seed_arguments
+
     parser = argparse.ArgumentParser(
         prog="frugalrl",
         description="Reinforcement learning on a sample budget: sample-aware inverse RL and "
@@ -190,19 +207,9 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="run one experiment")
     p.add_argument("name", help="experiment name (see 'frugalrl list')")
     p.add_argument("--quick", action="store_true", help="the quick preset (under a minute)")
-    p.add_argument(
-        "--set",
-        action="append",
-        metavar="FIELD=VALUE",
-        default=[],
-        help="override a config field (repeatable)",
-    )
-    p.add_argument(
-        "--show-config", action="store_true", help="print the resolved config as JSON and exit"
-    )
+    add_config_arguments(p, config_help="experiment fields as 'field = value' lines (TOML)")
     p.add_argument("--out", default=None, help="output folder (default: runs/NAME)")
-    p.add_argument("--seeds", type=int, default=None, help="number of runs (seeds 0..N-1)")
-    p.add_argument("--seed-list", default=None, help="explicit seeds, e.g. 3,5,7")
+    add_seed_arguments(p, default_help="default: the experiment's number of runs")
     _add_run_options(p)
     p.set_defaults(func=_cmd_run)
 

@@ -28,6 +28,15 @@ import scipy.optimize
 from numpy.typing import ArrayLike
 
 from frugalrl._validation import FloatArray, as_float_array, check_discount
+from frugalrl.config import (
+    Count,
+    Discount,
+    GridSize,
+    NonNegativeFloat,
+    PositiveFloat,
+    Samples,
+    UnitFraction,
+)
 from frugalrl.envs.lqg import BatchedLQG, LQGSystem
 from frugalrl.errors import ConfigError, ParameterError, ShapeError
 from frugalrl.evaluation.stats import CurveStats, mean_ci
@@ -351,40 +360,40 @@ class ScalarReinforceFields:
     the variance-minimizing constant baseline, and policy std 0.3 (the mean starts at η = 0).
     """
 
-    sample_budget: int = 50_000
+    sample_budget: Samples = 50_000
     """Learning samples per run (one environment step = one sample)."""
-    n_init_states: int = 20
+    n_init_states: Count = 20
     """Fixed initial states U[-1, 1], drawn once per run; each update runs one trajectory from
     each ("we randomly select 20 initial states")."""
-    policy_std: float = 0.3
+    policy_std: PositiveFloat = 0.3
     """Std σ of the Gaussian policy N(ηs, σ²)."""
     optimizer: Literal["sgd", "adam"] = "sgd"
     """Update rule: ``sgd`` is (2.38)."""
-    learning_rate: float = 0.1
+    learning_rate: PositiveFloat = 0.1
     """Initial step size α₀."""
     lr_schedule: Literal["constant", "inv_sqrt", "exponential"] = "inv_sqrt"
     """Step-size schedule over updates."""
-    max_grad_norm: float = 1.0
+    max_grad_norm: NonNegativeFloat = 1.0
     """Clip each gradient estimate to this norm (0 disables clipping)."""
     baseline: Literal["optimal", "mean", "none"] = "optimal"
     """REINFORCE baseline."""
-    eval_spacing: int = 200
+    eval_spacing: Samples = 200
     """Approximate number of learning samples between two evaluations of the mean policy."""
-    eval_horizon: int = 50
+    eval_horizon: Count = 50
     """Length of the evaluation rollouts (real reward, discount ``gamma_expert``)."""
-    n_eval_states: int = 50
+    n_eval_states: Count = 50
     """Evaluation initial states (fixed per run, deterministic rollouts)."""
-    gamma_expert: float = 0.9
+    gamma_expert: Discount = 0.9
     """Discount γ^E of the expert and of the real reward (3.58)."""
-    tolerance: float = 0.05
+    tolerance: UnitFraction = 0.05
     """Relative tolerance around a target gain (the expert's, or the env's optimum)."""
-    irl_horizon: int = 1
+    irl_horizon: Count = 1
     """REINFORCE horizon on the IRL reward (γ* = 0 makes H = 1 exact)."""
     irl_variant: str = "literal"
     """Interpretation of the IRL problem solved for the IRL reward (LANDSCAPE_VARIANTS)."""
-    irl_n_gammas: int = 100
+    irl_n_gammas: GridSize = 100
     """Discounts of the IRL grid (in [0, 0.99]) before the outer loop refines the minimum."""
-    irl_n_theta0: int = 101
+    irl_n_theta0: GridSize = 101
     """Values of θ₀ of the IRL grid."""
 
     def __post_init__(self) -> None:

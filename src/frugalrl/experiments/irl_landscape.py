@@ -26,6 +26,18 @@ from typing import Any
 
 import numpy as np
 
+from frugalrl.config import (
+    Count,
+    Discount,
+    FiniteFloat,
+    GridSize,
+    NonNegativeFloat,
+    PositiveFloat,
+    PositiveOrInf,
+    Rows,
+    UnitFraction,
+    UnitInterval,
+)
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import heatmap_figure, new_figure
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
@@ -39,7 +51,7 @@ __all__ = ["LandscapeConfig", "claim_hits"]
 class LandscapeConfig:
     """Settings of Fig 3.1 (defaults: the thesis's)."""
 
-    goals: tuple[float, ...] = (0.0, 0.1, 0.2, 0.3, 0.4)
+    goals: tuple[FiniteFloat, ...] = (0.0, 0.1, 0.2, 0.3, 0.4)
     """Shifted goals x̄ of the feature ``Q_x̄^{π^E}``, one heat map each."""
     variants: tuple[str, ...] = ("literal", "exact_repr", "exact_repr_mean")
     """Interpretations of the setting (keys of ``LANDSCAPE_VARIANTS``): ``literal`` = the text as
@@ -47,37 +59,37 @@ class LandscapeConfig:
     represents ``Q_x̄^{π^E}`` exactly), W₂²; ``exact_repr_mean`` = the same with a mean over
     D_IRL (the per-state slack). Others: mean, per_state, w2_squared, noise_variance, psi_affine,
     q_feature_expert."""
-    n_gammas: int = 100
+    n_gammas: GridSize = 100
     """Grid discounts, evenly spaced in ``[0, gamma_max]``."""
-    gamma_max: float = 0.99
+    gamma_max: Discount = 0.99
     """Largest grid discount (γ ∈ [0, 1) in the thesis)."""
-    n_theta0: int = 101
+    n_theta0: GridSize = 101
     """Grid values of θ₀, evenly spaced in [0, 1]."""
-    N: int = 200
+    N: Rows = 200
     """IRL sample count in ε₂(N, γ) ("200 states ... making N = 200")."""
-    M: float = math.inf
+    M: PositiveOrInf = math.inf
     """Forward-learning budget in ε₁(M, γ); ``inf`` makes ε₁ = 0 (the thesis's M = ∞)."""
-    c: float = 0.01
+    c: PositiveFloat = 0.01
     """Constant of ε (3.52), used for c₁ and c₂ (only c₁ = 0.01 is given)."""
-    n_lstd_starts: int = 40
+    n_lstd_starts: Count = 40
     """Initial states of D_LSTD, uniform on [-1, 1]."""
-    lstd_horizon: int = 5
+    lstd_horizon: Count = 5
     """Expert steps per D_LSTD initial state (H = 5)."""
-    expert_noise: float = 0.05
+    expert_noise: NonNegativeFloat = 0.05
     """The 0.05 of the expert's action noise N(0, 0.05) (a std unless the variant says not)."""
-    n_irl: int = 200
+    n_irl: Rows = 200
     """States of D_IRL, uniform on [-1, 1]."""
-    gamma_expert: float = 0.9
+    gamma_expert: Discount = 0.9
     """Discount γ^E the expert is optimal for (3.58)."""
-    claim_goal: float = 0.4
+    claim_goal: FiniteFloat = 0.4
     """Goal at which the thesis claims the argmin is ``(γ^E, r^E)``."""
-    claim_gamma_tol: float = 0.05
+    claim_gamma_tol: UnitFraction = 0.05
     """A hit at x̄ = 0 needs γ* ≤ this; at ``claim_goal`` ``|γ* - γ^E|`` ≤ this."""
-    claim_theta_tol: float = 0.05
+    claim_theta_tol: UnitFraction = 0.05
     """A hit at x̄ = 0 needs θ₀* ≤ this (r = Q^{π^E}); at ``claim_goal`` θ₀* ≥ 1 - this."""
     verdict_variant: str = "literal"
     """Variant whose hit rates decide ``reproduced`` (the others are reported beside it)."""
-    verdict_share: float = 0.5
+    verdict_share: UnitInterval = 0.5
     """``reproduced`` needs both claims in at least this share of the data seeds."""
 
     def __post_init__(self) -> None:

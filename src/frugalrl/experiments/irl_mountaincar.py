@@ -35,6 +35,7 @@ import gymnasium as gym
 import numpy as np
 
 from frugalrl._validation import FloatArray, as_float_array
+from frugalrl.config import Count, Discount, FiniteFloat, NonNegativeFloat, PositiveFloat, Samples
 from frugalrl.envs.wrappers import RewardFunctionWrapper
 from frugalrl.errors import ConfigError, ShapeError
 from frugalrl.evaluation.plotting import band_figure
@@ -134,39 +135,39 @@ class MountainCarConfig:
 
     env_id: str = "MountainCarContinuous-v0"
     """Gymnasium environment, used as it is."""
-    expert_weights: tuple[float, float, float] = (-0.5, 5.0, -0.2)
+    expert_weights: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = (-0.5, 5.0, -0.2)
     """π^E: weights of clip(w·x(s)) (from :func:`search_expert`)."""
-    perturbed_weights: tuple[float, float, float] = (0.0, 2.0, 0.2)
+    perturbed_weights: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = (0.0, 2.0, 0.2)
     """π̃: the perturbed expert imitated by r₁."""
-    goal_bonus: float = 200.0
+    goal_bonus: NonNegativeFloat = 200.0
     """Goal reward of r₀ (3.65)."""
-    r0_gamma: float = 0.99
+    r0_gamma: Discount = 0.99
     """Training discount on r₀ (and of the evaluation return)."""
-    r0_horizon: int = 500
+    r0_horizon: Count = 500
     """REINFORCE horizon on r₀ (the expert needs ≈ 90 steps, π̃ ≈ 190; exploration finds the
     goal far more often in 500-step than in 300-step trajectories: 3/4 vs 1/4 seeds by 300 000
     samples)."""
-    r0_std: float = 1.0
+    r0_std: PositiveFloat = 1.0
     """Policy std on r₀ (broad exploration: the goal must be found by chance first)."""
-    r1_gamma: float = 0.9
+    r1_gamma: Discount = 0.9
     """Training discount on r₁ (small: r₁ is dense and π̃ maximizes it at every step)."""
-    r1_horizon: int = 50
+    r1_horizon: Count = 50
     """REINFORCE horizon on r₁ (≈ 5/(1 - γ))."""
-    r1_std: float = 0.3
+    r1_std: PositiveFloat = 0.3
     """Policy std on r₁."""
-    sample_budget: int = 600_000
+    sample_budget: Samples = 600_000
     """Learning samples per run (environment steps)."""
-    trajectories_per_update: int = 10
+    trajectories_per_update: Count = 10
     """Trajectories per gradient estimate."""
     optimizer: Literal["sgd", "adam"] = "adam"
     """Update rule."""
-    learning_rate: float = 0.05
+    learning_rate: PositiveFloat = 0.05
     """Step size (constant)."""
     estimator: Literal["reinforce", "gpomdp"] = "gpomdp"
     """Gradient estimator (G(PO)MDP: each reward weighted by the scores before it)."""
-    n_checkpoints: int = 13
+    n_checkpoints: Count = 13
     """Policies evaluated along each run (evenly spaced in samples, including 0 and the end)."""
-    eval_episodes: int = 10
+    eval_episodes: Count = 10
     """Episodes per checkpoint evaluation (same reset seeds for every checkpoint of a seed)."""
 
     def __post_init__(self) -> None:

@@ -31,6 +31,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from frugalrl.config import Count, Discount, NonNegativeFloat, PositiveFloat, Samples, UnitInterval
 from frugalrl.envs.lqg import BatchedLQG, affine_policy_q, optimal_policy
 from frugalrl.envs.pitch import PITCH_SHIFTED_GOAL, pitch_control_system
 from frugalrl.errors import ConfigError
@@ -59,41 +60,41 @@ class PitchConfig:
     """Settings of Fig 3.5 (the thesis gives the system, the rewards and 5 runs; the learning
     settings are choices, see the module docstring and ``docs/irl.md``)."""
 
-    gamma_expert: float = 0.9
+    gamma_expert: Discount = 0.9
     """Discount the expert of the shifted problem is optimal for, and of its Q-function r₁."""
     policies: tuple[str, ...] = ("linear", "offset")
     """Learner classes: ``linear`` (a = ηs) and/or ``offset`` (a = η[s; 1])."""
-    r0_gamma: float = 0.9
+    r0_gamma: Discount = 0.9
     """Training discount on r₀ (the real reward needs the expert's discount)."""
-    r0_horizon: int = 10
+    r0_horizon: Count = 10
     """REINFORCE horizon on r₀ (0.9¹⁰ ≈ 0.35; the closed loop settles in a few steps)."""
-    r1_gamma: float = 0.0
+    r1_gamma: Discount = 0.0
     """Training discount on r₁ (a Q-function as reward: γ = 0)."""
-    r1_horizon: int = 1
+    r1_horizon: Count = 1
     """REINFORCE horizon on r₁ (γ = 0: one step)."""
-    sample_budget: int = 100_000
+    sample_budget: Samples = 100_000
     """Learning samples per run."""
-    n_init_states: int = 20
+    n_init_states: Count = 20
     """Fixed initial states U[-1, 1]³, drawn once per run (one trajectory each per update)."""
-    policy_std: float = 0.2
+    policy_std: PositiveFloat = 0.2
     """Std of the Gaussian policy (elevator angle, rad)."""
     optimizer: Literal["sgd", "adam"] = "adam"
     """Update rule (Adam: r₀ and r₁ have gradients of very different scales, Q = 500)."""
-    learning_rate: float = 0.05
+    learning_rate: PositiveFloat = 0.05
     """Initial step size."""
     lr_schedule: Literal["constant", "inv_sqrt", "exponential"] = "inv_sqrt"
     """Step-size schedule over updates."""
-    eval_horizon: int = 20
+    eval_horizon: Count = 20
     """Steps of the evaluation rollouts (cumulative r₀ over this many steps)."""
-    eval_gamma: float = 1.0
+    eval_gamma: UnitInterval = 1.0
     """Discount of the evaluation return (1: the cumulative reward of Fig 3.5)."""
-    n_eval_states: int = 50
+    n_eval_states: Count = 50
     """Evaluation initial states U[-1, 1]³ (shared by both rewards of a run)."""
-    eval_spacing: int = 400
+    eval_spacing: Samples = 400
     """Approximate learning samples between evaluations."""
-    early_samples: int = 2_000
+    early_samples: Samples = 2_000
     """"Small sample size": where the two rewards' returns are compared."""
-    thesis_crossover: float = 16_000
+    thesis_crossover: NonNegativeFloat = 16_000
     """Sample count below which the thesis reports r₁ better (≈ 16 000)."""
 
     def __post_init__(self) -> None:

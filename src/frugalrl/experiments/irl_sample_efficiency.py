@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from frugalrl.config import Count
 from frugalrl.envs.lqg import optimal_gain
 from frugalrl.envs.scalar import scalar_lqg_system
 from frugalrl.errors import ConfigError
@@ -53,7 +54,7 @@ __all__ = ["SampleEfficiencyConfig", "reach_ratios"]
 class SampleEfficiencyConfig(ScalarReinforceFields):
     """Settings of Fig 3.3 (see ScalarReinforceFields for the REINFORCE and IRL fields)."""
 
-    real_horizons: tuple[int, ...] = (2, 6, 10)
+    real_horizons: tuple[Count, ...] = (2, 6, 10)
     """Horizons H of REINFORCE on the real reward ("H ∈ 2, 6, 10")."""
 
     def __post_init__(self) -> None:

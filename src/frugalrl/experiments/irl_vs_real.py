@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from frugalrl.config import Count, FiniteFloat, Samples
 from frugalrl.envs.lqg import LQGSystem, optimal_gain
 from frugalrl.envs.scalar import PERTURBED_A_SCALE, scalar_lqg_system
 from frugalrl.errors import ConfigError
@@ -49,14 +50,14 @@ REWARDS = ("irl", "real")
 class IRLvsRealConfig(ScalarReinforceFields):
     """Settings of Fig 3.2 (see ScalarReinforceFields for the REINFORCE and IRL fields)."""
 
-    sample_budget: int = 100_000
+    sample_budget: Samples = 100_000
     """Learning samples per run."""
-    real_horizon: int = 20
+    real_horizon: Count = 20
     """REINFORCE horizon on the real reward (not stated; 0.9²⁰ ≈ 0.12, and the finite-horizon
     optimum is within 0.6 % of the expert's gain at σ = 0.3)."""
-    a_scale: float = PERTURBED_A_SCALE
+    a_scale: FiniteFloat = PERTURBED_A_SCALE
     """Factor on A of the perturbed environment (0.85)."""
-    early_samples: int = 1_000
+    early_samples: Samples = 1_000
     """"Limited samples": the sample count at which the two rewards' returns are compared."""
 
     def __post_init__(self) -> None:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from frugalrl.config import Count, Discount, NonNegativeFloat, PositiveFloat, Samples, UnitFraction
 from frugalrl.envs.lqg import BatchedLQG, affine_policy_q, lqg_reward, optimal_gain
 from frugalrl.envs.scalar import scalar_lqg_system
 from frugalrl.evaluation.plotting import band_figure
@@ -30,27 +31,27 @@ __all__ = ["LQGBasicsConfig"]
 class LQGBasicsConfig:
     """Settings of the scalar-LQG foundation demo."""
 
-    gamma: float = 0.9
+    gamma: Discount = 0.9
     """Discount of the expert and of the learner (γ^E of §3.4.3.1)."""
-    n_starts: int = 40
+    n_starts: Count = 40
     """Initial states of the demonstrations, uniform on [-1, 1] (D_LSTD of §3.4.3.1)."""
-    demo_horizon: int = 5
+    demo_horizon: Count = 5
     """Steps per demonstration (H = 5 in §3.4.3.1)."""
-    action_noise_std: float = 0.2
+    action_noise_std: NonNegativeFloat = 0.2
     """Std of the Gaussian noise on the expert's actions (exploration for LSTDQ)."""
-    sample_budget: int = 120_000
+    sample_budget: Samples = 120_000
     """REINFORCE sample budget (one environment step = one sample)."""
-    horizon: int = 30
+    horizon: Count = 30
     """REINFORCE trajectory length."""
-    trajectories_per_update: int = 20
+    trajectories_per_update: Count = 20
     """Trajectories per REINFORCE gradient step."""
-    learning_rate: float = 0.02
+    learning_rate: PositiveFloat = 0.02
     """REINFORCE initial step size."""
-    lr_decay: float = 0.99
+    lr_decay: PositiveFloat = 0.99
     """Exponential decay of the step size per update."""
-    policy_std: float = 0.3
+    policy_std: PositiveFloat = 0.3
     """Std of the learner's Gaussian policy N(η s, σ²)."""
-    tolerance: float = 0.05
+    tolerance: UnitFraction = 0.05
     """A run 'reaches the expert' when |η - η*| stays below this."""
 
 

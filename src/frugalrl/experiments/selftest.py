@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from frugalrl.config import Count, NonNegativeFloat
 from frugalrl.evaluation.stats import mean_ci
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
 
@@ -20,11 +21,11 @@ __all__ = ["SelftestConfig"]
 class SelftestConfig:
     """Parameters of the runner self-test."""
 
-    n_settings: int = 2
+    n_settings: Count = 2
     """Number of settings; units are settings × seeds."""
-    n_draws: int = 5
+    n_draws: Count = 5
     """Numbers drawn by each unit."""
-    sleep: float = 0.0
+    sleep: NonNegativeFloat = 0.0
     """Seconds each unit sleeps (to test interruption and resume)."""
     empty: bool = False
     """Return an empty result (to measure runner overhead)."""

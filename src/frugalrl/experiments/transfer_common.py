@@ -38,6 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from frugalrl._validation import FloatArray
+from frugalrl.config import Count, Epochs, Iterations, Rows
 from frugalrl.data.collect import random_exploration_triplets
 from frugalrl.data.io import load_npz, save_npz
 from frugalrl.data.normalize import TripletNormalizer
@@ -110,15 +111,15 @@ class TransferConfig:
 
     target_env: str = "MountainCarContinuous-v0"
     """Gymnasium id of the target task (the thesis's continuous Mountain Car)."""
-    source_size: int = 5000
+    source_size: Rows = 5000
     """Random-exploration triplets per source domain (§4.3.2.1: 5 000)."""
-    target_pool_size: int = 5000
+    target_pool_size: Rows = 5000
     """Size of the largest target set; a target set of ``L`` triplets is its first ``L`` rows,
     i.e. what an ``L``-step random-exploration run with the same seed collects. The target
     normalizer is fitted on this pool (see ``docs/transfer.md``)."""
-    test_size: int = 50_000
+    test_size: Rows = 50_000
     """Target test triplets, never used in training (§4.3.2.1: 50 000), from their own seed."""
-    episode_length: int | None = None
+    episode_length: Count | None = None
     """Cut random-exploration episodes after this many steps; None keeps each env's own time
     limit (999 for Mountain Car, 200 for Pendulum, 500 for CartPole). The thesis is silent."""
     normalization: Normalization = "zscore"
@@ -126,15 +127,15 @@ class TransferConfig:
     (matches SPEC §8's persistence figure best) or ``"minmax"`` (to [-1, 1] from the pool)."""
     predict_delta: bool = False
     """Transition models predict ``s' − s`` instead of ``s'`` (4.30 predicts ``s'``)."""
-    transition_epochs: int = 100
+    transition_epochs: Epochs = 100
     """Epochs of every transition model (Table 4.2: 100; lr 0.001, batch 100)."""
-    disc_pretrain_epochs: int = 23
+    disc_pretrain_epochs: Epochs = 23
     """Epochs of discriminator pre-training (Table 4.2: 23; lr 0.00256, batch 237)."""
-    disc_adversarial_epochs: int = 18
+    disc_adversarial_epochs: Epochs = 18
     """Epochs of adversarial discriminator training per iteration (Table 4.2: 18; batch 176)."""
-    autoencoder_epochs: int = 68
+    autoencoder_epochs: Epochs = 68
     """Autoencoder epochs per adversarial iteration (Table 4.2: 68; lr 0.00256, batch 237)."""
-    adversarial_iterations: int = 20
+    adversarial_iterations: Iterations = 20
     """Iterations of Algorithm 3's loop (Table 4.2: 20)."""
     pretrain_negatives: NegativeScheme = "box_and_shuffled"
     """Fakes of discriminator pre-training (the thesis is silent; see GAANConfig)."""

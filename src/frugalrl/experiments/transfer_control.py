@@ -28,6 +28,15 @@ import gymnasium as gym
 import numpy as np
 
 from frugalrl._validation import FloatArray
+from frugalrl.config import (
+    Count,
+    Iterations,
+    NonNegativeFloat,
+    Rows,
+    RowsOrZero,
+    Samples,
+    UnitInterval,
+)
 from frugalrl.errors import ConfigError, FrugalError
 from frugalrl.evaluation.plotting import band_figure, box_figure
 from frugalrl.evaluation.stats import CurveStats
@@ -66,32 +75,32 @@ class ControlConfig(TransferConfig):
 
     sources: tuple[str, ...] = ("Pendulum-v1", "CartPole-v1")
     """Source domains (the thesis's inverted pendulum and cart-pole)."""
-    small_target: int = 300
+    small_target: Rows = 300
     """Target triplets of the low-data models and of the GAAN fits (``T_300``)."""
-    large_target: int = 5000
+    large_target: Rows = 5000
     """Target triplets of the benchmark model ``T_5000``."""
-    ddpg_iterations: int = 20
+    ddpg_iterations: Iterations = 20
     """DDPG training iterations (§4.3.2.2: 20)."""
-    ddpg_steps_per_iteration: int = 600
+    ddpg_steps_per_iteration: Samples = 600
     """Transitions per iteration (§4.3.2.2: 600)."""
-    ddpg_learning_starts: int = 1000
+    ddpg_learning_starts: RowsOrZero = 1000
     """Uniform random warm-up steps before training (RLlib 2.2.0 default, see THESIS_DDPG)."""
-    ddpg_gradient_steps: int = 3
+    ddpg_gradient_steps: Count = 3
     """Gradient steps per env step (Table 4.3 "Q-learning steps")."""
-    ddpg_noise_sigma: float = 0.04
+    ddpg_noise_sigma: NonNegativeFloat = 0.04
     """Ornstein-Uhlenbeck exploration noise σ in normalized action units (RLlib 2.2.0's default,
     see :data:`frugalrl.rl.ddpg.THESIS_DDPG`; the thesis does not state it)."""
-    train_episode_steps: int = 999
+    train_episode_steps: Count = 999
     """Step limit of training episodes, in the models and in the real env (the real env's)."""
-    eval_episodes: int = 500
+    eval_episodes: Count = 500
     """Real-env test episodes per policy (Fig 4.7: 500)."""
-    eval_max_steps: int = 450
+    eval_max_steps: Count = 450
     """Step limit of a test episode (Fig 4.7: 450); not reaching the goal counts as this."""
-    smoothing_window: int = 100
+    smoothing_window: Count = 100
     """Training episodes averaged per point of Fig 4.6 (RLlib's ``episode_reward_mean``)."""
-    fail_below: float = 0.5
+    fail_below: UnitInterval = 0.5
     """A policy "fails" (the claim about ``T_300``) if its success rate is below this."""
-    like_within: float = 0.1
+    like_within: UnitInterval = 0.1
     """A transfer model "reaches the goal like ``T_5000``" if its success rate is at least
     ``fail_below`` and at least ``T_5000``'s minus this."""
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from frugalrl.config import Rows
 from frugalrl.evaluation.plotting import box_figure
 from frugalrl.evaluation.stats import mean_ci
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
@@ -46,9 +47,9 @@ class PredictionConfig(TransferConfig):
 
     sources: tuple[str, ...] = ("Pendulum-v1", "CartPole-v1")
     """Source domains (the thesis's inverted pendulum and cart-pole)."""
-    small_target: int = 200
+    small_target: Rows = 200
     """Target triplets of the low-data models and of the GAAN fit (``T_200``)."""
-    large_target: int = 5000
+    large_target: Rows = 5000
     """Target triplets of the benchmark model ``T_5000``."""
     compare_delta: bool = True
     """Also train every model predicting ``s' − s`` and report it beside the ``s'`` models."""

@@ -18,6 +18,7 @@ from typing import Literal
 
 import numpy as np
 
+from frugalrl.config import Rows, RowsOrZero
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.stats import CurveStats
@@ -48,9 +49,9 @@ class SyntheticBudgetConfig(TransferConfig):
 
     sources: tuple[str, ...] = ("Pendulum-v1", "CartPole-v1")
     """Source domains, one panel each (Fig 4.4a: pendulum, 4.4b: cart-pole)."""
-    target_sizes: tuple[int, ...] = (100, 200, 300)
+    target_sizes: tuple[Rows, ...] = (100, 200, 300)
     """Target set sizes ``L``, one curve each (§4.3.2.1: 100, 200, 300)."""
-    budgets: tuple[int, ...] = (0, 250, 500, 1000, 1500, 2000, 3000, 4000, 5000)
+    budgets: tuple[RowsOrZero, ...] = (0, 250, 500, 1000, 1500, 2000, 3000, 4000, 5000)
     """Synthetic budgets ``S`` (§4.3.2.1: "from 0 (no transfer at all) to 5000"; the grid is
     not printed)."""
     statistic: Statistic = "mean"

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from frugalrl.config import Rows, RowsOrZero
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.stats import CurveStats
@@ -48,9 +49,9 @@ class TargetBudgetConfig(TransferConfig):
 
     sources: tuple[str, ...] = ("Pendulum-v1", "CartPole-v1")
     """Source domains; one curve each, plus all of them pooled (``multi``) if more than one."""
-    target_sizes: tuple[int, ...] = (100, 200, 300, 500, 1000, 2000, 5000)
+    target_sizes: tuple[Rows, ...] = (100, 200, 300, 500, 1000, 2000, 5000)
     """Target set sizes ``L`` (x axis)."""
-    synthetic_budget: int = 5000
+    synthetic_budget: RowsOrZero = 5000
     """Synthetic triplets per source mixed into every model (fixed)."""
     statistic: Statistic = "mean"
     """Per-run summary of the test errors ("the average prediction error", §4.3.2.1); both

@@ -21,6 +21,15 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any, Literal, get_args
 
 from frugalrl._io import to_jsonable
+from frugalrl.config import (
+    Count,
+    Epochs,
+    Iterations,
+    NonNegativeFloat,
+    PositiveFloat,
+    TorchDevice,
+    Width,
+)
 from frugalrl.errors import ConfigError, ParameterError
 
 __all__ = [
@@ -64,11 +73,11 @@ def _check_choice(name: str, value: object, choices: Any) -> None:
 class TrainSettings:
     """Adam training of one model: learning rate, minibatch size, number of epochs."""
 
-    lr: float
+    lr: PositiveFloat
     """Adam learning rate."""
-    batch_size: int
+    batch_size: Count
     """Rows per minibatch; the last minibatch of an epoch may be smaller."""
-    epochs: int
+    epochs: Epochs
     """Full passes over the (shuffled) training set; 0 leaves the model untrained."""
 
     def __post_init__(self) -> None:
@@ -87,9 +96,9 @@ class NetworkConfig:
     layer (followed by ``autoencoder_output`` for the encoder and decoder only).
     """
 
-    branch_hidden: tuple[int, ...] = (64, 128)
+    branch_hidden: tuple[Width, ...] = (64, 128)
     """Widths of each part's branch layers (Fig. 4.2: 64 then 128)."""
-    trunk_hidden: tuple[int, ...] = (64,)
+    trunk_hidden: tuple[Width, ...] = (64,)
     """Widths of the layers after the concatenation, before the output layer (Fig. 4.2: 64)."""
     activation: Activation = "relu"
     """Hidden-layer nonlinearity. The thesis does not print it; ReLU is the common default for
@@ -137,11 +146,11 @@ class TransitionModelConfig:
     """If True the network outputs the change ``s' − s`` and the model returns ``s + net(s, a)``
     (the usual choice in model-based RL); the loss is (4.30) on ``s'`` either way, which is the
     same as MSE on the change. Default False: (4.30) predicts ``s'`` directly."""
-    torch_threads: int = 1
+    torch_threads: Count = 1
     """Torch intra-op threads while training (restored afterwards). On a 2-core machine, torch
     with 2 threads trained these small MLPs 75-100× slower while another process was busy;
     one thread is the robust default for batches of a few hundred rows."""
-    device: str = "cpu"
+    device: TorchDevice = "cpu"
     """Torch device the model is trained on (CPU is what the thesis-sized models need)."""
 
     def __post_init__(self) -> None:
@@ -185,13 +194,13 @@ class GAANConfig:
     autoencoder: TrainSettings = TrainSettings(lr=0.00256, batch_size=237, epochs=68)
     """Training of ``M, M⁻¹`` on (4.34) in each iteration (line 9); Table 4.2: lr 0.00256,
     batch 237, 68 epochs."""
-    adversarial_iterations: int = 20
+    adversarial_iterations: Iterations = 20
     """Passes of the loop of lines 8-13 (Table 4.2: 20; the thesis says "until convergence")."""
-    lambda_d: float = 5.31979
+    lambda_d: NonNegativeFloat = 5.31979
     """Weight λ_D of the adversarial term ``−log D̂_T(M(z_S))`` (4.33) in (4.34)."""
-    lambda_t: float = 1.14826
+    lambda_t: NonNegativeFloat = 1.14826
     """Weight λ_T of the model-consistency term ``‖T̂_T(ŝ, â) − ŝ'‖²`` (4.31) in (4.34)."""
-    lambda_r: float = 12.62707
+    lambda_r: NonNegativeFloat = 12.62707
     """Weight λ_R of the L1 reconstruction term ``‖z_S − M⁻¹(M(z_S))‖₁`` (4.29) in (4.34)."""
     network: NetworkConfig = NetworkConfig()
     """Shape of the discriminator, encoder and decoder (three branches ``s, a, s'`` → 384 → 64)."""
@@ -213,10 +222,10 @@ class GAANConfig:
     - ``"encoder"``: the untrained encoder's mapping ``M₀(D_S)`` of the source rows, i.e. (4.32)
       taken literally at the start of training (uses ``D_S``, unlike line 7).
     """
-    torch_threads: int = 1
+    torch_threads: Count = 1
     """Torch intra-op threads during :func:`~frugalrl.transfer.fit_gaan` and mapping inference
     (restored afterwards); see :attr:`TransitionModelConfig.torch_threads`."""
-    device: str = "cpu"
+    device: TorchDevice = "cpu"
     """Torch device of all four networks."""
 
     def __post_init__(self) -> None:
