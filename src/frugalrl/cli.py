@@ -20,7 +20,7 @@ from typing import Any
 from frugalrl import __version__
 from frugalrl.errors import FrugalError
 
-__all__ = ["add_config_arguments", "main"]
+__all__ = ["main"]
 
 #: Flagship experiments the demo runs in their quick presets (those that are registered).
 DEMO_EXPERIMENTS = ("lqg-basics", "irl-sample-efficiency", "irl-landscape", "tl-prediction")
@@ -47,32 +47,6 @@ def _cmd_list(_: argparse.Namespace) -> int:
     for e in exps:
         print(f"{e.name:<{width}}  {e.thesis_ref:<12} {e.title}")
     return 0
-
-
-def add_config_arguments(
-    p: argparse.ArgumentParser, *, config_help: str | None = None, set_help: str | None = None
-) -> None:
-    """The config options every command shares: ``--config FILE.toml`` (when ``config_help``
-    is given), ``--set FIELD=VALUE``, ``--show-config`` and ``--allow-large``."""
-    if config_help is not None:
-        p.add_argument("--config", default=None, metavar="FILE.toml", help=config_help)
-    p.add_argument(
-        "--set",
-        action="append",
-        metavar="FIELD=VALUE",
-        default=[],
-        help=set_help or "override a config field (repeatable)",
-    )
-    p.add_argument(
-        "--show-config",
-        action="store_true",
-        help="print every config field (type, range, value, default, docstring) and exit",
-    )
-    p.add_argument(
-        "--allow-large",
-        action="store_true",
-        help="lift the size bounds on sample budgets, widths, iterations and dataset sizes",
-    )
 
 
 def _run_one(name: str, args: argparse.Namespace, out: Path, quick: bool) -> Path:
@@ -188,7 +162,7 @@ def _cmd_entry(args: argparse.Namespace) -> int:
 def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     """The argument parser of the ``frugalrl`` command (``argv`` selects which entry
     subcommand's arguments to load)."""
-    from frugalrl.config import add_seed_arguments
+    from frugalrl.config import add_config_arguments, add_seed_arguments
 
     parser = argparse.ArgumentParser(
         prog="frugalrl",

@@ -70,11 +70,14 @@ __all__ = [
     "UnitFraction",
     "UnitInterval",
     "Width",
+    "add_config_arguments",
     "add_seed_arguments",
     "apply_overrides",
     "describe",
     "field_docs",
+    "field_type",
     "parse_cli_value",
+    "parse_overrides",
     "read_toml",
     "seeds_from_args",
     "validate",
@@ -261,6 +264,9 @@ def _format_error(cls: type, exc: pydantic.ValidationError, where: str) -> str:
     err = next((e for e in errors if e.get("type") != "none_required"), errors[0])
     loc = ".".join(str(p) for p in err.get("loc", ()) if not str(p).startswith("function-"))
     msg = _message(err)
+    bad = err.get("input")
+    if isinstance(bad, float) and math.isnan(bad):
+        return f"{where}{loc}: must be a number, got NaN"
     if not loc:  # raised by __post_init__: the message names the field itself
         return f"invalid {where}{cls.__name__}: {msg}"
     got = "" if "got" in msg or "input" not in err else f" (got {_short(err['input'])})"
@@ -476,6 +482,32 @@ def read_toml(path: str | os.PathLike[str], *, what: str = "config file") -> dic
         raise ConfigError(f"{p} is not valid TOML: {exc}") from None
     except RecursionError:
         raise ConfigError(f"{p} nests tables or arrays too deeply to be a config") from None
+
+
+def add_config_arguments(
+    p: argparse.ArgumentParser, *, config_help: str | None = None, set_help: str | None = None
+) -> None:
+    """The config options every command shares: ``--config FILE.toml`` (when ``config_help``
+    is given), ``--set FIELD=VALUE``, ``--show-config`` and ``--allow-large``."""
+    if config_help is not None:
+        p.add_argument("--config", default=None, metavar="FILE.toml", help=config_help)
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="FIELD=VALUE",
+        default=[],
+        help=set_help or "override a config field (repeatable)",
+    )
+    p.add_argument(
+        "--show-config",
+        action="store_true",
+        help="print every config field (type, range, value, default, docstring) and exit",
+    )
+    p.add_argument(
+        "--allow-large",
+        action="store_true",
+        help="lift the size bounds on sample budgets, widths, iterations and dataset sizes",
+    )
 
 
 # -- seeds --------------------------------------------------------------------------------------

@@ -115,7 +115,7 @@ def test_cli_arguments_and_main(
     parser = argparse.ArgumentParser(prog="frugalrl transfer")
     add_arguments(parser)
     argv = ["--source", str(files["src_a"]), "--target", str(files["target"])]
-    argv += ["--out", str(tmp_path / "cli"), "--seed", "1", "--held-out", "0.25", "--no-progress"]
+    argv += ["--out", str(tmp_path / "cli"), "--seed-list", "1", "--held-out", "0.25", "--no-progress"]
     for k, v in TINY.items():
         argv += ["--set", f"{k}={v}"]
     args = parser.parse_args(argv)
@@ -146,10 +146,18 @@ def test_set_overrides_reach_nested_fields() -> None:
 @pytest.mark.parametrize(
     ("overrides", "match"),
     [
-        ({"epochs": "3"}, "unknown GAAN config field 'epochs'"),
+        ({"epochs": "3"}, "unknown config field 'epochs' of GAANConfig"),
         ({"autoencoder": "3"}, "is a group; set one of its fields: autoencoder.batch_size"),
-        ({"autoencoder.epochs": "2.5"}, "autoencoder.epochs must be an integer"),
-        ({"lambda_d": "nan"}, "lambda_d must be a number, got NaN"),
+        ({"autoencoder.epochs": "2.5"}, "autoencoder.epochs: must be an integer"),
+        ({"lambda_d": "nan"}, "lambda_d: must be a number, got NaN"),
+        ({"lambda_d": "inf"}, "lambda_d: must be a finite number"),
+        ({"lambda_d": "-inf"}, "lambda_d: must be >= 0"),
+        ({"device": "bogus"}, "'bogus' is not a torch device"),
+        ({"transition.device": "cuda:x"}, "not a torch device"),
+        ({"network.branch_hidden": "1000000000"}, r"network.branch_hidden.0: must be <= 4_096"),
+        ({"network.branch_hidden": ""}, "branch_hidden"),
+        ({"adversarial_iterations": "1e12"}, "adversarial_iterations: must be <= 100_000"),
+        ({"autoencoder.batch_size": "0"}, "autoencoder.batch_size: must be >= 1"),
         ({"transition.predict_delta": "maybe"}, "true or false"),
         ({"network.branch_hidden": "a,b"}, "must be an integer"),
         ({"autoencoder.epochs": "-1"}, "epochs"),
@@ -231,7 +239,7 @@ def test_bad_arguments(files: dict[str, Path], tmp_path: Path, rng: np.random.Ge
     a_file.write_text("x")
     with pytest.raises(ParameterError, match="not a folder"):
         run_transfer([files["src_a"]], files["target"], a_file)
-    with pytest.raises(ConfigError, match="unknown GAAN config field"):
+    with pytest.raises(ConfigError, match="unknown config field .bogus. of GAANConfig"):
         run_transfer([files["src_a"]], files["target"], out, overrides={"bogus": "1"})
     with pytest.raises(ParameterError, match="Minari dataset id"):
         load_domain("minari:", role="source 1")

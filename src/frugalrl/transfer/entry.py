@@ -33,8 +33,13 @@ written (the CLI prints it as one line).
 
 ``--set field=value`` sets any field of :class:`~frugalrl.transfer.GAANConfig` by its dotted path,
 e.g. ``--set adversarial_iterations=5 --set autoencoder.epochs=10 --set transition.train.epochs=50
---set network.branch_hidden=32,64``. The defaults are Table 4.2's (a full fit of 5 000 source rows
-takes ≈ 3.5 min on one CPU core).
+--set network.branch_hidden=32,64``; ``--config FILE.toml`` sets them from TOML tables laid out
+like :meth:`GAANConfig.to_dict` (``[autoencoder]`` ``epochs = 10``). Both go through the one
+config layer (:mod:`frugalrl.config`): ranges and size bounds (``--allow-large`` lifts the
+bounds) are checked before anything is read or written; ``--show-config`` prints every field with
+its type, range, value, default and docstring. ``--seeds N`` / ``--seed-list 1,2,3`` run once per
+seed (one seed: into ``--out``; several: into ``--out/seed=S/``). The defaults are Table 4.2's (a
+full fit of 5 000 source rows takes ≈ 3.5 min on one CPU core).
 """
 
 from __future__ import annotations
@@ -55,6 +60,16 @@ from frugalrl._io import atomic_write_bytes, atomic_write_json, atomic_write_tex
 from frugalrl.data.io import load_npz, save_npz
 from frugalrl.data.normalize import TripletNormalizer
 from frugalrl.data.types import Trajectories, Transitions, Triplets
+from frugalrl.config import (
+    add_config_arguments,
+    add_seed_arguments,
+    apply_overrides,
+    describe,
+    parse_overrides,
+    read_toml,
+    seeds_from_args,
+    validate,
+)
 from frugalrl.errors import (
     ConfigError,
     DataFormatError,
@@ -62,7 +77,6 @@ from frugalrl.errors import (
     ParameterError,
     ShapeError,
 )
-from frugalrl.experiments.config import coerce_value, parse_overrides
 from frugalrl.transfer._torch import check_seed, child_seeds
 from frugalrl.transfer.config import GAANConfig
 from frugalrl.transfer.io import save_mapping, save_transition_model
@@ -88,46 +102,56 @@ PathLike = str | os.PathLike[str]
 # --set overrides of GAANConfig
 
 
-def _leaves(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        path = f"{prefix}{k}"
-        if isinstance(v, Mapping):
-            out.update(_leaves(v, path + "."))
+def _merge(base: Mapping[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in extra.items():
+        old = out.get(key)
+        if isinstance(old, Mapping) and isinstance(value, Mapping):
+            out[key] = _merge(old, value)
         else:
-            out[path] = v
+            out[key] = value
     return out
 
 
-def _coerce(key: str, current: Any, value: Any) -> Any:
-    """``value`` converted to the type of the field's current value."""
-    tp = list[int] if isinstance(current, list) else type(current)
-    return coerce_value(f"--set {key}", tp, value)
-
-
 def gaan_config_from_overrides(
-    overrides: Mapping[str, Any] | None = None, *, base: GAANConfig | None = None
+    overrides: Mapping[str, Any] | None = None,
+    *,
+    base: GAANConfig | None = None,
+    config_file: PathLike | None = None,
+    allow_large: bool = False,
 ) -> GAANConfig:
-    """``base`` (default: Table 4.2's :class:`GAANConfig`) with fields set by dotted path
-    (``"autoencoder.epochs"``); values may be strings from the command line. Unknown fields and
-    ill-typed or invalid values raise :class:`ConfigError` naming the field."""
-    data = (base if base is not None else GAANConfig()).to_dict()
-    leaves = _leaves(data)
-    for key, value in (overrides or {}).items():
-        if key not in leaves:
-            below = sorted(k for k in leaves if k.startswith(key + "."))
-            hint = (
-                f"{key!r} is a group; set one of its fields: {', '.join(below)}"
-                if below
-                else f"unknown GAAN config field {key!r}; fields: {', '.join(sorted(leaves))}"
-            )
-            raise ConfigError(hint)
-        parts = key.split(".")
-        node = data
-        for p in parts[:-1]:
-            node = node[p]
-        node[parts[-1]] = _coerce(key, leaves[key], value)
-    return GAANConfig.from_dict(data)
+    """``base`` (default: Table 4.2's :class:`GAANConfig`), then the tables of ``config_file``
+    (TOML laid out like :meth:`GAANConfig.to_dict`, e.g. ``[autoencoder]`` ``epochs = 10``),
+    then fields set by dotted path (``"autoencoder.epochs"``; values may be strings from the
+    command line), validated by the one config layer (:func:`frugalrl.config.validate`).
+
+    Raises:
+        ConfigError: an unknown field or group, an ill-typed or out-of-range value, a size above
+            its bound without ``allow_large``, a device this machine does not have.
+    """
+    data: dict[str, Any] = (base if base is not None else GAANConfig()).to_dict()
+    if config_file is not None:
+        data = _merge(data, read_toml(config_file))
+    data = apply_overrides(GAANConfig, data, overrides or {})
+    cfg = validate(GAANConfig, data, allow_large=allow_large)
+    _check_device_available(cfg.device)
+    _check_device_available(cfg.transition.device)
+    return cfg
+
+
+def _check_device_available(device: str) -> None:
+    import torch
+
+    kind = device.partition(":")[0]
+    ok = {
+        "cpu": True,
+        "meta": True,
+        "cuda": torch.cuda.is_available(),
+        "mps": torch.backends.mps.is_available(),
+        "xpu": hasattr(torch, "xpu") and torch.xpu.is_available(),
+    }.get(kind, False)
+    if not ok:
+        raise ConfigError(f"device {device!r} is not available on this machine; use device=cpu")
 
 
 # --------------------------------------------------------------------------------------------
@@ -242,10 +266,13 @@ def run_transfer(
     seed: int = 0,
     held_out_fraction: float = 0.2,
     progress: bool = False,
+    allow_large: bool = False,
+    config: GAANConfig | None = None,
 ) -> dict[str, Any]:
     """Fit the mapping(s) from ``sources`` to ``target``, write the synthetic dataset, the
     mappings and a report of the held-out target error with and without transfer into ``out``
-    (see the module docstring); returns the report (the content of ``results.json``)."""
+    (see the module docstring); returns the report (the content of ``results.json``).
+    ``config`` (an already validated :class:`GAANConfig`) replaces ``overrides``."""
     started = time.perf_counter()
     if isinstance(sources, str | os.PathLike) or not isinstance(sources, Sequence):
         raise ParameterError("sources must be a list of dataset paths or minari:IDs")
@@ -258,7 +285,11 @@ def run_transfer(
     out_dir = Path(out)
     if out_dir.exists() and not out_dir.is_dir():
         raise ParameterError(f"--out {out_dir} exists and is not a folder; choose another path")
-    cfg = gaan_config_from_overrides(overrides)
+    cfg = (
+        config
+        if config is not None
+        else gaan_config_from_overrides(overrides, allow_large=allow_large)
+    )
 
     # Load and check everything before writing anything.
     tgt = load_domain(target, role="target")
@@ -461,22 +492,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--source",
         action="append",
-        required=True,
+        default=None,
         metavar="DATA",
         help="source dataset: a frugalrl .npz file or minari:DATASET_ID (repeatable)",
     )
-    parser.add_argument(
-        "--target", required=True, metavar="DATA", help="target dataset (.npz or minari:ID)"
+    parser.add_argument("--target", default=None, metavar="DATA", help="target dataset")
+    parser.add_argument("--out", default=None, help="output folder")
+    add_config_arguments(
+        parser,
+        config_help="GAAN config (TOML tables as in GAANConfig.to_dict, e.g. [autoencoder])",
+        set_help="override a GAAN config field by dotted path, e.g. autoencoder.epochs=10 "
+        "(repeatable)",
     )
-    parser.add_argument("--out", required=True, help="output folder")
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="FIELD=VALUE",
-        help="override a GAAN config field by dotted path, e.g. autoencoder.epochs=10 (repeatable)",
+    add_seed_arguments(
+        parser, default_help="default: one run with seed 0; several write OUT/seed=S/"
     )
-    parser.add_argument("--seed", type=int, default=0, help="seed of the split and the fits")
     parser.add_argument(
         "--held-out",
         type=float,
@@ -489,20 +519,39 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Run ``frugalrl transfer`` from parsed arguments; prints a short summary. A bad input
-    raises :class:`~frugalrl.errors.FrugalError` (the CLI prints it as one line)."""
-    report = run_transfer(
-        args.source,
-        args.target,
-        args.out,
-        overrides=parse_overrides(args.set or []),
-        seed=args.seed,
-        held_out_fraction=args.held_out,
-        progress=not args.no_progress,
+    raises :class:`~frugalrl.errors.FrugalError` (the CLI prints it as one line) before anything
+    is written."""
+    cfg = gaan_config_from_overrides(
+        parse_overrides(args.set or []),
+        config_file=getattr(args, "config", None),
+        allow_large=getattr(args, "allow_large", False),
     )
-    errs = report["errors"]
-    print(
-        "frugalrl transfer: held-out median error "
-        + ", ".join(f"{k} {v['median']:.4g}" for k, v in errs.items())
-    )
-    print(f"  best: {report['best_model']}; outputs in {args.out} ({report['seconds']:.1f} s)")
+    seeds = seeds_from_args(args) or [0]
+    if getattr(args, "show_config", False):
+        print(f"frugalrl transfer: GAAN config (thesis Algorithm 3, Table 4.2); seeds {seeds}")
+        print("\n".join(describe(cfg)))
+        return 0
+    missing = [f for f, v in (("--source", args.source), ("--target", args.target)) if not v]
+    if not args.out:
+        missing.append("--out")
+    if missing:
+        raise ConfigError(f"frugalrl transfer needs {', '.join(missing)} (see --help)")
+    for seed in seeds:
+        out = Path(args.out) if len(seeds) == 1 else Path(args.out) / f"seed={seed}"
+        report = run_transfer(
+            args.source,
+            args.target,
+            out,
+            config=cfg,
+            seed=seed,
+            held_out_fraction=args.held_out,
+            progress=not args.no_progress,
+        )
+        errs = report["errors"]
+        print(
+            "frugalrl transfer: held-out median error "
+            + ", ".join(f"{k} {v['median']:.4g}" for k, v in errs.items())
+        )
+        print(f"  best: {report['best_model']}; outputs in {out} ({report['seconds']:.1f} s)")
     return 0
+
