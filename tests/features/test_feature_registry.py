@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -40,6 +43,7 @@ def test_short_names() -> None:
         "rbf_grid",
         "concat",
         "action_block",
+        "lqg_reward",
     }
     assert make_features("quadratic", linear=True) == QuadraticFeatures(linear=True)
     assert make_features("linear") == LinearFeatures()
@@ -61,14 +65,48 @@ def test_specs_for_concat_and_action_block() -> None:
 
 
 def test_import_paths() -> None:
-    f = make_features(f"{__name__}:sum_and_product", dim=2)
+    f = make_features(f"{__name__}:sum_and_product", dim=2, allow_import=True)
     assert isinstance(f, CallableFeatures)
     np.testing.assert_array_equal(f(np.array([[2.0]]), np.array([[3.0]])), [[5.0, 6.0]])
-    assert make_features(f"{__name__}:PREBUILT") is PREBUILT
-    poly = make_features("frugalrl.features:PolynomialFeatures", degree=2, constant=True)
+    assert make_features(f"{__name__}:PREBUILT", allow_import=True) is PREBUILT
+    poly = make_features(
+        "frugalrl.features:PolynomialFeatures", degree=2, constant=True, allow_import=True
+    )
     assert poly == PolynomialFeatures(2, constant=True)
-    grid = make_features("frugalrl.features:RBFFeatures.grid", low=0, high=1, n_per_dim=4)
+    grid = make_features(
+        "frugalrl.features:RBFFeatures.grid", low=0, high=1, n_per_dim=4, allow_import=True
+    )
     assert isinstance(grid, RBFFeatures)
+    part = {"name": f"{__name__}:sum_and_product", "dim": 2}
+    cat = make_features("concat", parts=[part], allow_import=True)
+    assert cat(np.array([[2.0]]), np.array([[3.0]])).shape == (1, 2)
+
+
+def test_import_paths_are_refused_without_allow_import(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # A module whose import creates a file: without allow_import it is never imported.
+    marker = tmp_path / "imported.txt"
+    (tmp_path / "evil_features_mod.py").write_text(
+        f"open({str(marker)!r}, 'w').close()\ndef f(*parts):\n    return parts[0]\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    for name, kwargs in [
+        ("evil_features_mod:f", {"dim": 1}),
+        ("os:system", {"command": f"touch {marker}"}),
+    ]:
+        with pytest.raises(ConfigError, match="import path.*--allow-import"):
+            make_features(name, **kwargs)
+        with pytest.raises(ConfigError, match="--allow-import"):
+            make_features("concat", parts=[{"name": name, **kwargs}])
+        with pytest.raises(ConfigError, match="--allow-import"):
+            make_features("action_block", state={"name": name, **kwargs}, n_actions=2)
+    assert not marker.exists()
+    assert "evil_features_mod" not in sys.modules
+    # frugalrl's own factories need no permission (the shipped IRL example uses this path).
+    phi = make_features("frugalrl.irl.entry:lqg_reward_features", A=1.0, B=1.0, Q=1.0, R=1.0)
+    assert phi.out_dim(1, 1) == 2
+    assert make_features("lqg_reward", A=1.0, B=1.0, Q=1.0, R=1.0).out_dim(1, 1) == 2
 
 
 @pytest.mark.parametrize(
@@ -95,7 +133,7 @@ def test_import_paths() -> None:
 )
 def test_bad_configs(name: str, kwargs: dict[str, object], match: str) -> None:
     with pytest.raises(ConfigError, match=match):
-        make_features(name, **kwargs)
+        make_features(name, allow_import=True, **kwargs)
 
 
 def test_name_must_be_string() -> None:

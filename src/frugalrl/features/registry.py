@@ -21,7 +21,16 @@ action_block  :class:`ActionBlockFeatures`                         ``state``: a 
 A *spec* (for ``concat`` parts and ``action_block``'s ``state``) is a dict ``{"name": ...,
 **kwargs}`` (or just the name), i.e. what a JSON/TOML config holds.
 
-``"package.module:attr"`` imports ``attr``; then:
+``lqg_reward`` builds ``φ = [r₀, Q_x̄^{π^E}]`` of an LQG model
+(:func:`frugalrl.irl.entry.lqg_reward_features`: ``A``, ``B``, ``Q``, ``R``, ``goal``,
+``gamma_expert``, ...).
+
+**Import paths run code.** ``"package.module:attr"`` imports a module named in the config, and
+importing a module runs it (``name = "os:system"`` would run a shell command). So import paths are
+refused unless the caller passes ``allow_import=True`` (the CLI's ``--allow-import``); the check
+comes before anything is imported. The paths in :data:`TRUSTED_IMPORTS` (frugalrl's own feature
+factories) are always allowed. With ``allow_import=True``, ``"package.module:attr"`` imports
+``attr``; then:
 
 - with ``dim=d`` in the keyword arguments, ``attr`` is a plain function ``f(*parts) -> (n, d)``,
   wrapped in :class:`CallableFeatures` (output checked on every call);
@@ -29,11 +38,13 @@ A *spec* (for ``concat`` parts and ``action_block``'s ``state``) is a dict ``{"n
   given, it is returned;
 - otherwise ``attr(**kwargs)`` (a class or factory) must return a feature map.
 
-Anything wrong — unknown name, failed import, bad arguments — raises :class:`ConfigError`.
+Anything wrong — unknown name, an import path without ``allow_import``, failed import, bad
+arguments — raises :class:`ConfigError`.
 """
 
 from __future__ import annotations
 
+import contextvars
 import importlib
 import inspect
 from collections.abc import Callable, Mapping
@@ -45,17 +56,43 @@ from frugalrl.features.discrete import ActionBlockFeatures
 from frugalrl.features.polynomial import PolynomialFeatures, QuadraticFeatures
 from frugalrl.features.rbf import RBFFeatures
 
-__all__ = ["FEATURE_NAMES", "make_features"]
+__all__ = ["FEATURE_NAMES", "TRUSTED_IMPORTS", "check_import_allowed", "make_features"]
+
+TRUSTED_IMPORTS: frozenset[str] = frozenset(
+    {"frugalrl.irl.entry:lqg_reward_features"}
+)
+"""Import paths of frugalrl's own feature factories, allowed without ``allow_import``."""
+
+_ALLOW_IMPORT: contextvars.ContextVar[bool] = contextvars.ContextVar(
+    "frugalrl_allow_import", default=False
+)
+
+
+def check_import_allowed(path: str, what: str, *, allow_import: bool) -> None:
+    """Refuse the import path ``path`` (``"module:attr"``, named in a config as ``what``) unless
+    ``allow_import`` or it is one of :data:`TRUSTED_IMPORTS`; nothing is imported here.
+
+    Raises:
+        ConfigError: the path would be imported without permission.
+    """
+    if allow_import or path.strip() in TRUSTED_IMPORTS:
+        return
+    raise ConfigError(
+        f"{what} {path!r} is an import path, and importing a module runs its code; use a "
+        "frugalrl name (features: " + ", ".join(FEATURE_NAMES) + ") or pass --allow-import "
+        "(allow_import=True) if you trust it"
+    )
 
 _PLAIN_HINT = "; to use a plain function f(*parts) -> (n, d) as features, pass dim=d"
 
 
 def _spec(spec: Any, where: str) -> Features:
+    allow = _ALLOW_IMPORT.get()
     if isinstance(spec, str):
-        return make_features(spec)
+        return make_features(spec, allow_import=allow)
     if isinstance(spec, Mapping) and "name" in spec:
         kwargs = {k: v for k, v in spec.items() if k != "name"}
-        return make_features(str(spec["name"]), **kwargs)
+        return make_features(str(spec["name"]), allow_import=allow, **kwargs)
     if isinstance(spec, Features):
         return spec
     raise ConfigError(f"{where} must be a feature name or a dict with a 'name' key, got {spec!r}")
@@ -73,6 +110,13 @@ def _action_block(state: Any = None, n_actions: Any = None) -> Features:
     return ActionBlockFeatures(_spec(state, "action_block state"), n_actions)
 
 
+def _lqg_reward(**kwargs: Any) -> Features:
+    from frugalrl.irl.entry import lqg_reward_features
+
+    out: Features = lqg_reward_features(**kwargs)
+    return out
+
+
 _BUILDERS: dict[str, Callable[..., Features]] = {
     "linear": LinearFeatures,
     "quadratic": QuadraticFeatures,
@@ -81,6 +125,7 @@ _BUILDERS: dict[str, Callable[..., Features]] = {
     "rbf_grid": RBFFeatures.grid,
     "concat": _concat,
     "action_block": _action_block,
+    "lqg_reward": _lqg_reward,
 }
 
 #: The short names :func:`make_features` knows.
@@ -120,17 +165,28 @@ def _call(builder: Callable[..., Any], kwargs: dict[str, Any], what: str, hint: 
         raise ConfigError(f"cannot build features {what!r} from {kwargs}: {exc}") from exc
 
 
-def make_features(name: str, **kwargs: Any) -> Features:
-    """A feature map from a short name (see the module docstring) or ``"module:attr"``."""
+def make_features(name: str, *, allow_import: bool = False, **kwargs: Any) -> Features:
+    """A feature map from a short name (see the module docstring) or, with ``allow_import``
+    (which runs the named module's code), ``"module:attr"``. ``allow_import`` also covers the
+    nested specs of ``concat`` and ``action_block``."""
     if not isinstance(name, str):
         raise ConfigError(f"feature name must be a string, got {type(name).__name__}")
+    token = _ALLOW_IMPORT.set(allow_import)
+    try:
+        return _make(name, allow_import, kwargs)
+    finally:
+        _ALLOW_IMPORT.reset(token)
+
+
+def _make(name: str, allow_import: bool, kwargs: dict[str, Any]) -> Features:
     if ":" not in name:
         if name not in _BUILDERS:
             raise ConfigError(
                 f"unknown features {name!r}; known: {', '.join(FEATURE_NAMES)}, "
-                "or an import path 'package.module:function'"
+                "or an import path 'package.module:function' (with --allow-import)"
             )
         return _checked(_call(_BUILDERS[name], kwargs, name), name)
+    check_import_allowed(name, "features", allow_import=allow_import)
     obj = _import(name)
     if "dim" in kwargs and not inspect.isclass(obj) and not isinstance(obj, Features):
         if set(kwargs) - {"dim"}:
