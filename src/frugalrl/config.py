@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import ast
 import dataclasses
-import functools
 import inspect
 import itertools
 import math
@@ -65,6 +64,7 @@ __all__ = [
     "Rows",
     "RowsOrZero",
     "Samples",
+    "Seed",
     "SizeBound",
     "TorchDevice",
     "UnitFraction",
@@ -140,6 +140,8 @@ UnitFraction = Annotated[float, _NB, Field(gt=0, lt=1, allow_inf_nan=False)]
 """A fraction in the open interval (0, 1)."""
 UnitInterval = Annotated[float, _NB, Field(ge=0, le=1, allow_inf_nan=False)]
 """A number in the closed interval [0, 1] (shares, undiscounted γ = 1)."""
+Seed = Annotated[int, _NB, Field(ge=0, le=MAX_SEED)]
+"""A seed: an integer in 0..2³²-1."""
 PositiveInt = Annotated[int, _NB, Field(ge=1)]
 """An integer >= 1 without an upper bound."""
 NonNegativeInt = Annotated[int, _NB, Field(ge=0)]
@@ -181,9 +183,14 @@ when the device is used)."""
 # -- validation ---------------------------------------------------------------------------------
 
 
-@functools.cache
-def _adapter(cls: type) -> pydantic.TypeAdapter[Any]:
-    return pydantic.TypeAdapter(cls)
+_ADAPTERS: dict[Any, pydantic.TypeAdapter[Any]] = {}
+
+
+def _adapter(cls: Any) -> pydantic.TypeAdapter[Any]:
+    adapter = _ADAPTERS.get(cls)
+    if adapter is None:
+        adapter = _ADAPTERS[cls] = pydantic.TypeAdapter(cls)
+    return adapter
 
 
 def _strip(tp: Any) -> Any:
@@ -203,17 +210,22 @@ def _dataclass_of(tp: Any) -> type | None:
     return tp if isinstance(tp, type) and dataclasses.is_dataclass(tp) else None
 
 
-def _check_keys(cls: type, data: Mapping[str, Any], where: str) -> None:
+def _check_keys(cls: type, data: Mapping[str, Any], where: str, prefix: str = "") -> None:
     hints = _hints(cls)
     for key, value in data.items():
         if key not in hints:
+            name = f"{prefix}{key}"
+            if where and not prefix:
+                raise ConfigError(
+                    f"unknown key {name!r} in {where.strip()}; allowed keys: " + ", ".join(hints)
+                )
             raise ConfigError(
-                f"unknown config field '{where}{key}' of {cls.__name__}; fields are: "
+                f"unknown config field '{where}{name}' of {cls.__name__}; fields are: "
                 + ", ".join(sorted(hints))
             )
         sub = _dataclass_of(hints[key])
         if sub is not None and isinstance(value, Mapping):
-            _check_keys(sub, value, f"{where}{key}.")
+            _check_keys(sub, value, where, f"{prefix}{key}.")
 
 
 def _short(value: Any) -> str:
@@ -262,7 +274,12 @@ def _format_error(cls: type, exc: pydantic.ValidationError, where: str) -> str:
     errors = exc.errors(include_url=False)
     # Union errors list one entry per arm: report the first arm that is not the None arm.
     err = next((e for e in errors if e.get("type") != "none_required"), errors[0])
-    loc = ".".join(str(p) for p in err.get("loc", ()) if not str(p).startswith("function-"))
+    loc = ""
+    for part in err.get("loc", ()):
+        if isinstance(part, int):
+            loc += f"[{part}]"
+        elif not str(part).startswith("function-"):
+            loc += f".{part}" if loc else str(part)
     msg = _message(err)
     bad = err.get("input")
     if isinstance(bad, float) and math.isnan(bad):

@@ -95,7 +95,7 @@ def test_import_paths_are_refused_without_allow_import(
         ("evil_features_mod:f", {"dim": 1}),
         ("os:system", {"command": f"touch {marker}"}),
     ]:
-        with pytest.raises(ConfigError, match="import path.*--allow-import"):
+        with pytest.raises(ConfigError, match=r"import path.*--allow-import"):
             make_features(name, **kwargs)
         with pytest.raises(ConfigError, match="--allow-import"):
             make_features("concat", parts=[{"name": name, **kwargs}])

@@ -126,17 +126,21 @@ def test_gradient_method_with_start_and_explicit_expert(workdir: Path) -> None:
 def test_expert_as_a_callable(workdir: Path) -> None:
     # numpy.negative is a batched policy a = -s (inside the learner's class, η = -1).
     out = run_config(
-        load_config(_write(workdir, MINIMAL + '\n[expert]\npolicy = "numpy:negative"\n'))
+        load_config(
+            _write(workdir, MINIMAL + '\n[expert]\npolicy = "numpy:negative"\n'), allow_import=True
+        )
     )
     assert out.info["expert"] == "callable numpy:negative"
     np.testing.assert_allclose(out.info["expert_eta"], [-1.0])
     bad = MINIMAL + '\n[expert]\npolicy = "numpy:negative"\nkwargs = {bogus = 1}\n'
     with pytest.raises(ConfigError, match="kwargs do not fit"):
-        run_config(load_config(_write(workdir, bad)))
+        run_config(load_config(_write(workdir, bad), allow_import=True))
     with pytest.raises(ConfigError, match="has no attribute"):
-        run_config(load_config(_write(workdir, MINIMAL + '\n[expert]\npolicy = "numpy:nope"\n')))
+        cfg = _write(workdir, MINIMAL + '\n[expert]\npolicy = "numpy:nope"\n')
+        run_config(load_config(cfg, allow_import=True))
     with pytest.raises(FrugalError, match="expert"):
-        run_config(load_config(_write(workdir, MINIMAL + '\n[expert]\npolicy = "numpy:sum"\n')))
+        cfg = _write(workdir, MINIMAL + '\n[expert]\npolicy = "numpy:sum"\n')
+        run_config(load_config(cfg, allow_import=True))
 
 
 @pytest.mark.parametrize(
@@ -144,14 +148,26 @@ def test_expert_as_a_callable(workdir: Path) -> None:
     [
         ("\n[bogus]\nx = 1\n", ConfigError, "unknown section or key 'bogus'"),
         ("\n[irl]\nc3 = 0.1\n", ConfigError, r"unknown key 'c3' in \[irl\]"),
-        ('\n[irl]\nc1 = "small"\n', ConfigError, r"\[irl\] c1 must be a number"),
-        ("\n[irl]\nc1 = -1.0\n", ConfigError, r"\[irl\] c1 must be > 0"),
-        ('\n[irl]\nM = "infinity"\n', ConfigError, r'\[irl\] M must be a number or "inf"'),
-        ("\n[irl]\nN = true\n", ConfigError, r"\[irl\] N must be an integer"),
-        ("\n[irl]\ngamma_max = 1.0\n", ConfigError, "gamma_max must be < 1"),
-        ('\n[irl]\naggregate = "median"\n', ConfigError, "aggregate must be one of"),
+        ('\n[irl]\nc1 = "small"\n', ConfigError, r"\[irl\] c1: must be a number"),
+        ("\n[irl]\nc1 = -1.0\n", ConfigError, r"\[irl\] c1: must be > 0"),
+        ('\n[irl]\nM = "lots"\n', ConfigError, r"\[irl\] M: must be a number"),
+        ("\n[irl]\nM = 0\n", ConfigError, r"\[irl\] M: must be > 0"),
+        ("\n[irl]\nN = true\n", ConfigError, r"\[irl\] N: must be a number, not true"),
+        ("\n[irl]\nN = -1\n", ConfigError, r"\[irl\] N: must be >= 0"),
+        ("\n[irl]\ngamma_max = 1.0\n", ConfigError, "gamma_max: must be < 1"),
+        ("\n[irl]\nc1 = nan\n", ConfigError, "c1: must be a number, got NaN"),
+        ("\n[irl]\nc1 = inf\n", ConfigError, "c1: must be a finite number"),
+        ('\n[irl]\naggregate = "median"\n', ConfigError, "aggregate: must be one of"),
+        ("\n[solver]\nn_starts = 0\n", ConfigError, r"\[solver\] n_starts: must be >= 1"),
+        ("\n[solver]\nmax_iter = 1e12\n", ConfigError, "max_iter: must be <= 100_000"),
+        ("\n[solver]\nn_restarts = 10_000_000\n", ConfigError, "--allow-large"),
+        ("\n[solver]\nstart_gamma = 1.5\n", ConfigError, "start_gamma: must be < 1"),
+        ("\n[solver]\nseed = -1\n", ConfigError, r"\[solver\] seed: must be >= 0"),
+        ("\n[data]\nirl_states = 3\n", ConfigError, r"\[data\] irl_states: must be a string"),
+        ("\n[data]\nmax_irl_states = 1e9\n", ConfigError, "max_irl_states: must be <="),
         ('\n[irl]\ntheta_set = "ball"\n', ConfigError, "no default grid on a ball"),
-        ('\n[expert]\neta = [1, "a"]\n', ConfigError, r"\[expert\] eta\[1\]"),
+        ('\n[expert]\neta = [1, "a"]\n', ConfigError, r"\[expert\] eta\[1\]: must be a number"),
+        ("\n[expert]\neta = []\n", ConfigError, r"\[expert\] eta: .*at least 1"),
         ("\n[expert]\nkwargs = {a = 1}\n", ConfigError, "kwargs only go with"),
     ],
 )

@@ -115,7 +115,8 @@ def test_cli_arguments_and_main(
     parser = argparse.ArgumentParser(prog="frugalrl transfer")
     add_arguments(parser)
     argv = ["--source", str(files["src_a"]), "--target", str(files["target"])]
-    argv += ["--out", str(tmp_path / "cli"), "--seed-list", "1", "--held-out", "0.25", "--no-progress"]
+    argv += ["--out", str(tmp_path / "cli"), "--seed-list", "1", "--held-out", "0.25"]
+    argv += ["--no-progress"]
     for k, v in TINY.items():
         argv += ["--set", f"{k}={v}"]
     args = parser.parse_args(argv)
@@ -239,7 +240,7 @@ def test_bad_arguments(files: dict[str, Path], tmp_path: Path, rng: np.random.Ge
     a_file.write_text("x")
     with pytest.raises(ParameterError, match="not a folder"):
         run_transfer([files["src_a"]], files["target"], a_file)
-    with pytest.raises(ConfigError, match="unknown config field .bogus. of GAANConfig"):
+    with pytest.raises(ConfigError, match="unknown config field 'bogus' of GAANConfig"):
         run_transfer([files["src_a"]], files["target"], out, overrides={"bogus": "1"})
     with pytest.raises(ParameterError, match="Minari dataset id"):
         load_domain("minari:", role="source 1")

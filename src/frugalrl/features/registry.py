@@ -58,9 +58,7 @@ from frugalrl.features.rbf import RBFFeatures
 
 __all__ = ["FEATURE_NAMES", "TRUSTED_IMPORTS", "check_import_allowed", "make_features"]
 
-TRUSTED_IMPORTS: frozenset[str] = frozenset(
-    {"frugalrl.irl.entry:lqg_reward_features"}
-)
+TRUSTED_IMPORTS: frozenset[str] = frozenset({"frugalrl.irl.entry:lqg_reward_features"})
 """Import paths of frugalrl's own feature factories, allowed without ``allow_import``."""
 
 _ALLOW_IMPORT: contextvars.ContextVar[bool] = contextvars.ContextVar(
@@ -82,6 +80,7 @@ def check_import_allowed(path: str, what: str, *, allow_import: bool) -> None:
         "frugalrl name (features: " + ", ".join(FEATURE_NAMES) + ") or pass --allow-import "
         "(allow_import=True) if you trust it"
     )
+
 
 _PLAIN_HINT = "; to use a plain function f(*parts) -> (n, d) as features, pass dim=d"
 
@@ -110,11 +109,10 @@ def _action_block(state: Any = None, n_actions: Any = None) -> Features:
     return ActionBlockFeatures(_spec(state, "action_block state"), n_actions)
 
 
-def _lqg_reward(**kwargs: Any) -> Features:
+def _lqg_reward(**kwargs: Any) -> Any:
     from frugalrl.irl.entry import lqg_reward_features
 
-    out: Features = lqg_reward_features(**kwargs)
-    return out
+    return lqg_reward_features(**kwargs)
 
 
 _BUILDERS: dict[str, Callable[..., Features]] = {

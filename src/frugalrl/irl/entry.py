@@ -79,21 +79,40 @@ import importlib
 import io
 import json
 import math
-import tomllib
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from pydantic import AfterValidator, Field
 
 from frugalrl._io import atomic_write_bytes, atomic_write_json, atomic_write_text
 from frugalrl._validation import FloatArray, as_float_array
+from frugalrl.config import (
+    Count,
+    Discount,
+    FiniteFloat,
+    GridSize,
+    Iterations,
+    NonNegativeFloat,
+    PositiveFloat,
+    PositiveOrInf,
+    RowsOrZero,
+    Seed,
+    SizeBound,
+    UnitFraction,
+    add_seed_arguments,
+    describe,
+    read_toml,
+    seeds_from_args,
+    validate,
+)
 from frugalrl.data.io import load_npz, save_npz
 from frugalrl.data.types import Trajectories, Transitions, Triplets
 from frugalrl.envs.lqg import BatchedLQG, LQGSystem, optimal_gain
 from frugalrl.errors import ConfigError, DataFormatError, FrugalError, ShapeError
-from frugalrl.features.registry import make_features
+from frugalrl.features.registry import check_import_allowed, make_features
 from frugalrl.irl.features import QuadraticFormFeatures
 from frugalrl.irl.inner import InnerOptions
 from frugalrl.irl.lqg_settings import QFeaturePolicy, expert_and_features
@@ -110,9 +129,14 @@ from frugalrl.irl.problem import IRLProblem
 from frugalrl.irl.result import IRLResult
 
 __all__ = [
+    "DataSection",
+    "ExpertSection",
     "IRLRunConfig",
     "IRLRunOutput",
     "LQGRewardFeatures",
+    "OutputSection",
+    "ProblemSection",
+    "SolverSection",
     "add_arguments",
     "build_problem",
     "load_config",
@@ -123,138 +147,127 @@ __all__ = [
     "write_scalar_lqg_demo",
 ]
 
-_REQUIRED = object()
+# -- the configuration: one frozen dataclass per TOML section, checked by frugalrl.config -------
+
+_LatticeResolution = Annotated[int, Field(ge=1), AfterValidator(SizeBound(1000))]
 
 
 @dataclass(frozen=True)
-class _Key:
-    kind: str
-    """``int``, ``float``, ``float_inf`` (a number or "inf"), ``str``, ``bool``, ``choice``,
-    ``floats`` (a list of numbers), ``table`` (any TOML table)."""
-    default: Any = _REQUIRED
-    choices: tuple[str, ...] = ()
-    minimum: float | None = None
-    exclusive: bool = False
+class DataSection:
+    """``[data]``: where the expert data and the IRL states come from."""
+
+    path: str
+    """Expert data: a frugalrl ``.npz`` (relative to the TOML file) or ``"minari:DATASET_ID"``."""
+    irl_states: str = "data"
+    """D_IRL: ``"data"`` (the demonstrations' states) or another ``.npz`` / ``minari:ID``."""
+    max_irl_states: RowsOrZero = 0
+    """> 0: a random subset of that many D_IRL states (drawn with ``seed``); 0 keeps all."""
+    seed: Seed = 0
+    """Seed of the D_IRL subset (``--seeds`` / ``--seed-list`` replace it)."""
 
 
-_SCHEMA: dict[str, dict[str, _Key]] = {
-    "data": {
-        "path": _Key("str"),
-        "irl_states": _Key("str", "data"),
-        "max_irl_states": _Key("int", 0, minimum=0),
-        "seed": _Key("int", 0, minimum=0),
-    },
-    "expert": {
-        "policy": _Key("str", "fit"),
-        "kwargs": _Key("table", None),
-        "eta": _Key("floats", None),
-    },
-    "irl": {
-        "N": _Key("int", 0, minimum=0),
-        "M": _Key("float_inf", math.inf, minimum=0.0, exclusive=True),
-        "c1": _Key("float", 0.01, minimum=0.0, exclusive=True),
-        "c2": _Key("float", None, minimum=0.0, exclusive=True),
-        "theta_set": _Key("choice", "simplex", choices=("simplex", "ball")),
-        "gamma_max": _Key("float", 0.99, minimum=0.0, exclusive=True),
-        "aggregate": _Key("choice", "sum", choices=("sum", "mean")),
-        "slack": _Key("choice", "once", choices=("once", "per_state")),
-        "distance": _Key("choice", "w2", choices=("w2", "w2_squared")),
-        "infeasible_as": _Key("choice", "exclude", choices=("exclude", "sup")),
-        "lstd_ridge": _Key("float", 0.0, minimum=0.0),
-    },
-    "solver": {
-        "method": _Key("choice", "grid_refine", choices=("grid_refine", "gradient")),
-        "n_gammas": _Key("int", 100, minimum=2),
-        "n_thetas": _Key("int", 101, minimum=2),
-        "lattice_resolution": _Key("int", 10, minimum=1),
-        "n_starts": _Key("int", 1, minimum=1),
-        "inner": _Key("choice", "auto", choices=("auto", "exact", "general")),
-        "n_restarts": _Key("int", 8, minimum=1),
-        "max_iter": _Key("int", 300, minimum=0),
-        "step_theta": _Key("float", 1.0, minimum=0.0, exclusive=True),
-        "step_gamma": _Key("float", 1.0, minimum=0.0, exclusive=True),
-        "initial_step": _Key("float", 0.05, minimum=0.0, exclusive=True),
-        "gtol": _Key("float", 1e-8, minimum=0.0, exclusive=True),
-        "nonsmooth": _Key("bool", True),
-        "seed": _Key("int", 0, minimum=0),
-        "start_theta": _Key("floats", None),
-        "start_gamma": _Key("float", None, minimum=0.0),
-    },
-    "output": {"dir": _Key("str", None)},
+@dataclass(frozen=True)
+class ExpertSection:
+    """``[expert]``: the expert policy π^E."""
+
+    policy: str = "fit"
+    """``"fit"``: least squares of the demonstrated actions on the learner's policy features; or
+    ``"package.module:callable"`` (states -> actions; an import path, needs ``--allow-import``)."""
+    kwargs: dict[str, Any] | None = None
+    """With a callable ``policy``: it is a factory called with these keyword arguments."""
+    eta: Annotated[tuple[FiniteFloat, ...], Field(min_length=1)] | None = None
+    """Explicit expert parameters η^E in the learner's class (replaces ``policy``)."""
+
+
+@dataclass(frozen=True)
+class ProblemSection:
+    """``[irl]``: the fields of :class:`~frugalrl.irl.IRLProblem` (3.52), (3.55)."""
+
+    N: RowsOrZero = 0
+    """IRL sample count of ε₂(N, γ) (0: |D_IRL|)."""
+    M: PositiveOrInf = math.inf
+    """Forward budget of ε₁(M, γ): ``"inf"`` (ε₁ = 0) or a number > 0."""
+    c1: PositiveFloat = 0.01
+    """Constant c of ε₁ (3.52)."""
+    c2: PositiveFloat | None = None
+    """Constant c of ε₂ (3.52); default: ``c1``."""
+    theta_set: Literal["simplex", "ball"] = "simplex"
+    """Set of the reward weights θ: the simplex (θ ≥ 0, Σθ = 1, the thesis's) or the unit ball."""
+    gamma_max: UnitFraction = 0.99
+    """Largest discount γ searched, in (0, 1)."""
+    aggregate: Literal["sum", "mean"] = "sum"
+    """Sum (3.55 as printed) or mean over D_IRL of the objective and the constraint."""
+    slack: Literal["once", "per_state"] = "once"
+    """One slack 2(ε₁ + ε₂) (3.55 as printed) or one per D_IRL state (the derivation's)."""
+    distance: Literal["w2", "w2_squared"] = "w2"
+    """W₂ (3.38) or its square."""
+    infeasible_as: Literal["exclude", "sup"] = "exclude"
+    """What F is where the inner problem is infeasible: excluded, or its supremum."""
+    lstd_ridge: NonNegativeFloat = 0.0
+    """Ridge term of LSTDQ."""
+
+
+@dataclass(frozen=True)
+class SolverSection:
+    """``[solver]``: how ``min_{θ, γ} F(θ, γ)`` is searched."""
+
+    method: Literal["grid_refine", "gradient"] = "grid_refine"
+    """``grid_refine``: a grid of F, then the outer loop (3.57) from its lowest points;
+    ``gradient``: the outer loop (3.57) only."""
+    n_gammas: GridSize = 100
+    """Grid discounts in [0, gamma_max]."""
+    n_thetas: GridSize = 101
+    """Grid values of θ₀ (two reward features on the simplex)."""
+    lattice_resolution: _LatticeResolution = 10
+    """Simplex lattice step 1/resolution (more than two reward features)."""
+    n_starts: Count = 1
+    """Lowest grid points refined by the outer loop."""
+    inner: Literal["auto", "exact", "general"] = "auto"
+    """Inner solver: ``auto``, ``exact`` (closed form, quadratic ψ) or ``general`` (SLSQP)."""
+    n_restarts: Count = 8
+    """SLSQP starts of the general inner solver."""
+    max_iter: Iterations = 300
+    """Outer iterations (3.57)."""
+    step_theta: PositiveFloat = 1.0
+    """Scale of the θ step of (3.57)."""
+    step_gamma: PositiveFloat = 1.0
+    """Scale of the γ step of (3.57)."""
+    initial_step: PositiveFloat = 0.05
+    """First step length of the outer loop."""
+    gtol: PositiveFloat = 1e-8
+    """Stop when the projected gradient is below this norm."""
+    nonsmooth: bool = True
+    """Treat F as nonsmooth (backtracking on the value, not the gradient)."""
+    seed: Seed = 0
+    """Seed of the inner restarts (``--seeds`` / ``--seed-list`` replace it)."""
+    start_theta: tuple[FiniteFloat, ...] | None = None
+    """``method = "gradient"``: start θ (default: the center of Θ); goes with ``start_gamma``."""
+    start_gamma: Discount | None = None
+    """``method = "gradient"``: start γ; goes with ``start_theta``."""
+
+
+@dataclass(frozen=True)
+class OutputSection:
+    """``[output]``."""
+
+    dir: str | None = None
+    """Output folder (``--out`` overrides; default ``irl-out``)."""
+
+
+_SECTIONS: dict[str, type] = {
+    "data": DataSection,
+    "expert": ExpertSection,
+    "irl": ProblemSection,
+    "solver": SolverSection,
+    "output": OutputSection,
 }
 _FEATURE_SECTIONS = ("reward_features", "q_features", "policy_features")
+_REQUIRED = object()
 _FEATURE_DEFAULTS: dict[str, Any] = {
     "reward_features": _REQUIRED,
     "q_features": _REQUIRED,
     "policy_features": {"name": "linear"},
 }
-
-
-def _parse_value(where: str, key: _Key, value: Any) -> Any:
-    kind = key.kind
-    if kind == "int":
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where} must be an integer, got {value!r}")
-        out: Any = int(value)
-    elif kind in ("float", "float_inf"):
-        if kind == "float_inf" and isinstance(value, str) and value.strip().lower() == "inf":
-            out = math.inf
-        elif isinstance(value, bool) or not isinstance(value, int | float):
-            extra = ' or "inf"' if kind == "float_inf" else ""
-            raise ConfigError(f"{where} must be a number{extra}, got {value!r}")
-        else:
-            out = float(value)
-            if not math.isfinite(out):
-                raise ConfigError(f"{where} must be a finite number, got {value!r}")
-    elif kind in ("str", "choice"):
-        if not isinstance(value, str):
-            raise ConfigError(f"{where} must be a string, got {value!r}")
-        out = value
-        if kind == "choice" and value not in key.choices:
-            raise ConfigError(f"{where} must be one of {list(key.choices)}, got {value!r}")
-    elif kind == "bool":
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where} must be true or false, got {value!r}")
-        out = value
-    elif kind == "floats":
-        if not isinstance(value, list) or not value:
-            raise ConfigError(f"{where} must be a non-empty list of numbers, got {value!r}")
-        for i, v in enumerate(value):
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise ConfigError(f"{where}[{i}] must be a finite number, got {v!r}")
-        out = tuple(float(v) for v in value)
-    elif kind == "table":
-        if not isinstance(value, dict):
-            raise ConfigError(f"{where} must be a table of keyword arguments, got {value!r}")
-        out = dict(value)
-    else:  # pragma: no cover - schema error
-        raise AssertionError(kind)
-    if key.minimum is not None and kind in ("int", "float", "float_inf"):
-        bad = out <= key.minimum if key.exclusive else out < key.minimum
-        if bad:
-            op = ">" if key.exclusive else ">="
-            raise ConfigError(f"{where} must be {op} {key.minimum:g}, got {value!r}")
-    return out
-
-
-def _parse_section(name: str, table: Any) -> dict[str, Any]:
-    schema = _SCHEMA[name]
-    if not isinstance(table, dict):
-        raise ConfigError(f"[{name}] must be a table, got {table!r}")
-    unknown = sorted(set(table) - set(schema))
-    if unknown:
-        raise ConfigError(
-            f"unknown key {unknown[0]!r} in [{name}]; allowed keys: {', '.join(schema)}"
-        )
-    out = {}
-    for key, spec in schema.items():
-        if key in table:
-            out[key] = _parse_value(f"[{name}] {key}", spec, table[key])
-        elif spec.default is _REQUIRED:
-            raise ConfigError(f"[{name}] needs the key {key!r}")
-        else:
-            out[key] = spec.default
-    return out
 
 
 def _parse_feature_spec(name: str, value: Any) -> dict[str, Any]:
@@ -269,6 +282,23 @@ def _parse_feature_spec(name: str, value: Any) -> dict[str, Any]:
     return dict(value)
 
 
+def _check_feature_imports(spec: Any, where: str, allow_import: bool) -> None:
+    """Refuse import paths anywhere in a feature spec (nested ``concat`` parts, ``action_block``
+    states) before anything is imported."""
+    if isinstance(spec, str) and ":" in spec:
+        check_import_allowed(spec, where, allow_import=allow_import)
+    elif isinstance(spec, dict):
+        name = spec.get("name")
+        if isinstance(name, str) and ":" in name:
+            check_import_allowed(name, where, allow_import=allow_import)
+        for value in spec.values():
+            if isinstance(value, dict | list):
+                _check_feature_imports(value, where, allow_import)
+    elif isinstance(spec, list):
+        for item in spec:
+            _check_feature_imports(item, where, allow_import)
+
+
 @dataclass(frozen=True)
 class IRLRunConfig:
     """A parsed and validated ``frugalrl irl`` configuration (see the module docstring)."""
@@ -276,17 +306,20 @@ class IRLRunConfig:
     path: Path
     """The TOML file."""
     data: dict[str, Any]
-    """``[data]`` values."""
+    """``[data]`` values (the fields of :class:`DataSection`)."""
     expert: dict[str, Any]
-    """``[expert]`` values."""
+    """``[expert]`` values (:class:`ExpertSection`)."""
     features: dict[str, dict[str, Any]]
     """Feature specs of ``reward_features``, ``q_features`` and ``policy_features``."""
     irl: dict[str, Any]
-    """``[irl]`` values."""
+    """``[irl]`` values (:class:`ProblemSection`)."""
     solver: dict[str, Any]
-    """``[solver]`` values."""
+    """``[solver]`` values (:class:`SolverSection`)."""
     output: dict[str, Any] = field(default_factory=dict)
-    """``[output]`` values."""
+    """``[output]`` values (:class:`OutputSection`)."""
+    allow_import: bool = False
+    """Whether import paths (``"module:attr"``) named in the config may be imported (this runs
+    their code); frugalrl's registry names need no permission."""
 
     @property
     def base_dir(self) -> Path:
@@ -320,26 +353,43 @@ class IRLRunConfig:
         )
         return out
 
+    def describe(self) -> str:
+        """The text of ``--show-config``: every section's fields with type, range, value,
+        default and docstring, then the feature specs."""
+        lines = [f"frugalrl irl --config {self.path}"]
+        for name, cls in _SECTIONS.items():
+            values = getattr(self, name)
+            lines.append(f"[{name}] {field_docs_of(cls)}")
+            lines += ["  " + line for line in describe(validate(cls, values, allow_large=True))]
+        for name in _FEATURE_SECTIONS:
+            spec = ", ".join(f"{k} = {v!r}" for k, v in self.features[name].items())
+            lines.append(f"[{name}] {spec}")
+        return "\n".join(lines)
 
-def load_config(path: str | Path) -> IRLRunConfig:
-    """Read and validate a ``frugalrl irl`` TOML file (no data is loaded yet).
+
+def field_docs_of(cls: type) -> str:
+    """First line of a section class's docstring, without the section name."""
+    doc = (cls.__doc__ or "").strip().splitlines()[0]
+    return doc.split(":", 1)[1].strip() if ":" in doc else doc
+
+
+def load_config(
+    path: str | Path, *, allow_import: bool = False, allow_large: bool = False
+) -> IRLRunConfig:
+    """Read and validate a ``frugalrl irl`` TOML file (no data is loaded, nothing imported).
+
+    ``allow_import`` permits import paths (``"module:attr"``) for features and the expert,
+    which runs the named modules' code; ``allow_large`` lifts the size bounds (grid sizes,
+    iterations, restarts).
 
     Raises:
-        ConfigError: the file is missing or not TOML, a section or key is unknown, a value has
-            the wrong type or range, or a required key is absent.
+        ConfigError: the file is missing, too large or not TOML, a section or key is unknown, a
+            value has the wrong type or range, a required key is absent, or an import path is
+            named without ``allow_import``.
     """
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"config file {p} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read config file {p}: {exc}") from None
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p} is not valid TOML: {exc}") from None
-    allowed = (*_SCHEMA, *_FEATURE_SECTIONS)
+    doc = read_toml(p)
+    allowed = (*_SECTIONS, *_FEATURE_SECTIONS)
     unknown = sorted(set(doc) - set(allowed))
     if unknown:
         raise ConfigError(
@@ -347,7 +397,15 @@ def load_config(path: str | Path) -> IRLRunConfig:
         )
     if "data" not in doc:
         raise ConfigError(f"{p} needs a [data] section with path = ... (the expert data)")
-    sections = {name: _parse_section(name, doc.get(name, {})) for name in _SCHEMA}
+    sections: dict[str, dict[str, Any]] = {}
+    for name, cls in _SECTIONS.items():
+        table = doc.get(name, {})
+        if not isinstance(table, dict):
+            raise ConfigError(f"[{name}] must be a table, got {table!r}")
+        if name == "data" and "path" not in table:
+            raise ConfigError("[data] needs the key 'path' (the expert data)")
+        section: Any = validate(cls, table, where=f"[{name}] ", allow_large=allow_large)
+        sections[name] = {f.name: getattr(section, f.name) for f in fields(cls)}
     features = {}
     for name in _FEATURE_SECTIONS:
         if name in doc:
@@ -358,12 +416,8 @@ def load_config(path: str | Path) -> IRLRunConfig:
             )
         else:
             features[name] = dict(_FEATURE_DEFAULTS[name])
-    irl = sections["irl"]
-    if irl["gamma_max"] >= 1.0:
-        raise ConfigError(f"[irl] gamma_max must be < 1, got {irl['gamma_max']}")
-    solver = sections["solver"]
-    if solver["start_gamma"] is not None and solver["start_gamma"] >= 1.0:
-        raise ConfigError(f"[solver] start_gamma must be < 1, got {solver['start_gamma']}")
+        _check_feature_imports(features[name], f"[{name}] name", allow_import)
+    irl, solver, expert = sections["irl"], sections["solver"], sections["expert"]
     if (solver["start_theta"] is None) != (solver["start_gamma"] is None):
         raise ConfigError("[solver] start_theta and start_gamma go together: give both or none")
     if solver["method"] == "grid_refine" and irl["theta_set"] == "ball":
@@ -371,17 +425,30 @@ def load_config(path: str | Path) -> IRLRunConfig:
             '[solver] method = "grid_refine" has no default grid on a ball; use '
             'method = "gradient" with theta_set = "ball"'
         )
-    if sections["expert"]["policy"] == "fit" and sections["expert"]["kwargs"] is not None:
+    if expert["policy"] == "fit" and expert["kwargs"] is not None:
         raise ConfigError('[expert] kwargs only go with policy = "package.module:callable"')
+    if expert["policy"] != "fit" and expert["eta"] is None:
+        _expert_path(expert["policy"])
+        check_import_allowed(expert["policy"], "[expert] policy", allow_import=allow_import)
     return IRLRunConfig(
         path=p,
         data=sections["data"],
-        expert=sections["expert"],
+        expert=expert,
         features=features,
         irl=irl,
         solver=solver,
         output=sections["output"],
+        allow_import=allow_import,
     )
+
+
+def _expert_path(path: str) -> tuple[str, str]:
+    module_name, _, attr = path.partition(":")
+    if not module_name or not attr:
+        raise ConfigError(
+            f"[expert] policy must be 'fit' or look like 'package.module:callable', got {path!r}"
+        )
+    return module_name, attr
 
 
 # -- building the problem -----------------------------------------------------------------------
@@ -423,7 +490,7 @@ def _features(cfg: IRLRunConfig, section: str) -> Any:
     spec = dict(cfg.features[section])
     name = spec.pop("name")
     try:
-        return make_features(name, **spec)
+        return make_features(name, allow_import=cfg.allow_import, **spec)
     except FrugalError as exc:
         raise type(exc)(f"[{section}] {exc}") from None
 
@@ -453,12 +520,9 @@ class _StateFeatures:
         return np.asarray(self.fn(states), dtype=np.float64)
 
 
-def _import_attr(path: str, what: str) -> Any:
-    module_name, _, attr = path.partition(":")
-    if not module_name or not attr:
-        raise ConfigError(
-            f"{what} must be 'fit' or look like 'package.module:callable', got {path!r}"
-        )
+def _import_attr(path: str, what: str, *, allow_import: bool) -> Any:
+    module_name, attr = _expert_path(path)
+    check_import_allowed(path, what, allow_import=allow_import)
     try:
         module = importlib.import_module(module_name)
     except ImportError as exc:
@@ -525,7 +589,7 @@ def build_problem(cfg: IRLRunConfig) -> tuple[IRLProblem, dict[str, Any]]:
         expert_eta = expert.eta
         kind = "least-squares fit of the demonstrations on the policy features"
     else:
-        obj = _import_attr(ex["policy"], "[expert] policy")
+        obj = _import_attr(ex["policy"], "[expert] policy", allow_import=cfg.allow_import)
         if ex["kwargs"] is not None:
             try:
                 obj = obj(**ex["kwargs"])
@@ -737,6 +801,7 @@ def write_outputs(cfg: IRLRunConfig, out: IRLRunOutput, out_dir: Path) -> list[P
         pngs["landscape.png"] = _landscape_png(out.grid, r)
     names = list(r.reward_features.names) if r.reward_features is not None else None
     results = {
+        "command": "frugalrl irl",
         "theta": r.theta.tolist(),
         "reward_feature_names": names,
         "gamma": r.gamma,
@@ -772,7 +837,8 @@ def write_outputs(cfg: IRLRunConfig, out: IRLRunOutput, out_dir: Path) -> list[P
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the ``frugalrl irl`` options (``--config FILE.toml``, ``--out DIR``) to ``parser``."""
+    """Add the ``frugalrl irl`` options (``--config FILE.toml``, ``--out DIR``, ``--force``,
+    ``--allow-import``, ``--allow-large``, ``--show-config``, ``--seeds``/``--seed-list``)."""
     parser.add_argument(
         "--config", required=True, metavar="FILE.toml", help="IRL configuration (see docs/irl.md)"
     )
@@ -782,6 +848,69 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="DIR",
         help="output folder (default: [output] dir of the config, else irl-out)",
     )
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="write into an existing folder that is not a previous frugalrl irl output",
+    )
+    parser.add_argument(
+        "--allow-import",
+        action="store_true",
+        help="allow 'package.module:attr' import paths in the config: this IMPORTS AND RUNS "
+        "the named modules' code; use only with configs you trust",
+    )
+    parser.add_argument(
+        "--allow-large",
+        action="store_true",
+        help="lift the size bounds on grid sizes, iterations and restarts",
+    )
+    parser.add_argument(
+        "--show-config",
+        action="store_true",
+        help="print every config field (type, range, value, default, docstring) and exit",
+    )
+    add_seed_arguments(
+        parser,
+        default_help="they replace [data] seed and [solver] seed; default: one run with the "
+        "config's seeds; several write OUT/seed=S/",
+    )
+
+
+_IRL_OUTPUT_FILES = ("irl_result.json", "irl_result.npz", "irl_result")
+
+
+def _is_irl_output(folder: Path) -> bool:
+    if any((folder / name).exists() for name in _IRL_OUTPUT_FILES):
+        return True
+    try:
+        results = json.loads((folder / "results.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return False
+    return isinstance(results, dict) and results.get("command") == "frugalrl irl"
+
+
+def check_out_dir(out_dir: Path, *, force: bool) -> None:
+    """Refuse ``out_dir`` when it is a file, or an existing non-empty folder that is not a
+    previous ``frugalrl irl`` output (unless ``force``): its files would be overwritten.
+
+    Raises:
+        ConfigError: with the fix (another folder, or ``--force``).
+    """
+    if str(out_dir) == "":
+        raise ConfigError("--out must not be empty; give an output folder")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ConfigError(f"--out {out_dir} exists and is not a folder; choose another path")
+    if force or not out_dir.is_dir():
+        return
+    try:
+        empty = next(out_dir.iterdir(), None) is None
+    except OSError as exc:
+        raise ConfigError(f"cannot read --out {out_dir}: {exc.strerror or exc}") from None
+    if not empty and not _is_irl_output(out_dir):
+        raise ConfigError(
+            f"--out {out_dir} holds files that are not a frugalrl irl output; choose another "
+            "folder or pass --force to write into it"
+        )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -790,15 +919,38 @@ def main(args: argparse.Namespace) -> int:
     Bad input raises :class:`~frugalrl.errors.FrugalError` (the CLI turns it into a one-line
     message and exit status 2) before any file is written.
     """
-    cfg = load_config(args.config)
-    out_dir = Path(args.out) if getattr(args, "out", None) else Path(cfg.output["dir"] or "irl-out")
-    out = run_config(cfg)
-    write_outputs(cfg, out, out_dir)
-    r = out.result
-    print(
-        f"frugalrl irl: θ* = {np.round(r.theta, 4).tolist()}, γ* = {r.gamma:.4g}, "
-        f"η* = {np.round(r.eta, 4).tolist()}, F* = {r.value:.4g} -> {out_dir}"
+    cfg = load_config(
+        args.config,
+        allow_import=getattr(args, "allow_import", False),
+        allow_large=getattr(args, "allow_large", False),
     )
+    seeds = seeds_from_args(args)
+    if getattr(args, "show_config", False):
+        print(cfg.describe())
+        if seeds is not None:
+            print(f"seeds (replacing [data] seed and [solver] seed): {seeds}")
+        return 0
+    out_arg = getattr(args, "out", None)
+    out_root = Path(out_arg) if out_arg is not None else Path(cfg.output["dir"] or "irl-out")
+    runs: list[tuple[IRLRunConfig, Path]] = [(cfg, out_root)]
+    if seeds is not None:
+        runs = [
+            (
+                replace(cfg, data={**cfg.data, "seed": s}, solver={**cfg.solver, "seed": s}),
+                out_root if len(seeds) == 1 else out_root / f"seed={s}",
+            )
+            for s in seeds
+        ]
+    for _, out_dir in runs:
+        check_out_dir(out_dir, force=getattr(args, "force", False))
+    for run_cfg, out_dir in runs:
+        out = run_config(run_cfg)
+        write_outputs(run_cfg, out, out_dir)
+        r = out.result
+        print(
+            f"frugalrl irl: θ* = {np.round(r.theta, 4).tolist()}, γ* = {r.gamma:.4g}, "
+            f"η* = {np.round(r.eta, 4).tolist()}, F* = {r.value:.4g} -> {out_dir}"
+        )
     return 0
 
 

@@ -57,9 +57,6 @@ from typing import Any
 import numpy as np
 
 from frugalrl._io import atomic_write_bytes, atomic_write_json, atomic_write_text
-from frugalrl.data.io import load_npz, save_npz
-from frugalrl.data.normalize import TripletNormalizer
-from frugalrl.data.types import Trajectories, Transitions, Triplets
 from frugalrl.config import (
     add_config_arguments,
     add_seed_arguments,
@@ -70,6 +67,9 @@ from frugalrl.config import (
     seeds_from_args,
     validate,
 )
+from frugalrl.data.io import load_npz, save_npz
+from frugalrl.data.normalize import TripletNormalizer
+from frugalrl.data.types import Trajectories, Transitions, Triplets
 from frugalrl.errors import (
     ConfigError,
     DataFormatError,
@@ -554,4 +554,3 @@ def main(args: argparse.Namespace) -> int:
         )
         print(f"  best: {report['best_model']}; outputs in {out} ({report['seconds']:.1f} s)")
     return 0
-
