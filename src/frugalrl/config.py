@@ -220,12 +220,16 @@ def _check_keys(cls: type, data: Mapping[str, Any], where: str, prefix: str = ""
                     f"unknown key {name!r} in {where.strip()}; allowed keys: " + ", ".join(hints)
                 )
             raise ConfigError(
-                f"unknown config field '{where}{name}' of {cls.__name__}; fields are: "
+                f"unknown config field {where}{name!r} of {cls.__name__}; fields are: "
                 + ", ".join(sorted(hints))
             )
         sub = _dataclass_of(hints[key])
         if sub is not None and isinstance(value, Mapping):
             _check_keys(sub, value, where, f"{prefix}{key}.")
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
 
 
 def _short(value: Any) -> str:
@@ -286,7 +290,9 @@ def _format_error(cls: type, exc: pydantic.ValidationError, where: str) -> str:
         return f"{where}{loc}: must be a number, got NaN"
     if not loc:  # raised by __post_init__: the message names the field itself
         return f"invalid {where}{cls.__name__}: {msg}"
-    got = "" if "got" in msg or "input" not in err else f" (got {_short(err['input'])})"
+    shown = _short(err.get("input"))
+    skip = "input" not in err or "got" in msg or shown in msg
+    got = "" if skip else f" (got {shown})"
     return f"{where}{loc}: {msg}{got}"
 
 
@@ -325,14 +331,14 @@ def validate(
     try:
         out = _adapter(cls).validate_python(dict(data), context={"allow_large": allow_large})
     except pydantic.ValidationError as exc:
-        raise ConfigError(_format_error(cls, exc, where)) from None
+        raise ConfigError(_one_line(_format_error(cls, exc, where))) from None
     except FrugalError as exc:
-        raise ConfigError(f"invalid {where}{cls.__name__}: {exc}") from None
+        raise ConfigError(_one_line(f"invalid {where}{cls.__name__}: {exc}")) from None
     except (TypeError, ValueError, ArithmeticError) as exc:  # a __post_init__ check on odd input
-        raise ConfigError(f"invalid {where}{cls.__name__}: {exc}") from None
+        raise ConfigError(_one_line(f"invalid {where}{cls.__name__}: {exc}")) from None
     nan = _find_nan(out, "")
     if nan is not None:
-        raise ConfigError(f"{where}{nan}: must be a number, got NaN")
+        raise ConfigError(_one_line(f"{where}{nan}: must be a number, got NaN"))
     result: C = out
     return result
 
@@ -406,7 +412,9 @@ def field_type(cls: type, path: str) -> Any:
         prefix = ".".join(parts[:i])
         if part not in hints:
             known = ", ".join(sorted(_leaf_paths(current, f"{prefix}." if prefix else "")))
-            raise ConfigError(f"unknown config field {path!r} of {cls.__name__}; fields: {known}")
+            raise ConfigError(
+                _one_line(f"unknown config field {path!r} of {cls.__name__}; fields: {known}")
+            )
         sub = _dataclass_of(hints[part])
         if i == len(parts) - 1:
             if sub is not None:
