@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from frugalrl import __version__
 from frugalrl.cli import main
@@ -37,12 +40,26 @@ def test_list_shows_experiments(capsys: pytest.CaptureFixture[str]) -> None:
     assert "selftest" in capsys.readouterr().out
 
 
-def test_show_config_prints_resolved_json(capsys: pytest.CaptureFixture[str]) -> None:
+def test_show_config_prints_types_values_defaults_and_docstrings(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
     assert main(["run", "selftest", "--quick", "--set", "n_settings=4", "--show-config"]) == 0
-    cfg = json.loads(capsys.readouterr().out)
-    assert cfg["n_settings"] == 4
-    assert cfg["n_draws"] == 3  # from the quick preset
-    assert cfg["seeds"] == [0, 1]
+    out = capsys.readouterr().out
+    assert "(quick preset); seeds [0, 1]" in out
+    assert "n_settings: int, >= 1, <= 1_000_000 (size bound) = 4  [default 2]" in out
+    assert "n_draws: int, >= 1, <= 1_000_000 (size bound) = 3  [default 5]" in out  # quick preset
+    assert "    Numbers drawn by each unit." in out  # the field's docstring
+
+
+def test_run_config_file_and_allow_large(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    cfg = tmp_path / "selftest.toml"
+    cfg.write_text("n_settings = 3\nn_draws = 2_000_000\n")
+    argv = ["run", "selftest", "--config", str(cfg), "--set", "n_settings=5", "--show-config"]
+    assert main(argv) == 2
+    assert "n_draws: must be <= 1_000_000 (a size bound" in capsys.readouterr().err
+    assert main([*argv, "--allow-large"]) == 0
+    out = capsys.readouterr().out
+    assert "n_settings: int" in out and "= 5" in out and "= 2000000" in out
 
 
 def test_run_writes_outputs_and_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -75,11 +92,27 @@ def test_run_writes_outputs_and_report(tmp_path: Path, capsys: pytest.CaptureFix
     ("argv", "message"),
     [
         (["run", "no-such-thing"], "unknown experiment"),
-        (["run", "selftest", "--set", "n_draws=many"], "n_draws must be an integer"),
+        (["run", "selftest", "--set", "n_draws=many"], "n_draws: must be an integer"),
+        (["run", "selftest", "--set", "n_draws=0"], "n_draws: must be >= 1"),
+        (["run", "selftest", "--set", "sleep=-1"], "sleep: must be >= 0"),
+        (["run", "selftest", "--set", "sleep=nan"], "sleep: must be a number, got NaN"),
+        (["run", "selftest", "--set", "n_draws=1e12"], "--allow-large"),
         (["run", "selftest", "--set", "bogus=1"], "unknown config field 'bogus'"),
         (["run", "selftest", "--set", "novalue"], "field=value"),
+        (["run", "selftest", "--config", "/dev/zero"], "is not a regular file"),
+        (["run", "selftest", "--config", "/nonexistent.toml"], "does not exist"),
         (["run", "selftest", "--seed-list", "1,x"], "--seed-list"),
+        (["run", "selftest", "--seed-list=-1"], "seeds must lie in 0..4294967295, got -1"),
         (["run", "selftest", "--seeds", "0"], "--seeds must be >= 1"),
+        (["run", "irl-vs-real", "--set", "policy_std=-1"], "policy_std: must be > 0"),
+        (["run", "irl-vs-real", "--set", "policy_std=0"], "policy_std: must be > 0"),
+        (["run", "irl-vs-real", "--set", "policy_std=inf"], "policy_std: must be a finite"),
+        (["run", "irl-vs-real", "--set", "learning_rate=-inf"], "learning_rate: must be > 0"),
+        (["run", "irl-vs-real", "--set", "gamma_expert=1.5"], "gamma_expert: must be < 1"),
+        (["run", "irl-vs-real", "--set", "n_eval_states=0"], "n_eval_states: must be >= 1"),
+        (["run", "irl-vs-real", "--set", "irl_horizon=0"], "irl_horizon: must be >= 1"),
+        (["run", "irl-vs-real", "--set", "irl_n_gammas=-1"], "irl_n_gammas: must be >= 2"),
+        (["run", "irl-vs-real", "--set", "sample_budget=1e12"], "sample_budget: must be <="),
         (["report", "/nonexistent/folder"], "is not a folder"),
     ],
 )
@@ -90,7 +123,7 @@ def test_bad_input_gives_one_line_error_and_status_2(
     err = capsys.readouterr().err
     assert message in err
     assert err.count("\n") == 1 and "Traceback" not in err
-    assert not (tmp_path / "o" / "results.json").exists()
+    assert not (tmp_path / "o").exists()  # nothing written: no manifest.json, no units/
 
 
 def test_demo_runs_the_listed_experiments_and_writes_the_report(
@@ -116,3 +149,44 @@ def test_demo_runs_the_registered_flagship_experiments() -> None:
         assert name in cli.DEMO_EXPERIMENTS
     for name in cli.DEMO_EXPERIMENTS:
         assert get_experiment(name).name == name  # registered: the demo never skips one
+
+
+class _Accepted(Exception):
+    """Raised by the stubbed runner: the input passed the config layer."""
+
+
+_FIELDS = ["n_settings", "n_draws", "sleep", "empty", "bogus", ""]
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    items=st.lists(
+        st.tuples(st.sampled_from(_FIELDS), st.text(max_size=12)).map(lambda kv: "=".join(kv)),
+        min_size=1,
+        max_size=3,
+    ),
+    extra=st.sampled_from([[], ["--quick"], ["--allow-large"], ["--seeds", "2"]]),
+)
+def test_fuzz_run_set_gives_success_or_a_one_line_error(
+    items: list[str], extra: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import frugalrl.runner as runner
+
+    def fake_run_experiment(name: str, config: Any, out: Path, **kwargs: Any) -> Any:
+        assert config.n_settings >= 1 and config.n_draws >= 1 and config.sleep >= 0
+        raise _Accepted
+
+    out = tmp_path / "fuzz-out"
+    argv = ["run", "selftest", "--out", str(out), *extra]
+    for item in items:
+        argv += ["--set", item]
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(runner, "run_experiment", fake_run_experiment)
+        capsys.readouterr()
+        try:
+            code = main(argv)
+        except _Accepted:
+            return
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("frugalrl: error: ") and err.count("\n") == 1
+    assert not out.exists()
