@@ -51,7 +51,9 @@ def test_show_config_prints_types_values_defaults_and_docstrings(
     assert "    Numbers drawn by each unit." in out  # the field's docstring
 
 
-def test_run_config_file_and_allow_large(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_run_config_file_and_allow_large(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     cfg = tmp_path / "selftest.toml"
     cfg.write_text("n_settings = 3\nn_draws = 2_000_000\n")
     argv = ["run", "selftest", "--config", str(cfg), "--set", "n_settings=5", "--show-config"]
@@ -151,14 +153,17 @@ def test_demo_runs_the_registered_flagship_experiments() -> None:
         assert get_experiment(name).name == name  # registered: the demo never skips one
 
 
-class _Accepted(Exception):
+class AcceptedError(Exception):
     """Raised by the stubbed runner: the input passed the config layer."""
 
 
 _FIELDS = ["n_settings", "n_draws", "sleep", "empty", "bogus", ""]
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+_FIXTURES_OK = [HealthCheck.function_scoped_fixture]
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=_FIXTURES_OK)
 @given(
     items=st.lists(
         st.tuples(st.sampled_from(_FIELDS), st.text(max_size=12)).map(lambda kv: "=".join(kv)),
@@ -174,7 +179,7 @@ def test_fuzz_run_set_gives_success_or_a_one_line_error(
 
     def fake_run_experiment(name: str, config: Any, out: Path, **kwargs: Any) -> Any:
         assert config.n_settings >= 1 and config.n_draws >= 1 and config.sleep >= 0
-        raise _Accepted
+        raise AcceptedError
 
     out = tmp_path / "fuzz-out"
     argv = ["run", "selftest", "--out", str(out), *extra]
@@ -185,7 +190,7 @@ def test_fuzz_run_set_gives_success_or_a_one_line_error(
         capsys.readouterr()
         try:
             code = main(argv)
-        except _Accepted:
+        except AcceptedError:
             return
     err = capsys.readouterr().err
     assert code == 2 and err.startswith("frugalrl: error: ") and err.count("\n") == 1

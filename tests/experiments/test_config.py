@@ -191,7 +191,7 @@ def test_config_file_sits_between_preset_and_set(tmp_path: Path) -> None:
     cfg = resolve_config(Cfg, preset={"n": 5, "flag": True}, config_file=path, overrides={"n": "2"})
     assert (cfg.n, cfg.lr, cfg.flag, cfg.goals) == (2, 0.25, True, (0.5,))
     path.write_text("[table]\nn = 1\n")
-    with pytest.raises(ConfigError, match=r"flat 'field = value' lines; remove the table \[table\]"):
+    with pytest.raises(ConfigError, match=r"flat 'field = value' lines; remove the table"):
         load_config_file(path)
     path.write_text("nope = 1\n")
     with pytest.raises(ConfigError, match="unknown config field 'nope'"):
