@@ -7,16 +7,21 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from frugalrl.data.io import load_npz
 from frugalrl.errors import ConfigError, DataFormatError, FrugalError, ShapeError
 from frugalrl.irl import IRLResult
 from frugalrl.irl.entry import (
     add_arguments,
+    check_out_dir,
     load_config,
     lqg_reward_features,
     main,
@@ -251,3 +256,217 @@ def test_lqg_reward_features_is_a_feature_map() -> None:
     assert phi.out_dim(1, 1) == 2 and phi.names == ("r0", "Q_goal")
     s, a = np.array([[1.0], [0.0]]), np.array([[0.0], [1.0]])
     np.testing.assert_allclose(phi(s, a)[:, 0], [-1.0, -1.0])
+
+
+# -- safe loading, --out refusal, seeds, --show-config, fuzz ------------------------------------
+
+
+FAST = MINIMAL.replace("n_gammas = 20\nn_thetas = 11", "n_gammas = 5\nn_thetas = 5\nmax_iter = 3")
+
+
+def _cli(*argv: str) -> int:
+    from frugalrl.cli import main as cli_main
+
+    return cli_main(["irl", *argv])
+
+
+def test_import_paths_need_allow_import_and_nothing_is_imported_or_written(
+    workdir: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    marker = workdir / "pwned.txt"
+    (workdir / "evil_irl_mod.py").write_text(
+        f"open({str(marker)!r}, 'w').close()\ndef policy(s):\n    return -s\n"
+    )
+    monkeypatch.syspath_prepend(str(workdir))
+    out = workdir / "out"
+    os_system = MINIMAL.replace(
+        'name = "quadratic"', f'name = "os:system"\ncommand = "touch {marker}"'
+    )
+    cases = {
+        "q_features": os_system,
+        "expert": FAST + '\n[expert]\npolicy = "evil_irl_mod:policy"\n',
+        "nested": MINIMAL.replace(
+            'name = "quadratic"',
+            'name = "concat"\nparts = [{name = "evil_irl_mod:policy", dim = 1}]',
+        ),
+    }
+    for text in cases.values():
+        assert _cli("--config", str(_write(workdir, text)), "--out", str(out)) == 2
+        err = capsys.readouterr().err
+        assert "is an import path" in err and "--allow-import" in err and err.count("\n") == 1
+    assert not marker.exists() and not out.exists()
+    assert "evil_irl_mod" not in sys.modules
+    # With --allow-import the user's expert module is imported (and runs its code).
+    cfg = _write(workdir, cases["expert"])
+    assert _cli("--config", str(cfg), "--out", str(out), "--allow-import") == 0
+    assert marker.exists() and (out / "results.json").is_file()
+    assert json.loads((out / "results.json").read_text())["command"] == "frugalrl irl"
+    check_out_dir(out, force=False)  # a previous output: a rerun into it is allowed
+
+
+@pytest.fixture
+def solved(monkeypatch: pytest.MonkeyPatch) -> list[tuple[Any, Path]]:
+    """Stub the solve and the writer of ``frugalrl irl``: records (config, out folder)."""
+    import frugalrl.irl.entry as entry
+
+    calls: list[tuple[Any, Path]] = []
+    monkeypatch.setattr(entry, "run_config", lambda cfg: cfg)
+
+    def fake_write(cfg: Any, out: Any, out_dir: Path) -> list[Path]:
+        calls.append((cfg, out_dir))
+        return []
+
+    monkeypatch.setattr(entry, "write_outputs", fake_write)
+    monkeypatch.setattr(entry, "_print_result", lambda out, out_dir: None)
+    return calls
+
+
+def test_out_refuses_a_foreign_folder_without_force(
+    workdir: Path, solved: list[tuple[Any, Path]], capsys: pytest.CaptureFixture[str]
+) -> None:
+    cfg = str(_write(workdir, FAST))
+    foreign = workdir / "mine"
+    foreign.mkdir()
+    (foreign / "results.json").write_text('{"precious": true}')
+    assert _cli("--config", cfg, "--out", str(foreign)) == 2
+    assert "not a frugalrl irl output" in capsys.readouterr().err
+    assert json.loads((foreign / "results.json").read_text()) == {"precious": True}
+    a_file = workdir / "afile"
+    a_file.write_text("x")
+    assert _cli("--config", cfg, "--out", str(a_file)) == 2
+    assert "is not a folder" in capsys.readouterr().err
+    assert _cli("--config", cfg, "--out", "") == 2
+    assert "--out must not be empty" in capsys.readouterr().err
+    assert solved == []  # refused before solving
+    # An empty folder, a previous frugalrl irl output and --force are accepted.
+    previous = workdir / "previous"
+    previous.mkdir()
+    (previous / "results.json").write_text('{"command": "frugalrl irl"}')
+    (workdir / "empty").mkdir()
+    for argv in (["--out", str(workdir / "empty")], ["--out", str(previous)]):
+        assert _cli("--config", cfg, *argv) == 0
+    assert _cli("--config", cfg, "--out", str(foreign), "--force") == 0
+    assert [d for _, d in solved] == [workdir / "empty", previous, foreign]
+
+
+def test_seed_vocabulary_and_show_config(
+    workdir: Path, solved: list[tuple[Any, Path]], capsys: pytest.CaptureFixture[str]
+) -> None:
+    cfg = str(_write(workdir, FAST + "\n[irl]\nc1 = 0.02\n"))
+    assert _cli("--config", cfg, "--show-config", "--seeds", "2") == 0
+    text = capsys.readouterr().out
+    assert "c1: float, > 0, finite = 0.02  [default 0.01]" in text
+    assert "      Constant c of ε₁ (3.52)." in text
+    assert "n_gammas: int, >= 2, <= 10_000 (size bound) = 5  [default 100]" in text
+    assert "[q_features] name = 'quadratic'" in text and "seeds" in text
+    assert solved == []
+    out = workdir / "multi"
+    assert _cli("--config", cfg, "--out", str(out), "--seed-list", "3,5") == 0
+    assert [d for _, d in solved] == [out / "seed=3", out / "seed=5"]
+    assert [(c.data["seed"], c.solver["seed"]) for c, _ in solved] == [(3, 3), (5, 5)]
+    assert _cli("--config", cfg, "--out", str(workdir / "one"), "--seeds", "1") == 0
+    assert solved[-1][1] == workdir / "one" and solved[-1][0].solver["seed"] == 0
+    for bad, match in [("--seed-list=-1", "seeds must lie in"), ("--seeds=0", "--seeds must")]:
+        assert _cli("--config", cfg, "--out", str(workdir / "bad"), bad) == 2
+        assert match in capsys.readouterr().err
+    assert not (workdir / "bad").exists()
+
+
+def test_size_bounds_and_allow_large(workdir: Path) -> None:
+    text = MINIMAL.replace("n_gammas = 20", "n_gammas = 20_000")
+    with pytest.raises(ConfigError, match=r"\[solver\] n_gammas: must be <= 10_000"):
+        load_config(_write(workdir, text))
+    assert load_config(_write(workdir, text), allow_large=True).solver["n_gammas"] == 20_000
+
+
+class AcceptedError(Exception):
+    """Raised by the stubbed solver: the config passed validation."""
+
+
+_SECTION_KEYS = {
+    "data": ["irl_states", "max_irl_states", "seed", "bogus"],
+    "expert": ["policy", "eta", "kwargs"],
+    "irl": ["N", "M", "c1", "c2", "gamma_max", "aggregate", "theta_set", "lstd_ridge"],
+    "solver": ["method", "n_thetas", "n_starts", "max_iter", "start_gamma", "start_theta"],
+    "q_features": ["name", "linear"],
+}
+
+
+def _toml(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return "nan" if value != value else repr(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    if isinstance(value, str):
+        return json.dumps(value)
+    return str(value)
+
+
+_TOML_VALUES = st.one_of(
+    st.booleans(),
+    st.integers(-(10**13), 10**13),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=10),
+    st.sampled_from(["fit", "inf", "sum", "mean", "ball", "gradient", "numpy:negative", "data"]),
+    st.lists(st.floats(-2, 2), max_size=3),
+)
+
+
+_FIXTURES_OK = [HealthCheck.function_scoped_fixture]
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=_FIXTURES_OK)
+@given(
+    edits=st.lists(
+        st.tuples(
+            st.sampled_from(sorted(_SECTION_KEYS)).flatmap(
+                lambda sec: st.tuples(st.just(sec), st.sampled_from(_SECTION_KEYS[sec]))
+            ),
+            _TOML_VALUES,
+        ),
+        min_size=1,
+        max_size=3,
+        unique_by=lambda e: e[0],
+    ),
+    junk=st.sampled_from(["", "\n[[data]]\n", "\n= 1\n", "\nstray = 1\n"]),
+)
+def test_fuzz_irl_config_gives_success_or_a_one_line_error(
+    edits: list[tuple[tuple[str, str], Any]],
+    junk: str,
+    workdir: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    import frugalrl.irl.entry as entry
+
+    sections: dict[str, list[str]] = {}
+    for (sec, key), value in edits:
+        sections.setdefault(sec, []).append(f"{key} = {_toml(value)}")
+    text = MINIMAL
+    for sec, lines in sections.items():
+        head = f"[{sec}]\n"
+        body = "\n".join(lines) + "\n"
+        if head in text:  # drop MINIMAL's own values of the fuzzed keys (TOML keys are unique)
+            for line in lines:
+                key = line.split(" = ")[0]
+                text = "\n".join(t for t in text.split("\n") if not t.startswith(f"{key} = "))
+            text = text.replace(head, head + body, 1)
+        else:
+            text += f"\n{head}{body}"
+    text += junk
+    out = workdir / "fuzz-out"
+
+    def fake_run_config(cfg: Any) -> Any:
+        raise AcceptedError
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(entry, "run_config", fake_run_config)
+        capsys.readouterr()
+        try:
+            code = _cli("--config", str(_write(workdir, text)), "--out", str(out))
+        except AcceptedError:
+            return
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("frugalrl: error: ") and err.count("\n") == 1, err
+    assert not out.exists()

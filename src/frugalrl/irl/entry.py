@@ -139,6 +139,7 @@ __all__ = [
     "SolverSection",
     "add_arguments",
     "build_problem",
+    "check_out_dir",
     "load_config",
     "lqg_reward_features",
     "main",
@@ -896,8 +897,6 @@ def check_out_dir(out_dir: Path, *, force: bool) -> None:
     Raises:
         ConfigError: with the fix (another folder, or ``--force``).
     """
-    if str(out_dir) == "":
-        raise ConfigError("--out must not be empty; give an output folder")
     if out_dir.exists() and not out_dir.is_dir():
         raise ConfigError(f"--out {out_dir} exists and is not a folder; choose another path")
     if force or not out_dir.is_dir():
@@ -931,6 +930,8 @@ def main(args: argparse.Namespace) -> int:
             print(f"seeds (replacing [data] seed and [solver] seed): {seeds}")
         return 0
     out_arg = getattr(args, "out", None)
+    if out_arg is not None and not str(out_arg).strip():
+        raise ConfigError("--out must not be empty; give an output folder")
     out_root = Path(out_arg) if out_arg is not None else Path(cfg.output["dir"] or "irl-out")
     runs: list[tuple[IRLRunConfig, Path]] = [(cfg, out_root)]
     if seeds is not None:
@@ -946,12 +947,16 @@ def main(args: argparse.Namespace) -> int:
     for run_cfg, out_dir in runs:
         out = run_config(run_cfg)
         write_outputs(run_cfg, out, out_dir)
-        r = out.result
-        print(
-            f"frugalrl irl: θ* = {np.round(r.theta, 4).tolist()}, γ* = {r.gamma:.4g}, "
-            f"η* = {np.round(r.eta, 4).tolist()}, F* = {r.value:.4g} -> {out_dir}"
-        )
+        _print_result(out, out_dir)
     return 0
+
+
+def _print_result(out: IRLRunOutput, out_dir: Path) -> None:
+    r = out.result
+    print(
+        f"frugalrl irl: θ* = {np.round(r.theta, 4).tolist()}, γ* = {r.gamma:.4g}, "
+        f"η* = {np.round(r.eta, 4).tolist()}, F* = {r.value:.4g} -> {out_dir}"
+    )
 
 
 # -- the shipped example: demonstrations and reward features of an LQG --------------------------
