@@ -682,10 +682,11 @@ def _default(f: dataclasses.Field[Any]) -> Any:
     return dataclasses.MISSING
 
 
-def describe(config: Any, *, prefix: str = "", width: int = 96) -> list[str]:
+def describe(config: Any, *, prefix: str = "", width: int = 96, defaults: Any = None) -> list[str]:
     """Lines describing every field of a dataclass instance (or class): the dotted name, the type
     and its range, the value (and the default when it differs) and the field's docstring.
-    Nested dataclasses are described field by field under their dotted names."""
+    Nested dataclasses are described field by field under their dotted names (their defaults
+    are the parent's default instance's, or ``defaults``)."""
     cls = config if isinstance(config, type) else type(config)
     hints = _hints(cls)
     docs = field_docs(cls)
@@ -696,10 +697,12 @@ def describe(config: Any, *, prefix: str = "", width: int = 96) -> list[str]:
         name = f"{prefix}{f.name}"
         value = getattr(config, f.name) if not isinstance(config, type) else _default(f)
         sub = _dataclass_of(hints[f.name])
+        default = _default(f) if defaults is None else getattr(defaults, f.name)
         if sub is not None and dataclasses.is_dataclass(value):
             if f.name in docs:
                 lines += textwrap.wrap(f"[{name}] {docs[f.name]}", width, subsequent_indent="    ")
-            lines += describe(value, prefix=f"{name}.", width=width)
+            sub_defaults = default if dataclasses.is_dataclass(default) else None
+            lines += describe(value, prefix=f"{name}.", width=width, defaults=sub_defaults)
             continue
         rng = _constraints(hints[f.name])
         head = f"{name}: {_type_name(hints[f.name])}"
@@ -709,7 +712,6 @@ def describe(config: Any, *, prefix: str = "", width: int = 96) -> list[str]:
             head += " = <required>"
         else:
             head += f" = {_show(value)}"
-            default = _default(f)
             if default is not dataclasses.MISSING and default != value:
                 head += f"  [default {_show(default)}]"
         lines.append(head)

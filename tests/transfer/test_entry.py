@@ -7,9 +7,12 @@ import argparse
 import json
 import zipfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from frugalrl.data import TripletNormalizer, Triplets, load_npz, save_npz
 from frugalrl.errors import (
@@ -155,7 +158,7 @@ def test_set_overrides_reach_nested_fields() -> None:
         ({"lambda_d": "-inf"}, "lambda_d: must be >= 0"),
         ({"device": "bogus"}, "'bogus' is not a torch device"),
         ({"transition.device": "cuda:x"}, "not a torch device"),
-        ({"network.branch_hidden": "1000000000"}, r"network.branch_hidden.0: must be <= 4_096"),
+        ({"network.branch_hidden": "1000000000"}, r"network.branch_hidden\[0\]: must be <= 4_096"),
         ({"network.branch_hidden": ""}, "branch_hidden"),
         ({"adversarial_iterations": "1e12"}, "adversarial_iterations: must be <= 100_000"),
         ({"autoencoder.batch_size": "0"}, "autoencoder.batch_size: must be >= 1"),
@@ -276,3 +279,145 @@ def test_minari_source(
     )
     src = report["sources"][0]
     assert src["name"] == "frugaltest-pendulum-v0" and src["rows"] == 60 and src["obs_dim"] == 3
+
+
+# -- the config layer through the CLI: --config, --show-config, seeds, fuzz ---------------------
+
+
+def _cli(*argv: str) -> int:
+    from frugalrl.cli import main as cli_main
+
+    return cli_main(["transfer", *argv])
+
+
+@pytest.fixture
+def recorded(monkeypatch: pytest.MonkeyPatch) -> list[dict[str, Any]]:
+    """Stub run_transfer (the fit): records its arguments, writes nothing."""
+    import frugalrl.transfer.entry as entry
+
+    calls: list[dict[str, Any]] = []
+
+    def fake(sources: Any, target: Any, out: Any, **kwargs: Any) -> dict[str, Any]:
+        calls.append({"out": Path(out), **kwargs})
+        return {"errors": {"persistence": {"median": 1.0}}, "best_model": "x", "seconds": 0.0}
+
+    monkeypatch.setattr(entry, "run_transfer", fake)
+    return calls
+
+
+def test_transfer_config_file_show_config_and_seeds(
+    files: dict[str, Path],
+    tmp_path: Path,
+    recorded: list[dict[str, Any]],
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    toml = tmp_path / "gaan.toml"
+    toml.write_text(
+        "adversarial_iterations = 3\n[autoencoder]\nepochs = 7\n[network]\nbranch_hidden = [8]\n"
+    )
+    assert _cli("--config", str(toml), "--set", "autoencoder.epochs=9", "--show-config") == 0
+    text = capsys.readouterr().out
+    assert "autoencoder.epochs: int, >= 0, <= 100_000 (size bound) = 9  [default 68]" in text
+    assert "adversarial_iterations: int" in text and "= 3  [default 20]" in text
+    assert "    Weight λ_D of the adversarial term" in text
+    assert recorded == []
+    data = ["--source", str(files["src_a"]), "--target", str(files["target"])]
+    out = tmp_path / "o"
+    assert _cli(*data, "--out", str(out), "--config", str(toml), "--seed-list", "4,6") == 0
+    assert [c["out"] for c in recorded] == [out / "seed=4", out / "seed=6"]
+    assert [c["seed"] for c in recorded] == [4, 6]
+    cfg = recorded[0]["config"]
+    assert cfg.autoencoder.epochs == 7 and cfg.network.branch_hidden == (8,)
+    assert _cli(*data, "--out", str(out)) == 0
+    assert recorded[-1]["out"] == out and recorded[-1]["seed"] == 0
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["--set", "device=bogus"], "device: 'bogus' is not a torch device"),
+        (["--set", "network.branch_hidden=1000000000"], "must be <= 4_096 (a size bound"),
+        (["--set", "adversarial_iterations=1e12"], "adversarial_iterations: must be <= 100_000"),
+        (["--set", "autoencoder.lr=-inf"], "autoencoder.lr: must be > 0"),
+        (["--config", "/dev/zero"], "is not a regular file"),
+        (["--seed-list=-1"], "seeds must lie in"),
+        (["--seeds", "0"], "--seeds must be >= 1"),
+    ],
+)
+def test_transfer_cli_refuses_bad_config_before_writing(
+    argv: list[str],
+    match: str,
+    files: dict[str, Path],
+    tmp_path: Path,
+    recorded: list[dict[str, Any]],
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    out = tmp_path / "o"
+    data = ["--source", str(files["src_a"]), "--target", str(files["target"]), "--out", str(out)]
+    assert _cli(*data, *argv) == 2
+    err = capsys.readouterr().err
+    assert match in err and err.count("\n") == 1
+    assert recorded == [] and not out.exists()
+
+
+def test_transfer_allow_large_lifts_the_bounds(
+    files: dict[str, Path], tmp_path: Path, recorded: list[dict[str, Any]]
+) -> None:
+    data = ["--source", str(files["src_a"]), "--target", str(files["target"])]
+    argv = [*data, "--out", str(tmp_path / "o"), "--set", "adversarial_iterations=200000"]
+    assert _cli(*argv) == 2
+    assert _cli(*argv, "--allow-large") == 0
+    assert recorded[0]["config"].adversarial_iterations == 200_000
+
+
+def test_transfer_needs_its_datasets(capsys: pytest.CaptureFixture[str]) -> None:
+    assert _cli("--out", "x") == 2
+    assert "needs --source, --target" in capsys.readouterr().err
+
+
+_GAAN_KEYS = [
+    "adversarial_iterations",
+    "lambda_d",
+    "device",
+    "autoencoder.epochs",
+    "autoencoder.lr",
+    "network.branch_hidden",
+    "transition.predict_delta",
+    "pretrain_negatives",
+    "autoencoder",
+    "nope",
+]
+
+
+_FIXTURES_OK = [HealthCheck.function_scoped_fixture]
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=_FIXTURES_OK)
+@given(
+    items=st.lists(
+        st.tuples(st.sampled_from(_GAAN_KEYS), st.text(max_size=12)).map("=".join),
+        min_size=1,
+        max_size=3,
+    )
+)
+def test_fuzz_transfer_set_gives_success_or_a_one_line_error(
+    items: list[str],
+    files: dict[str, Path],
+    tmp_path: Path,
+    recorded: list[dict[str, Any]],
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    out = tmp_path / "fuzz"
+    argv = ["--source", str(files["src_a"]), "--target", str(files["target"]), "--out", str(out)]
+    for item in items:
+        argv += ["--set", item]
+    capsys.readouterr()
+    before = len(recorded)
+    code = _cli(*argv)
+    err = capsys.readouterr().err
+    if code == 0:
+        assert len(recorded) == before + 1
+    else:
+        assert code == 2 and err.startswith("frugalrl: error: ") and err.count("\n") == 1
+        assert len(recorded) == before
+    assert not out.exists()
