@@ -15,12 +15,14 @@ is optional; the values shown are the defaults)::
 
     [expert]
     policy = "fit"            # "fit": least squares of the demonstrated actions on the learner's
-                              # policy features; or "package.module:callable" (states -> actions)
+                              # policy features; or "package.module:callable" (states -> actions;
+                              # an import path: needs --allow-import, it runs that module's code)
     # kwargs = {...}          # with a callable: it is a factory called with these arguments
     # eta = [-0.5884]         # or explicit parameters in the learner's class
 
-    [reward_features]         # φ(s, a): a frugalrl feature name or "package.module:factory",
-    name = "..."              # the other keys are its keyword arguments (make_features)
+    [reward_features]         # φ(s, a): a frugalrl feature name (e.g. "lqg_reward") or, with
+    name = "..."              # --allow-import, "package.module:factory"; the other keys are
+                              # its keyword arguments (make_features)
     [q_features]              # ψ(s, a) of LSTDQ, e.g. name = "quadratic"
     name = "quadratic"
     [policy_features]         # x(s) of the learner π_η(s) = η x(s)
@@ -66,6 +68,13 @@ back, with the reward features when they are quadratic forms), ``results.json`` 
 ``landscape.png``. Bad input — unknown keys, values of the wrong type, missing files, feature
 dimensions that do not fit the data — raises a :class:`~frugalrl.errors.FrugalError` naming the
 key or the problem (the CLI prints it on one line), and nothing is written.
+
+Each section is a frozen dataclass below (:class:`DataSection`, :class:`ExpertSection`,
+:class:`ProblemSection`, :class:`SolverSection`, :class:`OutputSection`) validated by the one
+config layer (:mod:`frugalrl.config`): ranges, size bounds (``--allow-large``), one-line errors,
+``--show-config``. Import paths are refused before anything is imported unless
+``--allow-import``; an existing non-empty ``--out`` that is not a previous ``frugalrl irl`` output
+is refused unless ``--force``; ``--seeds``/``--seed-list`` run once per seed.
 
 :func:`write_scalar_lqg_demo` writes the demonstrations of the shipped example
 (``examples/irl_scalar_lqg.toml``): the Fig 3.1 ``D_LSTD`` of the scalar LQG, without rewards.
