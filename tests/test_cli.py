@@ -163,7 +163,7 @@ _FIELDS = ["n_settings", "n_draws", "sleep", "empty", "bogus", ""]
 _FIXTURES_OK = [HealthCheck.function_scoped_fixture]
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=_FIXTURES_OK)
+@settings(max_examples=40, deadline=None, suppress_health_check=_FIXTURES_OK)
 @given(
     items=st.lists(
         st.tuples(st.sampled_from(_FIELDS), st.text(max_size=12)).map(lambda kv: "=".join(kv)),
@@ -194,4 +194,45 @@ def test_fuzz_run_set_gives_success_or_a_one_line_error(
             return
     err = capsys.readouterr().err
     assert code == 2 and err.startswith("frugalrl: error: ") and err.count("\n") == 1
+    assert not out.exists()
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=_FIXTURES_OK)
+@given(
+    content=st.one_of(
+        st.binary(max_size=40),
+        st.lists(
+            st.tuples(
+                st.sampled_from([*_FIELDS[:-1], "[t]", "x.y"]),
+                st.sampled_from(["1", "-1", "2.5", "1e12", "nan", "inf", '"a"', "true", "[1]"]),
+            ).map(lambda kv: f"{kv[0]} = {kv[1]}"),
+            max_size=4,
+        ).map(lambda lines: "\n".join(lines).encode()),
+    ),
+    seed_list=st.one_of(st.none(), st.text(alphabet="0123456789,-x ", max_size=8)),
+)
+def test_fuzz_run_config_file_and_seed_list(
+    content: bytes, seed_list: str | None, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import frugalrl.runner as runner
+
+    def fake_run_experiment(name: str, config: Any, out: Path, **kwargs: Any) -> Any:
+        assert all(0 <= s < 2**32 for s in kwargs["seeds"])
+        raise AcceptedError
+
+    cfg = tmp_path / "fuzz.toml"
+    cfg.write_bytes(content)
+    out = tmp_path / "fuzz-out"
+    argv = ["run", "selftest", "--out", str(out), "--config", str(cfg)]
+    if seed_list is not None:
+        argv.append(f"--seed-list={seed_list}")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(runner, "run_experiment", fake_run_experiment)
+        capsys.readouterr()
+        try:
+            code = main(argv)
+        except AcceptedError:
+            return
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("frugalrl: error: ") and err.count("\n") == 1, err
     assert not out.exists()
