@@ -41,6 +41,7 @@ import scipy.optimize
 from frugalrl._validation import FloatArray, check_discount
 from frugalrl.errors import ParameterError
 from frugalrl.irl.problem import ExpertQ, IRLProblem, expert_q
+from frugalrl.irl.w2 import w2_ascent, w2_max_on_ellipsoid
 
 __all__ = [
     "STATUS_CODES",
@@ -49,6 +50,7 @@ __all__ = [
     "InnerStatus",
     "PotentialGradient",
     "SolverName",
+    "ascent_solver_available",
     "exact_solver_available",
     "potential",
     "potential_gradient",
@@ -56,7 +58,8 @@ __all__ = [
 ]
 
 InnerStatus = Literal["optimal", "unbounded", "infeasible"]
-SolverName = Literal["auto", "exact", "general"]
+SolverName = Literal["auto", "exact", "ascent", "general"]
+ResolvedSolver = Literal["exact", "ascent", "general"]
 
 STATUS_CODES: dict[str, int] = {"optimal": 0, "unbounded": 1, "infeasible": 2}
 """Integer codes of the inner status in grids (:class:`~frugalrl.irl.PotentialGrid`)."""
@@ -145,28 +148,54 @@ class PotentialGradient:
 
 def exact_solver_available(problem: IRLProblem) -> bool:
     """Whether the closed-form inner solver applies: linear ``π_η``, ``ψ`` quadratic in the action,
-    and a scalar ``η`` or the squared distance."""
+    and a scalar ``η``, the squared distance, or the W₂ cell enumeration
+    (:func:`frugalrl.irl.w2.w2_vertices`: one action dimension, ``d_η ≤ 3``, expert in the
+    class)."""
     return problem.quadratic is not None and (
-        problem.n_params == 1 or problem.distance == "w2_squared"
+        problem.n_params == 1
+        or problem.distance == "w2_squared"
+        or problem.w2_candidates is not None
     )
 
 
-def resolve_solver(problem: IRLProblem, solver: SolverName) -> Literal["exact", "general"]:
-    """``"auto"`` → ``"exact"`` when available, else ``"general"``; checks an explicit choice."""
+def ascent_solver_available(problem: IRLProblem) -> bool:
+    """Whether the W₂ sign-fixing ascent applies (:func:`frugalrl.irl.w2.w2_ascent`): linear
+    ``π_η``, ``ψ`` quadratic in the action, one action dimension, ``distance="w2"``."""
+    return (
+        problem.quadratic is not None and problem.action_dim == 1 and problem.distance == "w2"
+    )
+
+
+def resolve_solver(problem: IRLProblem, solver: SolverName) -> ResolvedSolver:
+    """``"auto"`` → ``"exact"`` when available, else ``"ascent"`` when available, else
+    ``"general"``; checks an explicit choice."""
     if solver == "auto":
-        return "exact" if exact_solver_available(problem) else "general"
+        if exact_solver_available(problem):
+            return "exact"
+        return "ascent" if ascent_solver_available(problem) else "general"
     if solver == "exact":
         if not exact_solver_available(problem):
             why = (
                 "the learner policy is not a LinearPolicyClass or ψ is not quadratic in the action"
                 if problem.quadratic is None
-                else "a vector η with distance='w2' has no closed form; use distance='w2_squared'"
+                else "a vector η with distance='w2' has a closed form only for one action "
+                "dimension, d_η ≤ 3 and the expert in the learner's class; use "
+                "distance='w2_squared' or solver='ascent'"
             )
             raise ParameterError(f"the exact inner solver does not apply: {why}; use 'general'")
         return "exact"
+    if solver == "ascent":
+        if not ascent_solver_available(problem):
+            raise ParameterError(
+                "the W₂ ascent inner solver needs a LinearPolicyClass, ψ quadratic in the action, "
+                "one action dimension and distance='w2'; use 'general'"
+            )
+        return "ascent"
     if solver == "general":
         return "general"
-    raise ParameterError(f"solver must be 'auto', 'exact' or 'general', got {solver!r}")
+    raise ParameterError(
+        f"solver must be 'auto', 'exact', 'ascent' or 'general', got {solver!r}"
+    )
 
 
 def _infeasible_value(problem: IRLProblem) -> float:
@@ -286,8 +315,11 @@ def _max_convex_on_ellipsoid(
     return np.asarray(eta, dtype=np.float64)
 
 
-def _exact_batch(problem: IRLProblem, omegas: FloatArray, slacks: FloatArray) -> _Batch:
-    """Closed-form inner solutions for K points given their Q-weights ω (K, d_ω) and slacks."""
+def _exact_batch(
+    problem: IRLProblem, omegas: FloatArray, slacks: FloatArray, *, ascent: bool = False
+) -> _Batch:
+    """Closed-form inner solutions for K points given their Q-weights ω (K, d_ω) and slacks
+    (``ascent``: the W₂ sign-fixing ascent on the ellipsoid instead of a closed form)."""
     qd = problem.quadratic
     assert qd is not None
     K = omegas.shape[0]
@@ -332,6 +364,15 @@ def _exact_batch(problem: IRLProblem, omegas: FloatArray, slacks: FloatArray) ->
                 fv = _f_linear(problem, cand.reshape(-1, 1)).reshape(-1, 2)
                 pick = np.argmax(fv, axis=1)
                 eta_star = cand[np.arange(cand.shape[0]), pick][:, None]
+            elif ascent:
+                x = problem.policy_state_features
+                assert x is not None
+                eta_star = w2_ascent(x, problem.expert_actions[:, 0], problem.weight, Ef, mf, rf)
+            elif problem.distance == "w2":
+                assert problem.w2_candidates is not None
+                eta_star = w2_max_on_ellipsoid(
+                    problem.w2_candidates, Ef, mf, rf, problem.fitted_expert_eta
+                )
             else:
                 center = np.asarray(np.linalg.solve(qd.G, qd.h), dtype=np.float64)
                 eta_star = _max_convex_on_ellipsoid(Ef, mf, rf, qd.G, center)
@@ -480,13 +521,13 @@ def _solve(
     theta: FloatArray,
     gamma: float,
     eq: ExpertQ,
-    solver: Literal["exact", "general"],
+    solver: ResolvedSolver,
     options: InnerOptions,
 ) -> InnerSolution:
     omega = eq.omega(theta)
     slack = float(problem.slack_value(gamma))
-    if solver == "exact":
-        b = _exact_batch(problem, omega[None], np.array([slack]))
+    if solver in ("exact", "ascent"):
+        b = _exact_batch(problem, omega[None], np.array([slack]), ascent=solver == "ascent")
         code = int(b.status[0])
         if code == STATUS_CODES["optimal"]:
             lam = float(b.multipliers[0])
@@ -505,7 +546,7 @@ def _solve(
                 note,
                 lam,
                 float(b.constraint[0]),
-                "exact",
+                solver,
             )
         if code == STATUS_CODES["unbounded"]:
             reason = (
@@ -513,7 +554,7 @@ def _solve(
                 f"{float(b.max_curvature[0]):.4g} ≥ 0"
             )
             return InnerSolution(
-                theta, gamma, math.inf, None, "unbounded", reason, 0.0, 0.0, "exact"
+                theta, gamma, math.inf, None, "unbounded", reason, 0.0, 0.0, solver
             )
         return InnerSolution(
             theta,
@@ -524,7 +565,7 @@ def _solve(
             _INFEASIBLE_REASON + _infeasible_note(problem),
             0.0,
             0.0,
-            "exact",
+            solver,
         )
     eta, status, reason = _general(problem, omega, slack, options)
     if status == "optimal":

@@ -187,14 +187,14 @@ def potential_grid(
     status = np.zeros((G, T), dtype=np.int8)
     mult = np.zeros((G, T))
     reasons: dict[str, str] = {}
-    if which == "exact":
+    if which in ("exact", "ascent"):
         n_i = problem.irl_states.shape[0]
         rows = max(1, max_chunk_elements // max(1, T * n_i * problem.action_dim * 2))
         for start in range(0, G, rows):
             block = g[start : start + rows]
             omegas = np.concatenate([eq.omega(th) for eq in expert_q_batch(problem, block)])
             slacks = np.repeat(np.asarray(problem.slack_value(block), dtype=np.float64), T)
-            b = _exact_batch(problem, omegas, slacks.reshape(-1))
+            b = _exact_batch(problem, omegas, slacks.reshape(-1), ascent=which == "ascent")
             sl = slice(start, start + block.size)
             values[sl] = b.values.reshape(block.size, T)
             etas[sl] = b.etas.reshape(block.size, T, p)

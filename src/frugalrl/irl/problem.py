@@ -42,6 +42,7 @@ from frugalrl.errors import (
 )
 from frugalrl.irl.features import StateActionFeatureFn
 from frugalrl.irl.policies import ExpertPolicy, LinearPolicyClass, ParametricPolicy
+from frugalrl.irl.w2 import w2_vertices
 from frugalrl.rl.lstdq import MAX_CONDITION
 
 __all__ = [
@@ -352,6 +353,10 @@ class IRLProblem:
     """(n_IRL, d_x) state features of a linear learner class on D_IRL (``None`` otherwise)."""
     quadratic: QuadraticInEta | None = field(init=False)
     """Closed-form coefficients when ``π_η`` is linear and ``ψ`` quadratic in the action."""
+    w2_candidates: FloatArray | None = field(init=False)
+    """(V, d_η) zonotope vertices ``c_σ`` of the exact W₂ inner solver
+    (:func:`frugalrl.irl.w2.w2_vertices`) for a vector ``η``, one action dimension and the
+    expert in the class; ``None`` where it does not apply."""
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -475,6 +480,19 @@ class IRLProblem:
             x_irl.setflags(write=False)
         set_(self, "policy_state_features", x_irl)
         set_(self, "quadratic", quad)
+        cands = None
+        if (
+            quad is not None
+            and x_irl is not None
+            and d_a == 1
+            and p >= 2
+            and self.distance == "w2"
+            and representable
+        ):
+            cands = w2_vertices(x_irl, weight)
+            if cands is not None:
+                cands.setflags(write=False)
+        set_(self, "w2_candidates", cands)
         set_(self, "state_dim", d_s)
         set_(self, "action_dim", d_a)
         set_(self, "reward_dim", int(phi.shape[1]))
