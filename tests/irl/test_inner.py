@@ -102,13 +102,91 @@ def test_exact_and_general_agree_with_w2_on_scalar(
     assert e.finite and g.value == pytest.approx(e.value, rel=1e-6)
 
 
-def test_vector_w2_uses_general_solver(random_problem: Callable[..., IRLProblem]) -> None:
+def test_vector_w2_solver_selection(random_problem: Callable[..., IRLProblem]) -> None:
     p = random_problem(1, d_s=2, d_a=1, distance="w2")
-    assert resolve_solver(p, "auto") == "general"
+    assert p.w2_candidates is not None
+    assert resolve_solver(p, "auto") == "exact"
+    four = random_problem(1, d_s=4, d_a=1, distance="w2")  # d_η = 4: no enumeration
+    assert four.w2_candidates is None
+    assert resolve_solver(four, "auto") == "ascent"
     with pytest.raises(ParameterError, match="w2_squared"):
-        resolve_solver(p, "exact")
+        resolve_solver(four, "exact")
+    two_actions = random_problem(1, d_s=2, d_a=2, distance="w2")
+    assert resolve_solver(two_actions, "auto") == "general"
+    with pytest.raises(ParameterError, match="ascent"):
+        resolve_solver(two_actions, "ascent")
     with pytest.raises(ParameterError, match="solver must be"):
         resolve_solver(p, "fast")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(("d_s", "offset"), [(1, True), (2, False), (2, True)])
+def test_vector_w2_exact_matches_general_and_ascent(
+    random_problem: Callable[..., IRLProblem], d_s: int, offset: bool
+) -> None:
+    """Cell enumeration (d_η = 2, 3) = SLSQP multi-start = sign-fixing ascent, on random points."""
+    rng = np.random.default_rng(3)
+    seen = 0
+    for seed in range(3):
+        p = random_problem(seed, d_s=d_s, d_a=1, offset=offset, distance="w2")
+        assert p.w2_candidates is not None
+        for _ in range(3):
+            theta = rng.dirichlet(np.ones(3))
+            gamma = float(rng.uniform(0, 0.95))
+            e = potential(p, theta, gamma, solver="exact")
+            a = potential(p, theta, gamma, solver="ascent")
+            g = potential(p, theta, gamma, solver="general", options=InnerOptions(n_restarts=12))
+            assert e.status == a.status == g.status
+            if e.status != "optimal":
+                continue
+            seen += 1
+            assert e.eta is not None
+            assert e.value == pytest.approx(p.distance_value(e.eta), rel=1e-10)
+            assert abs(e.constraint) <= 1e-7 * (1 + e.value)
+            # The exact value is the global maximum: no other solver finds more.
+            assert g.value <= e.value * (1 + 1e-6) + 1e-9
+            assert g.value == pytest.approx(e.value, rel=1e-5)
+            assert a.value == pytest.approx(e.value, rel=1e-9)
+    assert seen >= 5
+
+
+def test_vector_w2_exact_is_a_global_maximum_on_a_dense_boundary_scan(
+    random_problem: Callable[..., IRLProblem],
+) -> None:
+    """d_η = 2: f on 20 000 points of the ellipse's boundary never exceeds the exact F."""
+    p = random_problem(2, d_s=1, d_a=1, offset=True, distance="w2")
+    theta, gamma = np.array([0.3, 0.3, 0.4]), 0.5
+    sol = potential(p, theta, gamma)
+    assert sol.finite and sol.solver == "exact" and sol.eta is not None
+    qd = p.quadratic
+    assert qd is not None
+    omega = expert_q(p, gamma).omega(theta)
+    P = np.einsum("w,wij->ij", omega, qd.quad)
+    E = -0.5 * (P + P.T)
+    m = 0.5 * np.linalg.solve(E, omega @ qd.lin)
+    rho = m @ E @ m + omega @ (qd.const - p.expert_q_features) + p.slack_value(gamma)
+    L = np.linalg.cholesky(np.linalg.inv(E))
+    ang = np.linspace(0, 2 * np.pi, 20_000, endpoint=False)
+    pts = m + np.sqrt(rho) * (np.stack([np.cos(ang), np.sin(ang)], axis=1) @ L.T)
+    scan = max(p.distance_value(e) for e in pts)
+    assert scan <= sol.value * (1 + 1e-12)
+    assert scan == pytest.approx(sol.value, rel=1e-6)
+
+
+def test_vector_w2_envelope_gradient_matches_finite_differences(
+    random_problem: Callable[..., IRLProblem],
+) -> None:
+    p = random_problem(4, d_s=2, d_a=1, distance="w2")
+    theta, gamma = np.array([0.5, 0.2, 0.3]), 0.4
+    grad = potential_gradient(p, theta, gamma)
+    assert grad.differentiable and grad.solution.solver == "exact"
+    h = 1e-6
+    for i in range(3):
+        e = np.zeros(3)
+        e[i] = h
+        fd = (potential(p, theta + e, gamma).value - potential(p, theta - e, gamma).value) / (2 * h)
+        assert grad.dtheta[i] == pytest.approx(fd, rel=1e-4, abs=1e-6)
+    fd_g = (potential(p, theta, gamma + h).value - potential(p, theta, gamma - h).value) / (2 * h)
+    assert grad.dgamma == pytest.approx(fd_g, rel=1e-4, abs=1e-6)
 
 
 def test_unbounded_when_q_hat_is_convex_in_the_action(

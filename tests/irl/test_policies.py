@@ -127,21 +127,30 @@ def test_pitch_control_like_system() -> None:
     # explains, the printed goal [0.7854, 0, 0.5236] is no equilibrium but costs the same).
     goal = np.array([0.0, 0.0, 0.5236])
     p = lqg_irl_problem(
-        system, goal, rng=np.random.default_rng(0), psi_linear=True, psi_constant=True
+        system,
+        goal,
+        rng=np.random.default_rng(0),
+        psi_linear=True,
+        psi_constant=True,
+        policy_offset=False,
     )
     assert p.info["goal_action"] == [pytest.approx(0.0, abs=1e-12)]
     assert (p.state_dim, p.action_dim, p.q_dim, p.n_params) == (3, 1, 15, 3)
-    grid = potential_grid(
-        p, [0.0, 0.5], [0.0, 1.0], solver="auto", options=InnerOptions(n_restarts=3)
+    grid = potential_grid(p, [0.0, 0.5], [0.0, 1.0])
+    assert grid.solver == "exact"  # W₂ with d_η = 3: the cell enumeration
+    general = potential_grid(
+        p, [0.0, 0.5], [0.0, 1.0], solver="general", options=InnerOptions(n_restarts=3)
     )
-    assert grid.solver == "general"  # vector η with W₂ has no closed form
     assert not np.any(np.isnan(grid.values))
+    finite = np.isfinite(grid.values)
+    assert np.all(general.values[finite] <= grid.values[finite] * (1 + 1e-6) + 1e-9)
     sq = lqg_irl_problem(
         system,
         goal,
         rng=np.random.default_rng(0),
         psi_linear=True,
         psi_constant=True,
+        policy_offset=False,
         distance="w2_squared",
     )
     exact = potential_grid(sq, np.linspace(0, 0.9, 10), np.linspace(0, 1, 11))

@@ -221,8 +221,8 @@ def _linear_diffs(problem: IRLProblem, etas: FloatArray) -> FloatArray:
     """``π_η(s) - π^E(s)`` for a batch (K, p) of linear-policy parameters: (K, d_a, n_IRL)."""
     x = problem.policy_state_features
     assert x is not None
-    k = etas.shape[0]
-    acts = etas.reshape(k, problem.action_dim, -1) @ x.T
+    k, d_a = etas.shape[0], problem.action_dim
+    acts = (etas.reshape(k * d_a, -1) @ x.T).reshape(k, d_a, -1)  # one 2-D product (BLAS)
     return np.asarray(acts - problem.expert_actions.T[None], dtype=np.float64)
 
 

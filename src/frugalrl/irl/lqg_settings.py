@@ -14,6 +14,14 @@ the shifted problem: the policy ``u = ū - K_x̄ (s - x̄)`` optimal at ``γ^E``
 (``γ^E`` by default: the expert's own Q-function in the shifted problem). For the scalar system
 ``ū = 0`` and ``K_x̄ = K``; the shift only adds linear and constant terms to the Q-function.
 
+Presets (:data:`IRL_PRESETS`): the default ``"recover-expert"`` is the formulation that recovers
+the expert — ψ with linear and constant terms (so it represents ``Q_x̄^{π^E}`` exactly) and an
+affine learner ``π_η(s) = η [s; 1]`` — and ``"thesis-literal"`` is (3.55) as printed
+(ψ = [s², a², sa], ``π_η(s) = η s``), which the reproduction experiments request explicitly. Both
+use the printed sum, single slack and W₂. Explicit keyword arguments override the preset. Every
+problem carries the system's dynamics, so every result is validated by the Riccati solution of
+its learned reward (:mod:`frugalrl.irl.validation`).
+
 Interpretation options (documented with their measured effect in ``docs/irl.md``):
 ``noise_is_variance`` (is the 0.05 of ``N(0, 0.05)`` a variance or a standard deviation),
 ``psi_linear`` / ``psi_constant`` (can ``ψ`` represent the linear and constant terms of
@@ -41,11 +49,35 @@ from frugalrl.errors import ParameterError
 from frugalrl.irl.features import QuadraticFormFeatures, QuadraticQFeatures
 from frugalrl.irl.policies import LinearPolicy, LinearPolicyClass
 from frugalrl.irl.problem import Aggregate, Distance, InfeasibleAs, IRLProblem, SlackScaling
+from frugalrl.irl.validation import LinearDynamics
 
-__all__ = ["QFeaturePolicy", "expert_and_features", "lqg_irl_problem", "scalar_lqg_irl_problem"]
+__all__ = [
+    "DEFAULT_PRESET",
+    "IRL_PRESETS",
+    "IRLPreset",
+    "QFeaturePolicy",
+    "expert_and_features",
+    "lqg_irl_problem",
+    "scalar_lqg_irl_problem",
+]
 
 QFeaturePolicy = Literal["shifted_expert", "expert"]
 """Policy whose Q-function under the shifted reward is the feature ``Q_x̄^{π^E}``."""
+
+IRLPreset = Literal["recover-expert", "thesis-literal"]
+"""Named formulations of the LQG IRL settings (:data:`IRL_PRESETS`)."""
+
+IRL_PRESETS: dict[str, dict[str, bool]] = {
+    "recover-expert": {"psi_linear": True, "psi_constant": True, "policy_offset": True},
+    "thesis-literal": {"psi_linear": False, "psi_constant": False, "policy_offset": False},
+}
+"""``psi_linear``, ``psi_constant`` and ``policy_offset`` of each preset: ``"recover-expert"``
+(default: ψ represents ``Q_x̄^{π^E}``, affine learner; recovers the expert in 20/20 data seeds at
+x̄ = 0.4, docs/irl.md) and ``"thesis-literal"`` ((3.55) as printed; returns F* ≈ 0 with a wrong
+reward at x̄ = 0.4 in about half the seeds — such results are flagged)."""
+
+DEFAULT_PRESET: IRLPreset = "recover-expert"
+"""Preset of :func:`lqg_irl_problem` and :func:`scalar_lqg_irl_problem` when none is named."""
 
 
 def _count(name: str, v: int) -> int:
@@ -127,9 +159,10 @@ def lqg_irl_problem(
     n_irl: int = 200,
     init_low: float = -1.0,
     init_high: float = 1.0,
-    psi_linear: bool = False,
-    psi_constant: bool = False,
-    policy_offset: bool = False,
+    preset: IRLPreset = DEFAULT_PRESET,
+    psi_linear: bool | None = None,
+    psi_constant: bool | None = None,
+    policy_offset: bool | None = None,
     c1: float = 0.01,
     c2: float | None = None,
     M: float = math.inf,
@@ -162,13 +195,24 @@ def lqg_irl_problem(
             would draw) is the reading under which Fig 3.1's claimed drift of the argmin towards
             ``(γ^E, r^E)`` appears (measured in ``docs/irl.md``).
         n_irl: states of ``D_IRL``, uniform in ``[init_low, init_high]^n``.
-        psi_linear: add linear terms to ``ψ`` (needed to represent ``Q_x̄^{π^E}`` for ``x̄ ≠ 0``).
-        psi_constant: add a constant to ``ψ`` (needed for ``x̄ ≠ 0`` or process noise).
-        policy_offset: learner ``π_η(s) = η [s; 1]`` instead of ``η s``.
+        preset: ``"recover-expert"`` (default) or ``"thesis-literal"`` (:data:`IRL_PRESETS`):
+            the defaults of the next three arguments.
+        psi_linear: add linear terms to ``ψ`` (needed to represent ``Q_x̄^{π^E}`` for ``x̄ ≠ 0``);
+            from the preset when None.
+        psi_constant: add a constant to ``ψ`` (needed for ``x̄ ≠ 0`` or process noise); from the
+            preset when None.
+        policy_offset: learner ``π_η(s) = η [s; 1]`` instead of ``η s``; from the preset when
+            None.
         c1, c2, M, N, gamma_max, aggregate, slack, distance, infeasible_as, lstd_ridge: the
             :class:`~frugalrl.irl.IRLProblem` fields.
         setting_name: label stored as ``problem.info["setting"]``.
     """
+    if preset not in IRL_PRESETS:
+        raise ParameterError(f"preset must be one of {list(IRL_PRESETS)}, got {preset!r}")
+    chosen = IRL_PRESETS[preset]
+    psi_linear = chosen["psi_linear"] if psi_linear is None else bool(psi_linear)
+    psi_constant = chosen["psi_constant"] if psi_constant is None else bool(psi_constant)
+    policy_offset = chosen["policy_offset"] if policy_offset is None else bool(policy_offset)
     n_starts = _count("n_lstd_starts", n_lstd_starts)
     h = _count("horizon", horizon)
     n_i = _count("n_irl", n_irl)
@@ -202,6 +246,7 @@ def lqg_irl_problem(
     info.update(
         {
             "setting": str(setting_name),
+            "preset": preset,
             "A": system.A.tolist(),
             "B": system.B.tolist(),
             "Q": system.Q.tolist(),
@@ -238,6 +283,7 @@ def lqg_irl_problem(
         infeasible_as=infeasible_as,
         lstd_ridge=lstd_ridge,
         info=info,
+        dynamics=LinearDynamics(system.A, system.B, np.zeros(n)),
     )
 
 
@@ -252,8 +298,9 @@ def scalar_lqg_irl_problem(
 
     ``process_noise`` is the variance of ``v`` in ``s' = s + a + v`` (0: the thesis states none,
     and ``ψ = [s², a², sa]`` has no constant to absorb it). Every other keyword is passed to
-    :func:`lqg_irl_problem` (defaults: ``n_lstd_starts=40, horizon=5, expert_noise=0.05,
-    noise_is_variance=False, n_irl=200, c1=0.01, M=inf, gamma_expert=0.9``).
+    :func:`lqg_irl_problem` (defaults: ``preset="recover-expert"``, ``n_lstd_starts=40,
+    horizon=5, expert_noise=0.05, noise_is_variance=False, n_irl=200, c1=0.01, M=inf,
+    gamma_expert=0.9``; the Fig 3.1 text as printed is ``preset="thesis-literal"``).
     """
     pn = float(process_noise)
     if pn < 0 or not math.isfinite(pn):

@@ -51,6 +51,7 @@ from frugalrl.irl.problem import (
     project_theta,
 )
 from frugalrl.irl.result import IRLHistory, IRLResult
+from frugalrl.irl.validation import IRLValidation
 
 __all__ = [
     "OuterOptions",
@@ -239,6 +240,11 @@ class OuterOptions:
     """Steps (and sampling radii) shorter than this count as no progress."""
     ftol: float = 1e-12
     """Stop when ``F ≤ ftol`` (``F ≥ 0`` always: its lower bound is reached)."""
+    rtol: float = 1e-5
+    """Stop when ``F`` fell by less than ``rtol·F`` over the last ``stall_window`` accepted
+    iterations (the iterates creep along a kink of ``F``; 0 disables the test)."""
+    stall_window: int = 10
+    """Accepted iterations the ``rtol`` test looks back over."""
     backtrack: float = 0.5
     """Factor applied to ``t`` after a rejected trial step."""
     armijo: float = 1e-4
@@ -259,6 +265,13 @@ class OuterOptions:
     """Seed of the gradient-sampling points (runs are deterministic for a fixed seed)."""
     solver: SolverName = "auto"
     """Inner solver."""
+    validation_restarts: int = 8
+    """When the best run's validation is flagged (its reward's optimal policy is far from the
+    expert), further starts tried before returning it: the lowest points of a coarse
+    12-discount grid not yet started from (0: none)."""
+    tie_rtol: float = 1e-3
+    """Runs whose ``F`` is within ``tie_rtol · agg_s ‖π^E(s)‖`` of the lowest are equally good
+    minima; among them an unflagged one is returned."""
     inner: InnerOptions = field(default_factory=InnerOptions)
     """Settings of the general inner solver."""
 
@@ -284,6 +297,12 @@ class OuterOptions:
             raise ParameterError("max_iter must be >= 0 and max_backtracks >= 1")
         if self.ftol < 0:
             raise ParameterError("OuterOptions.ftol must be >= 0")
+        if self.validation_restarts < 0 or not (
+            math.isfinite(self.tie_rtol) and self.tie_rtol >= 0
+        ):
+            raise ParameterError("validation_restarts and tie_rtol must be >= 0")
+        if not (math.isfinite(self.rtol) and self.rtol >= 0) or self.stall_window < 1:
+            raise ParameterError("OuterOptions.rtol must be >= 0 and stall_window >= 1")
 
 
 @dataclass
@@ -481,6 +500,16 @@ def _descend(
         run.step.append(t)
         run.final = cur
         t *= opts.grow
+        w = opts.stall_window
+        if opts.rtol > 0 and len(run.value) > w:
+            drop = run.value[-w - 1] - run.value[-1]
+            if drop <= opts.rtol * abs(run.value[-1]):
+                run.converged = True
+                run.reason = (
+                    f"F fell by {drop:.3g} (≤ rtol·F = {opts.rtol:g}·{run.value[-1]:.4g}) over the "
+                    f"last {w} iterations"
+                )
+                return run
     run.reason = f"iteration cap max_iter={opts.max_iter} reached"
     return run
 
@@ -521,22 +550,37 @@ def solve_irl(
     if not pts:
         raise ParameterError("starts must hold at least one (theta, gamma) pair")
     runs: list[_Run] = []
-    start_arr = []
+    start_arr: list[FloatArray] = []
+    checked = []
     for theta0, gamma0 in pts:
         th0 = problem.check_theta(theta0)
         g0 = float(gamma0)
         if not (math.isfinite(g0) and 0 <= g0 < 1):
             raise ParameterError(f"a start γ must lie in [0, 1), got {gamma0!r}")
+        checked.append((th0, g0))
+    for th0, g0 in checked:
         start_arr.append(np.concatenate([th0, [g0]]))
         runs.append(_descend(problem, th0, g0, opts, which))
-    finals = np.array(
-        [r.final.solution.value if r.final.solution.finite else math.inf for r in runs]
-    )
+    finals = _finals(runs)
     if not np.any(np.isfinite(finals)):
         raise InfeasibleError(
             "F is infinite at every start point: " + "; ".join(r.reason for r in runs)
         )
-    best = runs[int(np.argmin(finals))]
+    checks: list[IRLValidation | None] = [_validate_run(problem, r) for r in runs]
+    pick = _pick(problem, opts, finals, checks)
+    extra_tried = 0
+    chk = checks[pick]
+    if chk is not None and chk.flagged and opts.validation_restarts > 0:
+        for th0, g0 in _extra_starts(problem, opts, which, np.array(start_arr)):
+            start_arr.append(np.concatenate([th0, [g0]]))
+            run = _descend(problem, th0, g0, opts, which)
+            runs.append(run)
+            checks.append(_validate_run(problem, run))
+            extra_tried += 1
+        finals = _finals(runs)
+        pick = _pick(problem, opts, finals, checks)
+    best = runs[pick]
+    validation = checks[pick]
     sol: InnerSolution = best.final.solution
     assert sol.eta is not None
     history = IRLHistory(
@@ -548,6 +592,15 @@ def solve_irl(
         np.array(best.step),
     )
     rf = problem.reward_features
+    extra = {
+        "n_sampling_steps": best.n_sampling_steps,
+        "validation_restarts": {
+            "tried": extra_tried,
+            "picked_start": int(pick),
+            "flagged_runs": int(sum(1 for c in checks if c is not None and c.flagged)),
+        },
+        **(_extra_settings or {}),
+    }
     return IRLResult(
         theta=sol.theta,
         gamma=sol.gamma,
@@ -561,11 +614,71 @@ def solve_irl(
         history=history,
         start_points=np.array(start_arr),
         start_values=finals,
-        settings=_settings(
-            problem, opts, {"n_sampling_steps": best.n_sampling_steps, **(_extra_settings or {})}
-        ),
+        settings=_settings(problem, opts, extra),
         reward_features=rf if isinstance(rf, QuadraticFormFeatures) else None,
+        validation=validation,
     )
+
+
+def _finals(runs: Sequence[_Run]) -> FloatArray:
+    return np.array([r.final.solution.value if r.final.solution.finite else math.inf for r in runs])
+
+
+def _validate_run(problem: IRLProblem, run: _Run) -> IRLValidation | None:
+    sol = run.final.solution
+    if not sol.finite:
+        return None
+    return problem.validate(sol.theta, sol.gamma, sol.value)
+
+
+def _pick(
+    problem: IRLProblem,
+    opts: OuterOptions,
+    finals: FloatArray,
+    checks: Sequence[IRLValidation | None],
+) -> int:
+    """Lowest ``F``; among near-ties (``tie_rtol``) prefer a run whose validation passed."""
+    best = int(np.argmin(finals))
+    scale = problem.weight * float(np.sum(np.linalg.norm(problem.expert_actions, axis=1)))
+    tie = finals[best] + opts.tie_rtol * scale
+    good = [
+        i
+        for i in range(len(finals))
+        if np.isfinite(finals[i])
+        and finals[i] <= tie
+        and checks[i] is not None
+        and not checks[i].flagged  # type: ignore[union-attr]
+    ]
+    if good and (checks[best] is None or checks[best].flagged):  # type: ignore[union-attr]
+        return min(good, key=lambda i: float(finals[i]))
+    return best
+
+
+def _extra_starts(
+    problem: IRLProblem, opts: OuterOptions, which: Any, tried: FloatArray
+) -> list[tuple[FloatArray, float]]:
+    """The lowest points of a coarse grid (12 discounts × a θ lattice) away from ``tried``."""
+    gammas = np.linspace(0.0, problem.gamma_max, 12)
+    d = problem.reward_dim
+    if problem.theta_set == "simplex":
+        thetas = simplex_lattice(d, 10 if d == 2 else 4)
+    else:
+        eye = np.eye(d)
+        thetas = np.vstack([eye, -eye, np.full((1, d), 1.0 / math.sqrt(d))])
+    grid = potential_grid(problem, gammas, thetas, solver=which, options=opts.inner)
+    out: list[tuple[FloatArray, float]] = []
+    for i, j in grid.lowest(grid.values.size):
+        pt = np.concatenate([grid.thetas[j], [grid.gammas[i]]])
+        if np.min(np.linalg.norm(tried - pt, axis=1)) < 0.05:
+            continue
+        if out and min(
+            float(np.linalg.norm(np.concatenate([t, [g]]) - pt)) for t, g in out
+        ) < 0.05:
+            continue
+        out.append((grid.thetas[j].copy(), float(grid.gammas[i])))
+        if len(out) >= opts.validation_restarts:
+            break
+    return out
 
 
 def solve_irl_grid_refine(

@@ -42,6 +42,13 @@ from frugalrl.errors import (
 )
 from frugalrl.irl.features import StateActionFeatureFn
 from frugalrl.irl.policies import ExpertPolicy, LinearPolicyClass, ParametricPolicy
+from frugalrl.irl.validation import (
+    DEFAULT_VALIDATION_TOL,
+    IRLValidation,
+    LinearDynamics,
+    PolicyOracle,
+    validate_reward,
+)
 from frugalrl.irl.w2 import w2_vertices
 from frugalrl.rl.lstdq import MAX_CONDITION
 
@@ -314,6 +321,14 @@ class IRLProblem:
     D_IRL otherwise (closed form for a linear class)."""
     info: Mapping[str, Any] = field(default_factory=dict)
     """JSON-able metadata describing how the problem was built (copied into result summaries)."""
+    dynamics: LinearDynamics | None = None
+    """Linear dynamics ``s' = A s + B a + c`` (known or fitted) for validating results in closed
+    form (:mod:`frugalrl.irl.validation`; needs φ to be quadratic forms)."""
+    policy_oracle: PolicyOracle | None = None
+    """Forward learner ``(θ, γ) → policy`` used to validate results when there are no linear
+    dynamics (e.g. REINFORCE on the learned reward)."""
+    validation_tol: float = DEFAULT_VALIDATION_TOL
+    """Relative distance of the induced policy to the expert above which a result is flagged."""
 
     # ---- derived ----
     state_dim: int = field(init=False)
@@ -385,6 +400,19 @@ class IRLProblem:
         irl.setflags(write=False)
         set_(self, "irl_states", irl)
         self._check_scalars(irl.shape[0])
+        if self.dynamics is not None:
+            if not isinstance(self.dynamics, LinearDynamics):
+                raise ParameterError("dynamics must be a frugalrl.irl.LinearDynamics or None")
+            if (self.dynamics.state_dim, self.dynamics.action_dim) != (d_s, d_a):
+                raise ShapeError(
+                    f"dynamics are for {self.dynamics.state_dim}-D states and "
+                    f"{self.dynamics.action_dim}-D actions, the data have {d_s} and {d_a}"
+                )
+        if self.policy_oracle is not None and not callable(self.policy_oracle):
+            raise ParameterError("policy_oracle must be a callable (theta, gamma) -> policy")
+        tol = self.validation_tol
+        if isinstance(tol, bool) or not (math.isfinite(float(tol)) and float(tol) > 0):
+            raise ParameterError(f"validation_tol must be a finite number > 0, got {tol!r}")
 
         # Expert on both datasets.
         a_next = _call_expert(self.expert, lstd.next_obs, d_a, "D_LSTD next")
@@ -574,6 +602,23 @@ class IRLProblem:
         fit = scipy.optimize.least_squares(resid, np.zeros(p), jac=jac, xtol=1e-14, ftol=1e-14)
         return np.asarray(fit.x, dtype=np.float64)
 
+    def validate(self, theta: Any, gamma: float, value: float) -> IRLValidation:
+        """The optimal policy of ``(r_θ, γ)`` beside the expert on D_IRL
+        (:func:`frugalrl.irl.validation.validate_reward`); ``value`` is ``F(θ, γ)``."""
+        rf = self.reward_features
+        mats = getattr(rf, "matrices", None)
+        return validate_reward(
+            theta=self.check_theta(theta),
+            gamma=float(gamma),
+            value=float(value),
+            irl_states=self.irl_states,
+            expert_actions=self.expert_actions,
+            reward_matrices=None if mats is None else np.asarray(mats, dtype=np.float64),
+            dynamics=self.dynamics,
+            oracle=self.policy_oracle,
+            tolerance=self.validation_tol,
+        )
+
     # ---- small pure helpers of (3.52)/(3.55) ----
     def slack_value(self, gamma: Any) -> Any:
         """``κ·2(ε₁(M, γ) + ε₂(N, γ))`` of (3.55)."""
@@ -648,6 +693,11 @@ class IRLProblem:
             "expert_representable": self.expert_representable,
             "expert_eta": self.fitted_expert_eta.tolist(),
             "exact_inner_solver": self.quadratic is not None,
+            "w2_cell_enumeration": self.w2_candidates is not None,
+            "validation": "lqg_riccati"
+            if self.dynamics is not None and hasattr(self.reward_features, "matrices")
+            else ("forward_learner" if self.policy_oracle is not None else "unavailable"),
+            "validation_tol": float(self.validation_tol),
             "reward_features": describe(self.reward_features),
             "q_features": describe(self.q_features),
             "policy": describe(self.policy),

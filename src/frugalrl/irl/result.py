@@ -1,8 +1,11 @@
 """Result of sample-aware IRL and the learned reward it defines (thesis §3.4, SPEC §5).
 
-:class:`IRLResult` holds ``(θ*, γ*, η*, F*)``, the optimization history and a JSON-able summary of
-the problem settings; it saves to ``<prefix>.json`` + ``<prefix>.npz`` (atomic writes, no pickle)
-and loads back. The learned reward ``r_θ*(s, a) = φ(s, a)ᵀθ*`` with discount ``γ*`` is available
+:class:`IRLResult` holds ``(θ*, γ*, η*, F*)``, the optimization history, a JSON-able summary of
+the problem settings and the validation of the learned reward (:class:`IRLValidation`: the optimal
+policy of ``(r_θ*, γ*)`` beside the expert, flagged when far from it); it saves to
+``<prefix>.npz`` (arrays) then ``<prefix>.json`` (metadata, written last, holding the SHA-256 of
+the npz: a pair mixed from two saves is refused on load), atomically, without pickle, and loads
+back with every field type-checked. The learned reward ``r_θ*(s, a) = φ(s, a)ᵀθ*`` with discount ``γ*`` is available
 as a pure batched function (:class:`LearnedReward`) and as a Gymnasium wrapper
 (:func:`learned_reward_wrapper`, built on :class:`frugalrl.envs.RewardFunctionWrapper`), so any
 forward learner (REINFORCE, SB3) trains on ``(r_θ*, γ*)``.
@@ -10,8 +13,12 @@ forward learner (REINFORCE, SB3) trains on ``(r_θ*, γ*)``.
 
 from __future__ import annotations
 
+import hashlib
+import io
 import json
 import math
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,11 +26,18 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from frugalrl._io import atomic_save_npz, atomic_write_json
+from frugalrl._io import atomic_write_bytes, atomic_write_json
 from frugalrl._validation import FloatArray, as_float_array, check_discount
 from frugalrl.envs.wrappers import RewardFunctionWrapper
-from frugalrl.errors import DataFormatError, NonFiniteError, ParameterError, ShapeError
+from frugalrl.errors import (
+    DataFormatError,
+    FrugalError,
+    NonFiniteError,
+    ParameterError,
+    ShapeError,
+)
 from frugalrl.irl.features import QuadraticFormFeatures, StateActionFeatureFn
+from frugalrl.irl.validation import IRLValidation
 
 __all__ = [
     "FORMAT_NAME",
@@ -36,8 +50,36 @@ __all__ = [
 
 FORMAT_NAME = "frugalrl.irl.IRLResult"
 """``format`` field of a saved result."""
-FORMAT_VERSION = 1
-"""``version`` field of a saved result."""
+FORMAT_VERSION = 2
+"""``version`` field of a saved result (2: validation and the npz digest)."""
+
+_ARRAY_NAMES = (
+    "history_theta",
+    "history_gamma",
+    "history_value",
+    "history_grad_theta",
+    "history_grad_gamma",
+    "history_step",
+    "start_points",
+    "start_values",
+)
+_META_KEYS = {
+    "format",
+    "version",
+    "theta",
+    "gamma",
+    "eta",
+    "value",
+    "multiplier",
+    "inner_status",
+    "converged",
+    "stop_reason",
+    "n_iterations",
+    "settings",
+    "reward_features",
+    "validation",
+    "npz_sha256",
+}
 
 
 def _frozen(name: str, x: Any, ndim: int) -> FloatArray:
@@ -145,9 +187,50 @@ class IRLResult:
     """JSON-able summary of the problem and solver options."""
     reward_features: QuadraticFormFeatures | None = None
     """The reward features when they are serializable quadratic forms (saved with the result)."""
+    validation: IRLValidation | None = None
+    """The optimal policy of ``(r_θ*, γ*)`` beside the expert (:class:`IRLValidation`);
+    ``validation.flagged`` says the learned reward does not recover the expert."""
+
+    @property
+    def flagged(self) -> bool:
+        """Whether the validation flagged this result (its reward does not recover the expert)."""
+        return self.validation is not None and self.validation.flagged
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
+        for name, kind in (("converged", bool), ("inner_status", str), ("stop_reason", str)):
+            if not isinstance(getattr(self, name), kind):
+                raise ParameterError(
+                    f"IRLResult.{name} must be a {kind.__name__}, got {getattr(self, name)!r}"
+                )
+        if self.inner_status != "optimal":
+            raise ParameterError(
+                f"IRLResult.inner_status must be 'optimal', got {self.inner_status!r}"
+            )
+        n_it = self.n_iterations
+        if isinstance(n_it, bool) or not isinstance(n_it, int | np.integer) or n_it < 0:
+            raise ParameterError(f"IRLResult.n_iterations must be an integer >= 0, got {n_it!r}")
+        if not isinstance(self.history, IRLHistory):
+            raise ParameterError("IRLResult.history must be an IRLHistory")
+        if n_it != len(self.history) - 1:
+            raise ShapeError(
+                f"IRLResult.n_iterations is {n_it} but the history holds {len(self.history)} "
+                "iterates (expected n_iterations + 1)"
+            )
+        for name in ("gamma", "value", "multiplier"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float | np.floating | np.integer):
+                raise ParameterError(f"IRLResult.{name} must be a number, got {v!r}")
+        if not float(self.multiplier) >= 0:
+            raise ParameterError(f"IRLResult.multiplier must be >= 0, got {self.multiplier!r}")
+        if not isinstance(self.settings, dict):
+            raise ParameterError("IRLResult.settings must be a dict")
+        if self.validation is not None and not isinstance(self.validation, IRLValidation):
+            raise ParameterError("IRLResult.validation must be an IRLValidation or None")
+        if self.reward_features is not None and not isinstance(
+            self.reward_features, QuadraticFormFeatures
+        ):
+            raise ParameterError("IRLResult.reward_features must be QuadraticFormFeatures or None")
         set_(self, "theta", _frozen("theta", self.theta, 1))
         set_(self, "eta", _frozen("eta", self.eta, 1))
         set_(self, "start_points", _frozen("start_points", self.start_points, 2))
@@ -179,29 +262,14 @@ class IRLResult:
 
     # ---- persistence ----
     def save(self, path_prefix: str | Path) -> tuple[Path, Path]:
-        """Write ``<prefix>.json`` (scalars, settings) and ``<prefix>.npz`` (arrays), atomically.
+        """Write ``<prefix>.npz`` (arrays), then ``<prefix>.json`` (scalars, settings, validation
+        and the npz's SHA-256), each atomically; the JSON is written last, so a save interrupted
+        between the two leaves a pair that :meth:`load` refuses rather than mixes.
 
-        Returns the two paths.
+        Returns the two paths ``(json, npz)``.
         """
         js, npz = _paths(path_prefix)
         rf = self.reward_features
-        meta = {
-            "format": FORMAT_NAME,
-            "version": FORMAT_VERSION,
-            "theta": self.theta.tolist(),
-            "gamma": self.gamma,
-            "eta": self.eta.tolist(),
-            "value": float(self.value),
-            "multiplier": "inf" if math.isinf(self.multiplier) else float(self.multiplier),
-            "inner_status": self.inner_status,
-            "converged": bool(self.converged),
-            "stop_reason": self.stop_reason,
-            "n_iterations": int(self.n_iterations),
-            "settings": self.settings,
-            "reward_features": None
-            if rf is None
-            else {"state_dim": rf.state_dim, "names": list(rf.names)},
-        }
         arrays: dict[str, Any] = {
             "history_theta": self.history.theta,
             "history_gamma": self.history.gamma,
@@ -214,7 +282,30 @@ class IRLResult:
         }
         if rf is not None:
             arrays["reward_matrices"] = rf.matrices
-        atomic_save_npz(npz, **arrays)
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **arrays)
+        blob = buf.getvalue()
+        meta = {
+            "format": FORMAT_NAME,
+            "version": FORMAT_VERSION,
+            "theta": self.theta.tolist(),
+            "gamma": float(self.gamma),
+            "eta": self.eta.tolist(),
+            "value": float(self.value),
+            "multiplier": "inf" if math.isinf(self.multiplier) else float(self.multiplier),
+            "inner_status": self.inner_status,
+            "converged": bool(self.converged),
+            "stop_reason": self.stop_reason,
+            "n_iterations": int(self.n_iterations),
+            "settings": self.settings,
+            "reward_features": None
+            if rf is None
+            else {"state_dim": rf.state_dim, "names": list(rf.names)},
+            "validation": None if self.validation is None else self.validation.to_dict(),
+            "npz_sha256": hashlib.sha256(blob).hexdigest(),
+        }
+        json.dumps(meta, allow_nan=False)  # fail before writing anything
+        atomic_write_bytes(npz, blob)
         atomic_write_json(js, meta)
         return js, npz
 
@@ -223,68 +314,122 @@ class IRLResult:
         """Read a result written by :meth:`save`.
 
         Raises:
-            DataFormatError: a file is missing, corrupt, of another format or version, or its
-                arrays do not match its metadata.
+            DataFormatError: a file is missing, corrupt or truncated, of another format or
+                version, a field has the wrong type, shape or range, or the npz is not the one
+                the JSON was written with (a pair mixed from two saves).
         """
         js, npz = _paths(path_prefix)
         try:
             meta = json.loads(js.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise DataFormatError(f"no IRL result metadata at {js}") from None
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError, RecursionError) as exc:
             raise DataFormatError(f"{js} is not a readable JSON file: {exc}") from None
         if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
             raise DataFormatError(f"{js} is not an IRLResult file (format {FORMAT_NAME!r})")
         if meta.get("version") != FORMAT_VERSION:
             raise DataFormatError(
                 f"{js} has format version {meta.get('version')!r}; this frugalrl reads "
-                f"version {FORMAT_VERSION}"
+                f"version {FORMAT_VERSION} (re-run the solve to write it)"
+            )
+        if set(meta) != _META_KEYS:
+            missing = sorted(_META_KEYS - set(meta))
+            extra = sorted(set(meta) - _META_KEYS)
+            raise DataFormatError(
+                f"the saved IRL result at {js} has missing keys {missing} / unknown keys {extra}"
             )
         try:
-            with np.load(npz, allow_pickle=False) as data:
-                arrays = {k: np.array(data[k]) for k in data.files}
+            blob = npz.read_bytes()
         except FileNotFoundError:
             raise DataFormatError(f"no IRL result arrays at {npz}") from None
-        except (OSError, ValueError) as exc:
+        except OSError as exc:
+            raise DataFormatError(f"{npz} is not readable: {exc}") from None
+        if hashlib.sha256(blob).hexdigest() != meta["npz_sha256"]:
+            raise DataFormatError(
+                f"{npz} is not the arrays file {js.name} was saved with (SHA-256 mismatch): the "
+                "pair was mixed by an interrupted or concurrent save, or edited; re-run the solve"
+            )
+        try:
+            with np.load(io.BytesIO(blob), allow_pickle=False) as data:
+                arrays = {k: np.array(data[k]) for k in data.files}
+        except (
+            OSError,
+            ValueError,
+            EOFError,
+            KeyError,
+            zipfile.BadZipFile,
+            zlib.error,
+        ) as exc:
             raise DataFormatError(f"{npz} is not a readable npz file: {exc}") from None
         try:
-            history = IRLHistory(
-                arrays["history_theta"],
-                arrays["history_gamma"],
-                arrays["history_value"],
-                arrays["history_grad_theta"],
-                arrays["history_grad_gamma"],
-                arrays["history_step"],
-            )
-            rf_meta = meta["reward_features"]
-            rf = None
-            if rf_meta is not None:
-                rf = QuadraticFormFeatures(
-                    arrays["reward_matrices"], int(rf_meta["state_dim"]), tuple(rf_meta["names"])
-                )
-            mult = meta["multiplier"]
-            return cls(
-                theta=np.asarray(meta["theta"], dtype=np.float64),
-                gamma=float(meta["gamma"]),
-                eta=np.asarray(meta["eta"], dtype=np.float64),
-                value=float(meta["value"]),
-                multiplier=math.inf if mult == "inf" else float(mult),
-                inner_status=str(meta["inner_status"]),
-                converged=bool(meta["converged"]),
-                stop_reason=str(meta["stop_reason"]),
-                n_iterations=int(meta["n_iterations"]),
-                history=history,
-                start_points=arrays["start_points"],
-                start_values=arrays["start_values"],
-                settings=dict(meta["settings"]),
-                reward_features=rf,
-            )
+            return cls._from_parts(meta, arrays)
         except KeyError as exc:
             raise DataFormatError(f"the saved IRL result at {js} lacks the entry {exc}") from None
-        except (ShapeError, NonFiniteError, ParameterError, TypeError, ValueError) as exc:
-            if isinstance(exc, DataFormatError):
-                raise
+        except (FrugalError, TypeError, ValueError) as exc:
             raise DataFormatError(f"the saved IRL result at {js} is inconsistent: {exc}") from None
+
+    @classmethod
+    def _from_parts(cls, meta: dict[str, Any], arrays: dict[str, Any]) -> IRLResult:
+        for name in (*_ARRAY_NAMES, *(("reward_matrices",) if meta["reward_features"] else ())):
+            a = arrays[name]
+            if a.dtype.kind not in "fi":
+                raise ParameterError(f"array {name} has dtype {a.dtype}, expected floats")
+        history = IRLHistory(
+            arrays["history_theta"],
+            arrays["history_gamma"],
+            arrays["history_value"],
+            arrays["history_grad_theta"],
+            arrays["history_grad_gamma"],
+            arrays["history_step"],
+        )
+        rf_meta = meta["reward_features"]
+        rf = None
+        if rf_meta is not None:
+            if not isinstance(rf_meta, dict) or set(rf_meta) != {"state_dim", "names"}:
+                raise ParameterError("reward_features must be {state_dim, names} or null")
+            names = rf_meta["names"]
+            if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+                raise ParameterError("reward_features.names must be a list of strings")
+            rf = QuadraticFormFeatures(
+                arrays["reward_matrices"], _int(rf_meta["state_dim"], "state_dim"), tuple(names)
+            )
+        mult = meta["multiplier"]
+        val = meta["validation"]
+        return cls(
+            theta=_numbers(meta["theta"], "theta"),
+            gamma=_number(meta["gamma"], "gamma"),
+            eta=_numbers(meta["eta"], "eta"),
+            value=_number(meta["value"], "value"),
+            multiplier=math.inf if mult == "inf" else _number(mult, "multiplier"),
+            inner_status=meta["inner_status"],
+            converged=meta["converged"],
+            stop_reason=meta["stop_reason"],
+            n_iterations=_int(meta["n_iterations"], "n_iterations"),
+            history=history,
+            start_points=arrays["start_points"],
+            start_values=arrays["start_values"],
+            settings=meta["settings"],
+            reward_features=rf,
+            validation=None if val is None else IRLValidation.from_dict(val),
+        )
+
+
+def _number(v: Any, name: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise ParameterError(f"{name} must be a number, got {v!r}")
+    return float(v)
+
+
+def _int(v: Any, name: str) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise ParameterError(f"{name} must be an integer, got {v!r}")
+    return int(v)
+
+
+def _numbers(v: Any, name: str) -> FloatArray:
+    if not isinstance(v, list) or not v:
+        raise ParameterError(f"{name} must be a non-empty list of numbers, got {v!r}")
+    return np.array([_number(x, f"{name} entry") for x in v], dtype=np.float64)
 
 
 def _paths(path_prefix: str | Path) -> tuple[Path, Path]:
