@@ -21,8 +21,8 @@ from frugalrl.irl import (
 
 @pytest.fixture(scope="module")
 def scalar0() -> IRLProblem:
-    """Fig 3.1 setting at x̄ = 0 (default interpretation choices), seed 0."""
-    return scalar_lqg_irl_problem(0.0, rng=np.random.default_rng(0))
+    """Fig 3.1 setting at x̄ = 0 as printed (the ``thesis-literal`` preset), seed 0."""
+    return scalar_lqg_irl_problem(0.0, rng=np.random.default_rng(0), preset="thesis-literal")
 
 
 def make_random_problem(

@@ -388,7 +388,11 @@ def test_exact_vector_solutions_are_feasible(random_problem: Callable[..., IRLPr
     from frugalrl.irl import scalar_lqg_irl_problem
 
     p = scalar_lqg_irl_problem(
-        0.4, rng=np.random.default_rng(2), distance="w2_squared", policy_offset=True
+        0.4,
+        rng=np.random.default_rng(2),
+        preset="thesis-literal",
+        distance="w2_squared",
+        policy_offset=True,
     )
     # (γ^E, r^E): Q̂'s greedy policy is the expert, f is constant on the ellipsoid (hard case).
     for theta0, gamma in ((1.0, 0.9), (0.5, 0.5), (0.0, 0.3)):
@@ -409,10 +413,10 @@ def test_offset_without_linear_psi_changes_nothing() -> None:
     gam, th = np.linspace(0, 0.99, 12), np.linspace(0, 1, 11)
     for goal in (0.0, 0.4):
         kw = {"rng": np.random.default_rng(2), "distance": "w2_squared"}
-        a = potential_grid(scalar_lqg_irl_problem(goal, **kw), gam, th)  # type: ignore[arg-type]
+        a = potential_grid(scalar_lqg_irl_problem(goal, preset="thesis-literal", **kw), gam, th)  # type: ignore[arg-type]
         kw["rng"] = np.random.default_rng(2)
         b = potential_grid(
-            scalar_lqg_irl_problem(goal, policy_offset=True, **kw),  # type: ignore[arg-type]
+            scalar_lqg_irl_problem(goal, preset="thesis-literal", policy_offset=True, **kw),  # type: ignore[arg-type]
             gam,
             th,
         )

@@ -73,15 +73,19 @@ def test_fig31_goal_zero_solver(scalar0: IRLProblem) -> None:
 def test_default_seed_goal_04_moves_to_expert_discount_and_real_reward() -> None:
     """Measured, default interpretation, seed 0 (docs/irl.md): at x̄ = 0.4 the grid argmin is
     (γ^E, r^E) as the thesis claims. Over 50 seeds this holds only for a minority; see the doc."""
-    p = scalar_lqg_irl_problem(0.4, rng=np.random.default_rng(0))
+    p = scalar_lqg_irl_problem(0.4, preset="thesis-literal", rng=np.random.default_rng(0))
     gamma, theta, _ = potential_grid(p, GAMMAS, THETA0).best()
     assert gamma == pytest.approx(0.9, abs=0.05)
     assert theta[0] >= 0.95
 
 
 def test_outer_loop_decreases_and_respects_the_sets(scalar0: IRLProblem) -> None:
-    p = scalar_lqg_irl_problem(0.2, rng=np.random.default_rng(1), gamma_max=0.95)
-    res = solve_irl(p, starts=[([0.5, 0.5], 0.8), ([2.0, -1.0], 1.0 - 1e-9)])
+    p = scalar_lqg_irl_problem(0.2, preset="thesis-literal", rng=np.random.default_rng(1), gamma_max=0.95)
+    res = solve_irl(
+        p,
+        starts=[([0.5, 0.5], 0.8), ([2.0, -1.0], 1.0 - 1e-9)],
+        options=OuterOptions(validation_restarts=0),
+    )
     h = res.history
     assert np.all(np.diff(h.value) <= 1e-12)
     assert np.all(h.gamma >= 0) and np.all(h.gamma <= 0.95)
@@ -103,7 +107,7 @@ def test_plain_gradient_steps_without_nonsmooth_fallback(scalar0: IRLProblem) ->
 
 def test_solver_is_deterministic() -> None:
     def run() -> tuple[np.ndarray, float, float]:
-        p = scalar_lqg_irl_problem(0.3, rng=np.random.default_rng(3))
+        p = scalar_lqg_irl_problem(0.3, preset="thesis-literal", rng=np.random.default_rng(3))
         r = solve_irl(p)
         return r.theta, r.gamma, r.value
 
@@ -113,7 +117,7 @@ def test_solver_is_deterministic() -> None:
 
 
 def test_grid_refine_improves_on_the_grid() -> None:
-    p = scalar_lqg_irl_problem(0.2, rng=np.random.default_rng(0))
+    p = scalar_lqg_irl_problem(0.2, preset="thesis-literal", rng=np.random.default_rng(0))
     grid = potential_grid(p, GAMMAS, THETA0)
     res = solve_irl_grid_refine(p, grid=grid, n_starts=2)
     assert res.value <= grid.best()[2] + 1e-12

@@ -135,7 +135,7 @@ def test_weights_derivative_matches_finite_differences(scalar0: IRLProblem) -> N
 def test_ill_conditioned_lstd_raises() -> None:
     # Noise-free expert data: a = -K s exactly, so [s², a², sa] are collinear.
     with pytest.raises(IllConditionedError, match="condition number"):
-        p = scalar_lqg_irl_problem(0.0, rng=np.random.default_rng(0), expert_noise=0.0)
+        p = scalar_lqg_irl_problem(0.0, preset="thesis-literal", rng=np.random.default_rng(0), expert_noise=0.0)
         expert_q(p, 0.5)
 
 
@@ -257,9 +257,9 @@ def test_quadratic_detection(scalar0: IRLProblem) -> None:
 
 
 def test_builder_is_deterministic() -> None:
-    a = scalar_lqg_irl_problem(0.2, rng=np.random.default_rng(7))
-    b = scalar_lqg_irl_problem(0.2, rng=np.random.default_rng(7))
-    c = scalar_lqg_irl_problem(0.2, rng=np.random.default_rng(8))
+    a = scalar_lqg_irl_problem(0.2, preset="thesis-literal", rng=np.random.default_rng(7))
+    b = scalar_lqg_irl_problem(0.2, preset="thesis-literal", rng=np.random.default_rng(7))
+    c = scalar_lqg_irl_problem(0.2, preset="thesis-literal", rng=np.random.default_rng(8))
     np.testing.assert_array_equal(a.lstd.obs, b.lstd.obs)
     np.testing.assert_array_equal(a.irl_states, b.irl_states)
     np.testing.assert_array_equal(a.lstd_reward_moments, b.lstd_reward_moments)

@@ -15,6 +15,7 @@ from frugalrl.irl import (
     IRLProblem,
     IRLResult,
     LearnedReward,
+    OuterOptions,
     learned_reward_wrapper,
     solve_irl,
 )
@@ -54,7 +55,9 @@ def test_save_load_round_trip(result: IRLResult, tmp_path: Path) -> None:
 def test_saved_json_is_readable(result: IRLResult, tmp_path: Path) -> None:
     js, _ = result.save(tmp_path / "r")
     meta = json.loads(js.read_text())
-    assert meta["format"] == "frugalrl.irl.IRLResult" and meta["version"] == 1
+    assert meta["format"] == "frugalrl.irl.IRLResult" and meta["version"] == 2
+    assert len(meta["npz_sha256"]) == 64
+    assert meta["validation"]["method"] == "lqg_riccati"
     assert meta["settings"]["problem"]["M"] == "inf"
     assert meta["settings"]["problem"]["info"]["setting"] == "scalar_lqg"
 
@@ -77,17 +80,150 @@ def test_load_errors(result: IRLResult, tmp_path: Path) -> None:
     with pytest.raises(DataFormatError, match="npz"):
         IRLResult.load(tmp_path / "r")
     result.save(tmp_path / "r")
-    with np.load(npz) as d:
-        arrays = {k: d[k] for k in d.files if k != "history_step"}
-    np.savez(npz, **arrays)
-    with pytest.raises(DataFormatError, match="history_step"):
-        IRLResult.load(tmp_path / "r")
-    result.save(tmp_path / "r")
     meta = json.loads(js.read_text())
     meta["gamma"] = 1.5
     js.write_text(json.dumps(meta))
     with pytest.raises(DataFormatError, match="inconsistent"):
         IRLResult.load(tmp_path / "r")
+
+
+def _resave_npz_with_digest(js: Path, npz: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Rewrite the npz and the JSON's digest together (a consistent but altered pair)."""
+    import hashlib
+
+    np.savez(npz, **arrays)
+    meta = json.loads(js.read_text())
+    meta["npz_sha256"] = hashlib.sha256(npz.read_bytes()).hexdigest()
+    js.write_text(json.dumps(meta))
+
+
+def test_load_refuses_a_missing_array(result: IRLResult, tmp_path: Path) -> None:
+    js, npz = result.save(tmp_path / "r")
+    with np.load(npz) as d:
+        arrays = {k: d[k] for k in d.files if k != "history_step"}
+    _resave_npz_with_digest(js, npz, arrays)
+    with pytest.raises(DataFormatError, match="history_step"):
+        IRLResult.load(tmp_path / "r")
+
+
+@pytest.mark.parametrize("cut", [0.1, 0.5, 0.9, 0.99])
+def test_load_corrupt_or_truncated_npz_is_a_data_format_error(
+    result: IRLResult, tmp_path: Path, cut: float
+) -> None:
+    """BadZipFile, zlib.error, EOFError, ... all become DataFormatError, with or without a
+    matching digest (a file damaged after a consistent save, or by a writer that also updated
+    the JSON)."""
+    js, npz = result.save(tmp_path / "r")
+    blob = npz.read_bytes()
+    npz.write_bytes(blob[: int(cut * len(blob))])
+    with pytest.raises(DataFormatError, match="SHA-256"):
+        IRLResult.load(tmp_path / "r")
+    import hashlib
+
+    for damaged in (
+        blob[: int(cut * len(blob))],
+        blob[: len(blob) // 2] + bytes(b ^ 0xFF for b in blob[len(blob) // 2 : len(blob) // 2 + 64])
+        + blob[len(blob) // 2 + 64 :],
+    ):
+        npz.write_bytes(damaged)
+        meta = json.loads(js.read_text())
+        meta["npz_sha256"] = hashlib.sha256(damaged).hexdigest()
+        js.write_text(json.dumps(meta))
+        with pytest.raises(DataFormatError):
+            IRLResult.load(tmp_path / "r")
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "match"),
+    [
+        ("converged", "false", "converged"),
+        ("converged", 0, "converged"),
+        ("n_iterations", 2.7, "n_iterations"),
+        ("n_iterations", True, "n_iterations"),
+        ("n_iterations", 10_000, "n_iterations"),
+        ("gamma", "0.5", "gamma"),
+        ("gamma", True, "gamma"),
+        ("value", None, "value"),
+        ("value", "inf", "value"),
+        ("theta", [0.5, "0.5"], "theta"),
+        ("theta", [0.5, 0.2, 0.3], "history"),
+        ("theta", "[0.5, 0.5]", "theta"),
+        ("eta", [], "eta"),
+        ("multiplier", -1.0, "multiplier"),
+        ("multiplier", "nan", "multiplier"),
+        ("inner_status", "unbounded", "inner_status"),
+        ("stop_reason", 3, "stop_reason"),
+        ("settings", [], "settings"),
+        ("reward_features", {"state_dim": "1", "names": ["a", "b"]}, "state_dim"),
+        ("reward_features", {"state_dim": 1, "names": [1, 2]}, "names"),
+        ("validation", {"flagged": "no"}, "validation"),
+        ("validation", "ok", "validation"),
+    ],
+)
+def test_load_refuses_fields_of_the_wrong_type_shape_or_range(
+    result: IRLResult, tmp_path: Path, key: str, value: object, match: str
+) -> None:
+    js, _ = result.save(tmp_path / "r")
+    meta = json.loads(js.read_text())
+    meta[key] = value
+    js.write_text(json.dumps(meta))
+    with pytest.raises(DataFormatError, match=match):
+        IRLResult.load(tmp_path / "r")
+
+
+def test_load_refuses_a_flag_of_the_wrong_type(result: IRLResult, tmp_path: Path) -> None:
+    js, _ = result.save(tmp_path / "r")
+    meta = json.loads(js.read_text())
+    meta["validation"]["flagged"] = "false"
+    js.write_text(json.dumps(meta))
+    with pytest.raises(DataFormatError, match="flagged"):
+        IRLResult.load(tmp_path / "r")
+    meta["validation"]["flagged"] = False
+    meta["extra"] = 1
+    js.write_text(json.dumps(meta))
+    with pytest.raises(DataFormatError, match="unknown keys"):
+        IRLResult.load(tmp_path / "r")
+
+
+def test_load_refuses_arrays_of_the_wrong_dtype(result: IRLResult, tmp_path: Path) -> None:
+    js, npz = result.save(tmp_path / "r")
+    with np.load(npz) as d:
+        arrays = {k: d[k] for k in d.files}
+    arrays["start_values"] = np.array(["a"] * arrays["start_values"].size)
+    _resave_npz_with_digest(js, npz, arrays)
+    with pytest.raises(DataFormatError, match="dtype"):
+        IRLResult.load(tmp_path / "r")
+
+
+def test_a_mixed_old_new_pair_is_refused(scalar0: IRLProblem, tmp_path: Path) -> None:
+    """A kill between the two writes of a save leaves the new npz beside the old JSON (the JSON
+    is written last): load must refuse the pair, never mix two results."""
+    old = solve_irl(scalar0, starts=[([0.6, 0.4], 0.5)], options=OuterOptions(max_iter=3))
+    new = solve_irl(scalar0, starts=[([0.2, 0.8], 0.3)])
+    js, npz = old.save(tmp_path / "r")
+    old_json = js.read_bytes()
+    new.save(tmp_path / "r")
+    js.write_bytes(old_json)  # as if the JSON rename of the second save never happened
+    with pytest.raises(DataFormatError, match="mixed"):
+        IRLResult.load(tmp_path / "r")
+    new.save(tmp_path / "r")
+    assert IRLResult.load(tmp_path / "r").value == new.value
+
+
+def test_bad_fields_are_refused_in_memory(result: IRLResult) -> None:
+    with pytest.raises(ParameterError, match="settings"):
+        IRLResult(**{**result.__dict__, "settings": {"x": float("nan")}})
+    with pytest.raises(ParameterError, match="converged"):
+        IRLResult(**{**result.__dict__, "converged": "false"})
+    with pytest.raises(ParameterError, match="validation"):
+        IRLResult(**{**result.__dict__, "validation": {"flagged": False}})
+
+
+def test_validation_round_trips(result: IRLResult, tmp_path: Path) -> None:
+    assert result.validation is not None and not result.flagged
+    result.save(tmp_path / "r")
+    loaded = IRLResult.load(tmp_path / "r")
+    assert loaded.validation == result.validation
 
 
 def test_learned_reward_is_phi_theta(result: IRLResult, scalar0: IRLProblem) -> None:
