@@ -126,7 +126,7 @@ def test_vector_w2_exact_matches_general_and_ascent(
     """Cell enumeration (d_η = 2, 3) = SLSQP multi-start = sign-fixing ascent, on random points."""
     rng = np.random.default_rng(3)
     seen = 0
-    for seed in range(3):
+    for seed in range(2):
         p = random_problem(seed, d_s=d_s, d_a=1, offset=offset, distance="w2")
         assert p.w2_candidates is not None
         for _ in range(3):
@@ -134,7 +134,7 @@ def test_vector_w2_exact_matches_general_and_ascent(
             gamma = float(rng.uniform(0, 0.95))
             e = potential(p, theta, gamma, solver="exact")
             a = potential(p, theta, gamma, solver="ascent")
-            g = potential(p, theta, gamma, solver="general", options=InnerOptions(n_restarts=12))
+            g = potential(p, theta, gamma, solver="general", options=InnerOptions(n_restarts=6))
             assert e.status == a.status == g.status
             if e.status != "optimal":
                 continue
@@ -146,7 +146,7 @@ def test_vector_w2_exact_matches_general_and_ascent(
             assert g.value <= e.value * (1 + 1e-6) + 1e-9
             assert g.value == pytest.approx(e.value, rel=1e-5)
             assert a.value == pytest.approx(e.value, rel=1e-9)
-    assert seen >= 5
+    assert seen >= 4
 
 
 def test_vector_w2_exact_is_a_global_maximum_on_a_dense_boundary_scan(

@@ -80,7 +80,9 @@ def test_default_seed_goal_04_moves_to_expert_discount_and_real_reward() -> None
 
 
 def test_outer_loop_decreases_and_respects_the_sets(scalar0: IRLProblem) -> None:
-    p = scalar_lqg_irl_problem(0.2, preset="thesis-literal", rng=np.random.default_rng(1), gamma_max=0.95)
+    p = scalar_lqg_irl_problem(
+        0.2, preset="thesis-literal", rng=np.random.default_rng(1), gamma_max=0.95
+    )
     res = solve_irl(
         p,
         starts=[([0.5, 0.5], 0.8), ([2.0, -1.0], 1.0 - 1e-9)],
@@ -108,7 +110,7 @@ def test_plain_gradient_steps_without_nonsmooth_fallback(scalar0: IRLProblem) ->
 def test_solver_is_deterministic() -> None:
     def run() -> tuple[np.ndarray, float, float]:
         p = scalar_lqg_irl_problem(0.3, preset="thesis-literal", rng=np.random.default_rng(3))
-        r = solve_irl(p)
+        r = solve_irl(p, options=OuterOptions(validation_restarts=0))
         return r.theta, r.gamma, r.value
 
     a, b = run(), run()

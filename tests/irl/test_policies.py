@@ -100,14 +100,20 @@ def test_scalar_builder_matches_fig31_setting() -> None:
     # The action noise has std 0.05 by default, std √0.05 when read as a variance.
     resid = p.lstd.acts - p.expert(p.lstd.obs)
     assert 0.035 < resid.std() < 0.065
-    pv = scalar_lqg_irl_problem(0.1, preset="thesis-literal", rng=np.random.default_rng(0), noise_is_variance=True)
+    pv = scalar_lqg_irl_problem(
+        0.1, preset="thesis-literal", rng=np.random.default_rng(0), noise_is_variance=True
+    )
     assert 0.17 < (pv.lstd.acts - pv.expert(pv.lstd.obs)).std() < 0.28
     assert isinstance(p.reward_features, QuadraticFormFeatures)
     assert p.info["goal"] == [0.1] and p.info["action_noise_std"] == 0.05
     with pytest.raises(ParameterError, match="horizon"):
-        scalar_lqg_irl_problem(0.1, preset="thesis-literal", rng=np.random.default_rng(0), horizon=0)
+        scalar_lqg_irl_problem(
+            0.1, preset="thesis-literal", rng=np.random.default_rng(0), horizon=0
+        )
     with pytest.raises(ParameterError, match="process_noise"):
-        scalar_lqg_irl_problem(0.1, preset="thesis-literal", rng=np.random.default_rng(0), process_noise=-1.0)
+        scalar_lqg_irl_problem(
+            0.1, preset="thesis-literal", rng=np.random.default_rng(0), process_noise=-1.0
+        )
 
 
 def test_options_change_the_features_and_policy_class() -> None:

@@ -135,7 +135,9 @@ def test_weights_derivative_matches_finite_differences(scalar0: IRLProblem) -> N
 def test_ill_conditioned_lstd_raises() -> None:
     # Noise-free expert data: a = -K s exactly, so [s², a², sa] are collinear.
     with pytest.raises(IllConditionedError, match="condition number"):
-        p = scalar_lqg_irl_problem(0.0, preset="thesis-literal", rng=np.random.default_rng(0), expert_noise=0.0)
+        p = scalar_lqg_irl_problem(
+            0.0, preset="thesis-literal", rng=np.random.default_rng(0), expert_noise=0.0
+        )
         expert_q(p, 0.5)
 
 

@@ -122,7 +122,8 @@ def test_load_corrupt_or_truncated_npz_is_a_data_format_error(
 
     for damaged in (
         blob[: int(cut * len(blob))],
-        blob[: len(blob) // 2] + bytes(b ^ 0xFF for b in blob[len(blob) // 2 : len(blob) // 2 + 64])
+        blob[: len(blob) // 2]
+        + bytes(b ^ 0xFF for b in blob[len(blob) // 2 : len(blob) // 2 + 64])
         + blob[len(blob) // 2 + 64 :],
     ):
         npz.write_bytes(damaged)
@@ -200,7 +201,7 @@ def test_a_mixed_old_new_pair_is_refused(scalar0: IRLProblem, tmp_path: Path) ->
     is written last): load must refuse the pair, never mix two results."""
     old = solve_irl(scalar0, starts=[([0.6, 0.4], 0.5)], options=OuterOptions(max_iter=3))
     new = solve_irl(scalar0, starts=[([0.2, 0.8], 0.3)])
-    js, npz = old.save(tmp_path / "r")
+    js, _ = old.save(tmp_path / "r")
     old_json = js.read_bytes()
     new.save(tmp_path / "r")
     js.write_bytes(old_json)  # as if the JSON rename of the second save never happened

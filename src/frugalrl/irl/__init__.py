@@ -10,9 +10,10 @@ the relaxed greedy constraint (3.43) on the LSTDQ estimate of the expert's Q-fun
 
 Typical use::
 
-    problem = scalar_lqg_irl_problem(0.0, rng=np.random.default_rng(0))
+    problem = scalar_lqg_irl_problem(0.4, rng=np.random.default_rng(0))  # recover-expert
     grid = potential_grid(problem, np.linspace(0, 0.99, 100), np.linspace(0, 1, 101))  # Fig 3.1
-    result = solve_irl_grid_refine(problem)
+    result = solve_irl_grid_refine(problem, grid=grid)
+    result.validation.message   # the Riccati policy of (r_θ*, γ*) beside the expert; .flagged
     reward = result.reward_function()          # r_θ*(s, a) with result.gamma
     env = learned_reward_wrapper(env, result)  # any Gymnasium env with the learned reward
 
@@ -20,8 +21,11 @@ Modules: :mod:`~frugalrl.irl.problem` (problem, ε (3.52), projections, per-γ L
 :mod:`~frugalrl.irl.inner` (``F`` and its envelope gradient, exact and general solvers),
 :mod:`~frugalrl.irl.outer` (grids and the projected-gradient loop 3.57),
 :mod:`~frugalrl.irl.result` (result, persistence, learned reward),
+:mod:`~frugalrl.irl.validation` (the optimal policy of a learned reward beside the expert),
+:mod:`~frugalrl.irl.w2` (the exact W₂ inner maximum for a vector η),
 :mod:`~frugalrl.irl.policies`, :mod:`~frugalrl.irl.features`,
-:mod:`~frugalrl.irl.lqg_settings` (the thesis settings). See ``docs/irl.md``.
+:mod:`~frugalrl.irl.lqg_settings` (the thesis settings: presets ``"recover-expert"``, the
+default, and ``"thesis-literal"``, the printed 3.55). See ``docs/irl.md``.
 """
 
 from __future__ import annotations
@@ -39,7 +43,14 @@ from frugalrl.irl.inner import (
     potential_gradient,
     resolve_solver,
 )
-from frugalrl.irl.lqg_settings import expert_and_features, lqg_irl_problem, scalar_lqg_irl_problem
+from frugalrl.irl.lqg_settings import (
+    DEFAULT_PRESET,
+    IRL_PRESETS,
+    IRLPreset,
+    expert_and_features,
+    lqg_irl_problem,
+    scalar_lqg_irl_problem,
+)
 from frugalrl.irl.outer import (
     OuterOptions,
     PotentialGrid,
@@ -75,25 +86,38 @@ from frugalrl.irl.problem import (
     project_theta,
 )
 from frugalrl.irl.result import IRLHistory, IRLResult, LearnedReward, learned_reward_wrapper
+from frugalrl.irl.validation import (
+    IRLValidation,
+    LinearDynamics,
+    PolicyOracle,
+    fit_linear_dynamics,
+    lqg_optimal_affine_policy,
+)
 
 __all__ = [
+    "DEFAULT_PRESET",
+    "IRL_PRESETS",
     "STATUS_CODES",
     "Aggregate",
     "Distance",
     "ExpertPolicy",
     "ExpertQ",
     "IRLHistory",
+    "IRLPreset",
     "IRLProblem",
     "IRLResult",
+    "IRLValidation",
     "InfeasibleAs",
     "InnerOptions",
     "InnerSolution",
     "InnerStatus",
     "LearnedReward",
+    "LinearDynamics",
     "LinearPolicy",
     "LinearPolicyClass",
     "OuterOptions",
     "ParametricPolicy",
+    "PolicyOracle",
     "PotentialGradient",
     "PotentialGrid",
     "QuadraticFormFeatures",
@@ -110,8 +134,10 @@ __all__ = [
     "expert_and_features",
     "expert_q",
     "fit_expert_policy",
+    "fit_linear_dynamics",
     "learned_reward_wrapper",
     "lqg_irl_problem",
+    "lqg_optimal_affine_policy",
     "potential",
     "potential_gradient",
     "potential_grid",

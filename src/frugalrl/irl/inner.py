@@ -161,9 +161,7 @@ def exact_solver_available(problem: IRLProblem) -> bool:
 def ascent_solver_available(problem: IRLProblem) -> bool:
     """Whether the W₂ sign-fixing ascent applies (:func:`frugalrl.irl.w2.w2_ascent`): linear
     ``π_η``, ``ψ`` quadratic in the action, one action dimension, ``distance="w2"``."""
-    return (
-        problem.quadratic is not None and problem.action_dim == 1 and problem.distance == "w2"
-    )
+    return problem.quadratic is not None and problem.action_dim == 1 and problem.distance == "w2"
 
 
 def resolve_solver(problem: IRLProblem, solver: SolverName) -> ResolvedSolver:
@@ -193,9 +191,7 @@ def resolve_solver(problem: IRLProblem, solver: SolverName) -> ResolvedSolver:
         return "ascent"
     if solver == "general":
         return "general"
-    raise ParameterError(
-        f"solver must be 'auto', 'exact', 'ascent' or 'general', got {solver!r}"
-    )
+    raise ParameterError(f"solver must be 'auto', 'exact', 'ascent' or 'general', got {solver!r}")
 
 
 def _infeasible_value(problem: IRLProblem) -> float:

@@ -671,9 +671,7 @@ def _extra_starts(
         pt = np.concatenate([grid.thetas[j], [grid.gammas[i]]])
         if np.min(np.linalg.norm(tried - pt, axis=1)) < 0.05:
             continue
-        if out and min(
-            float(np.linalg.norm(np.concatenate([t, [g]]) - pt)) for t, g in out
-        ) < 0.05:
+        if out and min(float(np.linalg.norm(np.concatenate([t, [g]]) - pt)) for t, g in out) < 0.05:
             continue
         out.append((grid.thetas[j].copy(), float(grid.gammas[i])))
         if len(out) >= opts.validation_restarts:

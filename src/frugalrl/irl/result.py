@@ -5,10 +5,11 @@ the problem settings and the validation of the learned reward (:class:`IRLValida
 policy of ``(r_θ*, γ*)`` beside the expert, flagged when far from it); it saves to
 ``<prefix>.npz`` (arrays) then ``<prefix>.json`` (metadata, written last, holding the SHA-256 of
 the npz: a pair mixed from two saves is refused on load), atomically, without pickle, and loads
-back with every field type-checked. The learned reward ``r_θ*(s, a) = φ(s, a)ᵀθ*`` with discount ``γ*`` is available
-as a pure batched function (:class:`LearnedReward`) and as a Gymnasium wrapper
-(:func:`learned_reward_wrapper`, built on :class:`frugalrl.envs.RewardFunctionWrapper`), so any
-forward learner (REINFORCE, SB3) trains on ``(r_θ*, γ*)``.
+back with every field type-checked. The learned reward ``r_θ*(s, a) = φ(s, a)ᵀθ*`` with
+discount ``γ*`` is available as a pure batched function (:class:`LearnedReward`) and as a
+Gymnasium wrapper (:func:`learned_reward_wrapper`, built on
+:class:`frugalrl.envs.RewardFunctionWrapper`), so any forward learner (REINFORCE, SB3) trains on
+``(r_θ*, γ*)``.
 """
 
 from __future__ import annotations

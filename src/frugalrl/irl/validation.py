@@ -107,7 +107,12 @@ def fit_linear_dynamics(data: Triplets) -> LinearDynamics:
         )
     coef, *_ = np.linalg.lstsq(X, data.next_obs, rcond=None)
     n, m = data.obs_dim, data.act_dim
-    return LinearDynamics(coef[:n].T, coef[n : n + m].T, coef[n + m], source="fitted")
+    return LinearDynamics(
+        np.asarray(coef[:n].T, dtype=np.float64),
+        np.asarray(coef[n : n + m].T, dtype=np.float64),
+        np.asarray(coef[n + m], dtype=np.float64),
+        source="fitted",
+    )
 
 
 def lqg_optimal_affine_policy(
@@ -264,11 +269,23 @@ class IRLValidation:
         return cls(**d)
 
 
+def _mat(x: Any) -> tuple[tuple[float, ...], ...]:
+    return tuple(tuple(float(v) for v in row) for row in np.atleast_2d(np.asarray(x)))
+
+
+def _vec(x: Any) -> tuple[float, ...]:
+    return tuple(float(v) for v in np.atleast_1d(np.asarray(x)).reshape(-1))
+
+
 def _affine_fit(states: FloatArray, actions: FloatArray) -> tuple[FloatArray, FloatArray, float]:
     X = np.hstack([states, np.ones((states.shape[0], 1))])
     coef, *_ = np.linalg.lstsq(X, actions, rcond=None)
     resid = float(np.sqrt(np.mean((X @ coef - actions) ** 2)))
-    return coef[:-1].T, coef[-1], resid
+    return (
+        np.asarray(coef[:-1].T, dtype=np.float64),
+        np.asarray(coef[-1], dtype=np.float64),
+        resid,
+    )
 
 
 def _flag_message(
@@ -326,8 +343,8 @@ def validate_reward(
                 None,
                 None,
                 None,
-                expert_gain=Ke,
-                expert_offset=ke,
+                expert_gain=_mat(Ke),
+                expert_offset=_vec(ke),
             )
         acts = irl_states @ (-K).T + k
         w2 = float(np.mean(np.linalg.norm(acts - expert_actions, axis=1)))
@@ -346,10 +363,10 @@ def validate_reward(
             w2,
             w2 / scale,
             gain_err,
-            policy_gain=-K,
-            policy_offset=k,
-            expert_gain=Ke,
-            expert_offset=ke,
+            policy_gain=_mat(-K),
+            policy_offset=_vec(k),
+            expert_gain=_mat(Ke),
+            expert_offset=_vec(ke),
         )
     if oracle is not None:
         try:
@@ -369,7 +386,9 @@ def validate_reward(
             tolerance,
             value,
         )
-        return IRLValidation("forward_learner", flagged, msg, float(tolerance), w2, w2 / scale, None)
+        return IRLValidation(
+            "forward_learner", flagged, msg, float(tolerance), w2, w2 / scale, None
+        )
     return IRLValidation(
         "unavailable",
         False,

@@ -31,7 +31,6 @@ maximum. It is exact on every instance where one start reaches the global maximu
 from __future__ import annotations
 
 import itertools
-import math
 
 import numpy as np
 
@@ -142,7 +141,7 @@ def w2_max_on_ellipsoid(
     :func:`w2_vertices` (V, p; each row stands for ``±c``):
     ``F = max_σ |c_σᵀ(m - η^E)| + √(ρ c_σᵀE⁻¹c_σ)``. Returns (K, p)."""
     K, p = m.shape
-    Einv = np.linalg.inv(E)
+    Einv = np.asarray(np.linalg.inv(E), dtype=np.float64)
     Einv = 0.5 * (Einv + np.transpose(Einv, (0, 2, 1)))
     best_c = np.zeros((K, p))
     d = m - eta_expert[None]
@@ -189,7 +188,7 @@ def w2_ascent(
     ``x`` (n, p) are the state features on D_IRL and ``targets`` (n,) the expert's actions.
     """
     K, p = m.shape
-    Einv = np.linalg.inv(E)
+    Einv = np.asarray(np.linalg.inv(E), dtype=np.float64)
     Einv = 0.5 * (Einv + np.transpose(Einv, (0, 2, 1)))
     Lc = np.linalg.cholesky(Einv)
     u = _sphere_starts(p, n_starts)  # (S, p)
