@@ -59,7 +59,10 @@ __all__ = [
     "solve_scalar_irl",
 ]
 
+_LITERAL: dict[str, Any] = {"preset": "thesis-literal"}
+
 _EXACT: dict[str, Any] = {
+    **_LITERAL,
     "psi_linear": True,
     "psi_constant": True,
     "policy_offset": True,
@@ -67,18 +70,20 @@ _EXACT: dict[str, Any] = {
 }
 
 LANDSCAPE_VARIANTS: dict[str, dict[str, Any]] = {
-    "literal": {},
+    "literal": dict(_LITERAL),
     "exact_repr": dict(_EXACT),
     "exact_repr_mean": {**_EXACT, "aggregate": "mean"},
-    "mean": {"aggregate": "mean"},
-    "per_state": {"slack": "per_state"},
-    "w2_squared": {"distance": "w2_squared"},
-    "noise_variance": {"noise_is_variance": True},
-    "psi_affine": {"psi_linear": True, "psi_constant": True},
-    "q_feature_expert": {"q_feature_policy": "expert"},
+    "mean": {**_LITERAL, "aggregate": "mean"},
+    "per_state": {**_LITERAL, "slack": "per_state"},
+    "w2_squared": {**_LITERAL, "distance": "w2_squared"},
+    "noise_variance": {**_LITERAL, "noise_is_variance": True},
+    "psi_affine": {**_LITERAL, "psi_linear": True, "psi_constant": True},
+    "q_feature_expert": {**_LITERAL, "q_feature_policy": "expert"},
 }
 """Interpretations of the Fig 3.1 setting (keyword arguments of
-:func:`frugalrl.irl.scalar_lqg_irl_problem`); ``docs/irl.md`` measures each one."""
+:func:`frugalrl.irl.scalar_lqg_irl_problem`); ``docs/irl.md`` measures each one. Every variant
+starts from the ``thesis-literal`` preset (the reproduction experiments request it explicitly; the
+library default is ``recover-expert``), so their results do not depend on the library default."""
 
 VARIANT_LABELS: dict[str, str] = {
     "literal": "literal (ψ=[s²,a²,sa], π=ηs, sum, W₂)",

@@ -5,13 +5,19 @@ System: the 3-D pitch-control LQG sampled at 1 s (3.61), ``Q = diag(0, 0, 500)``
 (:func:`frugalrl.envs.pitch_control_system`). Rewards:
 
 - r₀ (3.62) ``= -sᵀQs - aᵀRa``, the real reward, learned with γ^E = 0.9 and horizon 10;
-- r₁ (3.63) ``= Q_s̄^{π^E}(s, a)``, the exact Q-function of the expert of the *shifted* problem at
-  γ^E, learned with γ = 0 and horizon 1 (a Q-function as reward: its greedy policy is that
-  expert, so one step suffices — the same (γ* = 0, H = 1) pairing as Figs 3.2-3.3). The printed
-  goal ``s̄ = [0.7854, 0, 0.5236]`` is not an equilibrium (``docs/foundation.md``); the shifted
-  problem uses the cost-equivalent equilibrium ``[0, 0, 0.5236]`` (same state cost for every
-  state, since Q weighs only the pitch angle), whose expert is ``u = -K s + 0.267`` with the
-  same gain K as the original expert.
+- r₁ (3.63)-(3.64): the reward the sample-aware IRL solver returns, ``r_θ* = θ*₀ r₀ + θ*₁
+  Q_s̄^{π^E}`` with its discount γ*, solved for each forward budget M of ``irl_budgets`` (ε₁(M, γ)
+  of 3.52) from the unit's own data: D_LSTD = 40 initial states U[-1, 1]³ × 5 expert steps with
+  action noise N(0, 0.05²), D_IRL = 200 states, N = 200, c = 0.01, the learner class of the
+  unit, ψ and the preset of ``irl_preset`` (:func:`frugalrl.irl.lqg_irl_problem`), W₂; the
+  solve starts from the centre of Θ × [0, γ_max] and is validated (Riccati policy of the learned
+  reward vs the expert, flagged when > 5 % away). ``Q_s̄^{π^E}`` is the exact Q-function of the
+  expert of the *shifted* problem at γ^E; the printed goal ``s̄ = [0.7854, 0, 0.5236]`` is not an
+  equilibrium (``docs/foundation.md``); the shifted problem uses the cost-equivalent equilibrium
+  ``[0, 0, 0.5236]`` (same state cost for every state, since Q weighs only the pitch angle),
+  whose expert is ``u = -K s + 0.267`` with the same gain K as the original expert. REINFORCE on
+  r₁ uses horizon 1 when γ* = 0 (a Q-function as reward) and ``r1_horizon`` otherwise; the
+  r₁(M) curve is read at M samples against r₀'s.
 
 REINFORCE (Gaussian policy, mean linear in the state, from η = 0; 20 fixed initial states
 U[-1, 1]³, one trajectory each per update; Adam steps) on each reward; the curve is the
@@ -25,6 +31,7 @@ holds the pitch at 0.52 rad, a large bias under r₀.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -32,7 +39,7 @@ from typing import Any, Literal
 import numpy as np
 
 from frugalrl.envs.lqg import BatchedLQG, affine_policy_q, optimal_policy
-from frugalrl.envs.pitch import PITCH_SHIFTED_GOAL, pitch_control_system
+from frugalrl.envs.pitch import PITCH_SHIFTED_GOAL, cost_equivalent_goal, pitch_control_system
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.stats import CurveStats
@@ -45,13 +52,13 @@ from frugalrl.experiments.irl_common import (
     select_runs,
 )
 from frugalrl.features.base import LinearFeatures
+from frugalrl.irl import IRL_PRESETS, IRLResult, lqg_irl_problem, solve_irl
 from frugalrl.rl.policies import LinearGaussianPolicy
 from frugalrl.rl.reinforce import ReinforceConfig, reinforce
 
-__all__ = ["PitchConfig", "shifted_expert_q"]
+__all__ = ["PitchConfig", "reward_keys", "shifted_expert_q", "solve_pitch_irl"]
 
 POLICIES = ("linear", "offset")
-REWARDS = ("r0", "r1")
 
 
 @dataclass(frozen=True)
@@ -67,10 +74,17 @@ class PitchConfig:
     """Training discount on r₀ (the real reward needs the expert's discount)."""
     r0_horizon: int = 10
     """REINFORCE horizon on r₀ (0.9¹⁰ ≈ 0.35; the closed loop settles in a few steps)."""
-    r1_gamma: float = 0.0
-    """Training discount on r₁ (a Q-function as reward: γ = 0)."""
-    r1_horizon: int = 1
-    """REINFORCE horizon on r₁ (γ = 0: one step)."""
+    irl_budgets: tuple[float, ...] = (2_000.0, 16_000.0, 100_000.0)
+    """Forward budgets M of ε₁(M, γ) (3.52) for which r₁ = r_θ*(M) with γ*(M) is solved; each
+    r₁(M) curve is compared with r₀ at M samples."""
+    irl_preset: str = "recover-expert"
+    """Formulation of the pitch IRL problem (:data:`frugalrl.irl.IRL_PRESETS`; the learner's
+    offset follows ``policies``). ``thesis-literal`` (ψ without linear and constant terms) cannot
+    represent Q_s̄'s constant: its solve stops at the iteration cap (docs/irl.md)."""
+    irl_c: float = 0.01
+    """Constant c of ε₁ and ε₂ (3.52)."""
+    r1_horizon: int = 10
+    """REINFORCE horizon on r₁ when γ* > 0 (γ* = 0: one step, a Q-function as reward)."""
     sample_budget: int = 100_000
     """Learning samples per run."""
     n_init_states: int = 20
@@ -102,6 +116,14 @@ class PitchConfig:
         for name in ("r0_horizon", "r1_horizon", "sample_budget", "n_init_states"):
             if int(getattr(self, name)) < 1:
                 raise ConfigError(f"{name} must be >= 1")
+        if not self.irl_budgets or any(not float(m) > 0 for m in self.irl_budgets):
+            raise ConfigError("irl_budgets must be a non-empty list of budgets M > 0")
+        if len(set(self.irl_budgets)) != len(self.irl_budgets):
+            raise ConfigError(f"irl_budgets lists a budget twice: {list(self.irl_budgets)}")
+        if self.irl_preset not in IRL_PRESETS:
+            raise ConfigError(f"irl_preset must be one of {list(IRL_PRESETS)}")
+        if not (math.isfinite(self.irl_c) and self.irl_c > 0):
+            raise ConfigError(f"irl_c must be a finite number > 0, got {self.irl_c}")
         if not 0 < self.early_samples < self.sample_budget:
             raise ConfigError("early_samples must lie between 0 and sample_budget")
 
@@ -115,19 +137,45 @@ def shifted_expert_q(gamma_expert: float) -> tuple[Any, Any]:
     return affine_policy_q(shifted, Ks, gamma_expert, ks), ks
 
 
+def reward_keys(config: PitchConfig) -> list[str]:
+    """Unit reward keys: ``"r0"`` and ``"r1_M=<M>"`` for each budget of ``irl_budgets``."""
+    return ["r0", *(f"r1_M={float(m):g}" for m in config.irl_budgets)]
+
+
+def solve_pitch_irl(
+    config: PitchConfig, budget: float, offset: bool, rng: np.random.Generator
+) -> IRLResult:
+    """The pitch IRL problem (3.62)-(3.64) for forward budget M = ``budget``, solved from data
+    drawn with ``rng`` (module docstring)."""
+    system = pitch_control_system()
+    goal = cost_equivalent_goal(system.A, system.B, system.Q, PITCH_SHIFTED_GOAL)
+    problem = lqg_irl_problem(
+        system,
+        goal,
+        rng=rng,
+        gamma_expert=config.gamma_expert,
+        preset=config.irl_preset,  # type: ignore[arg-type]
+        policy_offset=offset,
+        M=float(budget),
+        c1=config.irl_c,
+        setting_name="pitch_control",
+    )
+    return solve_irl(problem)
+
+
 @dataclass(frozen=True, eq=False)
-class _QReward:
-    q: Any
+class _Reward:
+    reward: Any
 
     def __call__(self, obs: Any, act: Any, next_obs: Any) -> Any:
-        return self.q(obs, act)
+        return self.reward(obs, act)
 
 
 def _units(config: PitchConfig, seeds: Sequence[int]) -> list[Unit]:
     return [
         Unit(key=f"policy={p}/reward={r}/seed={s}", seed=s, params={"policy": p, "reward": r})
         for p in config.policies
-        for r in REWARDS
+        for r in reward_keys(config)
         for s in seeds
     ]
 
@@ -142,10 +190,25 @@ def _run_unit(config: PitchConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
         std=np.full(1, config.policy_std),
         features=LinearFeatures(constant=True) if offset else None,
     )
-    if kind == "r1":
-        q, _ = shifted_expert_q(config.gamma_expert)
-        reward_fn: Any = _QReward(q)
-        gamma, horizon = config.r1_gamma, config.r1_horizon
+    irl: dict[str, Any] = {}
+    if kind.startswith("r1_M="):
+        budget = float(kind.split("=", 1)[1])
+        sol = solve_pitch_irl(config, budget, offset, ctx.rng)
+        reward_fn: Any = _Reward(sol.reward_function())
+        gamma = sol.gamma
+        horizon = 1 if gamma <= 1e-9 else config.r1_horizon
+        v = sol.validation
+        irl = {
+            "irl_budget": budget,
+            "irl_theta": np.asarray(sol.theta, dtype=np.float64),
+            "irl_gamma": float(sol.gamma),
+            "irl_value": float(sol.value),
+            "irl_converged": bool(sol.converged),
+            "irl_iterations": int(sol.n_iterations),
+            "irl_flagged": bool(sol.flagged),
+            "irl_gain_error": math.nan if v is None or v.gain_error is None else v.gain_error,
+            "irl_horizon": horizon,
+        }
     else:
         reward_fn, gamma, horizon = None, config.r0_gamma, config.r0_horizon
     per_update = config.n_init_states * horizon
@@ -186,6 +249,7 @@ def _run_unit(config: PitchConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
     return {
         "policy": pol_kind,
         "reward": kind,
+        **irl,
         "expert_return": expert_return,
         "samples": res.curve.samples.astype(np.float64),
         "eval_return": np.asarray(res.curve.eval_return, dtype=np.float64),
@@ -196,22 +260,55 @@ def _run_unit(config: PitchConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
 def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcome:
     K, _ = optimal_policy(pitch_control_system(), config.gamma_expert)
     _, k_shift = shifted_expert_q(config.gamma_expert)
-    labels = {
-        "r0": f"r₀ real reward (γ = {config.r0_gamma:g}, H = {config.r0_horizon})",
-        "r1": f"r₁ = Q_s̄^π^E (γ = {config.r1_gamma:g}, H = {config.r1_horizon})",
-    }
+    keys = reward_keys(config)
+    budgets = {f"r1_M={float(m):g}": float(m) for m in config.irl_budgets}
     panels = []
     lines: list[dict[str, float]] = []
     stats: dict[str, Any] = {}
     tables: dict[str, Any] = {}
+    solver_rows = []
     for pol in config.policies:
-        runs = {k: select_runs(results, policy=pol, reward=k) for k in REWARDS}
+        runs = {k: select_runs(results, policy=pol, reward=k) for k in keys}
         single = min(len(v) for v in runs.values()) < 2
         end = min(float(np.asarray(r["samples"])[-1]) for v in runs.values() for r in v)
         grid = np.unique(
             np.concatenate([np.asarray(r["samples"]) for v in runs.values() for r in v])
         )
         grid = grid[grid <= end]
+        labels = {"r0": f"r₀ real reward (γ = {config.r0_gamma:g}, H = {config.r0_horizon})"}
+        s: dict[str, Any] = {}
+        for k, m in budgets.items():
+            g = np.array([float(r["irl_gamma"]) for r in runs[k]])
+            th = np.stack([np.asarray(r["irl_theta"]) for r in runs[k]])
+            labels[k] = (
+                f"r₁ = IRL reward for M = {fmt_samples(m)} (median γ* = {np.median(g):.2f}, "
+                f"θ*₀ = {np.median(th[:, 0]):.2f})"
+            )
+            s[k] = {
+                "budget": m,
+                "gamma_star": g.tolist(),
+                "theta_star": th.tolist(),
+                "value": [float(r["irl_value"]) for r in runs[k]],
+                "converged": int(sum(bool(r["irl_converged"]) for r in runs[k])),
+                "flagged": int(sum(bool(r["irl_flagged"]) for r in runs[k])),
+                "gain_error": [float(r["irl_gain_error"]) for r in runs[k]],
+                "horizon": [int(r["irl_horizon"]) for r in runs[k]],
+                "n_runs": len(runs[k]),
+            }
+            for i, r in enumerate(runs[k]):
+                solver_rows.append(
+                    (
+                        pol,
+                        m,
+                        i,
+                        float(r["irl_gamma"]),
+                        *np.asarray(r["irl_theta"]).tolist(),
+                        float(r["irl_value"]),
+                        bool(r["irl_converged"]),
+                        bool(r["irl_flagged"]),
+                        float(r["irl_gain_error"]),
+                    )
+                )
         curves = {
             labels[k]: CurveStats.from_runs(
                 [np.asarray(r["samples"]) for r in runs[k]],
@@ -219,7 +316,7 @@ def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcom
                 grid=grid,
                 allow_single=single,
             )
-            for k in REWARDS
+            for k in keys
         }
         costs = {
             labels[k]: CurveStats.from_runs(
@@ -228,28 +325,32 @@ def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcom
                 grid=grid,
                 allow_single=single,
             )
-            for k in REWARDS
+            for k in keys
         }
-        cross = find_crossover(
-            grid, curves[labels["r1"]].mean, curves[labels["r0"]].mean, atol=1e-9
+        s["r0"] = {"final_return": curve_at(curves[labels["r0"]], end)}
+        for k, m in budgets.items():
+            at = min(m, end)
+            cross = find_crossover(
+                grid, curves[labels[k]].mean, curves[labels["r0"]].mean, atol=1e-9
+            )
+            s[k].update(
+                {
+                    "return_at_budget": curve_at(curves[labels[k]], at),
+                    "r0_return_at_budget": curve_at(curves[labels["r0"]], at),
+                    "final_return": curve_at(curves[labels[k]], end),
+                    "crossover": {
+                        "kind": cross.kind,
+                        "samples": cross.x,
+                        "text": cross.describe(f"r₁(M = {fmt_samples(m)})", "r₀"),
+                    },
+                }
+            )
+            s[k]["r1_better_at_budget"] = bool(
+                s[k]["return_at_budget"][0] > s[k]["r0_return_at_budget"][0]
+            )
+        s["expert_return"] = float(
+            np.mean([float(r["expert_return"]) for v in runs.values() for r in v])
         )
-        s: dict[str, Any] = {
-            "crossover": {
-                "kind": cross.kind,
-                "samples": cross.x,
-                "text": cross.describe("r₁", "r₀"),
-            }
-        }
-        for k in REWARDS:
-            params = np.stack([np.asarray(r["final_params"]) for r in runs[k]])
-            s[k] = {
-                "return_at_early_samples": curve_at(curves[labels[k]], config.early_samples),
-                "return_at_thesis_crossover": curve_at(
-                    curves[labels[k]], min(config.thesis_crossover, end)
-                ),
-                "final_return": curve_at(curves[labels[k]], end),
-                "final_params_mean": params.mean(axis=0).tolist(),
-            }
         stats[pol] = s
         panels.append(
             (
@@ -259,13 +360,25 @@ def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcom
                 f"cost -Σ r₀ over {config.eval_horizon} steps (lower is better)",
             )
         )
-        s["expert_return"] = float(
-            np.mean([float(r["expert_return"]) for v in runs.values() for r in v])
-        )
         lines.append({f"expert π^E ({-s['expert_return']:.0f})": -s["expert_return"]})
         tables[f"return_curves_{pol}"] = curves_table(curves, label="reward")
+    tables["irl_solves"] = (
+        (
+            "policy",
+            "M",
+            "run",
+            "gamma_star",
+            "theta0",
+            "theta1",
+            "F",
+            "converged",
+            "flagged",
+            "gain_error",
+        ),
+        solver_rows,
+    )
     fig = band_figure(
-        panels, hlines=lines, suptitle="Pitch control: REINFORCE on r₀ vs r₁ (Fig 3.5)"
+        panels, hlines=lines, suptitle="Pitch control: REINFORCE on r₀ vs the IRL r₁(M) (Fig 3.5)"
     )
     for ax in fig.axes[: len(panels)]:
         ax.set_xscale("symlog", linthresh=max(100.0, config.sample_budget / 500))
@@ -273,38 +386,42 @@ def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcom
         ax.set_yscale("log")
 
     main = stats[config.policies[0]]
-    early_better = (
-        main["r1"]["return_at_early_samples"][0] > main["r0"]["return_at_early_samples"][0]
+    small, large = min(budgets, key=budgets.get), max(budgets, key=budgets.get)  # type: ignore[arg-type]
+    reproduced = bool(
+        main[small]["r1_better_at_budget"]
+        and (small == large or not main[large]["r1_better_at_budget"])
     )
-    reproduced = bool(early_better and main["crossover"]["kind"] == "crossover")
 
-    def ret(s: dict[str, Any], k: str, what: str) -> str:
-        m, lo, hi = s[k][what]
+    def ret(v: tuple[float, float, float]) -> str:
+        m, lo, hi = v
         return f"{m:.0f}" + (f" ({lo:.0f} to {hi:.0f})" if np.isfinite(lo) else "")
 
     parts = []
     for pol, s in stats.items():
-        parts.append(
-            f"{pol} learner: cumulative r₀ at {fmt_samples(config.early_samples)} samples r₁ "
-            f"{ret(s, 'r1', 'return_at_early_samples')} vs r₀ "
-            f"{ret(s, 'r0', 'return_at_early_samples')}, at the end r₁ "
-            f"{ret(s, 'r1', 'final_return')} vs r₀ {ret(s, 'r0', 'final_return')} (expert "
-            f"{s['expert_return']:.0f}); "
-            f"{s['crossover']['text']}"
-        )
+        sub = []
+        for k, m in budgets.items():
+            x = s[k]
+            sub.append(
+                f"M = {fmt_samples(m)}: IRL γ* = {np.median(x['gamma_star']):.2f}, θ*₀ = "
+                f"{np.median(np.asarray(x['theta_star'])[:, 0]):.2f} (converged "
+                f"{x['converged']}/{x['n_runs']}, flagged {x['flagged']}/{x['n_runs']}); "
+                f"cumulative r₀ at {fmt_samples(min(m, config.sample_budget))} samples r₁ "
+                f"{ret(x['return_at_budget'])} vs r₀ {ret(x['r0_return_at_budget'])}"
+            )
+        parts.append(f"{pol} learner (expert {s['expert_return']:.0f}): " + "; ".join(sub))
     measured = (
-        "; ".join(parts)
+        " | ".join(parts)
         + f" (thesis: r₁ better below ≈ {fmt_samples(config.thesis_crossover)} samples). "
         f"Expert gain -K = {np.round(-K[0], 3).tolist()}, shifted expert offset "
         f"{float(k_shift[0]):.3f}."
     )
     key_numbers: dict[str, Any] = {}
     for pol, s in stats.items():
-        key_numbers[f"{pol}: crossover (samples)"] = (
-            fmt_samples(s["crossover"]["samples"])
-            if s["crossover"]["kind"] == "crossover"
-            else s["crossover"]["kind"]
-        )
+        for k, m in budgets.items():
+            key_numbers[f"{pol}: r₁ better at M = {fmt_samples(m)}"] = s[k]["r1_better_at_budget"]
+            key_numbers[f"{pol}: γ*(M = {fmt_samples(m)})"] = round(
+                float(np.median(s[k]["gamma_star"])), 3
+            )
     key_numbers["thesis crossover"] = fmt_samples(config.thesis_crossover)
     return Outcome(
         results={
@@ -318,10 +435,11 @@ def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcom
         key_numbers=key_numbers,
         reproduced=reproduced,
         notes=(
-            "The verdict uses the first learner class of `policies`. The shifted goal is the "
-            "cost-equivalent equilibrium [0, 0, 0.5236] of the printed [0.7854, 0, 0.5236]. "
-            "The crossover is where the mean r₀-trained curve overtakes the r₁-trained one for "
-            "good (linear interpolation between evaluation points)."
+            "r₁ comes from the sample-aware IRL solver (θ*, γ*) for each budget M, not from "
+            "hand-set discounts. The verdict uses the first learner class of `policies`: r₁ of "
+            "the smallest M better than r₀ at M samples, and not better at the largest M. The "
+            "shifted goal is the cost-equivalent equilibrium [0, 0, 0.5236] of the printed "
+            "[0.7854, 0, 0.5236]."
         ),
     )
 
@@ -331,14 +449,19 @@ register(
         name="irl-pitch",
         title="Pitch control: real reward r₀ vs biased reward r₁ under a sample budget",
         thesis_ref="Fig 3.5",
-        claim="r₀ leads to higher cumulative rewards in the long run, but the biased r₁, the "
-        "expert's Q-function of a shifted pitch problem, performs better when samples are "
+        claim="r₀ leads to higher cumulative rewards in the long run, but the biased r₁ that "
+        "sample-aware IRL returns for a small budget M performs better when samples are "
         "limited (below ≈ 16 000).",
         config_cls=PitchConfig,
         units=_units,
         run_unit=_run_unit,
         aggregate=_aggregate,
-        quick={"sample_budget": 10_000, "n_eval_states": 20},
+        quick={
+            "sample_budget": 10_000,
+            "n_eval_states": 20,
+            "irl_budgets": (2_000.0, 10_000.0),
+            "policies": ("linear",),
+        },
         default_seeds=5,
         quick_seeds=2,
     )

@@ -103,7 +103,15 @@ def _run_unit(config: IRLvsRealConfig, unit: Unit, ctx: UnitContext) -> UnitResu
             reward_fn=StateActionReward(res.reward_function()),
             progress=ctx.progress,
         )
-        out.update({"gamma": res.gamma, "theta": res.theta, "irl_eta": res.eta})
+        out.update(
+            {
+                "gamma": res.gamma,
+                "theta": res.theta,
+                "irl_eta": res.eta,
+                "irl_flagged": res.flagged,
+                "irl_validation": "" if res.validation is None else res.validation.message,
+            }
+        )
     else:
         curve = run_scalar_reinforce(
             system,
@@ -167,6 +175,7 @@ def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Ou
             if k == "irl":
                 stats[k]["gamma_star"] = [float(r["gamma"]) for r in runs[k]]
                 stats[k]["theta_star"] = [np.asarray(r["theta"]).tolist() for r in runs[k]]
+                stats[k]["flagged_solves"] = int(sum(bool(r.get("irl_flagged")) for r in runs[k]))
             for s, (r, rt) in enumerate(zip(runs[k], reach, strict=True)):
                 rows_runs.append((env, k, s, float(r["gamma"]), float(r["eta"][-1]), rt))
         cross = find_crossover(
@@ -224,9 +233,12 @@ def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Ou
         return f"{m:.3f}" + (f" ({lo:.3f} to {hi:.3f})" if np.isfinite(lo) else "")
 
     g_stars = same["irl"]["gamma_star"] + pert["irl"]["gamma_star"]
+    n_flagged = same["irl"]["flagged_solves"] + pert["irl"]["flagged_solves"]
     measured = (
         f"IRL solve: γ* = {np.median(g_stars):.2f} in all runs (range {min(g_stars):.2f}–"
-        f"{max(g_stars):.2f}). Same env (optimum {same['optimal_eta']:.3f}): final η IRL "
+        f"{max(g_stars):.2f}); validation (Riccati policy of the learned reward vs the expert): "
+        f"{n_flagged} of {len(g_stars)} solves FLAGGED as far from the expert. "
+        f"Same env (optimum {same['optimal_eta']:.3f}): final η IRL "
         f"{fin(same, 'irl')}, real {fin(same, 'real')} — both within {config.tolerance:.0%}: "
         f"{both_recover}; samples to ±{config.tolerance:.0%} (median) IRL "
         f"{fmt_samples(same['irl']['median_samples_to_tolerance'])} vs real "
@@ -247,6 +259,7 @@ def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Ou
             "same env: both recover the optimum": both_recover,
             "same env: IRL needs fewer samples": irl_fewer,
             "perturbed: real recovers its optimum": real_correct,
+            "IRL solves flagged by validation": n_flagged,
             "perturbed: IRL better at early samples": irl_early,
             "perturbed: real overtakes at": fmt_samples(pert["return_crossover"]["samples"])
             if overtakes
