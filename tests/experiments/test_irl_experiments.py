@@ -37,7 +37,7 @@ from frugalrl.experiments.irl_mountaincar import (
     MountainCarFeatures,
     search_expert,
 )
-from frugalrl.experiments.irl_pitch import shifted_expert_q
+from frugalrl.experiments.irl_pitch import reward_keys, shifted_expert_q, solve_pitch_irl
 from frugalrl.experiments.irl_sample_efficiency import reach_ratios
 from frugalrl.runner import run_unit_by_name
 
@@ -270,6 +270,23 @@ def test_pitch_r1_is_the_q_function_of_the_shifted_expert(rng: np.random.Generat
         assert grid[int(np.argmax(vals))] == pytest.approx(float(-K[0] @ row + k[0]), abs=2e-3)
     with pytest.raises(ConfigError, match="policies"):
         resolve_config(get_experiment("irl-pitch").config_cls, overrides={"policies": "affine"})
+
+
+def test_pitch_r1_comes_from_the_solver_per_budget() -> None:
+    """r₁(M) is the solver's (θ*, γ*) for budget M: converged, validated, deterministic."""
+    cfg = get_experiment("irl-pitch").config_cls()
+    assert reward_keys(cfg) == ["r0", "r1_M=2000", "r1_M=16000", "r1_M=100000"]
+    a = solve_pitch_irl(cfg, 2_000.0, False, np.random.default_rng(0))
+    b = solve_pitch_irl(cfg, 2_000.0, False, np.random.default_rng(0))
+    assert a.converged and a.validation is not None and a.validation.method == "lqg_riccati"
+    assert not a.flagged
+    assert a.settings["problem"]["M"] == 2000.0 and a.settings["problem"]["distance"] == "w2"
+    assert a.settings["problem"]["w2_cell_enumeration"]  # d_η = 3: exact W₂ inner solver
+    np.testing.assert_array_equal(a.theta, b.theta)
+    assert a.gamma == b.gamma
+    for bad in ({"irl_budgets": "0"}, {"irl_budgets": "2000,2000"}, {"irl_preset": "x"}):
+        with pytest.raises(ConfigError):
+            resolve_config(get_experiment("irl-pitch").config_cls, overrides=bad)
 
 
 # -- Mountain Car ---------------------------------------------------------------------------------

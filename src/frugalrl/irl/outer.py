@@ -245,6 +245,9 @@ class OuterOptions:
     iterations (the iterates creep along a kink of ``F``; 0 disables the test)."""
     stall_window: int = 10
     """Accepted iterations the ``rtol`` test looks back over."""
+    gamma_steps: bool = True
+    """After each accepted step, also try a step along ``-dF/dγ`` alone with its own adaptive
+    scale (block steps of 3.57: kinks of F in θ otherwise cap the γ step)."""
     backtrack: float = 0.5
     """Factor applied to ``t`` after a rejected trial step."""
     armijo: float = 1e-4
@@ -265,7 +268,7 @@ class OuterOptions:
     """Seed of the gradient-sampling points (runs are deterministic for a fixed seed)."""
     solver: SolverName = "auto"
     """Inner solver."""
-    validation_restarts: int = 8
+    validation_restarts: int = 4
     """When the best run's validation is flagged (its reward's optimal policy is far from the
     expert), further starts tried before returning it: the lowest points of a coarse
     12-discount grid not yet started from (0: none)."""
@@ -345,12 +348,19 @@ class _Stepper:
         return float(dth @ dth) / o.step_theta**2 + dga**2 / o.step_gamma**2
 
     def search(
-        self, theta: FloatArray, gamma: float, F: float, dt: FloatArray, dg: float, t: float
+        self,
+        theta: FloatArray,
+        gamma: float,
+        F: float,
+        dt: FloatArray,
+        dg: float,
+        t: float,
+        max_backtracks: int | None = None,
     ) -> tuple[FloatArray, float, PotentialGradient, float] | None:
         """Backtracking from scale ``t`` along ``-(dt, dg)``; ``None`` if no acceptable step
         longer than ``xtol`` is found."""
         o = self.opts
-        for _ in range(o.max_backtracks):
+        for _ in range(o.max_backtracks if max_backtracks is None else max_backtracks):
             th_new, ga_new = self.move(theta, gamma, dt, dg, t)
             dth, dga = th_new - theta, ga_new - gamma
             if math.sqrt(float(dth @ dth) + dga**2) <= o.xtol:
@@ -432,6 +442,7 @@ def _descend(
     rng = np.random.default_rng(opts.seed)
     radius = opts.sampling_radius
     kink_mode = False
+    t_g = 0.0
     gnorm = math.sqrt(
         opts.step_theta**2 * float(cur.dtheta @ cur.dtheta) + opts.step_gamma**2 * cur.dgamma**2
     )
@@ -492,14 +503,21 @@ def _descend(
             run.n_sampling_steps += 1
             kink_mode = True
         theta, gamma, cur, t = step
-        run.theta.append(theta)
-        run.gamma.append(gamma)
-        run.value.append(cur.solution.value)
-        run.gtheta.append(cur.dtheta)
-        run.ggamma.append(cur.dgamma)
-        run.step.append(t)
-        run.final = cur
+        _record(run, step)
         t *= opts.grow
+        if opts.gamma_steps and cur.differentiable and cur.dgamma != 0.0:
+            # A γ-only step with its own scale: kinks of F in θ (the inner maximizer switching
+            # cells) cap the joint step, while F is smooth along γ (docs/irl.md).
+            t_g = max(t_g, t)
+            g_step = st.search(
+                theta, gamma, cur.solution.value, np.zeros_like(theta), cur.dgamma, t_g, 6
+            )
+            if g_step is not None:
+                theta, gamma, cur, t_g = g_step
+                _record(run, g_step)
+                t_g *= opts.grow
+            else:
+                t_g = t
         w = opts.stall_window
         if opts.rtol > 0 and len(run.value) > w:
             drop = run.value[-w - 1] - run.value[-1]
@@ -512,6 +530,17 @@ def _descend(
                 return run
     run.reason = f"iteration cap max_iter={opts.max_iter} reached"
     return run
+
+
+def _record(run: _Run, step: tuple[FloatArray, float, PotentialGradient, float]) -> None:
+    theta, gamma, cur, t = step
+    run.theta.append(theta)
+    run.gamma.append(gamma)
+    run.value.append(cur.solution.value)
+    run.gtheta.append(cur.dtheta)
+    run.ggamma.append(cur.dgamma)
+    run.step.append(t)
+    run.final = cur
 
 
 def _default_start(problem: IRLProblem) -> tuple[FloatArray, float]:
