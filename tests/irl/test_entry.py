@@ -37,9 +37,6 @@ B = 1.0
 Q = 1.0
 R = 1.0
 
-[q_features]
-name = "quadratic"
-
 [solver]
 n_gammas = 20
 n_thetas = 11
@@ -98,12 +95,18 @@ def test_minimal_config_defaults_and_output_dir(
     workdir: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     cfg = load_config(_write(workdir, MINIMAL + '\n[output]\ndir = "from_config"\n'))
-    assert cfg.features["policy_features"] == {"name": "linear"}
+    # The recover-expert formulation by default: ψ with linear and constant terms, affine learner.
+    assert cfg.features["policy_features"] == {"name": "linear", "constant": True}
+    assert cfg.features["q_features"] == {"name": "quadratic", "linear": True, "constant": True}
     assert cfg.irl["M"] == float("inf") and cfg.expert["policy"] == "fit"
     json.dumps(cfg.to_dict())  # JSON-able (inf as a string)
     out = run_config(cfg)
     assert out.grid is not None and out.grid.values.shape == (20, 11)
     assert out.info["expert_in_learner_class"]
+    # Validated on dynamics fitted to the demonstrations (s' = s + a, noise-free): recovered.
+    v = out.result.validation
+    assert v is not None and v.method == "lqg_riccati_fitted" and not v.flagged
+    assert v.gain_error is not None and v.gain_error < 0.05
     monkeypatch.chdir(workdir)  # [output] dir is relative to the working directory
     assert main(_args(workdir / "irl.toml", None)) == 0
     assert (workdir / "from_config" / "results.json").is_file()
@@ -115,7 +118,7 @@ def test_gradient_method_with_start_and_explicit_expert(workdir: Path) -> None:
         '[solver]\nmethod = "gradient"\nstart_theta = [0.5, 0.5]\n'
         "start_gamma = 0.3\nmax_iter = 50\n",
     )
-    text += "\n[expert]\neta = [-0.5884]\n"
+    text += "\n[expert]\neta = [-0.5884, 0.0]\n"
     out = run_config(load_config(_write(workdir, text)))
     assert out.grid is None
     assert out.result.start_points[0].tolist() == [0.5, 0.5, 0.3]
@@ -129,7 +132,7 @@ def test_expert_as_a_callable(workdir: Path) -> None:
         load_config(_write(workdir, MINIMAL + '\n[expert]\npolicy = "numpy:negative"\n'))
     )
     assert out.info["expert"] == "callable numpy:negative"
-    np.testing.assert_allclose(out.info["expert_eta"], [-1.0])
+    np.testing.assert_allclose(out.info["expert_eta"], [-1.0, 0.0], atol=1e-12)
     bad = MINIMAL + '\n[expert]\npolicy = "numpy:negative"\nkwargs = {bogus = 1}\n'
     with pytest.raises(ConfigError, match="kwargs do not fit"):
         run_config(load_config(_write(workdir, bad)))
@@ -203,10 +206,10 @@ def test_bad_inputs_write_nothing(workdir: Path) -> None:
     assert not out.exists()
     # An unknown feature name.
     with pytest.raises(ConfigError, match=r"\[q_features\] unknown features 'cubic'"):
-        main(_args(_write(workdir, MINIMAL.replace('"quadratic"', '"cubic"')), out))
+        main(_args(_write(workdir, MINIMAL + '\n[q_features]\nname = "cubic"\n'), out))
     # Explicit expert parameters of the wrong size.
-    with pytest.raises(ShapeError, match=r"\[expert\] eta has 2 entries"):
-        main(_args(_write(workdir, MINIMAL + "\n[expert]\neta = [1.0, 2.0]\n"), out))
+    with pytest.raises(ShapeError, match=r"\[expert\] eta has 3 entries"):
+        main(_args(_write(workdir, MINIMAL + "\n[expert]\neta = [1.0, 2.0, 3.0]\n"), out))
     # A file that is not a dataset.
     (workdir / "junk.npz").write_bytes(b"not a zip")
     with pytest.raises(DataFormatError, match=r"not an \.npz"):

@@ -4,8 +4,10 @@ configuration file, for users with expert demonstrations but no reward.
 The TOML file names the expert data, the expert policy (fitted from the demonstrations when only
 demonstrations exist), the reward features φ, the Q features ψ, the learner's policy features,
 the constants of (3.52)/(3.55) and the solver; the command solves ``min_{θ, γ} F(θ, γ)`` and
-writes the result. Layout (every key except ``data.path``, ``reward_features`` and ``q_features``
-is optional; the values shown are the defaults)::
+writes the result. Layout (every key except ``data.path`` and ``reward_features`` is optional;
+the values shown are the defaults: the ``recover-expert`` formulation, ψ with linear and constant
+terms and an affine learner; ``name = "quadratic"`` for ψ and ``name = "linear"`` for the learner
+are the printed (3.55), the ``thesis-literal`` preset)::
 
     [data]
     path = "demos.npz"        # frugalrl .npz (relative to the TOML file) or "minari:DATASET_ID"
@@ -21,10 +23,13 @@ is optional; the values shown are the defaults)::
 
     [reward_features]         # φ(s, a): a frugalrl feature name or "package.module:factory",
     name = "..."              # the other keys are its keyword arguments (make_features)
-    [q_features]              # ψ(s, a) of LSTDQ, e.g. name = "quadratic"
+    [q_features]              # ψ(s, a) of LSTDQ
     name = "quadratic"
-    [policy_features]         # x(s) of the learner π_η(s) = η x(s)
+    linear = true
+    constant = true
+    [policy_features]         # x(s) of the learner π_η(s) = η x(s), here [s, 1]
     name = "linear"
+    constant = true
 
     [irl]                     # IRLProblem fields
     N = 0                     # IRL sample count of ε₂ (0: |D_IRL|)
@@ -45,7 +50,7 @@ is optional; the values shown are the defaults)::
     n_thetas = 101            # grid values of θ₀ (two reward features on the simplex)
     lattice_resolution = 10   # simplex lattice step 1/resolution (more than two features)
     n_starts = 1              # lowest grid points refined
-    inner = "auto"            # inner solver: "auto", "exact" or "general"
+    inner = "auto"            # inner solver: "auto", "exact", "ascent" or "general"
     n_restarts = 8            # SLSQP starts of the general inner solver
     max_iter = 300
     step_theta = 1.0
@@ -63,7 +68,11 @@ Outputs (all computed before the first file is written; every file written atomi
 back, with the reward features when they are quadratic forms), ``results.json`` (θ*, γ*, η*, F*,
 λ*, stop reason, data and expert summary, the resolved configuration), ``summary.md``,
 ``history.png`` (F, γ and θ along the outer iterations) and, for a 2-feature grid,
-``landscape.png``. Bad input — unknown keys, values of the wrong type, missing files, feature
+``landscape.png``. Every result is validated (:mod:`frugalrl.irl.validation`): when φ is made of
+quadratic forms, the optimal policy of ``(r_θ*, γ*)`` on linear dynamics fitted to the
+demonstrations by least squares (Riccati) is set beside the expert; a reward whose policy is more
+than 5 % from the expert is FLAGGED in the printed line, ``results.json`` and ``summary.md``.
+Bad input — unknown keys, values of the wrong type, missing files, feature
 dimensions that do not fit the data — raises a :class:`~frugalrl.errors.FrugalError` naming the
 key or the problem (the CLI prints it on one line), and nothing is written.
 
@@ -108,6 +117,7 @@ from frugalrl.irl.outer import (
 from frugalrl.irl.policies import LinearPolicy, LinearPolicyClass, fit_expert_policy
 from frugalrl.irl.problem import IRLProblem
 from frugalrl.irl.result import IRLResult
+from frugalrl.irl.validation import LinearDynamics, fit_linear_dynamics
 
 __all__ = [
     "IRLRunConfig",
@@ -168,7 +178,7 @@ _SCHEMA: dict[str, dict[str, _Key]] = {
         "n_thetas": _Key("int", 101, minimum=2),
         "lattice_resolution": _Key("int", 10, minimum=1),
         "n_starts": _Key("int", 1, minimum=1),
-        "inner": _Key("choice", "auto", choices=("auto", "exact", "general")),
+        "inner": _Key("choice", "auto", choices=("auto", "exact", "ascent", "general")),
         "n_restarts": _Key("int", 8, minimum=1),
         "max_iter": _Key("int", 300, minimum=0),
         "step_theta": _Key("float", 1.0, minimum=0.0, exclusive=True),
@@ -185,8 +195,10 @@ _SCHEMA: dict[str, dict[str, _Key]] = {
 _FEATURE_SECTIONS = ("reward_features", "q_features", "policy_features")
 _FEATURE_DEFAULTS: dict[str, Any] = {
     "reward_features": _REQUIRED,
-    "q_features": _REQUIRED,
-    "policy_features": {"name": "linear"},
+    # The recover-expert formulation by default (docs/irl.md): ψ with linear and constant terms
+    # and an affine learner π_η(s) = η [s; 1].
+    "q_features": {"name": "quadratic", "linear": True, "constant": True},
+    "policy_features": {"name": "linear", "constant": True},
 }
 
 
@@ -565,6 +577,7 @@ def build_problem(cfg: IRLRunConfig) -> tuple[IRLProblem, dict[str, Any]]:
         lstd_ridge=irl["lstd_ridge"],
         expert_eta=expert_eta,
         info={"config": str(cfg.path), "data": source},
+        dynamics=_fitted_dynamics(phi, lstd),
     )
     info = {
         "data": source,
@@ -583,6 +596,17 @@ def build_problem(cfg: IRLRunConfig) -> tuple[IRLProblem, dict[str, Any]]:
         "exact_inner_solver": problem.quadratic is not None,
     }
     return problem, info
+
+
+def _fitted_dynamics(phi: Any, lstd: Triplets) -> LinearDynamics | None:
+    """Least-squares linear dynamics of the demonstrations for the closed-form validation, when
+    φ is made of quadratic forms (None otherwise, or when the fit is not unique)."""
+    if not isinstance(phi, QuadraticFormFeatures):
+        return None
+    try:
+        return fit_linear_dynamics(lstd)
+    except FrugalError:
+        return None
 
 
 # -- solving and writing ------------------------------------------------------------------------
@@ -713,6 +737,7 @@ def _summary_md(cfg: IRLRunConfig, out: IRLRunOutput, files: list[str]) -> str:
         f"| λ* | {r.multiplier:.4g} |",
         f"| outer loop | {r.n_iterations} iterations, converged: {r.converged} |",
         f"| stop reason | {r.stop_reason} |",
+        f"| validation | {'—' if r.validation is None else r.validation.message} |",
         "",
         "Use it: `IRLResult.load('irl_result')` → `result.reward_function()` (r_θ*(s, a) with "
         "`.gamma = γ*`) or `frugalrl.irl.learned_reward_wrapper(env, result)`.",
@@ -746,6 +771,8 @@ def write_outputs(cfg: IRLRunConfig, out: IRLRunOutput, out_dir: Path) -> list[P
         "converged": r.converged,
         "stop_reason": r.stop_reason,
         "n_iterations": r.n_iterations,
+        "flagged": r.flagged,
+        "validation": None if r.validation is None else r.validation.to_dict(),
         "grid_argmin": None
         if out.grid is None
         else {
@@ -795,9 +822,10 @@ def main(args: argparse.Namespace) -> int:
     out = run_config(cfg)
     write_outputs(cfg, out, out_dir)
     r = out.result
+    check = "not validated" if r.validation is None else r.validation.message
     print(
         f"frugalrl irl: θ* = {np.round(r.theta, 4).tolist()}, γ* = {r.gamma:.4g}, "
-        f"η* = {np.round(r.eta, 4).tolist()}, F* = {r.value:.4g} -> {out_dir}"
+        f"η* = {np.round(r.eta, 4).tolist()}, F* = {r.value:.4g}; {check} -> {out_dir}"
     )
     return 0
 
