@@ -2,50 +2,67 @@
 
 Usage::
 
-    python benchmarks/bench_irl.py                    # timings (targets: solve < 1 s, grid < 2 s)
+    python benchmarks/bench_irl.py                    # timings (targets: solve < 1 s, grid < 2 s,
+                                                      # pitch W₂ solve ≤ 5 s and converged)
+    python benchmarks/bench_irl.py --recovery         # validated recovery over 20 data seeds
     python benchmarks/bench_irl.py --interpretations  # Fig 3.1 argmins per interpretation choice
     python benchmarks/bench_irl.py --interpretations --seeds 50 --markdown
 
-Timings: (1) one scalar-LQG solve, outer loop (3.57) to convergence from the default start and
-by grid-then-refine; (2) the Fig 3.1 landscape, 100 γ × 101 θ₀ × 5 goals, with the closed-form
-inner solver. The interpretation study evaluates the Fig 3.1 grid for every variant of the
+Timings (wall and CPU time of this process): (1) one scalar-LQG solve, outer loop (3.57) to
+convergence from the default start and by grid-then-refine, for the thesis-literal preset and the
+recover-expert default; (2) the pitch-control solve with the default W₂; (3) the Fig 3.1
+landscape, 100 γ × 101 θ₀ × 5 goals, with the closed-form inner solver. The interpretation study evaluates the Fig 3.1 grid for every variant of the
 ambiguous choices (SPEC §5) over several data seeds and reports the argmin (γ*, θ₀*) per goal.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import time
 from typing import Any
 
 import numpy as np
 
-from frugalrl.irl import potential_grid, scalar_lqg_irl_problem, solve_irl, solve_irl_grid_refine
+from frugalrl.irl import (
+    IRLResult,
+    potential_grid,
+    scalar_lqg_irl_problem,
+    solve_irl,
+    solve_irl_grid_refine,
+)
 
 GOALS = (0.0, 0.1, 0.2, 0.3, 0.4)
 GAMMAS = np.linspace(0.0, 0.99, 100)
 THETA0 = np.linspace(0.0, 1.0, 101)
 
 EXACT_REPR: dict[str, Any] = {"psi_linear": True, "psi_constant": True, "policy_offset": True}
+LIT: dict[str, Any] = {"preset": "thesis-literal"}
 VARIANTS: dict[str, dict[str, Any]] = {
-    "default (sum, once, W2, std 0.05, ψ=[s²,a²,sa], π=ηs)": {},
-    "aggregate=mean": {"aggregate": "mean"},
-    "slack=per_state": {"slack": "per_state"},
-    "distance=w2_squared": {"distance": "w2_squared"},
-    "noise_is_variance": {"noise_is_variance": True},
-    "noise_is_variance + aggregate=mean": {"noise_is_variance": True, "aggregate": "mean"},
-    "psi_linear+psi_constant": {"psi_linear": True, "psi_constant": True},
-    "policy_offset (w2_squared)": {"policy_offset": True, "distance": "w2_squared"},
-    "q_feature_policy=expert": {"q_feature_policy": "expert"},
-    "N=40": {"N": 40},
-    "exact repr.: psi lin+const, offset (w2_squared)": {**EXACT_REPR, "distance": "w2_squared"},
+    "default (sum, once, W2, std 0.05, ψ=[s²,a²,sa], π=ηs)": dict(LIT),
+    "aggregate=mean": {**LIT, "aggregate": "mean"},
+    "slack=per_state": {**LIT, "slack": "per_state"},
+    "distance=w2_squared": {**LIT, "distance": "w2_squared"},
+    "noise_is_variance": {**LIT, "noise_is_variance": True},
+    "noise_is_variance + aggregate=mean": {**LIT, "noise_is_variance": True, "aggregate": "mean"},
+    "psi_linear+psi_constant": {**LIT, "psi_linear": True, "psi_constant": True},
+    "policy_offset (w2_squared)": {**LIT, "policy_offset": True, "distance": "w2_squared"},
+    "q_feature_policy=expert": {**LIT, "q_feature_policy": "expert"},
+    "N=40": {**LIT, "N": 40},
+    "exact repr.: psi lin+const, offset (w2_squared)": {
+        **LIT,
+        **EXACT_REPR,
+        "distance": "w2_squared",
+    },
     "exact repr. + aggregate=mean (w2_squared)": {
+        **LIT,
         **EXACT_REPR,
         "distance": "w2_squared",
         "aggregate": "mean",
     },
     "exact repr. + noise_is_variance (w2_squared)": {
+        **LIT,
         **EXACT_REPR,
         "distance": "w2_squared",
         "noise_is_variance": True,
@@ -53,26 +70,108 @@ VARIANTS: dict[str, dict[str, Any]] = {
 }
 
 
+def _timed(fn: Any) -> tuple[Any, float, float]:
+    t, c = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - t, time.process_time() - c
+
+
+def _describe(r: IRLResult) -> str:
+    v = r.validation
+    check = "—" if v is None else ("FLAGGED" if v.flagged else "ok")
+    gain = "" if v is None or v.gain_error is None else f" gain err {100 * v.gain_error:.1f} %"
+    return (
+        f"γ*={r.gamma:.4f} θ*={np.round(r.theta, 4).tolist()} F*={r.value:.4g} "
+        f"iters={r.n_iterations} converged={r.converged} validation={check}{gain}"
+    )
+
+
 def bench_solve(repeats: int = 3) -> None:
-    """Outer loop to convergence on the scalar LQG (target < 1 s)."""
-    for goal in (0.0, 0.4):
-        p = scalar_lqg_irl_problem(goal, rng=np.random.default_rng(0))
+    """Outer loop to convergence on the scalar LQG (target: literal x̄ = 0.4 solve ≤ 1 s)."""
+    for preset, goal, seed in (
+        ("thesis-literal", 0.0, 0),
+        ("thesis-literal", 0.4, 0),
+        ("thesis-literal", 0.4, 1),
+        ("recover-expert", 0.4, 0),
+        ("recover-expert", 0.4, 1),
+    ):
+        p = scalar_lqg_irl_problem(goal, rng=np.random.default_rng(seed), preset=preset)  # type: ignore[arg-type]
         for name in ("solve_irl (default start)", "solve_irl_grid_refine"):
-            times = []
+            solver = solve_irl if name.startswith("solve_irl ") else solve_irl_grid_refine
+            best = (math.inf, math.inf)
+            r: Any = None
             for _ in range(repeats):
-                t = time.perf_counter()
-                r = solve_irl(p) if name.startswith("solve_irl ") else solve_irl_grid_refine(p)
-                times.append(time.perf_counter() - t)
+                r, wall, cpu = _timed(functools.partial(solver, p))
+                best = min(best, (wall, cpu))
             print(
-                f"x̄={goal:.1f} {name:26s} {min(times):6.3f} s (best of {repeats})  "
-                f"γ*={r.gamma:.4f} θ*={np.round(r.theta, 4).tolist()} η*={r.eta[0]:+.4f} "
-                f"F*={r.value:.4g} iters={r.n_iterations} converged={r.converged}"
+                f"{preset:14s} x̄={goal:.1f} seed {seed} {name:26s} {best[0]:6.3f} s wall "
+                f"{best[1]:6.3f} s CPU (best of {repeats})  {_describe(r)}",
+                flush=True,
             )
+
+
+def _pitch_solve(system: Any, goal: Any, *, M: float, offset: bool) -> IRLResult:
+    from frugalrl.irl import lqg_irl_problem
+
+    prob = lqg_irl_problem(system, goal, rng=np.random.default_rng(0), M=M, policy_offset=offset)
+    return solve_irl(prob)
+
+
+def bench_pitch(repeats: int = 2) -> None:
+    """Pitch-control solve (§3.4.3.2) with the default W₂ (target ≤ 5 s, converged).
+
+    The inner maximum of W₂ over the ellipsoid is exact by cell enumeration for the linear
+    learner (d_η = 3) and found by the sign-fixing ascent for the affine default (d_η = 4).
+    """
+    from frugalrl.envs import PITCH_SHIFTED_GOAL, cost_equivalent_goal, pitch_control_system
+
+    system = pitch_control_system()
+    goal = cost_equivalent_goal(system.A, system.B, system.Q, PITCH_SHIFTED_GOAL)
+    for offset in (True, False):
+        for M in (math.inf, 2000.0):
+            best = (math.inf, math.inf)
+            res: Any = None
+            for _ in range(repeats):
+                res, wall, cpu = _timed(
+                    functools.partial(_pitch_solve, system, goal, M=M, offset=offset)
+                )
+                best = min(best, (wall, cpu))
+            solver = "exact cells" if res.settings["problem"]["w2_cell_enumeration"] else "ascent"
+            print(
+                f"pitch W₂ recover-expert, learner {'η[s;1]' if offset else 'ηs   '} (d_η = "
+                f"{4 if offset else 3}, {solver}), M={M:g}: build + solve_irl {best[0]:.3f} s wall "
+                f"{best[1]:.3f} s CPU  {_describe(res)}",
+                flush=True,
+            )
+
+
+def recovery(seeds: int) -> None:
+    """Validated recovery at x̄ = 0.4 over data seeds: literal vs the recover-expert default."""
+    for preset in ("thesis-literal", "recover-expert"):
+        ok, errs, flagged_zero, t0 = 0, [], 0, time.perf_counter()
+        for seed in range(seeds):
+            p = scalar_lqg_irl_problem(0.4, rng=np.random.default_rng(seed), preset=preset)  # type: ignore[arg-type]
+            r = solve_irl_grid_refine(p)
+            v = r.validation
+            assert v is not None and v.gain_error is not None
+            errs.append(v.gain_error)
+            ok += int(not v.flagged)
+            flagged_zero += int(v.flagged and r.value < 1e-3)
+        print(
+            f"{preset:14s} x̄ = 0.4, {seeds} seeds: recovered (gain within 5 %) {ok}/{seeds}; "
+            f"flagged with F* < 1e-3: {flagged_zero}; gain error median "
+            f"{100 * np.median(errs):.1f} %, max {100 * np.max(errs):.1f} % "
+            f"[{time.perf_counter() - t0:.1f} s]",
+            flush=True,
+        )
 
 
 def bench_grid(repeats: int = 3) -> None:
     """Fig 3.1: 100 γ × 101 θ₀ × 5 goals with the closed-form inner solver (target < 2 s)."""
-    problems = [scalar_lqg_irl_problem(g, rng=np.random.default_rng(0)) for g in GOALS]
+    problems = [
+        scalar_lqg_irl_problem(g, rng=np.random.default_rng(0), preset="thesis-literal")
+        for g in GOALS
+    ]
     times = []
     grids = []
     for _ in range(repeats):
@@ -81,7 +180,7 @@ def bench_grid(repeats: int = 3) -> None:
         times.append(time.perf_counter() - t)
     t = time.perf_counter()
     for g in GOALS:
-        scalar_lqg_irl_problem(g, rng=np.random.default_rng(0))
+        scalar_lqg_irl_problem(g, rng=np.random.default_rng(0), preset="thesis-literal")
     t_build = time.perf_counter() - t
     print(
         f"Fig 3.1 grid 100 γ × 101 θ₀ × 5 goals: {min(times):.3f} s (best of {repeats}; "
@@ -132,43 +231,23 @@ def interpretations(seeds: int, markdown: bool) -> None:
             )
 
 
-def bench_pitch() -> None:
-    """Pitch-control solve (§3.4.3.2, target < 30 s) on the closed-form fast path (W₂²).
-
-    With the default W₂ the 3-D learner parameter goes through the general SLSQP solver inside
-    every potential evaluation; that solve did not finish within 300 s here, so it is not run.
-    """
-    from frugalrl.envs import PITCH_SHIFTED_GOAL, cost_equivalent_goal, pitch_control_system
-    from frugalrl.irl import lqg_irl_problem
-
-    system = pitch_control_system()
-    goal = cost_equivalent_goal(system.A, system.B, system.Q, PITCH_SHIFTED_GOAL)
-    for M in (math.inf, 1000.0):
-        prob = lqg_irl_problem(
-            system, goal, rng=np.random.default_rng(0), distance="w2_squared", M=M
-        )
-        t = time.perf_counter()
-        res = solve_irl(prob)
-        dt = time.perf_counter() - t
-        print(
-            f"pitch control (W2², M={M}) solve_irl {dt:.3f} s  γ*={res.gamma:.3f} "
-            f"θ*={np.round(res.theta, 3).tolist()} F*={res.value:.3g}"
-        )
-
-
 def main() -> None:
     """Entry point."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--interpretations", action="store_true", help="run the interpretation study")
     ap.add_argument("--seeds", type=int, default=20, help="data seeds of the study")
     ap.add_argument("--markdown", action="store_true", help="print the study as a markdown table")
+    ap.add_argument("--recovery", action="store_true", help="validated recovery over the seeds")
     args = ap.parse_args()
+    if args.recovery:
+        recovery(args.seeds)
+        return
     if args.interpretations:
         interpretations(args.seeds, args.markdown)
         return
     bench_solve()
-    bench_grid()
     bench_pitch()
+    bench_grid()
 
 
 if __name__ == "__main__":
