@@ -11,8 +11,9 @@ Usage::
 Timings (wall and CPU time of this process): (1) one scalar-LQG solve, outer loop (3.57) to
 convergence from the default start and by grid-then-refine, for the thesis-literal preset and the
 recover-expert default; (2) the pitch-control solve with the default W₂; (3) the Fig 3.1
-landscape, 100 γ × 101 θ₀ × 5 goals, with the closed-form inner solver. The interpretation study evaluates the Fig 3.1 grid for every variant of the
-ambiguous choices (SPEC §5) over several data seeds and reports the argmin (γ*, θ₀*) per goal.
+landscape, 100 γ × 101 θ₀ × 5 goals, with the closed-form inner solver. The interpretation study
+evaluates the Fig 3.1 grid for every variant of the ambiguous choices (SPEC §5) over several data
+seeds and reports the argmin (γ*, θ₀*) per goal.
 """
 
 from __future__ import annotations
