@@ -13,8 +13,12 @@
   maximized on its boundary: for a scalar ``η`` at one of the two interval ends (any distance);
   for a vector ``η`` with the squared distance W₂², by the S-lemma / trust-region secular
   equation ``Σ β_i² / (μ - λ_i)² = 1`` (global, with the "hard case"), vectorized over a batch
-  of ``(θ, γ)`` points. Vector ``η`` with the non-squared W₂ has no closed form here and uses
-  the general solver.
+  of ``(θ, γ)`` points; for a vector ``η`` with the printed W₂ (one action dimension, expert in
+  the class, ``d_η ≤ 3``) by enumerating the cells of the sign arrangement
+  (:mod:`frugalrl.irl.w2`: the maximum of a convex piecewise linear function on an ellipsoid).
+- ``"ascent"``: W₂ with one action dimension where the enumeration does not apply (``d_η ≥ 4``):
+  the monotone sign-fixing ascent of :func:`frugalrl.irl.w2.w2_ascent` from 64 boundary points
+  (a local maximum per start, no certificate).
 - ``"general"``: any :class:`~frugalrl.irl.ParametricPolicy` and any ``ψ``: SLSQP from several
   starting points (the expert's ``η`` and random perturbations of it at three scales) inside a
   box around the expert's ``η``; an optimum on the box boundary is reported as unbounded. This

@@ -694,7 +694,9 @@ class IRLProblem:
             "expert_eta": self.fitted_expert_eta.tolist(),
             "exact_inner_solver": self.quadratic is not None,
             "w2_cell_enumeration": self.w2_candidates is not None,
-            "validation": "lqg_riccati"
+            "validation": (
+                "lqg_riccati" if self.dynamics.source == "known" else "lqg_riccati_fitted"
+            )
             if self.dynamics is not None and hasattr(self.reward_features, "matrices")
             else ("forward_learner" if self.policy_oracle is not None else "unavailable"),
             "validation_tol": float(self.validation_tol),
