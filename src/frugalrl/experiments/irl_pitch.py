@@ -436,8 +436,9 @@ def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcom
         reproduced=reproduced,
         notes=(
             "r₁ comes from the sample-aware IRL solver (θ*, γ*) for each budget M, not from "
-            "hand-set discounts. The verdict uses the first learner class of `policies`: r₁ of "
-            "the smallest M better than r₀ at M samples, and not better at the largest M. The "
+            "hand-set discounts. The verdict uses the first learner class of `policies`: the mean "
+            "r₁ curve of the smallest M above the mean r₀ curve at M samples, and not above it at "
+            "the largest M (means over runs; the 95 % CIs printed beside them may overlap). The "
             "shifted goal is the cost-equivalent equilibrium [0, 0, 0.5236] of the printed "
             "[0.7854, 0, 0.5236]."
         ),
