@@ -91,7 +91,7 @@ def test_expert_and_features_of_the_scalar_setting() -> None:
 
 
 def test_scalar_builder_matches_fig31_setting() -> None:
-    p = scalar_lqg_irl_problem(0.1, rng=np.random.default_rng(0))
+    p = scalar_lqg_irl_problem(0.1, preset="thesis-literal", rng=np.random.default_rng(0))
     assert len(p.lstd) == 40 * 5 and p.irl_states.shape == (200, 1) and p.N == 200
     assert np.all(np.abs(p.irl_states) <= 1)
     assert np.all(np.abs(p.lstd.obs[:40]) <= 1)
@@ -100,14 +100,20 @@ def test_scalar_builder_matches_fig31_setting() -> None:
     # The action noise has std 0.05 by default, std √0.05 when read as a variance.
     resid = p.lstd.acts - p.expert(p.lstd.obs)
     assert 0.035 < resid.std() < 0.065
-    pv = scalar_lqg_irl_problem(0.1, rng=np.random.default_rng(0), noise_is_variance=True)
+    pv = scalar_lqg_irl_problem(
+        0.1, preset="thesis-literal", rng=np.random.default_rng(0), noise_is_variance=True
+    )
     assert 0.17 < (pv.lstd.acts - pv.expert(pv.lstd.obs)).std() < 0.28
     assert isinstance(p.reward_features, QuadraticFormFeatures)
     assert p.info["goal"] == [0.1] and p.info["action_noise_std"] == 0.05
     with pytest.raises(ParameterError, match="horizon"):
-        scalar_lqg_irl_problem(0.1, rng=np.random.default_rng(0), horizon=0)
+        scalar_lqg_irl_problem(
+            0.1, preset="thesis-literal", rng=np.random.default_rng(0), horizon=0
+        )
     with pytest.raises(ParameterError, match="process_noise"):
-        scalar_lqg_irl_problem(0.1, rng=np.random.default_rng(0), process_noise=-1.0)
+        scalar_lqg_irl_problem(
+            0.1, preset="thesis-literal", rng=np.random.default_rng(0), process_noise=-1.0
+        )
 
 
 def test_options_change_the_features_and_policy_class() -> None:
@@ -127,21 +133,30 @@ def test_pitch_control_like_system() -> None:
     # explains, the printed goal [0.7854, 0, 0.5236] is no equilibrium but costs the same).
     goal = np.array([0.0, 0.0, 0.5236])
     p = lqg_irl_problem(
-        system, goal, rng=np.random.default_rng(0), psi_linear=True, psi_constant=True
+        system,
+        goal,
+        rng=np.random.default_rng(0),
+        psi_linear=True,
+        psi_constant=True,
+        policy_offset=False,
     )
     assert p.info["goal_action"] == [pytest.approx(0.0, abs=1e-12)]
     assert (p.state_dim, p.action_dim, p.q_dim, p.n_params) == (3, 1, 15, 3)
-    grid = potential_grid(
-        p, [0.0, 0.5], [0.0, 1.0], solver="auto", options=InnerOptions(n_restarts=3)
+    grid = potential_grid(p, [0.0, 0.5], [0.0, 1.0])
+    assert grid.solver == "exact"  # W₂ with d_η = 3: the cell enumeration
+    general = potential_grid(
+        p, [0.0, 0.5], [0.0, 1.0], solver="general", options=InnerOptions(n_restarts=3)
     )
-    assert grid.solver == "general"  # vector η with W₂ has no closed form
     assert not np.any(np.isnan(grid.values))
+    finite = np.isfinite(grid.values)
+    assert np.all(general.values[finite] <= grid.values[finite] * (1 + 1e-6) + 1e-9)
     sq = lqg_irl_problem(
         system,
         goal,
         rng=np.random.default_rng(0),
         psi_linear=True,
         psi_constant=True,
+        policy_offset=False,
         distance="w2_squared",
     )
     exact = potential_grid(sq, np.linspace(0, 0.9, 10), np.linspace(0, 1, 11))
