@@ -282,16 +282,12 @@ def test_import_paths_need_allow_import_and_nothing_is_imported_or_written(
     )
     monkeypatch.syspath_prepend(str(workdir))
     out = workdir / "out"
-    os_system = MINIMAL.replace(
-        'name = "quadratic"', f'name = "os:system"\ncommand = "touch {marker}"'
-    )
+    os_system = MINIMAL + f'\n[q_features]\nname = "os:system"\ncommand = "touch {marker}"\n'
     cases = {
         "q_features": os_system,
         "expert": FAST + '\n[expert]\npolicy = "evil_irl_mod:policy"\n',
-        "nested": MINIMAL.replace(
-            'name = "quadratic"',
-            'name = "concat"\nparts = [{name = "evil_irl_mod:policy", dim = 1}]',
-        ),
+        "nested": MINIMAL
+        + '\n[q_features]\nname = "concat"\nparts = [{name = "evil_irl_mod:policy", dim = 1}]\n',
     }
     for text in cases.values():
         assert _cli("--config", str(_write(workdir, text)), "--out", str(out)) == 2
