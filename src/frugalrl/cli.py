@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from frugalrl import __version__
-from frugalrl.errors import FrugalError
+from frugalrl.errors import ConfigError, FrugalError
 
 __all__ = ["main"]
 
@@ -94,8 +94,6 @@ def _run_one(name: str, args: argparse.Namespace, out: Path, quick: bool) -> Pat
 
 
 def _out_path(value: str | None, option: str = "--out") -> Path | None:
-    from frugalrl.errors import ConfigError
-
     if value is None:
         return None
     if not value.strip():
@@ -131,6 +129,29 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
     path = write_report(args.dir, _out_path(args.output, "--output"))
     print(f"report: {path}")
+    return 0
+
+
+def _cmd_record(args: argparse.Namespace) -> int:
+    from frugalrl.experiments import record
+
+    root = Path(args.root)
+    if args.stale is not None:
+        if not (args.why or "").strip():
+            raise ConfigError("--stale NAME needs --why TEXT (the reason the entry is stale)")
+        entry = record.mark_stale(root, args.stale, args.why)
+        print(f"{entry.experiment}: marked stale -> {root / record.RECORD_FILE}")
+    elif args.run_dir is not None:
+        entry = record.add_run(
+            root, args.run_dir, command=args.command or "", wall_seconds=args.wall_seconds
+        )
+        print(f"{entry.experiment}: recorded ({entry.verdict}) -> {root / record.RECORD_FILE}")
+    else:
+        record.save_records(root, record.load_records(root))
+        print(f"rendered {root / record.DOC_FILE}")
+    problems = record.check_records(record.load_records(root))
+    for problem in problems:
+        print(f"note: {problem}")
     return 0
 
 
@@ -212,6 +233,18 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     p.add_argument("dir", help="folder holding one or more runs (results.json)")
     p.add_argument("--output", default=None, help="path of the page (default: DIR/report.html)")
     p.set_defaults(func=_cmd_report)
+
+    p = sub.add_parser(
+        "record",
+        help="add a finished run to the reproduction record (results/, docs/reproduction.md)",
+    )
+    p.add_argument("run_dir", nargs="?", help="a finished run folder to record")
+    p.add_argument("--root", default=".", help="repository root holding results/ and docs/")
+    p.add_argument("--command", help="the command that produced the run (stored verbatim)")
+    p.add_argument("--wall-seconds", type=float, help="wall time of the run, if known")
+    p.add_argument("--stale", metavar="NAME", help="mark experiment NAME's entry as stale")
+    p.add_argument("--why", help="with --stale: the reason")
+    p.set_defaults(func=_cmd_record)
 
     chosen = next((a for a in (argv or []) if not a.startswith("-")), None)
     for name, (_, help_text) in ENTRY_COMMANDS.items():

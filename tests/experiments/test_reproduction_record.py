@@ -118,3 +118,19 @@ def test_bad_input(tmp_path: Path) -> None:
     (tmp_path / RECORD_FILE).write_text(json.dumps({"format": "other"}))
     with pytest.raises(DataFormatError, match="not a frugalrl reproduction record"):
         load_records(tmp_path)
+
+
+def test_cli_record(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from frugalrl.cli import main
+
+    run = _selftest_run(tmp_path)
+    root = tmp_path / "repo"
+    assert main(["record", str(run), "--root", str(root), "--command", "x"]) == 0
+    assert "selftest: recorded" in capsys.readouterr().out
+    assert main(["record", "--root", str(root), "--stale", "irl-pitch"]) == 2
+    assert "needs --why" in capsys.readouterr().err
+    assert main(["record", "--root", str(root), "--stale", "irl-pitch", "--why", "new"]) == 0
+    assert load_records(root)["irl-pitch"].stale_reason == "new"
+    assert main(["record", "--root", str(root), "--stale", "no-such", "--why", "x"]) == 2
+    assert main(["record", "--root", str(root)]) == 0
+    assert (root / DOC_FILE).is_file()

@@ -199,7 +199,7 @@ def entry_from_run(
             if isinstance(secs, int | float):
                 compute += float(secs)
     if wall_seconds is None:
-        for doc in (manifest, results.get("provenance") or {}):
+        for doc in (results, manifest, results.get("provenance") or {}):
             value = doc.get("wall_seconds") if isinstance(doc, Mapping) else None
             if isinstance(value, int | float):
                 wall_seconds = float(value)
