@@ -23,12 +23,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Generic, Literal, TypeVar
 
-import cvxpy as cp
+import cvxpy
 import numpy as np
 from numpy.typing import ArrayLike
 
 from frugalrl._validation import FloatArray, as_float_array
 from frugalrl.errors import InfeasibleError, ParameterError, ShapeError
+
+cp: Any = cvxpy  # cvxpy's type hints do not export its atoms (norm, sum_squares, ...)
 
 __all__ = ["ApprenticeshipResult", "apprenticeship_learning"]
 

@@ -26,7 +26,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-import cvxpy as cp
+import cvxpy
 import numpy as np
 import scipy.optimize
 from numpy.typing import ArrayLike
@@ -35,7 +35,12 @@ from frugalrl._validation import FloatArray, as_float_array, check_discount
 from frugalrl.errors import EmptyDataError, InfeasibleError, ShapeError
 from frugalrl.irl.baselines.demos import Demonstrations
 
+cp: Any = cvxpy  # cvxpy's type hints do not export its atoms (norm, sum_squares, ...)
+
 __all__ = ["GIRLResult", "girl", "policy_gradient_jacobians", "sigma_girl"]
+
+_TIGHT = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12}
+"""Clarabel tolerances: the optimum often lies on a face of the simplex."""
 
 ScoreFn = Callable[[FloatArray, FloatArray], Any]
 """Batched score ``∇_η log π_η(a|s)``: (states (N, d_s), actions (N, d_a)) → (N, d_η)."""
@@ -65,8 +70,9 @@ def policy_gradient_jacobians(
 ) -> FloatArray:
     """Per-trajectory G(PO)MDP estimates ``D̂ᵢ`` (n, d_η, k) of the Jacobian ``∂∇_η J/∂ω``.
 
-    ``D̂ᵢ[j, c] = Σ_t Cᵢₜⱼ (γ^t φ_c(sᵢₜ, aᵢₜ) - b_{t j c})`` with ``Cᵢₜ = Σ_{t'≤t} ∇_η log π(aᵢₜ'|sᵢₜ')``
-    and the component-wise optimal baseline ``b_{tjc} = E[C²ₜⱼ γ^t φ_c] / E[C²ₜⱼ]``; the mean over
+    ``D̂ᵢ[j, c] = Σ_t Cᵢₜⱼ (γ^t φ_c(sᵢₜ, aᵢₜ) - b_{t j c})`` with
+    ``Cᵢₜ = Σ_{t'≤t} ∇_η log π(aᵢₜ'|sᵢₜ')`` and the component-wise optimal baseline
+    ``b_{tjc} = E[C²ₜⱼ γ^t φ_c] / E[C²ₜⱼ]``; the mean over
     trajectories is the usual G(PO)MDP gradient of each feature's return.
     """
     g = check_discount(gamma, allow_one=True)
@@ -111,7 +117,7 @@ def girl(jacobian: ArrayLike) -> GIRLResult:
     w = cp.Variable(k)
     prob = cp.Problem(cp.Minimize(cp.sum_squares((D / scale) @ w)), [w >= 0, cp.sum(w) == 1])
     try:
-        prob.solve(solver=cp.CLARABEL)
+        prob.solve(solver=cp.CLARABEL, **_TIGHT)
     except cp.error.SolverError as exc:
         raise InfeasibleError(f"GIRL's quadratic program failed: {exc}") from None
     if w.value is None:
@@ -131,8 +137,7 @@ def sigma_girl(jacobians: ArrayLike, *, ridge: float = 1e-8) -> GIRLResult:
     Ds = _jacobian(jacobians)
     if Ds.ndim != 3 or Ds.shape[0] < 2:
         raise ShapeError(
-            f"sigma_girl needs per-trajectory Jacobians of shape (n >= 2, d_eta, k), got "
-            f"{Ds.shape}"
+            f"sigma_girl needs per-trajectory Jacobians of shape (n >= 2, d_eta, k), got {Ds.shape}"
         )
     n, d, k = Ds.shape
     scale = float(np.max(np.abs(Ds))) or 1.0

@@ -43,7 +43,7 @@ class LQPolicy:
 
 
 def _split(H: FloatArray, n: int, m: int) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """``H`` over ``[s; a; 1]`` as the blocks ``(H_yy, H_ya, H_aa)`` over ``y = [s; 1]`` and ``a``."""
+    """``H`` over ``[s; a; 1]`` as blocks ``(H_yy, H_ya, H_aa)`` over ``y = [s; 1]`` and ``a``."""
     y_idx = np.r_[np.arange(n), n + m]
     a_idx = np.arange(n, n + m)
     return H[np.ix_(y_idx, y_idx)], H[np.ix_(y_idx, a_idx)], H[np.ix_(a_idx, a_idx)]

@@ -77,13 +77,13 @@ def ng_russell_lp(
     E = np.zeros((nr, S))
     E[np.arange(nr), rows_s] = 1.0
     Z = np.zeros((nr, S))
-    I = np.eye(S)
+    eye = np.eye(S)
     A_ub = np.vstack(
         [
             np.hstack([-Gr, E, Z]),  # t_s ≤ G R
             np.hstack([-Gr, Z, Z]),  # G R ≥ 0
-            np.hstack([I, np.zeros((S, S)), -I]),  # R ≤ u
-            np.hstack([-I, np.zeros((S, S)), -I]),  # -R ≤ u
+            np.hstack([eye, np.zeros((S, S)), -eye]),  # R ≤ u
+            np.hstack([-eye, np.zeros((S, S)), -eye]),  # -R ≤ u
         ]
     )
     b_ub = np.zeros(A_ub.shape[0])
