@@ -1,0 +1,958 @@
+"""``irl-baselines``: sample-aware IRL beside the baselines a user tries first (thesis §3.2, §3.4;
+issue 9; SPEC §5, §7).
+
+Every method sees the same expert demonstrations (``D_LSTD`` of
+:func:`~frugalrl.irl.lqg_irl_problem`: 40 trajectories of 5 steps from U[-1, 1], action noise
+std 0.05) and the same reward features ``φ = [r₀, Q_x̄^{π^E}]``; every learned reward ``(θ, γ)``
+is handed to the same forward learner, REINFORCE with a Gaussian policy linear in the state
+(η = 0 at the start, 20 fixed initial states, horizon 1 for γ = 0 and up to ``max_horizon``
+otherwise), in the deployment environment. Methods (:mod:`frugalrl.irl.baselines`):
+
+- ``sample_aware``: (3.55) solved on Fig 3.1's grid then refined (3.57), requested explicitly in
+  the expert-recovering formulation (ψ with linear and constant terms, affine inner learner,
+  W₂²), so the code is independent of the library default;
+- ``sample_aware_demos``: the same, when only demonstrations exist: the expert ``π^E`` and the
+  feature ``Q_x̄^{π^E}`` come from the least-squares fit of the demonstrations instead of the true
+  expert (``sample_aware`` gets ``Q_x̄^{π^E}`` in closed form from the true expert, as in the
+  thesis: information the demonstrations alone do not carry);
+- ``bc``: least-squares behavioural cloning of a linear policy (0 forward samples);
+- ``girl`` / ``sigma_girl``: weights that make the BC policy's G(PO)MDP gradient vanish, γ = γ^E;
+- ``al_projection`` / ``al_max_margin``: Abbeel & Ng with the exact LQ oracle (the model is
+  known to this baseline), the reward of the iterate closest to ``μ_E``;
+- ``maxent``: linear-quadratic MaxEnt IRL (model-based), γ = γ^E;
+- ``real_reward``: the true reward ``r₀`` with γ^E (a reference, not an IRL method).
+
+Cases: ``scalar`` (Fig 3.3's system), ``perturbed`` (rewards learned in the scalar LQG, learned
+from in A × 0.85, Fig 3.2), ``pitch`` (3-D pitch control), the regimes where sample-aware IRL
+should have an edge: ``scalar_N10/20/50`` (N demonstrated transitions), ``scalar_noisy``
+(action noise std 0.3), ``scalar_saturated`` (a saturated expert ``-u·tanh(Ks/u)`` the linear
+learner cannot represent; ``Q_x̄`` is then that of the BC fit), ``scalar_saturated_shift``
+(the same, deployed from U[-3, -1] ∪ [1, 3] instead of U[-1, 1]); and ``mountaincar``
+(BC, imitation of the BC policy, and the real reward on ``MountainCarContinuous-v0``).
+
+Reported per case and method over seeds (95 % Student-t CI): forward samples until the learned
+gain stays within ±5 % of the target (the deployment system's optimal gain at γ^E) — or, for the
+saturated and Mountain Car cases, until the return stays above the expert's return minus 5 % —
+the final gap, and the wall time (reward learning + forward learning).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import gymnasium as gym
+import numpy as np
+
+from frugalrl._validation import FloatArray
+from frugalrl.data.types import Triplets
+from frugalrl.envs.lqg import BatchedLQG, LQGSystem, affine_policy_q, lqg_reward, optimal_gain
+from frugalrl.envs.pitch import PITCH_SHIFTED_GOAL, pitch_control_system
+from frugalrl.envs.scalar import PERTURBED_A_SCALE, scalar_lqg_system
+from frugalrl.envs.wrappers import RewardFunctionWrapper
+from frugalrl.errors import ConfigError, FrugalError
+from frugalrl.evaluation.returns import evaluate_policy
+from frugalrl.evaluation.stats import mean_ci
+from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.irl_common import fmt_samples, select_runs
+from frugalrl.experiments.irl_mountaincar import (
+    ClippedLinearPolicy,
+    GoalActionReward,
+    MountainCarFeatures,
+)
+from frugalrl.irl import (
+    IRLProblem,
+    LinearPolicyClass,
+    OuterOptions,
+    QuadraticFormFeatures,
+    fit_expert_policy,
+    lqg_irl_problem,
+    potential_grid,
+    solve_irl_grid_refine,
+)
+from frugalrl.irl.baselines import (
+    BCPolicy,
+    Demonstrations,
+    LQPolicy,
+    apprenticeship_learning,
+    behavioural_cloning,
+    demonstrations_from_problem,
+    girl,
+    lq_feature_expectations,
+    lq_optimal_policy,
+    maxent_irl_lq,
+    policy_gradient_jacobians,
+    sigma_girl,
+)
+from frugalrl.rl.policies import LinearGaussianPolicy
+from frugalrl.rl.reinforce import ReinforceConfig, reinforce
+
+__all__ = ["CASES", "LQG_METHODS", "BaselinesConfig", "samples_above"]
+
+LQG_METHODS = (
+    "sample_aware",
+    "sample_aware_demos",
+    "bc",
+    "girl",
+    "sigma_girl",
+    "al_projection",
+    "al_max_margin",
+    "maxent",
+    "real_reward",
+)
+MC_METHODS = ("bc", "bc_imitation", "real_reward")
+CASES = (
+    "scalar",
+    "perturbed",
+    "pitch",
+    "scalar_N10",
+    "scalar_N20",
+    "scalar_N50",
+    "scalar_noisy",
+    "scalar_saturated",
+    "scalar_saturated_shift",
+    "mountaincar",
+)
+METHOD_LABELS = {
+    "sample_aware": "sample-aware IRL (3.55)",
+    "sample_aware_demos": "sample-aware IRL, expert and Q_x̄ from demonstrations only",
+    "bc": "behavioural cloning",
+    "girl": "GIRL",
+    "sigma_girl": "Σ-GIRL",
+    "al_projection": "apprenticeship (projection)",
+    "al_max_margin": "apprenticeship (max-margin)",
+    "maxent": "MaxEnt IRL (LQ)",
+    "real_reward": "real reward r₀ (reference)",
+    "bc_imitation": "imitate BC: r = -(a - π_BC(s))²",
+}
+# The formulation that recovers the expert (docs/irl.md "exact_repr"), requested explicitly.
+_EXPERT_RECOVERING: dict[str, Any] = {
+    "psi_linear": True,
+    "psi_constant": True,
+    "policy_offset": True,
+    "distance": "w2_squared",
+}
+
+
+@dataclass(frozen=True)
+class BaselinesConfig:
+    """Settings of the ``irl-baselines`` comparison (module docstring)."""
+
+    cases: tuple[str, ...] = CASES
+    """Cases to run (subset of :data:`CASES`)."""
+    methods: tuple[str, ...] = LQG_METHODS
+    """Methods on the LQG cases (subset of :data:`LQG_METHODS`)."""
+    gamma_expert: float = 0.9
+    """Discount γ^E of the expert and the real reward."""
+    goal: float = 0.0
+    """Shifted goal x̄ of the feature ``Q_x̄^{π^E}`` on the scalar cases (Fig 3.3 uses 0)."""
+    n_demo_starts: int = 40
+    """Demonstrated trajectories (``D_LSTD`` initial states) in the standard cases."""
+    demo_horizon: int = 5
+    """Steps per demonstrated trajectory."""
+    expert_noise: float = 0.05
+    """Std of the expert's action noise in the demonstrations."""
+    noisy_expert_noise: float = 0.3
+    """Action-noise std of the ``scalar_noisy`` case."""
+    saturation: float = 0.3
+    """``u`` of the saturated expert ``-u·tanh(K s / u)``."""
+    shift_range: tuple[float, float] = (1.0, 3.0)
+    """Deployment states of ``scalar_saturated_shift``: ``|s|`` uniform in this range."""
+    sample_budget: int = 30_000
+    """Forward (REINFORCE) samples per run on the scalar cases."""
+    pitch_sample_budget: int = 60_000
+    """Forward samples per run on pitch control."""
+    max_horizon: int = 20
+    """REINFORCE horizon for γ > 0: ``min(max_horizon, ⌈log 0.1 / log γ⌉)``; 1 for γ = 0."""
+    n_init_states: int = 20
+    """Fixed training initial states (one trajectory each per update)."""
+    policy_std: float = 0.3
+    """Std of the scalar learner's Gaussian policy."""
+    learning_rate: float = 0.1
+    """Scalar REINFORCE step size α₀ (SGD, inv_sqrt schedule, gradient clipped to norm 1:
+    the Fig 3.2/3.3 settings)."""
+    pitch_policy_std: float = 0.2
+    """Std of the pitch learner's policy (the irl-pitch setting)."""
+    pitch_learning_rate: float = 0.05
+    """Pitch REINFORCE step size (Adam, inv_sqrt: the irl-pitch setting)."""
+    eval_spacing: int = 200
+    """Approximate learning samples between evaluations."""
+    eval_horizon: int = 50
+    """Steps of the evaluation rollouts (real reward, γ^E)."""
+    n_eval_states: int = 50
+    """Evaluation initial states (deployment distribution)."""
+    tolerance: float = 0.05
+    """Relative tolerance of "reached" (gain or return)."""
+    irl_n_gammas: int = 30
+    """Discounts of the sample-aware grid in [0, 0.99] before refinement."""
+    irl_n_theta0: int = 31
+    """Values of θ₀ of the sample-aware grid."""
+    irl_max_iter: int = 300
+    """Iterations of the outer loop (3.57) refining the grid minimum."""
+    mc_expert_weights: tuple[float, float, float] = (-0.5, 5.0, -0.2)
+    """Mountain Car expert ``clip(w·x(s))`` (irl-mountaincar's expert)."""
+    mc_demo_episodes: int = 5
+    """Demonstrated Mountain Car episodes."""
+    mc_sample_budget: int = 60_000
+    """Forward samples per Mountain Car run."""
+    mc_checkpoints: int = 7
+    """Policies evaluated along a Mountain Car run (including 0 and the end)."""
+    mc_eval_episodes: int = 5
+    """Episodes per Mountain Car evaluation."""
+
+    def __post_init__(self) -> None:
+        bad = [c for c in self.cases if c not in CASES]
+        if not self.cases or bad:
+            raise ConfigError(f"unknown case(s) {bad}; known: {', '.join(CASES)}")
+        badm = [m for m in self.methods if m not in LQG_METHODS]
+        if not self.methods or badm:
+            raise ConfigError(f"unknown method(s) {badm}; known: {', '.join(LQG_METHODS)}")
+        if not 0 < self.gamma_expert < 1:
+            raise ConfigError(f"gamma_expert must lie in (0, 1), got {self.gamma_expert}")
+        for name in (
+            "n_demo_starts",
+            "demo_horizon",
+            "sample_budget",
+            "pitch_sample_budget",
+            "max_horizon",
+            "n_init_states",
+            "eval_horizon",
+            "n_eval_states",
+            "irl_n_gammas",
+            "irl_n_theta0",
+            "irl_max_iter",
+            "mc_demo_episodes",
+            "mc_sample_budget",
+            "mc_eval_episodes",
+        ):
+            v = getattr(self, name)
+            if isinstance(v, bool) or int(v) < 1:
+                raise ConfigError(f"{name} must be an integer >= 1, got {v!r}")
+        if self.mc_checkpoints < 2:
+            raise ConfigError("mc_checkpoints must be >= 2")
+        if not 0 < self.tolerance < 1:
+            raise ConfigError(f"tolerance must lie in (0, 1), got {self.tolerance}")
+        lo, hi = self.shift_range
+        if not 0 <= lo < hi:
+            raise ConfigError(f"shift_range must be 0 <= lo < hi, got {self.shift_range}")
+
+
+# -- helpers --------------------------------------------------------------------------------------
+
+
+def samples_above(samples: Any, values: Any, threshold: float) -> float:
+    """First sample count from which ``values ≥ threshold`` holds to the end (inf if not at the
+    end): the one-sided "reached the expert's return" criterion."""
+    s = np.asarray(samples, dtype=np.float64)
+    v = np.asarray(values, dtype=np.float64)
+    ok = v >= threshold
+    if not ok[-1]:
+        return math.inf
+    bad = np.flatnonzero(~ok)
+    return float(s[0] if bad.size == 0 else s[bad[-1] + 1])
+
+
+def _samples_within(samples: Any, errors: Any, tol: float) -> float:
+    """First sample count from which ``errors ≤ tol`` holds to the end (inf if not at the end)."""
+    return samples_above(samples, -np.asarray(errors, dtype=np.float64), -tol)
+
+
+def _horizon(gamma: float, max_horizon: int) -> int:
+    if gamma <= 1e-9:
+        return 1
+    return int(min(max_horizon, max(1, math.ceil(math.log(0.1) / math.log(gamma)))))
+
+
+@dataclass(frozen=True)
+class _SaturatedExpert:
+    K: FloatArray
+    u: float
+
+    def __call__(self, states: Any) -> FloatArray:
+        s = np.asarray(states, dtype=np.float64)
+        return np.asarray(-self.u * np.tanh(s @ self.K.T / self.u), dtype=np.float64)
+
+
+@dataclass(frozen=True, eq=False)
+class _FormReward:
+    """``r(s, a) = [s; a; 1]ᵀ (Σ θ_k H_k) [s; a; 1]`` as a REINFORCE ``reward_fn``."""
+
+    H: FloatArray
+    state_dim: int
+
+    def __call__(self, obs: FloatArray, act: FloatArray, next_obs: FloatArray) -> FloatArray:
+        z = np.hstack([obs, act, np.ones((obs.shape[0], 1))])
+        return np.asarray(np.einsum("ni,ij,nj->n", z, self.H, z), dtype=np.float64)
+
+
+def _draw_states(
+    rng: np.random.Generator, n: int, dim: int, shift: tuple[float, float] | None
+) -> FloatArray:
+    if shift is None:
+        return rng.uniform(-1.0, 1.0, size=(n, dim))
+    mag = rng.uniform(shift[0], shift[1], size=(n, dim))
+    return np.asarray(mag * rng.choice([-1.0, 1.0], size=(n, dim)), dtype=np.float64)
+
+
+def _policy_return(
+    system: LQGSystem, policy: Callable[[FloatArray], Any], states: FloatArray, h: int, g: float
+) -> float:
+    """Mean discounted real return of a deterministic policy from ``states`` (no noise)."""
+    s = states.copy()
+    total = np.zeros(s.shape[0])
+    for t in range(h):
+        a = np.asarray(policy(s), dtype=np.float64).reshape(s.shape[0], -1)
+        total += g**t * lqg_reward(system, s, a)
+        s = s @ system.A.T + a @ system.B.T
+    return float(np.mean(total))
+
+
+def _case_setup(config: BaselinesConfig, case: str) -> dict[str, Any]:
+    """System the demonstrations come from, deployment system, goal and data settings."""
+    scalar = scalar_lqg_system()
+    out: dict[str, Any] = {
+        "demo_system": scalar,
+        "deploy_system": scalar,
+        "goal": np.array([config.goal]),
+        "n_starts": config.n_demo_starts,
+        "noise": config.expert_noise,
+        "saturated": False,
+        "shift": None,
+        "pitch": False,
+    }
+    if case == "perturbed":
+        out["deploy_system"] = scalar.with_dynamics(A=scalar.A * PERTURBED_A_SCALE)
+    elif case == "pitch":
+        sysp = pitch_control_system()
+        out.update(
+            demo_system=sysp,
+            deploy_system=sysp,
+            goal=pitch_control_system(goal=PITCH_SHIFTED_GOAL, equivalent_goal=True).goal,
+            pitch=True,
+        )
+    elif case.startswith("scalar_N"):
+        n = int(case.removeprefix("scalar_N"))
+        out["n_starts"] = max(1, n // config.demo_horizon)
+    elif case == "scalar_noisy":
+        out["noise"] = config.noisy_expert_noise
+    elif case in ("scalar_saturated", "scalar_saturated_shift"):
+        out["saturated"] = True
+        if case.endswith("shift"):
+            out["shift"] = tuple(config.shift_range)
+    return out
+
+
+def _saturated_problem(
+    problem: IRLProblem, setup: dict[str, Any], config: BaselinesConfig, rng: np.random.Generator
+) -> tuple[IRLProblem, _SaturatedExpert, Demonstrations]:
+    """The same IRL problem with a saturated expert: its demonstrations replace ``D_LSTD`` and the
+    feature ``Q_x̄`` becomes that of the BC fit (the linear expert is unknown to every method)."""
+    system: LQGSystem = setup["demo_system"]
+    K = optimal_gain(system, config.gamma_expert)
+    expert = _SaturatedExpert(K, config.saturation)
+    n, h = int(setup["n_starts"]), config.demo_horizon
+    s = rng.uniform(-1.0, 1.0, size=(n, system.state_dim))
+    S, A, S2 = [], [], []
+    for _ in range(h):
+        a = expert(s) + setup["noise"] * rng.standard_normal((n, system.action_dim))
+        S.append(s)
+        A.append(a)
+        s = s @ system.A.T + a @ system.B.T
+        S2.append(s)
+    demos = Demonstrations(*(np.stack(x, axis=1) for x in (S, A, S2)))
+    st, ac = demos.flat()
+    bc = behavioural_cloning(st, ac)
+    shifted = system.with_goal(setup["goal"])
+    q = affine_policy_q(shifted, -bc.gain, config.gamma_expert)
+    old = problem.reward_features
+    assert isinstance(old, QuadraticFormFeatures)
+    phi = QuadraticFormFeatures(
+        np.stack([old.matrices[0], q.H]), old.state_dim, names=("r0", "Q_goal_bc")
+    )
+    lstd = Triplets(st, ac, demos.next_states.reshape(st.shape))
+    new = dataclasses.replace(problem, expert=expert, lstd=lstd, reward_features=phi)
+    return new, expert, demos
+
+
+def _demos_only_problem(
+    problem: IRLProblem,
+    demos: Demonstrations,
+    system: LQGSystem,
+    goal: FloatArray,
+    config: BaselinesConfig,
+) -> IRLProblem:
+    """``problem`` with the expert and ``Q_x̄`` of the affine least-squares fit of the
+    demonstrations (:func:`~frugalrl.irl.fit_expert_policy`) in place of the true expert's."""
+    st, ac = demos.flat()
+    n, m = system.state_dim, system.action_dim
+    fit = fit_expert_policy(st, ac, LinearPolicyClass.identity(n, m, offset=True))
+    W = fit.policy_class.matrix(fit.eta)
+    q = affine_policy_q(system.with_goal(goal), -W[:, :n], config.gamma_expert, W[:, n])
+    old = problem.reward_features
+    assert isinstance(old, QuadraticFormFeatures)
+    phi = QuadraticFormFeatures(
+        np.stack([old.matrices[0], q.H]), old.state_dim, names=("r0", "Q_goal_fit")
+    )
+    return dataclasses.replace(problem, expert=fit, reward_features=phi)
+
+
+# -- the reward-learning methods ------------------------------------------------------------------
+
+
+def _learn_rewards(
+    method: str,
+    problem: IRLProblem,
+    demos: Demonstrations,
+    bc: BCPolicy,
+    system: LQGSystem,
+    goal: FloatArray,
+    config: BaselinesConfig,
+) -> tuple[FloatArray, float, dict[str, Any]]:
+    """``(θ, γ, info)`` of one reward-learning method."""
+    forms = np.asarray(problem.reward_features.matrices)  # type: ignore[attr-defined]
+    g_e = config.gamma_expert
+    A, B = system.A, system.B
+    if method == "sample_aware_demos":
+        problem = _demos_only_problem(problem, demos, system, goal, config)
+        method = "sample_aware"
+    if method == "sample_aware":
+        grid = potential_grid(
+            problem,
+            np.linspace(0.0, problem.gamma_max, config.irl_n_gammas),
+            np.linspace(0.0, 1.0, config.irl_n_theta0),
+        )
+        res = solve_irl_grid_refine(
+            problem, grid=grid, options=OuterOptions(max_iter=config.irl_max_iter)
+        )
+        return np.asarray(res.theta), float(res.gamma), {"F": float(res.value)}
+    if method == "real_reward":
+        return np.array([1.0, 0.0]), g_e, {}
+    if method in ("girl", "sigma_girl"):
+        pol = bc.to_policy()
+        jac = policy_gradient_jacobians(demos, pol.grad_log_prob, problem.reward_features, g_e)
+        out = girl(jac) if method == "girl" else sigma_girl(jac)
+        return out.weights, g_e, {"gradient_norm": out.gradient_norm}
+    if method == "maxent":
+        me = maxent_irl_lq(demos, A, B, forms, g_e)
+        w = me.weights
+        return w / w.sum(), g_e, {"inverse_temperature": float(w.sum())}
+    # Apprenticeship learning with the exact LQ oracle.
+    st, ac = demos.flat()
+    R = problem.reward_features(st, ac).reshape(demos.n_trajectories, demos.horizon, -1)
+    mu_e = np.einsum("ntk,t->k", R, g_e ** np.arange(demos.horizon)) / demos.n_trajectories
+    x0 = demos.states[:, 0, :]
+    noise = float(bc.std[0])
+
+    def fe(pi: LQPolicy) -> FloatArray:
+        return lq_feature_expectations(
+            A,
+            B,
+            forms,
+            pi.K,
+            pi.k,
+            action_std=noise,
+            init_states=x0,
+            horizon=demos.horizon,
+            gamma=g_e,
+        )
+
+    weights: list[FloatArray] = []
+
+    def oracle(w: FloatArray) -> LQPolicy:
+        pi = lq_optimal_policy(A, B, np.tensordot(w, forms, axes=1), g_e)
+        weights.append(np.asarray(w))
+        return pi
+
+    n, m = system.state_dim, system.action_dim
+    zero = LQPolicy(np.zeros((m, n)), np.zeros(m), -np.eye(m))
+    kind: Literal["projection", "max_margin"] = (
+        "projection" if method == "al_projection" else "max_margin"
+    )
+    res_al = apprenticeship_learning(mu_e, oracle, fe, zero, method=kind, max_iter=20)
+    if res_al.best == 0 or not weights:
+        raise FrugalError("apprenticeship learning found no policy better than the initial one")
+    w = weights[res_al.best - 1]
+    return w, g_e, {"stopped": res_al.stopped, "iterations": len(weights)}
+
+
+def _greedy_gain_error(
+    theta: FloatArray, gamma: float, forms: FloatArray, system: LQGSystem, target: FloatArray
+) -> float:
+    """Closed-form validation: distance of the optimal gain of ``(θ, γ)`` in the deployment
+    system to the target gain (relative; inf if the reward has no optimal policy)."""
+    try:
+        pol = lq_optimal_policy(system.A, system.B, np.tensordot(theta, forms, axes=1), gamma)
+    except FrugalError:
+        return math.inf
+    return float(np.linalg.norm(-pol.K - target) / np.linalg.norm(target))
+
+
+# -- units ----------------------------------------------------------------------------------------
+
+
+def _units(config: BaselinesConfig, seeds: Sequence[int]) -> list[Unit]:
+    return [
+        Unit(key=f"case={c}/seed={s}", seed=s, params={"case": c})
+        for c in config.cases
+        for s in seeds
+    ]
+
+
+def _forward(
+    config: BaselinesConfig,
+    setup: dict[str, Any],
+    reward_fn: Any,
+    gamma: float,
+    init: FloatArray,
+    evals: FloatArray,
+    seed: int,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    system: LQGSystem = setup["deploy_system"]
+    h = _horizon(gamma, config.max_horizon)
+    pitch = bool(setup["pitch"])
+    budget = config.pitch_sample_budget if pitch else config.sample_budget
+    per_update = config.n_init_states * h
+    rcfg = ReinforceConfig(
+        sample_budget=budget,
+        horizon=h,
+        trajectories_per_update=config.n_init_states,
+        gamma=gamma,
+        learning_rate=config.pitch_learning_rate if pitch else config.learning_rate,
+        lr_schedule="inv_sqrt",
+        optimizer="adam" if pitch else "sgd",
+        baseline="optimal",
+        max_grad_norm=None if pitch else 1.0,
+        eval_every=max(1, round(config.eval_spacing / per_update)),
+        n_eval_states=evals.shape[0],
+        eval_horizon=config.eval_horizon,
+        eval_gamma=config.gamma_expert,
+    )
+    n, m = system.state_dim, system.action_dim
+    std = config.pitch_policy_std if pitch else config.policy_std
+    res = reinforce(
+        BatchedLQG(system),
+        LinearGaussianPolicy(n, m, std=np.full(m, std)),
+        rcfg,
+        seed=seed,
+        reward_fn=reward_fn,
+        init_states=init,
+        eval_states=evals,
+    )
+    c = res.curve
+    return (
+        c.samples.astype(np.float64),
+        np.asarray(c.params, dtype=np.float64).reshape(c.samples.shape[0], -1),
+        np.asarray(c.eval_return, dtype=np.float64),
+    )
+
+
+def _run_lqg(config: BaselinesConfig, case: str, ctx: UnitContext) -> UnitResult:
+    setup = _case_setup(config, case)
+    rng = ctx.rng
+    demo_sys: LQGSystem = setup["demo_system"]
+    deploy: LQGSystem = setup["deploy_system"]
+    problem = lqg_irl_problem(
+        demo_sys,
+        setup["goal"],
+        rng=rng,
+        gamma_expert=config.gamma_expert,
+        n_lstd_starts=int(setup["n_starts"]),
+        horizon=config.demo_horizon,
+        expert_noise=float(setup["noise"]),
+        setting_name=f"irl-baselines/{case}",
+        **_EXPERT_RECOVERING,
+    )
+    expert_fn: Callable[[FloatArray], Any]
+    if setup["saturated"]:
+        problem, expert_fn, demos = _saturated_problem(problem, setup, config, rng)
+    else:
+        demos = demonstrations_from_problem(problem)
+        expert_fn = problem.expert
+    st, ac = demos.flat()
+    n = deploy.state_dim
+    init = _draw_states(rng, config.n_init_states, n, setup["shift"])
+    evals = _draw_states(rng, config.n_eval_states, n, setup["shift"])
+    target = -optimal_gain(deploy, config.gamma_expert).reshape(-1)
+    expert_return = _policy_return(
+        deploy, expert_fn, evals, config.eval_horizon, config.gamma_expert
+    )
+    criterion = "return" if setup["saturated"] else "gain"
+    thr = expert_return - config.tolerance * abs(expert_return)
+    forms = np.asarray(problem.reward_features.matrices)  # type: ignore[attr-defined]
+
+    t0 = time.perf_counter()
+    bc = behavioural_cloning(st, ac)
+    t_bc = time.perf_counter() - t0
+    out: UnitResult = {
+        "case": case,
+        "criterion": criterion,
+        "target_gain": target,
+        "expert_return": expert_return,
+        "methods": list(config.methods),
+    }
+    reach, gap, wall, gamma_l, greedy = [], [], [], [], []
+    for i, method in enumerate(config.methods):
+        if method == "bc":
+            err = float(np.linalg.norm(bc.gain.reshape(-1) - target) / np.linalg.norm(target))
+            ret = _policy_return(deploy, bc, evals, config.eval_horizon, config.gamma_expert)
+            ok = err <= config.tolerance if criterion == "gain" else ret >= thr
+            final = err if criterion == "gain" else (expert_return - ret) / abs(expert_return)
+            reach.append(0.0 if ok else math.inf)
+            gap.append(final)
+            wall.append(t_bc)
+            gamma_l.append(math.nan)
+            greedy.append(err)
+            out[f"theta.{method}"] = bc.gain.reshape(-1)
+            continue
+        t0 = time.perf_counter()
+        try:
+            theta, gamma, _info = _learn_rewards(
+                method, problem, demos, bc, demo_sys, setup["goal"], config
+            )
+            reward = _FormReward(np.tensordot(theta, forms, axes=1), n)
+            samples, params, rets = _forward(
+                config, setup, reward, gamma, init, evals, ctx.seed + 7919 * i
+            )
+        except FrugalError as exc:  # a method that fails is reported as never reaching
+            out[f"error.{method}"] = str(exc)
+            reach.append(math.inf)
+            gap.append(math.inf)
+            wall.append(time.perf_counter() - t0)
+            gamma_l.append(math.nan)
+            greedy.append(math.inf)
+            continue
+        wall.append(time.perf_counter() - t0)
+        errs = np.linalg.norm(params - target, axis=1) / np.linalg.norm(target)
+        if criterion == "gain":
+            reach.append(_samples_within(samples, errs, config.tolerance))
+            gap.append(float(errs[-1]))
+        else:
+            reach.append(samples_above(samples, rets, thr))
+            gap.append(float((expert_return - rets[-1]) / abs(expert_return)))
+        gamma_l.append(gamma)
+        greedy.append(_greedy_gain_error(theta, gamma, forms, deploy, target))
+        out[f"theta.{method}"] = np.asarray(theta)
+        out[f"samples.{method}"] = samples
+        out[f"gain_error.{method}"] = errs
+        out[f"return.{method}"] = rets
+    out.update(
+        reach=np.asarray(reach, dtype=np.float64),
+        final_gap=np.asarray(gap, dtype=np.float64),
+        wall=np.asarray(wall, dtype=np.float64),
+        gamma=np.asarray(gamma_l, dtype=np.float64),
+        greedy_gain_error=np.asarray(greedy, dtype=np.float64),
+    )
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class _Imitation:
+    target: BCPolicy
+
+    def __call__(self, obs: FloatArray, act: FloatArray, next_obs: FloatArray) -> FloatArray:
+        a_bc = np.clip(self.target(obs), -1.0, 1.0)
+        return np.asarray(-np.sum((act - a_bc) ** 2, axis=1), dtype=np.float64)
+
+
+@dataclass(frozen=True, eq=False)
+class _ClippedBC:
+    fit: BCPolicy
+
+    def __call__(self, obs: Any) -> FloatArray:
+        o = np.atleast_2d(np.asarray(obs, dtype=np.float64))
+        return np.asarray(np.clip(self.fit(o), -1.0, 1.0), dtype=np.float64)
+
+
+def _mc_return(policy: Any, episodes: int, seed: int, r0: GoalActionReward) -> float:
+    env = gym.make("MountainCarContinuous-v0")
+    try:
+        st = evaluate_policy(env, policy, episodes, seed=seed, gamma=0.99, reward_fn=r0)
+    finally:
+        env.close()
+    return float(st.mean_discounted)
+
+
+def _run_mountaincar(config: BaselinesConfig, ctx: UnitContext) -> UnitResult:
+    r0 = GoalActionReward()
+    expert = ClippedLinearPolicy(config.mc_expert_weights)
+    feats = MountainCarFeatures()
+    rng = ctx.rng
+    # Demonstrations: expert episodes with action noise std expert_noise.
+    env = gym.make("MountainCarContinuous-v0")
+    S, A = [], []
+    try:
+        for ep in range(config.mc_demo_episodes):
+            obs, _ = env.reset(seed=int(rng.integers(2**31 - 1)))
+            for _ in range(999):
+                a = expert(obs)[0] + config.expert_noise * rng.standard_normal(1)
+                S.append(np.asarray(obs, dtype=np.float64))
+                A.append(a)
+                obs, _r, term, trunc, _ = env.step(np.clip(a, -1, 1).astype(np.float32))
+                if term or trunc:
+                    break
+            _ = ep
+    finally:
+        env.close()
+    eval_seed = int(np.random.default_rng([ctx.seed, 31337]).integers(2**31 - 1))
+    expert_return = _mc_return(expert, config.mc_eval_episodes, eval_seed, r0)
+    thr = expert_return - config.tolerance * abs(expert_return)
+    t0 = time.perf_counter()
+    bc = behavioural_cloning(np.asarray(S), np.asarray(A), features=feats)
+    t_bc = time.perf_counter() - t0
+    bc_ret = _mc_return(_ClippedBC(bc), config.mc_eval_episodes, eval_seed, r0)
+    out: UnitResult = {
+        "case": "mountaincar",
+        "criterion": "return",
+        "expert_return": expert_return,
+        "methods": list(MC_METHODS),
+        "theta.bc": bc.weights.reshape(-1),
+    }
+    reach = [0.0 if bc_ret >= thr else math.inf]
+    gap = [(expert_return - bc_ret) / abs(expert_return)]
+    wall = [t_bc]
+    for i, method in enumerate(MC_METHODS[1:], start=1):
+        reward: Any = _Imitation(bc) if method == "bc_imitation" else r0
+        gamma, h, std = (0.9, 50, 0.3) if method == "bc_imitation" else (0.99, 500, 1.0)
+        t0 = time.perf_counter()
+        rcfg = ReinforceConfig(
+            sample_budget=config.mc_sample_budget,
+            horizon=h,
+            trajectories_per_update=10,
+            gamma=gamma,
+            learning_rate=0.05,
+            optimizer="adam",
+            estimator="gpomdp",
+            baseline="optimal",
+            n_eval_states=1,
+            eval_horizon=1,
+        )
+        wenv = RewardFunctionWrapper(gym.make("MountainCarContinuous-v0"), reward)
+        policy = LinearGaussianPolicy(3, 1, std=np.full(1, std), features=feats)
+        try:
+            res = reinforce(wenv, policy, rcfg, seed=ctx.seed + 7919 * i)
+        finally:
+            wenv.close()
+        samples = res.curve.samples.astype(np.float64)
+        targets = np.linspace(0.0, samples[-1], config.mc_checkpoints)
+        idx = np.unique(np.searchsorted(samples, targets).clip(0, samples.size - 1))
+        rets = np.array(
+            [
+                _mc_return(
+                    _ClippedPolicy(policy.with_params(res.curve.params[j])),
+                    config.mc_eval_episodes,
+                    eval_seed,
+                    r0,
+                )
+                for j in idx
+            ]
+        )
+        wall.append(time.perf_counter() - t0)
+        reach.append(samples_above(samples[idx], rets, thr))
+        gap.append(float((expert_return - rets[-1]) / abs(expert_return)))
+        out[f"samples.{method}"] = samples[idx]
+        out[f"return.{method}"] = rets
+    out.update(
+        reach=np.asarray(reach),
+        final_gap=np.asarray(gap),
+        wall=np.asarray(wall),
+        gamma=np.array([math.nan, 0.9, 0.99]),
+        greedy_gain_error=np.full(3, math.nan),
+    )
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class _ClippedPolicy:
+    policy: LinearGaussianPolicy
+
+    def __call__(self, obs: Any) -> FloatArray:
+        o = np.atleast_2d(np.asarray(obs, dtype=np.float64))
+        return np.asarray(np.clip(self.policy.mean(o), -1.0, 1.0), dtype=np.float64)
+
+
+def _run_unit(config: BaselinesConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
+    case = str(unit.params["case"])
+    if case == "mountaincar":
+        return _run_mountaincar(config, ctx)
+    return _run_lqg(config, case, ctx)
+
+
+# -- aggregation ----------------------------------------------------------------------------------
+
+
+def _ci(values: Sequence[float]) -> tuple[float, float, float]:
+    v = np.asarray([x for x in values if math.isfinite(x)], dtype=np.float64)
+    if v.size == 0:
+        return math.nan, math.nan, math.nan
+    if v.size == 1:
+        return float(v[0]), -math.inf, math.inf
+    m, lo, hi = mean_ci(v)
+    return float(m), float(lo), float(hi)
+
+
+def _fmt(x: float) -> str:
+    return "n/a" if not math.isfinite(x) else f"{x:.3g}"
+
+
+def _aggregate(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> Outcome:
+    rows: list[tuple[Any, ...]] = []
+    per_case: dict[str, Any] = {}
+    sentences: list[str] = []
+    key_numbers: dict[str, Any] = {}
+    for case in config.cases:
+        runs = select_runs(results, case=case)
+        if not runs:
+            continue
+        methods = list(runs[0]["methods"])
+        reach = np.array([np.asarray(r["reach"]) for r in runs])  # (seeds, methods)
+        gap = np.array([np.asarray(r["final_gap"]) for r in runs])
+        wall = np.array([np.asarray(r["wall"]) for r in runs])
+        greedy = np.array([np.asarray(r["greedy_gain_error"]) for r in runs])
+        gam = np.array([np.asarray(r["gamma"]) for r in runs])
+        stats: dict[str, Any] = {}
+        for j, m in enumerate(methods):
+            col = reach[:, j]
+            n_reached = int(np.sum(np.isfinite(col)))
+            med = float(np.median(col))
+            g_m, g_lo, g_hi = _ci(list(gap[:, j]))
+            r_m, r_lo, r_hi = _ci(list(col))
+            w_m, _, _ = _ci(list(wall[:, j]))
+            stats[m] = {
+                "n_reached": n_reached,
+                "n_runs": int(col.size),
+                "median_samples": med,
+                "mean_samples_reached": r_m,
+                "samples_ci": [r_lo, r_hi],
+                "final_gap": g_m,
+                "final_gap_ci": [g_lo, g_hi],
+                "wall_s": w_m,
+                "median_greedy_gain_error": float(np.median(greedy[:, j])),
+                "median_gamma": float(np.nanmedian(gam[:, j]))
+                if np.any(np.isfinite(gam[:, j]))
+                else None,
+            }
+            rows.append(
+                (
+                    case,
+                    m,
+                    f"{n_reached}/{col.size}",
+                    med,
+                    r_m,
+                    r_lo,
+                    r_hi,
+                    g_m,
+                    g_lo,
+                    g_hi,
+                    w_m,
+                    stats[m]["median_greedy_gain_error"],
+                    stats[m]["median_gamma"],
+                )
+            )
+        # Sample-aware IRL vs the best baseline (every method but itself and the real reward).
+        sentence = ""
+        if "sample_aware" in methods:
+            base = [m for m in methods if not m.startswith("sample_aware") and m != "real_reward"]
+            best = min(base, key=lambda m: (stats[m]["median_samples"], stats[m]["final_gap"]))
+            sa, bb = stats["sample_aware"]["median_samples"], stats[best]["median_samples"]
+            if not math.isfinite(sa) and not math.isfinite(bb):
+                verdict, ratio = "neither reaches", math.nan
+            elif not math.isfinite(sa):
+                verdict, ratio = "the baseline wins", 0.0
+            elif not math.isfinite(bb):
+                verdict, ratio = "sample-aware IRL wins (the baseline never reaches)", math.inf
+            else:
+                ratio = bb / sa if sa > 0 else (math.inf if bb > 0 else 1.0)
+                verdict = (
+                    "sample-aware IRL wins"
+                    if ratio > 1
+                    else ("tie" if ratio == 1 else "the baseline wins")
+                )
+            stats["comparison"] = {"best_baseline": best, "ratio": ratio, "verdict": verdict}
+            sentence = (
+                f"{case}: sample-aware IRL {fmt_samples(sa)} samples "
+                f"({stats['sample_aware']['n_reached']}/{len(runs)} reach) vs best baseline "
+                f"{METHOD_LABELS[best]} {fmt_samples(bb)} ({stats[best]['n_reached']}/{len(runs)})"
+                f" → {verdict}" + (f", ratio {ratio:.3g}×" if math.isfinite(ratio) else "")
+            )
+            key_numbers[f"{case}: best-baseline/sample-aware median samples"] = (
+                "∞" if ratio == math.inf else _fmt(ratio)
+            )
+        else:
+            best = min(methods, key=lambda m: (stats[m]["median_samples"], stats[m]["final_gap"]))
+            sentence = (
+                f"{case}: fastest to the target {METHOD_LABELS[best]} "
+                f"({fmt_samples(stats[best]['median_samples'])} samples median)"
+            )
+        sentences.append(sentence)
+        per_case[case] = stats
+    wins = [c for c, s in per_case.items() if "comparison" in s and s["comparison"]["ratio"] >= 5]
+    headline = (
+        "Regimes with a >= 5x advantage of sample-aware IRL over the best baseline: "
+        + ", ".join(wins)
+        + "."
+        if wins
+        else "No regime shows a >= 5x advantage of sample-aware IRL over the best baseline."
+    )
+    header = (
+        "case",
+        "method",
+        "reached",
+        "median_samples",
+        "mean_samples_reached",
+        "samples_lo",
+        "samples_hi",
+        "final_gap",
+        "gap_lo",
+        "gap_hi",
+        "wall_s",
+        "median_greedy_gain_error",
+        "median_gamma",
+    )
+    return Outcome(
+        results={"cases": per_case, "headline": headline},
+        measured=headline + " " + "; ".join(sentences) + ".",
+        tables={"comparison": (header, rows)},
+        key_numbers=key_numbers,
+        reproduced=None,
+        notes=(
+            "Samples: forward REINFORCE samples until the gain stays within "
+            f"±{config.tolerance:.0%} of the target (the deployment system's optimal gain), or, "
+            "in the saturated and Mountain Car cases, until the return stays above the expert's "
+            f"minus {config.tolerance:.0%}; BC is a row at 0 samples (reached or never). "
+            "'median_greedy_gain_error' is the closed-form validation: the optimal gain of the "
+            "learned (θ, γ) in the deployment system against the target. Apprenticeship learning "
+            "and MaxEnt use the LQ model (A, B); GIRL, Σ-GIRL and sample-aware IRL do not."
+        ),
+    )
+
+
+register(
+    Experiment(
+        name="irl-baselines",
+        title="Sample-aware IRL beside BC, GIRL, Σ-GIRL, apprenticeship learning and MaxEnt IRL",
+        thesis_ref="§3.2, §3.4 (issue 9)",
+        claim="Sample-aware IRL lets a learner reach expert-like behaviour with fewer forward "
+        "samples than the usual IRL/imitation baselines; the aim is a regime with a >= 5x "
+        "advantage over the best baseline (behavioural cloning included).",
+        config_cls=BaselinesConfig,
+        units=_units,
+        run_unit=_run_unit,
+        aggregate=_aggregate,
+        quick={
+            "cases": ("scalar", "perturbed", "pitch", "scalar_saturated"),
+            "sample_budget": 6_000,
+            "pitch_sample_budget": 6_000,
+            "irl_n_gammas": 12,
+            "irl_n_theta0": 11,
+            "irl_max_iter": 40,
+            "n_eval_states": 20,
+            "eval_horizon": 30,
+        },
+        default_seeds=10,
+        quick_seeds=2,
+    )
+)
