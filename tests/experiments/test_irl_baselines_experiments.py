@@ -72,3 +72,74 @@ def test_baselines_config_validation() -> None:
         BaselinesConfig(shift_range=(3.0, 1.0))
     with pytest.raises(ConfigError):
         BaselinesConfig(sample_budget=0)
+
+
+# -- Fig 3.3 step-size grid ------------------------------------------------------------------------
+
+
+def test_sample_efficiency_unit_runs_the_step_size_grid() -> None:
+    exp = get_experiment("irl-sample-efficiency")
+    over = {
+        "sample_budget": 400,
+        "eval_horizon": 5,
+        "n_eval_states": 3,
+        "irl_n_gammas": 5,
+        "irl_n_theta0": 5,
+        "learning_rates": [0.1, 1.0],
+        "real_horizons": [2],
+    }
+    cfg = config_to_dict(resolve_config(exp.config_cls, overrides=over))
+    unit = Unit(
+        key="setting=real_H2/split=train/seed=10000",
+        seed=10_000,
+        params={"setting": "real_H2", "split": "train"},
+    )
+    res, _ = run_unit_by_name("irl-sample-efficiency", cfg, unit)
+    assert res["split"] == "train"
+    grid = np.asarray(res["grid_eta"])
+    assert grid.shape == (4, np.asarray(res["samples"]).size)
+    # The configured step size (0.1, inv_sqrt) is one grid point and reuses the same run.
+    np.testing.assert_array_equal(grid[2], res["eta"])
+    units = exp.units(resolve_config(exp.config_cls, overrides=over), [0, 1])
+    assert sum(u.params["split"] == "train" for u in units) == 2 * 5
+    with pytest.raises(ConfigError, match="training seeds"):
+        exp.units(resolve_config(exp.config_cls, overrides=over), [10_001])
+
+
+def test_step_size_study_chooses_on_train_and_reports_on_test() -> None:
+    from frugalrl.experiments.irl_sample_efficiency import (
+        SampleEfficiencyConfig,
+        _step_size_study,
+    )
+
+    cfg = SampleEfficiencyConfig(
+        real_horizons=(2,), learning_rates=(0.1, 1.0), lr_schedules=("constant",), n_train_seeds=2
+    )
+    eta_e = -0.5884
+    samples = np.array([0.0, 100.0, 200.0, 300.0])
+    fast = np.array([0.0, eta_e, eta_e, eta_e])  # within 5 % from 100 samples
+    slow = np.array([0.0, 0.0, eta_e, eta_e])  # from 200
+    never = np.zeros(4)
+    results = {}
+    # IRL: lr 1.0 fast on train; real: lr 0.1 slow, lr 1.0 never on train.
+    for split, seeds in (("train", (10_000, 10_001)), ("test", (0, 1))):
+        for s in seeds:
+            results[f"setting=irl/split={split}/seed={s}"] = {
+                "setting": "irl",
+                "split": split,
+                "samples": samples,
+                "grid_eta": np.stack([slow, fast]),
+            }
+            results[f"setting=real_H2/split={split}/seed={s}"] = {
+                "setting": "real_H2",
+                "split": split,
+                "samples": samples,
+                "grid_eta": np.stack([slow if split == "train" else fast, never]),
+            }
+    study, rows, text = _step_size_study(cfg, results, eta_e)
+    assert study["chosen"]["irl"]["learning_rate"] == 1.0
+    assert study["chosen"]["real_H2"]["learning_rate"] == 0.1
+    # Held-out: both arms reach at 100 samples with their chosen step sizes: ratio 1.
+    assert study["ratios"]["real_H2"]["ratios"] == [1.0, 1.0]
+    assert len(rows) == 2 * 2 * 2  # settings × splits × grid points
+    assert "held-out" in text

@@ -17,10 +17,20 @@ stays within 5 % of the expert's (-0.588), per run, with CIs, and the sample rat
 A short horizon biases REINFORCE on the real reward: its objective ``J_H(η)`` peaks away from the
 expert's gain (:func:`~frugalrl.experiments.irl_common.scalar_reinforce_optimum`, reported as the
 limit each setting converges to).
+
+Step-size robustness (issue 9): the ratio above rests on one step size (α₀ = 0.1, inv_sqrt). With
+``step_size_grid`` on (the default), every setting is also run on a grid of ``learning_rates`` ×
+``lr_schedules``; each arm's step size is chosen on ``n_train_seeds`` training seeds (seeds
+``train_seed_offset + i``, disjoint from the reported ones) by the median samples to ±5 %, and
+the best-vs-best ratio real-H / IRL is reported on the held-out (run) seeds, beside the full
+sensitivity table (every grid point, both splits). The thesis-literal reproduction — the single
+configured step size — is the ``eta``/``eval_return`` curves and the figure, as before, and
+``--set step_size_grid=false`` runs only it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -28,9 +38,10 @@ from typing import Any
 
 import numpy as np
 
+from frugalrl._validation import FloatArray
 from frugalrl.envs.lqg import optimal_gain
 from frugalrl.envs.scalar import scalar_lqg_system
-from frugalrl.errors import ConfigError
+from frugalrl.errors import ConfigError, NonFiniteError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.stats import CurveStats
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
@@ -55,9 +66,32 @@ class SampleEfficiencyConfig(ScalarReinforceFields):
 
     real_horizons: tuple[int, ...] = (2, 6, 10)
     """Horizons H of REINFORCE on the real reward ("H ∈ 2, 6, 10")."""
+    step_size_grid: bool = True
+    """Also run every setting on the grid ``learning_rates`` × ``lr_schedules`` and report the
+    step sizes chosen on training seeds and the best-vs-best ratio on the held-out seeds."""
+    learning_rates: tuple[float, ...] = (0.03, 0.1, 0.3, 1.0, 3.0)
+    """Initial step sizes α₀ of the grid."""
+    lr_schedules: tuple[str, ...] = ("constant", "inv_sqrt")
+    """Schedules of the grid."""
+    n_train_seeds: int = 5
+    """Training seeds on which each arm's step size is chosen (not reported as results)."""
+    train_seed_offset: int = 10_000
+    """Training seeds are ``train_seed_offset + i``; keep them disjoint from the run seeds."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.step_size_grid:
+            if not self.learning_rates or any(
+                not (math.isfinite(a) and a > 0) for a in self.learning_rates
+            ):
+                raise ConfigError(f"learning_rates must be > 0, got {self.learning_rates}")
+            bad = [k for k in self.lr_schedules if k not in ("constant", "inv_sqrt", "exponential")]
+            if not self.lr_schedules or bad:
+                raise ConfigError(
+                    f"lr_schedules must be among constant, inv_sqrt, exponential; got {bad}"
+                )
+            if int(self.n_train_seeds) < 1:
+                raise ConfigError(f"n_train_seeds must be >= 1, got {self.n_train_seeds}")
         if not self.real_horizons or any(h < 1 for h in self.real_horizons):
             raise ConfigError(f"real_horizons must be integers >= 1, got {self.real_horizons}")
         if len(set(self.real_horizons)) != len(self.real_horizons):
@@ -68,16 +102,77 @@ def _settings(config: SampleEfficiencyConfig) -> list[str]:
     return ["irl", *(f"real_H{h}" for h in config.real_horizons)]
 
 
+def _grid(config: SampleEfficiencyConfig) -> list[tuple[float, str]]:
+    """The step-size grid ``(α₀, schedule)``, empty when ``step_size_grid`` is off."""
+    if not config.step_size_grid:
+        return []
+    return [(float(a), str(k)) for k in config.lr_schedules for a in config.learning_rates]
+
+
+def _train_seeds(config: SampleEfficiencyConfig) -> list[int]:
+    if not config.step_size_grid:
+        return []
+    return [config.train_seed_offset + i for i in range(config.n_train_seeds)]
+
+
 def _units(config: SampleEfficiencyConfig, seeds: Sequence[int]) -> list[Unit]:
-    return [
-        Unit(key=f"setting={k}/seed={s}", seed=s, params={"setting": k})
+    overlap = set(seeds) & set(_train_seeds(config))
+    if overlap:
+        raise ConfigError(
+            f"run seeds {sorted(overlap)} are also training seeds of the step-size grid; "
+            "change train_seed_offset"
+        )
+    units = [
+        Unit(key=f"setting={k}/seed={s}", seed=s, params={"setting": k, "split": "test"})
         for k in _settings(config)
         for s in seeds
     ]
+    units += [
+        Unit(
+            key=f"setting={k}/split=train/seed={s}",
+            seed=s,
+            params={"setting": k, "split": "train"},
+        )
+        for k in _settings(config)
+        for s in _train_seeds(config)
+    ]
+    return units
+
+
+def _with_step(config: SampleEfficiencyConfig, lr: float, schedule: str) -> SampleEfficiencyConfig:
+    return dataclasses.replace(config, learning_rate=lr, lr_schedule=schedule)  # type: ignore[arg-type]
+
+
+def _grid_curves(
+    config: SampleEfficiencyConfig,
+    base: Mapping[str, Any],
+    run: Any,
+) -> dict[str, Any]:
+    """Run ``run(cfg)`` for every grid point (reusing ``base`` for the configured step size);
+    returns the stacked ``grid_eta`` / ``grid_return`` (G, T) on the common sample grid."""
+    grid = _grid(config)
+    if not grid:
+        return {}
+    etas, rets = [], []
+    for lr, sched in grid:
+        if lr == config.learning_rate and sched == config.lr_schedule:
+            c = base
+        else:
+            try:
+                c = run(_with_step(config, lr, sched))
+            except NonFiniteError:  # this step size diverges: recorded as NaN, never reaching
+                nan = np.full(np.asarray(base["samples"]).shape, np.nan)
+                c = {"samples": base["samples"], "eta": nan, "eval_return": nan}
+        if not np.array_equal(np.asarray(c["samples"]), np.asarray(base["samples"])):
+            raise ConfigError("grid runs do not share the sample grid")  # pragma: no cover
+        etas.append(np.asarray(c["eta"]))
+        rets.append(np.asarray(c["eval_return"]))
+    return {"grid_eta": np.stack(etas), "grid_return": np.stack(rets)}
 
 
 def _run_unit(config: SampleEfficiencyConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
     setting = str(unit.params["setting"])
+    split = str(unit.params.get("split", "test"))
     system = scalar_lqg_system()
     if setting == "irl":
         res = solve_scalar_irl(
@@ -88,22 +183,28 @@ def _run_unit(config: SampleEfficiencyConfig, unit: Unit, ctx: UnitContext) -> U
             gamma_expert=config.gamma_expert,
         )
         reward = res.reward_function()
-        curve = run_scalar_reinforce(
-            system,
-            config,
-            horizon=config.irl_horizon,
-            gamma=res.gamma,
-            seed=ctx.seed,
-            eval_seed=unit.seed,
-            reward_fn=StateActionReward(reward),
-            progress=ctx.progress,
-        )
+
+        def run_irl(cfg: SampleEfficiencyConfig) -> dict[str, Any]:
+            return run_scalar_reinforce(
+                system,
+                cfg,
+                horizon=config.irl_horizon,
+                gamma=res.gamma,
+                seed=ctx.seed,
+                eval_seed=unit.seed,
+                reward_fn=StateActionReward(reward),
+                progress=ctx.progress,
+            )
+
+        curve = run_irl(config)
+        curve.update(_grid_curves(config, curve, run_irl))
         assert res.reward_features is not None
         H = np.tensordot(res.theta, res.reward_features.matrices, axes=1)
         # Greedy one-step limit of REINFORCE on r_θ* from zero-mean states: η = -H_sa / H_aa.
         limit = float(-H[0, 1] / H[1, 1]) if H[1, 1] < 0 else math.nan
         return {
             "setting": setting,
+            "split": split,
             "horizon": config.irl_horizon,
             "gamma": res.gamma,
             "theta": res.theta,
@@ -113,19 +214,31 @@ def _run_unit(config: SampleEfficiencyConfig, unit: Unit, ctx: UnitContext) -> U
             **curve,
         }
     h = int(setting.removeprefix("real_H"))
-    curve = run_scalar_reinforce(
-        system,
-        config,
-        horizon=h,
-        gamma=config.gamma_expert,
-        seed=ctx.seed,
-        eval_seed=unit.seed,
-        progress=ctx.progress,
-    )
+
+    def run_real(cfg: SampleEfficiencyConfig) -> dict[str, Any]:
+        return run_scalar_reinforce(
+            system,
+            cfg,
+            horizon=h,
+            gamma=config.gamma_expert,
+            seed=ctx.seed,
+            eval_seed=unit.seed,
+            progress=ctx.progress,
+        )
+
+    curve = run_real(config)
+    curve.update(_grid_curves(config, curve, run_real))
     limit = scalar_reinforce_optimum(
         horizon=h, gamma=config.gamma_expert, policy_std=config.policy_std
     )
-    return {"setting": setting, "horizon": h, "gamma": config.gamma_expert, "limit": limit, **curve}
+    return {
+        "setting": setting,
+        "split": split,
+        "horizon": h,
+        "gamma": config.gamma_expert,
+        "limit": limit,
+        **curve,
+    }
 
 
 def reach_ratios(real: Sequence[float], irl: Sequence[float]) -> tuple[list[float], int]:
@@ -143,9 +256,110 @@ def reach_ratios(real: Sequence[float], irl: Sequence[float]) -> tuple[list[floa
     return ratios, never
 
 
-def _by_seed(results: Mapping[str, UnitResult], setting: str) -> list[tuple[int, UnitResult]]:
-    out = [(int(k.rsplit("seed=", 1)[1]), r) for k, r in results.items() if r["setting"] == setting]
+def _by_seed(
+    results: Mapping[str, UnitResult], setting: str, split: str = "test"
+) -> list[tuple[int, UnitResult]]:
+    out = [
+        (int(k.rsplit("seed=", 1)[1]), r)
+        for k, r in results.items()
+        if r["setting"] == setting and r.get("split", "test") == split
+    ]
     return sorted(out, key=lambda t: t[0])
+
+
+def _step_size_study(
+    config: SampleEfficiencyConfig, results: Mapping[str, UnitResult], eta_e: float
+) -> tuple[dict[str, Any], list[tuple[Any, ...]], str]:
+    """Sensitivity table (every grid point, both splits), the step size chosen per arm on the
+    training seeds, and the best-vs-best paired ratios on the held-out seeds."""
+    grid = _grid(config)
+    settings = _settings(config)
+    rows: list[tuple[Any, ...]] = []
+    reach: dict[tuple[str, str], FloatArray] = {}  # (setting, split) -> (G, seeds)
+    for k in settings:
+        for split in ("train", "test"):
+            items = _by_seed(results, k, split)
+            if not items:
+                continue
+            arr = np.array(
+                [
+                    [
+                        samples_to_reach(r["samples"], r["grid_eta"][g], eta_e, config.tolerance)
+                        if np.all(np.isfinite(r["grid_eta"][g]))
+                        else math.inf
+                        for _, r in items
+                    ]
+                    for g in range(len(grid))
+                ]
+            )
+            reach[(k, split)] = arr
+            for g, (lr, sched) in enumerate(grid):
+                v = arr[g]
+                finals = [
+                    abs(float(np.asarray(r["grid_eta"][g])[-1]) - eta_e) / abs(eta_e)
+                    for _, r in items
+                ]
+                rows.append(
+                    (
+                        k,
+                        split,
+                        lr,
+                        sched,
+                        int(np.sum(np.isfinite(v))),
+                        len(v),
+                        float(np.median(v)),
+                        float(np.median(finals)),
+                    )
+                )
+    chosen: dict[str, dict[str, Any]] = {}
+    for k in settings:
+        tr = reach.get((k, "train"))
+        if tr is None:
+            continue
+        med = np.median(tr, axis=1)
+        n_reached = np.sum(np.isfinite(tr), axis=1)
+        # Fewest median samples; ties (e.g. all never) broken by more seeds reaching.
+        g = int(np.lexsort((-n_reached, med))[0])
+        chosen[k] = {
+            "learning_rate": grid[g][0],
+            "lr_schedule": grid[g][1],
+            "train_median_samples": float(med[g]),
+            "index": g,
+        }
+    study: dict[str, Any] = {"grid": [list(t) for t in grid], "chosen": chosen, "ratios": {}}
+    parts: list[str] = []
+    if "irl" in chosen and ("irl", "test") in reach:
+        irl_best = reach[("irl", "test")][chosen["irl"]["index"]]
+        for h in config.real_horizons:
+            k = f"real_H{h}"
+            if k not in chosen or (k, "test") not in reach:
+                continue
+            real_best = reach[(k, "test")][chosen[k]["index"]]
+            rs, never = reach_ratios(list(real_best), list(irl_best))
+            med_i, med_r = float(np.median(irl_best)), float(np.median(real_best))
+            study["ratios"][k] = {
+                "ratios": rs,
+                "n_real_never": never,
+                "text": ci_text(rs),
+                "median_irl": med_i,
+                "median_real": med_r,
+            }
+            parts.append(
+                f"H = {h} (α₀ {chosen[k]['learning_rate']:g} {chosen[k]['lr_schedule']}): "
+                f"{ci_text(rs)}"
+                + (f" + {never} seeds where only IRL reached" if never else "")
+                + f"; medians {fmt_samples(med_r)} vs {fmt_samples(med_i)}"
+            )
+    text = ""
+    if parts:
+        c = chosen["irl"]
+        text = (
+            f"Step sizes chosen on {config.n_train_seeds} training seeds, ratio on the held-out "
+            f"seeds (best vs best; IRL α₀ {c['learning_rate']:g} {c['lr_schedule']}): "
+            + "; ".join(parts)
+            + "."
+        )
+    return study, rows, text
 
 
 def _aggregate(config: SampleEfficiencyConfig, results: Mapping[str, UnitResult]) -> Outcome:
@@ -234,6 +448,7 @@ def _aggregate(config: SampleEfficiencyConfig, results: Mapping[str, UnitResult]
             + (f", after {ci_text(reached, samples=True)} samples" if reached else "")
             + f" (limit of REINFORCE {p['limit']:.3f})"
         )
+    study, sens_rows, study_text = _step_size_study(config, results, eta_e)
     ratio_text = "; ".join(
         f"H = {h}: {ratios[f'real_H{h}']['text']}"
         + (
@@ -253,11 +468,14 @@ def _aggregate(config: SampleEfficiencyConfig, results: Mapping[str, UnitResult]
         f"{solver_text}. "
         + "; ".join(parts)
         + f". Sample ratio real-H / IRL (paired seeds where both reached): {ratio_text}."
+        + (f" {study_text}" if study_text else "")
     )
     key_numbers: dict[str, Any] = {
         "γ* (median)": float(np.median(g_stars)),
         "IRL median samples to ±5 %": fmt_samples(med_irl),
     }
+    for k, v in study["ratios"].items():
+        key_numbers[f"best-vs-best ratio {k} / IRL (held-out)"] = v["text"]
     for h in config.real_horizons:
         p = per_setting[f"real_H{h}"]
         key_numbers[f"real H={h} median samples to ±5 %"] = fmt_samples(
@@ -267,7 +485,12 @@ def _aggregate(config: SampleEfficiencyConfig, results: Mapping[str, UnitResult]
     t_eta = curves_table(eta_curves, label="setting")
     t_ret = curves_table(ret_curves, label="setting")
     return Outcome(
-        results={"expert_eta": eta_e, "settings": per_setting, "ratios": ratios},
+        results={
+            "expert_eta": eta_e,
+            "settings": per_setting,
+            "ratios": ratios,
+            "step_size_study": study,
+        },
         measured=measured,
         figures={"sample_efficiency": fig},
         tables={
@@ -277,6 +500,25 @@ def _aggregate(config: SampleEfficiencyConfig, results: Mapping[str, UnitResult]
             ),
             "eta_curves": t_eta,
             "return_curves": t_ret,
+            **(
+                {
+                    "step_size_sensitivity": (
+                        (
+                            "setting",
+                            "split",
+                            "learning_rate",
+                            "lr_schedule",
+                            "n_reached",
+                            "n_runs",
+                            "median_samples_to_tolerance",
+                            "median_final_rel_error",
+                        ),
+                        sens_rows,
+                    )
+                }
+                if sens_rows
+                else {}
+            ),
         },
         key_numbers=key_numbers,
         reproduced=reproduced,
@@ -301,7 +543,13 @@ register(
         units=_units,
         run_unit=_run_unit,
         aggregate=_aggregate,
-        quick={"sample_budget": 12_000, "eval_horizon": 30, "n_eval_states": 20},
+        quick={
+            "sample_budget": 12_000,
+            "eval_horizon": 30,
+            "n_eval_states": 20,
+            "learning_rates": (0.1, 0.3),
+            "n_train_seeds": 1,
+        },
         default_seeds=10,
         quick_seeds=3,
     )
