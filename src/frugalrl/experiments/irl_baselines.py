@@ -872,11 +872,24 @@ def _aggregate(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> Ou
                     else ("tie" if ratio == 1 else "the baseline wins")
                 )
             stats["comparison"] = {"best_baseline": best, "ratio": ratio, "verdict": verdict}
+            if math.isfinite(ratio) and ratio > 1:
+                how = f" ({ratio:.3g}× fewer samples for sample-aware IRL)"
+            elif math.isfinite(ratio) and 0 < ratio < 1:
+                how = f" ({1 / ratio:.3g}× fewer samples for the baseline)"
+            else:
+                how = ""
+            demos_only = ""
+            if "sample_aware_demos" in methods:
+                d = stats["sample_aware_demos"]
+                demos_only = (
+                    f"; from demonstrations only {fmt_samples(d['median_samples'])} "
+                    f"({d['n_reached']}/{len(runs)})"
+                )
             sentence = (
-                f"{case}: sample-aware IRL {fmt_samples(sa)} samples "
-                f"({stats['sample_aware']['n_reached']}/{len(runs)} reach) vs best baseline "
-                f"{METHOD_LABELS[best]} {fmt_samples(bb)} ({stats[best]['n_reached']}/{len(runs)})"
-                f" → {verdict}" + (f", ratio {ratio:.3g}×" if math.isfinite(ratio) else "")
+                f"{case}: sample-aware IRL {fmt_samples(sa)} samples (median; "
+                f"{stats['sample_aware']['n_reached']}/{len(runs)} reach){demos_only} vs best "
+                f"baseline {METHOD_LABELS[best]} {fmt_samples(bb)} "
+                f"({stats[best]['n_reached']}/{len(runs)}) → {verdict}{how}"
             )
             key_numbers[f"{case}: best-baseline/sample-aware median samples"] = (
                 "∞" if ratio == math.inf else _fmt(ratio)
@@ -890,6 +903,12 @@ def _aggregate(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> Ou
         sentences.append(sentence)
         per_case[case] = stats
     wins = [c for c, s in per_case.items() if "comparison" in s and s["comparison"]["ratio"] >= 5]
+    n_runs = [len(select_runs(results, case=c)) for c in per_case]
+    indicative = (
+        min(n_runs, default=0) < 10
+        or config.sample_budget < BaselinesConfig.sample_budget
+        or config.pitch_sample_budget < BaselinesConfig.pitch_sample_budget
+    )
     headline = (
         "Regimes with a >= 5x advantage of sample-aware IRL over the best baseline: "
         + ", ".join(wins)
@@ -897,6 +916,10 @@ def _aggregate(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> Ou
         if wins
         else "No regime shows a >= 5x advantage of sample-aware IRL over the best baseline."
     )
+    if indicative:
+        headline = (
+            "INDICATIVE ONLY (fewer than 10 seeds or reduced budgets, e.g. --quick): " + headline
+        )
     header = (
         "case",
         "method",
@@ -913,7 +936,7 @@ def _aggregate(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> Ou
         "median_gamma",
     )
     return Outcome(
-        results={"cases": per_case, "headline": headline},
+        results={"cases": per_case, "headline": headline, "indicative": indicative},
         measured=headline + " " + "; ".join(sentences) + ".",
         tables={"comparison": (header, rows)},
         key_numbers=key_numbers,
