@@ -122,19 +122,20 @@ def _units(config: SampleEfficiencyConfig, seeds: Sequence[int]) -> list[Unit]:
             f"run seeds {sorted(overlap)} are also training seeds of the step-size grid; "
             "change train_seed_offset"
         )
+    # Training units first: the step-size choice needs them, and a partial run has them.
     units = [
-        Unit(key=f"setting={k}/seed={s}", seed=s, params={"setting": k, "split": "test"})
-        for k in _settings(config)
-        for s in seeds
-    ]
-    units += [
         Unit(
             key=f"setting={k}/split=train/seed={s}",
             seed=s,
             params={"setting": k, "split": "train"},
         )
-        for k in _settings(config)
         for s in _train_seeds(config)
+        for k in _settings(config)
+    ]
+    units += [
+        Unit(key=f"setting={k}/seed={s}", seed=s, params={"setting": k, "split": "test"})
+        for s in seeds
+        for k in _settings(config)
     ]
     return units
 
