@@ -948,7 +948,10 @@ def _aggregate(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> Ou
             f"minus {config.tolerance:.0%}; BC is a row at 0 samples (reached or never). "
             "'median_greedy_gain_error' is the closed-form validation: the optimal gain of the "
             "learned (θ, γ) in the deployment system against the target. Apprenticeship learning "
-            "and MaxEnt use the LQ model (A, B); GIRL, Σ-GIRL and sample-aware IRL do not."
+            "and MaxEnt use the LQ model (A, B); GIRL, Σ-GIRL and sample-aware IRL do not. "
+            "'sample_aware' uses the thesis's feature Q_x̄^{π^E}, computed in closed form from the "
+            "true expert (information the demonstrations alone do not carry); "
+            "'sample_aware_demos' fits the expert and Q_x̄ to the demonstrations instead."
         ),
     )
 
