@@ -143,3 +143,17 @@ def test_step_size_study_chooses_on_train_and_reports_on_test() -> None:
     assert study["ratios"]["real_H2"]["ratios"] == [1.0, 1.0]
     assert len(rows) == 2 * 2 * 2  # settings × splits × grid points
     assert "held-out" in text
+
+
+def test_aggregate_labels_small_runs_indicative_and_compares_to_the_best_baseline() -> None:
+    from frugalrl.experiments.irl_baselines import _aggregate
+
+    over = {"methods": ["sample_aware", "bc", "girl"], "cases": ["scalar"]}
+    results = {f"case=scalar/seed={s}": _unit("scalar", s, **over) for s in (0, 1)}
+    cfg = resolve_config(BaselinesConfig, overrides={**_SMALL, **over})
+    out = _aggregate(cfg, results)
+    assert out.measured.startswith("INDICATIVE ONLY")
+    header, rows = out.tables["comparison"]
+    assert len(rows) == 3 and header[0] == "case"
+    comp = out.results["cases"]["scalar"]["comparison"]
+    assert comp["best_baseline"] in ("bc", "girl")
