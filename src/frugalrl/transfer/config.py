@@ -213,6 +213,21 @@ class GAANConfig:
     - ``"encoder"``: the untrained encoder's mapping ``M₀(D_S)`` of the source rows, i.e. (4.32)
       taken literally at the start of training (uses ``D_S``, unlike line 7).
     """
+    validation_fraction: float = 0.0
+    """Algorithm 3 loops "while not converged"; Table 4.2 fixes 20 iterations. With a fraction
+    in (0, 1), that share of the source and of the target rows (a seeded random split) is held
+    out: ``T̂_T``, ``D̂_T`` and the mapping train on the rest, and after every iteration (4.34) is
+    evaluated on the held-out source rows against the just-updated ``D̂_T`` (the value of the
+    game for unseen data). The loop stops when that value has not improved on its best by more
+    than :attr:`convergence_tolerance` (relative) for :attr:`convergence_patience` iterations,
+    and the networks of the best iteration are returned; ``adversarial_iterations`` is then the
+    maximum. 0 (default): no split, the fixed iterations of Table 4.2."""
+    convergence_patience: int = 3
+    """Iterations without improvement of the validation (4.34) before stopping (only with
+    ``validation_fraction > 0``)."""
+    convergence_tolerance: float = 0.01
+    """Relative improvement of the validation (4.34) over its best that counts as progress
+    (only with ``validation_fraction > 0``)."""
     torch_threads: int = 1
     """Torch intra-op threads during :func:`~frugalrl.transfer.fit_gaan` and mapping inference
     (restored afterwards); see :attr:`TransitionModelConfig.torch_threads`."""
@@ -232,6 +247,14 @@ class GAANConfig:
             _check_real(name, getattr(self, name), strict=False)
         _check_choice("loss_reduction", self.loss_reduction, Reduction)
         _check_choice("pretrain_negatives", self.pretrain_negatives, NegativeScheme)
+        _check_real("validation_fraction", self.validation_fraction, strict=False)
+        if self.validation_fraction >= 1:
+            raise ParameterError(
+                f"validation_fraction must be in [0, 1), got {self.validation_fraction!r}; "
+                "0 runs the fixed adversarial_iterations"
+            )
+        _check_int("convergence_patience", self.convergence_patience, 1)
+        _check_real("convergence_tolerance", self.convergence_tolerance, strict=False)
         _check_int("torch_threads", self.torch_threads, 1)
         if not isinstance(self.device, str) or not self.device:
             raise ParameterError(f"device must be a torch device string, got {self.device!r}")

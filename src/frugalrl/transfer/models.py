@@ -131,6 +131,7 @@ class BranchedMLP(nn.Module):
         self.part_dims = tuple(int(d) for d in part_dims)
         self.in_dim = sum(self.part_dims)
         self.out_dim = int(out_dim)
+        self.activation_name: str = network.activation
         branch = list(network.branch_hidden)
         self.branches = nn.ModuleList(
             _mlp([d, *branch], network.activation, last_activation=True) for d in self.part_dims

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -36,12 +36,12 @@ from tqdm.auto import tqdm
 
 from frugalrl._validation import FloatArray
 from frugalrl.data.types import Triplets
-from frugalrl.errors import EmptyDataError, ParameterError, ShapeError
+from frugalrl.errors import ConfigError, EmptyDataError, NonFiniteError, ParameterError, ShapeError
+from frugalrl.transfer._fast import FastGAAN
 from frugalrl.transfer._torch import (
     adam,
     check_seed,
     child_seeds,
-    frozen,
     make_generator,
     run_epochs,
     to_tensor,
@@ -378,15 +378,42 @@ def pretrain_discriminator(
 # Algorithm 3
 
 
-def _frozen_array(x: Any) -> FloatArray:
+def _frozen_array(x: Any, ndim: int = 1) -> FloatArray:
     arr = np.array(x, dtype=np.float64)
+    if arr.size == 0 and arr.ndim != ndim:
+        arr = arr.reshape((0,) * ndim)
     arr.setflags(write=False)
     return arr
 
 
+_HISTORY_ARRAYS: dict[str, int] = {  # field → ndim
+    "transition_loss": 1,
+    "pretrain_loss": 1,
+    "autoencoder_total": 2,
+    "autoencoder_reconstruction": 2,
+    "autoencoder_model": 2,
+    "autoencoder_adversarial": 2,
+    "discriminator_loss": 2,
+    "discriminator_accuracy_before": 1,
+    "discriminator_accuracy": 1,
+    "discriminator_class_accuracy": 3,
+    "objective_before": 2,
+    "objective_after": 2,
+    "validation_objective": 2,
+    "validation_accuracy_before": 1,
+    "validation_accuracy": 1,
+}
+
+
 @dataclass(frozen=True, eq=False)
 class GAANHistory:
-    """Loss and accuracy records of one :func:`fit_gaan` run."""
+    """Loss and accuracy records of one :func:`fit_gaan` run; ``iterations`` below is the
+    number of adversarial iterations actually run.
+
+    The adversarial game stays visible per iteration: the discriminator's accuracy right after
+    the autoencoder step (the encoder's turn: low means ``D̂_T`` is fooled) and after its own
+    step (``D̂_T``'s turn), and each term of (4.34) before and after the discriminator's step.
+    """
 
     transition_loss: FloatArray
     """(epochs,) (4.30) per epoch of ``T̂_T`` training; empty if the model was given."""
@@ -404,32 +431,69 @@ class GAANHistory:
     """(iterations, epochs) ``−(4.32)`` per epoch of adversarial discriminator training."""
     discriminator_accuracy_before: FloatArray
     """(iterations,) balanced accuracy of ``D̂_T`` on ``D_T`` vs ``M(D_S)`` right after the
-    autoencoder step (low: the encoder fools the discriminator)."""
+    autoencoder step, on rows freshly mapped by the new encoder that ``D̂_T`` has not seen
+    (low: the encoder fools the discriminator)."""
     discriminator_accuracy: FloatArray
-    """(iterations,) the same after the discriminator step."""
+    """(iterations,) the same after the discriminator step (on the rows it was trained on)."""
     seconds: dict[str, float] = field(default_factory=dict)
     """Wall-clock seconds per phase: transition, pretrain, autoencoder, discriminator, mapping."""
+    discriminator_class_accuracy: FloatArray = field(default_factory=lambda: np.empty((0, 2, 2)))
+    """(iterations, 2, 2): ``[before, after]`` × ``[real, fake]`` accuracy of ``D̂_T`` (the two
+    halves of the balanced accuracies above)."""
+    objective_before: FloatArray = field(default_factory=lambda: np.empty((0, 4)))
+    """(iterations, 4): (4.34) ``[total, λ_R J_R, λ_T J_T, λ_D J_D]`` on all training source rows
+    after the autoencoder step, against ``D̂_T`` before its step."""
+    objective_after: FloatArray = field(default_factory=lambda: np.empty((0, 4)))
+    """(iterations, 4): the same against ``D̂_T`` after its step (only ``λ_D J_D`` changes)."""
+    validation_objective: FloatArray = field(default_factory=lambda: np.empty((0, 4)))
+    """(iterations, 4): ``objective_after`` on the held-out source rows, the convergence
+    criterion (empty without :attr:`GAANConfig.validation_fraction`)."""
+    validation_accuracy_before: FloatArray = field(default_factory=lambda: np.empty(0))
+    """(iterations,): balanced accuracy before the discriminator step on held-out target rows vs
+    mapped held-out source rows (empty without a validation split)."""
+    validation_accuracy: FloatArray = field(default_factory=lambda: np.empty(0))
+    """(iterations,): the same after the discriminator step (data it has never seen)."""
+    best_iteration: int = -1
+    """0-based iteration whose networks were returned: the last one without a validation split,
+    else the one with the lowest validation (4.34); -1 if no iteration ran."""
+    converged: bool = False
+    """True if the validation criterion stopped the loop before ``adversarial_iterations``."""
 
     def __post_init__(self) -> None:
-        for f in (
-            "transition_loss",
-            "pretrain_loss",
-            "autoencoder_total",
-            "autoencoder_reconstruction",
-            "autoencoder_model",
-            "autoencoder_adversarial",
-            "discriminator_loss",
-            "discriminator_accuracy_before",
-            "discriminator_accuracy",
-        ):
-            object.__setattr__(self, f, _frozen_array(getattr(self, f)))
+        for name, ndim in _HISTORY_ARRAYS.items():
+            object.__setattr__(self, name, _frozen_array(getattr(self, name), ndim))
+        object.__setattr__(self, "seconds", {k: float(v) for k, v in self.seconds.items()})
+
+    @property
+    def iterations(self) -> int:
+        """Adversarial iterations run."""
+        return int(self.discriminator_accuracy.shape[0])
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-able dict of lists."""
+        """JSON-able dict of lists (inverse: :meth:`from_dict`)."""
         out: dict[str, Any] = {}
         for name, value in self.__dict__.items():
-            out[name] = value.tolist() if isinstance(value, np.ndarray) else dict(value)
+            if isinstance(value, np.ndarray):
+                out[name] = value.tolist()
+            elif isinstance(value, dict):
+                out[name] = dict(value)
+            else:
+                out[name] = value
         return out
+
+    @classmethod
+    def from_dict(cls, data: Any) -> GAANHistory:
+        """A history from :meth:`to_dict`'s output; unknown keys raise :class:`ConfigError`."""
+        if not isinstance(data, dict):
+            raise ConfigError(f"a GAAN history must be a mapping, got {type(data).__name__}")
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ConfigError(f"unknown GAAN history field(s) {unknown}; known: {sorted(known)}")
+        try:
+            return cls(**data)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"invalid GAAN history: {exc}") from None
 
 
 @dataclass(frozen=True, eq=False)
@@ -448,6 +512,36 @@ class GAANResult:
     """The seed the run was started with."""
 
 
+def _split(
+    triplets: Triplets, fraction: float, rng: np.random.Generator
+) -> tuple[Triplets, Triplets]:
+    """(training, held-out) rows: a seeded random ``fraction`` held out, at least one each."""
+    n = len(triplets)
+    if n < 2:
+        raise EmptyDataError(
+            f"validation_fraction={fraction} needs at least 2 rows in every dataset, got {n}; "
+            "set validation_fraction=0 to run the fixed adversarial_iterations"
+        )
+    n_val = min(max(round(fraction * n), 1), n - 1)
+    perm = rng.permutation(n)
+    return triplets[np.sort(perm[n_val:])], triplets[np.sort(perm[:n_val])]
+
+
+def _epoch_means(record: torch.Tensor, sizes: torch.Tensor, what: str) -> FloatArray:
+    """(epochs, batches, terms) per-batch values → (epochs, terms) means weighted by batch size;
+    :class:`NonFiniteError` at the first epoch with a NaN or infinite value."""
+    values = record.double().mul(sizes.double()[None, :, None]).sum(1) / float(sizes.sum())
+    out: FloatArray = values.numpy()
+    bad = np.flatnonzero(~np.all(np.isfinite(out), axis=1))
+    if bad.size:
+        e = int(bad[0])
+        raise NonFiniteError(
+            f"{what} training diverged (loss {out[e, 0]} in epoch {e + 1}); lower its "
+            "learning rate or check that the triplets are normalized"
+        )
+    return out
+
+
 def fit_gaan(
     source: Triplets,
     target: Triplets,
@@ -463,6 +557,11 @@ def fit_gaan(
     ``transition_model``: a pre-trained ``T̂_T`` for the target (e.g. shared between sources);
     without one it is trained on ``target`` first (line 6). It is used frozen and not modified.
     ``progress``: show a tqdm bar over the adversarial iterations.
+
+    The adversarial loop (lines 8-13) runs on fused copies of the networks with hand-written
+    backward passes (:mod:`frugalrl.transfer._fast`), the same arithmetic as autograd on the
+    modules up to float32 rounding; the minibatch order is the same as the reference's
+    (:mod:`frugalrl.transfer._reference`), so the two agree to rounding noise.
     """
     cfg = config if config is not None else GAANConfig()
     _check_config(cfg, GAANConfig)
@@ -470,7 +569,13 @@ def fit_gaan(
     target = _check_triplets("target", target)
     seed = check_seed(seed)
     src_dims, tgt_dims = TripletDims.of(source), TripletDims.of(target)
-    s_model, s_disc, s_ae, s_ae_batches, s_disc_batches = child_seeds(seed, 5)
+    s_model, s_disc, s_ae, s_ae_batches, s_disc_batches, s_split = child_seeds(seed, 6)
+    validate = cfg.validation_fraction > 0
+    source_val = target_val = None
+    if validate:
+        split_rng = np.random.default_rng(s_split)
+        source, source_val = _split(source, cfg.validation_fraction, split_rng)
+        target, target_val = _split(target, cfg.validation_fraction, split_rng)
     dev = cfg.device
     seconds = {
         "transition": 0.0,
@@ -520,62 +625,29 @@ def fit_gaan(
                     tgt_dims.act_dim,
                 )
         disc, pre_hist = pretrain_discriminator(target, cfg, seed=s_disc, negatives=negatives)
-        disc.train()
         lap("pretrain")
 
-        ae_opt = adam(list(autoencoder.parameters()), cfg.autoencoder.lr)
-        d_opt = adam(list(disc.parameters()), cfg.discriminator_adversarial.lr)
-        g_ae = make_generator(s_ae_batches, dev)
-        g_d = make_generator(s_disc_batches, dev)
-        n_it = cfg.adversarial_iterations
-        ae_hist = np.empty((n_it, cfg.autoencoder.epochs, 4))
-        d_hist = np.empty((n_it, cfg.discriminator_adversarial.epochs))
-        acc_before, acc_after = np.empty(n_it), np.empty(n_it)
-
-        def ae_loss(idx: torch.Tensor) -> AutoencoderLoss:
-            return autoencoder_loss(autoencoder, model, disc, z_s[idx], cfg)
-
-        bar = tqdm(range(n_it), desc="GAAN", unit="it", disable=not progress)
-        for it in bar:
-            with frozen(model, disc):  # line 9: (4.34) with T̂_T and D̂_T fixed
-                autoencoder.train()
-                ae_hist[it] = run_epochs(
-                    ae_opt,
-                    len(source),
-                    cfg.autoencoder.batch_size,
-                    cfg.autoencoder.epochs,
-                    ae_loss,
-                    g_ae,
-                    what="autoencoder",
-                    device=dev,
-                    n_terms=4,
-                )
-            lap("autoencoder")
-            autoencoder.eval()
-            with torch.no_grad():  # lines 10-11: D̂_T ← M(D_S)
-                mapped = autoencoder.encoder(z_s)
-            lap("mapping")
-            acc_before[it] = discriminator_accuracy(disc, z_t, mapped)[0]
-            d_hist[it] = _fit_discriminator(  # line 12
-                disc, z_t, _constant(mapped), cfg.discriminator_adversarial, g_d, d_opt
+        with torch.no_grad():
+            loop = _adversarial_loop(
+                cfg,
+                autoencoder,
+                model,
+                disc,
+                z_s,
+                z_t,
+                None if source_val is None else to_tensor(source_val.stacked(), dev),
+                None if target_val is None else to_tensor(target_val.stacked(), dev),
+                make_generator(s_ae_batches, dev),
+                make_generator(s_disc_batches, dev),
+                lap,
+                progress,
             )
-            acc_after[it] = discriminator_accuracy(disc, z_t, mapped)[0]
-            lap("discriminator")
-            if progress and cfg.autoencoder.epochs:
-                bar.set_postfix(ae=f"{ae_hist[it, -1, 0]:.4g}", acc=f"{acc_after[it]:.2f}")
-        bar.close()
 
     history = GAANHistory(
         transition_loss=t_hist,
         pretrain_loss=pre_hist,
-        autoencoder_total=ae_hist[..., 0],
-        autoencoder_reconstruction=ae_hist[..., 1],
-        autoencoder_model=ae_hist[..., 2],
-        autoencoder_adversarial=ae_hist[..., 3],
-        discriminator_loss=d_hist,
-        discriminator_accuracy_before=acc_before,
-        discriminator_accuracy=acc_after,
         seconds=seconds,
+        **loop,
     )
     return GAANResult(
         mapping=Mapping(autoencoder.eval(), cfg),
@@ -584,6 +656,103 @@ def fit_gaan(
         history=history,
         seed=seed,
     )
+
+
+def _adversarial_loop(
+    cfg: GAANConfig,
+    autoencoder: TripletAutoencoder,
+    model: TransitionModel,
+    disc: Discriminator,
+    z_s: torch.Tensor,
+    z_t: torch.Tensor,
+    z_s_val: torch.Tensor | None,
+    z_t_val: torch.Tensor | None,
+    g_ae: torch.Generator,
+    g_d: torch.Generator,
+    lap: Callable[[str], None],
+    progress: bool,
+) -> dict[str, Any]:
+    """Lines 8-13 of Algorithm 3 on the fused networks; writes the trained parameters back into
+    ``autoencoder`` and ``disc`` and returns the per-iteration records for :class:`GAANHistory`."""
+    fast = FastGAAN(autoencoder, model, disc, cfg, z_s, z_t)
+    n_s, n_d = z_s.shape[0], z_s.shape[0] + z_t.shape[0]
+    ae_set, d_set = cfg.autoencoder, cfg.discriminator_adversarial
+    ae_sizes = torch.tensor([len(b) for b in torch.split(torch.arange(n_s), ae_set.batch_size)])
+    d_sizes = torch.tensor([len(b) for b in torch.split(torch.arange(n_d), d_set.batch_size)])
+    val3 = None if z_s_val is None else fast.enc.pad_input(z_s_val)
+    val_t3 = None if z_t_val is None else fast.disc.pad_input(z_t_val)
+    rec: dict[str, list[Any]] = {k: [] for k in _HISTORY_ARRAYS}
+    best_value, best_it, since_best, converged = np.inf, -1, 0, False
+    best_state: list[torch.Tensor] = []
+
+    bar = tqdm(range(cfg.adversarial_iterations), desc="GAAN", unit="it", disable=not progress)
+    for it in bar:
+        # line 9: (4.34) with T̂_T and D̂_T fixed; the epochs' shuffles drawn as the reference does
+        perms = [torch.randperm(n_s, generator=g_ae) for _ in range(ae_set.epochs)]
+        ae_rec = torch.empty(ae_set.epochs, len(ae_sizes), 4)
+        for e, perm in enumerate(perms):
+            for b, idx in enumerate(torch.split(perm, ae_set.batch_size)):
+                fast.autoencoder_step(idx, ae_rec[e, b])
+        ae_hist = _epoch_means(ae_rec, ae_sizes, "autoencoder")
+        lap("autoencoder")
+        mapped = fast.map_source()  # lines 10-11: D̂_T ← M(D_S)
+        lap("mapping")
+        acc_before = fast.accuracy(fast.zt3, mapped)
+        obj_before = fast.objective(fast.zs3)
+        val_before = None
+        if val3 is not None and val_t3 is not None:
+            val_before = fast.accuracy(val_t3, fast.map_source(val3))
+        x, y, w = fast.discriminator_data(mapped)  # line 12
+        d_rec = torch.empty(d_set.epochs, len(d_sizes), 1)
+        for e in range(d_set.epochs):
+            perm = torch.randperm(n_d, generator=g_d)
+            for b, idx in enumerate(torch.split(perm, d_set.batch_size)):
+                fast.discriminator_step(x, y, w, idx, d_rec[e, b, 0])
+        d_hist = _epoch_means(d_rec, d_sizes, "discriminator")[:, 0]
+        acc_after = fast.accuracy(fast.zt3, mapped)
+        for key, value in (
+            ("autoencoder_total", ae_hist[:, 0]),
+            ("autoencoder_reconstruction", ae_hist[:, 1]),
+            ("autoencoder_model", ae_hist[:, 2]),
+            ("autoencoder_adversarial", ae_hist[:, 3]),
+            ("discriminator_loss", d_hist),
+            ("discriminator_accuracy_before", acc_before[0]),
+            ("discriminator_accuracy", acc_after[0]),
+            ("discriminator_class_accuracy", [acc_before[1:], acc_after[1:]]),
+            ("objective_before", obj_before),
+            ("objective_after", fast.objective(fast.zs3)),
+        ):
+            rec[key].append(value)
+        if val3 is not None and val_t3 is not None and val_before is not None:
+            val_obj = fast.objective(val3)
+            rec["validation_objective"].append(val_obj)
+            rec["validation_accuracy_before"].append(val_before[0])
+            rec["validation_accuracy"].append(fast.accuracy(val_t3, fast.map_source(val3))[0])
+            if val_obj[0] < best_value * (1 - cfg.convergence_tolerance) or best_it < 0:
+                since_best = 0
+            else:
+                since_best += 1
+            if val_obj[0] < best_value:
+                best_value, best_it = float(val_obj[0]), it
+                best_state = fast.snapshot()
+        else:
+            best_it = it
+        lap("discriminator")
+        if progress and ae_set.epochs:
+            bar.set_postfix(ae=f"{ae_hist[-1, 0]:.4g}", acc=f"{acc_after[0]:.2f}")
+        if val3 is not None and since_best >= cfg.convergence_patience:
+            converged = it + 1 < cfg.adversarial_iterations
+            break
+    bar.close()
+    if best_state:
+        fast.restore(best_state)
+    fast.store()
+    out: dict[str, Any] = {
+        k: v for k, v in rec.items() if k not in ("transition_loss", "pretrain_loss")
+    }
+    out["best_iteration"] = best_it
+    out["converged"] = converged
+    return out
 
 
 def fit_multi_source(
