@@ -278,16 +278,17 @@ def test_given_transition_model_is_used_unchanged(
 def test_fit_gaan_restores_torch_threads(
     source: Triplets, target: Triplets, tiny: GAANConfig, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import frugalrl.transfer.train as train_module
+    from frugalrl.transfer._fast import FastGAAN
 
     torch.set_num_threads(2)  # the autouse fixture restores the original count afterwards
     seen: list[int] = []
+    step = FastGAAN.autoencoder_step
 
-    def spy(*args: Any, **kwargs: Any) -> Any:
+    def spy(self: FastGAAN, *args: Any) -> None:
         seen.append(torch.get_num_threads())
-        return autoencoder_loss(*args, **kwargs)
+        step(self, *args)
 
-    monkeypatch.setattr(train_module, "autoencoder_loss", spy)
+    monkeypatch.setattr(FastGAAN, "autoencoder_step", spy)
     fit_gaan(source, target, replace(tiny, torch_threads=1), seed=0)
     assert seen and set(seen) == {1}
     assert torch.get_num_threads() == 2

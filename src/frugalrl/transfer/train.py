@@ -378,30 +378,30 @@ def pretrain_discriminator(
 # Algorithm 3
 
 
-def _frozen_array(x: Any, ndim: int = 1) -> FloatArray:
+def _frozen_array(x: Any, empty: tuple[int, ...]) -> FloatArray:
     arr = np.array(x, dtype=np.float64)
-    if arr.size == 0 and arr.ndim != ndim:
-        arr = arr.reshape((0,) * ndim)
+    if arr.size == 0:
+        arr = arr.reshape(empty)
     arr.setflags(write=False)
     return arr
 
 
-_HISTORY_ARRAYS: dict[str, int] = {  # field → ndim
-    "transition_loss": 1,
-    "pretrain_loss": 1,
-    "autoencoder_total": 2,
-    "autoencoder_reconstruction": 2,
-    "autoencoder_model": 2,
-    "autoencoder_adversarial": 2,
-    "discriminator_loss": 2,
-    "discriminator_accuracy_before": 1,
-    "discriminator_accuracy": 1,
-    "discriminator_class_accuracy": 3,
-    "objective_before": 2,
-    "objective_after": 2,
-    "validation_objective": 2,
-    "validation_accuracy_before": 1,
-    "validation_accuracy": 1,
+_HISTORY_ARRAYS: dict[str, tuple[int, ...]] = {  # field → its shape when empty
+    "transition_loss": (0,),
+    "pretrain_loss": (0,),
+    "autoencoder_total": (0, 0),
+    "autoencoder_reconstruction": (0, 0),
+    "autoencoder_model": (0, 0),
+    "autoencoder_adversarial": (0, 0),
+    "discriminator_loss": (0, 0),
+    "discriminator_accuracy_before": (0,),
+    "discriminator_accuracy": (0,),
+    "discriminator_class_accuracy": (0, 2, 2),
+    "objective_before": (0, 4),
+    "objective_after": (0, 4),
+    "validation_objective": (0, 4),
+    "validation_accuracy_before": (0,),
+    "validation_accuracy": (0,),
 }
 
 
@@ -437,6 +437,9 @@ class GAANHistory:
     """(iterations,) the same after the discriminator step (on the rows it was trained on)."""
     seconds: dict[str, float] = field(default_factory=dict)
     """Wall-clock seconds per phase: transition, pretrain, autoencoder, discriminator, mapping."""
+    cpu_seconds: dict[str, float] = field(default_factory=dict)
+    """Process CPU seconds per phase (the same keys): on a shared machine the wall clock also
+    counts time other processes held the core."""
     discriminator_class_accuracy: FloatArray = field(default_factory=lambda: np.empty((0, 2, 2)))
     """(iterations, 2, 2): ``[before, after]`` × ``[real, fake]`` accuracy of ``D̂_T`` (the two
     halves of the balanced accuracies above)."""
@@ -460,9 +463,11 @@ class GAANHistory:
     """True if the validation criterion stopped the loop before ``adversarial_iterations``."""
 
     def __post_init__(self) -> None:
-        for name, ndim in _HISTORY_ARRAYS.items():
-            object.__setattr__(self, name, _frozen_array(getattr(self, name), ndim))
-        object.__setattr__(self, "seconds", {k: float(v) for k, v in self.seconds.items()})
+        for name, empty in _HISTORY_ARRAYS.items():
+            object.__setattr__(self, name, _frozen_array(getattr(self, name), empty))
+        for name in ("seconds", "cpu_seconds"):
+            value = {str(k): float(v) for k, v in getattr(self, name).items()}
+            object.__setattr__(self, name, value)
 
     @property
     def iterations(self) -> int:
@@ -584,13 +589,15 @@ def fit_gaan(
         "discriminator": 0.0,
         "mapping": 0.0,
     }
-    clock = time.perf_counter()
+    cpu_seconds = dict(seconds)
+    clock, cpu_clock = time.perf_counter(), time.process_time()
 
     def lap(phase: str) -> None:
-        nonlocal clock
-        now = time.perf_counter()
+        nonlocal clock, cpu_clock
+        now, cpu_now = time.perf_counter(), time.process_time()
         seconds[phase] += now - clock
-        clock = now
+        cpu_seconds[phase] += cpu_now - cpu_clock
+        clock, cpu_clock = now, cpu_now
 
     with torch_threads(cfg.torch_threads):
         if transition_model is None:
@@ -647,6 +654,7 @@ def fit_gaan(
         transition_loss=t_hist,
         pretrain_loss=pre_hist,
         seconds=seconds,
+        cpu_seconds=cpu_seconds,
         **loop,
     )
     return GAANResult(
