@@ -1,14 +1,20 @@
 """Benchmark of :mod:`frugalrl.transfer` (thesis §4.3, Table 4.2).
 
 Times, on random normalized triplets of the thesis's sizes (Pendulum-like source 3+1+3 dims,
-5 000 rows → Mountain-Car-like target 2+1+2 dims, 200 rows):
+5 000 rows → Mountain-Car-like target 2+1+2 dims, 200 rows), one torch thread:
 
-1. ``fit_gaan`` with the full Table 4.2 defaults, split by phase;
-2. mapping throughput ``Mapping.to_target`` (triplets/s) on 10⁶ source triplets;
+1. ``fit_gaan`` with the full Table 4.2 defaults, split by phase (wall and process-CPU seconds),
+   beside a FLOP-bound estimate: the matmul FLOPs of every autoencoder and discriminator step
+   (forward and the backward passes Algorithm 3 needs) divided by this core's measured matmul
+   throughput at the same shapes. ``--baseline`` also runs the previous implementation
+   (:func:`frugalrl.transfer._reference.fit_gaan_reference`) in the same run, for the ratio;
+2. mapping throughput ``Mapping.encode`` / ``Mapping.to_target`` (triplets/s) on 10⁶ source
+   triplets;
 3. ``ModelEnv`` steps/s (one env) and ``ModelVecEnv`` steps/s (many envs, one forward pass).
 
-Run: ``python benchmarks/bench_transfer.py`` (``--quick`` for a seconds-long smoke run,
-``--json PATH`` to also write the figures).
+Run: ``python benchmarks/bench_transfer.py [--baseline]`` (``--quick`` for a seconds-long smoke
+run, ``--json PATH`` to also write the figures). On a shared machine read the CPU seconds: the
+wall clock also counts the time other processes held the core.
 """
 
 from __future__ import annotations
@@ -25,7 +31,20 @@ import torch
 
 from frugalrl._io import atomic_write_json
 from frugalrl.data.types import Triplets
-from frugalrl.transfer import GAANConfig, ModelEnv, ModelVecEnv, TrainSettings, fit_gaan
+from frugalrl.transfer import (
+    BranchedMLP,
+    Discriminator,
+    GAANConfig,
+    GAANResult,
+    ModelEnv,
+    ModelVecEnv,
+    TrainSettings,
+    TransitionModel,
+    TripletAutoencoder,
+    TripletDims,
+    fit_gaan,
+)
+from frugalrl.transfer._reference import fit_gaan_reference
 
 MC_LOW, MC_HIGH = np.array([-1.2, -0.07]), np.array([0.6, 0.07])
 
@@ -61,10 +80,109 @@ def best_rate(work: int, run: Any, repeats: int = 3) -> float:
     return work / best
 
 
+def _linears(net: BranchedMLP) -> list[tuple[int, int, bool]]:
+    """(in, out, is_first_layer_of_a_branch) of every linear layer of ``net``."""
+    out = []
+    for branch in net.branches:
+        lins = [m for m in branch.modules() if isinstance(m, torch.nn.Linear)]
+        out += [(m.in_features, m.out_features, i == 0) for i, m in enumerate(lins)]
+    out += [
+        (m.in_features, m.out_features, False)
+        for m in net.trunk.modules()
+        if isinstance(m, torch.nn.Linear)
+    ]
+    return out
+
+
+def _pass_flops(net: BranchedMLP, rows: int, *, weights: bool, inputs: bool) -> float:
+    """Matmul FLOPs (2 m k n each) of a forward pass and the backward pass that computes weight
+    gradients (``weights``) and/or gradients with respect to the network's input (``inputs``;
+    the first layers' input gradients are needed only then)."""
+    total = 0.0
+    for w_in, w_out, first in _linears(net):
+        mm = 2.0 * rows * w_in * w_out
+        total += mm  # forward
+        total += mm if weights else 0.0  # ∂L/∂W = xᵀ g
+        total += mm if (inputs or not first) else 0.0  # ∂L/∂x = g Wᵀ
+    return total
+
+
+def step_flops(config: GAANConfig, src: TripletDims, tgt: TripletDims) -> dict[str, float]:
+    """FLOPs of one autoencoder step (4.34) and one adversarial discriminator step −(4.32) at
+    the configured batch sizes, unpadded (the algorithm's count, not an implementation's)."""
+    ae = TripletAutoencoder(src, tgt, network=config.network)
+    model = TransitionModel(tgt.obs_dim, tgt.act_dim, network=config.network)
+    disc = Discriminator(tgt, network=config.network)
+    b = config.autoencoder.batch_size
+    ae_step = (
+        _pass_flops(ae.encoder, b, weights=True, inputs=False)
+        + _pass_flops(ae.decoder, b, weights=True, inputs=True)
+        + _pass_flops(model.net, b, weights=False, inputs=True)
+        + _pass_flops(disc.net, b, weights=False, inputs=True)
+    )
+    d_step = _pass_flops(
+        disc.net, config.discriminator_adversarial.batch_size, weights=True, inputs=False
+    )
+    return {"autoencoder_step": ae_step, "discriminator_step": d_step}
+
+
+def matmul_throughput(config: GAANConfig, src: TripletDims, tgt: TripletDims) -> float:
+    """This core's float32 matmul FLOP/s on the forward shapes of one autoencoder step (best of
+    several repetitions of all of them)."""
+    ae = TripletAutoencoder(src, tgt, network=config.network)
+    model = TransitionModel(tgt.obs_dim, tgt.act_dim, network=config.network)
+    disc = Discriminator(tgt, network=config.network)
+    b = config.autoencoder.batch_size
+    shapes = [s for n in (ae.encoder, ae.decoder, model.net, disc.net) for s in _linears(n)]
+    mats = [(torch.randn(b, i), torch.randn(i, o)) for i, o, _ in shapes]
+    flops = sum(2.0 * b * i * o for i, o, _ in shapes)
+    best = float("inf")
+    for _ in range(30):
+        t0 = time.process_time()
+        for _ in range(20):
+            for x, w in mats:
+                torch.mm(x, w)
+        best = min(best, (time.process_time() - t0) / 20)
+    return flops / best
+
+
+def timed_fit(
+    fit: Any, source: Triplets, target: Triplets, config: GAANConfig
+) -> tuple[GAANResult, float, float]:
+    """(result, wall seconds, process CPU seconds) of one fit."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    result = fit(source, target, config, seed=0)
+    return result, time.perf_counter() - t0, time.process_time() - c0
+
+
+def report_fit(
+    name: str, result: GAANResult, wall: float, cpu: float, steps: dict[str, int]
+) -> dict[str, Any]:
+    h = result.history
+    print(f"{name}: {wall:.1f} s wall, {cpu:.1f} s CPU")
+    for phase, sec in sorted(h.seconds.items(), key=lambda kv: -kv[1]):
+        c = h.cpu_seconds.get(phase, float("nan"))
+        print(f"  {phase:<14} {sec:7.1f} s wall  {c:7.1f} s CPU  ({100 * c / cpu:4.1f} % of CPU)")
+    per_ae = h.cpu_seconds["autoencoder"] / max(steps["autoencoder"], 1)
+    print(f"  autoencoder: {steps['autoencoder']} Adam steps, {1e3 * per_ae:.2f} ms CPU each")
+    return {
+        "seconds": wall,
+        "cpu_seconds": cpu,
+        "phases": dict(h.seconds),
+        "cpu_phases": dict(h.cpu_seconds),
+        "ms_per_autoencoder_step": 1e3 * per_ae,
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="tiny config, seconds-long run")
     parser.add_argument("--json", help="also write the results to this JSON file")
+    parser.add_argument(
+        "--baseline",
+        action="store_true",
+        help="also run the reference implementation of fit_gaan, for the speed-up",
+    )
     args = parser.parse_args()
 
     torch.set_num_threads(1)
@@ -93,28 +211,52 @@ def main() -> None:
         "sizes": {"source": n_source, "target": n_target},
     }
 
-    t0 = time.perf_counter()
-    result = fit_gaan(source, target, config, seed=0)
-    total = time.perf_counter() - t0
-    ae_steps = (
-        config.adversarial_iterations
+    src_dims, tgt_dims = TripletDims.of(source), TripletDims.of(target)
+    n_iter = config.adversarial_iterations
+    steps = {
+        "autoencoder": n_iter
         * config.autoencoder.epochs
-        * -(-n_source // config.autoencoder.batch_size)
-    )
-    seconds = result.history.seconds
-    results["fit_gaan"] = {
-        "seconds": total,
-        "phases": seconds,
-        "autoencoder_steps": ae_steps,
-        "ms_per_autoencoder_step": 1e3 * seconds["autoencoder"] / max(ae_steps, 1),
+        * -(-n_source // config.autoencoder.batch_size),
+        "discriminator": n_iter
+        * config.discriminator_adversarial.epochs
+        * -(-(n_source + n_target) // config.discriminator_adversarial.batch_size),
     }
-    print(f"fit_gaan ({n_source} source, {n_target} target, Table 4.2): {total:.1f} s")
-    for phase, sec in sorted(seconds.items(), key=lambda kv: -kv[1]):
-        print(f"  {phase:<14} {sec:7.1f} s  ({100 * sec / total:4.1f} %)")
+    flops = step_flops(config, src_dims, tgt_dims)
+    rate = matmul_throughput(config, src_dims, tgt_dims)
+    bound = {k: steps[k] * flops[f"{k}_step"] / rate for k in steps}
     print(
-        f"  autoencoder: {ae_steps} Adam steps, "
-        f"{results['fit_gaan']['ms_per_autoencoder_step']:.2f} ms each"
+        f"matmul throughput at the autoencoder step's shapes: {rate / 1e9:.1f} GFLOP/s; "
+        f"one autoencoder step = {flops['autoencoder_step'] / 1e6:.1f} MFLOP "
+        f"(bound {1e3 * flops['autoencoder_step'] / rate:.2f} ms), one discriminator step = "
+        f"{flops['discriminator_step'] / 1e6:.1f} MFLOP"
     )
+    print(
+        f"FLOP bound of the adversarial loop: autoencoder {bound['autoencoder']:.1f} s + "
+        f"discriminator {bound['discriminator']:.1f} s = {sum(bound.values()):.1f} s"
+    )
+    results["flops"] = {
+        "per_step": flops,
+        "matmul_flop_per_s": rate,
+        "bound_seconds": bound,
+        "steps": steps,
+    }
+
+    # torch.optim imports torch._dynamo on first use (seconds, once per process): not the fit's
+    torch.optim.Adam([torch.nn.Parameter(torch.zeros(1))])
+    result, wall, cpu = timed_fit(fit_gaan, source, target, config)
+    label = f"fit_gaan ({n_source} source, {n_target} target, Table 4.2)"
+    results["fit_gaan"] = report_fit(label, result, wall, cpu, steps)
+    per_ae = results["fit_gaan"]["ms_per_autoencoder_step"] / 1e3
+    print(f"  autoencoder step / FLOP bound: {per_ae / (flops['autoencoder_step'] / rate):.2f}")
+    if args.baseline:
+        ref, ref_wall, ref_cpu = timed_fit(fit_gaan_reference, source, target, config)
+        results["reference"] = report_fit("reference implementation", ref, ref_wall, ref_cpu, steps)
+        results["speedup_cpu"] = ref_cpu / cpu
+        print(f"speed-up, reference / fast: {ref_cpu / cpu:.2f}x CPU, {ref_wall / wall:.2f}x wall")
+        za = result.mapping.to_target(source).stacked()
+        zb = ref.mapping.to_target(source).stacked()
+        results["max_abs_mapping_difference"] = float(np.max(np.abs(za - zb)))
+        print(f"  largest |fast − reference| of the mapped triplets: {np.max(np.abs(za - zb)):.2e}")
 
     mapping = result.mapping
     n_map = 100_000 if args.quick else 1_000_000

@@ -65,8 +65,13 @@ def _activation_grad(g: torch.Tensor, y: torch.Tensor, kind: str) -> torch.Tenso
 
 
 class FlatAdam:
-    """Adam (PyTorch defaults, fused kernel) on one flat parameter buffer whose views are the
-    fused networks' weights; ``grad`` is the matching flat gradient buffer."""
+    """Adam (PyTorch defaults β = (0.9, 0.999), ε = 1e-8) on one flat parameter buffer whose
+    views are the fused networks' weights; :attr:`grad` is the matching flat gradient buffer.
+
+    The update is ``torch.optim.Adam(fused=True)``'s kernel (``torch._fused_adam_``) called
+    directly: the optimizer's Python wrapper cost ≈ 0.25 ms per step, more than the kernel on
+    these 10⁵ numbers. Where the kernel is missing, the optimizer itself is used.
+    """
 
     @classmethod
     def over(cls, nets: list[FusedNet], lr: float) -> FlatAdam:
@@ -77,22 +82,48 @@ class FlatAdam:
         return flat
 
     def __init__(self, numel: int, lr: float) -> None:
-        self.param = torch.nn.Parameter(torch.zeros(numel), requires_grad=True)
+        self.param = torch.zeros(numel)
         self.grad = torch.zeros(numel)
-        self.param.grad = self.grad
+        self.lr = lr
         self.offset = 0
-        self.optimizer = torch.optim.Adam([self.param], lr=lr, fused=True)
+        self._m, self._v = torch.zeros(numel), torch.zeros(numel)
+        self._step = torch.zeros(())
+        self._kernel = getattr(torch, "_fused_adam_", None)
+        self._optimizer: torch.optim.Adam | None = None
+        if self._kernel is None:  # pragma: no cover - torch builds without the fused kernel
+            leaf = torch.nn.Parameter(self.param)
+            leaf.grad = self.grad
+            self._optimizer = torch.optim.Adam([leaf], lr=lr)
 
     def take(self, shape: tuple[int, ...]) -> tuple[torch.Tensor, torch.Tensor]:
         """The next ``shape`` slice of (parameters, gradients), as contiguous views."""
         n = math.prod(shape)
         sl = slice(self.offset, self.offset + n)
         self.offset += n
-        return self.param.data[sl].view(shape), self.grad[sl].view(shape)
+        return self.param[sl].view(shape), self.grad[sl].view(shape)
 
     def step(self) -> None:
         """One Adam step with the gradients currently in :attr:`grad`."""
-        self.optimizer.step()
+        if self._optimizer is not None:  # pragma: no cover
+            self._optimizer.step()
+            return
+        assert self._kernel is not None
+        self._step += 1
+        self._kernel(
+            [self.param],
+            [self.grad],
+            [self._m],
+            [self._v],
+            [],
+            [self._step],
+            lr=self.lr,
+            beta1=0.9,
+            beta2=0.999,
+            weight_decay=0.0,
+            eps=1e-8,
+            amsgrad=False,
+            maximize=False,
+        )
 
 
 class FusedNet:
@@ -435,12 +466,12 @@ class FastGAAN:
 
     def snapshot(self) -> list[torch.Tensor]:
         """Copies of all trained parameters (for :meth:`restore`)."""
-        return [self.ae_opt.param.detach().clone(), self.d_opt.param.detach().clone()]
+        return [self.ae_opt.param.clone(), self.d_opt.param.clone()]
 
     def restore(self, state: list[torch.Tensor]) -> None:
         """Parameters back to a :meth:`snapshot`."""
-        self.ae_opt.param.data.copy_(state[0])
-        self.d_opt.param.data.copy_(state[1])
+        self.ae_opt.param.copy_(state[0])
+        self.d_opt.param.copy_(state[1])
 
     # ---- lines 10-12 ------------------------------------------------------------------------
 

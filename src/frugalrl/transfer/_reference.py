@@ -185,13 +185,15 @@ def fit_gaan_reference(
         "discriminator": 0.0,
         "mapping": 0.0,
     }
-    clock = time.perf_counter()
+    cpu_seconds = dict(seconds)  # the only change to the original: CPU seconds per phase
+    clock, cpu_clock = time.perf_counter(), time.process_time()
 
     def lap(phase: str) -> None:
-        nonlocal clock
-        now = time.perf_counter()
+        nonlocal clock, cpu_clock
+        now, cpu_now = time.perf_counter(), time.process_time()
         seconds[phase] += now - clock
-        clock = now
+        cpu_seconds[phase] += cpu_now - cpu_clock
+        clock, cpu_clock = now, cpu_now
 
     with torch_threads(cfg.torch_threads):
         if transition_model is None:
@@ -282,6 +284,7 @@ def fit_gaan_reference(
         discriminator_accuracy_before=acc_before,
         discriminator_accuracy=acc_after,
         seconds=seconds,
+        cpu_seconds=cpu_seconds,
     )
     return GAANResult(
         mapping=Mapping(autoencoder.eval(), cfg),
