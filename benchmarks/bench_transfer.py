@@ -43,6 +43,9 @@ from frugalrl.transfer import (
     TripletAutoencoder,
     TripletDims,
     fit_gaan,
+    fit_transition_model,
+    pool,
+    prediction_errors,
 )
 from frugalrl.transfer._reference import fit_gaan_reference
 
@@ -174,6 +177,63 @@ def report_fit(
     }
 
 
+def linear_domains(n_source: int, n_target: int, n_test: int, rng: np.random.Generator) -> Any:
+    """Target ``s' = A s + B a`` on U[-1, 1]², source a linear change of variables of it (the
+    test suite's domains, tests/transfer/conftest.py): (source, target, test) triplets."""
+    a_mat = np.array([[0.9, 0.2], [-0.1, 0.8]])
+    b_mat = np.array([[0.1], [0.3]])
+    p_mat = np.array([[0.6, -0.5], [0.4, 0.7]])
+
+    def target(n: int) -> Triplets:
+        s, a = rng.uniform(-1, 1, (n, 2)), rng.uniform(-1, 1, (n, 1))
+        return Triplets(s, a, s @ a_mat.T + a @ b_mat.T)
+
+    src = target(n_source)
+    source = Triplets(src.obs @ p_mat.T, -0.8 * src.acts, src.next_obs @ p_mat.T)
+    return source, target(n_target), target(n_test)
+
+
+def convergence(quick: bool) -> dict[str, Any]:
+    """Fixed 20 iterations (Table 4.2) vs the validation-split criterion: CPU seconds,
+    iterations, and the median (4.30) error on held-out target triplets of ``T̂`` trained on the
+    target rows pooled with the mapped source rows."""
+    rng = np.random.default_rng(7)
+    n_s, n_t = (500, 50) if quick else (5000, 200)
+    source, target, test = linear_domains(n_s, n_t, 2000, rng)
+    base = GAANConfig()
+    if quick:
+        small = TrainSettings(lr=0.00256, batch_size=237, epochs=2)
+        base = replace(base, adversarial_iterations=3, autoencoder=small)
+    out: dict[str, Any] = {}
+    t_only, _ = fit_transition_model(target, base.transition, seed=1)
+    out["target_only_median_error"] = float(np.median(prediction_errors(t_only, test)))
+    print(f"convergence ({n_s} source, {n_t} target, linear domains; 2000 test triplets):")
+    print(f"  target only: median error {out['target_only_median_error']:.3g}")
+    for name, cfg in (
+        ("fixed", base),
+        ("validation", replace(base, validation_fraction=0.2)),
+    ):
+        res, wall, cpu = timed_fit(fit_gaan, source, target, cfg)
+        mapped = res.mapping.to_target(source)
+        model, _ = fit_transition_model(pool(target, mapped), base.transition, seed=1)
+        err = float(np.median(prediction_errors(model, test)))
+        h = res.history
+        out[name] = {
+            "iterations": h.iterations,
+            "best_iteration": h.best_iteration,
+            "converged": h.converged,
+            "cpu_seconds": cpu,
+            "wall_seconds": wall,
+            "median_error": err,
+            "validation_objective": h.validation_objective[:, 0].tolist(),
+        }
+        print(
+            f"  {name:<10} {h.iterations:2d} iterations (best {h.best_iteration}), "
+            f"{cpu:6.1f} s CPU, {wall:6.1f} s wall, T̂ on target + mapped: median error {err:.3g}"
+        )
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="tiny config, seconds-long run")
@@ -183,9 +243,19 @@ def main() -> None:
         action="store_true",
         help="also run the reference implementation of fit_gaan, for the speed-up",
     )
+    parser.add_argument(
+        "--convergence",
+        action="store_true",
+        help="only compare the fixed 20 iterations with the validation-split criterion",
+    )
     args = parser.parse_args()
 
     torch.set_num_threads(1)
+    if args.convergence:
+        figures = convergence(args.quick)
+        if args.json:
+            atomic_write_json(args.json, figures)
+        return
     rng = np.random.default_rng(0)
     n_source, n_target = (500, 50) if args.quick else (5000, 200)
     source = random_triplets(n_source, 3, 1, rng)
