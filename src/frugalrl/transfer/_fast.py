@@ -76,18 +76,18 @@ class FlatAdam:
     @classmethod
     def over(cls, nets: list[FusedNet], lr: float) -> FlatAdam:
         """One optimizer over ``nets``, their parameters moved into its buffer."""
-        flat = cls(sum(n.numel for n in nets), lr)
+        flat = cls(sum(n.numel for n in nets), lr, device=nets[0].device)
         for net in nets:
             net.bind(flat)
         return flat
 
-    def __init__(self, numel: int, lr: float) -> None:
-        self.param = torch.zeros(numel)
-        self.grad = torch.zeros(numel)
+    def __init__(self, numel: int, lr: float, *, device: torch.device | None = None) -> None:
+        self.param = torch.zeros(numel, device=device)
+        self.grad = torch.zeros(numel, device=device)
         self.lr = lr
         self.offset = 0
-        self._m, self._v = torch.zeros(numel), torch.zeros(numel)
-        self._step = torch.zeros(())
+        self._m, self._v = torch.zeros_like(self.param), torch.zeros_like(self.param)
+        self._step = torch.zeros((), device=device)
         self._kernel = getattr(torch, "_fused_adam_", None)
         self._optimizer: torch.optim.Adam | None = None
         if self._kernel is None:  # pragma: no cover - torch builds without the fused kernel
@@ -144,6 +144,7 @@ class FusedNet:
         flat: FlatAdam | None = None,
     ) -> None:
         self.net = net
+        self.device = next(net.parameters()).device
         self.parts = net.part_dims
         self.k = len(self.parts)
         self.p = max(self.parts)
@@ -180,7 +181,7 @@ class FusedNet:
         self.params, self.grads = [], []
         for s in self.shapes:
             if flat is None:
-                p, g = torch.zeros(s), torch.zeros(s)
+                p, g = torch.zeros(s, device=self.device), torch.zeros(s, device=self.device)
             else:
                 p, g = flat.take(s)
             self.params.append(p)
@@ -192,9 +193,9 @@ class FusedNet:
     def _out_columns(self) -> torch.Tensor:
         """Fused output column of each of the module's output columns."""
         if not self.out_parts:
-            return torch.arange(self.out_cols)
+            return torch.arange(self.out_cols, device=self.device)
         cols = [j * self.p_out + c for j, d in enumerate(self.out_parts) for c in range(d)]
-        return torch.tensor(cols)
+        return torch.tensor(cols, device=self.device)
 
     def _linears(self) -> tuple[list[list[torch.nn.Linear]], list[torch.nn.Linear]]:
         seqs = [b for b in self.net.branches if isinstance(b, torch.nn.Sequential)]
@@ -330,8 +331,9 @@ class FusedNet:
         return gh
 
     def pad_input(self, stacked: torch.Tensor) -> torch.Tensor:
-        """Stacked rows ``(n, Σ d_j)`` → the padded ``(k, n, p)`` input layout."""
-        out = stacked.new_zeros((self.k, stacked.shape[0], self.p))
+        """Stacked rows ``(n, Σ d_j)`` (any float dtype) → the padded float32 ``(k, n, p)``
+        input layout."""
+        out = torch.zeros((self.k, stacked.shape[0], self.p), device=self.device)
         start = 0
         for j, d in enumerate(self.parts):
             out[j, :, :d] = stacked[:, start : start + d]
@@ -430,11 +432,11 @@ class FastGAAN:
 
     def objective(self, x3: torch.Tensor) -> np.ndarray:
         """(4.34) ``[total, λ_R J_R, λ_T J_T, λ_D J_D]`` on padded source rows (no update)."""
-        out = torch.empty(4)
+        out = torch.empty(4, device=x3.device)
         _, diff_r, diff_t, logit = self._forward(x3, from_layout(x3))
         self._terms(diff_r, diff_t, logit, out)
         self._caches = ()
-        return out.double().numpy()
+        return out.cpu().double().numpy()
 
     def autoencoder_step(self, idx: torch.Tensor, record: torch.Tensor) -> None:
         """One Adam step of ``M, M⁻¹`` on (4.34) over source rows ``idx``; writes ``(total,
@@ -493,9 +495,12 @@ class FastGAAN:
         order: real rows first; weights ``N / n_class``)."""
         n_r, n_f = self.zt3.shape[1], fake3.shape[1]
         x = torch.cat([self.zt3, fake3], dim=1)
-        y = torch.cat([torch.ones(n_r), torch.zeros(n_f)])
+        dev = x.device
+        y = torch.cat([torch.ones(n_r, device=dev), torch.zeros(n_f, device=dev)])
         n = n_r + n_f
-        w = torch.cat([torch.full((n_r,), n / n_r), torch.full((n_f,), n / n_f)])
+        w = torch.cat(
+            [torch.full((n_r,), n / n_r, device=dev), torch.full((n_f,), n / n_f, device=dev)]
+        )
         return x, y, w
 
     def discriminator_step(

@@ -15,6 +15,7 @@ import torch
 from frugalrl._validation import FloatArray, as_float_array
 from frugalrl.data.types import Triplets
 from frugalrl.errors import NonFiniteError, ParameterError, ShapeError
+from frugalrl.transfer._fast import FusedNet
 from frugalrl.transfer._torch import to_numpy, to_tensor, torch_threads
 from frugalrl.transfer.config import GAANConfig
 from frugalrl.transfer.models import BranchedMLP, TripletAutoencoder, TripletDims
@@ -104,6 +105,9 @@ class Mapping:
         batch_size: int,
         threads: int | None,
     ) -> FloatArray:
+        # Validation once per call; then per batch: float32 conversion into the padded
+        # branch-batched layout, the fused forward pass (one bmm per layer for all branches,
+        # :mod:`frugalrl.transfer._fast`), and a float32 → float64 copy into the output.
         z = as_float_array(name, z, ndim=2)
         if z.shape[1] != net.in_dim:
             raise ShapeError(f"{name} must have {net.in_dim} columns, got {z.shape[1]}")
@@ -111,12 +115,21 @@ class Mapping:
             raise ParameterError(f"batch_size must be a positive integer, got {batch_size!r}")
         n_threads = self.config.torch_threads if threads is None else int(threads)
         device = next(net.parameters()).device
-        x = to_tensor(z, device)
-        out = torch.empty((z.shape[0], net.out_dim), dtype=torch.float32, device=device)
+        result: FloatArray = np.empty((z.shape[0], net.out_dim), dtype=np.float64)
         with torch_threads(n_threads), torch.inference_mode():
-            for start in range(0, z.shape[0], batch_size):
-                out[start : start + batch_size] = net(x[start : start + batch_size])
-        result = to_numpy(out)
+            if device.type != "cpu":
+                x = to_tensor(z, device)
+                out = torch.empty((z.shape[0], net.out_dim), dtype=torch.float32, device=device)
+                for start in range(0, z.shape[0], batch_size):
+                    out[start : start + batch_size] = net(x[start : start + batch_size])
+                result[:] = to_numpy(out)
+            else:
+                fused = FusedNet(net)
+                source = torch.from_numpy(z)
+                target = torch.from_numpy(result)
+                for start in range(0, z.shape[0], batch_size):
+                    rows = slice(start, start + batch_size)
+                    target[rows] = fused(fused.pad_input(source[rows]))
         if not np.all(np.isfinite(result)):
             raise NonFiniteError(
                 "the mapping produced NaN or infinite values: the networks diverged in "

@@ -535,7 +535,7 @@ def _split(
 def _epoch_means(record: torch.Tensor, sizes: torch.Tensor, what: str) -> FloatArray:
     """(epochs, batches, terms) per-batch values → (epochs, terms) means weighted by batch size;
     :class:`NonFiniteError` at the first epoch with a NaN or infinite value."""
-    values = record.double().mul(sizes.double()[None, :, None]).sum(1) / float(sizes.sum())
+    values = record.cpu().double().mul(sizes.double()[None, :, None]).sum(1) / float(sizes.sum())
     out: FloatArray = values.numpy()
     bad = np.flatnonzero(~np.all(np.isfinite(out), axis=1))
     if bad.size:
@@ -686,6 +686,7 @@ def _adversarial_loop(
     n_s, n_d = z_s.shape[0], z_s.shape[0] + z_t.shape[0]
     ae_set, d_set = cfg.autoencoder, cfg.discriminator_adversarial
     ae_sizes = torch.tensor([len(b) for b in torch.split(torch.arange(n_s), ae_set.batch_size)])
+    dev = z_s.device
     d_sizes = torch.tensor([len(b) for b in torch.split(torch.arange(n_d), d_set.batch_size)])
     val3 = None if z_s_val is None else fast.enc.pad_input(z_s_val)
     val_t3 = None if z_t_val is None else fast.disc.pad_input(z_t_val)
@@ -696,8 +697,8 @@ def _adversarial_loop(
     bar = tqdm(range(cfg.adversarial_iterations), desc="GAAN", unit="it", disable=not progress)
     for it in bar:
         # line 9: (4.34) with T̂_T and D̂_T fixed; the epochs' shuffles drawn as the reference does
-        perms = [torch.randperm(n_s, generator=g_ae) for _ in range(ae_set.epochs)]
-        ae_rec = torch.empty(ae_set.epochs, len(ae_sizes), 4)
+        perms = [torch.randperm(n_s, generator=g_ae, device=dev) for _ in range(ae_set.epochs)]
+        ae_rec = torch.empty(ae_set.epochs, len(ae_sizes), 4, device=dev)
         for e, perm in enumerate(perms):
             for b, idx in enumerate(torch.split(perm, ae_set.batch_size)):
                 fast.autoencoder_step(idx, ae_rec[e, b])
@@ -711,9 +712,9 @@ def _adversarial_loop(
         if val3 is not None and val_t3 is not None:
             val_before = fast.accuracy(val_t3, fast.map_source(val3))
         x, y, w = fast.discriminator_data(mapped)  # line 12
-        d_rec = torch.empty(d_set.epochs, len(d_sizes), 1)
+        d_rec = torch.empty(d_set.epochs, len(d_sizes), 1, device=dev)
         for e in range(d_set.epochs):
-            perm = torch.randperm(n_d, generator=g_d)
+            perm = torch.randperm(n_d, generator=g_d, device=dev)
             for b, idx in enumerate(torch.split(perm, d_set.batch_size)):
                 fast.discriminator_step(x, y, w, idx, d_rec[e, b, 0])
         d_hist = _epoch_means(d_rec, d_sizes, "discriminator")[:, 0]
