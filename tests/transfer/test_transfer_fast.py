@@ -17,6 +17,7 @@ from frugalrl.transfer import (
     Discriminator,
     GAANConfig,
     GAANHistory,
+    Mapping,
     NetworkConfig,
     TrainSettings,
     TransitionModel,
@@ -255,3 +256,17 @@ def test_convergence_settings_are_validated() -> None:
     source, target = _data(20, 1, 5)
     with pytest.raises(EmptyDataError, match="validation_fraction"):
         fit_gaan(source, target, replace(SMALL_RUN, validation_fraction=0.2), seed=0)
+
+
+@pytest.mark.parametrize("batch_size", [1, 7, 4096])
+def test_mapping_inference_equals_the_modules(batch_size: int) -> None:
+    ae, _, _, cfg = _setup("table-4.2")
+    mapping = Mapping(ae, cfg)
+    z = np.random.default_rng(0).uniform(-1, 1, (50, 7))
+    with torch.no_grad():
+        expected_s = ae.encoder(torch.as_tensor(z, dtype=torch.float32)).double().numpy()
+        expected_t = ae.decoder(torch.as_tensor(expected_s, dtype=torch.float32)).double().numpy()
+    got = mapping.encode(z, batch_size=batch_size)
+    assert got.dtype == np.float64 and got.flags.c_contiguous
+    np.testing.assert_allclose(got, expected_s, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(mapping.decode(got, batch_size=batch_size), expected_t, atol=1e-5)
