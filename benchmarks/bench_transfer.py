@@ -244,6 +244,12 @@ def main() -> None:
         help="also run the reference implementation of fit_gaan, for the speed-up",
     )
     parser.add_argument(
+        "--iterations",
+        type=int,
+        default=None,
+        help="adversarial iterations (default: Table 4.2's 20); fewer for a shorter comparison",
+    )
+    parser.add_argument(
         "--convergence",
         action="store_true",
         help="only compare the fixed 20 iterations with the validation-split criterion",
@@ -271,6 +277,8 @@ def main() -> None:
             discriminator_adversarial=small,
             transition=replace(config.transition, train=TrainSettings(0.001, 100, 2)),
         )
+    if args.iterations is not None:
+        config = replace(config, adversarial_iterations=args.iterations)
     results: dict[str, Any] = {
         "machine": {
             "cpus": os.cpu_count(),
@@ -314,7 +322,7 @@ def main() -> None:
     # torch.optim imports torch._dynamo on first use (seconds, once per process): not the fit's
     torch.optim.Adam([torch.nn.Parameter(torch.zeros(1))])
     result, wall, cpu = timed_fit(fit_gaan, source, target, config)
-    label = f"fit_gaan ({n_source} source, {n_target} target, Table 4.2)"
+    label = f"fit_gaan ({n_source} source, {n_target} target, Table 4.2, {n_iter} iterations)"
     results["fit_gaan"] = report_fit(label, result, wall, cpu, steps)
     per_ae = results["fit_gaan"]["ms_per_autoencoder_step"] / 1e3
     print(f"  autoencoder step / FLOP bound: {per_ae / (flops['autoencoder_step'] / rate):.2f}")
