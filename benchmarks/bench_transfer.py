@@ -193,12 +193,13 @@ def linear_domains(n_source: int, n_target: int, n_test: int, rng: np.random.Gen
     return source, target(n_target), target(n_test)
 
 
-def convergence(quick: bool) -> dict[str, Any]:
+def convergence(quick: bool, n_source: int | None = None) -> dict[str, Any]:
     """Fixed 20 iterations (Table 4.2) vs the validation-split criterion: CPU seconds,
     iterations, and the median (4.30) error on held-out target triplets of ``T̂`` trained on the
     target rows pooled with the mapped source rows."""
     rng = np.random.default_rng(7)
     n_s, n_t = (500, 50) if quick else (5000, 200)
+    n_s = n_s if n_source is None else n_source
     source, target, test = linear_domains(n_s, n_t, 2000, rng)
     base = GAANConfig()
     if quick:
@@ -250,6 +251,12 @@ def main() -> None:
         help="adversarial iterations (default: Table 4.2's 20); fewer for a shorter comparison",
     )
     parser.add_argument(
+        "--source-rows",
+        type=int,
+        default=None,
+        help="source triplets of the --convergence comparison (default 5 000)",
+    )
+    parser.add_argument(
         "--convergence",
         action="store_true",
         help="only compare the fixed 20 iterations with the validation-split criterion",
@@ -258,7 +265,7 @@ def main() -> None:
 
     torch.set_num_threads(1)
     if args.convergence:
-        figures = convergence(args.quick)
+        figures = convergence(args.quick, args.source_rows)
         if args.json:
             atomic_write_json(args.json, figures)
         return
