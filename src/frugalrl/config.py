@@ -55,6 +55,7 @@ __all__ = [
     "Epochs",
     "FiniteFloat",
     "GridSize",
+    "HoldOutFraction",
     "Iterations",
     "NonNegativeFloat",
     "NonNegativeInt",
@@ -140,6 +141,8 @@ UnitFraction = Annotated[float, _NB, Field(gt=0, lt=1, allow_inf_nan=False)]
 """A fraction in the open interval (0, 1)."""
 UnitInterval = Annotated[float, _NB, Field(ge=0, le=1, allow_inf_nan=False)]
 """A number in the closed interval [0, 1] (shares, undiscounted γ = 1)."""
+HoldOutFraction = Annotated[float, _NB, Field(ge=0, lt=1, allow_inf_nan=False)]
+"""A share of rows held out, in [0, 1) (0: none)."""
 Seed = Annotated[int, _NB, Field(ge=0, le=MAX_SEED)]
 """A seed: an integer in 0..2³²-1."""
 PositiveInt = Annotated[int, _NB, Field(ge=1)]
