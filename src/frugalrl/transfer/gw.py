@@ -52,8 +52,9 @@ class GWConfig:
     two domains are normalized separately, and their dimensions differ)."""
     restarts: int = 4
     """Solves from different initial couplings (the first the product coupling, the others a
-    random vertex of the coupling polytope, the exact OT plan of a random cost drawn from ``rng``); the lowest GW cost is kept. GW is not
-    convex: restarts guard against a poor local optimum and pick among near-isometries."""
+    random vertex of the coupling polytope: the exact OT plan of a random cost drawn from
+    ``rng``); the lowest GW cost is kept. GW is not convex: restarts guard against a poor local
+    optimum and pick among near-isometries."""
     max_iter: int = 500
     """Outer iterations of each GW solve."""
 
@@ -132,10 +133,8 @@ def gw_coupling(
     p, q = np.full(n, 1.0 / n), np.full(m, 1.0 / m)
     best: tuple[float, FloatArray] | None = None
     for r in range(cfg.restarts):
-        if r == 0:
-            g0 = np.outer(p, q)
-        else:  # a random vertex of the coupling polytope: exact OT for a random cost
-            g0 = ot.emd(p, q, rng.random((n, m)))
+        # restart 0 from the product coupling, the others from a random vertex of the polytope
+        g0 = np.outer(p, q) if r == 0 else ot.emd(p, q, rng.random((n, m)))
         with warnings.catch_warnings():  # POT warns about slow convergence; the cost decides
             warnings.simplefilter("ignore")
             if cfg.mass >= 1.0:

@@ -135,8 +135,8 @@ class StructuredMappingConfig:
     to two target actions."""
     state_assignment: tuple[int, ...] | None = None
     """For ``"affine-diag"``: the source component feeding each target state component. None:
-    chosen from the GW correspondence (largest absolute correlation, one-to-one where the
-    dimensions allow; the same for the inverse), else ``j mod d_S`` if ``init="random"``."""
+    with ``init="gw"``, by largest absolute correlation with the (oriented) GW correspondence,
+    one-to-one where the dimensions allow; with ``init="random"``, ``j mod d_S``."""
     mlp_hidden: tuple[int, ...] = (32, 32)
     """Hidden widths of the residual MLP of ``"mlp"`` maps (tanh activations)."""
     init: Init = "gw"
@@ -144,6 +144,10 @@ class StructuredMappingConfig:
     (:mod:`frugalrl.transfer.gw`); ``"random"``: PyTorch's default layer initialisation."""
     gw: GWConfig = field(default_factory=GWConfig)
     """Settings of the GW alignment used by ``init="gw"`` and by kind ``"gw"``."""
+    orient: bool = True
+    """Resolve the symmetries GW cannot see (reflections and axis swaps of box-like data): among
+    the signed permutations of the matched target states and sign flips of the matched actions,
+    keep the one whose least-squares map best satisfies the model consistency (4.31)."""
     gw_fit_steps: int = 300
     """Adam steps fitting an MLP map's residual to the GW correspondence (affine parts are
     solved in closed form by least squares)."""
@@ -208,6 +212,8 @@ class StructuredMappingConfig:
         _check_real("support_scale", self.support_scale, strict=True)
         _check_int("support_k", self.support_k, 1)
         _check_int("gw_fit_steps", self.gw_fit_steps, 0)
+        if not isinstance(self.orient, bool):
+            raise ParameterError(f"orient must be a bool, got {self.orient!r}")
         _check_int("adversarial_iterations", self.adversarial_iterations, 0)
         _check_int("torch_threads", self.torch_threads, 1)
         for name, cls in (
@@ -616,6 +622,9 @@ class StructuredHistory:
     """(iterations,) the same after its step."""
     gw_cost: float | None = None
     """GW objective of the correspondence used to initialise or fit the maps (None: not used)."""
+    orientation_score: float | None = None
+    """Relative model-consistency residual of the chosen symmetry of the GW correspondence
+    (``orient``; None: not used)."""
     state_assignment: tuple[int, ...] | None = None
     """Source component of each target state component for ``"affine-diag"`` maps."""
     seconds: dict[str, float] = field(default_factory=dict)
@@ -807,7 +816,24 @@ def _gw_pairs(
         np.vstack([source.obs[rows], source.next_obs[rows]]),
         np.vstack([s_hat, s2_hat]),
     )
-    return _Pairs(states, (source.acts[rows], a_hat), align.cost)
+    xa = source.acts[rows]
+    if xa.shape[1] == a_hat.shape[1]:
+        a_hat = _moment_matched(xa, a_hat, source.acts, target.acts)
+    return _Pairs(states, (xa, a_hat), align.cost)
+
+
+def _moment_matched(
+    xa: FloatArray, a_hat: FloatArray, source_acts: FloatArray, target_acts: FloatArray
+) -> FloatArray:
+    """Action targets with the sign of the GW correspondence (per component) but the scale and
+    offset of the two action marginals: barycentric averages of weakly coupled actions shrink
+    towards the mean, so least squares on them would shrink the action map."""
+    mu_s, sd_s = source_acts.mean(0), np.maximum(source_acts.std(0), 1e-12)
+    mu_t, sd_t = target_acts.mean(0), target_acts.std(0)
+    xc, yc = xa - xa.mean(0), a_hat - a_hat.mean(0)
+    sign = np.where(np.sum(xc * yc, axis=0) < 0, -1.0, 1.0)
+    out: FloatArray = (xa - mu_s) / sd_s * sd_t * sign + mu_t
+    return out
 
 
 def _build_maps(
@@ -849,6 +875,74 @@ def _build_maps(
         _fit_map_to_pairs(action_inv, ya, xa, steps)
     maps = InterTaskMaps(src, tgt, state, action, state_inv, action_inv)
     return maps, (index if cfg.state_map == "affine-diag" else None)
+
+
+def _signed_permutations(d: int) -> list[FloatArray]:
+    """All d × d signed permutation matrices (the symmetries of a box), or only the identity
+    when d > 4 (4! · 2⁴ = 384 candidates at most)."""
+    if d > 4:
+        return [np.eye(d)]
+    out = []
+    for perm in itertools.permutations(range(d)):
+        for signs in itertools.product((1.0, -1.0), repeat=d):
+            q = np.zeros((d, d))
+            q[np.arange(d), perm] = signs
+            out.append(q)
+    return out
+
+
+def _orient_pairs(
+    pairs: _Pairs,
+    source: Triplets,
+    model: TransitionModel,
+    support: _Support | None,
+    state_class: MapClass,
+) -> tuple[_Pairs, float]:
+    """Choose the symmetry of the GW correspondence that keeps the dynamics.
+
+    GW recovers a correspondence only up to the isometries of the data, and box-like data (random
+    exploration, uniform boxes) have many: reflections and axis swaps. For every signed
+    permutation ``Q`` of the target state axes (about the matched states' mean) and every sign
+    flip of the action axes, the matched targets are transformed, an affine (or diagonal) map is
+    fitted to them by least squares, and scored by the relative model-consistency residual
+    ``Σ w ‖T̂_T(χ(s), χ_A(a)) − χ(s')‖² / Σ w ‖χ(s') − χ(s)‖²`` (4.31) on up to 2000 source rows,
+    ``w`` the support weights when configured (1 otherwise). Returns the best transformed pairs
+    and their score.
+    """
+    (xs, ys), (xa, ya) = pairs.states, pairs.actions
+    mu_s, mu_a = ys.mean(0), ya.mean(0)
+    rows = slice(0, min(len(source), 2000))
+    s, a, s2 = (to_tensor(x[rows]) for x in (source.obs, source.acts, source.next_obs))
+    gen = make_generator(0)
+    best: tuple[float, _Pairs] | None = None
+    for q in _signed_permutations(ys.shape[1]):
+        ys_q = (ys - mu_s) @ q.T + mu_s
+        if state_class == "affine-diag":
+            st: _Map = _DiagAffine(xs.shape[1], ys.shape[1], _assignment(xs, ys_q))
+        else:
+            st = _Affine(xs.shape[1], ys.shape[1], gen)
+        st.set_least_squares(xs, ys_q)
+        with torch.no_grad():
+            ms, ms2 = st(s), st(s2)
+        for signs in itertools.product((1.0, -1.0), repeat=ya.shape[1]):
+            ya_q = (ya - mu_a) * np.asarray(signs) + mu_a
+            act = _Affine(xa.shape[1], ya.shape[1], gen)
+            act.set_least_squares(xa, ya_q)
+            with torch.no_grad():
+                ma = act(a)
+                resid = ((model(ms, ma) - ms2) ** 2).sum(1)
+                change = ((ms2 - ms) ** 2).sum(1)
+                if support is not None:
+                    w = knn_support_weights(
+                        torch.cat([ms, ma], 1), support.reference, support.k, support.bandwidth
+                    )
+                    value = float((w * resid).sum() / ((w * change).sum() + 1e-12))
+                else:
+                    value = float(resid.sum() / (change.sum() + 1e-12))
+            if math.isfinite(value) and (best is None or value < best[0]):
+                best = (value, _Pairs((xs, ys_q), (xa, ya_q), pairs.cost))
+    assert best is not None
+    return best[1], best[0]
 
 
 @dataclass(frozen=True, eq=False)
@@ -902,9 +996,17 @@ def fit_structured(
         else:
             model, t_hist = _check_model(transition_model, tgt_dims).eval(), np.empty(0)
         lap("transition")
-        pairs = None
+        support = None
+        if cfg.support_weighting == "knn":
+            ref = to_tensor(np.hstack([target.obs, target.acts]))
+            support = _Support(
+                ref, cfg.support_k, _support_bandwidth(ref, cfg.support_k, cfg.support_scale)
+            )
+        pairs, orient_score = None, None
         if cfg.init == "gw":
             pairs = _gw_pairs(source, target, cfg.gw, np.random.default_rng(s_gw))
+            if cfg.orient:
+                pairs, orient_score = _orient_pairs(pairs, source, model, support, cfg.state_map)
         lap("gw")
         maps, assignment = _build_maps(cfg, src_dims, tgt_dims, pairs, make_generator(s_init))
         z_s, z_t = to_tensor(source.stacked()), to_tensor(target.stacked())
@@ -929,12 +1031,6 @@ def fit_structured(
                 pre_opt,
             )
         lap("pretrain")
-        support = None
-        if cfg.support_weighting == "knn":
-            ref = to_tensor(np.hstack([target.obs, target.acts]))
-            support = _Support(
-                ref, cfg.support_k, _support_bandwidth(ref, cfg.support_k, cfg.support_scale)
-            )
         map_opt = adam(list(maps.parameters()), cfg.mapping.lr)
         d_opt = adam(list(disc.parameters()), cfg.discriminator_adversarial.lr) if disc else None
         g_map = make_generator(s_map)
@@ -983,6 +1079,7 @@ def fit_structured(
         discriminator_accuracy_before=acc_b,
         discriminator_accuracy=acc_a,
         gw_cost=pairs.cost if pairs is not None else None,
+        orientation_score=orient_score,
         state_assignment=assignment,
         seconds=seconds,
     )
