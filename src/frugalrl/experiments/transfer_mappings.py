@@ -1,0 +1,417 @@
+"""``tl-mappings``: do dynamics-consistent inter-task mappings make transfer pay off? (issue 8;
+thesis §4.3.2.1 protocol; SPEC §6-§8).
+
+Per run seed, target budget ``L`` and source domain, each mapping of :data:`DEFAULT_MAPPINGS` is
+fitted from the source's 5 000 normalized random-exploration triplets to the first ``L`` target
+triplets (continuous Mountain Car), with ``T_L`` (the target-only model) as ``T̂_T``
+(:func:`frugalrl.transfer.structured.fit_mapping`); the target model ``T_src_L^5000`` is trained on
+the pool of the ``L`` target and the mapped triplets. Beside it, on the same two test sets — the
+thesis's random exploration and states uniform over Mountain Car's box
+(:func:`frugalrl.transfer.testsets.uniform_box_triplets`) — stand ``T_L``, ``T_5000``, linear
+least squares on the ``L`` target triplets and persistence. All models are of one class (the
+branched MLP of Fig 4.2, predicting ``s' − s`` by default). Coverage of each pool is measured as
+the share of uniform-box test states with a training state within the target data's own typical
+neighbour distance.
+
+A mapping spec is ``kind`` or ``kind+support`` / ``kind+dynamics`` / ``kind+support+dynamics``:
+``support`` weights the model-consistency term by the target data's support, ``dynamics`` gives the
+discriminator ``(a, s' − s)`` instead of the triplet (see :mod:`frugalrl.transfer.structured`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from frugalrl.errors import ConfigError
+from frugalrl.evaluation.stats import mean_ci
+from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.transfer_common import (
+    TransferConfig,
+    check_target_sizes,
+    derive_seed,
+    gaan_config,
+    mixed_training_set,
+    model_errors,
+    reference_errors,
+    settings_note,
+    short_name,
+    source_data,
+    target_data,
+)
+
+__all__ = ["DEFAULT_MAPPINGS", "MappingsConfig", "parse_mapping_spec"]
+
+DEFAULT_MAPPINGS: tuple[str, ...] = (
+    "thesis",
+    "gw",
+    "affine-diag",
+    "affine",
+    "mlp",
+    "affine+support",
+    "affine+dynamics",
+    "affine+support+dynamics",
+    "mlp+support+dynamics",
+)
+"""Every kind of :func:`~frugalrl.transfer.structured.fit_mapping`, and the coverage variants."""
+
+_KINDS = ("thesis", "affine-diag", "affine", "mlp", "gw")
+
+
+def parse_mapping_spec(spec: str) -> tuple[str, bool, bool]:
+    """``"affine+support+dynamics"`` → ``("affine", True, True)``: kind, support-weighted λ_T,
+    discriminator on dynamics."""
+    parts = spec.split("+")
+    kind, flags = parts[0], set(parts[1:])
+    if kind not in _KINDS or not flags <= {"support", "dynamics"} or len(flags) != len(parts) - 1:
+        raise ConfigError(
+            f"mapping spec {spec!r}: expected one of {list(_KINDS)} optionally followed by "
+            "'+support' and/or '+dynamics'"
+        )
+    if flags and kind in ("thesis", "gw"):
+        raise ConfigError(f"mapping spec {spec!r}: +support/+dynamics apply to structured maps")
+    return kind, "support" in flags, "dynamics" in flags
+
+
+@dataclass(frozen=True)
+class MappingsConfig(TransferConfig):
+    """Settings of ``tl-mappings`` (see :class:`TransferConfig` for the shared ones)."""
+
+    sources: tuple[str, ...] = ("Pendulum-v1", "CartPole-v1")
+    """Source domains."""
+    target_sizes: tuple[int, ...] = (100, 200)
+    """Target budgets ``L`` (the issue's aim is judged at 100 and 200)."""
+    large_target: int = 5000
+    """Target triplets of the oracle ``T_5000``."""
+    mappings: tuple[str, ...] = DEFAULT_MAPPINGS
+    """Mapping specs (:func:`parse_mapping_spec`)."""
+    predict_delta: bool = True
+    """Every model predicts ``s' − s`` (the issue's measurements; (4.30) predicts ``s'``)."""
+    box_test_size: int = 50_000
+    """Triplets of the uniform-box test set."""
+    mapping_epochs: int = 10
+    """Epochs of structured-map training per adversarial iteration."""
+    mapping_iterations: int = 8
+    """Adversarial iterations of the structured maps."""
+    mapping_disc_epochs: int = 18
+    """Discriminator epochs per iteration for the structured maps (Table 4.2: 18)."""
+    gw_points: int = 400
+    """Source (and at most target) rows in the GW coupling."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_target_sizes("target_sizes", list(self.target_sizes), self.target_pool_size)
+        check_target_sizes("large_target", [self.large_target], self.target_pool_size)
+        if not self.sources:
+            raise ConfigError("sources must name at least one source env")
+        if not self.mappings:
+            raise ConfigError("mappings must list at least one mapping spec")
+        for spec in self.mappings:
+            parse_mapping_spec(spec)
+        for name in ("box_test_size", "gw_points"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 2:
+                raise ConfigError(f"{name} must be an integer >= 2, got {v!r}")
+        for name in ("mapping_epochs", "mapping_iterations", "mapping_disc_epochs"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ConfigError(f"{name} must be an integer >= 0, got {v!r}")
+
+
+def _safe(spec: str) -> str:
+    return spec.replace("+", "_")
+
+
+def _units(config: MappingsConfig, seeds: Sequence[int]) -> list[Unit]:
+    out: list[Unit] = []
+    for s in seeds:
+        out.append(Unit(key=f"seed={s}/baselines", seed=s, params={"what": "baselines"}))
+        for L in config.target_sizes:
+            for env in config.sources:
+                for spec in config.mappings:
+                    out.append(
+                        Unit(
+                            key=f"seed={s}/L={L}/src={short_name(env)}/map={_safe(spec)}",
+                            seed=s,
+                            params={"what": "mapping", "L": L, "source": env, "spec": spec},
+                        )
+                    )
+    return out
+
+
+def _box_test(config: MappingsConfig, seed: int, normalizer: Any) -> Any:
+    from frugalrl.transfer.testsets import uniform_box_triplets
+
+    rng = np.random.default_rng(derive_seed(seed, "box-test", config.target_env))
+    raw = uniform_box_triplets(config.box_test_size, rng=rng, env_id=config.target_env)
+    return normalizer.transform(raw)
+
+
+def _coverage(train_obs: np.ndarray, test_obs: np.ndarray, radius: float) -> float:
+    """Share of test states with a training state within ``radius`` (KD-tree)."""
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(train_obs).query(test_obs, k=1)
+    return float(np.mean(d <= radius))
+
+
+def _radius(obs: np.ndarray) -> float:
+    """Median nearest-neighbour distance among the target states (their own density)."""
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(obs).query(obs, k=2)
+    return float(np.median(d[:, 1]))
+
+
+def _structured_config(config: MappingsConfig, support: bool, dynamics: bool) -> Any:
+    from frugalrl.transfer.config import TrainSettings
+    from frugalrl.transfer.gw import GWConfig
+    from frugalrl.transfer.structured import StructuredMappingConfig
+
+    base = StructuredMappingConfig()
+    return replace(
+        base,
+        mapping=TrainSettings(
+            lr=base.mapping.lr, batch_size=base.mapping.batch_size, epochs=config.mapping_epochs
+        ),
+        adversarial_iterations=config.mapping_iterations,
+        discriminator_pretrain=replace(
+            base.discriminator_pretrain, epochs=config.disc_pretrain_epochs
+        ),
+        discriminator_adversarial=replace(
+            base.discriminator_adversarial, epochs=config.mapping_disc_epochs
+        ),
+        gw=GWConfig(max_source_points=config.gw_points, max_target_points=config.gw_points),
+        support_weighting="knn" if support else "none",
+        discriminator_input="dynamics" if dynamics else "triplet",
+        loss_reduction=config.loss_reduction,
+    )
+
+
+def _run_unit(config: MappingsConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
+    from frugalrl.transfer.structured import MappingConfig, fit_mapping
+    from frugalrl.transfer.train import fit_transition_model
+
+    seed = unit.seed
+    tgt = target_data(config, seed)
+    box = _box_test(config, seed, tgt.normalizer)
+    gcfg = gaan_config(config)
+    tests = {"random": tgt.test, "box": box}
+
+    def medians(model: Any) -> dict[str, float]:
+        return {k: float(np.median(model_errors(model, t))) for k, t in tests.items()}
+
+    def t_only(n: int) -> Any:
+        model, _ = fit_transition_model(
+            tgt.pool[:n], gcfg.transition, seed=derive_seed(seed, "model", n)
+        )
+        return model
+
+    if unit.params["what"] == "baselines":
+        out: dict[str, Any] = {"models": {}, "coverage": {}}
+        radius = _radius(tgt.pool[: max(config.target_sizes)].obs)
+        for n in (*config.target_sizes, config.large_target):
+            out["models"][f"T_{n}"] = medians(t_only(n))
+        for n in config.target_sizes:
+            refs = {k: reference_errors(tgt.pool[:n], t) for k, t in tests.items()}
+            out["models"][f"linear LS ({n})"] = {
+                k: float(np.median(r["linear"])) for k, r in refs.items()
+            }
+            out["models"]["persistence"] = {
+                k: float(np.median(r["persistence"])) for k, r in refs.items()
+            }
+            out["coverage"][f"D_T ({n})"] = _coverage(tgt.pool[:n].obs, box.obs, radius)
+        out["radius"] = radius
+        return out
+
+    L, env, spec = int(unit.params["L"]), str(unit.params["source"]), str(unit.params["spec"])
+    kind, support, dynamics = parse_mapping_spec(spec)
+    src = source_data(config, env, seed)
+    d_t = tgt.pool[:L]
+    t_small = t_only(L)
+    mcfg = MappingConfig(gaan=gcfg, structured=_structured_config(config, support, dynamics))
+    rng = np.random.default_rng(derive_seed(seed, "mapping", L, env, spec))
+    fit = fit_mapping(kind, src, d_t, mcfg, rng, transition_model=t_small)  # type: ignore[arg-type]
+    synthetic = fit.to_target(src)
+    train = mixed_training_set(tgt.pool, L, [synthetic], config.source_size)
+    model, _ = fit_transition_model(
+        train, gcfg.transition, seed=derive_seed(seed, "model", L, env, spec)
+    )
+    radius = _radius(tgt.pool[: max(config.target_sizes)].obs)
+    h = fit.history
+    return {
+        "errors": medians(model),
+        "coverage": _coverage(train.obs, box.obs, radius),
+        "mapped_obs_low": synthetic.obs.min(axis=0).tolist(),
+        "mapped_obs_high": synthetic.obs.max(axis=0).tolist(),
+        "target_obs_low": d_t.obs.min(axis=0).tolist(),
+        "target_obs_high": d_t.obs.max(axis=0).tolist(),
+        "discriminator_accuracy_before": np.nan_to_num(
+            np.asarray(h.discriminator_accuracy_before), nan=-1.0
+        ).tolist(),
+        "discriminator_accuracy": np.nan_to_num(
+            np.asarray(h.discriminator_accuracy), nan=-1.0
+        ).tolist(),
+        "seconds": fit.seconds,
+    }
+
+
+def _stat(values: Sequence[float]) -> tuple[float, float, float]:
+    v = np.asarray(values, dtype=np.float64)
+    if v.size < 2:
+        return float(v[0]), float("nan"), float("nan")
+    m, lo, hi = mean_ci(v)
+    return float(m), float(lo), float(hi)
+
+
+def _fmt(stat: tuple[float, float, float]) -> str:
+    m, lo, hi = stat
+    return f"{m:.3g}" if np.isnan(lo) else f"{m:.3g} [{lo:.3g}, {hi:.3g}]"
+
+
+def _aggregate(config: MappingsConfig, results: Mapping[str, UnitResult]) -> Outcome:
+    seeds = sorted({int(k.split("/")[0].split("=")[1]) for k in results})
+    base = {s: results[f"seed={s}/baselines"] for s in seeds}
+    ref_names = list(base[seeds[0]]["models"])
+    rows: list[tuple[Any, ...]] = []
+    medians: dict[str, dict[str, tuple[float, float, float]]] = {}
+    for name in ref_names:
+        medians[name] = {
+            t: _stat([base[s]["models"][name][t] for s in seeds]) for t in ("random", "box")
+        }
+        rows.append((name, "-", "-", _fmt(medians[name]["random"]), _fmt(medians[name]["box"])))
+    verdicts: list[str] = []
+    best: dict[int, tuple[str, float]] = {}
+    ratios: dict[str, float] = {}
+    coverage: dict[str, float] = {}
+    for L in config.target_sizes:
+        t_l = medians[f"T_{L}"]["box"][0]
+        lin = medians[f"linear LS ({L})"]["box"][0]
+        for env in config.sources:
+            for spec in config.mappings:
+                key = f"L={L}/src={short_name(env)}/map={_safe(spec)}"
+                unit_res = [results[f"seed={s}/{key}"] for s in seeds]
+                label = f"T_{short_name(env)}_{L}^{config.source_size} [{spec}]"
+                st = {t: _stat([r["errors"][t] for r in unit_res]) for t in ("random", "box")}
+                cov = float(np.mean([r["coverage"] for r in unit_res]))
+                medians[label] = st
+                ratio = st["box"][0] / t_l
+                ratios[label] = ratio
+                coverage[label] = cov
+                rows.append(
+                    (label, f"{ratio:.3g}", f"{cov:.3f}", _fmt(st["random"]), _fmt(st["box"]))
+                )
+                if L not in best or st["box"][0] < best[L][1]:
+                    best[L] = (label, st["box"][0])
+        b_label, b_val = best[L]
+        beats = b_val <= 0.5 * t_l
+        verdicts.append(
+            f"L = {L}: best mapping {b_label} has uniform-box median {b_val:.3g} = "
+            f"{b_val / t_l:.3g}× T_{L} ({t_l:.3g}); aim ≤ 0.5×: {'met' if beats else 'NOT met'}; "
+            f"linear LS ({L}) {lin:.3g}, persistence {medians['persistence']['box'][0]:.3g}, "
+            f"T_{config.large_target} {medians[f'T_{config.large_target}']['box'][0]:.3g}."
+        )
+    any_beats = any(best[L][1] < medians[f"T_{L}"]["box"][0] for L in config.target_sizes)
+    measured = " ".join(verdicts) + (
+        " Some mapping beats the target-only T_L on the uniform box."
+        if any_beats
+        else " No mapping beats the target-only T_L on the uniform box."
+    )
+    cov_d = {
+        f"D_T ({L})": float(np.mean([base[s]["coverage"][f"D_T ({L})"] for s in seeds]))
+        for L in config.target_sizes
+    }
+    notes = (
+        f"Median ‖T(s,a) − s′‖² on normalized triplets ({config.normalization}); mean over "
+        f"{len(seeds)} seed(s) of the per-seed medians, 95% Student-t CI in brackets when there "
+        "are ≥ 2 seeds. 'ratio' is the uniform-box median over T_L's (same model class, same "
+        "L). 'coverage' is the share of uniform-box states with a training state within the "
+        "median nearest-neighbour distance of the target states; the target data alone cover "
+        + ", ".join(f"{k}: {v:.3f}" for k, v in cov_d.items())
+        + ". Only training data chose the models; the test sets only score them."
+    )
+    caveat = settings_note(config)
+    if caveat:
+        notes = caveat + " " + notes
+    results_out: dict[str, Any] = {
+        "median_error": {k: {t: v[t][0] for t in v} for k, v in medians.items()},
+        "median_error_ci": {k: {t: list(v[t][1:]) for t in v} for k, v in medians.items()},
+        "box_ratio_to_T_L": ratios,
+        "coverage": {**coverage, **cov_d},
+        "best_mapping_per_L": {str(L): best[L][0] for L in config.target_sizes},
+        "aim_met": {
+            str(L): bool(best[L][1] <= 0.5 * medians[f"T_{L}"]["box"][0])
+            for L in config.target_sizes
+        },
+        "seeds": seeds,
+        "fit_seconds": {
+            k: float(np.mean([r["seconds"] for kk, r in results.items() if kk.endswith(k)]))
+            for k in {"/".join(kk.split("/")[1:]) for kk in results if "map=" in kk}
+        },
+        "discriminator_accuracy": {
+            kk: [r["discriminator_accuracy_before"], r["discriminator_accuracy"]]
+            for kk, r in results.items()
+            if "map=" in kk
+        },
+        "mapped_obs_range": {
+            kk: [r["mapped_obs_low"], r["mapped_obs_high"]]
+            for kk, r in results.items()
+            if "map=" in kk
+        },
+    }
+    return Outcome(
+        results=results_out,
+        measured=measured,
+        tables={
+            "errors": (
+                ("model", "box ratio to T_L", "box coverage", "random-exploration", "uniform box"),
+                rows,
+            )
+        },
+        key_numbers={
+            **{f"best mapping L={L}": best[L][0] for L in config.target_sizes},
+            **{
+                f"best box ratio L={L}": best[L][1] / medians[f"T_{L}"]["box"][0]
+                for L in config.target_sizes
+            },
+        },
+        reproduced=None,
+        notes=notes,
+    )
+
+
+register(
+    Experiment(
+        name="tl-mappings",
+        title="Transfer: dynamics-consistent inter-task mappings vs target-only models",
+        thesis_ref="§4.3.2.1 (Fig 4.3 protocol), issue 8",
+        claim="A mapping that keeps the dynamics structure (one state map for s and s', an "
+        "action map) makes the pooled target model at most 0.5× the error of the best "
+        "target-only model of the same class at L = 100 and 200 on the uniform-box test set.",
+        config_cls=MappingsConfig,
+        units=_units,
+        run_unit=_run_unit,
+        aggregate=_aggregate,
+        quick={
+            "sources": ("Pendulum-v1",),
+            "mappings": ("thesis", "gw", "affine-diag", "affine", "mlp", "mlp+support+dynamics"),
+            "source_size": 1000,
+            "test_size": 2000,
+            "box_test_size": 2000,
+            "transition_epochs": 5,
+            "disc_pretrain_epochs": 2,
+            "disc_adversarial_epochs": 1,
+            "autoencoder_epochs": 1,
+            "adversarial_iterations": 1,
+            "mapping_epochs": 2,
+            "mapping_iterations": 1,
+            "mapping_disc_epochs": 1,
+            "gw_points": 150,
+        },
+        default_seeds=5,
+        quick_seeds=1,
+    )
+)
