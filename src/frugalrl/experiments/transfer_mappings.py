@@ -398,7 +398,7 @@ register(
         quick={
             "sources": ("Pendulum-v1",),
             "mappings": ("thesis", "gw", "affine-diag", "affine", "mlp", "mlp+support+dynamics"),
-            "source_size": 1000,
+            "source_size": 600,
             "test_size": 2000,
             "box_test_size": 2000,
             "transition_epochs": 5,

@@ -25,6 +25,7 @@ from frugalrl.transfer.config import (
     TrainSettings,
     TransitionModelConfig,
 )
+from frugalrl.transfer.gw import GWConfig
 from frugalrl.transfer.io import (
     load_mapping,
     load_transition_model,
@@ -57,6 +58,14 @@ from frugalrl.transfer.predictors import (
     prediction_errors,
     reference_predictors,
 )
+from frugalrl.transfer.structured import (
+    FittedMapping,
+    MappingConfig,
+    StructuredMapping,
+    StructuredMappingConfig,
+    fit_mapping,
+    fit_structured,
+)
 from frugalrl.transfer.train import (
     AutoencoderLoss,
     GAANHistory,
@@ -79,17 +88,22 @@ __all__ = [
     "AutoencoderLoss",
     "BranchedMLP",
     "Discriminator",
+    "FittedMapping",
     "GAANConfig",
     "GAANHistory",
     "GAANResult",
+    "GWConfig",
     "IdentityNormalizer",
     "LinearPredictor",
     "Mapping",
+    "MappingConfig",
     "ModelEnv",
     "ModelVecEnv",
     "NetworkConfig",
     "PersistencePredictor",
     "Predictor",
+    "StructuredMapping",
+    "StructuredMappingConfig",
     "TaskSpec",
     "TrainSettings",
     "TransitionModel",
@@ -105,7 +119,9 @@ __all__ = [
     "encoded_action_dim",
     "fit_gaan",
     "fit_linear_model",
+    "fit_mapping",
     "fit_multi_source",
+    "fit_structured",
     "fit_transition_model",
     "load_mapping",
     "load_transition_model",

@@ -22,7 +22,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-import ot
 
 from frugalrl._validation import FloatArray, as_float_array
 from frugalrl.errors import EmptyDataError, ParameterError
@@ -96,7 +95,9 @@ def gw_features(
 
 
 def _cost_matrix(x: FloatArray, normalize: bool) -> FloatArray:
-    c: FloatArray = ot.dist(x, x, metric="euclidean")
+    from scipy.spatial.distance import cdist
+
+    c: FloatArray = cdist(x, x)
     if normalize:
         mean = float(c.mean())
         if mean > 0:
@@ -116,6 +117,8 @@ def gw_coupling(
     ``source_points`` (n, d_1) and ``target_points`` (m, d_2): e.g. :func:`gw_features` of each
     domain. Rows are subsampled to the config's maxima with ``rng``; uniform weights.
     """
+    import ot  # POT loads slowly (its backends): only when a coupling is computed
+
     cfg = config if config is not None else GWConfig()
     xs = as_float_array("source_points", source_points, ndim=2)
     xt = as_float_array("target_points", target_points, ndim=2)
