@@ -180,7 +180,7 @@ def test_gw_kind_recovers_the_affine_map(domains: dict[str, Triplets], model: ob
     act = fit.mapping.maps.action.linear.weight.detach().numpy()  # type: ignore[attr-defined]
     assert act[0, 0] == pytest.approx(-1.0, abs=0.2)
     synthetic = fit.to_target(src)
-    pooled, _ = fit_transition_model(Triplets.concatenate([tgt, synthetic]), _TCFG, seed=0)
+    pooled, _ = fit_transition_model(Triplets.concatenate([tgt, synthetic[:500]]), _TCFG, seed=0)
     with_transfer = np.median(prediction_errors(pooled, test))
     linear = np.median(prediction_errors(fit_linear_model(tgt), test))
     assert with_transfer < linear
