@@ -10,6 +10,9 @@ environment (continuous Mountain Car reward, termination and start states by def
 stable-baselines3 trains in unchanged; importing this package registers ``ModelEnv`` with Gymnasium
 as ``frugalrl/ModelEnv-v0``. :func:`prediction_errors` with the persistence and linear
 references measures models (§4.3.2.1). :mod:`frugalrl.transfer.io` saves and loads models.
+:func:`fit_mapping` selects among Algorithm 3 and the dynamics-consistent mappings of
+:mod:`frugalrl.transfer.structured` (one state map for ``s`` and ``s'``, an action map; GW
+alignment in :mod:`frugalrl.transfer.gw`).
 """
 
 from __future__ import annotations

@@ -78,6 +78,7 @@ __all__ = [
     "StructuredHistory",
     "StructuredMapping",
     "StructuredMappingConfig",
+    "StructuredResult",
     "TripletMapping",
     "discriminator_features",
     "fit_mapping",
