@@ -10,6 +10,9 @@ environment (continuous Mountain Car reward, termination and start states by def
 stable-baselines3 trains in unchanged; importing this package registers ``ModelEnv`` with Gymnasium
 as ``frugalrl/ModelEnv-v0``. :func:`prediction_errors` with the persistence and linear
 references measures models (§4.3.2.1). :mod:`frugalrl.transfer.io` saves and loads models.
+:func:`fit_mapping` selects among Algorithm 3 and the dynamics-consistent mappings of
+:mod:`frugalrl.transfer.structured` (one state map for ``s`` and ``s'``, an action map; GW
+alignment in :mod:`frugalrl.transfer.gw`).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from frugalrl.transfer.config import (
     TrainSettings,
     TransitionModelConfig,
 )
+from frugalrl.transfer.gw import GWConfig
 from frugalrl.transfer.io import (
     load_mapping,
     load_transition_model,
@@ -57,6 +61,14 @@ from frugalrl.transfer.predictors import (
     prediction_errors,
     reference_predictors,
 )
+from frugalrl.transfer.structured import (
+    FittedMapping,
+    MappingConfig,
+    StructuredMapping,
+    StructuredMappingConfig,
+    fit_mapping,
+    fit_structured,
+)
 from frugalrl.transfer.train import (
     AutoencoderLoss,
     GAANHistory,
@@ -79,17 +91,22 @@ __all__ = [
     "AutoencoderLoss",
     "BranchedMLP",
     "Discriminator",
+    "FittedMapping",
     "GAANConfig",
     "GAANHistory",
     "GAANResult",
+    "GWConfig",
     "IdentityNormalizer",
     "LinearPredictor",
     "Mapping",
+    "MappingConfig",
     "ModelEnv",
     "ModelVecEnv",
     "NetworkConfig",
     "PersistencePredictor",
     "Predictor",
+    "StructuredMapping",
+    "StructuredMappingConfig",
     "TaskSpec",
     "TrainSettings",
     "TransitionModel",
@@ -105,7 +122,9 @@ __all__ = [
     "encoded_action_dim",
     "fit_gaan",
     "fit_linear_model",
+    "fit_mapping",
     "fit_multi_source",
+    "fit_structured",
     "fit_transition_model",
     "load_mapping",
     "load_transition_model",
