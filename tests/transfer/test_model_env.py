@@ -16,6 +16,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from frugalrl.errors import NonFiniteError, ParameterError, ShapeError
 from frugalrl.transfer import (
     MODEL_ENV_ID,
+    IdentityNormalizer,
     ModelEnv,
     ModelVecEnv,
     NetworkConfig,
@@ -248,7 +249,10 @@ def test_vec_env_seeding_is_reproducible() -> None:
 def test_sb3_trains_in_the_vec_env_unchanged() -> None:
     from stable_baselines3 import DDPG
 
-    venv = ModelVecEnv(_model(), 2, seed=0, max_episode_steps=20)
+    ident = IdentityNormalizer()
+    venv = ModelVecEnv(
+        _model(), 2, seed=0, max_episode_steps=20, obs_normalizer=ident, act_normalizer=ident
+    )
     agent = DDPG(
         "MlpPolicy",
         venv,

@@ -10,6 +10,10 @@ environment (continuous Mountain Car reward, termination and start states by def
 stable-baselines3 trains in unchanged; importing this package registers ``ModelEnv`` with Gymnasium
 as ``frugalrl/ModelEnv-v0``. :func:`prediction_errors` with the persistence and linear
 references measures models (§4.3.2.1). :mod:`frugalrl.transfer.io` saves and loads models.
+Target-model classes (persistence, linear LS, s′/Δs MLPs, linear + residual MLP, bootstrap
+ensembles) are fitted by :func:`fit_predictor` into a :class:`TargetModel` that predicts in the
+env's units and is saved as one bundle (:func:`save_predictor` / :func:`load_predictor`,
+``ModelEnv.load(dir)``); :func:`select_predictor` chooses one on validation data.
 """
 
 from __future__ import annotations
@@ -27,8 +31,10 @@ from frugalrl.transfer.config import (
 )
 from frugalrl.transfer.io import (
     load_mapping,
+    load_predictor,
     load_transition_model,
     save_mapping,
+    save_predictor,
     save_transition_model,
 )
 from frugalrl.transfer.mapping import Mapping
@@ -57,6 +63,16 @@ from frugalrl.transfer.predictors import (
     prediction_errors,
     reference_predictors,
 )
+from frugalrl.transfer.target_models import (
+    PREDICTOR_KINDS,
+    ActionEncoding,
+    PredictorSpec,
+    Selection,
+    TargetModel,
+    episode_split,
+    fit_predictor,
+    select_predictor,
+)
 from frugalrl.transfer.train import (
     AutoencoderLoss,
     GAANHistory,
@@ -75,6 +91,8 @@ from frugalrl.transfer.train import (
 
 __all__ = [
     "MODEL_ENV_ID",
+    "PREDICTOR_KINDS",
+    "ActionEncoding",
     "ArrayNormalizer",
     "AutoencoderLoss",
     "BranchedMLP",
@@ -90,6 +108,9 @@ __all__ = [
     "NetworkConfig",
     "PersistencePredictor",
     "Predictor",
+    "PredictorSpec",
+    "Selection",
+    "TargetModel",
     "TaskSpec",
     "TrainSettings",
     "TransitionModel",
@@ -103,11 +124,14 @@ __all__ = [
     "discriminator_loss",
     "encode_discrete_actions",
     "encoded_action_dim",
+    "episode_split",
     "fit_gaan",
     "fit_linear_model",
     "fit_multi_source",
+    "fit_predictor",
     "fit_transition_model",
     "load_mapping",
+    "load_predictor",
     "load_transition_model",
     "make_negatives",
     "mountain_car_task",
@@ -116,6 +140,8 @@ __all__ = [
     "pretrain_discriminator",
     "reference_predictors",
     "save_mapping",
+    "save_predictor",
     "save_transition_model",
+    "select_predictor",
     "transition_loss",
 ]

@@ -23,10 +23,11 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
-from frugalrl._io import atomic_write_bytes, atomic_write_json
-from frugalrl.errors import DataFormatError, FrugalError, ParameterError
+from frugalrl._io import atomic_write_bytes, atomic_write_json, to_jsonable
+from frugalrl.errors import DataFormatError, FrugalError, NonFiniteError, ParameterError
 from frugalrl.transfer.config import GAANConfig, NetworkConfig
 from frugalrl.transfer.mapping import Mapping
 from frugalrl.transfer.models import TransitionModel, TripletAutoencoder, TripletDims
@@ -34,8 +35,10 @@ from frugalrl.transfer.models import TransitionModel, TripletAutoencoder, Triple
 __all__ = [
     "FORMAT_VERSION",
     "load_mapping",
+    "load_predictor",
     "load_transition_model",
     "save_mapping",
+    "save_predictor",
     "save_transition_model",
 ]
 
@@ -43,6 +46,12 @@ FORMAT_VERSION = 1
 """Version of the on-disk layout written by this module."""
 MAPPING_FORMAT = "frugalrl.transfer.mapping"
 TRANSITION_FORMAT = "frugalrl.transfer.transition_model"
+PREDICTOR_FORMAT = "frugalrl.transfer.predictor"
+_SAVERS = {
+    MAPPING_FORMAT: "save_mapping",
+    TRANSITION_FORMAT: "save_transition_model",
+    PREDICTOR_FORMAT: "save_predictor",
+}
 WEIGHTS_FILE = "weights.pt"
 META_FILE = "meta.json"
 
@@ -74,7 +83,7 @@ def _load(path: PathLike, fmt: str) -> tuple[dict[str, Any], dict[str, torch.Ten
     if not meta_path.is_file():
         raise DataFormatError(
             f"{directory} is not a saved {fmt} (no {META_FILE}); save one with "
-            f"{'save_mapping' if fmt == MAPPING_FORMAT else 'save_transition_model'}"
+            f"{_SAVERS.get(fmt, 'frugalrl')}"
         )
     try:
         meta = json.loads(meta_path.read_text(encoding="utf-8"))
@@ -107,13 +116,36 @@ def _load(path: PathLike, fmt: str) -> tuple[dict[str, Any], dict[str, torch.Ten
         isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in state.items()
     ):
         raise DataFormatError(f"{weights_path} does not hold a state_dict of tensors")
+    bad = [
+        k for k, v in state.items() if v.is_floating_point() and not bool(torch.isfinite(v).all())
+    ]
+    if bad:
+        raise DataFormatError(
+            f"{weights_path} holds NaN or infinite weights ({', '.join(sorted(bad)[:3])}); "
+            "the model diverged or the file was altered: retrain and save it again"
+        )
     return meta, state
+
+
+def _int_field(value: object, name: str, where: Path) -> int:
+    """A positive integer from JSON: 2.7, "2", true or 0 are refused, never rounded."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise DataFormatError(
+            f"{where / META_FILE}: {name} must be a positive integer, got {value!r}; the file "
+            "is damaged or was not written by frugalrl"
+        )
+    return value
 
 
 def _dims(meta: dict[str, Any], key: str, where: Path) -> TripletDims:
     try:
         raw = meta[key]
-        return TripletDims(int(raw["obs_dim"]), int(raw["act_dim"]))
+        return TripletDims(
+            _int_field(raw["obs_dim"], f"{key}.obs_dim", where),
+            _int_field(raw["act_dim"], f"{key}.act_dim", where),
+        )
+    except DataFormatError:
+        raise
     except (KeyError, TypeError, ValueError, FrugalError) as exc:
         raise DataFormatError(f"{where / META_FILE} has no valid {key!r}: {exc}") from None
 
@@ -124,7 +156,7 @@ def _load_state(module: torch.nn.Module, state: dict[str, torch.Tensor], where: 
     except RuntimeError as exc:
         raise DataFormatError(
             f"the weights in {where / WEIGHTS_FILE} do not fit the network described in "
-            f"{META_FILE}: {exc}"
+            f"{META_FILE}: {' '.join(str(exc).split())}"
         ) from None
 
 
@@ -209,3 +241,190 @@ def load_transition_model(
     )
     _load_state(model, state, directory)
     return model.eval()
+
+
+# --------------------------------------------------------------------------------------------
+# target-model bundles (frugalrl.transfer.target_models)
+
+
+def _core_state(core: Any, prefix: str, state: dict[str, torch.Tensor]) -> dict[str, Any]:
+    """Add ``core``'s tensors to ``state`` under ``prefix``; return its JSON description."""
+    from frugalrl.transfer.predictors import LinearPredictor, PersistencePredictor
+    from frugalrl.transfer.target_models import EnsembleCore, ResidualCore
+
+    if isinstance(core, PersistencePredictor):
+        return {"type": "persistence"}
+    if isinstance(core, LinearPredictor):
+        state[prefix + "weights"] = torch.from_numpy(core.weights.copy())
+        return {"type": "linear", "obs_dim": core.obs_dim, "act_dim": core.act_dim}
+    if isinstance(core, TransitionModel):
+        for k, v in core.state_dict().items():
+            state[prefix + k] = v.detach().cpu()
+        return {
+            "type": "mlp",
+            "dims": core.dims.to_dict(),
+            "network": core.network.to_dict(),
+            "predict_delta": core.predict_delta,
+        }
+    if isinstance(core, ResidualCore):
+        state[prefix + "scale"] = torch.from_numpy(np.asarray(core.scale, dtype=np.float64).copy())
+        return {
+            "type": "residual",
+            "linear": _core_state(core.linear, prefix + "linear.", state),
+            "net": _core_state(core.net, prefix + "net.", state),
+        }
+    if isinstance(core, EnsembleCore):
+        return {
+            "type": "ensemble",
+            "members": [
+                _core_state(m, f"{prefix}members.{i}.", state) for i, m in enumerate(core.members)
+            ],
+        }
+    raise ParameterError(
+        f"cannot save a model core of type {type(core).__name__}; fit it with fit_predictor"
+    )
+
+
+class _StateReader:
+    """Takes tensors out of a loaded state_dict by prefix and remembers which were used."""
+
+    def __init__(self, state: dict[str, torch.Tensor], where: Path) -> None:
+        self.state = state
+        self.where = where
+        self.used: set[str] = set()
+
+    def take(self, key: str) -> torch.Tensor:
+        if key not in self.state:
+            raise DataFormatError(f"{self.where / WEIGHTS_FILE} lacks the tensor {key!r}")
+        self.used.add(key)
+        return self.state[key]
+
+    def prefixed(self, prefix: str) -> dict[str, torch.Tensor]:
+        out = {k[len(prefix) :]: v for k, v in self.state.items() if k.startswith(prefix)}
+        self.used.update(prefix + k for k in out)
+        return out
+
+
+def _core_from(desc: Any, prefix: str, reader: _StateReader) -> Any:
+    from frugalrl.transfer.predictors import LinearPredictor, PersistencePredictor
+    from frugalrl.transfer.target_models import EnsembleCore, ResidualCore
+
+    where = reader.where
+    if not isinstance(desc, dict):
+        raise DataFormatError(f"{where / META_FILE}: a model core description must be a dict")
+    kind = desc.get("type")
+    if kind == "persistence":
+        return PersistencePredictor()
+    if kind == "linear":
+        obs_dim = _int_field(desc.get("obs_dim"), "obs_dim", where)
+        act_dim = _int_field(desc.get("act_dim"), "act_dim", where)
+        w = reader.take(prefix + "weights").double().numpy()
+        try:
+            return LinearPredictor(np.asarray(w, dtype=np.float64), obs_dim, act_dim)
+        except FrugalError as exc:
+            raise DataFormatError(f"{where}: invalid linear weights: {exc}") from None
+    if kind == "mlp":
+        dims = _dims(desc, "dims", where)
+        try:
+            network = NetworkConfig.from_dict(desc.get("network", {}))
+        except FrugalError as exc:
+            raise DataFormatError(f"{where / META_FILE} has an invalid network: {exc}") from None
+        delta = desc.get("predict_delta")
+        if not isinstance(delta, bool):
+            raise DataFormatError(f"{where / META_FILE} has no boolean 'predict_delta'")
+        model = TransitionModel(dims.obs_dim, dims.act_dim, network=network, predict_delta=delta)
+        _load_state(model, reader.prefixed(prefix), where)
+        return model.eval()
+    if kind == "residual":
+        linear = _core_from(desc.get("linear"), prefix + "linear.", reader)
+        net = _core_from(desc.get("net"), prefix + "net.", reader)
+        scale = reader.take(prefix + "scale").double().numpy()
+        if not isinstance(linear, LinearPredictor) or not isinstance(net, TransitionModel):
+            raise DataFormatError(f"{where / META_FILE}: malformed residual model")
+        if scale.shape != (linear.obs_dim,):
+            raise DataFormatError(f"{where}: the residual scale has shape {scale.shape}")
+        return ResidualCore(linear, net, np.asarray(scale, dtype=np.float64))
+    if kind == "ensemble":
+        members = desc.get("members")
+        if not isinstance(members, list) or len(members) < 2:
+            raise DataFormatError(f"{where / META_FILE}: an ensemble needs >= 2 members")
+        return EnsembleCore(
+            tuple(_core_from(m, f"{prefix}members.{i}.", reader) for i, m in enumerate(members))
+        )
+    raise DataFormatError(f"{where / META_FILE}: unknown model core type {kind!r}")
+
+
+def save_predictor(path: PathLike, model: Any) -> Path:
+    """Save a :class:`~frugalrl.transfer.TargetModel` as one self-contained bundle directory:
+    ``weights.pt`` (every tensor, one state_dict) and ``meta.json`` (format and version, model
+    class and hyperparameters, dims, normalizer, action encoding, prediction target, the
+    SHA-256 of the weights). NaN or infinite weights are refused."""
+    from frugalrl.transfer.target_models import TargetModel
+
+    if not isinstance(model, TargetModel):
+        raise ParameterError(
+            f"model must be a TargetModel (from fit_predictor), got {type(model).__name__}"
+        )
+    state: dict[str, torch.Tensor] = {}
+    core = _core_state(model.core, "core.", state)
+    if any(v.is_floating_point() and not bool(torch.isfinite(v).all()) for v in state.values()):
+        raise NonFiniteError("the model has NaN or infinite weights; retrain it before saving")
+    meta = {
+        "format": PREDICTOR_FORMAT,
+        "spec": model.spec.to_dict(),
+        "label": model.spec.label,
+        "prediction_target": model.prediction_target,
+        "dims": {"obs_dim": model.obs_dim, "act_dim": model.act_dim},
+        "normalizer": None if model.normalizer is None else model.normalizer.to_dict(),
+        "action_encoding": model.action_encoding.to_dict(),
+        "core": core,
+        "info": to_jsonable(dict(model.info)),
+    }
+    return _save(path, state, meta)
+
+
+def load_predictor(
+    path: PathLike, *, obs_dim: int | None = None, act_dim: int | None = None
+) -> Any:
+    """Load a bundle written by :func:`save_predictor` as a :class:`~frugalrl.transfer.
+    TargetModel` (predicting in the env's units with its own normalizer). Anything wrong —
+    missing files, a checksum mismatch, non-integer dims (``2.7``), NaN weights, a malformed
+    normalizer, dims other than the given ``obs_dim`` / ``act_dim`` — raises
+    :class:`DataFormatError`."""
+    from frugalrl.data.normalize import TripletNormalizer
+    from frugalrl.transfer.target_models import ActionEncoding, PredictorSpec, TargetModel
+
+    directory = Path(path)
+    meta, state = _load(directory, PREDICTOR_FORMAT)
+    dims = _dims(meta, "dims", directory)
+    want = TripletDims(
+        dims.obs_dim if obs_dim is None else obs_dim, dims.act_dim if act_dim is None else act_dim
+    )
+    _expect("state/action", dims, want, directory)
+    try:
+        spec = PredictorSpec.from_dict(meta.get("spec"))
+        encoding = ActionEncoding.from_dict(meta.get("action_encoding"))
+        raw_norm = meta.get("normalizer")
+        normalizer = None if raw_norm is None else TripletNormalizer.from_dict(raw_norm)
+    except FrugalError as exc:
+        raise DataFormatError(f"{directory / META_FILE} is invalid: {exc}") from None
+    reader = _StateReader(state, directory)
+    core = _core_from(meta.get("core"), "core.", reader)
+    unused = sorted(set(state) - reader.used)
+    if unused:
+        raise DataFormatError(
+            f"{directory / WEIGHTS_FILE} holds tensors the model does not use ({unused[:3]})"
+        )
+    info = meta.get("info", {})
+    try:
+        return TargetModel(
+            spec,
+            core,
+            dims.obs_dim,
+            dims.act_dim,
+            normalizer,
+            encoding,
+            info if isinstance(info, dict) else {},
+        )
+    except FrugalError as exc:
+        raise DataFormatError(f"{directory} holds an inconsistent model: {exc}") from None

@@ -27,6 +27,7 @@ the model is assumed to work in real units (:class:`IdentityNormalizer`).
 from __future__ import annotations
 
 import functools
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
@@ -204,6 +205,32 @@ def mountain_car_task(
     )
 
 
+def _check_normalizers(
+    model: Predictor, obs_normalizer: object | None, act_normalizer: object | None
+) -> None:
+    """A bundle carries its normalizer; a bare network trained on normalized rows needs one."""
+    from frugalrl.transfer.models import TransitionModel
+    from frugalrl.transfer.target_models import EnsembleCore, ResidualCore, TargetModel
+
+    given = obs_normalizer is not None or act_normalizer is not None
+    if isinstance(model, TargetModel):
+        if given:
+            raise ParameterError(
+                "this model is a bundle that carries its own normalizer and predicts in the "
+                "env's units; pass no obs_normalizer/act_normalizer"
+            )
+        return
+    if isinstance(model, TransitionModel | ResidualCore | EnsembleCore) and (
+        obs_normalizer is None or act_normalizer is None
+    ):
+        raise ParameterError(
+            f"a bare {type(model).__name__} works on normalized rows and was given no "
+            "normalizer, so its dynamics would be wrong: use a bundle (ModelEnv.load(dir), or "
+            "fit_predictor), pass obs_normalizer= and act_normalizer= (the ones it was trained "
+            "with), or IdentityNormalizer() for both if it was trained in env units"
+        )
+
+
 # ---- the shared batched step ------------------------------------------------------------------
 
 
@@ -221,8 +248,16 @@ class _ModelDynamics:
             raise ParameterError(f"model must have predict(obs, acts), got {type(model).__name__}")
         if not isinstance(task, TaskSpec):
             raise ParameterError(f"task must be a TaskSpec, got {type(task).__name__}")
+        for attr, want in (("obs_dim", task.obs_dim), ("act_dim", task.act_dim)):
+            have = getattr(model, attr, want)
+            if isinstance(have, int) and have != want:
+                raise ShapeError(
+                    f"the model has {attr}={have} but the task has {attr}={want}; use a model "
+                    "trained for this task"
+                )
         self.model = model
         self.task = task
+        _check_normalizers(model, obs_normalizer, act_normalizer)
         self.obs_norm = obs_normalizer if obs_normalizer is not None else IdentityNormalizer()
         self.act_norm = act_normalizer if act_normalizer is not None else IdentityNormalizer()
         for name, norm in (("obs_normalizer", self.obs_norm), ("act_normalizer", self.act_norm)):
@@ -230,13 +265,6 @@ class _ModelDynamics:
                 raise ParameterError(
                     f"{name} needs transform and inverse_transform methods, got "
                     f"{type(norm).__name__}"
-                )
-        for attr, want in (("obs_dim", task.obs_dim), ("act_dim", task.act_dim)):
-            have = getattr(model, attr, want)
-            if isinstance(have, int) and have != want:
-                raise ShapeError(
-                    f"the model has {attr}={have} but the task has {attr}={want}; use a model "
-                    "trained for this task"
                 )
         # The real env computes in float64 and returns float32; clip to the float32 bounds.
         self.obs_low = task.obs_low.astype(np.float32).astype(np.float64)
@@ -330,6 +358,20 @@ class ModelEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         self._state: FloatArray | None = None
         self._elapsed = 0
 
+    @classmethod
+    def load(
+        cls,
+        path: str | os.PathLike[str],
+        *,
+        task: TaskSpec | None = None,
+        max_episode_steps: int | None = None,
+    ) -> ModelEnv:
+        """The env of a saved model bundle (:func:`frugalrl.transfer.save_predictor`), with the
+        bundle's own normalizer: correct dynamics in the env's units."""
+        from frugalrl.transfer.io import load_predictor
+
+        return cls(load_predictor(path), task=task, max_episode_steps=max_episode_steps)
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
@@ -386,16 +428,16 @@ class ModelVecEnv(VecEnv):
     def __init__(
         self,
         model: Predictor,
-        num_envs: int,
+        num_envs: int | None = None,
         *,
+        n_envs: int | None = None,
         task: TaskSpec | None = None,
         obs_normalizer: ArrayNormalizer | None = None,
         act_normalizer: ArrayNormalizer | None = None,
         max_episode_steps: int | None = None,
         seed: int | None = None,
     ) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
-            raise ParameterError(f"num_envs must be a positive integer, got {num_envs!r}")
+        num_envs = _env_count(num_envs, n_envs)
         task = task if task is not None else mountain_car_task()
         if max_episode_steps is not None:
             task = _with_steps(task, max_episode_steps)
@@ -448,6 +490,27 @@ class ModelVecEnv(VecEnv):
         self._state = nxt
         return obs, reward.astype(np.float32), dones, infos
 
+    @classmethod
+    def load(
+        cls,
+        path: str | os.PathLike[str],
+        n_envs: int = 1,
+        *,
+        task: TaskSpec | None = None,
+        max_episode_steps: int | None = None,
+        seed: int | None = None,
+    ) -> ModelVecEnv:
+        """``n_envs`` copies of the env of a saved model bundle (its own normalizer)."""
+        from frugalrl.transfer.io import load_predictor
+
+        return cls(
+            load_predictor(path),
+            n_envs=n_envs,
+            task=task,
+            max_episode_steps=max_episode_steps,
+            seed=seed,
+        )
+
     def close(self) -> None:
         """Nothing to release."""
 
@@ -482,6 +545,16 @@ class ModelVecEnv(VecEnv):
     def get_images(self) -> Sequence[NDArray[Any] | None]:
         """No rendering."""
         return [None for _ in range(self.num_envs)]
+
+
+def _env_count(num_envs: int | None, n_envs: int | None) -> int:
+    """``num_envs`` (gymnasium/VecEnv) or ``n_envs`` (SB3's ``make_vec_env``); default 1."""
+    if num_envs is not None and n_envs is not None and num_envs != n_envs:
+        raise ParameterError(f"num_envs={num_envs!r} and n_envs={n_envs!r} differ; give one")
+    n = num_envs if num_envs is not None else (n_envs if n_envs is not None else 1)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ParameterError(f"num_envs (n_envs) must be a positive integer, got {n!r}")
+    return n
 
 
 MODEL_ENV_ID = "frugalrl/ModelEnv-v0"

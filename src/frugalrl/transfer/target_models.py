@@ -1,0 +1,594 @@
+"""Target-model classes behind one interface, as self-contained bundles (SPEC §6; issue 8 part 2,
+issue 10 "model bundles").
+
+A :class:`TargetModel` is a fitted transition model of the target system that carries
+everything needed to use it: its normalizer, dimensions, action encoding and prediction target.
+:meth:`TargetModel.predict` takes states and actions **in the env's own units** and returns next
+states in the same units, so it is a :class:`~frugalrl.transfer.Predictor` that
+:class:`~frugalrl.transfer.ModelEnv` steps without any extra normalizer; errors of §4.3.2.1 are
+computed on normalized rows by :meth:`TargetModel.normalized` (the model on normalized rows).
+:func:`frugalrl.transfer.save_predictor` / :func:`frugalrl.transfer.load_predictor` write and
+read it as one bundle directory.
+
+Model classes (:data:`PREDICTOR_KINDS`), all fitted on normalized target triplets by
+:func:`fit_predictor` from a :class:`PredictorSpec`:
+
+- ``"persistence"``: ``ŝ' = s`` (no parameters; the SPEC §8 reference);
+- ``"linear"``: ridge least squares ``ŝ' = W [s; a; 1]``
+  (:func:`frugalrl.transfer.fit_linear_model`);
+- ``"mlp"``: the branched MLP of Fig 4.2 predicting ``s'`` (4.30);
+- ``"mlp_delta"``: the same network predicting ``Δs = s' − s`` (``ŝ' = s + f(s, a)``);
+- ``"linear_residual"``: linear LS plus an MLP fitted to the linear model's residual, scaled per
+  column by the residual's standard deviation so that the tiny residual of an almost-linear
+  system is not swamped by the network's initial output: ``ŝ' = W [s; a; 1] + σ_r ⊙ f(s, a)``;
+- any of them as a **bootstrap ensemble** (``ensemble_size > 1``): member ``k`` is fitted on
+  ``n`` rows drawn with replacement (and its own seed); the prediction is the members' mean and
+  :meth:`TargetModel.predict_with_disagreement` also returns the disagreement
+  ``u(s, a) = ‖std_k f_k(s, a)‖₂`` on normalized rows (the uncertainty MOPO penalizes; Yu et al.
+  2020 use the max over members of the predicted std, which a deterministic ensemble does not
+  have).
+
+Model choice (:func:`select_predictor`) is made on a validation split of the target data only
+(:func:`episode_split`: whole held-out episodes where the data have several, else a trailing
+contiguous block of the single trajectory — never random rows of one trajectory).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal, get_args
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from frugalrl._validation import FloatArray, as_float_array
+from frugalrl.data.normalize import TripletNormalizer
+from frugalrl.data.types import Triplets
+from frugalrl.errors import ConfigError, EmptyDataError, ParameterError, ShapeError
+from frugalrl.transfer.actions import encode_discrete_actions
+from frugalrl.transfer.config import TransitionModelConfig
+from frugalrl.transfer.models import TransitionModel
+from frugalrl.transfer.predictors import (
+    LinearPredictor,
+    PersistencePredictor,
+    Predictor,
+    fit_linear_model,
+    prediction_errors,
+)
+
+__all__ = [
+    "PREDICTOR_KINDS",
+    "ActionEncoding",
+    "EnsembleCore",
+    "PredictorKind",
+    "PredictorSpec",
+    "ResidualCore",
+    "Selection",
+    "TargetModel",
+    "episode_split",
+    "fit_predictor",
+    "select_predictor",
+]
+
+PredictorKind = Literal["persistence", "linear", "mlp", "mlp_delta", "linear_residual"]
+PREDICTOR_KINDS: tuple[str, ...] = get_args(PredictorKind)
+"""The model classes, in the order tables list them."""
+Statistic = Literal["median", "mean"]
+
+
+@dataclass(frozen=True)
+class PredictorSpec:
+    """A model class and its hyperparameters (choose them on validation data only)."""
+
+    kind: PredictorKind = "mlp_delta"
+    """Model class (see the module docstring)."""
+    ridge: float = 1e-8
+    """Ridge weight of linear least squares (``"linear"`` and the linear part of
+    ``"linear_residual"``); the intercept is not penalized. A tiny default keeps the solution
+    unique when there are fewer rows than coefficients."""
+    transition: TransitionModelConfig = field(default_factory=TransitionModelConfig)
+    """Network and Adam training of the MLP classes (Table 4.2: lr 0.001, batch 100, 100
+    epochs); its ``predict_delta`` is set by ``kind``."""
+    ensemble_size: int = 1
+    """Members of a bootstrap ensemble (1: a single model). Each member is fitted on a bootstrap
+    resample of the training rows."""
+
+    def __post_init__(self) -> None:
+        if self.kind not in PREDICTOR_KINDS:
+            raise ConfigError(f"kind must be one of {list(PREDICTOR_KINDS)}, got {self.kind!r}")
+        r = self.ridge
+        if isinstance(r, bool) or not isinstance(r, int | float) or not np.isfinite(r) or r < 0:
+            raise ConfigError(f"ridge must be a finite number >= 0, got {r!r}")
+        if not isinstance(self.transition, TransitionModelConfig):
+            raise ConfigError("transition must be a TransitionModelConfig")
+        k = self.ensemble_size
+        if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+            raise ConfigError(f"ensemble_size must be an integer >= 1, got {k!r}")
+        if k > 1 and self.kind == "persistence":
+            raise ConfigError("an ensemble of persistence models is persistence; use size 1")
+
+    @property
+    def label(self) -> str:
+        """Short name, e.g. ``"mlp_delta"`` or ``"ensemble 5×mlp_delta"``."""
+        return (
+            self.kind if self.ensemble_size == 1 else f"ensemble {self.ensemble_size}×{self.kind}"
+        )
+
+    @property
+    def prediction_target(self) -> str:
+        """What the learned part predicts: ``"s'"``, ``"delta"`` or ``"residual"`` (``"none"``
+        for persistence)."""
+        return {
+            "persistence": "none",
+            "linear": "s'",
+            "mlp": "s'",
+            "mlp_delta": "delta",
+            "linear_residual": "residual",
+        }[self.kind]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able form."""
+        return {
+            "kind": self.kind,
+            "ridge": float(self.ridge),
+            "transition": self.transition.to_dict(),
+            "ensemble_size": self.ensemble_size,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Any) -> PredictorSpec:
+        """Inverse of :meth:`to_dict`; bad input raises :class:`ConfigError`."""
+        if not isinstance(data, dict):
+            raise ConfigError(f"a predictor spec must be a mapping, got {type(data).__name__}")
+        unknown = sorted(set(data) - {"kind", "ridge", "transition", "ensemble_size"})
+        if unknown:
+            raise ConfigError(f"unknown predictor spec field(s) {unknown}")
+        kwargs = dict(data)
+        if "transition" in kwargs:
+            kwargs["transition"] = TransitionModelConfig.from_dict(kwargs["transition"])
+        try:
+            return cls(**kwargs)
+        except TypeError as exc:
+            raise ConfigError(f"invalid predictor spec: {exc}") from None
+
+
+@dataclass(frozen=True)
+class ActionEncoding:
+    """How env actions become the model's action columns (before normalization)."""
+
+    scheme: Literal["identity", "signed", "onehot"] = "identity"
+    """``"identity"``: Box actions (or stored indices) as they are; ``"signed"`` / ``"onehot"``:
+    discrete indices encoded by :func:`frugalrl.transfer.encode_discrete_actions`."""
+    n_actions: int | None = None
+    """Number of discrete actions (required unless ``"identity"``)."""
+
+    def __post_init__(self) -> None:
+        if self.scheme not in ("identity", "signed", "onehot"):
+            raise ConfigError(f"action scheme must be identity/signed/onehot, got {self.scheme!r}")
+        n = self.n_actions
+        if self.scheme == "identity":
+            if n is not None:
+                raise ConfigError("the identity action encoding takes no n_actions")
+        elif isinstance(n, bool) or not isinstance(n, int) or n < 2:
+            raise ConfigError(f"n_actions must be an integer >= 2, got {n!r}")
+
+    def encode(self, acts: FloatArray) -> FloatArray:
+        """Env actions (n, ·) → model action columns."""
+        if self.scheme == "identity":
+            return acts
+        assert self.n_actions is not None
+        return encode_discrete_actions(acts, self.n_actions, scheme=self.scheme)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able form."""
+        return {"scheme": self.scheme, "n_actions": self.n_actions}
+
+    @classmethod
+    def from_dict(cls, data: Any) -> ActionEncoding:
+        """Inverse of :meth:`to_dict`."""
+        if not isinstance(data, dict) or set(data) - {"scheme", "n_actions"}:
+            raise ConfigError(f"invalid action encoding {data!r}")
+        return cls(**data)
+
+
+# --------------------------------------------------------------------------------------------
+# cores: models on normalized rows
+
+
+def _rows(obs: ArrayLike, acts: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    o = as_float_array("obs", obs, ndim=2)
+    a = as_float_array("acts", acts, ndim=2)
+    if o.shape[0] != a.shape[0]:
+        raise ShapeError(f"obs has {o.shape[0]} rows but acts has {a.shape[0]}")
+    return o, a
+
+
+@dataclass(frozen=True, eq=False)
+class ResidualCore:
+    """``ŝ' = linear(s, a) + scale ⊙ (net(s, a) − s)`` on normalized rows, where ``net`` is a
+    Δs-MLP fitted to the scaled residual (see the module docstring)."""
+
+    linear: LinearPredictor
+    """The least-squares part."""
+    net: TransitionModel
+    """Network with ``predict_delta=True`` whose change output is the scaled residual."""
+    scale: FloatArray
+    """(d_s,) per-column residual scale ``σ_r``."""
+
+    def predict(self, obs: FloatArray, acts: FloatArray) -> FloatArray:
+        """Predicted next states (normalized)."""
+        o, a = _rows(obs, acts)
+        out: FloatArray = self.linear.predict(o, a) + self.scale * (self.net.predict(o, a) - o)
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class EnsembleCore:
+    """Bootstrap ensemble: the mean of the members' predictions (normalized rows)."""
+
+    members: tuple[Predictor, ...]
+    """The fitted members (all of one class)."""
+
+    def member_predictions(self, obs: FloatArray, acts: FloatArray) -> FloatArray:
+        """(K, n, d_s) predictions of every member."""
+        o, a = _rows(obs, acts)
+        return np.stack([np.asarray(m.predict(o, a), dtype=np.float64) for m in self.members])
+
+    def predict(self, obs: FloatArray, acts: FloatArray) -> FloatArray:
+        """Mean prediction."""
+        out: FloatArray = self.member_predictions(obs, acts).mean(axis=0)
+        return out
+
+    def predict_with_disagreement(
+        self, obs: FloatArray, acts: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """Mean prediction and the per-row disagreement ``‖std_k f_k(s, a)‖₂`` (n,)."""
+        preds = self.member_predictions(obs, acts)
+        spread: FloatArray = np.linalg.norm(preds.std(axis=0), axis=1)
+        return preds.mean(axis=0), spread
+
+
+# --------------------------------------------------------------------------------------------
+# the bundle object
+
+
+@dataclass(frozen=True, eq=False)
+class TargetModel:
+    """A fitted target model with its normalizer, dims and action encoding (one bundle).
+
+    ``predict`` works in the env's own units; :meth:`normalized` is the model on normalized rows.
+    """
+
+    spec: PredictorSpec
+    """Model class and hyperparameters it was fitted with."""
+    core: Predictor
+    """The model on normalized rows (a ``PersistencePredictor``, ``LinearPredictor``,
+    ``TransitionModel``, :class:`ResidualCore` or :class:`EnsembleCore`)."""
+    obs_dim: int
+    """State dimension ``d_s``."""
+    act_dim: int
+    """Action dimension in the env's units (before any discrete encoding)."""
+    normalizer: TripletNormalizer | None
+    """The normalizer of the training data (None: the model was fitted in env units)."""
+    action_encoding: ActionEncoding = field(default_factory=ActionEncoding)
+    """How env actions become the model's action columns."""
+    info: Mapping[str, Any] = field(default_factory=dict)
+    """Free JSON-able provenance (training rows, sources, seed), saved in the bundle."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.spec, PredictorSpec):
+            raise ParameterError("spec must be a PredictorSpec")
+        if not isinstance(self.core, Predictor):
+            raise ParameterError(f"core must have predict(obs, acts), got {type(self.core)}")
+        for name in ("obs_dim", "act_dim"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ShapeError(f"{name} must be a positive integer, got {v!r}")
+        if self.normalizer is not None:
+            if not isinstance(self.normalizer, TripletNormalizer):
+                raise ParameterError("normalizer must be a TripletNormalizer or None")
+            if self.normalizer.obs.dim != self.obs_dim:
+                raise ShapeError(
+                    f"the normalizer is for {self.normalizer.obs.dim} state column(s), the model "
+                    f"for {self.obs_dim}"
+                )
+
+    @property
+    def prediction_target(self) -> str:
+        """What the learned part predicts (see :attr:`PredictorSpec.prediction_target`)."""
+        return self.spec.prediction_target
+
+    @property
+    def is_ensemble(self) -> bool:
+        """Whether :meth:`predict_with_disagreement` has a non-zero disagreement."""
+        return isinstance(self.core, EnsembleCore)
+
+    def normalized(self) -> Predictor:
+        """The model on normalized rows (for errors on normalized triplets, §4.3.2.1)."""
+        return self.core
+
+    def _to_model(self, obs: ArrayLike, acts: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        o, a = _rows(obs, acts)
+        if o.shape[1] != self.obs_dim:
+            raise ShapeError(f"the model expects {self.obs_dim} state columns, got {o.shape[1]}")
+        if a.shape[1] != self.act_dim:
+            raise ShapeError(f"the model expects {self.act_dim} action columns, got {a.shape[1]}")
+        a = self.action_encoding.encode(a)
+        if self.normalizer is not None:
+            o, a = self.normalizer.obs.transform(o), self.normalizer.acts.transform(a)
+        return o, a
+
+    def _from_model(self, pred: FloatArray) -> FloatArray:
+        if self.normalizer is None:
+            return pred
+        return self.normalizer.obs.inverse_transform(pred)
+
+    def predict(self, obs: FloatArray, acts: FloatArray) -> FloatArray:
+        """Next states in the env's units for (n, d_s) states and (n, d_a) actions in env units."""
+        o, a = self._to_model(obs, acts)
+        return self._from_model(np.asarray(self.core.predict(o, a), dtype=np.float64))
+
+    def predict_with_disagreement(
+        self, obs: FloatArray, acts: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """Next states (env units) and the ensemble disagreement (n,) on normalized rows (zero
+        for a single model)."""
+        o, a = self._to_model(obs, acts)
+        if isinstance(self.core, EnsembleCore):
+            pred, spread = self.core.predict_with_disagreement(o, a)
+        else:
+            pred = np.asarray(self.core.predict(o, a), dtype=np.float64)
+            spread = np.zeros(pred.shape[0])
+        return self._from_model(pred), spread
+
+    @classmethod
+    def fit(
+        cls,
+        spec: PredictorSpec,
+        train: Triplets,
+        *,
+        seed: int,
+        normalizer: TripletNormalizer | Literal["zscore", "minmax"] | None = "zscore",
+        train_is_normalized: bool = False,
+    ) -> TargetModel:
+        """Same as :func:`fit_predictor`."""
+        return fit_predictor(
+            spec, train, seed=seed, normalizer=normalizer, train_is_normalized=train_is_normalized
+        )
+
+    def save(self, path: Any) -> Any:
+        """Write the bundle directory (:func:`frugalrl.transfer.save_predictor`)."""
+        from frugalrl.transfer.io import save_predictor
+
+        return save_predictor(path, self)
+
+    @classmethod
+    def load(cls, path: Any) -> TargetModel:
+        """Read a bundle directory (:func:`frugalrl.transfer.load_predictor`)."""
+        from frugalrl.transfer.io import load_predictor
+
+        model: TargetModel = load_predictor(path)
+        return model
+
+
+# --------------------------------------------------------------------------------------------
+# fitting
+
+
+def _seed(seed: object) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or int(seed) < 0:
+        raise ParameterError(f"seed must be a non-negative integer, got {seed!r}")
+    return int(seed)
+
+
+def _fit_core(spec: PredictorSpec, train: Triplets, seed: int) -> Predictor:
+    """One model of ``spec.kind`` on normalized ``train`` (no ensemble)."""
+    from frugalrl.transfer.train import fit_transition_model
+
+    kind = spec.kind
+    if kind == "persistence":
+        return PersistencePredictor()
+    if kind == "linear":
+        return fit_linear_model(train, ridge=spec.ridge)
+    if kind in ("mlp", "mlp_delta"):
+        cfg = replace(spec.transition, predict_delta=kind == "mlp_delta")
+        model, _ = fit_transition_model(train, cfg, seed=seed)
+        return model
+    # linear_residual: the Δs network learns the scaled residual (obs + r/σ as its "s'").
+    linear = fit_linear_model(train, ridge=spec.ridge)
+    resid = train.next_obs - linear.predict(train.obs, train.acts)
+    scale = resid.std(axis=0)
+    scale = np.where(scale > 1e-12, scale, 1.0)
+    target = Triplets(train.obs, train.acts, train.obs + resid / scale)
+    net, _ = fit_transition_model(target, replace(spec.transition, predict_delta=True), seed=seed)
+    return ResidualCore(linear, net, scale)
+
+
+def _normalize(
+    train: Triplets,
+    normalizer: TripletNormalizer | str | None,
+    train_is_normalized: bool,
+    encoding: ActionEncoding,
+) -> tuple[Triplets, TripletNormalizer | None]:
+    if train_is_normalized:
+        if not isinstance(normalizer, TripletNormalizer):
+            raise ParameterError(
+                "train_is_normalized=True needs the TripletNormalizer the data were normalized "
+                "with (the bundle must carry it)"
+            )
+        return train, normalizer
+    enc = Triplets(train.obs, encoding.encode(train.acts), train.next_obs)
+    if normalizer is None:
+        return enc, None
+    if isinstance(normalizer, str):
+        if normalizer not in ("zscore", "minmax"):
+            raise ParameterError(
+                "normalizer must be 'zscore', 'minmax', a TripletNormalizer or None"
+            )
+        norm = TripletNormalizer.from_data(enc, kind=normalizer)
+    elif isinstance(normalizer, TripletNormalizer):
+        norm = normalizer
+    else:
+        raise ParameterError(
+            f"normalizer must be 'zscore', 'minmax', a TripletNormalizer or None, got "
+            f"{type(normalizer).__name__}"
+        )
+    return norm.transform(enc), norm
+
+
+def fit_predictor(
+    spec: PredictorSpec,
+    train: Triplets,
+    *,
+    seed: int,
+    normalizer: TripletNormalizer | Literal["zscore", "minmax"] | None = "zscore",
+    train_is_normalized: bool = False,
+    action_encoding: ActionEncoding | None = None,
+    info: Mapping[str, Any] | None = None,
+) -> TargetModel:
+    """Fit a model of class ``spec`` on target triplets and return it as a :class:`TargetModel`.
+
+    ``train`` is in env units, normalized here by ``normalizer`` (``"zscore"`` / ``"minmax"``:
+    fitted on ``train``; a :class:`TripletNormalizer`: applied; None: no normalization), or, with
+    ``train_is_normalized=True``, already normalized by the given ``normalizer`` (which the
+    bundle then carries). MLP losses are (4.30) on normalized rows. Same seed → same model.
+    """
+    if not isinstance(spec, PredictorSpec):
+        raise ParameterError(f"spec must be a PredictorSpec, got {type(spec).__name__}")
+    if not isinstance(train, Triplets):
+        raise ParameterError(f"train must be Triplets, got {type(train).__name__}")
+    train.require_nonempty()
+    seed = _seed(seed)
+    encoding = action_encoding if action_encoding is not None else ActionEncoding()
+    if not isinstance(encoding, ActionEncoding):
+        raise ParameterError("action_encoding must be an ActionEncoding")
+    act_dim = train.act_dim
+    if train_is_normalized and encoding.scheme != "identity":
+        raise ParameterError("normalized training rows carry encoded actions; use identity")
+    data, norm = _normalize(train, normalizer, train_is_normalized, encoding)
+    seeds = np.random.SeedSequence(seed).generate_state(spec.ensemble_size + 1, dtype=np.uint64)
+    if spec.ensemble_size == 1:
+        core: Predictor = _fit_core(spec, data, int(seeds[0] >> 1))
+    else:
+        rng = np.random.default_rng(int(seeds[-1] >> 1))
+        n = len(data)
+        members = []
+        for k in range(spec.ensemble_size):
+            rows = rng.integers(0, n, size=n)
+            members.append(_fit_core(spec, data[rows], int(seeds[k] >> 1)))
+        core = EnsembleCore(tuple(members))
+    if encoding.scheme != "identity":
+        act_dim = train.act_dim  # env actions: the index column
+    return TargetModel(
+        spec,
+        core,
+        data.obs_dim,
+        act_dim,
+        norm,
+        encoding,
+        dict(info or {"train_rows": len(train)}),
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# validation split and model choice
+
+
+def episode_split(
+    episode_lengths: Sequence[int] | ArrayLike,
+    val_fraction: float,
+    *,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Row indices ``(train, val)`` of a validation split that never separates random rows of
+    one trajectory.
+
+    With two or more episodes (``episode_lengths``, in row order), whole episodes are held out —
+    drawn at random until at least ``val_fraction`` of the rows are held out, always keeping one
+    episode for training. With a single episode the trailing ``val_fraction`` of its rows (a
+    contiguous block at the end of the trajectory) is held out.
+    """
+    lengths = np.asarray(episode_lengths, dtype=np.int64).reshape(-1)
+    if lengths.size == 0 or np.any(lengths < 1):
+        raise EmptyDataError("episode_split needs at least one episode of >= 1 row")
+    frac = float(val_fraction)
+    if not (np.isfinite(frac) and 0.0 < frac < 1.0):
+        raise ParameterError(f"val_fraction must lie in (0, 1), got {val_fraction!r}")
+    if not isinstance(rng, np.random.Generator):
+        raise ParameterError("rng must be a numpy.random.Generator")
+    n = int(lengths.sum())
+    if n < 2:
+        raise EmptyDataError("a validation split needs at least 2 rows")
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    is_val = np.zeros(n, dtype=bool)
+    if lengths.size == 1:
+        n_val = min(n - 1, max(1, round(frac * n)))
+        is_val[n - n_val :] = True
+    else:
+        held = 0
+        for e in rng.permutation(lengths.size)[:-1]:
+            if held >= frac * n:
+                break
+            is_val[starts[e] : starts[e] + lengths[e]] = True
+            held += int(lengths[e])
+    idx = np.arange(n)
+    return idx[~is_val], idx[is_val]
+
+
+@dataclass(frozen=True, eq=False)
+class Selection:
+    """The result of :func:`select_predictor`."""
+
+    choice: str
+    """Name of the chosen candidate (lowest validation statistic)."""
+    model: TargetModel
+    """The chosen candidate as fitted on the training split."""
+    table: dict[str, dict[str, float]]
+    """Candidate → validation ``median`` and ``mean`` of ``‖T(s, a) − s'‖²`` (normalized)."""
+    models: dict[str, TargetModel]
+    """Every fitted candidate."""
+    statistic: str
+    """The statistic the choice minimized."""
+
+
+def select_predictor(
+    candidates: Mapping[str, PredictorSpec] | Sequence[PredictorSpec],
+    train: Triplets,
+    val: Triplets,
+    *,
+    seed: int,
+    normalizer: TripletNormalizer,
+    statistic: Statistic = "median",
+) -> Selection:
+    """Fit every candidate on ``train`` and choose the one with the lowest validation error.
+
+    ``train`` and ``val`` are normalized target triplets (by ``normalizer``, which every fitted
+    bundle carries); split them with :func:`episode_split`. A test set must never be passed as
+    ``val``. Ties go to the earlier candidate.
+    """
+    if isinstance(candidates, Mapping):
+        named = dict(candidates)
+    else:
+        named = {}
+        for spec in candidates:
+            if not isinstance(spec, PredictorSpec):
+                raise ParameterError(f"candidates must be PredictorSpecs, got {type(spec)}")
+            named.setdefault(spec.label, spec)
+    if not named:
+        raise ParameterError("no candidate model classes to choose from")
+    if statistic not in ("median", "mean"):
+        raise ParameterError(f"statistic must be 'median' or 'mean', got {statistic!r}")
+    if not isinstance(val, Triplets) or len(val) == 0:
+        raise EmptyDataError("the validation split is empty; hold out at least one row")
+    models: dict[str, TargetModel] = {}
+    table: dict[str, dict[str, float]] = {}
+    for name, spec in named.items():
+        model = fit_predictor(
+            spec, train, seed=seed, normalizer=normalizer, train_is_normalized=True
+        )
+        err = prediction_errors(model.normalized(), val)
+        models[name] = model
+        table[name] = {"median": float(np.median(err)), "mean": float(np.mean(err))}
+    choice = min(named, key=lambda k: table[k][statistic])
+    return Selection(choice, models[choice], table, models, statistic)
