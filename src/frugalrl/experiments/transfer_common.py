@@ -15,6 +15,11 @@ SPEC §6-§8).
   (:func:`mixed_training_set`).
 - **Error summaries** with the persistence and linear least-squares references beside every model
   (:func:`error_summary`, :func:`reference_errors`).
+- **The evaluation protocol** (issue 8 part 3): three test sets (:func:`protocol_test_sets`:
+  random exploration, uniform state box, goal-reaching trajectories), the target-model classes
+  (:func:`class_specs`), the target-only model chosen on a validation split of the target data
+  (:func:`validation_choice`), and per-run summaries aggregated over runs with bootstrap CIs
+  (:func:`set_summaries`, :func:`protocol_table`).
 - **Time to goal** of control policies in the real env (:class:`TimeToGoal`,
   :func:`time_to_goal`, :func:`evaluate_time_to_goal`): failures are kept, as the step limit and a
   ``reached = False`` flag, never dropped.
@@ -50,7 +55,12 @@ if TYPE_CHECKING:  # frugalrl.transfer imports torch and stable-baselines3: load
 
 __all__ = [
     "CACHE_ENV_VAR",
+    "CLASS_LABELS",
     "DATASET_CACHE_VERSION",
+    "PROTOCOL_HEADER",
+    "PROTOCOL_TARGET_SIZES",
+    "TEST_SETS",
+    "TEST_SET_TITLES",
     "CacheWarning",
     "TargetData",
     "TimeToGoal",
@@ -59,6 +69,8 @@ __all__ = [
     "cache_dir",
     "cache_path",
     "check_target_sizes",
+    "ci_text",
+    "class_specs",
     "derive_seed",
     "error_summary",
     "evaluate_time_to_goal",
@@ -69,14 +81,20 @@ __all__ = [
     "model_errors",
     "model_label",
     "pooled",
+    "protocol_table",
+    "protocol_test_sets",
     "reduced_settings",
     "reference_errors",
+    "seed_ci",
+    "set_summaries",
     "settings_note",
     "short_name",
     "shuffled",
     "source_data",
     "target_data",
     "time_to_goal",
+    "transfer_verdict",
+    "validation_choice",
 ]
 
 CACHE_ENV_VAR = "FRUGALRL_CACHE"
@@ -628,3 +646,239 @@ def settings_note(config: Any) -> str:
         "Run with settings other than the thesis's (e.g. the --quick preset), so these numbers "
         "are not the thesis's: " + "; ".join(changed) + "."
     )
+
+
+# --------------------------------------------------------------------------------------------
+# the evaluation protocol of issue 8 part 3: three test sets, model classes, CIs over seeds
+
+PROTOCOL_TARGET_SIZES = (20, 50, 100, 200, 300)
+"""The small target budgets ``L`` of the protocol."""
+TEST_SETS = ("random_exploration", "uniform_box", "goal_trajectories")
+"""The three test sets (:mod:`frugalrl.transfer.testsets`), in table order."""
+TEST_SET_TITLES = {
+    "random_exploration": "random exploration (thesis)",
+    "uniform_box": "uniform state box",
+    "goal_trajectories": "goal-reaching trajectories",
+}
+CLASS_LABELS = ("linear_residual", "mlp", "mlp_delta", "ensemble")
+"""The learned target-only model classes of the protocol tables (persistence and linear LS are
+the references listed beside them)."""
+
+
+def protocol_test_sets(
+    config: TransferConfig, run_seed: int, tgt: TargetData
+) -> dict[str, Triplets]:
+    """The three normalized test sets of run ``run_seed``: the thesis's random-exploration set
+    (``tgt.test``), the uniform state box and goal-reaching trajectories (energy pumping), each
+    of ``config.test_size`` triplets from its own seed, normalized with the target normalizer.
+    Never used for training or model choice."""
+    from frugalrl.transfer.testsets import goal_trajectory_triplets, uniform_box_triplets
+
+    env = config.target_env
+    n = config.test_size
+    box = uniform_box_triplets(
+        n, rng=np.random.default_rng(derive_seed(run_seed, "test-box", env)), env_id=env
+    )
+    goal = goal_trajectory_triplets(
+        n, rng=np.random.default_rng(derive_seed(run_seed, "test-goal", env)), env_id=env
+    )
+    norm = tgt.normalizer
+    return {
+        "random_exploration": tgt.test,
+        "uniform_box": norm.transform(box),
+        "goal_trajectories": norm.transform(goal),
+    }
+
+
+def class_specs(config: TransferConfig, *, ensemble_size: int = 5) -> dict[str, Any]:
+    """``{label: PredictorSpec}`` of :data:`CLASS_LABELS` with the experiment's transition
+    training (Table 4.2 by default); ``"ensemble"`` is a bootstrap ensemble of Δs MLPs."""
+    from frugalrl.transfer.target_models import PredictorSpec
+
+    t_cfg = gaan_config(config).transition
+    return {
+        "linear_residual": PredictorSpec("linear_residual", transition=t_cfg),
+        "mlp": PredictorSpec("mlp", transition=t_cfg),
+        "mlp_delta": PredictorSpec("mlp_delta", transition=t_cfg),
+        "ensemble": PredictorSpec("mlp_delta", transition=t_cfg, ensemble_size=ensemble_size),
+    }
+
+
+def validation_choice(
+    config: TransferConfig, d_t: Triplets, norm: TripletNormalizer, seed: int
+) -> tuple[str, Any, dict[str, dict[str, float]]]:
+    """The target-only model chosen on a validation split of ``d_t`` only (its trailing 25 %:
+    the ``L`` triplets are one random-exploration trajectory, so the block at its end is held
+    out, never random rows), refitted on all of ``d_t``. Returns ``(class label, model on
+    normalized rows, validation table)``. Candidates: linear LS and every class of
+    :func:`class_specs` (persistence is a reference, not a candidate)."""
+    from frugalrl.transfer.target_models import (
+        PredictorSpec,
+        episode_split,
+        fit_predictor,
+        select_predictor,
+    )
+
+    specs = {"linear": PredictorSpec("linear"), **class_specs(config)}
+    if len(d_t) < 4:
+        raise ParameterError(f"a validation split needs at least 4 target triplets, got {len(d_t)}")
+    tr, va = episode_split([len(d_t)], 0.25, rng=np.random.default_rng(seed))
+    sel = select_predictor(specs, d_t[tr], d_t[va], seed=seed, normalizer=norm)
+    model = fit_predictor(
+        specs[sel.choice], d_t, seed=seed, normalizer=norm, train_is_normalized=True
+    )
+    return sel.choice, model.normalized(), sel.table
+
+
+def set_summaries(
+    models: Mapping[str, Predictor], test_sets: Mapping[str, Triplets]
+) -> dict[str, dict[str, dict[str, float]]]:
+    """``{test set: {model: error_summary}}`` of every model on every test set."""
+    out: dict[str, dict[str, dict[str, float]]] = {}
+    for name, test in test_sets.items():
+        out[name] = {}
+        for label, model in models.items():
+            if label == "persistence":
+                err: FloatArray = np.sum((test.next_obs - test.obs) ** 2, axis=1)
+            else:
+                err = model_errors(model, test)
+            out[name][label] = error_summary(err)
+    return out
+
+
+def seed_ci(values: ArrayLike, *, seed: int = 0) -> tuple[float, float | None, float | None]:
+    """Mean over runs and a 95 % percentile-bootstrap CI of the mean (it stays inside the
+    values' range, so error CIs never go below 0); ``(mean, None, None)`` for one run."""
+    v = np.asarray(values, dtype=np.float64).reshape(-1)
+    if v.size == 0:
+        raise ParameterError("no runs to summarize")
+    m = float(np.mean(v))
+    if v.size < 2:
+        return m, None, None
+    if np.all(v == v[0]):
+        return m, m, m
+    import scipy.stats
+
+    res = scipy.stats.bootstrap(
+        (v,),
+        np.mean,
+        confidence_level=0.95,
+        n_resamples=2000,
+        method="percentile",
+        random_state=np.random.default_rng(seed),
+    )
+    return m, float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def ci_text(values: ArrayLike) -> str:
+    """``"m (95% CI lo-hi, n=k)"`` from per-run values."""
+    v = np.asarray(values, dtype=np.float64).reshape(-1)
+    m, lo, hi = seed_ci(v)
+    if lo is None or hi is None:
+        return f"{m:.3g} (n=1, no CI)"
+    return f"{m:.3g} (95% CI {lo:.3g}-{hi:.3g}, n={v.size})"
+
+
+def protocol_table(
+    per_run: Sequence[Mapping[str, Mapping[str, Mapping[str, float]]]],
+    *,
+    statistic: str = "median",
+) -> tuple[dict[str, dict[str, dict[str, Any]]], list[tuple[Any, ...]]]:
+    """Aggregate per-run :func:`set_summaries` over runs: ``{set: {model: {mean, lo, hi, n,
+    beats_persistence, beats_linear}}}`` and table rows ``(test set, model, mean, lo, hi, n,
+    beats persistence, beats linear LS)``. A model beats a reference when its mean over runs of
+    the per-run ``statistic`` is below the reference's. The linear reference is the row named
+    ``"linear LS"``."""
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    rows: list[tuple[Any, ...]] = []
+    if not per_run:
+        return out, rows
+    for name in per_run[0]:
+        labels = list(per_run[0][name])
+        out[name] = {}
+        for label in labels:
+            vals = [r[name][label][statistic] for r in per_run if label in r.get(name, {})]
+            m, lo, hi = seed_ci(vals)
+            out[name][label] = {"mean": m, "lo": lo, "hi": hi, "n": len(vals)}
+        pers = out[name].get("persistence", {}).get("mean")
+        lin = out[name].get("linear LS", {}).get("mean")
+        for label, s in out[name].items():
+            s["beats_persistence"] = None if pers is None else bool(s["mean"] < pers)
+            s["beats_linear"] = None if lin is None else bool(s["mean"] < lin)
+            rows.append(
+                (
+                    name,
+                    label,
+                    s["mean"],
+                    s["lo"],
+                    s["hi"],
+                    s["n"],
+                    s["beats_persistence"],
+                    s["beats_linear"],
+                )
+            )
+    return out, rows
+
+
+PROTOCOL_HEADER = (
+    "test set",
+    "model",
+    "median error (mean over runs)",
+    "95% CI lo",
+    "95% CI hi",
+    "runs",
+    "beats persistence",
+    "beats linear LS",
+)
+
+
+def _stat_text(s: Mapping[str, Any]) -> str:
+    if s.get("lo") is None or s.get("hi") is None:
+        return f"{s['mean']:.3g}"
+    return f"{s['mean']:.3g} [{s['lo']:.3g}, {s['hi']:.3g}]"
+
+
+def transfer_verdict(
+    table: Mapping[str, Mapping[str, Any]],
+    target_only: Sequence[str],
+    transfer: Sequence[str],
+) -> dict[str, Any]:
+    """Whether transfer helped on one test set: the best transfer model (lowest mean) against
+    the best target-only model, with persistence and linear LS beside them. "Helped" means
+    the best transfer model's mean is below the best target-only model's; "clearly" means its
+    CI lies entirely below the other's CI as well (CIs over runs)."""
+    only = [m for m in target_only if m in table]
+    trans = [m for m in transfer if m in table]
+    if not only or not trans:
+        raise ParameterError("transfer_verdict needs target-only and transfer models in the table")
+    best_only = min(only, key=lambda m: table[m]["mean"])
+    best_trans = min(trans, key=lambda m: table[m]["mean"])
+    a, b = table[best_trans], table[best_only]
+    helped = bool(a["mean"] < b["mean"])
+    clearly = bool(
+        helped and a.get("hi") is not None and b.get("lo") is not None and a["hi"] < b["lo"]
+    )
+    ratio = float(a["mean"] / b["mean"]) if b["mean"] > 0 else float("inf")
+    pers = table.get("persistence")
+    lin = table.get("linear LS")
+    text = (
+        f"best transfer model {best_trans} {_stat_text(a)} vs best target-only model "
+        f"{best_only} {_stat_text(b)} (ratio {ratio:.3g}): transfer "
+        + (
+            "helped" + (" (CIs apart)" if clearly else " (CIs overlap)")
+            if helped
+            else "did NOT help"
+        )
+        + (f"; persistence {_stat_text(pers)}" if pers else "")
+        + (f"; linear LS {_stat_text(lin)}" if lin else "")
+    )
+    return {
+        "best_transfer": best_trans,
+        "best_target_only": best_only,
+        "ratio": ratio,
+        "helped": helped,
+        "clearly": clearly,
+        "beats_persistence": None if pers is None else bool(a["mean"] < pers["mean"]),
+        "beats_linear": None if lin is None else bool(a["mean"] < lin["mean"]),
+        "text": text,
+    }

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,22 +23,33 @@ from frugalrl.evaluation.plotting import box_figure
 from frugalrl.evaluation.stats import mean_ci
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
 from frugalrl.experiments.transfer_common import (
+    PROTOCOL_HEADER,
+    TEST_SET_TITLES,
+    TargetData,
     TransferConfig,
     check_target_sizes,
+    class_specs,
     derive_seed,
     error_summary,
     gaan_config,
     mixed_training_set,
     model_errors,
     model_label,
+    protocol_table,
+    protocol_test_sets,
     reference_errors,
+    set_summaries,
     settings_note,
     short_name,
     source_data,
     target_data,
+    validation_choice,
 )
 
-__all__ = ["PredictionConfig", "alt_suffix", "prediction_models"]
+if TYPE_CHECKING:
+    from frugalrl.transfer.predictors import Predictor
+
+__all__ = ["PredictionConfig", "alt_suffix", "prediction_models", "protocol_groups"]
 
 
 @dataclass(frozen=True)
@@ -110,6 +122,7 @@ def _run_unit(config: PredictionConfig, unit: Unit, ctx: UnitContext) -> UnitRes
 
     labels: list[str] = []
     errors: list[np.ndarray] = []
+    fitted: dict[str, Predictor] = {}
     variants = [(config.predict_delta, "")]
     if config.compare_delta:
         variants.append((not config.predict_delta, alt_suffix(config)))
@@ -125,13 +138,18 @@ def _run_unit(config: PredictionConfig, unit: Unit, ctx: UnitContext) -> UnitRes
                 )
             labels.append(label + suffix)
             errors.append(model_errors(model, tgt.test))
+            fitted[label + suffix] = model
     refs_small = reference_errors(d_t, tgt.test)
     refs_big = reference_errors(tgt.pool[: config.large_target], tgt.test)
     labels += ["persistence", f"linear LS ({L})", f"linear LS ({config.large_target})"]
     errors += [refs_small["persistence"], refs_small["linear"], refs_big["linear"]]
+    protocol, choice, val_table = _protocol(config, seed, tgt, fitted)
     return {
         "labels": labels,
         "errors": np.vstack(errors).astype(np.float32),
+        "protocol": protocol,
+        "validation_choice": choice,
+        "validation_table": val_table,
         "gaan_seconds": [float(sum(f.history.seconds.values())) for f in fits],
         "final_discriminator_accuracy": [
             float(f.history.discriminator_accuracy[-1])
@@ -140,6 +158,63 @@ def _run_unit(config: PredictionConfig, unit: Unit, ctx: UnitContext) -> UnitRes
             for f in fits
         ],
     }
+
+
+def _protocol(
+    config: PredictionConfig, seed: int, tgt: TargetData, fitted: Mapping[str, Predictor]
+) -> tuple[dict[str, dict[str, dict[str, float]]], str, dict[str, dict[str, float]]]:
+    """Every model of Fig 4.3 plus the other target-only classes, the validation-chosen
+    target-only model and the references, on the three test sets."""
+    from frugalrl.transfer.predictors import PersistencePredictor, fit_linear_model
+    from frugalrl.transfer.target_models import fit_predictor
+
+    L, big = config.small_target, config.large_target
+    d_t = tgt.pool[:L]
+    models: dict[str, Predictor] = {
+        "persistence": PersistencePredictor(),
+        "linear LS": fit_linear_model(d_t),
+        f"linear LS ({big})": fit_linear_model(tgt.pool[:big]),
+    }
+    specs = class_specs(config)
+    for cls in ("linear_residual", "ensemble"):
+        models[f"T_{L} [{cls}]"] = fit_predictor(
+            specs[cls],
+            d_t,
+            seed=derive_seed(seed, "class", cls, L),
+            normalizer=tgt.normalizer,
+            train_is_normalized=True,
+        ).normalized()
+    choice, chosen, val_table = validation_choice(
+        config, d_t, tgt.normalizer, derive_seed(seed, "validation", L)
+    )
+    models[f"T_{L} [chosen on validation]"] = chosen
+    models.update(fitted)
+    return set_summaries(models, protocol_test_sets(config, seed, tgt)), choice, val_table
+
+
+def protocol_groups(config: PredictionConfig) -> tuple[list[str], list[str]]:
+    """(target-only labels at ``small_target``, transfer labels) of the protocol tables."""
+    L = config.small_target
+    suffixes = [""] + ([alt_suffix(config)] if config.compare_delta else [])
+    models = prediction_models(config)
+    only = [model_label(L) + sfx for sfx in suffixes]
+    only += ["linear LS", f"T_{L} [linear_residual]", f"T_{L} [ensemble]"]
+    only.append(f"T_{L} [chosen on validation]")
+    trans = [m[0] + sfx for m in models if m[1] > 0 and m[2] > 0 for sfx in suffixes]
+    return only, trans
+
+
+def _verdicts(
+    config: PredictionConfig, proto: Mapping[str, Mapping[str, Mapping[str, object]]]
+) -> dict[str, dict[str, object]]:
+    from frugalrl.experiments.transfer_common import transfer_verdict
+
+    only, trans = protocol_groups(config)
+    out: dict[str, dict[str, object]] = {}
+    for name, table in proto.items():
+        if any(m in table for m in trans):
+            out[name] = transfer_verdict(table, only, trans)
+    return out
 
 
 def _seed_medians(results: Mapping[str, UnitResult]) -> dict[str, list[float]]:
@@ -242,7 +317,18 @@ def _aggregate(config: PredictionConfig, results: Mapping[str, UnitResult]) -> O
             log=True,
             reference={"persistence median": persistence},
         )
+    proto, proto_rows = protocol_table([r["protocol"] for r in runs if "protocol" in r])
+    verdicts = _verdicts(config, proto)
+    if verdicts:
+        measured += (
+            " Protocol (median error, mean over runs [95% bootstrap CI]): "
+            + "; ".join(f"{TEST_SET_TITLES.get(k, k)}: {v['text']}" for k, v in verdicts.items())
+            + "."
+        )
     key_numbers: dict[str, object] = {f"median {m}": medians[m] for m in model_names}
+    for k, v in verdicts.items():
+        key_numbers[f"{k}: transfer helped"] = v["helped"]
+        key_numbers[f"{k}: best transfer / best target-only"] = v["ratio"]
     key_numbers["median persistence"] = persistence
     key_numbers[f"median linear LS ({L})"] = linear_small
     for m in delta_labels:
@@ -274,6 +360,9 @@ def _aggregate(config: PredictionConfig, results: Mapping[str, UnitResult]) -> O
             "gaan_seconds": [r["gaan_seconds"] for r in runs],
             "final_discriminator_accuracy": [r["final_discriminator_accuracy"] for r in runs],
             "median_text": {m: _mean_text(per_seed[m]) for m in labels},
+            "protocol": proto,
+            "protocol_verdicts": verdicts,
+            "validation_choices": [r.get("validation_choice") for r in runs],
         },
         measured=measured,
         figures=figures,
@@ -290,7 +379,8 @@ def _aggregate(config: PredictionConfig, results: Mapping[str, UnitResult]) -> O
                     f"beats linear LS ({L})",
                 ),
                 rows,
-            )
+            ),
+            "protocol": (PROTOCOL_HEADER, proto_rows),
         },
         key_numbers=key_numbers,
         reproduced=reproduced,
@@ -318,7 +408,7 @@ register(
             "autoencoder_epochs": 2,
             "adversarial_iterations": 2,
         },
-        default_seeds=1,
+        default_seeds=5,
         quick_seeds=1,
     )
 )
