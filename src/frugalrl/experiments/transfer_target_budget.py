@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -21,22 +22,33 @@ from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.stats import CurveStats
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
 from frugalrl.experiments.transfer_common import (
+    CLASS_LABELS,
+    PROTOCOL_HEADER,
+    TargetData,
     TransferConfig,
     check_target_sizes,
+    class_specs,
     derive_seed,
     gaan_config,
     mixed_training_set,
     model_errors,
+    protocol_table,
+    protocol_test_sets,
     reference_errors,
+    set_summaries,
     settings_note,
     short_name,
     shuffled,
     source_data,
     target_data,
+    validation_choice,
 )
 from frugalrl.experiments.transfer_synthetic_budget import Statistic, error_statistics, log_axes
 
-__all__ = ["TargetBudgetConfig", "target_budget_labels"]
+if TYPE_CHECKING:
+    from frugalrl.transfer.predictors import Predictor
+
+__all__ = ["TargetBudgetConfig", "mix_class", "protocol_groups", "target_budget_labels"]
 
 TARGET_ONLY = "target only (T_L)"
 
@@ -48,8 +60,9 @@ class TargetBudgetConfig(TransferConfig):
 
     sources: tuple[str, ...] = ("Pendulum-v1", "CartPole-v1")
     """Source domains; one curve each, plus all of them pooled (``multi``) if more than one."""
-    target_sizes: tuple[int, ...] = (100, 200, 300, 500, 1000, 2000, 5000)
-    """Target set sizes ``L`` (x axis)."""
+    target_sizes: tuple[int, ...] = (20, 50, 100, 200, 300, 1000, 5000)
+    """Target set sizes ``L`` (x axis); the protocol's small budgets 20-300, and 1000 and
+    5000 (``T_5000``) for the curve's tail."""
     synthetic_budget: int = 5000
     """Synthetic triplets per source mixed into every model (fixed)."""
     statistic: Statistic = "mean"
@@ -111,12 +124,15 @@ def _run_unit(config: TargetBudgetConfig, unit: Unit, ctx: UnitContext) -> UnitR
     if len(sources) > 1:
         groups.append(list(range(len(sources))))
     stats = [error_statistics(model_errors(t_l, tgt.test))]
-    for idx in groups:
+    labels = target_budget_labels(config)
+    mixes: dict[str, Predictor] = {}
+    for lab, idx in zip(labels[1:], groups, strict=True):
         train = mixed_training_set(
             tgt.pool, L, [synthetic[i] for i in idx], config.synthetic_budget
         )
         model, _ = fit_transition_model(train, gcfg.transition, seed=model_seed)
         stats.append(error_statistics(model_errors(model, tgt.test)))
+        mixes[lab] = model
     out: UnitResult = {
         k: np.asarray([s[k] for s in stats]) for k in ("mean", "median", "q25", "q75")
     }
@@ -124,8 +140,96 @@ def _run_unit(config: TargetBudgetConfig, unit: Unit, ctx: UnitContext) -> UnitR
         for k, v in error_statistics(err).items():
             out[f"{name}_{k}"] = v
     out["target_size"] = L
+    out["protocol"], out["validation_choice"] = _protocol(config, seed, L, tgt, t_l, mixes)
     out["gaan_seconds"] = [float(sum(f.history.seconds.values())) for f in fits]
     return out
+
+
+def mix_class(config: TargetBudgetConfig) -> str:
+    """The class of ``T_L`` and of the mixes (the experiment's ``predict_delta``)."""
+    return "mlp_delta" if config.predict_delta else "mlp"
+
+
+def protocol_groups(config: TargetBudgetConfig) -> tuple[list[str], list[str]]:
+    """(target-only labels, transfer labels) of the protocol table at one ``L``."""
+    only = ["linear LS", *(f"T_L [{c}]" for c in CLASS_LABELS), "T_L [chosen on validation]"]
+    return only, target_budget_labels(config)[1:]
+
+
+def _protocol(
+    config: TargetBudgetConfig,
+    seed: int,
+    L: int,
+    tgt: TargetData,
+    t_l: Predictor,
+    mixes: Mapping[str, Predictor],
+) -> tuple[dict[str, dict[str, dict[str, float]]], str]:
+    from frugalrl.transfer.predictors import PersistencePredictor, fit_linear_model
+    from frugalrl.transfer.target_models import fit_predictor
+
+    d_t = tgt.pool[:L]
+    models: dict[str, Predictor] = {
+        "persistence": PersistencePredictor(),
+        "linear LS": fit_linear_model(d_t),
+    }
+    own = mix_class(config)
+    for cls, spec in class_specs(config).items():
+        if cls == own:
+            models[f"T_L [{cls}]"] = t_l  # the T_L of Fig 4.5, also T̂_T of Algorithm 3
+            continue
+        models[f"T_L [{cls}]"] = fit_predictor(
+            spec,
+            d_t,
+            seed=derive_seed(seed, "class", cls, L),
+            normalizer=tgt.normalizer,
+            train_is_normalized=True,
+        ).normalized()
+    choice = "n/a (L < 4)"
+    if L >= 4:
+        choice, chosen, _ = validation_choice(
+            config, d_t, tgt.normalizer, derive_seed(seed, "validation", L)
+        )
+        models["T_L [chosen on validation]"] = chosen
+    models.update(mixes)
+    return set_summaries(models, protocol_test_sets(config, seed, tgt)), choice
+
+
+def _protocol_outcome(
+    config: TargetBudgetConfig, by_size: Mapping[int, Sequence[UnitResult]]
+) -> tuple[dict[str, Any], list[tuple[Any, ...]], dict[str, Any], list[str]]:
+    """Per-L protocol tables, verdicts and the benchmark sentences of issue 8."""
+    from frugalrl.experiments.transfer_common import transfer_verdict
+
+    only, trans = protocol_groups(config)
+    own = f"T_L [{mix_class(config)}]"
+    tables: dict[str, Any] = {}
+    rows: list[tuple[Any, ...]] = []
+    verdicts: dict[str, Any] = {}
+    sentences: list[str] = []
+    for L in sorted(by_size):
+        runs = [r["protocol"] for r in by_size[L] if "protocol" in r]
+        if not runs:
+            continue
+        table, trows = protocol_table(runs)
+        tables[str(L)] = table
+        rows += [(L, *r) for r in trows]
+        for name, t in table.items():
+            v = transfer_verdict(t, only, trans)
+            best_mix = v["best_transfer"]
+            v["ratio_same_class"] = (
+                float(t[best_mix]["mean"] / t[own]["mean"]) if t[own]["mean"] > 0 else None
+            )
+            verdicts[f"L={L}/{name}"] = v
+            if name == "uniform_box" and L in (100, 200):
+                r = v["ratio_same_class"]
+                aim = "meets" if r is not None and r <= 0.5 else "misses"
+                sentences.append(
+                    f"uniform box, L={L}: best mix {best_mix} {t[best_mix]['mean']:.3g} vs "
+                    f"target-only {own} {t[own]['mean']:.3g} (ratio {r:.3g}; {aim} the aim "
+                    f"<= 0.5), vs linear LS {t['linear LS']['mean']:.3g} and persistence "
+                    f"{t['persistence']['mean']:.3g}; {v['text']}"
+                )
+    return tables, rows, verdicts, sentences
 
 
 def _aggregate(config: TargetBudgetConfig, results: Mapping[str, UnitResult]) -> Outcome:
@@ -194,9 +298,22 @@ def _aggregate(config: TargetBudgetConfig, results: Mapping[str, UnitResult]) ->
         + ", ".join(f"{lab}: {sum(v)}/{len(v)} sizes" for lab, v in below_target_only.items())
         + "."
     )
+    p_tables, p_rows, p_verdicts, p_sentences = _protocol_outcome(config, by_size)
+    if p_sentences:
+        measured += " Protocol (median errors, mean over runs): " + "; ".join(p_sentences) + "."
+    helped = [k for k, v in p_verdicts.items() if v["helped"]]
+    if p_verdicts:
+        measured += (
+            f" Transfer beat the best target-only model in {len(helped)}/{len(p_verdicts)} "
+            "(L, test set) cells" + (f": {', '.join(helped)}." if helped else ".")
+        )
     notes = (
         f"Per run, the {stat} of ‖T(s,a) − s′‖² over the test set; curves are means over runs "
-        "with Student-t 95 % CIs; the synthetic budget is per source."
+        "with Student-t 95 % CIs; the synthetic budget is per source. The protocol table "
+        "(protocol.csv) gives per-run medians on three test sets (random exploration, uniform "
+        "state box, goal-reaching trajectories), averaged over runs with 95 % percentile-"
+        "bootstrap CIs; `T_L [chosen on validation]` is the target-only class chosen on the "
+        "trailing 25 % of the L target triplets, refitted on all L."
     )
     caveat = settings_note(config)
     if caveat:
@@ -209,10 +326,18 @@ def _aggregate(config: TargetBudgetConfig, results: Mapping[str, UnitResult]) ->
             "references": {k: c.to_dict() for k, c in refs.items()},
             "error_decreases_with_target_size": decreasing,
             "transfer_below_target_only": below_target_only,
+            "protocol": p_tables,
+            "protocol_verdicts": p_verdicts,
+            "validation_choices": {
+                str(L): [r.get("validation_choice") for r in by_size[L]] for L in sizes
+            },
         },
         measured=measured,
         figures={"target_budget": fig},
-        tables={"curves": (("model", "target_size", stat, "lo", "hi"), rows)},
+        tables={
+            "curves": (("model", "target_size", stat, "lo", "hi"), rows),
+            "protocol": (("target_size", *PROTOCOL_HEADER), p_rows),
+        },
         key_numbers=key_numbers,
         reproduced=reproduced,
         notes=notes,
@@ -231,7 +356,7 @@ register(
         run_unit=_run_unit,
         aggregate=_aggregate,
         quick={
-            "target_sizes": (100, 300, 1000),
+            "target_sizes": (20, 100, 300),
             "synthetic_budget": 2000,
             "test_size": 5000,
             "transition_epochs": 3,
