@@ -20,7 +20,7 @@ from frugalrl.errors import (
     ParameterError,
     ShapeError,
 )
-from frugalrl.transfer import load_mapping, load_transition_model
+from frugalrl.transfer import load_mapping, load_predictor
 from frugalrl.transfer.entry import (
     add_arguments,
     gaan_config_from_overrides,
@@ -67,24 +67,41 @@ def test_end_to_end_writes_mappings_synthetic_data_and_report(
     report = run_transfer(
         [files["src_a"], files["src_b"]], files["target"], out, overrides=TINY, seed=3
     )
-    assert report["target"]["train_rows"] == 32 and report["target"]["held_out_rows"] == 8
+    t = report["target"]
+    assert (t["train_rows"], t["validation_rows"], t["held_out_rows"]) == (24, 8, 8)
+    assert t["split"] == "trailing blocks of one trajectory"
     assert [s["name"] for s in report["sources"]] == ["pend", "cart"]
     assert report["sources"][1]["normalizer_source"] == "saved with the data"
     labels = set(report["errors"])
-    assert labels == {
-        "target only",
-        "target + pend",
-        "target + cart",
-        "target + all sources",
+    only = {
         "persistence",
         "linear LS",
+        "target only [mlp]",
+        "target only [mlp_delta]",
+        "target only [linear_residual]",
+        "target only [ensemble]",
     }
+    mixes = {
+        f"target + {s} [{k}]" for s in ("pend", "cart", "all sources") for k in ("mlp", "mlp_delta")
+    }
+    assert labels == only | mixes
     assert report["errors"]["linear LS"]["median"] < 1e-12  # the data are exactly affine
+    # The choice is made on validation data: the affine model wins there.
+    assert report["validation_errors"]["linear LS"]["median"] < 1e-12
+    exact = {"linear LS", "target only [linear_residual]"}  # both fit affine data exactly
+    assert report["recommended_model"] in exact and report["best_target_only"] in exact
+    assert report["best_transfer"] in mixes
+    v = report["transfer_verdict"]["held_out"]
+    assert v["helped"] is False and report["transfer_helped"] is False
+    assert report["uniform_box"]["used"] is False
     assert set(report["beats_persistence"]) == labels - {"persistence", "linear LS"}
+    s_ci = report["errors"]["target only [mlp]"]
+    assert s_ci["median_ci_lo"] <= s_ci["median"] <= s_ci["median_ci_hi"]
     on_disk = json.loads((out / "results.json").read_text())
     assert on_disk["errors"] == report["errors"]
     summary = (out / "summary.md").read_text()
     assert "persistence" in summary and "linear LS" in summary
+    assert "transfer did NOT help" in summary and "Recommended model" in summary
     assert (out / "errors.png").stat().st_size > 1000
 
     syn = load_npz(out / "synthetic.npz")
@@ -95,8 +112,12 @@ def test_end_to_end_writes_mappings_synthetic_data_and_report(
     mapping = load_mapping(out / "mappings" / "pend")
     mapped = mapping.to_target(load_npz(files["src_a"]).data)  # type: ignore[arg-type]
     assert (mapped.obs_dim, mapped.act_dim) == (2, 1)
-    model = load_transition_model(out / "transition_model", obs_dim=2, act_dim=1)
-    assert model.predict(np.zeros((3, 2)), np.zeros((3, 1))).shape == (3, 2)
+    model = load_predictor(out / "model", obs_dim=2, act_dim=1)
+    assert model.spec.kind in ("linear", "linear_residual") and model.normalizer is not None
+    raw = load_npz(files["target"]).data
+    assert isinstance(raw, Triplets)
+    # The bundle predicts in the data's own units, with its normalizer.
+    np.testing.assert_allclose(model.predict(raw.obs, raw.acts), raw.next_obs, atol=1e-6)
     assert not list(out.rglob("*.tmp"))
 
     again = run_transfer(
@@ -121,10 +142,11 @@ def test_cli_arguments_and_main(
     args = parser.parse_args(argv)
     assert main(args) == 0
     printed = capsys.readouterr().out
-    assert "held-out median error" in printed and "target + pend" in printed
+    assert "held-out median error" in printed and "target + pend [mlp]" in printed
+    assert "recommended (chosen on validation)" in printed
     report = json.loads((tmp_path / "cli" / "results.json").read_text())
     assert report["held_out_fraction"] == 0.25 and report["target"]["held_out_rows"] == 10
-    assert "target + all sources" not in report["errors"]  # one source: no pooled model
+    assert not any("all sources" in k for k in report["errors"])  # one source: no pool
 
 
 def test_set_overrides_reach_nested_fields() -> None:
@@ -267,3 +289,37 @@ def test_minari_source(
     )
     src = report["sources"][0]
     assert src["name"] == "frugaltest-pendulum-v0" and src["rows"] == 60 and src["obs_dim"] == 3
+
+
+def test_episodes_are_held_out_whole_and_a_named_env_adds_the_uniform_box(
+    files: dict[str, Path], tmp_path: Path
+) -> None:
+    import gymnasium as gym
+
+    from frugalrl.data.collect import collect
+
+    env = gym.make("MountainCarContinuous-v0")
+    trajs = collect(env, None, n_episodes=5, rng=np.random.default_rng(0), max_episode_steps=30)
+    target = tmp_path / "mc.npz"
+    save_npz(target, trajs, metadata={"env_id": "MountainCarContinuous-v0"})
+    report = run_transfer([files["src_a"]], target, tmp_path / "out", overrides=TINY, seed=0)
+    t = report["target"]
+    assert t["split"] == "by episode"
+    assert t["held_out_rows"] % 30 == 0 and t["train_rows"] % 30 == 0  # whole episodes
+    assert report["uniform_box"]["used"] is True
+    assert set(report["test_sets"]) == {"held_out", "uniform_box"}
+    assert set(report["transfer_verdict"]) == {"held_out", "uniform_box"}
+    assert "uniform_box test set" in (tmp_path / "out" / "summary.md").read_text()
+
+
+def test_episode_lengths_from_transitions_flags() -> None:
+    from frugalrl.data.types import Transitions
+    from frugalrl.transfer.entry import _episode_lengths
+
+    n = 7
+    term = np.zeros(n, dtype=bool)
+    trunc = np.zeros(n, dtype=bool)
+    term[2], trunc[4] = True, True
+    tr = Transitions(np.zeros((n, 1)), np.zeros((n, 1)), np.zeros(n), np.zeros((n, 1)), term, trunc)
+    assert _episode_lengths(tr) == (3, 2, 2)
+    assert _episode_lengths(Triplets(np.zeros((3, 1)), np.zeros((3, 1)), np.zeros((3, 1)))) is None

@@ -7,18 +7,29 @@ dataset, :func:`run_transfer`
 1. loads every dataset (``.npz`` written by :func:`frugalrl.data.save_npz`, or a Minari dataset id
    as ``minari:ID``) as triplets and normalizes it per domain (the normalizer saved in the file, or
    a z-score fitted on the domain's data; for the target, on its training split only);
-2. holds out a random ``held_out_fraction`` of the target rows for testing;
-3. trains the target transition model ``T̂_T`` on the remaining target rows (4.30) and learns one
+2. splits the target rows into training, validation and test parts **by episode** (whole
+   episodes held out where the data mark several: ``Trajectories``, or ``Transitions`` with
+   episode-end flags; else trailing contiguous blocks of the one trajectory — never random rows
+   of one trajectory): ``held_out_fraction`` for the test report, a quarter of the rest for
+   validation (:func:`frugalrl.transfer.recommend.split_by_episode`);
+3. trains the target transition model ``T̂_T`` on the training rows (4.30) and learns one
    mapping per source against it (:func:`~frugalrl.transfer.fit_multi_source`, Algorithm 3);
-4. maps every source set into the target domain and trains a transition model on the target rows
-   plus each source's synthetic rows, and on the target rows plus all of them;
-5. writes, to ``out``: ``synthetic.npz`` (all synthetic target triplets, in normalized target
+4. fits every target-model class on the training rows (persistence, linear LS, s′ and Δs MLPs,
+   linear + residual MLP, a bootstrap ensemble) and every mix — the training rows plus each
+   source's synthetic rows, and plus all of them — with s′ and Δs MLPs
+   (:func:`frugalrl.transfer.recommend.fit_candidates`);
+5. chooses the recommended model, the best target-only model and the best transfer model on the
+   **validation** rows (lowest median error), reports every model on the held-out test rows
+   (and, where the target metadata name a Gymnasium env as ``"env_id"`` whose observation is its
+   state, on a uniform-state-box test set of that env) with 95 % bootstrap CIs of the median,
+   and says plainly whether transfer helped (best transfer vs best target-only model, beside
+   persistence and linear LS);
+6. writes, to ``out``: ``synthetic.npz`` (all synthetic target triplets, in normalized target
    units, with the target normalizer), ``mappings/<source>/`` (:func:`~frugalrl.transfer.
-   save_mapping`), ``transition_model/`` (the model trained on the target and all synthetic rows,
-   :func:`~frugalrl.transfer.save_transition_model`), and a report: ``results.json``,
-   ``summary.md`` and ``errors.png`` — the held-out error ``‖T(s, a) − s'‖²`` of the models with
-   and without transfer, beside persistence (``ŝ' = s``) and least squares fitted on the same
-   target rows.
+   save_mapping`), ``model/`` — the recommended model refitted on the training and validation
+   rows (plus its synthetic rows), as a self-contained bundle with its normalizer
+   (:func:`~frugalrl.transfer.save_predictor`; ``load_predictor`` / ``ModelEnv.load`` read it)
+   — and a report: ``results.json``, ``summary.md`` and ``errors.png``.
 
 Files and normalizers: a file with a saved :class:`~frugalrl.data.TripletNormalizer` is taken to
 hold data already normalized by it (what ``save_npz(path, norm.transform(x), normalizer=norm)``
@@ -59,14 +70,17 @@ from frugalrl.errors import (
     ConfigError,
     DataFormatError,
     EmptyDataError,
+    FrugalError,
     ParameterError,
     ShapeError,
 )
 from frugalrl.experiments.config import coerce_value, parse_overrides
 from frugalrl.transfer._torch import check_seed, child_seeds
 from frugalrl.transfer.config import GAANConfig
-from frugalrl.transfer.io import save_mapping, save_transition_model
-from frugalrl.transfer.predictors import fit_linear_model, prediction_errors
+from frugalrl.transfer.io import save_mapping, save_predictor
+from frugalrl.transfer.predictors import prediction_errors
+from frugalrl.transfer.recommend import fit_candidates, recommend, split_by_episode
+from frugalrl.transfer.target_models import fit_predictor
 from frugalrl.transfer.train import fit_multi_source, fit_transition_model, pool
 
 __all__ = [
@@ -146,6 +160,10 @@ class Domain:
     """Normalized triplets."""
     normalizer: TripletNormalizer | None
     """The normalizer saved with the data (None: to be fitted)."""
+    episode_lengths: tuple[int, ...] | None = None
+    """Rows per episode, in order, where the data mark episodes (None: unknown)."""
+    env_id: str | None = None
+    """The Gymnasium env the data come from, if the metadata name it (``"env_id"``)."""
 
 
 def _as_triplets(data: object, where: str) -> Triplets:
@@ -158,6 +176,18 @@ def _as_triplets(data: object, where: str) -> Triplets:
             raise EmptyDataError(f"{where} holds no episodes; it needs at least one triplet")
         return data.flatten().triplets()
     raise DataFormatError(f"{where} holds {type(data).__name__}, not a frugalrl dataset")
+
+
+def _episode_lengths(data: object) -> tuple[int, ...] | None:
+    """Rows per episode: from Trajectories, or from the episode-end flags of Transitions."""
+    if isinstance(data, Trajectories):
+        return tuple(len(e) for e in data.episodes) or None
+    if isinstance(data, Transitions) and len(data):
+        ends = np.flatnonzero(np.asarray(data.terminated) | np.asarray(data.truncated))
+        if ends.size == 0 or ends[-1] != len(data) - 1:
+            ends = np.append(ends, len(data) - 1)
+        return tuple(int(x) for x in np.diff(np.concatenate([[-1], ends])))
+    return None
 
 
 def _name_of(spec: str) -> str:
@@ -176,16 +206,22 @@ def load_domain(spec: PathLike, *, role: str) -> Domain:
     text = os.fspath(spec)
     where = f"the {role} dataset {text!r}"
     normalizer: TripletNormalizer | None = None
+    env_id: str | None = None
     if text.startswith(MINARI_PREFIX):
         from frugalrl.data.minari_io import from_minari
 
         dataset_id = text[len(MINARI_PREFIX) :]
         if not dataset_id:
             raise ParameterError(f"{where}: give a Minari dataset id after {MINARI_PREFIX!r}")
-        triplets = _as_triplets(from_minari(dataset_id), where)
+        minari_data = from_minari(dataset_id)
+        triplets = _as_triplets(minari_data, where)
+        lengths = _episode_lengths(minari_data)
     else:
         loaded = load_npz(text)
         triplets = _as_triplets(loaded.data, where)
+        lengths = _episode_lengths(loaded.data)
+        meta_env = loaded.metadata.get("env_id")
+        env_id = meta_env if isinstance(meta_env, str) and meta_env else None
         norm = loaded.normalizer
         if norm is not None:
             if not isinstance(norm, TripletNormalizer):
@@ -205,7 +241,7 @@ def load_domain(spec: PathLike, *, role: str) -> Domain:
             normalizer = norm
     if len(triplets) == 0:
         raise EmptyDataError(f"{where} has no rows; it needs at least one triplet")
-    return Domain(_name_of(text), text, triplets, normalizer)
+    return Domain(_name_of(text), text, triplets, normalizer, lengths, env_id)
 
 
 def _unique_names(domains: Sequence[Domain]) -> list[str]:
@@ -265,24 +301,19 @@ def run_transfer(
     srcs = [load_domain(s, role=f"source {i + 1}") for i, s in enumerate(sources)]
     names = _unique_names(srcs)
     n = len(tgt.triplets)
-    n_test = max(1, round(frac * n))
-    if n - n_test < 1:
-        raise EmptyDataError(
-            f"the target dataset has {n} row(s): too few to hold out {frac:.0%} and train on "
-            "the rest; give at least 2 rows or a smaller held-out fraction"
-        )
     split_seed, model_seed, gaan_seed, mixed_seed = child_seeds(seed, 4)
-    perm = np.random.default_rng(split_seed).permutation(n)
-    train_raw, test_raw = tgt.triplets[perm[n_test:]], tgt.triplets[perm[:n_test]]
+    split = split_by_episode(n, tgt.episode_lengths, frac, rng=np.random.default_rng(split_seed))
+    train_raw = tgt.triplets[split.train]
+    val_raw, test_raw = tgt.triplets[split.val], tgt.triplets[split.test]
     if tgt.normalizer is not None:
         t_norm, t_norm_from = tgt.normalizer, "saved with the data"
-        train, test = train_raw, test_raw
+        train, val, test = train_raw, val_raw, test_raw
     else:
         t_norm, t_norm_from = (
             TripletNormalizer.from_data(train_raw, kind="zscore"),
             ("z-score fitted on the target training split"),
         )
-        train, test = t_norm.transform(train_raw), t_norm.transform(test_raw)
+        train, val, test = (t_norm.transform(x) for x in (train_raw, val_raw, test_raw))
     src_sets: list[Triplets] = []
     src_info: list[dict[str, Any]] = []
     for name, d in zip(names, srcs, strict=True):
@@ -304,6 +335,8 @@ def run_transfer(
                 "normalizer_source": how,
             }
         )
+    tests: dict[str, Triplets] = {"held_out": test}
+    box_note = _uniform_box(tgt.env_id, t_norm, train, len(test), seed, tests)
 
     # Algorithm 3, one mapping per source, against T̂_T trained on the target training rows.
     t_model, _ = fit_transition_model(train, cfg.transition, seed=model_seed)
@@ -311,23 +344,30 @@ def run_transfer(
         src_sets, train, cfg, seed=gaan_seed, transition_model=t_model, progress=progress
     )
     synthetic = [f.mapping.to_target(s) for f, s in zip(fits, src_sets, strict=True)]
-    models: dict[str, Any] = {"target only": t_model}
-    for name, syn in zip(names, synthetic, strict=True):
-        models[f"target + {name}"], _ = fit_transition_model(
-            pool(train, syn), cfg.transition, seed=mixed_seed
-        )
-    if len(synthetic) > 1:
-        models["target + all sources"], _ = fit_transition_model(
-            pool(train, *synthetic), cfg.transition, seed=mixed_seed
-        )
-    errors = {label: prediction_errors(m, test) for label, m in models.items()}
-    errors["persistence"] = np.sum((test.next_obs - test.obs) ** 2, axis=1)
-    errors["linear LS"] = prediction_errors(fit_linear_model(train), test)
-    summaries = {label: _summary(e) for label, e in errors.items()}
+    # Every class, target only and mixed, fitted on the training split; chosen on validation.
+    candidates = fit_candidates(train, synthetic, names, t_norm, cfg.transition, seed=mixed_seed)
+    rec = recommend(candidates, val, tests)
+    summaries = rec["tests"]["held_out"]
     persistence = summaries["persistence"]["median"]
     linear = summaries["linear LS"]["median"]
-    model_labels = list(models)
-    best = min(model_labels, key=lambda k: summaries[k]["median"])
+    chosen = next(c for c in candidates if c.label == rec["recommended"])
+    # The recommended model, refitted on training + validation rows (+ its synthetic rows).
+    final_rows = Triplets.concatenate([train, val])
+    final = fit_predictor(
+        chosen.spec,
+        pool(final_rows, *(synthetic[i] for i in chosen.synthetic)),
+        seed=mixed_seed,
+        normalizer=t_norm,
+        train_is_normalized=True,
+        info={
+            "label": chosen.label,
+            "chosen_on": "validation split of the target data",
+            "target_rows": len(final_rows),
+            "synthetic_sources": [names[i] for i in chosen.synthetic],
+            "seed": seed,
+        },
+    )
+    model_labels = [c.label for c in candidates if c.label not in ("persistence", "linear LS")]
 
     # Outputs (each file atomically).
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -348,10 +388,14 @@ def run_transfer(
     for name, fit in zip(names, fits, strict=True):
         save_mapping(out_dir / "mappings" / name, fit.mapping)
         mapping_dirs[name] = f"mappings/{name}"
-    final_label = "target + all sources" if len(synthetic) > 1 else f"target + {names[0]}"
-    save_transition_model(out_dir / "transition_model", models[final_label])
+    save_predictor(out_dir / "model", final)
     figure = "errors.png"
-    _write_figure(out_dir / figure, errors, persistence)
+    _write_figure(
+        out_dir / figure,
+        {c.label: prediction_errors(c.model.normalized(), test) for c in candidates},
+        persistence,
+    )
+    verdict = rec["verdicts"].get("held_out", {})
 
     report: dict[str, Any] = {
         "command": "frugalrl transfer",
@@ -361,20 +405,33 @@ def run_transfer(
             "origin": tgt.origin,
             "rows": n,
             "train_rows": len(train),
+            "validation_rows": len(val),
             "held_out_rows": len(test),
+            "split": "by episode" if split.by_episode else "trailing blocks of one trajectory",
             "obs_dim": train.obs_dim,
             "act_dim": train.act_dim,
             "normalizer": t_norm.to_dict(),
             "normalizer_source": t_norm_from,
+            "env_id": tgt.env_id,
         },
         "sources": src_info,
         "gaan_config": cfg.to_dict(),
         "errors": summaries,
-        "best_model": best,
+        "validation_errors": rec["validation"],
+        "test_sets": rec["tests"],
+        "uniform_box": box_note,
+        "best_model": rec["recommended"],
+        "recommended_model": rec["recommended"],
+        "best_target_only": rec["best_target_only"],
+        "best_transfer": rec["best_transfer"],
+        "transfer_verdict": rec["verdicts"],
+        "transfer_helped": bool(verdict.get("helped", False)),
         "beats_persistence": {k: summaries[k]["median"] < persistence for k in model_labels},
         "beats_linear": {k: summaries[k]["median"] < linear for k in model_labels},
         "transfer_helps": {
-            k: summaries[k]["median"] < summaries["target only"]["median"] for k in model_labels[1:]
+            c.label: summaries[c.label]["median"] < summaries[rec["best_target_only"]]["median"]
+            for c in candidates
+            if c.is_transfer
         },
         "final_discriminator_accuracy": {
             name: float(f.history.discriminator_accuracy[-1])
@@ -385,8 +442,14 @@ def run_transfer(
         "outputs": {
             "synthetic": "synthetic.npz",
             "mappings": mapping_dirs,
-            "transition_model": "transition_model",
-            "transition_model_trained_on": final_label,
+            "model": "model",
+            "model_label": chosen.label,
+            "model_trained_on": "target training + validation rows"
+            + (
+                " + synthetic rows of " + ", ".join(names[i] for i in chosen.synthetic)
+                if chosen.synthetic
+                else ""
+            ),
             "figure": figure,
             "summary": "summary.md",
             "results": "results.json",
@@ -396,6 +459,32 @@ def run_transfer(
     atomic_write_json(out_dir / "results.json", report)
     atomic_write_text(out_dir / "summary.md", _summary_md(report))
     return report
+
+
+def _uniform_box(
+    env_id: str | None,
+    norm: TripletNormalizer,
+    train: Triplets,
+    n: int,
+    seed: int,
+    tests: dict[str, Triplets],
+) -> dict[str, Any]:
+    """Add a uniform-state-box test set of the named env to ``tests`` (normalized with the
+    target normalizer) where that is possible; say why not otherwise."""
+    if env_id is None:
+        return {"used": False, "reason": "the target metadata name no Gymnasium env (env_id)"}
+    from frugalrl.transfer.testsets import uniform_box_triplets
+
+    try:
+        box = uniform_box_triplets(
+            max(1000, n), rng=np.random.default_rng(child_seeds(seed, 5)[4]), env_id=env_id
+        )
+        if (box.obs_dim, box.act_dim) != (train.obs_dim, train.act_dim):
+            return {"used": False, "reason": f"{env_id} has other dimensions than the data"}
+        tests["uniform_box"] = norm.transform(box)
+    except FrugalError as exc:
+        return {"used": False, "reason": str(exc)}
+    return {"used": True, "env_id": env_id, "rows": len(box)}
 
 
 def _write_figure(path: Path, errors: Mapping[str, np.ndarray], persistence: float) -> None:
@@ -416,40 +505,66 @@ def _write_figure(path: Path, errors: Mapping[str, np.ndarray], persistence: flo
     atomic_write_bytes(path, buf.getvalue())
 
 
+def _ci(s: Mapping[str, Any]) -> str:
+    return f"{s['median']:.4g} [{s['median_ci_lo']:.4g}, {s['median_ci_hi']:.4g}]"
+
+
 def _summary_md(report: Mapping[str, Any]) -> str:
     t = report["target"]
     lines = [
         "# frugalrl transfer",
         "",
         f"Target `{t['origin']}`: {t['rows']} rows ({t['train_rows']} for training, "
-        f"{t['held_out_rows']} held out; normalizer: {t['normalizer_source']}).",
+        f"{t['validation_rows']} for validation (model choice), {t['held_out_rows']} held out "
+        f"for this report; split {t['split']}; normalizer: {t['normalizer_source']}).",
         "Sources: "
         + ", ".join(
             f"`{s['origin']}` ({s['rows']} rows, as {s['name']})" for s in report["sources"]
         )
         + ".",
         "",
-        "Held-out error ‖T(s,a) − s′‖² on normalized target triplets (lower is better):",
-        "",
-        "| model | median | q25 | q75 | mean | beats persistence | beats linear LS |",
-        "|---|---|---|---|---|---|---|",
     ]
-    for label, s in report["errors"].items():
-        bp = report["beats_persistence"].get(label, "")
-        bl = report["beats_linear"].get(label, "")
+    verdicts = report["transfer_verdict"]
+    for name, v in verdicts.items():
+        where = "held-out target data" if name == "held_out" else f"the {name} test set"
+        word = "HELPED" if v["helped"] else "did NOT help"
         lines.append(
-            f"| {label} | {s['median']:.4g} | {s['q25']:.4g} | {s['q75']:.4g} | {s['mean']:.4g} "
-            f"| {bp} | {bl} |"
+            f"**On {where}, transfer {word}**: best transfer model {v['best_transfer']} "
+            f"median {v['transfer_median']:.4g} vs best target-only model "
+            f"{v['best_target_only']} {v['target_only_median']:.4g} (both chosen on "
+            "validation data; "
+            + ("CIs apart" if v["clearly"] else "CIs overlap" if v["helped"] else "")
+            + f"); beats persistence: {v['beats_persistence']}, beats linear LS: "
+            f"{v['beats_linear']}."
         )
-    helps = report["transfer_helps"]
+    box = report["uniform_box"]
+    if not box.get("used"):
+        lines.append(f"No uniform-state-box test: {box.get('reason')}.")
+    lines.append("")
+    for name, table in report["test_sets"].items():
+        title = "held-out target data" if name == "held_out" else f"{name} test set"
+        lines += [
+            f"Error ‖T(s,a) − s′‖² on normalized target triplets, {title} (median with 95 % "
+            "bootstrap CI over rows; lower is better):",
+            "",
+            "| model | median [95% CI] | q25 | q75 | mean | validation median |",
+            "|---|---|---|---|---|---|",
+        ]
+        for label, s in table.items():
+            v = report["validation_errors"][label]["median"]
+            lines.append(
+                f"| {label} | {_ci(s)} | {s['q25']:.4g} | {s['q75']:.4g} | {s['mean']:.4g} "
+                f"| {v:.4g} |"
+            )
+        lines.append("")
+    out = report["outputs"]
     lines += [
+        f"Recommended model (lowest validation median): **{report['recommended_model']}**, "
+        f"saved as a bundle in `{out['model']}/` (trained on {out['model_trained_on']}; load "
+        "it with `frugalrl.transfer.load_predictor` or `ModelEnv.load`).",
         "",
-        f"Best model: **{report['best_model']}**. Transfer lowers the median error of the "
-        f"target-only model for: {', '.join(k for k, v in helps.items() if v) or 'none'}.",
-        "",
-        f"Outputs: `{report['outputs']['synthetic']}` (synthetic target triplets with the target "
-        f"normalizer), mappings in `mappings/`, `transition_model/` (trained on "
-        f"{report['outputs']['transition_model_trained_on']}), `results.json`.",
+        f"Other outputs: `{out['synthetic']}` (synthetic target triplets with the target "
+        "normalizer), mappings in `mappings/`, `results.json`.",
         "",
         "![errors](errors.png)",
     ]
@@ -504,5 +619,14 @@ def main(args: argparse.Namespace) -> int:
         "frugalrl transfer: held-out median error "
         + ", ".join(f"{k} {v['median']:.4g}" for k, v in errs.items())
     )
-    print(f"  best: {report['best_model']}; outputs in {args.out} ({report['seconds']:.1f} s)")
+    v = report["transfer_verdict"].get("held_out")
+    if v:
+        print(
+            f"  transfer {'helped' if v['helped'] else 'did NOT help'}: {v['best_transfer']} "
+            f"{v['transfer_median']:.4g} vs {v['best_target_only']} {v['target_only_median']:.4g}"
+        )
+    print(
+        f"  recommended (chosen on validation): {report['recommended_model']}, saved in "
+        f"{args.out}/model; outputs in {args.out} ({report['seconds']:.1f} s)"
+    )
     return 0

@@ -398,11 +398,13 @@ def _fit_core(spec: PredictorSpec, train: Triplets, seed: int) -> Predictor:
     # linear_residual: the Δs network learns the scaled residual (obs + r/σ as its "s'").
     linear = fit_linear_model(train, ridge=spec.ridge)
     resid = train.next_obs - linear.predict(train.obs, train.acts)
-    scale = resid.std(axis=0)
-    scale = np.where(scale > 1e-12, scale, 1.0)
-    target = Triplets(train.obs, train.acts, train.obs + resid / scale)
+    spread = resid.std(axis=0)
+    # A column the linear model fits exactly keeps no residual term (scale 0), so the network's
+    # leftover output cannot make an exact fit worse.
+    live = spread > 1e-12
+    target = Triplets(train.obs, train.acts, train.obs + resid / np.where(live, spread, 1.0))
     net, _ = fit_transition_model(target, replace(spec.transition, predict_delta=True), seed=seed)
-    return ResidualCore(linear, net, scale)
+    return ResidualCore(linear, net, np.where(live, spread, 0.0))
 
 
 def _normalize(
