@@ -297,3 +297,67 @@ def test_prediction_unit_is_deterministic() -> None:
     assert a["labels"] == b["labels"] and len(a["labels"]) == 7 + 3
     np.testing.assert_array_equal(a["errors"], b["errors"])
     assert np.asarray(a["errors"]).shape == (10, 300)
+
+
+def test_prediction_unit_reports_the_protocol_on_three_test_sets() -> None:
+    from frugalrl.experiments.transfer_common import TEST_SETS
+    from frugalrl.experiments.transfer_prediction import protocol_groups
+
+    exp = get_experiment("tl-prediction")
+    config = resolve_config(
+        exp.config_cls,
+        preset=exp.quick,
+        overrides={
+            "source_size": 200,
+            "target_pool_size": 300,
+            "large_target": 300,
+            "small_target": 40,
+            "test_size": 200,
+            "transition_epochs": 1,
+        },
+    )
+    ctx = UnitContext(rng=np.random.default_rng(0), seed=0)
+    res = exp.run_unit(config, Unit(key="seed=0", seed=0), ctx)
+    proto = res["protocol"]
+    assert tuple(proto) == TEST_SETS
+    only, trans = protocol_groups(config)
+    for table in proto.values():
+        assert {"persistence", "linear LS", *only, *trans} <= set(table)
+        assert all(s["n"] == 200 for s in table.values())
+    assert res["validation_choice"] in {"linear", "linear_residual", "mlp", "mlp_delta", "ensemble"}
+    # Linear dynamics away from the walls: linear LS beats persistence on every test set.
+    for table in proto.values():
+        assert table["linear LS"]["median"] < table["persistence"]["median"]
+
+
+def test_protocol_aggregation_and_transfer_verdict() -> None:
+    from frugalrl.experiments.transfer_common import (
+        protocol_table,
+        seed_ci,
+        transfer_verdict,
+    )
+
+    def run(scale: float) -> dict[str, dict[str, dict[str, float]]]:
+        return {
+            "uniform_box": {
+                "persistence": {"median": 1.0 * scale},
+                "linear LS": {"median": 0.5 * scale},
+                "T_L [mlp]": {"median": 0.4 * scale},
+                "mix": {"median": 0.1 * scale},
+            }
+        }
+
+    table, rows = protocol_table([run(1.0), run(1.2), run(0.8)])
+    t = table["uniform_box"]
+    assert t["mix"]["mean"] == pytest.approx(0.1) and t["mix"]["n"] == 3
+    assert 0.08 <= t["mix"]["lo"] <= 0.1 <= t["mix"]["hi"] <= 0.12  # bootstrap stays in range
+    assert t["mix"]["beats_persistence"] and t["mix"]["beats_linear"]
+    assert len(rows) == 4
+    v = transfer_verdict(t, ["linear LS", "T_L [mlp]"], ["mix"])
+    assert v["helped"] and v["clearly"] and v["best_target_only"] == "T_L [mlp]"
+    assert v["ratio"] == pytest.approx(0.25)
+    worse = transfer_verdict(t, ["linear LS", "mix"], ["T_L [mlp]"])
+    assert not worse["helped"] and "did NOT help" in worse["text"]
+    assert seed_ci([2.0]) == (2.0, None, None)
+    m, lo, hi = seed_ci([1.0, 2.0, 3.0, 4.0, 5.0])
+    assert m == 3.0 and lo is not None and hi is not None and 1.0 <= lo < 3.0 < hi <= 5.0
