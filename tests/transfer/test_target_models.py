@@ -319,3 +319,41 @@ def test_bad_specs_and_inputs() -> None:
     assert model.normalizer is None
     with pytest.raises(Exception, match="state columns"):
         model.predict(np.zeros((2, 3)), np.zeros((2, 1)))
+
+
+def test_uncertainty_guard_penalizes_and_truncates(mc_raw: Triplets) -> None:
+    from frugalrl.transfer import UncertaintyGuard
+
+    ens = fit_predictor(spec("mlp_delta", 3), mc_raw, seed=0)
+    plain, guarded = ModelEnv(ens), ModelEnv(ens, guard=UncertaintyGuard(penalty=10.0))
+    plain.reset(seed=1)
+    guarded.reset(seed=1)
+    a = np.array([0.5], dtype=np.float32)
+    s_p, s_g = plain.step(a), guarded.step(a)
+    np.testing.assert_array_equal(s_p[0], s_g[0])  # same dynamics
+    _, spread = ens.predict_with_disagreement(np.asarray([plain.reset(seed=1)[0]]), [[0.5]])
+    assert spread[0] > 0
+    assert s_g[1] == pytest.approx(s_p[1] - 10.0 * spread[0], rel=1e-5)
+    tiny = ModelEnv(ens, guard=UncertaintyGuard(max_disagreement=1e-12))
+    tiny.reset(seed=1)
+    _, _, terminated, truncated, info = tiny.step(a)
+    assert truncated and not terminated and info == {"uncertain": True}
+    venv = ModelVecEnv(ens, n_envs=2, seed=0, guard=UncertaintyGuard(max_disagreement=1e-12))
+    venv.reset()
+    venv.step_async(np.zeros((2, 1), dtype=np.float32))
+    _, _, dones, infos = venv.step_wait()
+    assert dones.all() and all(i["uncertain"] and i["TimeLimit.truncated"] for i in infos)
+    single = fit_predictor(spec("linear"), mc_raw, seed=0)
+    ModelEnv(single, guard=UncertaintyGuard())  # a single model has zero disagreement: allowed
+    with pytest.raises(ParameterError, match="predict_with_disagreement"):
+        ident = IdentityNormalizer()
+        ModelEnv(
+            TransitionModel(2, 1),
+            obs_normalizer=ident,
+            act_normalizer=ident,
+            guard=UncertaintyGuard(penalty=1.0),
+        )
+    with pytest.raises(ParameterError, match="penalty"):
+        UncertaintyGuard(penalty=-1.0)
+    with pytest.raises(ParameterError, match="max_disagreement"):
+        UncertaintyGuard(max_disagreement=0.0)

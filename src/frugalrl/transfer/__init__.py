@@ -45,6 +45,7 @@ from frugalrl.transfer.model_env import (
     ModelEnv,
     ModelVecEnv,
     TaskSpec,
+    UncertaintyGuard,
     mountain_car_task,
 )
 from frugalrl.transfer.models import (
@@ -117,6 +118,7 @@ __all__ = [
     "TransitionModelConfig",
     "TripletAutoencoder",
     "TripletDims",
+    "UncertaintyGuard",
     "autoencoder_loss",
     "compare_predictors",
     "decode_discrete_actions",

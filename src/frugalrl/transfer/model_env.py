@@ -17,7 +17,14 @@ One step, from the real (unnormalized) state ``s`` and action ``a``:
 4. ``terminated = task.terminated(s')``, ``reward = task.reward(s, a, s', terminated)`` — the
    reward sees the action as given, like the real env (−0.1 a² uses the unclipped action);
 5. truncated once ``max_episode_steps`` steps have been taken (999, as ``MountainCarContinuous-v0``
-   is registered).
+   is registered);
+6. with an :class:`UncertaintyGuard` (ensemble models only): ``reward −= penalty · u(s, a)`` and
+   truncation where the ensemble disagreement ``u`` exceeds ``max_disagreement`` (MOPO-style
+   protection against policies that exploit model errors).
+
+A model bundle (:class:`~frugalrl.transfer.TargetModel`, :meth:`ModelEnv.load`) carries its
+normalizer and predicts in the env's units, so it needs none here; a bare network trained on
+normalized rows without its normalizers is refused.
 
 Normalizers are any objects with ``transform`` / ``inverse_transform`` on arrays
 (:class:`ArrayNormalizer`), e.g. the per-part normalizers of :mod:`frugalrl.data`; without one
@@ -51,6 +58,7 @@ __all__ = [
     "ModelEnv",
     "ModelVecEnv",
     "TaskSpec",
+    "UncertaintyGuard",
     "mountain_car_task",
 ]
 
@@ -205,6 +213,31 @@ def mountain_car_task(
     )
 
 
+@dataclass(frozen=True)
+class UncertaintyGuard:
+    """Protection against a policy exploiting model errors (MOPO, Yu et al. 2020, eq. 6):
+    with an ensemble's disagreement ``u(s, a)`` (see
+    :meth:`frugalrl.transfer.TargetModel.predict_with_disagreement`, normalized units), the
+    reward becomes ``r − penalty · u`` and an episode is truncated as soon as ``u`` exceeds
+    ``max_disagreement``."""
+
+    penalty: float = 0.0
+    """Weight λ of the disagreement subtracted from every reward (0: no penalty)."""
+    max_disagreement: float | None = None
+    """Truncate the episode (``truncated=True``, ``info["uncertain"]=True``) where ``u`` exceeds
+    this (None: never)."""
+
+    def __post_init__(self) -> None:
+        p = self.penalty
+        if isinstance(p, bool) or not isinstance(p, int | float) or not np.isfinite(p) or p < 0:
+            raise ParameterError(f"penalty must be a finite number >= 0, got {p!r}")
+        m = self.max_disagreement
+        if m is not None and (
+            isinstance(m, bool) or not isinstance(m, int | float) or not np.isfinite(m) or m <= 0
+        ):
+            raise ParameterError(f"max_disagreement must be a finite number > 0 or None, got {m!r}")
+
+
 def _check_normalizers(
     model: Predictor, obs_normalizer: object | None, act_normalizer: object | None
 ) -> None:
@@ -243,7 +276,17 @@ class _ModelDynamics:
         task: TaskSpec,
         obs_normalizer: ArrayNormalizer | None,
         act_normalizer: ArrayNormalizer | None,
+        guard: UncertaintyGuard | None = None,
     ) -> None:
+        if guard is not None:
+            if not isinstance(guard, UncertaintyGuard):
+                raise ParameterError(f"guard must be an UncertaintyGuard, got {type(guard)}")
+            if not callable(getattr(model, "predict_with_disagreement", None)):
+                raise ParameterError(
+                    "an UncertaintyGuard needs a model with predict_with_disagreement (a "
+                    "bootstrap ensemble: fit_predictor(PredictorSpec(..., ensemble_size=5), ...))"
+                )
+        self.guard = guard
         if not isinstance(model, Predictor):
             raise ParameterError(f"model must have predict(obs, acts), got {type(model).__name__}")
         if not isinstance(task, TaskSpec):
@@ -307,14 +350,23 @@ class _ModelDynamics:
             s = np.asarray(self.task.clip_state(s), dtype=np.float64)
         return np.clip(s, self.obs_low, self.obs_high)
 
-    def step(self, obs: FloatArray, acts: Any) -> tuple[FloatArray, FloatArray, BoolArray]:
+    def step(
+        self, obs: FloatArray, acts: Any
+    ) -> tuple[FloatArray, FloatArray, BoolArray, BoolArray]:
+        """``(next states, rewards, terminated, uncertain)`` for a batch."""
         n, d_a = obs.shape[0], self.task.act_dim
         a = as_float_array("action", acts)
         if a.size != n * d_a:
             raise ShapeError(f"expected {n} action(s) of dimension {d_a}, got shape {a.shape}")
         a = a.reshape(n, d_a)
         a_clipped = np.clip(a, self.task.act_low, self.task.act_high)
-        pred = self.model.predict(self.obs_norm.transform(obs), self.act_norm.transform(a_clipped))
+        o_in, a_in = self.obs_norm.transform(obs), self.act_norm.transform(a_clipped)
+        spread = np.zeros(n)
+        if self.guard is not None:
+            pred, spread = self.model.predict_with_disagreement(o_in, a_in)  # type: ignore[attr-defined]
+            spread = np.asarray(spread, dtype=np.float64).reshape(n)
+        else:
+            pred = self.model.predict(o_in, a_in)
         nxt = np.asarray(self.obs_norm.inverse_transform(np.asarray(pred)), dtype=np.float64)
         if not np.all(np.isfinite(nxt)):
             raise NonFiniteError(
@@ -324,7 +376,13 @@ class _ModelDynamics:
         nxt = self.clip(nxt)
         terminated = np.asarray(self.task.terminated(nxt), dtype=np.bool_).reshape(n)
         reward = np.asarray(self.task.reward(obs, a, nxt, terminated), dtype=np.float64)
-        return nxt, reward.reshape(n), terminated
+        reward = reward.reshape(n)
+        uncertain = np.zeros(n, dtype=np.bool_)
+        if self.guard is not None:
+            reward = reward - self.guard.penalty * spread
+            if self.guard.max_disagreement is not None:
+                uncertain = spread > self.guard.max_disagreement
+        return nxt, reward, terminated, uncertain
 
 
 class ModelEnv(gym.Env[NDArray[Any], NDArray[Any]]):
@@ -345,11 +403,12 @@ class ModelEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         obs_normalizer: ArrayNormalizer | None = None,
         act_normalizer: ArrayNormalizer | None = None,
         max_episode_steps: int | None = None,
+        guard: UncertaintyGuard | None = None,
     ) -> None:
         task = task if task is not None else mountain_car_task()
         if max_episode_steps is not None:
             task = _with_steps(task, max_episode_steps)
-        self._dyn = _ModelDynamics(model, task, obs_normalizer, act_normalizer)
+        self._dyn = _ModelDynamics(model, task, obs_normalizer, act_normalizer, guard)
         self.task = task
         self.max_episode_steps = task.max_episode_steps
         self.observation_space = self._dyn.observation_space()
@@ -365,12 +424,15 @@ class ModelEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         *,
         task: TaskSpec | None = None,
         max_episode_steps: int | None = None,
+        guard: UncertaintyGuard | None = None,
     ) -> ModelEnv:
         """The env of a saved model bundle (:func:`frugalrl.transfer.save_predictor`), with the
         bundle's own normalizer: correct dynamics in the env's units."""
         from frugalrl.transfer.io import load_predictor
 
-        return cls(load_predictor(path), task=task, max_episode_steps=max_episode_steps)
+        return cls(
+            load_predictor(path), task=task, max_episode_steps=max_episode_steps, guard=guard
+        )
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -387,16 +449,16 @@ class ModelEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         """One model step: ``(obs, reward, terminated, truncated, info)``."""
         if self._state is None:
             raise ResetNeeded("call reset() before step()")
-        nxt, reward, terminated = self._dyn.step(self._state, action)
+        nxt, reward, terminated, uncertain = self._dyn.step(self._state, action)
         self._elapsed += 1
         self._state = nxt.astype(np.float32).astype(np.float64)
-        truncated = self._elapsed >= self.max_episode_steps
+        truncated = self._elapsed >= self.max_episode_steps or bool(uncertain[0])
         return (
             self._state[0].astype(np.float32),
             float(reward[0]),
             bool(terminated[0]),
             truncated,
-            {},
+            {"uncertain": True} if uncertain[0] else {},
         )
 
 
@@ -436,12 +498,13 @@ class ModelVecEnv(VecEnv):
         act_normalizer: ArrayNormalizer | None = None,
         max_episode_steps: int | None = None,
         seed: int | None = None,
+        guard: UncertaintyGuard | None = None,
     ) -> None:
         num_envs = _env_count(num_envs, n_envs)
         task = task if task is not None else mountain_car_task()
         if max_episode_steps is not None:
             task = _with_steps(task, max_episode_steps)
-        self._dyn = _ModelDynamics(model, task, obs_normalizer, act_normalizer)
+        self._dyn = _ModelDynamics(model, task, obs_normalizer, act_normalizer, guard)
         self.task = task
         self.max_episode_steps = task.max_episode_steps
         self.render_mode = None
@@ -470,10 +533,10 @@ class ModelVecEnv(VecEnv):
         """Step all copies at once; returns ``(obs, rewards, dones, infos)``."""
         if self._actions is None:
             raise ParameterError("step_wait() called without step_async(actions)")
-        nxt, reward, terminated = self._dyn.step(self._state, self._actions)
+        nxt, reward, terminated, uncertain = self._dyn.step(self._state, self._actions)
         self._actions = None
         self._elapsed += 1
-        truncated = self._elapsed >= self.max_episode_steps
+        truncated = (self._elapsed >= self.max_episode_steps) | uncertain
         dones = terminated | truncated
         nxt = nxt.astype(np.float32).astype(np.float64)
         obs = nxt.astype(np.float32)
@@ -483,6 +546,8 @@ class ModelVecEnv(VecEnv):
             for i in done_idx:
                 infos[i]["terminal_observation"] = obs[i].copy()
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+                if uncertain[i]:
+                    infos[i]["uncertain"] = True
             fresh = self._dyn.initial(self._rng, done_idx.size)
             nxt[done_idx] = fresh
             obs[done_idx] = fresh.astype(np.float32)
@@ -499,6 +564,7 @@ class ModelVecEnv(VecEnv):
         task: TaskSpec | None = None,
         max_episode_steps: int | None = None,
         seed: int | None = None,
+        guard: UncertaintyGuard | None = None,
     ) -> ModelVecEnv:
         """``n_envs`` copies of the env of a saved model bundle (its own normalizer)."""
         from frugalrl.transfer.io import load_predictor
@@ -509,6 +575,7 @@ class ModelVecEnv(VecEnv):
             task=task,
             max_episode_steps=max_episode_steps,
             seed=seed,
+            guard=guard,
         )
 
     def close(self) -> None:
