@@ -357,3 +357,24 @@ def test_uncertainty_guard_penalizes_and_truncates(mc_raw: Triplets) -> None:
         UncertaintyGuard(penalty=-1.0)
     with pytest.raises(ParameterError, match="max_disagreement"):
         UncertaintyGuard(max_disagreement=0.0)
+
+
+def test_discrete_action_encoding_travels_with_the_bundle(tmp_path: Path) -> None:
+    from frugalrl.transfer import ActionEncoding
+
+    rng = np.random.default_rng(0)
+    s = rng.uniform(-1, 1, (200, 2))
+    idx = rng.integers(0, 2, (200, 1)).astype(float)
+    nxt = s + 0.1 * (2 * idx - 1)  # action index 0 pushes down, 1 pushes up
+    raw = Triplets(s, idx, nxt)
+    enc = ActionEncoding("signed", 2)
+    model = fit_predictor(spec("linear"), raw, seed=0, action_encoding=enc)
+    np.testing.assert_allclose(model.predict(s, idx), nxt, atol=1e-6)
+    save_predictor(tmp_path / "d", model)
+    loaded = load_predictor(tmp_path / "d")
+    assert loaded.action_encoding == enc
+    np.testing.assert_allclose(loaded.predict(s, idx), nxt, atol=1e-6)
+    with pytest.raises(ParameterError, match="integers"):
+        loaded.predict(s[:1], np.array([[0.5]]))
+    with pytest.raises(ConfigError, match="n_actions"):
+        ActionEncoding("onehot")
