@@ -190,6 +190,17 @@ def _protocol(
             config, d_t, tgt.normalizer, derive_seed(seed, "validation", L)
         )
         models["T_L [chosen on validation]"] = chosen
+    big = config.target_pool_size
+    if big == L:
+        models[f"T_{big}"] = t_l
+    else:  # the oracle of every table: the same class on the whole target pool
+        models[f"T_{big}"] = fit_predictor(
+            class_specs(config)[own],
+            tgt.pool,
+            seed=derive_seed(seed, "model", big),
+            normalizer=tgt.normalizer,
+            train_is_normalized=True,
+        ).normalized()
     models.update(mixes)
     return set_summaries(models, protocol_test_sets(config, seed, tgt)), choice
 
