@@ -378,3 +378,11 @@ def test_discrete_action_encoding_travels_with_the_bundle(tmp_path: Path) -> Non
         loaded.predict(s[:1], np.array([[0.5]]))
     with pytest.raises(ConfigError, match="n_actions"):
         ActionEncoding("onehot")
+
+
+def test_episode_split_does_not_hold_out_a_huge_episode_when_small_ones_fit() -> None:
+    for seed in range(10):
+        _, val = episode_split([500, 40, 30, 30], 0.15, rng=np.random.default_rng(seed))
+        assert 90 <= len(val) <= 100  # 15 % of 600 from the small episodes, never the 500
+    _, val = episode_split([500, 100], 0.2, rng=np.random.default_rng(0))
+    assert len(val) == 100  # the only episode that fits

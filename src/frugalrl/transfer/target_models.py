@@ -507,7 +507,8 @@ def episode_split(
     one trajectory.
 
     With two or more episodes (``episode_lengths``, in row order), whole episodes are held out —
-    drawn at random until at least ``val_fraction`` of the rows are held out, always keeping one
+    drawn at random until at least ``val_fraction`` of the rows are held out (skipping episodes
+    that would overshoot it by more than half where a smaller one fits), always keeping one
     episode for training. With a single episode the trailing ``val_fraction`` of its rows (a
     contiguous block at the end of the trajectory) is held out.
     """
@@ -528,12 +529,17 @@ def episode_split(
         n_val = min(n - 1, max(1, round(frac * n)))
         is_val[n - n_val :] = True
     else:
-        held = 0
-        for e in rng.permutation(lengths.size)[:-1]:
-            if held >= frac * n:
+        # Whole episodes in random order, skipping any that would overshoot the target by more
+        # than half of it; at least one episode is held out and at least one kept.
+        want, held, n_held = frac * n, 0, 0
+        for e in rng.permutation(lengths.size):
+            if held >= want or n_held == lengths.size - 1:
                 break
+            if held + lengths[e] > 1.5 * want and held + lengths.min() <= 1.5 * want:
+                continue
             is_val[starts[e] : starts[e] + lengths[e]] = True
             held += int(lengths[e])
+            n_held += 1
     idx = np.arange(n)
     return idx[~is_val], idx[is_val]
 
