@@ -361,3 +361,15 @@ def test_protocol_aggregation_and_transfer_verdict() -> None:
     assert seed_ci([2.0]) == (2.0, None, None)
     m, lo, hi = seed_ci([1.0, 2.0, 3.0, 4.0, 5.0])
     assert m == 3.0 and lo is not None and hi is not None and 1.0 <= lo < 3.0 < hi <= 5.0
+
+
+def test_control_guard_needs_an_ensemble() -> None:
+    with pytest.raises(ConfigError, match="ensemble_size >= 2"):
+        resolve_config(ControlConfig, overrides={"guard_penalty": "1.0"})
+    with pytest.raises(ConfigError, match="penalty"):
+        resolve_config(ControlConfig, overrides={"ensemble_size": "3", "guard_penalty": "-1"})
+    cfg = resolve_config(
+        ControlConfig, overrides={"ensemble_size": "3", "guard_max_disagreement": "0.2"}
+    )
+    assert cfg.ensemble_size == 3 and cfg.guard_max_disagreement == 0.2
+    assert ControlConfig().ensemble_size == 1  # the thesis's single networks by default

@@ -42,6 +42,7 @@ from frugalrl.experiments.transfer_common import (
     gaan_config,
     mixed_training_set,
     model_label,
+    seed_ci,
     settings_note,
     short_name,
     source_data,
@@ -89,6 +90,17 @@ class ControlConfig(TransferConfig):
     """Step limit of a test episode (Fig 4.7: 450); not reaching the goal counts as this."""
     smoothing_window: int = 100
     """Training episodes averaged per point of Fig 4.6 (RLlib's ``episode_reward_mean``)."""
+    ensemble_size: int = 1
+    """Members of each generative model (1: a single network, the thesis's). With more, every
+    model (``T_300``, ``T_5000``, the transfer models) is a bootstrap ensemble of the same
+    class (:func:`frugalrl.transfer.fit_predictor`), needed by the guard below."""
+    guard_penalty: float = 0.0
+    """MOPO-style reward penalty λ: DDPG sees ``r − λ·u(s, a)`` inside a model, ``u`` the
+    ensemble disagreement (:class:`frugalrl.transfer.UncertaintyGuard`; needs
+    ``ensemble_size > 1``)."""
+    guard_max_disagreement: float | None = None
+    """Truncate model rollouts where the disagreement exceeds this (None: never; needs
+    ``ensemble_size > 1``)."""
     fail_below: float = 0.5
     """A policy "fails" (the claim about ``T_300``) if its success rate is below this."""
     like_within: float = 0.1
@@ -122,6 +134,21 @@ class ControlConfig(TransferConfig):
             raise ConfigError("ddpg_learning_starts must be an integer >= 0")
         if not self.ddpg_noise_sigma >= 0:
             raise ConfigError(f"ddpg_noise_sigma must be >= 0, got {self.ddpg_noise_sigma!r}")
+        k = self.ensemble_size
+        if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+            raise ConfigError(f"ensemble_size must be an integer >= 1, got {k!r}")
+        guarded = self.guard_penalty != 0.0 or self.guard_max_disagreement is not None
+        if guarded and k < 2:
+            raise ConfigError(
+                "guard_penalty / guard_max_disagreement need an ensemble: set ensemble_size >= 2"
+            )
+        if guarded:
+            from frugalrl.transfer.model_env import UncertaintyGuard
+
+            try:
+                UncertaintyGuard(self.guard_penalty, self.guard_max_disagreement)
+            except FrugalError as exc:
+                raise ConfigError(str(exc)) from None
         for name in ("fail_below", "like_within"):
             if not 0.0 <= float(getattr(self, name)) <= 1.0:
                 raise ConfigError(f"{name} must lie in [0, 1]")
@@ -187,6 +214,42 @@ def _model_env(config: ControlConfig, model: TransitionModel, tgt: TargetData) -
     )
 
 
+def _fit_model(
+    config: ControlConfig, train: Any, tgt: TargetData, seed: int
+) -> tuple[Any, ModelEnv]:
+    """The generative model of one policy and its env: a single transition model (the
+    thesis's), or, with ``ensemble_size > 1``, a bootstrap ensemble bundle with the guard."""
+    from frugalrl.transfer.model_env import ModelEnv, UncertaintyGuard, mountain_car_task
+    from frugalrl.transfer.target_models import PredictorSpec, fit_predictor
+    from frugalrl.transfer.train import fit_transition_model
+
+    t_cfg = gaan_config(config).transition
+    if config.ensemble_size == 1:
+        model, _ = fit_transition_model(train, t_cfg, seed=seed)
+        return model, _model_env(config, model, tgt)
+    bundle = fit_predictor(
+        PredictorSpec(
+            "mlp_delta" if t_cfg.predict_delta else "mlp",
+            transition=t_cfg,
+            ensemble_size=config.ensemble_size,
+        ),
+        train,
+        seed=seed,
+        normalizer=tgt.normalizer,
+        train_is_normalized=True,
+    )
+    guarded = config.guard_penalty != 0.0 or config.guard_max_disagreement is not None
+    guard = (
+        UncertaintyGuard(config.guard_penalty, config.guard_max_disagreement) if guarded else None
+    )
+    env = ModelEnv(
+        bundle,
+        task=mountain_car_task(max_episode_steps=config.train_episode_steps),
+        guard=guard,
+    )
+    return bundle.normalized(), env
+
+
 def _train_and_test(
     config: ControlConfig, env: gym.Env[Any, Any], seed: int, run_seed: int, progress: bool
 ) -> tuple[FloatArray, TimeToGoal, DDPGTrainingCurve]:
@@ -208,6 +271,7 @@ def _train_and_test(
 
 
 def _run_unit(config: ControlConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
+    from frugalrl.transfer.models import TransitionModel as TransitionModelCls
     from frugalrl.transfer.train import fit_multi_source, fit_transition_model
 
     seed, group = unit.seed, str(unit.params["group"])
@@ -220,12 +284,16 @@ def _run_unit(config: ControlConfig, unit: Unit, ctx: UnitContext) -> UnitResult
         tgt = target_data(config, seed, include_test=False)
         big = group == model_label(config.large_target)
         n = config.large_target if big else config.small_target
-        t_n, _ = fit_transition_model(
-            tgt.pool[:n], gcfg.transition, seed=derive_seed(seed, "model", n)
-        )
+        t_n, t_env = _fit_model(config, tgt.pool[:n], tgt, derive_seed(seed, "model", n))
         if group != "transfer":
-            envs.append(_model_env(config, t_n, tgt))
+            envs.append(t_env)
         else:
+            t_env.close()
+            if not isinstance(t_n, TransitionModelCls):
+                # Algorithm 3 needs one network as T̂_T: the thesis's T_300.
+                t_n, _ = fit_transition_model(
+                    tgt.pool[:n], gcfg.transition, seed=derive_seed(seed, "model", n)
+                )
             L = config.small_target
             sources = [source_data(config, e, seed) for e in config.sources]
             fits = fit_multi_source(
@@ -244,10 +312,8 @@ def _run_unit(config: ControlConfig, unit: Unit, ctx: UnitContext) -> UnitResult
                 train = mixed_training_set(
                     tgt.pool, L, [synthetic[i] for i in idx], config.source_size
                 )
-                model, _ = fit_transition_model(
-                    train, gcfg.transition, seed=derive_seed(seed, "model", label)
-                )
-                envs.append(_model_env(config, model, tgt))
+                _, mix_env = _fit_model(config, train, tgt, derive_seed(seed, "model", label))
+                envs.append(mix_env)
     out: UnitResult = {"labels": labels}
     for i, env in enumerate(envs):
         points, ttg, curve = _train_and_test(
@@ -306,8 +372,14 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
         reached = np.concatenate(reached_by[lab])
         steps = pooled_steps[lab]
         per_run = [float(np.mean(r)) for r in reached_by[lab]]
+        _, sr_lo, sr_hi = seed_ci(per_run)
+        med_runs = [float(np.median(s)) for s in steps_by[lab]]
+        ms_m, ms_lo, ms_hi = seed_ci(med_runs)
         stats[lab] = {
             "success_rate": float(np.mean(reached)),
+            "success_rate_ci": [sr_lo, sr_hi],
+            "median_steps_mean_over_runs": ms_m,
+            "median_steps_ci": [ms_lo, ms_hi],
             "success_rate_per_run": per_run,
             "median_steps": float(np.median(steps)),
             "median_steps_per_run": [float(np.median(s)) for s in steps_by[lab]],
@@ -327,16 +399,28 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
         mixed_like_big = all(stats[t]["success_rate"] >= target for t in transfer)
         reproduced = bool(small_fails and mixed_like_big)
     n_runs = min(len(v) for v in steps_by.values() if v)
+
+    def _ci(pair: Sequence[float | None], fmt: str) -> str:
+        lo, hi = pair
+        return "" if lo is None or hi is None else f" [{lo:{fmt}}, {hi:{fmt}}]"
+
     measured = (
         f"over {n_runs} run(s) × {config.eval_episodes} real episodes (max "
-        f"{config.eval_max_steps} steps): "
+        f"{config.eval_max_steps} steps; [95% bootstrap CI over runs]): "
         + "; ".join(
-            f"{lab}: success {stats[lab]['success_rate']:.0%}, median steps "
-            f"{stats[lab]['median_steps']:.0f}"
+            f"{lab}: success {stats[lab]['success_rate']:.0%}"
+            f"{_ci(stats[lab]['success_rate_ci'], '.0%')}, median steps "
+            f"{stats[lab]['median_steps']:.0f}{_ci(stats[lab]['median_steps_ci'], '.0f')}"
             for lab in labels
         )
         + "."
     )
+    if config.ensemble_size > 1:
+        measured += (
+            f" Models are {config.ensemble_size}-member bootstrap ensembles; guard penalty "
+            f"{config.guard_penalty}, truncation above disagreement "
+            f"{config.guard_max_disagreement}."
+        )
     if have:
         measured += (
             f" {small} fails (success < {config.fail_below:.0%}): {small_fails}; every transfer "
