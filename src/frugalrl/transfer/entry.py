@@ -528,15 +528,16 @@ def _summary_md(report: Mapping[str, Any]) -> str:
     for name, v in verdicts.items():
         where = "held-out target data" if name == "held_out" else f"the {name} test set"
         word = "HELPED" if v["helped"] else "did NOT help"
+        table = report["test_sets"][name]
+        apart = ", CIs apart" if v["clearly"] else (", CIs overlap" if v["helped"] else "")
         lines.append(
             f"**On {where}, transfer {word}**: best transfer model {v['best_transfer']} "
-            f"median {v['transfer_median']:.4g} vs best target-only model "
-            f"{v['best_target_only']} {v['target_only_median']:.4g} (both chosen on "
-            "validation data; "
-            + ("CIs apart" if v["clearly"] else "CIs overlap" if v["helped"] else "")
-            + f"); beats persistence: {v['beats_persistence']}, beats linear LS: "
-            f"{v['beats_linear']}."
+            f"median {_ci(table[v['best_transfer']])} vs best target-only model "
+            f"{v['best_target_only']} {_ci(table[v['best_target_only']])} (both chosen on "
+            f"validation data{apart}); beats persistence: {v['beats_persistence']}, beats "
+            f"linear LS: {v['beats_linear']}."
         )
+        lines.append("")
     box = report["uniform_box"]
     if not box.get("used"):
         lines.append(f"No uniform-state-box test: {box.get('reason')}.")
