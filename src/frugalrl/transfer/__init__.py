@@ -13,6 +13,10 @@ references measures models (§4.3.2.1). :mod:`frugalrl.transfer.io` saves and lo
 :func:`fit_mapping` selects among Algorithm 3 and the dynamics-consistent mappings of
 :mod:`frugalrl.transfer.structured` (one state map for ``s`` and ``s'``, an action map; GW
 alignment in :mod:`frugalrl.transfer.gw`).
+Target-model classes (persistence, linear LS, s′/Δs MLPs, linear + residual MLP, bootstrap
+ensembles) are fitted by :func:`fit_predictor` into a :class:`TargetModel` that predicts in the
+env's units and is saved as one bundle (:func:`save_predictor` / :func:`load_predictor`,
+``ModelEnv.load(dir)``); :func:`select_predictor` chooses one on validation data.
 """
 
 from __future__ import annotations
@@ -31,8 +35,10 @@ from frugalrl.transfer.config import (
 from frugalrl.transfer.gw import GWConfig
 from frugalrl.transfer.io import (
     load_mapping,
+    load_predictor,
     load_transition_model,
     save_mapping,
+    save_predictor,
     save_transition_model,
 )
 from frugalrl.transfer.mapping import Mapping
@@ -43,6 +49,7 @@ from frugalrl.transfer.model_env import (
     ModelEnv,
     ModelVecEnv,
     TaskSpec,
+    UncertaintyGuard,
     mountain_car_task,
 )
 from frugalrl.transfer.models import (
@@ -69,6 +76,16 @@ from frugalrl.transfer.structured import (
     fit_mapping,
     fit_structured,
 )
+from frugalrl.transfer.target_models import (
+    PREDICTOR_KINDS,
+    ActionEncoding,
+    PredictorSpec,
+    Selection,
+    TargetModel,
+    episode_split,
+    fit_predictor,
+    select_predictor,
+)
 from frugalrl.transfer.train import (
     AutoencoderLoss,
     GAANHistory,
@@ -87,6 +104,8 @@ from frugalrl.transfer.train import (
 
 __all__ = [
     "MODEL_ENV_ID",
+    "PREDICTOR_KINDS",
+    "ActionEncoding",
     "ArrayNormalizer",
     "AutoencoderLoss",
     "BranchedMLP",
@@ -105,14 +124,18 @@ __all__ = [
     "NetworkConfig",
     "PersistencePredictor",
     "Predictor",
+    "PredictorSpec",
+    "Selection",
     "StructuredMapping",
     "StructuredMappingConfig",
+    "TargetModel",
     "TaskSpec",
     "TrainSettings",
     "TransitionModel",
     "TransitionModelConfig",
     "TripletAutoencoder",
     "TripletDims",
+    "UncertaintyGuard",
     "autoencoder_loss",
     "compare_predictors",
     "decode_discrete_actions",
@@ -120,13 +143,16 @@ __all__ = [
     "discriminator_loss",
     "encode_discrete_actions",
     "encoded_action_dim",
+    "episode_split",
     "fit_gaan",
     "fit_linear_model",
     "fit_mapping",
     "fit_multi_source",
+    "fit_predictor",
     "fit_structured",
     "fit_transition_model",
     "load_mapping",
+    "load_predictor",
     "load_transition_model",
     "make_negatives",
     "mountain_car_task",
@@ -135,6 +161,8 @@ __all__ = [
     "pretrain_discriminator",
     "reference_predictors",
     "save_mapping",
+    "save_predictor",
     "save_transition_model",
+    "select_predictor",
     "transition_loss",
 ]

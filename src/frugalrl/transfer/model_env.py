@@ -17,7 +17,14 @@ One step, from the real (unnormalized) state ``s`` and action ``a``:
 4. ``terminated = task.terminated(s')``, ``reward = task.reward(s, a, s', terminated)`` — the
    reward sees the action as given, like the real env (−0.1 a² uses the unclipped action);
 5. truncated once ``max_episode_steps`` steps have been taken (999, as ``MountainCarContinuous-v0``
-   is registered).
+   is registered);
+6. with an :class:`UncertaintyGuard` (ensemble models only): ``reward −= penalty · u(s, a)`` and
+   truncation where the ensemble disagreement ``u`` exceeds ``max_disagreement`` (MOPO-style
+   protection against policies that exploit model errors).
+
+A model bundle (:class:`~frugalrl.transfer.TargetModel`, :meth:`ModelEnv.load`) carries its
+normalizer and predicts in the env's units, so it needs none here; a bare network trained on
+normalized rows without its normalizers is refused.
 
 Normalizers are any objects with ``transform`` / ``inverse_transform`` on arrays
 (:class:`ArrayNormalizer`), e.g. the per-part normalizers of :mod:`frugalrl.data`; without one
@@ -27,6 +34,7 @@ the model is assumed to work in real units (:class:`IdentityNormalizer`).
 from __future__ import annotations
 
 import functools
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
@@ -50,6 +58,7 @@ __all__ = [
     "ModelEnv",
     "ModelVecEnv",
     "TaskSpec",
+    "UncertaintyGuard",
     "mountain_car_task",
 ]
 
@@ -204,6 +213,57 @@ def mountain_car_task(
     )
 
 
+@dataclass(frozen=True)
+class UncertaintyGuard:
+    """Protection against a policy exploiting model errors (MOPO, Yu et al. 2020, eq. 6):
+    with an ensemble's disagreement ``u(s, a)`` (see
+    :meth:`frugalrl.transfer.TargetModel.predict_with_disagreement`, normalized units), the
+    reward becomes ``r − penalty · u`` and an episode is truncated as soon as ``u`` exceeds
+    ``max_disagreement``."""
+
+    penalty: float = 0.0
+    """Weight λ of the disagreement subtracted from every reward (0: no penalty)."""
+    max_disagreement: float | None = None
+    """Truncate the episode (``truncated=True``, ``info["uncertain"]=True``) where ``u`` exceeds
+    this (None: never)."""
+
+    def __post_init__(self) -> None:
+        p = self.penalty
+        if isinstance(p, bool) or not isinstance(p, int | float) or not np.isfinite(p) or p < 0:
+            raise ParameterError(f"penalty must be a finite number >= 0, got {p!r}")
+        m = self.max_disagreement
+        if m is not None and (
+            isinstance(m, bool) or not isinstance(m, int | float) or not np.isfinite(m) or m <= 0
+        ):
+            raise ParameterError(f"max_disagreement must be a finite number > 0 or None, got {m!r}")
+
+
+def _check_normalizers(
+    model: Predictor, obs_normalizer: object | None, act_normalizer: object | None
+) -> None:
+    """A bundle carries its normalizer; a bare network trained on normalized rows needs one."""
+    from frugalrl.transfer.models import TransitionModel
+    from frugalrl.transfer.target_models import EnsembleCore, ResidualCore, TargetModel
+
+    given = obs_normalizer is not None or act_normalizer is not None
+    if isinstance(model, TargetModel):
+        if given:
+            raise ParameterError(
+                "this model is a bundle that carries its own normalizer and predicts in the "
+                "env's units; pass no obs_normalizer/act_normalizer"
+            )
+        return
+    if isinstance(model, TransitionModel | ResidualCore | EnsembleCore) and (
+        obs_normalizer is None or act_normalizer is None
+    ):
+        raise ParameterError(
+            f"a bare {type(model).__name__} works on normalized rows and was given no "
+            "normalizer, so its dynamics would be wrong: use a bundle (ModelEnv.load(dir), or "
+            "fit_predictor), pass obs_normalizer= and act_normalizer= (the ones it was trained "
+            "with), or IdentityNormalizer() for both if it was trained in env units"
+        )
+
+
 # ---- the shared batched step ------------------------------------------------------------------
 
 
@@ -216,13 +276,31 @@ class _ModelDynamics:
         task: TaskSpec,
         obs_normalizer: ArrayNormalizer | None,
         act_normalizer: ArrayNormalizer | None,
+        guard: UncertaintyGuard | None = None,
     ) -> None:
+        if guard is not None:
+            if not isinstance(guard, UncertaintyGuard):
+                raise ParameterError(f"guard must be an UncertaintyGuard, got {type(guard)}")
+            if not callable(getattr(model, "predict_with_disagreement", None)):
+                raise ParameterError(
+                    "an UncertaintyGuard needs a model with predict_with_disagreement (a "
+                    "bootstrap ensemble: fit_predictor(PredictorSpec(..., ensemble_size=5), ...))"
+                )
+        self.guard = guard
         if not isinstance(model, Predictor):
             raise ParameterError(f"model must have predict(obs, acts), got {type(model).__name__}")
         if not isinstance(task, TaskSpec):
             raise ParameterError(f"task must be a TaskSpec, got {type(task).__name__}")
+        for attr, want in (("obs_dim", task.obs_dim), ("act_dim", task.act_dim)):
+            have = getattr(model, attr, want)
+            if isinstance(have, int) and have != want:
+                raise ShapeError(
+                    f"the model has {attr}={have} but the task has {attr}={want}; use a model "
+                    "trained for this task"
+                )
         self.model = model
         self.task = task
+        _check_normalizers(model, obs_normalizer, act_normalizer)
         self.obs_norm = obs_normalizer if obs_normalizer is not None else IdentityNormalizer()
         self.act_norm = act_normalizer if act_normalizer is not None else IdentityNormalizer()
         for name, norm in (("obs_normalizer", self.obs_norm), ("act_normalizer", self.act_norm)):
@@ -230,13 +308,6 @@ class _ModelDynamics:
                 raise ParameterError(
                     f"{name} needs transform and inverse_transform methods, got "
                     f"{type(norm).__name__}"
-                )
-        for attr, want in (("obs_dim", task.obs_dim), ("act_dim", task.act_dim)):
-            have = getattr(model, attr, want)
-            if isinstance(have, int) and have != want:
-                raise ShapeError(
-                    f"the model has {attr}={have} but the task has {attr}={want}; use a model "
-                    "trained for this task"
                 )
         # The real env computes in float64 and returns float32; clip to the float32 bounds.
         self.obs_low = task.obs_low.astype(np.float32).astype(np.float64)
@@ -279,14 +350,23 @@ class _ModelDynamics:
             s = np.asarray(self.task.clip_state(s), dtype=np.float64)
         return np.clip(s, self.obs_low, self.obs_high)
 
-    def step(self, obs: FloatArray, acts: Any) -> tuple[FloatArray, FloatArray, BoolArray]:
+    def step(
+        self, obs: FloatArray, acts: Any
+    ) -> tuple[FloatArray, FloatArray, BoolArray, BoolArray]:
+        """``(next states, rewards, terminated, uncertain)`` for a batch."""
         n, d_a = obs.shape[0], self.task.act_dim
         a = as_float_array("action", acts)
         if a.size != n * d_a:
             raise ShapeError(f"expected {n} action(s) of dimension {d_a}, got shape {a.shape}")
         a = a.reshape(n, d_a)
         a_clipped = np.clip(a, self.task.act_low, self.task.act_high)
-        pred = self.model.predict(self.obs_norm.transform(obs), self.act_norm.transform(a_clipped))
+        o_in, a_in = self.obs_norm.transform(obs), self.act_norm.transform(a_clipped)
+        spread = np.zeros(n)
+        if self.guard is not None:
+            pred, spread = self.model.predict_with_disagreement(o_in, a_in)  # type: ignore[attr-defined]
+            spread = np.asarray(spread, dtype=np.float64).reshape(n)
+        else:
+            pred = self.model.predict(o_in, a_in)
         nxt = np.asarray(self.obs_norm.inverse_transform(np.asarray(pred)), dtype=np.float64)
         if not np.all(np.isfinite(nxt)):
             raise NonFiniteError(
@@ -296,7 +376,13 @@ class _ModelDynamics:
         nxt = self.clip(nxt)
         terminated = np.asarray(self.task.terminated(nxt), dtype=np.bool_).reshape(n)
         reward = np.asarray(self.task.reward(obs, a, nxt, terminated), dtype=np.float64)
-        return nxt, reward.reshape(n), terminated
+        reward = reward.reshape(n)
+        uncertain = np.zeros(n, dtype=np.bool_)
+        if self.guard is not None:
+            reward = reward - self.guard.penalty * spread
+            if self.guard.max_disagreement is not None:
+                uncertain = spread > self.guard.max_disagreement
+        return nxt, reward, terminated, uncertain
 
 
 class ModelEnv(gym.Env[NDArray[Any], NDArray[Any]]):
@@ -317,11 +403,12 @@ class ModelEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         obs_normalizer: ArrayNormalizer | None = None,
         act_normalizer: ArrayNormalizer | None = None,
         max_episode_steps: int | None = None,
+        guard: UncertaintyGuard | None = None,
     ) -> None:
         task = task if task is not None else mountain_car_task()
         if max_episode_steps is not None:
             task = _with_steps(task, max_episode_steps)
-        self._dyn = _ModelDynamics(model, task, obs_normalizer, act_normalizer)
+        self._dyn = _ModelDynamics(model, task, obs_normalizer, act_normalizer, guard)
         self.task = task
         self.max_episode_steps = task.max_episode_steps
         self.observation_space = self._dyn.observation_space()
@@ -329,6 +416,23 @@ class ModelEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         self.render_mode = None
         self._state: FloatArray | None = None
         self._elapsed = 0
+
+    @classmethod
+    def load(
+        cls,
+        path: str | os.PathLike[str],
+        *,
+        task: TaskSpec | None = None,
+        max_episode_steps: int | None = None,
+        guard: UncertaintyGuard | None = None,
+    ) -> ModelEnv:
+        """The env of a saved model bundle (:func:`frugalrl.transfer.save_predictor`), with the
+        bundle's own normalizer: correct dynamics in the env's units."""
+        from frugalrl.transfer.io import load_predictor
+
+        return cls(
+            load_predictor(path), task=task, max_episode_steps=max_episode_steps, guard=guard
+        )
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -345,16 +449,16 @@ class ModelEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         """One model step: ``(obs, reward, terminated, truncated, info)``."""
         if self._state is None:
             raise ResetNeeded("call reset() before step()")
-        nxt, reward, terminated = self._dyn.step(self._state, action)
+        nxt, reward, terminated, uncertain = self._dyn.step(self._state, action)
         self._elapsed += 1
         self._state = nxt.astype(np.float32).astype(np.float64)
-        truncated = self._elapsed >= self.max_episode_steps
+        truncated = self._elapsed >= self.max_episode_steps or bool(uncertain[0])
         return (
             self._state[0].astype(np.float32),
             float(reward[0]),
             bool(terminated[0]),
             truncated,
-            {},
+            {"uncertain": True} if uncertain[0] else {},
         )
 
 
@@ -386,20 +490,21 @@ class ModelVecEnv(VecEnv):
     def __init__(
         self,
         model: Predictor,
-        num_envs: int,
+        num_envs: int | None = None,
         *,
+        n_envs: int | None = None,
         task: TaskSpec | None = None,
         obs_normalizer: ArrayNormalizer | None = None,
         act_normalizer: ArrayNormalizer | None = None,
         max_episode_steps: int | None = None,
         seed: int | None = None,
+        guard: UncertaintyGuard | None = None,
     ) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
-            raise ParameterError(f"num_envs must be a positive integer, got {num_envs!r}")
+        num_envs = _env_count(num_envs, n_envs)
         task = task if task is not None else mountain_car_task()
         if max_episode_steps is not None:
             task = _with_steps(task, max_episode_steps)
-        self._dyn = _ModelDynamics(model, task, obs_normalizer, act_normalizer)
+        self._dyn = _ModelDynamics(model, task, obs_normalizer, act_normalizer, guard)
         self.task = task
         self.max_episode_steps = task.max_episode_steps
         self.render_mode = None
@@ -428,10 +533,10 @@ class ModelVecEnv(VecEnv):
         """Step all copies at once; returns ``(obs, rewards, dones, infos)``."""
         if self._actions is None:
             raise ParameterError("step_wait() called without step_async(actions)")
-        nxt, reward, terminated = self._dyn.step(self._state, self._actions)
+        nxt, reward, terminated, uncertain = self._dyn.step(self._state, self._actions)
         self._actions = None
         self._elapsed += 1
-        truncated = self._elapsed >= self.max_episode_steps
+        truncated = (self._elapsed >= self.max_episode_steps) | uncertain
         dones = terminated | truncated
         nxt = nxt.astype(np.float32).astype(np.float64)
         obs = nxt.astype(np.float32)
@@ -441,12 +546,37 @@ class ModelVecEnv(VecEnv):
             for i in done_idx:
                 infos[i]["terminal_observation"] = obs[i].copy()
                 infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+                if uncertain[i]:
+                    infos[i]["uncertain"] = True
             fresh = self._dyn.initial(self._rng, done_idx.size)
             nxt[done_idx] = fresh
             obs[done_idx] = fresh.astype(np.float32)
             self._elapsed[done_idx] = 0
         self._state = nxt
         return obs, reward.astype(np.float32), dones, infos
+
+    @classmethod
+    def load(
+        cls,
+        path: str | os.PathLike[str],
+        n_envs: int = 1,
+        *,
+        task: TaskSpec | None = None,
+        max_episode_steps: int | None = None,
+        seed: int | None = None,
+        guard: UncertaintyGuard | None = None,
+    ) -> ModelVecEnv:
+        """``n_envs`` copies of the env of a saved model bundle (its own normalizer)."""
+        from frugalrl.transfer.io import load_predictor
+
+        return cls(
+            load_predictor(path),
+            n_envs=n_envs,
+            task=task,
+            max_episode_steps=max_episode_steps,
+            seed=seed,
+            guard=guard,
+        )
 
     def close(self) -> None:
         """Nothing to release."""
@@ -482,6 +612,16 @@ class ModelVecEnv(VecEnv):
     def get_images(self) -> Sequence[NDArray[Any] | None]:
         """No rendering."""
         return [None for _ in range(self.num_envs)]
+
+
+def _env_count(num_envs: int | None, n_envs: int | None) -> int:
+    """``num_envs`` (gymnasium/VecEnv) or ``n_envs`` (SB3's ``make_vec_env``); default 1."""
+    if num_envs is not None and n_envs is not None and num_envs != n_envs:
+        raise ParameterError(f"num_envs={num_envs!r} and n_envs={n_envs!r} differ; give one")
+    n = num_envs if num_envs is not None else (n_envs if n_envs is not None else 1)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ParameterError(f"num_envs (n_envs) must be a positive integer, got {n!r}")
+    return n
 
 
 MODEL_ENV_ID = "frugalrl/ModelEnv-v0"
