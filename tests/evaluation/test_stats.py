@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -213,6 +213,9 @@ def test_curve_stats_validates_its_shapes() -> None:
 
 @settings(max_examples=30, deadline=None)
 @given(runs)
+# Found by hypothesis: the float mean of equal values can differ from them by an ulp.
+@example(np.full(6, 6.946781322598875e-102))
+@example(np.full(3, 6.946781322598875e-102))
 def test_bootstrap_interval_never_leaves_the_values_range(x: np.ndarray) -> None:
     m, lo, hi = bootstrap_ci(x, n_resamples=200)
     assert x.min() <= float(lo) <= float(m) + 1e-9 * (1 + abs(float(m)))

@@ -173,10 +173,13 @@ def bootstrap_ci(
     )
     lo = np.asarray(res.confidence_interval.low, dtype=np.float64)
     hi = np.asarray(res.confidence_interval.high, dtype=np.float64)
-    # Rounding in the resample means can put a quantile an ulp outside [min, max], or lo above
-    # the mean for zero spread; keep the promises exactly.
-    lo = np.minimum(np.maximum(lo, np.min(arr, axis=-1)), mean)
-    hi = np.maximum(np.minimum(hi, np.max(arr, axis=-1)), mean)
+    # Rounding can put the mean or a quantile of resample means an ulp outside [min, max] (the
+    # mean of equal values need not equal them), or lo above the mean for zero spread; keep the
+    # promises exactly.
+    lo_x, hi_x = np.min(arr, axis=-1), np.max(arr, axis=-1)
+    mean = np.clip(mean, lo_x, hi_x)
+    lo = np.minimum(np.maximum(lo, lo_x), mean)
+    hi = np.maximum(np.minimum(hi, hi_x), mean)
     return mean, lo, hi
 
 
