@@ -346,9 +346,11 @@ def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcom
                     },
                 }
             )
-            s[k]["r1_better_at_budget"] = bool(
-                s[k]["return_at_budget"][0] > s[k]["r0_return_at_budget"][0]
-            )
+            r1_ret, r0_ret = s[k]["return_at_budget"], s[k]["r0_return_at_budget"]
+            s[k]["r1_better_at_budget"] = bool(r1_ret[0] > r0_ret[0])
+            # Better beyond doubt: the 95 % intervals over runs do not overlap.
+            s[k]["r1_clearly_better_at_budget"] = bool(r1_ret[1] > r0_ret[2])
+            s[k]["r0_clearly_better_at_budget"] = bool(r0_ret[1] > r1_ret[2])
         s["expert_return"] = float(
             np.mean([float(r["expert_return"]) for v in runs.values() for r in v])
         )
@@ -388,10 +390,18 @@ def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcom
 
     main = stats[config.policies[0]]
     small, large = min(budgets, key=budgets.get), max(budgets, key=budgets.get)  # type: ignore[arg-type]
-    reproduced = bool(
-        main[small]["r1_better_at_budget"]
-        and (small == large or not main[large]["r1_better_at_budget"])
-    )
+    # The claim needs r₁ ahead at the small budget beyond the runs' spread and r₀ not behind at
+    # the large one; means on the claim's side with overlapping intervals are no verdict.
+    if not main[small]["r1_better_at_budget"] or (
+        small != large and main[large]["r1_clearly_better_at_budget"]
+    ):
+        reproduced: bool | None = False
+    elif main[small]["r1_clearly_better_at_budget"] and (
+        small == large or not main[large]["r1_better_at_budget"]
+    ):
+        reproduced = True
+    else:
+        reproduced = None
 
     def ret(v: tuple[float, float, float]) -> str:
         m, lo, hi = v
@@ -420,6 +430,9 @@ def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcom
     for pol, s in stats.items():
         for k, m in budgets.items():
             key_numbers[f"{pol}: r₁ better at M = {fmt_samples(m)}"] = s[k]["r1_better_at_budget"]
+            key_numbers[f"{pol}: r₁ better beyond the CIs at M = {fmt_samples(m)}"] = s[k][
+                "r1_clearly_better_at_budget"
+            ]
             key_numbers[f"{pol}: γ*(M = {fmt_samples(m)})"] = round(
                 float(np.median(s[k]["gamma_star"])), 3
             )
@@ -437,9 +450,12 @@ def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcom
         reproduced=reproduced,
         notes=(
             "r₁ comes from the sample-aware IRL solver (θ*, γ*) for each budget M, not from "
-            "hand-set discounts. The verdict uses the first learner class of `policies`: the mean "
-            "r₁ curve of the smallest M above the mean r₀ curve at M samples, and not above it at "
-            "the largest M (means over runs; the 95 % CIs printed beside them may overlap). The "
+            "hand-set discounts. The verdict uses the first learner class of `policies`: "
+            "reproduced "
+            "when r₁ of the smallest M is above r₀ at M samples beyond the 95 % CIs over runs and "
+            "not above it at the largest M; not reproduced when r₁ is behind at the smallest M or "
+            "clearly ahead at the largest; no verdict when the means agree with the claim but the "
+            "CIs overlap. The "
             "shifted goal is the cost-equivalent equilibrium [0, 0, 0.5236] of the printed "
             "[0.7854, 0, 0.5236]."
         ),
