@@ -6,6 +6,7 @@ quick presets themselves run in ``test_quick_presets.py``."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -320,3 +321,23 @@ def test_mountaincar_expert_reaches_the_goal_and_search_ranks() -> None:
     )
     assert [w for _, w in ranked] == [(0.0, 5.0, 0.0), (0.0, 0.2, 0.0)]
     assert ranked[0][0] > ranked[1][0]
+
+
+def test_irl_vs_real_reports_behavioural_cloning_beside_irl(tmp_path: Path) -> None:
+    from frugalrl.runner import run_experiment
+
+    exp = get_experiment("irl-vs-real")
+    cfg = resolve_config(
+        exp.config_cls,
+        preset=exp.quick,
+        overrides={"sample_budget": 2_000, "irl_n_gammas": 5, "irl_n_theta0": 5},
+    )
+    summary = run_experiment(
+        "irl-vs-real", cfg, tmp_path / "run", seeds=[0, 1], backend="serial", progress=False
+    )
+    bc = summary.outcome.results["envs"]["same"]["bc"]
+    assert bc["n_runs"] == 2
+    # 200 noisy demonstrations of u = -0.588 s: least squares recovers the gain.
+    assert np.allclose(bc["eta"], -0.588, atol=0.05)
+    assert "behavioural cloning" in summary.outcome.measured
+    assert "same env: BC (0 samples) within tolerance" in summary.outcome.key_numbers

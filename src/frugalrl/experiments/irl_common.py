@@ -142,9 +142,32 @@ def solve_scalar_irl(
     (Fig 3.1's grid), then refined by the outer loop (3.57) from the grid minimum
     (:func:`frugalrl.irl.solve_irl_grid_refine`).
     """
+    problem = scalar_irl_problem(
+        rng, goal=goal, variant=variant, gamma_max=gamma_max, **problem_kwargs
+    )
+    return solve_on_grid(problem, n_gammas=n_gammas, n_theta0=n_theta0, gamma_max=gamma_max)
+
+
+def scalar_irl_problem(
+    rng: np.random.Generator,
+    *,
+    goal: float = 0.0,
+    variant: str = "literal",
+    gamma_max: float = 0.99,
+    **problem_kwargs: Any,
+) -> Any:
+    """The Fig 3.1 problem of :func:`solve_scalar_irl`, drawn with ``rng`` (its demonstrations
+    also serve the baselines, e.g. behavioural cloning)."""
     check_variants([variant], field="variant")
     kwargs = {**LANDSCAPE_VARIANTS[variant], **problem_kwargs}
-    problem = scalar_lqg_irl_problem(goal, rng=rng, gamma_max=gamma_max, **kwargs)
+    return scalar_lqg_irl_problem(goal, rng=rng, gamma_max=gamma_max, **kwargs)
+
+
+def solve_on_grid(
+    problem: Any, *, n_gammas: int = 100, n_theta0: int = 101, gamma_max: float = 0.99
+) -> IRLResult:
+    """Fig 3.1's grid of ``n_gammas`` discounts × ``n_theta0`` values of θ₀, then the outer loop
+    (3.57) from the grid minimum."""
     grid = potential_grid(
         problem, np.linspace(0.0, gamma_max, n_gammas), np.linspace(0.0, 1.0, n_theta0)
     )

@@ -36,9 +36,11 @@ from frugalrl.experiments.irl_common import (
     fmt_samples,
     run_scalar_reinforce,
     samples_to_reach,
+    scalar_irl_problem,
     select_runs,
-    solve_scalar_irl,
+    solve_on_grid,
 )
+from frugalrl.irl.baselines import behavioural_cloning, demonstrations_from_problem
 
 __all__ = ["IRLvsRealConfig"]
 
@@ -87,13 +89,17 @@ def _run_unit(config: IRLvsRealConfig, unit: Unit, ctx: UnitContext) -> UnitResu
     out: dict[str, Any] = {"env": env, "reward": kind}
     if kind == "irl":
         # Solved in the original environment whatever the learner's environment is.
-        res = solve_scalar_irl(
-            ctx.rng,
-            variant=config.irl_variant,
-            n_gammas=config.irl_n_gammas,
-            n_theta0=config.irl_n_theta0,
-            gamma_expert=config.gamma_expert,
+        problem = scalar_irl_problem(
+            ctx.rng, variant=config.irl_variant, gamma_expert=config.gamma_expert
         )
+        res = solve_on_grid(problem, n_gammas=config.irl_n_gammas, n_theta0=config.irl_n_theta0)
+        # The baseline a user tries first: least squares of the same demonstrations (0 samples).
+        demos = demonstrations_from_problem(problem)
+        bc = behavioural_cloning(
+            demos.states.reshape(-1, demos.states.shape[-1]),
+            demos.actions.reshape(-1, demos.actions.shape[-1]),
+        )
+        out["bc_eta"] = float(bc.weights[0, 0])
         curve = run_scalar_reinforce(
             system,
             config,
@@ -174,6 +180,14 @@ def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Ou
                 "final_return": final_ret,
             }
             if k == "irl":
+                bc = np.array([float(r["bc_eta"]) for r in runs[k] if "bc_eta" in r])
+                stats["bc"] = {
+                    "eta": bc.tolist(),
+                    "within_tolerance": int(
+                        np.sum(np.abs(bc - opt) <= config.tolerance * abs(opt))
+                    ),
+                    "n_runs": int(bc.size),
+                }
                 stats[k]["gamma_star"] = [float(r["gamma"]) for r in runs[k]]
                 stats[k]["theta_star"] = [np.asarray(r["theta"]).tolist() for r in runs[k]]
                 stats[k]["flagged_solves"] = int(sum(bool(r.get("irl_flagged")) for r in runs[k]))
@@ -233,6 +247,9 @@ def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Ou
         m, lo, hi = env[k]["return_at_early_samples"]
         return f"{m:.3f}" + (f" ({lo:.3f} to {hi:.3f})" if np.isfinite(lo) else "")
 
+    def bc_text(env: dict[str, Any]) -> str:
+        return ci_text(env["bc"]["eta"], digits=3) if env["bc"]["n_runs"] else "n/a"
+
     g_stars = same["irl"]["gamma_star"] + pert["irl"]["gamma_star"]
     n_flagged = same["irl"]["flagged_solves"] + pert["irl"]["flagged_solves"]
     measured = (
@@ -249,7 +266,11 @@ def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Ou
         f"{irl_biased}); return at {fmt_samples(config.early_samples)} samples IRL "
         f"{early_text(pert, 'irl')} vs real {early_text(pert, 'real')}; "
         f"{pert['return_crossover']['text']}. Same env: "
-        f"{same['return_crossover']['text']}."
+        f"{same['return_crossover']['text']}. Baseline: behavioural cloning (least squares on "
+        f"the same demonstrations, 0 environment samples) gives η {bc_text(same)}, within "
+        f"±{config.tolerance:.0%} of the same env's optimum in {same['bc']['within_tolerance']}/"
+        f"{same['bc']['n_runs']} runs and of the perturbed env's in "
+        f"{pert['bc']['within_tolerance']}/{pert['bc']['n_runs']}."
     )
     return Outcome(
         results={"expert_eta": eta_e, "envs": env_stats},
@@ -261,6 +282,12 @@ def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Ou
             "same env: IRL needs fewer samples": irl_fewer,
             "perturbed: real recovers its optimum": real_correct,
             "IRL solves flagged by validation": n_flagged,
+            "same env: BC (0 samples) within tolerance": (
+                f"{same['bc']['within_tolerance']}/{same['bc']['n_runs']}"
+            ),
+            "perturbed: BC (0 samples) within tolerance": (
+                f"{pert['bc']['within_tolerance']}/{pert['bc']['n_runs']}"
+            ),
             "perturbed: IRL better at early samples": irl_early,
             "perturbed: real overtakes at": fmt_samples(pert["return_crossover"]["samples"])
             if overtakes
