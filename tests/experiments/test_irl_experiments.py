@@ -341,3 +341,19 @@ def test_irl_vs_real_reports_behavioural_cloning_beside_irl(tmp_path: Path) -> N
     assert np.allclose(bc["eta"], -0.588, atol=0.05)
     assert "behavioural cloning" in summary.outcome.measured
     assert "same env: BC (0 samples) within tolerance" in summary.outcome.key_numbers
+
+
+def test_irl_sample_efficiency_reports_behavioural_cloning(tmp_path: Path) -> None:
+    from frugalrl.runner import run_experiment
+
+    exp = get_experiment("irl-sample-efficiency")
+    cfg = resolve_config(
+        exp.config_cls,
+        preset=exp.quick,
+        overrides={"step_size_grid": False, "irl_n_gammas": 5, "irl_n_theta0": 5},
+    )
+    summary = run_experiment(
+        "irl-sample-efficiency", cfg, tmp_path / "r", seeds=[0, 1], backend="serial", progress=False
+    )
+    assert "behavioural cloning" in summary.outcome.measured
+    assert summary.outcome.key_numbers["BC (0 samples) within ±5 %"] == "2/2"

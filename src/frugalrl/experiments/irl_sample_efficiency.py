@@ -54,9 +54,11 @@ from frugalrl.experiments.irl_common import (
     fmt_samples,
     run_scalar_reinforce,
     samples_to_reach,
+    scalar_irl_problem,
     scalar_reinforce_optimum,
-    solve_scalar_irl,
+    solve_on_grid,
 )
+from frugalrl.irl.baselines import behavioural_cloning, demonstrations_from_problem
 
 __all__ = ["SampleEfficiencyConfig", "reach_ratios"]
 
@@ -177,14 +179,19 @@ def _run_unit(config: SampleEfficiencyConfig, unit: Unit, ctx: UnitContext) -> U
     split = str(unit.params.get("split", "test"))
     system = scalar_lqg_system()
     if setting == "irl":
-        res = solve_scalar_irl(
-            ctx.rng,
-            variant=config.irl_variant,
-            n_gammas=config.irl_n_gammas,
-            n_theta0=config.irl_n_theta0,
-            gamma_expert=config.gamma_expert,
+        problem = scalar_irl_problem(
+            ctx.rng, variant=config.irl_variant, gamma_expert=config.gamma_expert
         )
+        res = solve_on_grid(problem, n_gammas=config.irl_n_gammas, n_theta0=config.irl_n_theta0)
         reward = res.reward_function()
+        # The baseline a user tries first: least squares of the same demonstrations (0 samples).
+        demos = demonstrations_from_problem(problem)
+        bc_eta = float(
+            behavioural_cloning(
+                demos.states.reshape(-1, demos.states.shape[-1]),
+                demos.actions.reshape(-1, demos.actions.shape[-1]),
+            ).weights[0, 0]
+        )
 
         def run_irl(cfg: SampleEfficiencyConfig) -> dict[str, Any]:
             return run_scalar_reinforce(
@@ -213,6 +220,7 @@ def _run_unit(config: SampleEfficiencyConfig, unit: Unit, ctx: UnitContext) -> U
             "irl_eta": res.eta,
             "irl_value": res.value,
             "limit": limit,
+            "bc_eta": bc_eta,
             **curve,
         }
     h = int(setting.removeprefix("real_H"))
@@ -466,15 +474,32 @@ def _aggregate(config: SampleEfficiencyConfig, results: Mapping[str, UnitResult]
         for h in config.real_horizons
     )
     reproduced = bool(irl["n_reached"] * 2 >= irl["n_runs"] and faster)
+    bc = np.array(
+        [
+            float(r["bc_eta"])
+            for r in results.values()
+            if r.get("setting") == "irl" and r.get("split", "test") == "test" and "bc_eta" in r
+        ]
+    )
+    bc_within = int(np.sum(np.abs(bc - eta_e) <= config.tolerance * abs(eta_e)))
+    bc_text = (
+        f" Baseline: behavioural cloning (least squares on the same demonstrations, 0 "
+        f"environment samples) gives η {ci_text(bc.tolist(), digits=3)}, within "
+        f"±{config.tolerance:.0%} of η^E in {bc_within}/{bc.size} runs."
+        if bc.size
+        else ""
+    )
     measured = (
         f"{solver_text}. "
         + "; ".join(parts)
         + f". Sample ratio real-H / IRL (paired seeds where both reached): {ratio_text}."
         + (f" {study_text}" if study_text else "")
+        + bc_text
     )
     key_numbers: dict[str, Any] = {
         "γ* (median)": float(np.median(g_stars)),
         "IRL median samples to ±5 %": fmt_samples(med_irl),
+        "BC (0 samples) within ±5 %": f"{bc_within}/{bc.size}",
     }
     for k, v in study["ratios"].items():
         key_numbers[f"best-vs-best ratio {k} / IRL (held-out)"] = v["text"]
