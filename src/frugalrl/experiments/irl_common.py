@@ -163,6 +163,19 @@ def scalar_irl_problem(
     return scalar_lqg_irl_problem(goal, rng=rng, gamma_max=gamma_max, **kwargs)
 
 
+def behavioural_cloning_gain(problem: Any) -> float:
+    """The baseline a user tries first: the least-squares gain of a linear policy fitted to the
+    problem's own demonstrations (``D_LSTD``), with 0 environment samples."""
+    from frugalrl.irl.baselines import behavioural_cloning, demonstrations_from_problem
+
+    demos = demonstrations_from_problem(problem)
+    fit = behavioural_cloning(
+        demos.states.reshape(-1, demos.states.shape[-1]),
+        demos.actions.reshape(-1, demos.actions.shape[-1]),
+    )
+    return float(fit.weights[0, 0])
+
+
 def solve_on_grid(
     problem: Any, *, n_gammas: int = 100, n_theta0: int = 101, gamma_max: float = 0.99
 ) -> IRLResult:

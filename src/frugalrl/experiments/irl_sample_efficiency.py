@@ -49,6 +49,7 @@ from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, Un
 from frugalrl.experiments.irl_common import (
     ScalarReinforceFields,
     StateActionReward,
+    behavioural_cloning_gain,
     ci_text,
     curves_table,
     fmt_samples,
@@ -58,7 +59,6 @@ from frugalrl.experiments.irl_common import (
     scalar_reinforce_optimum,
     solve_on_grid,
 )
-from frugalrl.irl.baselines import behavioural_cloning, demonstrations_from_problem
 
 __all__ = ["SampleEfficiencyConfig", "reach_ratios"]
 
@@ -184,14 +184,7 @@ def _run_unit(config: SampleEfficiencyConfig, unit: Unit, ctx: UnitContext) -> U
         )
         res = solve_on_grid(problem, n_gammas=config.irl_n_gammas, n_theta0=config.irl_n_theta0)
         reward = res.reward_function()
-        # The baseline a user tries first: least squares of the same demonstrations (0 samples).
-        demos = demonstrations_from_problem(problem)
-        bc_eta = float(
-            behavioural_cloning(
-                demos.states.reshape(-1, demos.states.shape[-1]),
-                demos.actions.reshape(-1, demos.actions.shape[-1]),
-            ).weights[0, 0]
-        )
+        bc_eta = behavioural_cloning_gain(problem)
 
         def run_irl(cfg: SampleEfficiencyConfig) -> dict[str, Any]:
             return run_scalar_reinforce(

@@ -29,6 +29,7 @@ from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, Un
 from frugalrl.experiments.irl_common import (
     ScalarReinforceFields,
     StateActionReward,
+    behavioural_cloning_gain,
     ci_text,
     curve_at,
     curves_table,
@@ -40,7 +41,6 @@ from frugalrl.experiments.irl_common import (
     select_runs,
     solve_on_grid,
 )
-from frugalrl.irl.baselines import behavioural_cloning, demonstrations_from_problem
 
 __all__ = ["IRLvsRealConfig"]
 
@@ -93,13 +93,7 @@ def _run_unit(config: IRLvsRealConfig, unit: Unit, ctx: UnitContext) -> UnitResu
             ctx.rng, variant=config.irl_variant, gamma_expert=config.gamma_expert
         )
         res = solve_on_grid(problem, n_gammas=config.irl_n_gammas, n_theta0=config.irl_n_theta0)
-        # The baseline a user tries first: least squares of the same demonstrations (0 samples).
-        demos = demonstrations_from_problem(problem)
-        bc = behavioural_cloning(
-            demos.states.reshape(-1, demos.states.shape[-1]),
-            demos.actions.reshape(-1, demos.actions.shape[-1]),
-        )
-        out["bc_eta"] = float(bc.weights[0, 0])
+        out["bc_eta"] = behavioural_cloning_gain(problem)
         curve = run_scalar_reinforce(
             system,
             config,
