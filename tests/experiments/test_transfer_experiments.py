@@ -265,9 +265,15 @@ def test_config_checks_and_quick_caveat() -> None:
     assert reduced_settings(PredictionConfig()) == []
     assert PredictionConfig().autoencoder_epochs == 68  # Table 4.2 defaults
     assert PredictionConfig().test_size == 50_000
+    import dataclasses
+
     from frugalrl.rl.ddpg import THESIS_DDPG
 
-    assert ControlConfig().ddpg() == THESIS_DDPG  # Table 4.3, 20 × 600 transitions
+    # Table 4.3 (20 × 600 transitions) in every field; the thesis states no exploration noise,
+    # and the preset's 0.04 does not solve the real env, so the experiment explores with 0.5.
+    ddpg = ControlConfig().ddpg()
+    assert dataclasses.replace(ddpg, noise_sigma=THESIS_DDPG.noise_sigma) == THESIS_DDPG
+    assert ddpg.noise_sigma == 0.5
     assert (ControlConfig().eval_episodes, ControlConfig().eval_max_steps) == (500, 450)
 
 

@@ -89,9 +89,12 @@ class ControlConfig(TransferConfig):
     """Uniform random warm-up steps before training (RLlib 2.2.0 default, see THESIS_DDPG)."""
     ddpg_gradient_steps: Count = 3
     """Gradient steps per env step (Table 4.3 "Q-learning steps")."""
-    ddpg_noise_sigma: NonNegativeFloat = 0.04
-    """Ornstein-Uhlenbeck exploration noise σ in normalized action units (RLlib 2.2.0's default,
-    see :data:`frugalrl.rl.ddpg.THESIS_DDPG`; the thesis does not state it)."""
+    ddpg_noise_sigma: NonNegativeFloat = 0.5
+    """Ornstein-Uhlenbeck exploration noise σ in normalized action units. The thesis does not
+    state it; RLlib 2.2.0's default, 0.04 (:data:`frugalrl.rl.ddpg.THESIS_DDPG`), does not solve
+    even the real Mountain Car in 20 × 600 steps (0 % success), σ = 0.5 does (100 %, median 73
+    steps; docs/transfer.md), so 0.5 is the default and ``--set ddpg_noise_sigma=0.04`` gives
+    the preset's."""
     train_episode_steps: Count = 999
     """Step limit of training episodes, in the models and in the real env (the real env's)."""
     eval_episodes: Count = 500
