@@ -66,7 +66,12 @@ from frugalrl.transfer._torch import (
 from frugalrl.transfer.config import GAANConfig, NetworkConfig, TrainSettings, TransitionModelConfig
 from frugalrl.transfer.gw import GWConfig, barycentric_targets, gw_coupling, gw_features
 from frugalrl.transfer.models import BranchedMLP, TransitionModel, TripletDims
-from frugalrl.transfer.train import AutoencoderLoss, fit_gaan, fit_transition_model
+from frugalrl.transfer.train import (
+    AutoencoderLoss,
+    fit_gaan,
+    fit_transition_model,
+    history_to_dict,
+)
 
 __all__ = [
     "DiscriminatorInput",
@@ -647,17 +652,7 @@ class StructuredHistory:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dict."""
-        out: dict[str, Any] = {}
-        for name, value in self.__dict__.items():
-            if isinstance(value, np.ndarray):
-                out[name] = value.tolist()
-            elif isinstance(value, dict):
-                out[name] = dict(value)
-            elif isinstance(value, tuple):
-                out[name] = list(value)
-            else:
-                out[name] = value
-        return out
+        return history_to_dict(self)
 
 
 @runtime_checkable

@@ -405,6 +405,22 @@ _HISTORY_ARRAYS: dict[str, tuple[int, ...]] = {  # field → its shape when empt
 }
 
 
+def history_to_dict(history: Any) -> dict[str, Any]:
+    """A training history's fields as JSON-able values: arrays and tuples as lists, dicts copied
+    (NaN stays a float, unlike :func:`frugalrl._io.to_jsonable`)."""
+    out: dict[str, Any] = {}
+    for name, value in history.__dict__.items():
+        if isinstance(value, np.ndarray):
+            out[name] = value.tolist()
+        elif isinstance(value, dict):
+            out[name] = dict(value)
+        elif isinstance(value, tuple):
+            out[name] = list(value)
+        else:
+            out[name] = value
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class GAANHistory:
     """Loss and accuracy records of one :func:`fit_gaan` run; ``iterations`` below is the
@@ -476,15 +492,7 @@ class GAANHistory:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dict of lists (inverse: :meth:`from_dict`)."""
-        out: dict[str, Any] = {}
-        for name, value in self.__dict__.items():
-            if isinstance(value, np.ndarray):
-                out[name] = value.tolist()
-            elif isinstance(value, dict):
-                out[name] = dict(value)
-            else:
-                out[name] = value
-        return out
+        return history_to_dict(self)
 
     @classmethod
     def from_dict(cls, data: Any) -> GAANHistory:
