@@ -51,7 +51,7 @@ from torch.nn import functional
 
 from frugalrl._validation import FloatArray, as_float_array
 from frugalrl.data.types import Triplets
-from frugalrl.errors import EmptyDataError, NonFiniteError, ParameterError, ShapeError
+from frugalrl.errors import NonFiniteError, ParameterError, ShapeError
 from frugalrl.transfer._torch import (
     adam,
     check_seed,
@@ -68,6 +68,7 @@ from frugalrl.transfer.gw import GWConfig, barycentric_targets, gw_coupling, gw_
 from frugalrl.transfer.models import BranchedMLP, TransitionModel, TripletDims
 from frugalrl.transfer.train import (
     AutoencoderLoss,
+    _check_triplets,
     fit_gaan,
     fit_transition_model,
     history_to_dict,
@@ -740,16 +741,6 @@ class StructuredMapping:
 
 # --------------------------------------------------------------------------------------------
 # fitting
-
-
-def _check_triplets(name: str, triplets: object) -> Triplets:
-    if not isinstance(triplets, Triplets):
-        raise ParameterError(
-            f"{name} must be frugalrl.data.Triplets, got {type(triplets).__name__}"
-        )
-    if len(triplets) == 0:
-        raise EmptyDataError(f"the {name} triplet dataset is empty; at least one row is needed")
-    return triplets
 
 
 def _check_model(model: object, dims: TripletDims) -> TransitionModel:
