@@ -121,6 +121,28 @@ def test_callback_is_called() -> None:
     assert cb.n == 60
 
 
+def test_on_iteration_sees_each_iteration_and_leaves_training_unchanged() -> None:
+    """The hook runs at k = 0 (untrained) and after each iteration's env and gradient steps;
+    evaluating the policy inside it does not change the training."""
+    cfg = replace(THESIS_DDPG, learning_starts=50, steps_per_iteration=50, noise="normal")
+    seen: list[tuple[int, int, float]] = []
+    obs = np.random.default_rng(0).uniform(-1, 1, size=(4, 3)).astype(np.float32)
+
+    def hook(model: object, k: int) -> None:
+        model.predict(obs, deterministic=True)  # type: ignore[attr-defined]
+        seen.append((k, model.num_timesteps, actor_sum(model)))  # type: ignore[attr-defined]
+
+    m1, c1 = train_ddpg(gym.make("Pendulum-v1"), cfg, seed=0, total_timesteps=150)
+    m2, c2 = train_ddpg(
+        gym.make("Pendulum-v1"), cfg, seed=0, total_timesteps=150, on_iteration=hook
+    )
+    assert [(k, t) for k, t, _ in seen] == [(0, 0), (1, 50), (2, 100), (3, 150)]
+    assert seen[0][2] == actor_sum(make_ddpg(gym.make("Pendulum-v1"), cfg, seed=0))
+    assert seen[-1][2] == actor_sum(m2) == actor_sum(m1)  # after the last gradient steps
+    assert seen[1][2] != seen[2][2]  # training happened in between
+    np.testing.assert_array_equal(c1.returns, c2.returns)
+
+
 def test_corrupt_file_is_a_clear_error(tmp_path: Path) -> None:
     bad = tmp_path / "bad.zip"
     bad.write_bytes(b"not a zip archive")

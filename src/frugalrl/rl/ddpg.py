@@ -63,6 +63,7 @@ import io
 import pickle
 import re
 import zipfile
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from os import PathLike
 from pathlib import Path
@@ -379,6 +380,34 @@ class _EpisodeRecorder(BaseCallback):
         return True
 
 
+class _IterationHook(BaseCallback):
+    """Calls ``fn(model, k)`` once the env steps of iteration ``k`` and their gradient steps are
+    done: at the start of the next rollout (SB3 trains between rollouts) or at the end of
+    training. With ``train_freq`` dividing ``steps_per_iteration`` that is exactly after
+    ``k · steps_per_iteration`` steps; otherwise at the first training-phase boundary after it."""
+
+    def __init__(self, fn: Callable[[DDPG, int], None], steps_per_iteration: int) -> None:
+        super().__init__()
+        self.fn = fn
+        self.steps_per_iteration = int(steps_per_iteration)
+        self.done = 0
+
+    def _fire(self) -> None:
+        k = int(self.num_timesteps) // self.steps_per_iteration
+        if k > self.done:
+            self.done = k
+            self.fn(cast(DDPG, self.model), k)
+
+    def _on_rollout_start(self) -> None:
+        self._fire()
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_training_end(self) -> None:
+        self._fire()
+
+
 def train_ddpg(
     env: Any,
     config: DDPGConfig = THESIS_DDPG,
@@ -389,6 +418,7 @@ def train_ddpg(
     total_timesteps: int | None = None,
     tensorboard_log: str | PathLike[str] | None = None,
     tb_log_name: str = "DDPG",
+    on_iteration: Callable[[DDPG, int], None] | None = None,
 ) -> tuple[DDPG, DDPGTrainingCurve]:
     """Build (:func:`make_ddpg`) and train DDPG; return the model and its episode curve.
 
@@ -403,13 +433,22 @@ def train_ddpg(
             logs nothing.
         tb_log_name: name of the run's sub-folder (SB3's ``tb_log_name``, numbered ``_1``,
             ``_2``, ... as SB3 does).
+        on_iteration: if given, called as ``on_iteration(model, k)`` with ``k = 0`` before any
+            training (the untrained actor) and ``k = 1, 2, ...`` after each iteration of
+            ``config.steps_per_iteration`` env steps and their gradient steps (e.g. to evaluate
+            the policy elsewhere: it must not step ``env``). None (the default) adds nothing to
+            the training.
     """
     steps = config.total_timesteps if total_timesteps is None else int(total_timesteps)
     if steps < 1:
         raise ParameterError(f"total_timesteps must be >= 1, got {total_timesteps}")
     model = make_ddpg(env, config, seed=seed, tensorboard_log=tensorboard_log)
     recorder = _EpisodeRecorder()
-    cb: BaseCallback = recorder if callback is None else CallbackList([recorder, callback])
+    extra = [] if callback is None else [callback]
+    if on_iteration is not None:
+        on_iteration(model, 0)
+        extra.append(_IterationHook(on_iteration, config.steps_per_iteration))
+    cb: BaseCallback = recorder if not extra else CallbackList([recorder, *extra])
     model.learn(total_timesteps=steps, callback=cb, progress_bar=progress, tb_log_name=tb_log_name)
     curve = DDPGTrainingCurve(
         np.asarray(recorder.timesteps, dtype=np.int64),
