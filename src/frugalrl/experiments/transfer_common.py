@@ -502,6 +502,8 @@ class TimeToGoal:
     """(n,) True where the episode reached the goal within ``max_steps`` steps."""
     max_steps: int
     """Step limit of an evaluation episode (450 in Fig 4.7)."""
+    returns: FloatArray | None = None
+    """(n,) undiscounted real return of each episode (within ``max_steps``), if recorded."""
 
     @property
     def n(self) -> int:
@@ -584,7 +586,8 @@ def evaluate_time_to_goal(
 ) -> TimeToGoal:
     """Run the deterministic ``policy`` for ``n_episodes`` episodes of the real ``env_id`` at
     once (a synchronous Gymnasium vector env, one batched policy call per step), each cut at
-    ``max_steps`` steps; record the step at which each episode terminated (reached the goal).
+    ``max_steps`` steps; record the step at which each episode terminated (reached the goal)
+    and each episode's return (``TimeToGoal.returns``).
 
     Episode ``i`` is reset with seed ``s_i`` drawn from ``default_rng(seed)``, so two policies
     evaluated with the same seed start from the same states.
@@ -601,13 +604,15 @@ def evaluate_time_to_goal(
         obs, _ = envs.reset(seed=[int(s) for s in seeds])  # type: ignore[arg-type]
         first = np.zeros(int(n_episodes), dtype=np.int64)
         done = np.zeros(int(n_episodes), dtype=np.bool_)
+        returns = np.zeros(int(n_episodes), dtype=np.float64)
         space = envs.single_action_space
         for t in range(1, int(max_steps) + 1):
             action = np.asarray(actor(np.asarray(obs, dtype=np.float32)), dtype=np.float64)
             if isinstance(space, gym.spaces.Box):
                 action = np.clip(action.reshape(int(n_episodes), -1), space.low, space.high)
                 action = action.astype(space.dtype)
-            obs, _, terminated, truncated, _ = envs.step(action)
+            obs, reward, terminated, truncated, _ = envs.step(action)
+            returns += np.where(done, 0.0, np.asarray(reward, dtype=np.float64))
             hit = np.asarray(terminated, dtype=np.bool_) & ~done
             first[hit] = t
             done |= np.asarray(terminated, dtype=np.bool_) | np.asarray(truncated, dtype=np.bool_)
@@ -615,7 +620,7 @@ def evaluate_time_to_goal(
                 break
     finally:
         envs.close()
-    return time_to_goal(first, int(max_steps))
+    return replace(time_to_goal(first, int(max_steps)), returns=returns)
 
 
 def pooled(arrays: Sequence[ArrayLike]) -> FloatArray:

@@ -101,6 +101,15 @@ class ControlConfig(TransferConfig):
     """Real-env test episodes per policy (Fig 4.7: 500)."""
     eval_max_steps: Count = 450
     """Step limit of a test episode (Fig 4.7: 450); not reaching the goal counts as this."""
+    curve_eval_episodes: Count = 20
+    """Real-env episodes (at most ``eval_max_steps`` steps, the same start states every time)
+    per point of the real-env learning curve: the untrained actor (iteration 0) and the policy
+    after each DDPG iteration (not in the thesis; the §4.2.3 transfer metrics need it)."""
+    success_threshold: UnitInterval = 0.9
+    """Real-env success rate of the "time to threshold" metric (§4.2.3): the first DDPG
+    iteration whose curve point reaches it."""
+    ultimate_last: Count = 3
+    """Curve points (the last ones) averaged by the "ultimate performance" metric (§4.2.3)."""
     smoothing_window: Count = 100
     """Training episodes averaged per point of Fig 4.6 (RLlib's ``episode_reward_mean``)."""
     ensemble_size: Count = 1
@@ -138,6 +147,8 @@ class ControlConfig(TransferConfig):
             "train_episode_steps",
             "eval_episodes",
             "eval_max_steps",
+            "curve_eval_episodes",
+            "ultimate_last",
             "smoothing_window",
         ):
             v = getattr(self, name)
@@ -162,7 +173,12 @@ class ControlConfig(TransferConfig):
                 UncertaintyGuard(self.guard_penalty, self.guard_max_disagreement)
             except FrugalError as exc:
                 raise ConfigError(str(exc)) from None
-        for name in ("fail_below", "like_within"):
+        if self.ultimate_last > self.ddpg_iterations + 1:
+            raise ConfigError(
+                f"ultimate_last = {self.ultimate_last} exceeds the {self.ddpg_iterations + 1} "
+                "real-env curve points (iterations 0..ddpg_iterations); lower it"
+            )
+        for name in ("fail_below", "like_within", "success_threshold"):
             if not 0.0 <= float(getattr(self, name)) <= 1.0:
                 raise ConfigError(f"{name} must lie in [0, 1]")
 
@@ -263,13 +279,36 @@ def _fit_model(
     return bundle.normalized(), env
 
 
+def curve_point(config: ControlConfig, policy: Any, run_seed: int) -> tuple[float, float]:
+    """One point of the real-env learning curve: success rate and mean return of ``policy`` over
+    ``curve_eval_episodes`` real episodes of at most ``eval_max_steps`` steps, all run together
+    (a vector env, one batched ``predict`` per step), from start states fixed by ``run_seed``."""
+    ttg = evaluate_time_to_goal(
+        policy,
+        config.target_env,
+        config.curve_eval_episodes,
+        max_steps=config.eval_max_steps,
+        seed=derive_seed(run_seed, "curve_eval"),
+    )
+    returns = np.zeros(1) if ttg.returns is None else ttg.returns  # always recorded there
+    return ttg.success_rate, float(np.mean(returns))
+
+
 def _train_and_test(
     config: ControlConfig, env: gym.Env[Any, Any], seed: int, run_seed: int, progress: bool
-) -> tuple[FloatArray, TimeToGoal, DDPGTrainingCurve]:
+) -> tuple[FloatArray, TimeToGoal, DDPGTrainingCurve, FloatArray]:
+    """Train DDPG in ``env``; return Fig 4.6's points, the Fig 4.7 test and the real-env curve
+    ``(iterations + 1, 2)``: success rate and mean return at iterations 0..n."""
     from frugalrl.rl.ddpg import train_ddpg
 
     ddpg = config.ddpg()
-    model, curve = train_ddpg(env, ddpg, seed=seed, progress=progress)
+    real_curve = np.full((ddpg.n_iterations + 1, 2), np.nan)
+
+    def on_iteration(model: Any, k: int) -> None:
+        if k <= ddpg.n_iterations:
+            real_curve[k] = curve_point(config, model, run_seed)
+
+    model, curve = train_ddpg(env, ddpg, seed=seed, progress=progress, on_iteration=on_iteration)
     points = iteration_curve(
         curve, ddpg.n_iterations, ddpg.steps_per_iteration, config.smoothing_window
     )
@@ -280,7 +319,7 @@ def _train_and_test(
         max_steps=config.eval_max_steps,
         seed=derive_seed(run_seed, "eval"),
     )
-    return points, ttg, curve
+    return points, ttg, curve, real_curve
 
 
 def _run_unit(config: ControlConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
@@ -329,7 +368,7 @@ def _run_unit(config: ControlConfig, unit: Unit, ctx: UnitContext) -> UnitResult
                 envs.append(mix_env)
     out: UnitResult = {"labels": labels}
     for i, env in enumerate(envs):
-        points, ttg, curve = _train_and_test(
+        points, ttg, curve, real_curve = _train_and_test(
             config, env, derive_seed(ctx.seed, "ddpg", i), seed, ctx.progress
         )
         env.close()
@@ -338,7 +377,99 @@ def _run_unit(config: ControlConfig, unit: Unit, ctx: UnitContext) -> UnitResult
         out[f"p{i}_reached"] = ttg.reached
         out[f"p{i}_train_returns"] = curve.returns
         out[f"p{i}_train_timesteps"] = curve.timesteps.astype(np.float64)
+        iters = np.arange(real_curve.shape[0], dtype=np.float64)
+        out[f"p{i}_eval_iteration"] = iters
+        out[f"p{i}_eval_samples"] = iters * config.ddpg_steps_per_iteration
+        out[f"p{i}_eval_success"] = real_curve[:, 0]
+        out[f"p{i}_eval_return"] = real_curve[:, 1]
     return out
+
+
+_METRICS = (
+    "jumpstart",
+    "ultimate_policy",
+    "ultimate_baseline",
+    "auc_policy",
+    "auc_baseline",
+    "transfer_efficiency",
+    "ttt_policy",
+    "ttt_baseline",
+)
+
+
+def _summary(
+    values: Sequence[float | None],
+) -> tuple[float | None, float | None, float | None, int]:
+    """Mean over the runs where the value is defined, its bootstrap CI (n >= 2) and that n."""
+    v = [float(x) for x in values if x is not None]
+    if not v:
+        return None, None, None, 0
+    m, lo, hi = seed_ci(v)
+    return m, lo, hi, len(v)
+
+
+def _metric_pairs(config: ControlConfig) -> list[tuple[str, str]]:
+    """(policy, baseline) pairs of the transfer metrics: every transfer model and ``T_5000``
+    against ``T_300`` (same target data, no transfer), and every model policy against the policy
+    trained in the real env."""
+    small, big = model_label(config.small_target), model_label(config.large_target)
+    transfer = control_groups(config)["transfer"]
+    return [(p, small) for p in [*transfer, big]] + [(p, REAL) for p in [*transfer, big, small]]
+
+
+def transfer_metric_rows(
+    config: ControlConfig, curves: Mapping[str, Mapping[int, FloatArray]]
+) -> dict[tuple[str, str], dict[str, Any]]:
+    """Per (policy, baseline) pair, the §4.2.3 metrics of the real-env success curves
+    (``curves[label][seed]``, points at iterations 0..n), computed per seed on pairs of runs with
+    the same seed (same target data), then averaged over seeds with a 95 % bootstrap CI.
+    Times to threshold and efficiencies average the seeds where they are defined."""
+    from frugalrl.evaluation.transfer_metrics import TransferMetrics
+
+    out: dict[tuple[str, str], dict[str, Any]] = {}
+    for pol, base in _metric_pairs(config):
+        seeds = sorted(set(curves.get(pol, {})) & set(curves.get(base, {})))
+        per: list[TransferMetrics] = []
+        for sd in seeds:
+            yp, yb = curves[pol][sd], curves[base][sd]
+            ok = np.isfinite(yp) & np.isfinite(yb)
+            if ok.sum() < 2:
+                continue
+            x = np.arange(yp.size, dtype=np.float64)[ok]
+            per.append(
+                TransferMetrics.from_curves(
+                    x,
+                    yp[ok],
+                    yb[ok],
+                    threshold=config.success_threshold,
+                    last=min(config.ultimate_last, int(ok.sum())),
+                )
+            )
+        if not per:
+            continue
+        raw: dict[str, list[float | None]] = {
+            "jumpstart": [m.jumpstart for m in per],
+            "ultimate_policy": [m.ultimate_transfer for m in per],
+            "ultimate_baseline": [m.ultimate_baseline for m in per],
+            "auc_policy": [m.auc_transfer for m in per],
+            "auc_baseline": [m.auc_baseline for m in per],
+            "transfer_efficiency": [m.transfer_efficiency for m in per],
+            "ttt_policy": [m.time_to_threshold_transfer for m in per],
+            "ttt_baseline": [m.time_to_threshold_baseline for m in per],
+        }
+        row: dict[str, Any] = {"n_runs": len(per), "per_run": [m.to_dict() for m in per]}
+        for name in _METRICS:
+            m_, lo, hi, k = _summary(raw[name])
+            row[name] = {"mean": m_, "ci": [lo, hi], "n_defined": k}
+        out[(pol, base)] = row
+    return out
+
+
+def _seed_of(key: str, default: int) -> int:
+    try:
+        return int(key.rsplit("seed=", 1)[1])
+    except (IndexError, ValueError):
+        return default
 
 
 def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outcome:
@@ -346,8 +477,14 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
     curves_by: dict[str, list[FloatArray]] = {lab: [] for lab in order}
     steps_by: dict[str, list[np.ndarray]] = {lab: [] for lab in order}
     reached_by: dict[str, list[np.ndarray]] = {lab: [] for lab in order}
-    for r in results.values():
+    success_by: dict[str, dict[int, FloatArray]] = {lab: {} for lab in order}
+    return_by: dict[str, dict[int, FloatArray]] = {lab: {} for lab in order}
+    for j, (key, r) in enumerate(results.items()):
         for i, lab in enumerate(r["labels"]):
+            if f"p{i}_eval_success" in r:  # absent in runs made before the real-env curves
+                sd = _seed_of(key, j)
+                success_by[lab][sd] = np.asarray(r[f"p{i}_eval_success"], dtype=np.float64)
+                return_by[lab][sd] = np.asarray(r[f"p{i}_eval_return"], dtype=np.float64)
             curves_by[lab].append(np.asarray(r[f"p{i}_curve"], dtype=np.float64))
             steps_by[lab].append(np.asarray(r[f"p{i}_steps"]))
             reached_by[lab].append(np.asarray(r[f"p{i}_reached"], dtype=bool))
@@ -371,6 +508,39 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
         figures["training_curves"] = band_figure(
             [("Fig 4.6: DDPG training", bands, "training iteration", "episode mean reward")]
         )
+    real_bands: dict[str, CurveStats] = {}
+    return_bands: dict[str, CurveStats] = {}
+    for lab in labels:
+        for src, dst, bounds in (
+            (success_by, real_bands, (0.0, 1.0)),
+            (return_by, return_bands, None),
+        ):
+            runs = [c for c in src[lab].values() if np.all(np.isfinite(c))]
+            if runs:
+                x0 = np.arange(runs[0].size, dtype=np.float64)
+                dst[lab] = CurveStats.from_runs(
+                    [x0] * len(runs), runs, allow_single=True, bounds=bounds
+                )
+    if real_bands:
+        figures["real_success_curves"] = band_figure(
+            [
+                (
+                    "real-env success rate per DDPG iteration",
+                    real_bands,
+                    "DDPG iteration",
+                    "success rate",
+                ),
+                (
+                    "real-env mean return per DDPG iteration",
+                    return_bands,
+                    "DDPG iteration",
+                    "mean return",
+                ),
+            ],
+            suptitle=f"{config.curve_eval_episodes} real episodes per point (max "
+            f"{config.eval_max_steps} steps); iteration 0 = untrained actor",
+        )
+    tl = transfer_metric_rows(config, success_by)
     pooled_steps = {lab: np.concatenate(steps_by[lab]) for lab in labels}
     figures["time_to_goal"] = box_figure(
         {lab: pooled_steps[lab] for lab in labels},
@@ -444,6 +614,32 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
             f"model succeeds in at least {config.fail_below:.0%} and within "
             f"{config.like_within:.0%} of {big}'s success rate: {mixed_like_big}."
         )
+    small_lab = model_label(config.small_target)
+    tl_small = [(p, row) for (p, b), row in tl.items() if b == small_lab]
+    if tl_small:
+
+        def _v(row: Mapping[str, Any], name: str, fmt: str) -> str:
+            m = row[name]["mean"]
+            return "n/a" if m is None else f"{m:{fmt}}"
+
+        def _ttt(row: Mapping[str, Any]) -> str:
+            d = row["ttt_policy"]
+            if d["mean"] is None:
+                return "never"
+            return f"{d['mean']:.1f} ({d['n_defined']}/{row['n_runs']} runs)"
+
+        measured += (
+            f" Real-env success curves ({config.curve_eval_episodes} episodes per iteration "
+            f"0..{config.ddpg_iterations}; §4.2.3 metrics vs {small_lab}, mean over runs): "
+            + "; ".join(
+                f"{p}: jumpstart {_v(row, 'jumpstart', '+.2f')}, AUC "
+                f"{_v(row, 'auc_policy', '.2f')} vs {_v(row, 'auc_baseline', '.2f')}, "
+                f"efficiency {_v(row, 'transfer_efficiency', '+.2f')}, iterations to "
+                f"{config.success_threshold:.0%} {_ttt(row)}"
+                for p, row in tl_small
+            )
+            + "."
+        )
     if reference_failed:
         measured += (
             f" No verdict: the reference policy trained in the real env also fails (success "
@@ -469,7 +665,10 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
     notes = (
         "Failures are kept as the step limit (not dropped); median steps count them, "
         "median_success_steps does not. DDPG is stable-baselines3 with the Table 4.3 preset and "
-        "RLlib 2.2.0 defaults elsewhere (frugalrl.rl.ddpg)."
+        "RLlib 2.2.0 defaults elsewhere (frugalrl.rl.ddpg). tl_metrics: thesis §4.2.3 metrics "
+        "of the real-env success curves (x = DDPG iteration, 0 = untrained actor; time to "
+        f"threshold = first iteration with success >= {config.success_threshold:.0%}, averaged "
+        "over the runs that reach it; efficiency (4.28) over runs with a non-zero baseline area)."
     )
     caveat = settings_note(config)
     if caveat:
@@ -478,10 +677,52 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
     for lab in labels:
         key_numbers[f"{lab} success rate"] = stats[lab]["success_rate"]
         key_numbers[f"{lab} median steps"] = stats[lab]["median_steps"]
+    for p, row in tl_small:
+        key_numbers[f"{p} vs {small_lab} jumpstart"] = row["jumpstart"]["mean"]
+        key_numbers[f"{p} vs {small_lab} transfer efficiency"] = row["transfer_efficiency"]["mean"]
+        key_numbers[f"{p} iterations to {config.success_threshold:.0%}"] = row["ttt_policy"]["mean"]
+    tl_rows = [
+        (
+            p,
+            b,
+            row["n_runs"],
+            *(
+                v
+                for name in _METRICS
+                for v in (row[name]["mean"], row[name]["ci"][0], row[name]["ci"][1])
+            ),
+            row["transfer_efficiency"]["n_defined"],
+            row["ttt_policy"]["n_defined"],
+            row["ttt_baseline"]["n_defined"],
+        )
+        for (p, b), row in tl.items()
+    ]
+    tl_header = (
+        "policy",
+        "baseline",
+        "runs",
+        *(f"{name}{suf}" for name in _METRICS for suf in ("", "_lo", "_hi")),
+        "efficiency_runs_defined",
+        "ttt_policy_runs_reached",
+        "ttt_baseline_runs_reached",
+    )
     return Outcome(
         results={
             "policies": stats,
             "training_curves": {lab: c.to_dict() for lab, c in bands.items()},
+            "real_curves": {
+                "x_iterations": list(range(config.ddpg_iterations + 1)),
+                "samples_per_iteration": config.ddpg_steps_per_iteration,
+                "episodes_per_point": config.curve_eval_episodes,
+                "success": {lab: c.to_dict() for lab, c in real_bands.items()},
+                "mean_return": {lab: c.to_dict() for lab, c in return_bands.items()},
+            },
+            "transfer_metrics": {
+                "curve": "real-env success rate, x in DDPG iterations",
+                "success_threshold": config.success_threshold,
+                "ultimate_last": config.ultimate_last,
+                "pairs": [{"policy": p, "baseline": b, **row} for (p, b), row in tl.items()],
+            },
             "claims": {
                 "small_target_fails": small_fails,
                 "transfer_like_large": mixed_like_big,
@@ -503,6 +744,7 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
                 rows,
             ),
             "training_curves": (("policy", "iteration", "mean", "lo", "hi"), curve_rows),
+            **({"tl_metrics": (tl_header, tl_rows)} if tl_rows else {}),
         },
         key_numbers=key_numbers,
         reproduced=reproduced,
@@ -535,6 +777,7 @@ register(
             "ddpg_gradient_steps": 1,
             "train_episode_steps": 100,
             "eval_episodes": 20,
+            "curve_eval_episodes": 5,
         },
         default_seeds=5,
         quick_seeds=1,
