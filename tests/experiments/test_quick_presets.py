@@ -32,6 +32,31 @@ def test_quick_preset_runs_and_writes_outputs(name: str, tmp_path: Path) -> None
     # A quick preset is recorded as such and never says "reproduced".
     assert doc["preset"] == "quick" and doc["reproduced"] is None
     assert doc["verdict"].startswith("indicative (quick preset)")
+    if name == "tl-control":
+        _check_tl_control_curves(doc, tmp_path)
+
+
+def _check_tl_control_curves(doc: dict, folder: Path) -> None:
+    """The real-env learning curves and the §4.2.3 metrics table exist and are finite."""
+    import numpy as np
+
+    assert "real_success_curves.png" in doc["figures"] and "tl_metrics.csv" in doc["tables"]
+    res = doc["results"]
+    n_points = res["real_curves"]["x_iterations"][-1] + 1
+    success = res["real_curves"]["success"]
+    assert set(success) == set(res["policies"])
+    for band in success.values():
+        mean = np.asarray(band["mean"])
+        assert mean.shape == (n_points,) and np.all((mean >= 0) & (mean <= 1))
+    for band in res["real_curves"]["mean_return"].values():
+        assert np.all(np.isfinite(band["mean"]))
+    pairs = res["transfer_metrics"]["pairs"]
+    assert len(pairs) == 9  # 3 transfer models + T_5000 vs T_300; those and T_300 vs real env
+    for p in pairs:
+        for name in ("jumpstart", "ultimate_policy", "auc_policy", "auc_baseline"):
+            assert np.isfinite(p[name]["mean"])
+    rows = (folder / "tl_metrics.csv").read_text().strip().splitlines()
+    assert len(rows) == 1 + len(pairs)
 
 
 def test_lqg_basics_quick_reproduces_the_expert_gain(tmp_path: Path) -> None:
