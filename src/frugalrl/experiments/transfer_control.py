@@ -540,6 +540,7 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
             suptitle=f"{config.curve_eval_episodes} real episodes per point (max "
             f"{config.eval_max_steps} steps); iteration 0 = untrained actor",
         )
+        figures["real_success_curves"].axes[0].set_ylim(-0.03, 1.03)
     tl = transfer_metric_rows(config, success_by)
     pooled_steps = {lab: np.concatenate(steps_by[lab]) for lab in labels}
     figures["time_to_goal"] = box_figure(
