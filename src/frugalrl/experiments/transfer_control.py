@@ -64,7 +64,13 @@ if TYPE_CHECKING:  # torch and stable-baselines3 load when a unit runs, not on `
     from frugalrl.transfer.model_env import ModelEnv
     from frugalrl.transfer.models import TransitionModel
 
-__all__ = ["ControlConfig", "control_groups", "iteration_curve"]
+__all__ = [
+    "ControlConfig",
+    "control_groups",
+    "curve_point",
+    "iteration_curve",
+    "transfer_metric_rows",
+]
 
 REAL = "real env"
 _MC = "MountainCarContinuous-v0"
@@ -679,6 +685,8 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
         key_numbers[f"{lab} success rate"] = stats[lab]["success_rate"]
         key_numbers[f"{lab} median steps"] = stats[lab]["median_steps"]
     for p, row in tl_small:
+        key_numbers[f"{p} real-env success AUC"] = row["auc_policy"]["mean"]
+        key_numbers[f"{small_lab} real-env success AUC"] = row["auc_baseline"]["mean"]
         key_numbers[f"{p} vs {small_lab} jumpstart"] = row["jumpstart"]["mean"]
         key_numbers[f"{p} vs {small_lab} transfer efficiency"] = row["transfer_efficiency"]["mean"]
         key_numbers[f"{p} iterations to {config.success_threshold:.0%}"] = row["ttt_policy"]["mean"]
