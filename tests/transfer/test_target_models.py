@@ -359,6 +359,34 @@ def test_uncertainty_guard_penalizes_and_truncates(mc_raw: Triplets) -> None:
         UncertaintyGuard(max_disagreement=0.0)
 
 
+def test_calibrated_guard_uses_the_quantile_of_the_calibration_rows(mc_raw: Triplets) -> None:
+    from frugalrl.errors import NonFiniteError
+    from frugalrl.transfer import UncertaintyGuard
+
+    ens = fit_predictor(spec("mlp_delta", 3), mc_raw, seed=0)
+    _, u = ens.predict_with_disagreement(mc_raw.obs, mc_raw.acts)
+    g = UncertaintyGuard.calibrated(ens, mc_raw.obs, mc_raw.acts, quantile=0.9, penalty=2.0)
+    assert g.penalty == 2.0
+    assert g.max_disagreement == pytest.approx(float(np.quantile(u, 0.9)))
+    assert np.mean(u > g.max_disagreement) == pytest.approx(0.1, abs=0.01)
+    top = UncertaintyGuard.calibrated(ens, mc_raw.obs, mc_raw.acts, quantile=1.0)
+    assert top.max_disagreement == pytest.approx(float(u.max()))
+    single = fit_predictor(spec("linear"), mc_raw, seed=0)
+    with pytest.raises(ParameterError, match="disagreement"):
+        UncertaintyGuard.calibrated(single, mc_raw.obs, mc_raw.acts, quantile=0.9)
+    for q in (0.0, 1.5, float("nan"), True):
+        with pytest.raises(ParameterError, match="quantile"):
+            UncertaintyGuard.calibrated(ens, mc_raw.obs, mc_raw.acts, quantile=q)
+    with pytest.raises(ParameterError, match="predict_with_disagreement"):
+        UncertaintyGuard.calibrated(object(), mc_raw.obs, mc_raw.acts, quantile=0.9)  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match="at least one row"):
+        UncertaintyGuard.calibrated(ens, mc_raw.obs[:0], mc_raw.acts[:0], quantile=0.9)
+    bad = mc_raw.obs.copy()
+    bad[0, 0] = np.nan
+    with pytest.raises(NonFiniteError):
+        UncertaintyGuard.calibrated(ens, bad, mc_raw.acts, quantile=0.9)
+
+
 def test_discrete_action_encoding_travels_with_the_bundle(tmp_path: Path) -> None:
     from frugalrl.transfer import ActionEncoding
 

@@ -237,6 +237,39 @@ class UncertaintyGuard:
         ):
             raise ParameterError(f"max_disagreement must be a finite number > 0 or None, got {m!r}")
 
+    @classmethod
+    def calibrated(
+        cls, model: Predictor, obs: Any, acts: Any, *, quantile: float, penalty: float = 0.0
+    ) -> UncertaintyGuard:
+        """A guard whose truncation threshold is the ``quantile`` of the model's own
+        disagreement on the rows ``(obs, acts)`` (env units) — its training or validation data,
+        never the test set: rollouts are cut where the ensemble disagrees more than it does on
+        (almost all of) the data it was fitted to. ``quantile`` lies in (0, 1]."""
+        q = quantile
+        if isinstance(q, bool) or not isinstance(q, int | float) or not 0.0 < q <= 1.0:
+            raise ParameterError(f"quantile must lie in (0, 1], got {q!r}")
+        fn = getattr(model, "predict_with_disagreement", None)
+        if not callable(fn):
+            raise ParameterError(
+                "calibrating a guard needs a model with predict_with_disagreement (a bundle from "
+                "fit_predictor with ensemble_size >= 2)"
+            )
+        o = as_float_array("obs", obs, ndim=2)
+        a = as_float_array("acts", acts)
+        if o.shape[0] == 0:
+            raise ParameterError("calibrating a guard needs at least one row")
+        _, spread = fn(o, a)
+        u = np.asarray(spread, dtype=np.float64)
+        if u.size == 0 or not np.all(np.isfinite(u)):
+            raise NonFiniteError("the model's disagreement on the calibration rows is not finite")
+        threshold = float(np.quantile(u, q))
+        if not threshold > 0.0:
+            raise ParameterError(
+                "the model's disagreement on the calibration rows is 0 (a single model, or "
+                "identical members): a disagreement guard cannot be calibrated"
+            )
+        return cls(penalty=penalty, max_disagreement=threshold)
+
 
 def _check_normalizers(
     model: Predictor, obs_normalizer: object | None, act_normalizer: object | None
