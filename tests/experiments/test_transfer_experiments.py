@@ -379,3 +379,50 @@ def test_control_guard_needs_an_ensemble() -> None:
     )
     assert cfg.ensemble_size == 3 and cfg.guard_max_disagreement == 0.2
     assert ControlConfig().ensemble_size == 1  # the thesis's single networks by default
+
+
+def test_control_guard_quantile_is_checked() -> None:
+    with pytest.raises(ConfigError, match="ensemble_size >= 2"):
+        resolve_config(ControlConfig, overrides={"guard_quantile": "0.99"})
+    with pytest.raises(ConfigError, match="not both"):
+        resolve_config(
+            ControlConfig,
+            overrides={
+                "ensemble_size": "3",
+                "guard_quantile": "0.99",
+                "guard_max_disagreement": "0.2",
+            },
+        )
+    with pytest.raises(ConfigError, match="guard_quantile"):
+        resolve_config(ControlConfig, overrides={"ensemble_size": "3", "guard_quantile": "0"})
+    cfg = resolve_config(ControlConfig, overrides={"ensemble_size": "3", "guard_quantile": "0.99"})
+    assert cfg.guard_quantile == 0.99 and ControlConfig().guard_quantile is None
+
+
+def test_control_unit_calibrates_and_records_the_guard() -> None:
+    exp = get_experiment("tl-control")
+    config = resolve_config(
+        exp.config_cls,
+        preset=exp.quick,
+        overrides={
+            "source_size": 300,
+            "target_pool_size": 400,
+            "large_target": 400,
+            "small_target": 100,
+            "ddpg_iterations": 1,
+            "ddpg_steps_per_iteration": 50,
+            "ddpg_learning_starts": 20,
+            "eval_episodes": 2,
+            "transition_epochs": 1,
+            "ensemble_size": 2,
+            "guard_quantile": 0.9,
+        },
+    )
+    unit = Unit(key="train=T_100/seed=0", seed=0, params={"group": "T_100"})
+    ctx = UnitContext(rng=np.random.default_rng(np.random.SeedSequence(1)), seed=1)
+    out = exp.run_unit(config, unit, ctx)
+    threshold = float(out["p0_guard_threshold"])  # type: ignore[arg-type]
+    assert np.isfinite(threshold) and threshold > 0
+    outcome = exp.aggregate(config, {unit.key: out})
+    assert outcome.results["policies"]["T_100"]["guard_threshold_per_run"] == [threshold]
+    assert "0.9 quantile" in outcome.measured and f"T_100 {threshold:.3g}" in outcome.measured

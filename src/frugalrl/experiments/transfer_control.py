@@ -114,6 +114,11 @@ class ControlConfig(TransferConfig):
     guard_max_disagreement: PositiveFloat | None = None
     """Truncate model rollouts where the disagreement exceeds this (None: never; needs
     ``ensemble_size > 1``)."""
+    guard_quantile: UnitInterval | None = None
+    """Calibrate the truncation threshold instead of fixing it: cut model rollouts where the
+    ensemble disagrees more than the given quantile of its disagreement on the model's own
+    training rows (:meth:`frugalrl.transfer.UncertaintyGuard.calibrated`; e.g. 0.99; needs
+    ``ensemble_size > 1``; excludes ``guard_max_disagreement``). None: no calibration."""
     fail_below: UnitInterval = 0.5
     """A policy "fails" (the claim about ``T_300``) if its success rate is below this."""
     like_within: UnitInterval = 0.1
@@ -150,11 +155,24 @@ class ControlConfig(TransferConfig):
         k = self.ensemble_size
         if isinstance(k, bool) or not isinstance(k, int) or k < 1:
             raise ConfigError(f"ensemble_size must be an integer >= 1, got {k!r}")
-        guarded = self.guard_penalty != 0.0 or self.guard_max_disagreement is not None
+        guarded = (
+            self.guard_penalty != 0.0
+            or self.guard_max_disagreement is not None
+            or self.guard_quantile is not None
+        )
         if guarded and k < 2:
             raise ConfigError(
-                "guard_penalty / guard_max_disagreement need an ensemble: set ensemble_size >= 2"
+                "guard_penalty / guard_max_disagreement / guard_quantile need an ensemble: set "
+                "ensemble_size >= 2"
             )
+        if self.guard_quantile is not None:
+            if self.guard_max_disagreement is not None:
+                raise ConfigError(
+                    "set either guard_quantile (a calibrated threshold) or "
+                    "guard_max_disagreement (a fixed one), not both"
+                )
+            if not 0.0 < float(self.guard_quantile) <= 1.0:
+                raise ConfigError(f"guard_quantile must lie in (0, 1], got {self.guard_quantile}")
         if guarded:
             from frugalrl.transfer.model_env import UncertaintyGuard
 
@@ -251,10 +269,18 @@ def _fit_model(
         normalizer=tgt.normalizer,
         train_is_normalized=True,
     )
-    guarded = config.guard_penalty != 0.0 or config.guard_max_disagreement is not None
-    guard = (
-        UncertaintyGuard(config.guard_penalty, config.guard_max_disagreement) if guarded else None
-    )
+    guard: UncertaintyGuard | None = None
+    if config.guard_quantile is not None:
+        raw = tgt.normalizer.inverse_transform(train)  # the bundle works in env units
+        guard = UncertaintyGuard.calibrated(
+            bundle,
+            raw.obs,
+            raw.acts,
+            quantile=float(config.guard_quantile),
+            penalty=config.guard_penalty,
+        )
+    elif config.guard_penalty != 0.0 or config.guard_max_disagreement is not None:
+        guard = UncertaintyGuard(config.guard_penalty, config.guard_max_disagreement)
     env = ModelEnv(
         bundle,
         task=mountain_car_task(max_episode_steps=config.train_episode_steps),
@@ -333,6 +359,10 @@ def _run_unit(config: ControlConfig, unit: Unit, ctx: UnitContext) -> UnitResult
             config, env, derive_seed(ctx.seed, "ddpg", i), seed, ctx.progress
         )
         env.close()
+        guard = getattr(env, "guard", None)
+        threshold = getattr(guard, "max_disagreement", None)
+        if threshold is not None:
+            out[f"p{i}_guard_threshold"] = float(threshold)
         out[f"p{i}_curve"] = points
         out[f"p{i}_steps"] = ttg.steps
         out[f"p{i}_reached"] = ttg.reached
@@ -346,11 +376,14 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
     curves_by: dict[str, list[FloatArray]] = {lab: [] for lab in order}
     steps_by: dict[str, list[np.ndarray]] = {lab: [] for lab in order}
     reached_by: dict[str, list[np.ndarray]] = {lab: [] for lab in order}
+    thresholds_by: dict[str, list[float]] = {}
     for r in results.values():
         for i, lab in enumerate(r["labels"]):
             curves_by[lab].append(np.asarray(r[f"p{i}_curve"], dtype=np.float64))
             steps_by[lab].append(np.asarray(r[f"p{i}_steps"]))
             reached_by[lab].append(np.asarray(r[f"p{i}_reached"], dtype=bool))
+            if f"p{i}_guard_threshold" in r:
+                thresholds_by.setdefault(lab, []).append(float(r[f"p{i}_guard_threshold"]))
     labels = [lab for lab in order if steps_by[lab]]
     iters = np.arange(1, config.ddpg_iterations + 1, dtype=np.float64)
     bands: dict[str, CurveStats] = {}
@@ -400,6 +433,8 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
             "episodes": int(steps.size),
             "failures": int(steps.size - reached.sum()),
         }
+        if lab in thresholds_by:
+            stats[lab]["guard_threshold_per_run"] = thresholds_by[lab]
     small, big = model_label(config.small_target), model_label(config.large_target)
     transfer = control_groups(config)["transfer"]
     have = small in stats and big in stats and all(t in stats for t in transfer)
@@ -435,8 +470,15 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
     if config.ensemble_size > 1:
         measured += (
             f" Models are {config.ensemble_size}-member bootstrap ensembles; guard penalty "
-            f"{config.guard_penalty}, truncation above disagreement "
-            f"{config.guard_max_disagreement}."
+            f"{config.guard_penalty}, "
+            + (
+                f"truncation above the {config.guard_quantile} quantile of each model's "
+                "disagreement on its own training rows (calibrated thresholds: "
+                + ", ".join(f"{lab} {np.median(v):.3g}" for lab, v in thresholds_by.items() if v)
+                + ", median over runs)."
+                if config.guard_quantile is not None
+                else f"truncation above disagreement {config.guard_max_disagreement}."
+            )
         )
     if have:
         measured += (

@@ -450,6 +450,11 @@ class ModelEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         self._state: FloatArray | None = None
         self._elapsed = 0
 
+    @property
+    def guard(self) -> UncertaintyGuard | None:
+        """The uncertainty guard of this env (None: unguarded)."""
+        return self._dyn.guard
+
     @classmethod
     def load(
         cls,
