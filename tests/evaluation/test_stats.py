@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from frugalrl.errors import EmptyDataError, NonFiniteError, ParameterError, ShapeError
-from frugalrl.evaluation.stats import CurveStats, bootstrap_ci, mean_ci
+from frugalrl.evaluation.stats import CurveStats, bootstrap_ci, mean_ci, seed_ci, seed_ci_label
 
 runs = arrays(np.float64, st.integers(2, 12), elements=st.floats(-1e3, 1e3, allow_nan=False))
 
@@ -220,3 +220,34 @@ def test_bootstrap_interval_never_leaves_the_values_range(x: np.ndarray) -> None
     m, lo, hi = bootstrap_ci(x, n_resamples=200)
     assert x.min() <= float(lo) <= float(m) + 1e-9 * (1 + abs(float(m)))
     assert float(m) - 1e-9 * (1 + abs(float(m))) <= float(hi) <= x.max()
+
+
+def test_seed_ci_stays_in_range_where_student_t_does_not() -> None:
+    # Steps to the goal of 3 seeds (the irl-mountaincar case): the t-interval goes negative.
+    steps = [120.0, 150.0, 999.0]
+    assert float(mean_ci(steps)[1]) < 0.0
+    m, lo, hi = seed_ci(steps)
+    assert lo is not None and hi is not None
+    assert m == pytest.approx(423.0) and 120.0 <= lo <= m <= hi <= 999.0
+
+
+def test_seed_ci_is_the_seeded_bootstrap_and_handles_degenerate_input() -> None:
+    x = [0.3, 1.2, 2.0, 2.5, 7.0]
+    m, lo, hi = seed_ci(x)
+    bm, blo, bhi = bootstrap_ci(x, seed=0)
+    assert (m, lo, hi) == (float(bm), float(blo), float(bhi))
+    assert seed_ci(x) == seed_ci(x)  # deterministic
+    assert seed_ci(x, seed=1) != seed_ci(x, seed=0)
+    assert seed_ci([4.0]) == (4.0, None, None)
+    assert seed_ci([2.0, 2.0, 2.0]) == (2.0, 2.0, 2.0)
+    with pytest.raises(EmptyDataError, match="no seeds"):
+        seed_ci([])
+    with pytest.raises(NonFiniteError):
+        seed_ci([1.0, np.nan])
+    with pytest.raises(ParameterError, match="confidence"):
+        seed_ci([1.0, 2.0], confidence=1.5)
+
+
+def test_seed_ci_label_names_the_method() -> None:
+    assert seed_ci_label(10) == "95 % bootstrap CI over 10 seeds"
+    assert seed_ci_label(1, 0.9) == "90 % bootstrap CI over 1 seed"

@@ -130,7 +130,7 @@ def test_text_helpers() -> None:
     assert fmt_samples(math.inf) == "never"
     assert ci_text([]) == "n/a"
     assert ci_text([2.0]) == "2"
-    assert "95 % CI" in ci_text([1.0, 2.0, 3.0])
+    assert "95 % bootstrap CI over 3 seeds" in ci_text([1.0, 2.0, 3.0])
     assert ci_text([1000.0, 3000.0], samples=True).startswith("2 000")
 
 

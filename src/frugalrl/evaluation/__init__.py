@@ -12,7 +12,7 @@ from frugalrl.evaluation.returns import (
     trajectory_returns,
     undiscounted_returns,
 )
-from frugalrl.evaluation.stats import CurveStats, bootstrap_ci, mean_ci
+from frugalrl.evaluation.stats import CurveStats, bootstrap_ci, mean_ci, seed_ci, seed_ci_label
 
 __all__ = [
     "CurveStats",
@@ -22,6 +22,8 @@ __all__ = [
     "evaluate_policy",
     "mean_ci",
     "rewards_to_go",
+    "seed_ci",
+    "seed_ci_label",
     "trajectory_returns",
     "undiscounted_returns",
 ]

@@ -36,7 +36,16 @@ from numpy.typing import ArrayLike
 from frugalrl._validation import FloatArray, as_float_array
 from frugalrl.errors import EmptyDataError, ParameterError, ShapeError
 
-__all__ = ["CI_METHODS", "CIMethod", "CurveStats", "bootstrap_ci", "ci_method_label", "mean_ci"]
+__all__ = [
+    "CI_METHODS",
+    "CIMethod",
+    "CurveStats",
+    "bootstrap_ci",
+    "ci_method_label",
+    "mean_ci",
+    "seed_ci",
+    "seed_ci_label",
+]
 
 CIMethod = Literal["bootstrap", "t"]
 """How an interval of the mean is computed: ``"bootstrap"`` (:func:`bootstrap_ci`) or ``"t"``
@@ -181,6 +190,46 @@ def bootstrap_ci(
     lo = np.minimum(np.maximum(lo, lo_x), mean)
     hi = np.maximum(np.minimum(hi, hi_x), mean)
     return mean, lo, hi
+
+
+def seed_ci(
+    values: ArrayLike, *, confidence: float = 0.95, seed: int = 0
+) -> tuple[float, float | None, float | None]:
+    """Mean over seeds (runs) and the percentile-bootstrap interval of :func:`bootstrap_ci`, as
+    plain floats: the interval every experiment summary prints and its verdicts use.
+
+    The resampling is seeded by ``seed`` (default 0), so a summary is the same on every
+    aggregation; the interval stays within ``[min, max]`` of the values (a count of steps or an
+    error is never given a negative bound). Label it with :func:`seed_ci_label`.
+
+    Args:
+        values: one finite value per seed (any shape; flattened).
+        confidence: confidence level in (0, 1).
+        seed: seed of the bootstrap resampling.
+
+    Returns:
+        ``(mean, lo, hi)``; ``(mean, None, None)`` for a single value; ``lo = hi = mean`` when all
+        values are equal.
+    """
+    v = as_float_array("values", values).reshape(-1)
+    if v.size == 0:
+        raise EmptyDataError("no seeds to summarize; pass at least one value")
+    m = float(np.mean(v))
+    if v.size < 2:
+        _check_confidence(confidence)
+        return m, None, None
+    if np.all(v == v[0]):
+        _check_confidence(confidence)
+        return float(v[0]), float(v[0]), float(v[0])
+    mean, lo, hi = bootstrap_ci(v, confidence=confidence, seed=seed)
+    return float(mean), float(lo), float(hi)
+
+
+def seed_ci_label(n: int, confidence: float = 0.95) -> str:
+    """How :func:`seed_ci` intervals are named in text: ``"95 % bootstrap CI over 10 seeds"``."""
+    c = _check_confidence(confidence)
+    pct = f"{100 * c:.3g}"
+    return f"{pct} % bootstrap CI over {int(n)} seed{'s' if int(n) != 1 else ''}"
 
 
 def _check_bounds(bounds: tuple[float | None, float | None] | None) -> tuple[float, float]:

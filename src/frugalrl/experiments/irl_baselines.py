@@ -30,8 +30,9 @@ learner cannot represent; ``Q_x̄`` is then that of the BC fit), ``scalar_satura
 (the same, deployed from U[-3, -1] ∪ [1, 3] instead of U[-1, 1]); and ``mountaincar``
 (BC, imitation of the BC policy, and the real reward on ``MountainCarContinuous-v0``).
 
-Reported per case and method over seeds (95 % Student-t CI): forward samples until the learned
-gain stays within ±5 % of the target (the deployment system's optimal gain at γ^E) — or, for the
+Reported per case and method over seeds (95 % percentile-bootstrap CI, seeded): forward
+samples until the learned gain stays within ±5 % of the target (the deployment system's optimal
+gain at γ^E) — or, for the
 saturated and Mountain Car cases, until the return stays above the expert's return minus 5 % —
 the final gap, and the wall time (reward learning + forward learning).
 """
@@ -56,9 +57,9 @@ from frugalrl.envs.scalar import PERTURBED_A_SCALE, scalar_lqg_system
 from frugalrl.envs.wrappers import RewardFunctionWrapper
 from frugalrl.errors import ConfigError, FrugalError
 from frugalrl.evaluation.returns import evaluate_policy
-from frugalrl.evaluation.stats import mean_ci
+from frugalrl.evaluation.stats import seed_ci_label
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
-from frugalrl.experiments.irl_common import fmt_samples, select_runs
+from frugalrl.experiments.irl_common import fmt_samples, interval, select_runs
 from frugalrl.experiments.irl_mountaincar import (
     ClippedLinearPolicy,
     GoalActionReward,
@@ -785,13 +786,7 @@ def _run_unit(config: BaselinesConfig, unit: Unit, ctx: UnitContext) -> UnitResu
 
 
 def _ci(values: Sequence[float]) -> tuple[float, float, float]:
-    v = np.asarray([x for x in values if math.isfinite(x)], dtype=np.float64)
-    if v.size == 0:
-        return math.nan, math.nan, math.nan
-    if v.size == 1:
-        return float(v[0]), -math.inf, math.inf
-    m, lo, hi = mean_ci(v)
-    return float(m), float(lo), float(hi)
+    return interval(values)
 
 
 def _fmt(x: float) -> str:
@@ -942,6 +937,8 @@ def _aggregate(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> Ou
         key_numbers=key_numbers,
         reproduced=None,
         notes=(
+            f"Intervals: {seed_ci_label(min(n_runs, default=0))} (percentile bootstrap, "
+            "seeded; it stays within the range of the per-seed values). "
             "Samples: forward REINFORCE samples until the gain stays within "
             f"±{config.tolerance:.0%} of the target (the deployment system's optimal gain), or, "
             "in the saturated and Mountain Car cases, until the return stays above the expert's "

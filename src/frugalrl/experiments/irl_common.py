@@ -39,7 +39,7 @@ from frugalrl.config import (
 )
 from frugalrl.envs.lqg import BatchedLQG, LQGSystem
 from frugalrl.errors import ConfigError, ParameterError, ShapeError
-from frugalrl.evaluation.stats import CurveStats, mean_ci
+from frugalrl.evaluation.stats import CurveStats, seed_ci, seed_ci_label
 from frugalrl.irl import (
     IRLResult,
     LearnedReward,
@@ -61,6 +61,7 @@ __all__ = [
     "curves_table",
     "find_crossover",
     "fmt_samples",
+    "interval",
     "run_scalar_reinforce",
     "samples_to_reach",
     "scalar_reinforce_objective",
@@ -297,8 +298,9 @@ def curves_table(
 
 
 def ci_text(values: ArrayLike, *, digits: int = 3, samples: bool = False) -> str:
-    """``"m (95 % CI lo to hi)"`` over the finite values (just ``"m"`` for one value); with
-    ``samples=True`` the numbers are written as sample counts (:func:`fmt_samples`)."""
+    """``"m (95 % bootstrap CI over n seeds lo to hi)"`` over the finite values (just ``"m"`` for
+    one value; :func:`~frugalrl.evaluation.stats.seed_ci`); with ``samples=True`` the numbers are
+    written as sample counts (:func:`fmt_samples`)."""
     v = np.asarray(values, dtype=np.float64).reshape(-1)
     v = v[np.isfinite(v)]
 
@@ -309,8 +311,23 @@ def ci_text(values: ArrayLike, *, digits: int = 3, samples: bool = False) -> str
         return "n/a"
     if v.size == 1:
         return f(float(v[0]))
-    m, lo, hi = (float(t) for t in mean_ci(v))
-    return f"{f(m)} (95 % CI {f(lo)} to {f(hi)})"
+    m, lo, hi = interval(v)
+    return f"{f(m)} ({seed_ci_label(v.size)} {f(lo)} to {f(hi)})"
+
+
+def interval(values: ArrayLike) -> tuple[float, float, float]:
+    """Mean and the 95 % percentile-bootstrap CI over seeds of the finite values
+    (:func:`~frugalrl.evaluation.stats.seed_ci`, seeded, within [min, max]): the one interval
+    the IRL summaries print and their verdicts compare. ``(nan, nan, nan)`` without finite
+    values, ``(m, -inf, inf)`` for one."""
+    v = np.asarray(values, dtype=np.float64).reshape(-1)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return math.nan, math.nan, math.nan
+    m, lo, hi = seed_ci(v)
+    if lo is None or hi is None:
+        return m, -math.inf, math.inf
+    return m, lo, hi
 
 
 def fmt_samples(x: float) -> str:
@@ -515,10 +532,7 @@ def select_runs(results: Mapping[str, Any], **match: Any) -> list[Any]:
 
 
 def curve_at(c: CurveStats, x: float) -> tuple[float, float, float]:
-    """Mean and 95 % CI over runs of a curve read at ``x`` (interpolated); a single run gives an
-    infinite interval."""
+    """Mean and 95 % percentile-bootstrap CI over runs (:func:`interval`) of a curve read at
+    ``x`` (interpolated); a single run gives an infinite interval."""
     vals = np.array([np.interp(x, c.x, v) for v in c.values])
-    if vals.size < 2:
-        return float(vals[0]), -math.inf, math.inf
-    m, lo, hi = mean_ci(vals)
-    return float(m), float(lo), float(hi)
+    return interval(vals)

@@ -20,7 +20,7 @@ motion) that reaches the goal in ≈ 94 steps. ``π̃`` perturbs its parameters 
 
 REINFORCE (Gaussian policy with mean ``w·x(s)`` from w = 0, Adam steps, G(PO)MDP estimator,
 Gymnasium rollouts) on each reward; the learned policy is evaluated at checkpoints on the plain
-environment: discounted r₀ return, success rate and time to goal (5 runs, 95 % CI).
+environment: discounted r₀ return, success rate and time to goal (5 runs, 95 % bootstrap CI).
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ from frugalrl.envs.wrappers import RewardFunctionWrapper
 from frugalrl.errors import ConfigError, ShapeError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.returns import evaluate_policy
-from frugalrl.evaluation.stats import CurveStats
+from frugalrl.evaluation.stats import CurveStats, seed_ci_label
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
 from frugalrl.experiments.irl_common import (
     curve_at,
@@ -379,8 +379,6 @@ def _aggregate(config: MountainCarConfig, results: Mapping[str, UnitResult]) -> 
 
     def final(k: str, c: str, digits: int = 1) -> str:
         m, lo, hi = stats[k][c]["final"]
-        if c == "success":  # a t-interval of a rate, clipped to [0, 1]
-            lo, hi = max(lo, 0.0), min(hi, 1.0)
         return f"{m:.{digits}f}" + (
             f" ({lo:.{digits}f} to {hi:.{digits}f})" if math.isfinite(lo) else ""
         )
@@ -398,7 +396,9 @@ def _aggregate(config: MountainCarConfig, results: Mapping[str, UnitResult]) -> 
         f"{early['r0']:.1f}. At the end ({fmt_samples(end)}): r₁ {final('r1', 'discounted_r0')}, "
         f"success {final('r1', 'success', 2)}, {final('r1', 'time_to_goal', 0)} steps; r₀ "
         f"{final('r0', 'discounted_r0')}, success {final('r0', 'success', 2)}, "
-        f"{final('r0', 'time_to_goal', 0)} steps. Median samples to the first checkpoint with "
+        f"{final('r0', 'time_to_goal', 0)} steps (brackets: "
+        f"{seed_ci_label(min(len(v) for v in runs.values()))}). Median samples to the first "
+        "checkpoint with "
         f"100 % success: r₁ {fmt_samples(med['r1'])}, r₀ {fmt_samples(med['r0'])}; mean "
         f"curves: {cross.describe('r₁', 'r₀')}; single r₀ runs overtake the mean r₁ curve for "
         f"good in {len(run_x)}/{len(per_run)} runs"

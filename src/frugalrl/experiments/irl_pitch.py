@@ -43,7 +43,7 @@ from frugalrl.envs.lqg import BatchedLQG, affine_policy_q, optimal_policy
 from frugalrl.envs.pitch import PITCH_SHIFTED_GOAL, cost_equivalent_goal, pitch_control_system
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import band_figure
-from frugalrl.evaluation.stats import CurveStats
+from frugalrl.evaluation.stats import CurveStats, seed_ci_label
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
 from frugalrl.experiments.irl_common import (
     curve_at,
@@ -420,8 +420,10 @@ def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcom
                 f"{ret(x['return_at_budget'])} vs r₀ {ret(x['r0_return_at_budget'])}"
             )
         parts.append(f"{pol} learner (expert {s['expert_return']:.0f}): " + "; ".join(sub))
+    n_seeds = min(int(s[k]["n_runs"]) for s in stats.values() for k in budgets)
     measured = (
         " | ".join(parts)
+        + f" (returns in brackets: {seed_ci_label(n_seeds)})"
         + f" (thesis: r₁ better below ≈ {fmt_samples(config.thesis_crossover)} samples). "
         f"Expert gain -K = {np.round(-K[0], 3).tolist()}, shifted expert offset "
         f"{float(k_shift[0]):.3f}."
@@ -452,7 +454,8 @@ def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcom
             "r₁ comes from the sample-aware IRL solver (θ*, γ*) for each budget M, not from "
             "hand-set discounts. The verdict uses the first learner class of `policies`: "
             "reproduced "
-            "when r₁ of the smallest M is above r₀ at M samples beyond the 95 % CIs over runs and "
+            "when r₁ of the smallest M is above r₀ at M samples beyond the 95 % "
+            "percentile-bootstrap CIs over runs (seeded, as printed) and "
             "not above it at the largest M; not reproduced when r₁ is behind at the smallest M or "
             "clearly ahead at the largest; no verdict when the means agree with the claim but the "
             "CIs overlap. The "

@@ -8,7 +8,7 @@ horizon. Environments: the original scalar LQG (A = 1) and the perturbed one (A 
 optimal gain at γ^E is -0.474 instead of -0.588: there the IRL reward, learned in the original
 environment, is biased. Each REINFORCE run starts at η = 0 from 20 fixed initial states; the
 curves are the learned gain and the discounted return under the real reward of the environment
-the learner is in (10 runs, 95 % CI).
+the learner is in (10 runs, 95 % bootstrap CI).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from frugalrl.envs.lqg import LQGSystem, optimal_gain
 from frugalrl.envs.scalar import PERTURBED_A_SCALE, scalar_lqg_system
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import band_figure
-from frugalrl.evaluation.stats import CurveStats
+from frugalrl.evaluation.stats import CurveStats, seed_ci_label
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
 from frugalrl.experiments.irl_common import (
     ScalarReinforceFields,
@@ -239,7 +239,10 @@ def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Ou
 
     def early_text(env: dict[str, Any], k: str) -> str:
         m, lo, hi = env[k]["return_at_early_samples"]
-        return f"{m:.3f}" + (f" ({lo:.3f} to {hi:.3f})" if np.isfinite(lo) else "")
+        n = len(env[k]["final_eta"])
+        return f"{m:.3f}" + (
+            f" ({seed_ci_label(n)} {lo:.3f} to {hi:.3f})" if np.isfinite(lo) else ""
+        )
 
     def bc_text(env: dict[str, Any]) -> str:
         return ci_text(env["bc"]["eta"], digits=3) if env["bc"]["n_runs"] else "n/a"

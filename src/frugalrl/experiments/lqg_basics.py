@@ -17,7 +17,7 @@ from frugalrl.config import Count, Discount, NonNegativeFloat, PositiveFloat, Sa
 from frugalrl.envs.lqg import BatchedLQG, affine_policy_q, lqg_reward, optimal_gain
 from frugalrl.envs.scalar import scalar_lqg_system
 from frugalrl.evaluation.plotting import band_figure
-from frugalrl.evaluation.stats import CurveStats, mean_ci
+from frugalrl.evaluation.stats import CurveStats, seed_ci, seed_ci_label
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
 from frugalrl.features.quadratic import quadratic_features
 from frugalrl.rl.lstdq import lstdq
@@ -149,8 +149,8 @@ def _aggregate(config: LQGBasicsConfig, results: Mapping[str, UnitResult]) -> Ou
         suptitle="Scalar LQG (A=B=Q=R=1, γ=0.9)",
     )
     if len(finals) >= 2:
-        m, lo, hi = (float(v) for v in mean_ci(finals))
-        final_text = f"{m:.4f} (95% CI {lo:.4f} to {hi:.4f})"
+        m, lo, hi = seed_ci(finals)
+        final_text = f"{m:.4f} ({seed_ci_label(len(finals))} {lo:.4f} to {hi:.4f})"
     else:
         m = float(finals[0])
         final_text = f"{m:.4f}"

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from frugalrl.config import Count, NonNegativeFloat
-from frugalrl.evaluation.stats import mean_ci
+from frugalrl.evaluation.stats import seed_ci, seed_ci_label
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
 
 __all__ = ["SelftestConfig"]
@@ -56,8 +56,8 @@ def _aggregate(config: SelftestConfig, results: Mapping[str, UnitResult]) -> Out
         return Outcome(results={"n_units": len(results)}, measured="empty units")
     means = np.array([float(np.mean(r["draws"])) for r in results.values()])
     if len(means) >= 2:
-        m, lo, hi = mean_ci(means)
-        measured = f"mean of unit means {float(m):.3f} (95% CI {float(lo):.3f} to {float(hi):.3f})"
+        m, lo, hi = seed_ci(means)
+        measured = f"mean of unit means {m:.3f} ({seed_ci_label(len(means))} {lo:.3f} to {hi:.3f})"
     else:
         measured = f"single unit mean {float(means[0]):.3f}"
     return Outcome(

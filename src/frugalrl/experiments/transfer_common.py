@@ -49,6 +49,7 @@ from frugalrl.data.io import load_npz, save_npz
 from frugalrl.data.normalize import TripletNormalizer
 from frugalrl.data.types import Triplets
 from frugalrl.errors import ConfigError, DataFormatError, ParameterError, ShapeError
+from frugalrl.evaluation.stats import seed_ci, seed_ci_label
 
 if TYPE_CHECKING:  # frugalrl.transfer imports torch and stable-baselines3: load it lazily
     from frugalrl.transfer.config import GAANConfig
@@ -747,37 +748,13 @@ def set_summaries(
     return out
 
 
-def seed_ci(values: ArrayLike, *, seed: int = 0) -> tuple[float, float | None, float | None]:
-    """Mean over runs and a 95 % percentile-bootstrap CI of the mean (it stays inside the
-    values' range, so error CIs never go below 0); ``(mean, None, None)`` for one run."""
-    v = np.asarray(values, dtype=np.float64).reshape(-1)
-    if v.size == 0:
-        raise ParameterError("no runs to summarize")
-    m = float(np.mean(v))
-    if v.size < 2:
-        return m, None, None
-    if np.all(v == v[0]):
-        return m, m, m
-    import scipy.stats
-
-    res = scipy.stats.bootstrap(
-        (v,),
-        np.mean,
-        confidence_level=0.95,
-        n_resamples=2000,
-        method="percentile",
-        random_state=np.random.default_rng(seed),
-    )
-    return m, float(res.confidence_interval.low), float(res.confidence_interval.high)
-
-
 def ci_text(values: ArrayLike) -> str:
-    """``"m (95% CI lo-hi, n=k)"`` from per-run values."""
+    """``"m (95 % bootstrap CI over k seeds: lo-hi)"`` from per-run values (:func:`seed_ci`)."""
     v = np.asarray(values, dtype=np.float64).reshape(-1)
     m, lo, hi = seed_ci(v)
     if lo is None or hi is None:
         return f"{m:.3g} (n=1, no CI)"
-    return f"{m:.3g} (95% CI {lo:.3g}-{hi:.3g}, n={v.size})"
+    return f"{m:.3g} ({seed_ci_label(v.size)}: {lo:.3g}-{hi:.3g})"
 
 
 def protocol_table(
@@ -825,8 +802,8 @@ PROTOCOL_HEADER = (
     "test set",
     "model",
     "median error (mean over runs)",
-    "95% CI lo",
-    "95% CI hi",
+    "95% bootstrap CI lo",
+    "95% bootstrap CI hi",
     "runs",
     "beats persistence",
     "beats linear LS",

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from frugalrl.errors import ConfigError
-from frugalrl.evaluation.stats import mean_ci
+from frugalrl.evaluation.stats import seed_ci
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
 from frugalrl.experiments.transfer_common import (
     TransferConfig,
@@ -261,10 +261,10 @@ def _run_unit(config: MappingsConfig, unit: Unit, ctx: UnitContext) -> UnitResul
 
 def _stat(values: Sequence[float]) -> tuple[float, float, float]:
     v = np.asarray(values, dtype=np.float64)
-    if v.size < 2:
-        return float(v[0]), float("nan"), float("nan")
-    m, lo, hi = mean_ci(v)
-    return float(m), float(lo), float(hi)
+    m, lo, hi = seed_ci(v)
+    if lo is None or hi is None:
+        return m, float("nan"), float("nan")
+    return m, lo, hi
 
 
 def _fmt(stat: tuple[float, float, float]) -> str:
@@ -326,7 +326,8 @@ def _aggregate(config: MappingsConfig, results: Mapping[str, UnitResult]) -> Out
     }
     notes = (
         f"Median ‖T(s,a) − s′‖² on normalized triplets ({config.normalization}); mean over "
-        f"{len(seeds)} seed(s) of the per-seed medians, 95% Student-t CI in brackets when there "
+        f"{len(seeds)} seed(s) of the per-seed medians, 95% bootstrap CI over seeds in brackets "
+        "when there "
         "are ≥ 2 seeds. 'ratio' is the uniform-box median over T_L's (same model class, same "
         "L). 'coverage' is the share of uniform-box states with a training state within the "
         "median nearest-neighbour distance of the target states; the target data alone cover "

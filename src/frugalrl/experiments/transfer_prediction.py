@@ -21,7 +21,7 @@ import numpy as np
 
 from frugalrl.config import Rows
 from frugalrl.evaluation.plotting import box_figure
-from frugalrl.evaluation.stats import mean_ci
+from frugalrl.evaluation.stats import seed_ci, seed_ci_label
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
 from frugalrl.experiments.transfer_common import (
     PROTOCOL_HEADER,
@@ -229,8 +229,8 @@ def _seed_medians(results: Mapping[str, UnitResult]) -> dict[str, list[float]]:
 def _mean_text(values: Sequence[float]) -> str:
     if len(values) < 2:
         return f"{values[0]:.3g}"
-    m, lo, hi = (float(v) for v in mean_ci(np.asarray(values)))
-    return f"{m:.3g} (95% CI {lo:.3g}-{hi:.3g})"
+    m, lo, hi = seed_ci(values)
+    return f"{m:.3g} ({seed_ci_label(len(values))} {lo:.3g}-{hi:.3g})"
 
 
 def _aggregate(config: PredictionConfig, results: Mapping[str, UnitResult]) -> Outcome:

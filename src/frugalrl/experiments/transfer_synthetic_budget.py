@@ -202,7 +202,8 @@ def _aggregate(config: SyntheticBudgetConfig, results: Mapping[str, UnitResult])
     )
     notes = (
         f"Per run, the {stat} of ‖T(s,a) − s′‖² over the test set; curves are means over runs "
-        "with Student-t 95 % CIs. Reproduced means: in every (source, L) the error at every "
+        "with 95 % percentile-bootstrap CIs over seeds. Reproduced means: in every (source, L) "
+        "the error at every "
         "positive budget is below the S = 0 error, and the first budget already gives at least "
         "half of the largest reduction."
     )

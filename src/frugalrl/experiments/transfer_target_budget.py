@@ -321,7 +321,8 @@ def _aggregate(config: TargetBudgetConfig, results: Mapping[str, UnitResult]) ->
         )
     notes = (
         f"Per run, the {stat} of ‖T(s,a) − s′‖² over the test set; curves are means over runs "
-        "with Student-t 95 % CIs; the synthetic budget is per source. The protocol table "
+        "with 95 % percentile-bootstrap CIs over seeds; the synthetic budget is per source. "
+        "The protocol table "
         "(protocol.csv) gives per-run medians on three test sets (random exploration, uniform "
         "state box, goal-reaching trajectories), averaged over runs with 95 % percentile-"
         "bootstrap CIs; `T_L [chosen on validation]` is the target-only class chosen on the "
