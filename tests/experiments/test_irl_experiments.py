@@ -209,6 +209,33 @@ def test_landscape_unit_seed0_reproduces_the_documented_argmins() -> None:
         np.testing.assert_allclose(a[1:, :2], [[0.9, 1.0]] * 4, atol=1e-9)
         assert a[0, 3] == pytest.approx(-0.5884, abs=1e-4)
         assert "grids" not in res  # only the first seed of a run stores the grids
+        # BC on the same demonstrations is near the expert; the argmins' Riccati gains are the
+        # expert's (the argmin (0.9, 1) is the true reward and discount).
+        assert abs(res["bc_gain"] + 0.5884) < 0.05 * 0.5884
+        np.testing.assert_allclose(res["irl_gain"], -0.5884, atol=2e-4)
+
+
+def test_landscape_summary_has_the_bc_row_beside_the_irl_argmin() -> None:
+    exp = get_experiment("irl-landscape")
+    cfg = resolve_config(exp.config_cls, overrides={"n_gammas": 5, "n_theta0": 6})
+    d = config_to_dict(cfg)
+    results = {}
+    for seed in (0, 1):
+        unit = Unit(key=f"variant=literal/seed={seed}", seed=seed, params={"variant": "literal"})
+        results[unit.key], _ = run_unit_by_name("irl-landscape", d, unit)
+    cfg = resolve_config(
+        exp.config_cls, overrides={"n_gammas": 5, "n_theta0": 6, "variants": "literal"}
+    )
+    out = exp.aggregate(cfg, results)
+    header, rows = out.tables["gain_errors"]
+    bc_rows = [r for r in rows if r[1].startswith("behavioural cloning")]
+    assert len(bc_rows) == 1 and len(rows) == 1 + len(cfg.goals)
+    assert bc_rows[0][header.index("n_seeds")] == 2
+    lo, hi = bc_rows[0][header.index("ci_lo")], bc_rows[0][header.index("ci_hi")]
+    assert 0.0 <= lo <= bc_rows[0][header.index("mean_rel_gain_error")] <= hi
+    assert "behavioural cloning on the same demonstrations" in out.measured
+    assert "95 % bootstrap CI over 2 seeds" in out.measured
+    assert any(k.startswith("BC within ±5%") for k in out.key_numbers)
 
 
 # -- the scalar REINFORCE experiments -------------------------------------------------------------

@@ -15,6 +15,13 @@ same data, drawn with ``numpy.random.default_rng(seed)`` (the goal only changes 
 the tables in ``docs/irl.md``. The thesis claims: at x̄ = 0 the argmin is ``γ* = 0`` with
 ``r_θ* = Q^{π^E}`` (θ₀* = 0); as x̄ grows the argmin moves towards the expert's
 ``(γ^E, r^E)`` (θ₀* = 1), which it selects at x̄ = 0.4.
+
+Beside the landscape, every unit reports the baseline a user tries first, behavioural cloning
+(:func:`~frugalrl.experiments.irl_common.behavioural_cloning_gain`: least squares of a linear
+policy on the same D_LSTD demonstrations, 0 environment samples), and, per goal, the closed-form
+validation of the grid argmin (:meth:`~frugalrl.irl.IRLProblem.validate`: the Riccati-optimal
+gain of the learned ``(θ*, γ*)``). Both gains are compared with the expert's (-0.588 at γ^E = 0.9)
+as a relative error, with the fraction of seeds within ``±tolerance``.
 """
 
 from __future__ import annotations
@@ -38,10 +45,19 @@ from frugalrl.config import (
     UnitFraction,
     UnitInterval,
 )
+from frugalrl.envs.lqg import optimal_gain
+from frugalrl.envs.scalar import scalar_lqg_system
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import heatmap_figure, new_figure
+from frugalrl.evaluation.stats import seed_ci_label
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
-from frugalrl.experiments.irl_common import LANDSCAPE_VARIANTS, VARIANT_LABELS, check_variants
+from frugalrl.experiments.irl_common import (
+    LANDSCAPE_VARIANTS,
+    VARIANT_LABELS,
+    behavioural_cloning_gain,
+    check_variants,
+    interval,
+)
 from frugalrl.irl import potential_grid, scalar_lqg_irl_problem
 
 __all__ = ["LandscapeConfig", "claim_hits"]
@@ -91,6 +107,9 @@ class LandscapeConfig:
     """Variant whose hit rates decide ``reproduced`` (the others are reported beside it)."""
     verdict_share: UnitInterval = 0.5
     """``reproduced`` needs both claims in at least this share of the data seeds."""
+    tolerance: UnitFraction = 0.05
+    """Relative band of the gain comparison: behavioural cloning's gain and the optimal gain of
+    the IRL argmin count as recovering the expert within ``±tolerance`` of its gain."""
 
     def __post_init__(self) -> None:
         check_variants(self.variants)
@@ -136,6 +155,8 @@ def _run_unit(config: LandscapeConfig, unit: Unit, ctx: UnitContext) -> UnitResu
     argmin = np.zeros((len(config.goals), 4))  # γ*, θ₀*, F*, η*₀
     ref = np.zeros((len(config.goals), 2))  # F(γ^E, θ₀ = 1), F(0, θ₀ = 0)
     grids = []
+    irl_gain = np.full(len(config.goals), np.nan)  # Riccati gain of the argmin's (θ*, γ*)
+    bc_gain = math.nan
     i_e = int(np.argmin(np.abs(gammas - config.gamma_expert)))
     for k, goal in enumerate(config.goals):
         problem = scalar_lqg_irl_problem(
@@ -153,12 +174,23 @@ def _run_unit(config: LandscapeConfig, unit: Unit, ctx: UnitContext) -> UnitResu
             gamma_max=config.gamma_max,
             **LANDSCAPE_VARIANTS[variant],
         )
+        if k == 0:  # the demonstrations do not depend on the goal
+            bc_gain = behavioural_cloning_gain(problem)
         grid = potential_grid(problem, gammas, theta0)
         i, j = grid.argmin()
         argmin[k] = gammas[i], theta0[j], grid.values[i, j], grid.etas[i, j, 0]
+        val = problem.validate(grid.thetas[j], float(gammas[i]), float(grid.values[i, j]))
+        if val.policy_gain is not None:
+            irl_gain[k] = val.policy_gain[0][0]
         ref[k] = grid.values[i_e, -1], grid.values[0, 0]
         grids.append(grid.values.astype(np.float32))
-    out: UnitResult = {"variant": variant, "argmin": argmin, "reference_values": ref}
+    out: UnitResult = {
+        "variant": variant,
+        "argmin": argmin,
+        "reference_values": ref,
+        "bc_gain": bc_gain,
+        "irl_gain": irl_gain,
+    }
     if unit.params.get("store_grid"):
         out["grids"] = np.stack(grids)
     return out
@@ -238,7 +270,29 @@ def _heatmaps(
     return fig
 
 
+def _gain_stats(errors: np.ndarray[Any, Any], tol: float) -> dict[str, Any]:
+    """Mean relative gain error over seeds, its CI (:func:`interval`) and the share of seeds
+    within ``tol`` (a missing gain, NaN, counts as not within)."""
+    m, lo, hi = interval(errors)
+    within = int(np.sum(np.isfinite(errors) & (errors <= tol)))
+    return {
+        "mean": m,
+        "ci": [lo, hi],
+        "within": within,
+        "n": int(errors.size),
+        "share_within": within / max(int(errors.size), 1),
+    }
+
+
+def _gain_text(s: dict[str, Any], tol: float) -> str:
+    m, (lo, hi) = s["mean"], s["ci"]
+    ci = f" ({seed_ci_label(s['n'])} {lo:.1%} to {hi:.1%})" if math.isfinite(lo) else ""
+    return f"{m:.1%}{ci}, within ±{tol:.0%} in {s['within']}/{s['n']}"
+
+
 def _aggregate(config: LandscapeConfig, results: Mapping[str, UnitResult]) -> Outcome:
+    eta_e = -float(optimal_gain(scalar_lqg_system(), config.gamma_expert)[0, 0])
+    rows_gain: list[tuple[Any, ...]] = []
     per_variant: dict[str, list[tuple[int, UnitResult]]] = {v: [] for v in config.variants}
     for key, r in results.items():
         seed = int(key.rsplit("seed=", 1)[1])
@@ -285,8 +339,51 @@ def _aggregate(config: LandscapeConfig, results: Mapping[str, UnitResult]) -> Ou
                     len(seeds),
                 )
             )
+        bc = np.array([float(r.get("bc_gain", math.nan)) for _, r in items])
+        irl = np.stack(
+            [np.asarray(r.get("irl_gain", np.full(len(config.goals), np.nan))) for _, r in items]
+        )
+        bc_err = np.abs(bc - eta_e) / abs(eta_e)
+        irl_err = np.abs(irl - eta_e) / abs(eta_e)  # (S, goals); NaN: no optimal policy
+        bc_stats = _gain_stats(bc_err, config.tolerance)
+        irl_stats = {
+            f"{g:g}": _gain_stats(irl_err[:, k], config.tolerance)
+            for k, g in enumerate(config.goals)
+        }
+        lo_b, hi_b = bc_stats["ci"]
+        rows_gain.append(
+            (
+                v,
+                "behavioural cloning (0 samples)",
+                "any",
+                float(np.nanmean(bc)),
+                bc_stats["mean"],
+                lo_b,
+                hi_b,
+                bc_stats["within"],
+                bc_stats["n"],
+            )
+        )
+        for k, g in enumerate(config.goals):
+            gs = irl_stats[f"{g:g}"]
+            finite = irl[:, k][np.isfinite(irl[:, k])]
+            rows_gain.append(
+                (
+                    v,
+                    "sample-aware IRL argmin (Riccati gain of θ*, γ*)",
+                    g,
+                    float(np.mean(finite)) if finite.size else math.nan,
+                    gs["mean"],
+                    gs["ci"][0],
+                    gs["ci"][1],
+                    gs["within"],
+                    gs["n"],
+                )
+            )
         stats[v] = {
             "label": VARIANT_LABELS[v],
+            "bc": {"gain": bc.tolist(), "gain_error": bc_stats},
+            "irl_argmin_gain": {"gain": irl.tolist(), "gain_error": irl_stats},
             "seeds": seeds,
             "argmin_per_goal_first_seed": {
                 f"{g:g}": {"gamma": float(arr[0, k, 0]), "theta0": float(arr[0, k, 1])}
@@ -331,13 +428,37 @@ def _aggregate(config: LandscapeConfig, results: Mapping[str, UnitResult]) -> Ou
         f"{1 - config.claim_theta_tol:g}) in {real_part}. Median argmin (γ*, θ₀*) per goal, "
         f"{config.verdict_variant}: {drift}."
     )
+    tol_txt = f"±{config.tolerance:.0%}"
+    bc_v = verdict["bc"]["gain_error"]
+    irl_v = verdict["irl_argmin_gain"]["gain_error"]
+    measured += (
+        f" Gain error vs the expert's {eta_e:.3f} ({config.verdict_variant}): "
+        f"behavioural cloning on the same demonstrations (0 environment samples) "
+        f"{_gain_text(bc_v, config.tolerance)}; the optimal gain of the IRL argmin at x̄ = 0 "
+        f"{_gain_text(irl_v['0'], config.tolerance)}, at x̄ = {config.claim_goal:g} "
+        f"{_gain_text(irl_v[f'{config.claim_goal:g}'], config.tolerance)}."
+    )
+    cg = f"{config.claim_goal:g}"
+    others = [
+        f"{v} IRL {_gain_text(st['irl_argmin_gain']['gain_error'][cg], config.tolerance)}, "
+        f"BC {_gain_text(st['bc']['gain_error'], config.tolerance)}"
+        for v, st in stats.items()
+        if v != config.verdict_variant
+    ]
+    if others:
+        measured += f" Other variants at x̄ = {cg}: " + "; ".join(others) + "."
     notes = (
         "Each unit is one data seed × one interpretation; D_LSTD and D_IRL are drawn with "
         "`numpy.random.default_rng(seed)` and shared by every goal and variant of that seed. "
         "Under the literal setting a goal shift reaches the landscape only through the "
         "least-squares projection of Q_x̄'s linear and constant terms onto ψ = [s², a², sa], so "
         "the x̄ = 0.4 claim depends on the data draw; with ψ able to represent Q_x̄ and a learner "
-        "with an offset (exact_repr) it holds for every seed. See docs/irl.md."
+        "with an offset (exact_repr) it holds for every seed. See docs/irl.md. Gain errors "
+        "(table gain_errors): |gain - expert gain| / |expert gain| per seed, for behavioural "
+        "cloning (least squares on D_LSTD, 0 environment samples; the same for every goal) and "
+        "for the Riccati-optimal gain of the grid argmin (θ*, γ*) of each goal (the IRL "
+        "result's validation); mean and 95 % percentile-bootstrap CI over seeds, and the "
+        f"number of seeds within ±{config.tolerance:.0%}."
     )
     key_numbers: dict[str, Any] = {
         f"x̄=0 hits ({config.verdict_variant})": f"{verdict['hits_goal0']}/{n}",
@@ -350,6 +471,11 @@ def _aggregate(config: LandscapeConfig, results: Mapping[str, UnitResult]) -> Ou
             key_numbers[f"x̄={config.claim_goal:g} hits ({v})"] = (
                 f"{s['hits_claim_goal']}/{len(s['seeds'])}"
             )
+    key_numbers[f"BC gain error, mean ({config.verdict_variant})"] = round(bc_v["mean"], 4)
+    key_numbers[f"BC within {tol_txt} ({config.verdict_variant})"] = f"{bc_v['within']}/{bc_v['n']}"
+    key_numbers[
+        f"IRL argmin gain within {tol_txt} at x̄={config.claim_goal:g} ({config.verdict_variant})"
+    ] = f"{irl_v[f'{config.claim_goal:g}']['within']}/{irl_v[f'{config.claim_goal:g}']['n']}"
     first_seed = verdict["argmin_per_goal_first_seed"]
     key_numbers[f"argmins seed {verdict['seeds'][0]} ({config.verdict_variant})"] = " ".join(
         f"({first_seed[g]['gamma']:.2f}, {first_seed[g]['theta0']:.2f})" for g in first_seed
@@ -362,6 +488,7 @@ def _aggregate(config: LandscapeConfig, results: Mapping[str, UnitResult]) -> Ou
             "claim_goal": config.claim_goal,
             "goal0_index": k0,
             "claim_goal_index": kc,
+            "expert_gain": eta_e,
         },
         measured=measured,
         figures=figures,
@@ -391,6 +518,20 @@ def _aggregate(config: LandscapeConfig, results: Mapping[str, UnitResult]) -> Ou
                     "n_seeds",
                 ),
                 rows_summary,
+            ),
+            "gain_errors": (
+                (
+                    "variant",
+                    "method",
+                    "goal",
+                    "mean_gain",
+                    "mean_rel_gain_error",
+                    "ci_lo",
+                    "ci_hi",
+                    "within_tolerance",
+                    "n_seeds",
+                ),
+                rows_gain,
             ),
         },
         key_numbers=key_numbers,
