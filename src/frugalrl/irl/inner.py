@@ -36,6 +36,7 @@ where ``Δψ̄ = agg_s ψ(s, π_η*(s)) - agg_s ψ(s, π^E(s))``; for a scalar `
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -44,7 +45,7 @@ import scipy.optimize
 
 from frugalrl._validation import FloatArray, check_discount
 from frugalrl.errors import ParameterError
-from frugalrl.irl.problem import ExpertQ, IRLProblem, expert_q
+from frugalrl.irl.problem import ExpertQ, IRLProblem, _call_features, expert_q
 from frugalrl.irl.w2 import w2_ascent, w2_max_on_ellipsoid
 
 __all__ = [
@@ -528,45 +529,7 @@ def _solve(
     slack = float(problem.slack_value(gamma))
     if solver in ("exact", "ascent"):
         b = _exact_batch(problem, omega[None], np.array([slack]), ascent=solver == "ascent")
-        code = int(b.status[0])
-        if code == STATUS_CODES["optimal"]:
-            lam = float(b.multipliers[0])
-            note = (
-                "the feasible set is the single point η^E (no slack, expert greedy): F is not "
-                "differentiable here"
-                if math.isinf(lam)
-                else ""
-            )
-            return InnerSolution(
-                theta,
-                gamma,
-                float(b.values[0]),
-                b.etas[0].copy(),
-                "optimal",
-                note,
-                lam,
-                float(b.constraint[0]),
-                solver,
-            )
-        if code == STATUS_CODES["unbounded"]:
-            reason = (
-                f"{_UNBOUNDED_REASON}; largest curvature of agg_s Q̂(s, π_η(s)) in η is "
-                f"{float(b.max_curvature[0]):.4g} ≥ 0"
-            )
-            return InnerSolution(
-                theta, gamma, math.inf, None, "unbounded", reason, 0.0, 0.0, solver
-            )
-        return InnerSolution(
-            theta,
-            gamma,
-            _infeasible_value(problem),
-            None,
-            "infeasible",
-            _INFEASIBLE_REASON + _infeasible_note(problem),
-            0.0,
-            0.0,
-            solver,
-        )
+        return _batch_solution(problem, b, 0, theta, gamma, solver)
     eta, status, reason = _general(problem, omega, slack, options)
     if status == "optimal":
         assert eta is not None
@@ -586,6 +549,73 @@ def _solve(
     if status == "infeasible":
         reason += _infeasible_note(problem)
     return InnerSolution(theta, gamma, value, None, status, reason, 0.0, 0.0, "general")
+
+
+def _batch_solution(
+    problem: IRLProblem, b: _Batch, i: int, theta: FloatArray, gamma: float, solver: str
+) -> InnerSolution:
+    """The :class:`InnerSolution` of row ``i`` of a closed-form batch."""
+    code = int(b.status[i])
+    if code == STATUS_CODES["optimal"]:
+        lam = float(b.multipliers[i])
+        note = (
+            "the feasible set is the single point η^E (no slack, expert greedy): F is not "
+            "differentiable here"
+            if math.isinf(lam)
+            else ""
+        )
+        return InnerSolution(
+            theta,
+            gamma,
+            float(b.values[i]),
+            b.etas[i].copy(),
+            "optimal",
+            note,
+            lam,
+            float(b.constraint[i]),
+            solver,
+        )
+    if code == STATUS_CODES["unbounded"]:
+        reason = (
+            f"{_UNBOUNDED_REASON}; largest curvature of agg_s Q̂(s, π_η(s)) in η is "
+            f"{float(b.max_curvature[i]):.4g} ≥ 0"
+        )
+        return InnerSolution(theta, gamma, math.inf, None, "unbounded", reason, 0.0, 0.0, solver)
+    return InnerSolution(
+        theta,
+        gamma,
+        _infeasible_value(problem),
+        None,
+        "infeasible",
+        _INFEASIBLE_REASON + _infeasible_note(problem),
+        0.0,
+        0.0,
+        solver,
+    )
+
+
+def _solve_many(
+    problem: IRLProblem,
+    thetas: Sequence[FloatArray],
+    gammas: Sequence[float],
+    eqs: Sequence[ExpertQ],
+    solver: ResolvedSolver,
+    options: InnerOptions,
+) -> list[InnerSolution]:
+    """:func:`_solve` at K points ``(θ_k, γ_k)``; one closed-form batch for the exact solvers
+    (the same numbers as K single calls, to rounding), one point at a time otherwise."""
+    if solver not in ("exact", "ascent") or len(thetas) <= 1:
+        return [
+            _solve(problem, t, g, eq, solver, options)
+            for t, g, eq in zip(thetas, gammas, eqs, strict=True)
+        ]
+    omegas = np.stack([eq.omega(t) for t, eq in zip(thetas, eqs, strict=True)])
+    slacks = np.array([float(problem.slack_value(g)) for g in gammas])
+    b = _exact_batch(problem, omegas, slacks, ascent=solver == "ascent")
+    return [
+        _batch_solution(problem, b, i, t, g, solver)
+        for i, (t, g) in enumerate(zip(thetas, gammas, strict=True))
+    ]
 
 
 def _infeasible_note(problem: IRLProblem) -> str:
@@ -614,17 +644,34 @@ def potential(
 
 
 def _gradient_from(problem: IRLProblem, sol: InnerSolution, eq: ExpertQ) -> PotentialGradient:
+    return _gradients_from(problem, [sol], [eq])[0]
+
+
+def _gradients_from(
+    problem: IRLProblem, sols: Sequence[InnerSolution], eqs: Sequence[ExpertQ]
+) -> list[PotentialGradient]:
+    """Envelope gradients (3.56) at several inner solutions; the learner's Q features
+    ``agg_s ψ(s, π_η*(s))`` of all of them come from one batched call of ψ."""
     zeros = np.zeros(problem.reward_dim)
-    if not sol.finite or math.isinf(sol.multiplier):
-        return PotentialGradient(sol, zeros, 0.0, False)
-    assert sol.eta is not None
-    dpsi = problem.learner_q_features(sol.eta) - problem.expert_q_features
-    dg_dtheta = -eq.weights.T @ dpsi
-    dg_dgamma = -float(dpsi @ (eq.weights_dgamma @ sol.theta)) - float(
-        problem.slack_dgamma(sol.gamma)
-    )
-    lam = sol.multiplier
-    return PotentialGradient(sol, -lam * dg_dtheta, -lam * dg_dgamma, True)
+    out: list[PotentialGradient] = [PotentialGradient(s, zeros, 0.0, False) for s in sols]
+    idx = [i for i, s in enumerate(sols) if s.finite and not math.isinf(s.multiplier)]
+    if not idx:
+        return out
+    n = problem.irl_states.shape[0]
+    acts = np.concatenate([problem.actions(sols[i].eta) for i in idx])
+    states = problem.irl_states if len(idx) == 1 else np.tile(problem.irl_states, (len(idx), 1))
+    psi = _call_features("Q features ψ", problem.q_features, states, acts, problem.q_dim)
+    learner = problem.weight * psi.reshape(len(idx), n, -1).sum(axis=1)
+    for row, i in enumerate(idx):
+        sol, eq = sols[i], eqs[i]
+        dpsi = np.asarray(learner[row], dtype=np.float64) - problem.expert_q_features
+        dg_dtheta = -eq.weights.T @ dpsi
+        dg_dgamma = -float(dpsi @ (eq.weights_dgamma @ sol.theta)) - float(
+            problem.slack_dgamma(sol.gamma)
+        )
+        lam = sol.multiplier
+        out[i] = PotentialGradient(sol, -lam * dg_dtheta, -lam * dg_dgamma, True)
+    return out
 
 
 def potential_gradient(

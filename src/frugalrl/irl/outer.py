@@ -39,11 +39,13 @@ from frugalrl.irl.inner import (
     PotentialGradient,
     SolverName,
     _exact_batch,
-    _gradient_from,
+    _gradients_from,
     _solve,
+    _solve_many,
     resolve_solver,
 )
 from frugalrl.irl.problem import (
+    ExpertQ,
     IRLProblem,
     expert_q,
     expert_q_batch,
@@ -322,19 +324,52 @@ class _Run:
     n_sampling_steps: int = 0
 
 
-def _evaluate(
-    problem: IRLProblem, theta: FloatArray, gamma: float, opts: OuterOptions, which: Any
-) -> PotentialGradient:
-    eq = expert_q(problem, gamma)
-    sol = _solve(problem, theta, gamma, eq, which, opts.inner)
-    return _gradient_from(problem, sol, eq)
+class _Evaluator:
+    """``F`` and its envelope gradient at points ``(θ, γ)`` during one solve.
+
+    The LSTDQ estimate of each discount is computed once and kept (the descent revisits the same
+    γ, e.g. γ = 0 on the boundary, thousands of times), and several points are evaluated in one
+    closed-form batch (:func:`~frugalrl.irl.inner._solve_many`): the trial steps of a line
+    search and the points of a gradient-sampling step. The numbers are those of one-point
+    evaluations, to rounding.
+    """
+
+    _MAX_CACHE = 20_000
+
+    def __init__(self, problem: IRLProblem, opts: OuterOptions, which: Any) -> None:
+        self.problem, self.opts, self.which = problem, opts, which
+        self._q: dict[float, ExpertQ] = {}
+
+    def expert_q(self, gammas: Sequence[float]) -> list[ExpertQ]:
+        missing = sorted({g for g in gammas if g not in self._q})
+        if missing:
+            if len(self._q) + len(missing) > self._MAX_CACHE:
+                self._q.clear()
+            for g, eq in zip(missing, expert_q_batch(self.problem, missing), strict=True):
+                self._q[g] = eq
+        return [self._q[g] for g in gammas]
+
+    def many(
+        self, thetas: Sequence[FloatArray], gammas: Sequence[float]
+    ) -> list[PotentialGradient]:
+        eqs = self.expert_q(gammas)
+        sols = _solve_many(self.problem, thetas, gammas, eqs, self.which, self.opts.inner)
+        return _gradients_from(self.problem, sols, eqs)
+
+    def one(self, theta: FloatArray, gamma: float) -> PotentialGradient:
+        return self.many([theta], [gamma])[0]
 
 
 class _Stepper:
     """Projected steps and the Armijo line search in the α-scaled metric."""
 
+    #: Trial steps of a backtracking line search evaluated in one batch after the first trial
+    #: (the first acceptable one in backtracking order is taken, as a sequential search would).
+    BATCH = 6
+
     def __init__(self, problem: IRLProblem, opts: OuterOptions, which: Any) -> None:
         self.problem, self.opts, self.which = problem, opts, which
+        self.ev = _Evaluator(problem, opts, which)
 
     def move(
         self, theta: FloatArray, gamma: float, dt: FloatArray, dg: float, t: float
@@ -360,17 +395,27 @@ class _Stepper:
         """Backtracking from scale ``t`` along ``-(dt, dg)``; ``None`` if no acceptable step
         longer than ``xtol`` is found."""
         o = self.opts
-        for _ in range(o.max_backtracks if max_backtracks is None else max_backtracks):
-            th_new, ga_new = self.move(theta, gamma, dt, dg, t)
-            dth, dga = th_new - theta, ga_new - gamma
-            if math.sqrt(float(dth @ dth) + dga**2) <= o.xtol:
+        left = o.max_backtracks if max_backtracks is None else max_backtracks
+        chunk = 1
+        while left > 0:
+            trials: list[tuple[FloatArray, float, float, float]] = []  # θ, γ, t, ‖Δx‖²_α
+            short = False
+            for _ in range(min(chunk, left)):
+                th_new, ga_new = self.move(theta, gamma, dt, dg, t)
+                dth, dga = th_new - theta, ga_new - gamma
+                if math.sqrt(float(dth @ dth) + dga**2) <= o.xtol:
+                    short = True
+                    break
+                trials.append((th_new, ga_new, t, self.dist2(dth, dga)))
+                t *= o.backtrack
+            left -= len(trials)
+            cands = self.ev.many([tr[0] for tr in trials], [tr[1] for tr in trials])
+            for (th_new, ga_new, t_k, d2), cand in zip(trials, cands, strict=True):
+                if cand.solution.finite and cand.solution.value <= F - o.armijo * d2 / t_k:
+                    return th_new, ga_new, cand, t_k
+            if short:
                 return None
-            cand = _evaluate(self.problem, th_new, ga_new, o, self.which)
-            if cand.solution.finite and (
-                cand.solution.value <= F - o.armijo * self.dist2(dth, dga) / t
-            ):
-                return th_new, ga_new, cand, t
-            t *= o.backtrack
+            chunk = self.BATCH
         return None
 
 
@@ -401,12 +446,13 @@ def _sampling_step(
     F = cur.solution.value
     while radius > o.xtol:
         grads = [np.concatenate([cur.dtheta, [cur.dgamma]])] if cur.differentiable else []
+        pts_th, pts_ga = [], []
         for _ in range(2 * (d + 1)):
             u = rng.standard_normal(d + 1)
             u *= radius * rng.uniform() ** (1.0 / (d + 1)) / np.linalg.norm(u)
-            th_s = project_theta(theta + o.step_theta * u[:d], problem.theta_set)
-            ga_s = project_gamma(gamma + o.step_gamma * u[d], problem.gamma_max)
-            ev = _evaluate(problem, th_s, ga_s, o, st.which)
+            pts_th.append(project_theta(theta + o.step_theta * u[:d], problem.theta_set))
+            pts_ga.append(project_gamma(gamma + o.step_gamma * u[d], problem.gamma_max))
+        for ev in st.ev.many(pts_th, pts_ga):  # one batch (the same draws as one at a time)
             if ev.differentiable:
                 grads.append(np.concatenate([ev.dtheta, [ev.dgamma]]))
         if grads:
@@ -432,7 +478,7 @@ def _descend(
     st = _Stepper(problem, opts, which)
     theta = project_theta(theta0, problem.theta_set)
     gamma = project_gamma(gamma0, problem.gamma_max)
-    cur = _evaluate(problem, theta, gamma, opts, which)
+    cur = st.ev.one(theta, gamma)
     run = _Run(
         [theta], [gamma], [cur.solution.value], [cur.dtheta], [cur.dgamma], [0.0], cur, False, ""
     )

@@ -86,20 +86,31 @@ def epsilon(n: float, gamma: Any, c: float) -> Any:
 
     ``gamma`` may be a float or an array of discounts in [0, 1).
     """
+    if isinstance(gamma, float):  # the solver's hot path: the same IEEE operations, no arrays
+        if not (math.isfinite(gamma) and 0.0 <= gamma < 1.0):
+            raise ParameterError(f"gamma must lie in [0, 1), got {gamma!r}")
+        _check_n_c(n, c)
+        return 0.0 if math.isinf(n) else gamma * c / ((1.0 - gamma) * math.sqrt(n))
     g = np.asarray(gamma, dtype=np.float64)
     if np.any(~np.isfinite(g)) or np.any(g < 0) or np.any(g >= 1):
         raise ParameterError(f"gamma must lie in [0, 1), got {gamma!r}")
+    _check_n_c(n, c)
+    out = np.zeros_like(g) if math.isinf(n) else g * c / ((1.0 - g) * math.sqrt(n))
+    return float(out) if out.ndim == 0 else out
+
+
+def _check_n_c(n: float, c: float) -> None:
     if not n > 0:
         raise ParameterError(f"the sample count n must be > 0, got {n!r}")
     if c <= 0 or not math.isfinite(c):
         raise ParameterError(f"the constant c must be a finite number > 0, got {c!r}")
-    out = np.zeros_like(g) if math.isinf(n) else g * c / ((1.0 - g) * math.sqrt(n))
-    return float(out) if out.ndim == 0 else out
 
 
 def epsilon_dgamma(n: float, gamma: Any, c: float) -> Any:
     """``dε/dγ = c / ((1 - γ)² √n)`` of (3.52); 0 for ``n = ∞``."""
     epsilon(n, gamma, c)  # validation
+    if isinstance(gamma, float):
+        return 0.0 if math.isinf(n) else c / ((1.0 - gamma) ** 2 * math.sqrt(n))
     g = np.asarray(gamma, dtype=np.float64)
     out = np.zeros_like(g) if math.isinf(n) else c / ((1.0 - g) ** 2 * math.sqrt(n))
     return float(out) if out.ndim == 0 else out
