@@ -14,6 +14,7 @@ from frugalrl.irl import (
     IRLProblem,
     OuterOptions,
     potential,
+    potential_gradient,
     potential_grid,
     scalar_lqg_irl_problem,
     simplex_lattice,
@@ -162,3 +163,54 @@ def test_grid_helpers_and_bad_input(scalar0: IRLProblem) -> None:
         OuterOptions(backtrack=1.0)
     with pytest.raises(ParameterError, match="initial_step"):
         OuterOptions(initial_step=0.0)
+
+
+# Results of solve_irl_grid_refine at x̄ = 0.4 before the outer loop batched its evaluations and
+# cached the per-γ LSTDQ solves (one point at a time): (preset, data seed) → (γ*, θ*, F*, flagged).
+# The literal seeds are flagged, so they also run the 4 validation restarts.
+_BEFORE_BATCHING = {
+    ("thesis-literal", 1): (0.0, [0.9080259484654545, 0.09197405153454555], 6.247330265926176e-07),
+    ("thesis-literal", 5): (0.0, [0.8132791379604588, 0.18672086203954116], 1.251236143827966e-05),
+    ("thesis-literal", 9): (
+        0.9344078460181808,
+        [0.928811300447805, 0.07118869955219498],
+        0.7484553059541154,
+    ),
+    ("recover-expert", 3): (
+        0.896037325806282,
+        [0.9999466371858269, 5.336281417307196e-05],
+        1.0130491494602518,
+    ),
+}
+
+
+@pytest.mark.parametrize(("preset", "seed"), list(_BEFORE_BATCHING))
+def test_batched_outer_loop_gives_the_results_of_one_point_at_a_time(
+    preset: str, seed: int
+) -> None:
+    problem = scalar_lqg_irl_problem(0.4, preset=preset, rng=np.random.default_rng(seed))  # type: ignore[arg-type]
+    res = solve_irl_grid_refine(problem)
+    gamma, theta, value = _BEFORE_BATCHING[(preset, seed)]
+    assert res.gamma == pytest.approx(gamma, abs=1e-6)
+    np.testing.assert_allclose(res.theta, theta, atol=1e-6)
+    assert res.value == pytest.approx(value, rel=1e-6, abs=1e-12)
+    assert res.validation is not None
+    assert res.validation.flagged == (preset == "thesis-literal")
+
+
+def test_batched_evaluations_equal_single_point_gradients(scalar0: IRLProblem) -> None:
+    from frugalrl.irl.inner import resolve_solver
+    from frugalrl.irl.outer import _Evaluator
+
+    ev = _Evaluator(scalar0, OuterOptions(), resolve_solver(scalar0, "auto"))
+    pts = [
+        (np.array([t0, 1.0 - t0]), g) for t0, g in ((0.2, 0.0), (0.7, 0.5), (1.0, 0.9), (0.4, 0.5))
+    ]
+    batch = ev.many([p[0] for p in pts], [p[1] for p in pts])
+    for (theta, gamma), b in zip(pts, batch, strict=True):
+        one = potential_gradient(scalar0, theta, gamma)
+        assert b.solution.status == one.solution.status
+        assert b.solution.value == pytest.approx(one.solution.value, rel=1e-12, abs=1e-15)
+        np.testing.assert_allclose(b.dtheta, one.dtheta, rtol=1e-10, atol=1e-14)
+        assert b.dgamma == pytest.approx(one.dgamma, rel=1e-10, abs=1e-14)
+        assert b.differentiable == one.differentiable

@@ -363,8 +363,9 @@ class _Evaluator:
 class _Stepper:
     """Projected steps and the Armijo line search in the α-scaled metric."""
 
-    #: Trial steps of a backtracking line search evaluated in one batch after the first trial
-    #: (the first acceptable one in backtracking order is taken, as a sequential search would).
+    #: Trial steps of a backtracking line search evaluated in one batch after the first trial,
+    #: doubling after each batch without an acceptable step (the first acceptable one in
+    #: backtracking order is taken, as a sequential search would).
     BATCH = 6
 
     def __init__(self, problem: IRLProblem, opts: OuterOptions, which: Any) -> None:
@@ -415,7 +416,7 @@ class _Stepper:
                     return th_new, ga_new, cand, t_k
             if short:
                 return None
-            chunk = self.BATCH
+            chunk = self.BATCH if chunk == 1 else 2 * chunk
         return None
 
 
