@@ -5,6 +5,8 @@ Usage::
     python benchmarks/bench_irl.py                    # timings (targets: solve < 1 s, grid < 2 s,
                                                       # pitch W₂ solve ≤ 5 s and converged)
     python benchmarks/bench_irl.py --recovery         # validated recovery over 20 data seeds
+    python benchmarks/bench_irl.py --goal04-seeds     # x̄ = 0.4 grid-refine solve, seeds 0-9,
+                                                      # both presets: median and max time
     python benchmarks/bench_irl.py --interpretations  # Fig 3.1 argmins per interpretation choice
     python benchmarks/bench_irl.py --interpretations --seeds 50 --markdown
 
@@ -109,6 +111,27 @@ def bench_solve(repeats: int = 3) -> None:
                 f"{best[1]:6.3f} s CPU (best of {repeats})  {_describe(r)}",
                 flush=True,
             )
+
+
+def bench_goal04_seeds(seeds: int = 10) -> None:
+    """``solve_irl_grid_refine`` at x̄ = 0.4 for data seeds 0..seeds-1, both presets (issue 9
+    target: literal solve ≤ 1 s). A flagged literal result also runs the validation restarts,
+    the slow case; wall and CPU time of one solve each."""
+    for preset in ("thesis-literal", "recover-expert"):
+        walls, cpus, flagged = [], [], 0
+        for seed in range(seeds):
+            p = scalar_lqg_irl_problem(0.4, rng=np.random.default_rng(seed), preset=preset)  # type: ignore[arg-type]
+            r, wall, cpu = _timed(functools.partial(solve_irl_grid_refine, p))
+            walls.append(wall)
+            cpus.append(cpu)
+            flagged += int(r.validation is not None and r.validation.flagged)
+            print(f"  {preset:14s} seed {seed}: {wall:6.3f} s wall {cpu:6.3f} s CPU", _describe(r))
+        print(
+            f"{preset:14s} x̄=0.4 seeds 0-{seeds - 1}: wall median {np.median(walls):.3f} s, max "
+            f"{max(walls):.3f} s; CPU median {np.median(cpus):.3f} s, max {max(cpus):.3f} s; "
+            f"flagged {flagged}/{seeds}",
+            flush=True,
+        )
 
 
 def _pitch_solve(system: Any, goal: Any, *, M: float, offset: bool) -> IRLResult:
@@ -239,7 +262,13 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=20, help="data seeds of the study")
     ap.add_argument("--markdown", action="store_true", help="print the study as a markdown table")
     ap.add_argument("--recovery", action="store_true", help="validated recovery over the seeds")
+    ap.add_argument(
+        "--goal04-seeds", action="store_true", help="x̄ = 0.4 solve times over seeds 0-9"
+    )
     args = ap.parse_args()
+    if args.goal04_seeds:
+        bench_goal04_seeds()
+        return
     if args.recovery:
         recovery(args.seeds)
         return
@@ -247,6 +276,7 @@ def main() -> None:
         interpretations(args.seeds, args.markdown)
         return
     bench_solve()
+    bench_goal04_seeds()
     bench_pitch()
     bench_grid()
 
