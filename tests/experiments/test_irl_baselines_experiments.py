@@ -157,3 +157,54 @@ def test_aggregate_labels_small_runs_indicative_and_compares_to_the_best_baselin
     assert len(rows) == 3 and header[0] == "case"
     comp = out.results["cases"]["scalar"]["comparison"]
     assert comp["best_baseline"] in ("bc", "girl")
+
+
+def test_mountaincar_irl_features_recover_a_linear_expert_at_gamma_zero() -> None:
+    from frugalrl.experiments.irl_baselines import (
+        MountainCarImitationFeatures,
+        mountaincar_irl_problem,
+    )
+    from frugalrl.experiments.irl_mountaincar import MountainCarFeatures
+    from frugalrl.irl import potential
+
+    rng = np.random.default_rng(0)
+    w = np.array([-0.3, 0.8, 0.1])
+
+    def expert(s: np.ndarray) -> np.ndarray:
+        return (MountainCarFeatures()(np.atleast_2d(s)) @ w).reshape(-1, 1)
+
+    s = np.column_stack([rng.uniform(-1.2, 0.5, 300), rng.uniform(-0.07, 0.07, 300)])
+    a = expert(s) + 0.3 * rng.standard_normal((300, 1))
+    s2 = s + 0.01 * rng.standard_normal(s.shape)
+    problem = mountaincar_irl_problem(expert, s, a, s2, np.zeros(300, dtype=bool))
+    phi = MountainCarImitationFeatures()(s, a)
+    assert phi.shape == (300, 4)
+    np.testing.assert_allclose(phi[:, 0], -(a[:, 0] ** 2))
+    # r₁'s action monomials, θ ∝ (1, 2w): at γ = 0 the expert is Q̂'s greedy policy and the
+    # slack vanishes, so the feasible set is η^E alone and F = 0; another target gives F > 0.
+    true = np.concatenate([[1.0], 2.0 * w])
+    assert potential(problem, true / np.linalg.norm(true), 0.0).value < 1e-8
+    wrong = np.concatenate([[1.0], 2.0 * (w + np.array([0.3, 0.0, 0.0]))])
+    assert potential(problem, wrong / np.linalg.norm(wrong), 0.0).value > 1e-3
+
+
+def test_mountaincar_unit_runs_sample_aware_irl_and_reports_its_validation() -> None:
+    small = {
+        "mc_sample_budget": 1_000,
+        "mc_checkpoints": 2,
+        "mc_eval_episodes": 1,
+        "mc_demo_episodes": 1,
+        "mc_irl_n_gammas": 4,
+        "mc_irl_n_directions": 20,
+        "irl_max_iter": 5,
+    }
+    res = _unit("mountaincar", 0, **small)
+    methods = list(res["methods"])  # type: ignore[call-overload]
+    assert methods == ["bc", "bc_imitation", "sample_aware_irl", "real_reward"]
+    irl = res["irl.mountaincar"]
+    assert isinstance(irl, dict)
+    assert 0.0 <= irl["gamma"] <= 0.99 and len(irl["theta"]) == 4
+    assert np.linalg.norm(irl["theta"]) <= 1.0 + 1e-9
+    assert isinstance(irl["validation_flagged"], bool) and irl["validation_message"]
+    assert res["gamma"][methods.index("sample_aware_irl")] == pytest.approx(irl["gamma"])  # type: ignore[index]
+    assert np.asarray(res["samples.sample_aware_irl"])[-1] <= 1_000

@@ -28,7 +28,17 @@ should have an edge: ``scalar_N10/20/50`` (N demonstrated transitions), ``scalar
 (action noise std 0.3), ``scalar_saturated`` (a saturated expert ``-u·tanh(Ks/u)`` the linear
 learner cannot represent; ``Q_x̄`` is then that of the BC fit), ``scalar_saturated_shift``
 (the same, deployed from U[-3, -1] ∪ [1, 3] instead of U[-1, 1]); and ``mountaincar``
-(BC, imitation of the BC policy, and the real reward on ``MountainCarContinuous-v0``).
+(BC, imitation of the BC policy, sample-aware IRL and the real reward on
+``MountainCarContinuous-v0``). On Mountain Car, ``sample_aware_irl`` solves (3.55) on the
+demonstrations themselves (D_LSTD = the demonstrated transitions, D_IRL = their states, π^E =
+irl-mountaincar's expert, as ``sample_aware`` uses the true expert on LQG; learner
+``π_η(s) = η·x(s)`` on :class:`~frugalrl.experiments.irl_mountaincar.MountainCarFeatures`;
+ψ quadratic in ``[x_p, x_v, a]`` with linear and constant terms; W₂², mean over D_IRL) with the
+reward features ``φ(s, a) = [-a², a·x_p, a·x_v, a]``: the action-dependent monomials of the
+imitation reward ``r₁ = -(a - w·x(s))² = -a² + 2a·(w·x(s)) - (w·x(s))²``, so that θ (on the unit
+ball) and γ are what is learned; ``r_θ = -θ₀(a - w_θ·x(s))² + (state terms)`` with
+``w_θ = θ₁:₃ / (2θ₀)``. REINFORCE then learns on ``(r_θ*, γ*)`` through
+``RewardFunctionWrapper``.
 
 Reported per case and method over seeds (95 % percentile-bootstrap CI, seeded): forward
 samples until the learned gain stays within ±5 % of the target (the deployment system's optimal
@@ -65,6 +75,7 @@ from frugalrl.experiments.irl_mountaincar import (
     GoalActionReward,
     MountainCarFeatures,
 )
+from frugalrl.features.quadratic import quadratic_features
 from frugalrl.irl import (
     IRLProblem,
     LinearPolicyClass,
@@ -89,6 +100,7 @@ from frugalrl.irl.baselines import (
     policy_gradient_jacobians,
     sigma_girl,
 )
+from frugalrl.irl.validation import validate_reward
 from frugalrl.rl.policies import LinearGaussianPolicy
 from frugalrl.rl.reinforce import ReinforceConfig, reinforce
 
@@ -105,7 +117,7 @@ LQG_METHODS = (
     "maxent",
     "real_reward",
 )
-MC_METHODS = ("bc", "bc_imitation", "real_reward")
+MC_METHODS = ("bc", "bc_imitation", "sample_aware_irl", "real_reward")
 CASES = (
     "scalar",
     "perturbed",
@@ -129,6 +141,7 @@ METHOD_LABELS = {
     "maxent": "MaxEnt IRL (LQ)",
     "real_reward": "real reward r₀ (reference)",
     "bc_imitation": "imitate BC: r = -(a - π_BC(s))²",
+    "sample_aware_irl": "sample-aware IRL (3.55), r_θ on the imitation monomials",
 }
 # The formulation that recovers the expert (docs/irl.md "exact_repr"), requested explicitly.
 _EXPERT_RECOVERING: dict[str, Any] = {
@@ -204,6 +217,10 @@ class BaselinesConfig:
     """Policies evaluated along a Mountain Car run (including 0 and the end)."""
     mc_eval_episodes: int = 5
     """Episodes per Mountain Car evaluation."""
+    mc_irl_n_gammas: int = 12
+    """Discounts in [0, 0.99] of the Mountain Car sample-aware grid before refinement."""
+    mc_irl_n_directions: int = 200
+    """Random unit-norm θ of the Mountain Car sample-aware grid (θ on the unit ball)."""
 
     def __post_init__(self) -> None:
         bad = [c for c in self.cases if c not in CASES]
@@ -229,6 +246,8 @@ class BaselinesConfig:
             "mc_demo_episodes",
             "mc_sample_budget",
             "mc_eval_episodes",
+            "mc_irl_n_gammas",
+            "mc_irl_n_directions",
         ):
             v = getattr(self, name)
             if isinstance(v, bool) or int(v) < 1:
@@ -650,6 +669,77 @@ def _run_lqg(config: BaselinesConfig, case: str, ctx: UnitContext) -> UnitResult
     return out
 
 
+@dataclass(frozen=True)
+class MountainCarQFeatures:
+    """ψ(s, a): the quadratic basis of ``[x_p(s), x_v(s), a]`` with linear and constant terms
+    (10 features, quadratic in the action: the closed-form inner solver applies)."""
+
+    def __call__(self, obs: Any, act: Any) -> FloatArray:
+        """(n, 10) features of (n, 2) observations and (n, 1) actions."""
+        x = MountainCarFeatures()(obs)[:, :2]
+        return quadratic_features(x, act, linear=True, constant=True)
+
+
+@dataclass(frozen=True)
+class MountainCarImitationFeatures:
+    """φ(s, a) = ``[-a², a·x_p(s), a·x_v(s), a]``: the action-dependent monomials of the imitation
+    reward ``r₁ = -(a - w·x(s))²`` (3.66), whose weights θ sample-aware IRL learns."""
+
+    def __call__(self, obs: Any, act: Any) -> FloatArray:
+        """(n, 4) features of (n, 2) observations and (n, 1) actions."""
+        x = MountainCarFeatures()(obs)
+        a = np.asarray(act, dtype=np.float64).reshape(-1, 1)
+        return np.asarray(np.hstack([-(a**2), a * x]), dtype=np.float64)
+
+
+@dataclass(frozen=True, eq=False)
+class _LinearReward:
+    """``r_θ(s, a) = φ(s, a)ᵀθ`` as a batched ``reward_fn(obs, act, next_obs)``."""
+
+    features: Any
+    theta: FloatArray
+
+    def __call__(self, obs: FloatArray, act: FloatArray, next_obs: FloatArray) -> FloatArray:
+        return np.asarray(self.features(obs, act) @ self.theta, dtype=np.float64)
+
+
+def mountaincar_irl_problem(
+    expert: Any, states: FloatArray, actions: FloatArray, next_states: FloatArray, terminal: Any
+) -> IRLProblem:
+    """The (3.55) problem of the ``mountaincar`` case (module docstring) on demonstrated
+    transitions ``(s, a, s')`` with termination flags."""
+    return IRLProblem(
+        expert=expert,
+        lstd=Triplets(states, actions, next_states),
+        irl_states=states,
+        reward_features=MountainCarImitationFeatures(),
+        q_features=MountainCarQFeatures(),
+        policy=LinearPolicyClass(1, 3, MountainCarFeatures(), "η·x(s)"),
+        theta_set="ball",
+        distance="w2_squared",
+        aggregate="mean",
+        lstd_terminated=np.asarray(terminal, dtype=bool),
+        info={"setting": "mountaincar", "reward": "imitation monomials [-a², a·x_p, a·x_v, a]"},
+    )
+
+
+def _mc_solve(config: BaselinesConfig, problem: IRLProblem, rng: np.random.Generator) -> Any:
+    d = rng.standard_normal((config.mc_irl_n_directions, problem.reward_dim))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    grid = potential_grid(problem, np.linspace(0.0, problem.gamma_max, config.mc_irl_n_gammas), d)
+    return solve_irl_grid_refine(
+        problem, grid=grid, n_starts=3, options=OuterOptions(max_iter=config.irl_max_iter)
+    )
+
+
+def _mc_horizon(gamma: float) -> int:
+    """REINFORCE horizon on ``(r_θ*, γ*)``: where ``γ*^H = 0.1``, between bc_imitation's 50 and
+    the real reward's 500 steps."""
+    if gamma <= 0.0:
+        return 50
+    return int(max(50, min(500, math.ceil(math.log(0.1) / math.log(gamma)))))
+
+
 @dataclass(frozen=True, eq=False)
 class _Imitation:
     target: BCPolicy
@@ -684,7 +774,7 @@ def _run_mountaincar(config: BaselinesConfig, ctx: UnitContext) -> UnitResult:
     rng = ctx.rng
     # Demonstrations: expert episodes with action noise std expert_noise.
     env = gym.make("MountainCarContinuous-v0")
-    S, A = [], []
+    S, A, S2, T = [], [], [], []
     try:
         for ep in range(config.mc_demo_episodes):
             obs, _ = env.reset(seed=int(rng.integers(2**31 - 1)))
@@ -693,6 +783,8 @@ def _run_mountaincar(config: BaselinesConfig, ctx: UnitContext) -> UnitResult:
                 S.append(np.asarray(obs, dtype=np.float64))
                 A.append(a)
                 obs, _r, term, trunc, _ = env.step(np.clip(a, -1, 1).astype(np.float32))
+                S2.append(np.asarray(obs, dtype=np.float64))
+                T.append(bool(term))
                 if term or trunc:
                     break
             _ = ep
@@ -715,10 +807,25 @@ def _run_mountaincar(config: BaselinesConfig, ctx: UnitContext) -> UnitResult:
     reach = [0.0 if bc_ret >= thr else math.inf]
     gap = [(expert_return - bc_ret) / abs(expert_return)]
     wall = [t_bc]
-    for i, method in enumerate(MC_METHODS[1:], start=1):
-        reward: Any = _Imitation(bc) if method == "bc_imitation" else r0
-        gamma, h, std = (0.9, 50, 0.3) if method == "bc_imitation" else (0.99, 500, 1.0)
+    gammas = [math.nan]
+    # Fixed per-method seed offsets (a new method does not move the others' seeds).
+    offsets = {"bc_imitation": 1, "real_reward": 2, "sample_aware_irl": 3}
+    for method in MC_METHODS[1:]:
         t0 = time.perf_counter()
+        irl_res = None
+        if method == "bc_imitation":
+            reward: Any = _Imitation(bc)
+            gamma, h, std = 0.9, 50, 0.3
+        elif method == "sample_aware_irl":
+            problem = mountaincar_irl_problem(
+                expert, np.asarray(S), np.asarray(A), np.asarray(S2), T
+            )
+            irl_res = _mc_solve(config, problem, np.random.default_rng([ctx.seed, 4099]))
+            reward = _LinearReward(problem.reward_features, np.asarray(irl_res.theta))
+            gamma, h, std = float(irl_res.gamma), _mc_horizon(float(irl_res.gamma)), 0.3
+        else:
+            reward = r0
+            gamma, h, std = 0.99, 500, 1.0
         rcfg = ReinforceConfig(
             sample_budget=config.mc_sample_budget,
             horizon=h,
@@ -734,7 +841,7 @@ def _run_mountaincar(config: BaselinesConfig, ctx: UnitContext) -> UnitResult:
         wenv = RewardFunctionWrapper(gym.make("MountainCarContinuous-v0"), reward)
         policy = LinearGaussianPolicy(3, 1, std=np.full(1, std), features=feats)
         try:
-            res = reinforce(wenv, policy, rcfg, seed=ctx.seed + 7919 * i)
+            res = reinforce(wenv, policy, rcfg, seed=ctx.seed + 7919 * offsets[method])
         finally:
             wenv.close()
         samples = res.curve.samples.astype(np.float64)
@@ -754,16 +861,54 @@ def _run_mountaincar(config: BaselinesConfig, ctx: UnitContext) -> UnitResult:
         wall.append(time.perf_counter() - t0)
         reach.append(samples_above(samples[idx], rets, thr))
         gap.append(float((expert_return - rets[-1]) / abs(expert_return)))
+        gammas.append(gamma)
         out[f"samples.{method}"] = samples[idx]
         out[f"return.{method}"] = rets
+        if irl_res is not None:
+            # Validation by the forward learner (SPEC §5): the policy REINFORCE learned on
+            # (r_θ*, γ*) beside the expert on D_IRL (W₂, 3.38).
+            learned = _ClippedPolicy(policy.with_params(res.curve.params[-1]))
+            val = validate_reward(
+                theta=np.asarray(irl_res.theta),
+                gamma=float(irl_res.gamma),
+                value=float(irl_res.value),
+                irl_states=problem.irl_states,
+                expert_actions=problem.expert_actions,
+                reward_matrices=None,
+                dynamics=None,
+                oracle=_TrainedPolicy(learned),
+            )
+            th = np.asarray(irl_res.theta, dtype=np.float64)
+            out["irl.mountaincar"] = {
+                "theta": th.tolist(),
+                "gamma": float(irl_res.gamma),
+                "F": float(irl_res.value),
+                "converged": bool(irl_res.converged),
+                "stop_reason": str(irl_res.stop_reason),
+                "imitated_weights": (th[1:] / (2.0 * th[0])).tolist() if th[0] > 0 else None,
+                "horizon": h,
+                "validation_flagged": bool(val.flagged),
+                "validation_w2_relative": val.w2_relative,
+                "validation_message": val.message,
+            }
     out.update(
         reach=np.asarray(reach),
         final_gap=np.asarray(gap),
         wall=np.asarray(wall),
-        gamma=np.array([math.nan, 0.9, 0.99]),
-        greedy_gain_error=np.full(3, math.nan),
+        gamma=np.asarray(gammas),
+        greedy_gain_error=np.full(len(MC_METHODS), math.nan),
     )
     return out
+
+
+@dataclass(frozen=True, eq=False)
+class _TrainedPolicy:
+    """A policy oracle ``(θ, γ) → policy`` that returns the policy already trained on (θ, γ)."""
+
+    policy: Any
+
+    def __call__(self, theta: FloatArray, gamma: float) -> Any:
+        return self.policy
 
 
 @dataclass(frozen=True, eq=False)
@@ -849,10 +994,11 @@ def _aggregate(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> Ou
             )
         # Sample-aware IRL vs the best baseline (every method but itself and the real reward).
         sentence = ""
-        if "sample_aware" in methods:
+        sa_key = next((m for m in ("sample_aware", "sample_aware_irl") if m in methods), None)
+        if sa_key is not None:
             base = [m for m in methods if not m.startswith("sample_aware") and m != "real_reward"]
             best = min(base, key=lambda m: (stats[m]["median_samples"], stats[m]["final_gap"]))
-            sa, bb = stats["sample_aware"]["median_samples"], stats[best]["median_samples"]
+            sa, bb = stats[sa_key]["median_samples"], stats[best]["median_samples"]
             if not math.isfinite(sa) and not math.isfinite(bb):
                 verdict, ratio = "neither reaches", math.nan
             elif not math.isfinite(sa):
@@ -880,9 +1026,32 @@ def _aggregate(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> Ou
                     f"; from demonstrations only {fmt_samples(d['median_samples'])} "
                     f"({d['n_reached']}/{len(runs)})"
                 )
+            mc_irl = ""
+            irl_runs = [r["irl.mountaincar"] for r in runs if "irl.mountaincar" in r]
+            if irl_runs:
+                n_flag = sum(bool(x["validation_flagged"]) for x in irl_runs)
+                g_med = float(np.median([x["gamma"] for x in irl_runs]))
+                w2 = [x["validation_w2_relative"] for x in irl_runs]
+                w2_med = float(np.median([v for v in w2 if v is not None] or [math.nan]))
+                stats[sa_key]["irl"] = {
+                    "median_gamma_star": g_med,
+                    "flagged": n_flag,
+                    "n": len(irl_runs),
+                    "median_validation_w2_relative": w2_med,
+                    "theta_star": [x["theta"] for x in irl_runs],
+                    "imitated_weights": [x["imitated_weights"] for x in irl_runs],
+                }
+                mc_irl = (
+                    f"; γ* median {g_med:.3g}, validation (REINFORCE policy on r_θ* vs the "
+                    f"expert, W₂ on D_IRL, median {w2_med:.1%} of the expert's mean |a|) "
+                    + (f"FLAGGED in {n_flag}/{len(irl_runs)} runs" if n_flag else "passed")
+                )
+                key_numbers[f"{case}: sample-aware IRL validation flagged"] = (
+                    f"{n_flag}/{len(irl_runs)}"
+                )
             sentence = (
                 f"{case}: sample-aware IRL {fmt_samples(sa)} samples (median; "
-                f"{stats['sample_aware']['n_reached']}/{len(runs)} reach){demos_only} vs best "
+                f"{stats[sa_key]['n_reached']}/{len(runs)} reach){demos_only}{mc_irl} vs best "
                 f"baseline {METHOD_LABELS[best]} {fmt_samples(bb)} "
                 f"({stats[best]['n_reached']}/{len(runs)}) → {verdict}{how}"
             )
