@@ -359,12 +359,14 @@ def _exact_batch(
         fidx = idx[ok]
         if fidx.size:
             Ef, mf, rf = Eb[ok], m[ok], rho[ok]
+            fval_known: FloatArray | None = None
             if p == 1:
                 width = np.sqrt(rf / Ef[:, 0, 0])
                 cand = np.stack([mf[:, 0] - width, mf[:, 0] + width], axis=1)  # (F, 2)
                 fv = _f_linear(problem, cand.reshape(-1, 1)).reshape(-1, 2)
                 pick = np.argmax(fv, axis=1)
                 eta_star = cand[np.arange(cand.shape[0]), pick][:, None]
+                fval_known = fv[np.arange(cand.shape[0]), pick]  # f at η*, already computed
             elif ascent:
                 x = problem.policy_state_features
                 assert x is not None
@@ -377,7 +379,7 @@ def _exact_batch(
             else:
                 center = np.asarray(np.linalg.solve(qd.G, qd.h), dtype=np.float64)
                 eta_star = _max_convex_on_ellipsoid(Ef, mf, rf, qd.G, center)
-            fval = _f_linear(problem, eta_star)
+            fval = fval_known if fval_known is not None else _f_linear(problem, eta_star)
             dm = eta_star - mf
             grad_g = 2.0 * np.einsum("kij,kj->ki", Ef, dm)
             grad_f = _f_grad_linear(problem, eta_star)
