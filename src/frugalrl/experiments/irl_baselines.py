@@ -1117,7 +1117,11 @@ def _aggregate(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> Ou
             "and MaxEnt use the LQ model (A, B); GIRL, Σ-GIRL and sample-aware IRL do not. "
             "'sample_aware' uses the thesis's feature Q_x̄^{π^E}, computed in closed form from the "
             "true expert (information the demonstrations alone do not carry); "
-            "'sample_aware_demos' fits the expert and Q_x̄ to the demonstrations instead."
+            "'sample_aware_demos' fits the expert and Q_x̄ to the demonstrations instead. On "
+            "Mountain Car, 'sample_aware_irl' learns (θ, γ) for φ = [-a², a·x_p, a·x_v, a] (the "
+            "action monomials of r₁ = -(a - w·x(s))², θ on the unit ball) from the "
+            "demonstrations; it is validated by the forward learner (W₂ on D_IRL of the "
+            "REINFORCE policy on r_θ* against the expert; flagged above 5 %)."
         ),
     )
 
