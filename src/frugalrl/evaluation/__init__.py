@@ -12,7 +12,7 @@ from frugalrl.evaluation.returns import (
     trajectory_returns,
     undiscounted_returns,
 )
-from frugalrl.evaluation.stats import CurveStats, bootstrap_ci, mean_ci
+from frugalrl.evaluation.stats import CurveStats, bootstrap_ci, mean_ci, seed_ci, seed_ci_label
 from frugalrl.evaluation.transfer_metrics import (
     TransferMetrics,
     area_under_curve,
@@ -33,6 +33,8 @@ __all__ = [
     "jumpstart",
     "mean_ci",
     "rewards_to_go",
+    "seed_ci",
+    "seed_ci_label",
     "time_to_threshold",
     "trajectory_returns",
     "transfer_efficiency",

@@ -36,6 +36,7 @@ where ``Δψ̄ = agg_s ψ(s, π_η*(s)) - agg_s ψ(s, π^E(s))``; for a scalar `
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -44,7 +45,7 @@ import scipy.optimize
 
 from frugalrl._validation import FloatArray, check_discount
 from frugalrl.errors import ParameterError
-from frugalrl.irl.problem import ExpertQ, IRLProblem, expert_q
+from frugalrl.irl.problem import ExpertQ, IRLProblem, _call_features, expert_q
 from frugalrl.irl.w2 import w2_ascent, w2_max_on_ellipsoid
 
 __all__ = [
@@ -358,12 +359,14 @@ def _exact_batch(
         fidx = idx[ok]
         if fidx.size:
             Ef, mf, rf = Eb[ok], m[ok], rho[ok]
+            fval_known: FloatArray | None = None
             if p == 1:
                 width = np.sqrt(rf / Ef[:, 0, 0])
                 cand = np.stack([mf[:, 0] - width, mf[:, 0] + width], axis=1)  # (F, 2)
                 fv = _f_linear(problem, cand.reshape(-1, 1)).reshape(-1, 2)
                 pick = np.argmax(fv, axis=1)
                 eta_star = cand[np.arange(cand.shape[0]), pick][:, None]
+                fval_known = fv[np.arange(cand.shape[0]), pick]  # f at η*, already computed
             elif ascent:
                 x = problem.policy_state_features
                 assert x is not None
@@ -376,7 +379,7 @@ def _exact_batch(
             else:
                 center = np.asarray(np.linalg.solve(qd.G, qd.h), dtype=np.float64)
                 eta_star = _max_convex_on_ellipsoid(Ef, mf, rf, qd.G, center)
-            fval = _f_linear(problem, eta_star)
+            fval = fval_known if fval_known is not None else _f_linear(problem, eta_star)
             dm = eta_star - mf
             grad_g = 2.0 * np.einsum("kij,kj->ki", Ef, dm)
             grad_f = _f_grad_linear(problem, eta_star)
@@ -528,45 +531,7 @@ def _solve(
     slack = float(problem.slack_value(gamma))
     if solver in ("exact", "ascent"):
         b = _exact_batch(problem, omega[None], np.array([slack]), ascent=solver == "ascent")
-        code = int(b.status[0])
-        if code == STATUS_CODES["optimal"]:
-            lam = float(b.multipliers[0])
-            note = (
-                "the feasible set is the single point η^E (no slack, expert greedy): F is not "
-                "differentiable here"
-                if math.isinf(lam)
-                else ""
-            )
-            return InnerSolution(
-                theta,
-                gamma,
-                float(b.values[0]),
-                b.etas[0].copy(),
-                "optimal",
-                note,
-                lam,
-                float(b.constraint[0]),
-                solver,
-            )
-        if code == STATUS_CODES["unbounded"]:
-            reason = (
-                f"{_UNBOUNDED_REASON}; largest curvature of agg_s Q̂(s, π_η(s)) in η is "
-                f"{float(b.max_curvature[0]):.4g} ≥ 0"
-            )
-            return InnerSolution(
-                theta, gamma, math.inf, None, "unbounded", reason, 0.0, 0.0, solver
-            )
-        return InnerSolution(
-            theta,
-            gamma,
-            _infeasible_value(problem),
-            None,
-            "infeasible",
-            _INFEASIBLE_REASON + _infeasible_note(problem),
-            0.0,
-            0.0,
-            solver,
-        )
+        return _batch_solution(problem, b, 0, theta, gamma, solver)
     eta, status, reason = _general(problem, omega, slack, options)
     if status == "optimal":
         assert eta is not None
@@ -586,6 +551,73 @@ def _solve(
     if status == "infeasible":
         reason += _infeasible_note(problem)
     return InnerSolution(theta, gamma, value, None, status, reason, 0.0, 0.0, "general")
+
+
+def _batch_solution(
+    problem: IRLProblem, b: _Batch, i: int, theta: FloatArray, gamma: float, solver: str
+) -> InnerSolution:
+    """The :class:`InnerSolution` of row ``i`` of a closed-form batch."""
+    code = int(b.status[i])
+    if code == STATUS_CODES["optimal"]:
+        lam = float(b.multipliers[i])
+        note = (
+            "the feasible set is the single point η^E (no slack, expert greedy): F is not "
+            "differentiable here"
+            if math.isinf(lam)
+            else ""
+        )
+        return InnerSolution(
+            theta,
+            gamma,
+            float(b.values[i]),
+            b.etas[i].copy(),
+            "optimal",
+            note,
+            lam,
+            float(b.constraint[i]),
+            solver,
+        )
+    if code == STATUS_CODES["unbounded"]:
+        reason = (
+            f"{_UNBOUNDED_REASON}; largest curvature of agg_s Q̂(s, π_η(s)) in η is "
+            f"{float(b.max_curvature[i]):.4g} ≥ 0"
+        )
+        return InnerSolution(theta, gamma, math.inf, None, "unbounded", reason, 0.0, 0.0, solver)
+    return InnerSolution(
+        theta,
+        gamma,
+        _infeasible_value(problem),
+        None,
+        "infeasible",
+        _INFEASIBLE_REASON + _infeasible_note(problem),
+        0.0,
+        0.0,
+        solver,
+    )
+
+
+def _solve_many(
+    problem: IRLProblem,
+    thetas: Sequence[FloatArray],
+    gammas: Sequence[float],
+    eqs: Sequence[ExpertQ],
+    solver: ResolvedSolver,
+    options: InnerOptions,
+) -> list[InnerSolution]:
+    """:func:`_solve` at K points ``(θ_k, γ_k)``; one closed-form batch for the exact solvers
+    (the same numbers as K single calls, to rounding), one point at a time otherwise."""
+    if solver not in ("exact", "ascent") or len(thetas) <= 1:
+        return [
+            _solve(problem, t, g, eq, solver, options)
+            for t, g, eq in zip(thetas, gammas, eqs, strict=True)
+        ]
+    omegas = np.stack([eq.omega(t) for t, eq in zip(thetas, eqs, strict=True)])
+    slacks = np.array([float(problem.slack_value(g)) for g in gammas])
+    b = _exact_batch(problem, omegas, slacks, ascent=solver == "ascent")
+    return [
+        _batch_solution(problem, b, i, t, g, solver)
+        for i, (t, g) in enumerate(zip(thetas, gammas, strict=True))
+    ]
 
 
 def _infeasible_note(problem: IRLProblem) -> str:
@@ -614,17 +646,34 @@ def potential(
 
 
 def _gradient_from(problem: IRLProblem, sol: InnerSolution, eq: ExpertQ) -> PotentialGradient:
+    return _gradients_from(problem, [sol], [eq])[0]
+
+
+def _gradients_from(
+    problem: IRLProblem, sols: Sequence[InnerSolution], eqs: Sequence[ExpertQ]
+) -> list[PotentialGradient]:
+    """Envelope gradients (3.56) at several inner solutions; the learner's Q features
+    ``agg_s ψ(s, π_η*(s))`` of all of them come from one batched call of ψ."""
     zeros = np.zeros(problem.reward_dim)
-    if not sol.finite or math.isinf(sol.multiplier):
-        return PotentialGradient(sol, zeros, 0.0, False)
-    assert sol.eta is not None
-    dpsi = problem.learner_q_features(sol.eta) - problem.expert_q_features
-    dg_dtheta = -eq.weights.T @ dpsi
-    dg_dgamma = -float(dpsi @ (eq.weights_dgamma @ sol.theta)) - float(
-        problem.slack_dgamma(sol.gamma)
-    )
-    lam = sol.multiplier
-    return PotentialGradient(sol, -lam * dg_dtheta, -lam * dg_dgamma, True)
+    out: list[PotentialGradient] = [PotentialGradient(s, zeros, 0.0, False) for s in sols]
+    idx = [i for i, s in enumerate(sols) if s.finite and not math.isinf(s.multiplier)]
+    if not idx:
+        return out
+    n = problem.irl_states.shape[0]
+    acts = np.concatenate([problem.actions(sols[i].eta) for i in idx])
+    states = problem.irl_states if len(idx) == 1 else np.tile(problem.irl_states, (len(idx), 1))
+    psi = _call_features("Q features ψ", problem.q_features, states, acts, problem.q_dim)
+    learner = problem.weight * psi.reshape(len(idx), n, -1).sum(axis=1)
+    for row, i in enumerate(idx):
+        sol, eq = sols[i], eqs[i]
+        dpsi = np.asarray(learner[row], dtype=np.float64) - problem.expert_q_features
+        dg_dtheta = -eq.weights.T @ dpsi
+        dg_dgamma = -float(dpsi @ (eq.weights_dgamma @ sol.theta)) - float(
+            problem.slack_dgamma(sol.gamma)
+        )
+        lam = sol.multiplier
+        out[i] = PotentialGradient(sol, -lam * dg_dtheta, -lam * dg_dgamma, True)
+    return out
 
 
 def potential_gradient(
