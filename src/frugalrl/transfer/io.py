@@ -169,6 +169,19 @@ def _expect(kind: str, got: TripletDims, want: TripletDims | None, where: Path) 
         )
 
 
+def _model_dims(
+    meta: dict[str, Any], directory: Path, obs_dim: int | None, act_dim: int | None
+) -> TripletDims:
+    """The saved ``dims`` of a one-domain model, checked against any given ``obs_dim`` /
+    ``act_dim``."""
+    dims = _dims(meta, "dims", directory)
+    want = TripletDims(
+        dims.obs_dim if obs_dim is None else obs_dim, dims.act_dim if act_dim is None else act_dim
+    )
+    _expect("state/action", dims, want, directory)
+    return dims
+
+
 def save_mapping(path: PathLike, mapping: Mapping) -> Path:
     """Save a :class:`Mapping` (encoder, decoder, dims, config) to the directory ``path``."""
     if not isinstance(mapping, Mapping):
@@ -224,11 +237,7 @@ def load_transition_model(
     ``act_dim`` other than the saved one raises :class:`DataFormatError`."""
     directory = Path(path)
     meta, state = _load(directory, TRANSITION_FORMAT)
-    dims = _dims(meta, "dims", directory)
-    want = TripletDims(
-        dims.obs_dim if obs_dim is None else obs_dim, dims.act_dim if act_dim is None else act_dim
-    )
-    _expect("state/action", dims, want, directory)
+    dims = _model_dims(meta, directory, obs_dim, act_dim)
     try:
         network = NetworkConfig.from_dict(meta.get("network", {}))
     except FrugalError as exc:
@@ -396,11 +405,7 @@ def load_predictor(
 
     directory = Path(path)
     meta, state = _load(directory, PREDICTOR_FORMAT)
-    dims = _dims(meta, "dims", directory)
-    want = TripletDims(
-        dims.obs_dim if obs_dim is None else obs_dim, dims.act_dim if act_dim is None else act_dim
-    )
-    _expect("state/action", dims, want, directory)
+    dims = _model_dims(meta, directory, obs_dim, act_dim)
     try:
         spec = PredictorSpec.from_dict(meta.get("spec"))
         encoding = ActionEncoding.from_dict(meta.get("action_encoding"))
