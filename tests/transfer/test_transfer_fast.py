@@ -26,7 +26,7 @@ from frugalrl.transfer import (
     autoencoder_loss,
     fit_gaan,
 )
-from frugalrl.transfer._fast import FastGAAN, FusedNet, unpad
+from frugalrl.transfer._fast import FastGAAN, FusedNet, flush_denormals, unpad
 from frugalrl.transfer._reference import fit_gaan_reference
 
 NETWORKS = {
@@ -270,3 +270,31 @@ def test_mapping_inference_equals_the_modules(batch_size: int) -> None:
     assert got.dtype == np.float64 and got.flags.c_contiguous
     np.testing.assert_allclose(got, expected_s, rtol=1e-5, atol=1e-6)
     np.testing.assert_allclose(mapping.decode(got, batch_size=batch_size), expected_t, atol=1e-5)
+
+
+def _denormal_survives() -> bool:
+    return float(torch.tensor([1e-39], dtype=torch.float32).mul_(1.0)) != 0.0
+
+
+def test_flush_denormals_flushes_inside_and_restores_the_mode_after() -> None:
+    assert _denormal_survives()  # torch's default: denormals kept
+    with flush_denormals() as supported:
+        if not supported:  # pragma: no cover - non-x86 CPUs
+            pytest.skip("this CPU cannot flush denormals")
+        assert not _denormal_survives()
+    assert _denormal_survives()
+    # a caller that already flushes keeps flushing
+    torch.set_flush_denormal(True)
+    try:
+        with flush_denormals():
+            assert not _denormal_survives()
+        assert not _denormal_survives()
+    finally:
+        torch.set_flush_denormal(False)
+    assert _denormal_survives()
+
+
+def test_fit_gaan_leaves_the_denormal_mode_as_it_found_it() -> None:
+    source, target = _data(120, 40, 3)
+    fit_gaan(source, target, SMALL_RUN, seed=0)
+    assert _denormal_survives()

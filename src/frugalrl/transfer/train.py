@@ -37,7 +37,7 @@ from tqdm.auto import tqdm
 from frugalrl._validation import FloatArray
 from frugalrl.data.types import Triplets
 from frugalrl.errors import ConfigError, EmptyDataError, NonFiniteError, ParameterError, ShapeError
-from frugalrl.transfer._fast import FastGAAN
+from frugalrl.transfer._fast import FastGAAN, flush_denormals
 from frugalrl.transfer._torch import (
     adam,
     check_seed,
@@ -642,7 +642,7 @@ def fit_gaan(
         disc, pre_hist = pretrain_discriminator(target, cfg, seed=s_disc, negatives=negatives)
         lap("pretrain")
 
-        with torch.no_grad():
+        with torch.no_grad(), flush_denormals():
             loop = _adversarial_loop(
                 cfg,
                 autoencoder,
