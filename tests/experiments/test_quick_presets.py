@@ -34,6 +34,12 @@ def test_quick_preset_runs_and_writes_outputs(name: str, tmp_path: Path) -> None
     assert doc["verdict"].startswith("indicative (quick preset)")
     if name == "tl-control":
         _check_tl_control_curves(doc, tmp_path)
+    if name == "tl-synthetic-budget":
+        # the claim stands beside least squares on the same L target rows, per L
+        by_l = doc["results"]["linear_by_target_size"]
+        assert set(by_l) == {str(L) for L in config.target_sizes}
+        assert all(v > 0 for v in by_l.values())
+        assert "linear least squares on the same L target triplets" in doc["measured"]
 
 
 def _check_tl_control_curves(doc: dict, folder: Path) -> None:

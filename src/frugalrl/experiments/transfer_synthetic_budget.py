@@ -159,6 +159,12 @@ def _aggregate(config: SyntheticBudgetConfig, results: Mapping[str, UnitResult])
         )
     all_runs = list(results.values())
     persistence = float(np.mean([r[f"persistence_{stat}"] for r in all_runs]))
+    # least squares on the same L target rows: the baseline a user tries first (per L)
+    linear = {
+        L: float(np.mean([r[f"linear_{stat}"] for r in all_runs if int(r["target_size"]) == L]))
+        for L in config.target_sizes
+        if any(int(r["target_size"]) == L for r in all_runs)
+    }
     panels = []
     hlines = []
     for env in config.sources:
@@ -167,7 +173,11 @@ def _aggregate(config: SyntheticBudgetConfig, results: Mapping[str, UnitResult])
         panels.append(
             (f"synthetic triplets from {name}", panel, "synthetic triplets S", f"{stat} error")
         )
-        hlines.append({f"persistence ({persistence:.3g})": persistence})
+        lines = {f"persistence ({persistence:.3g})": persistence}
+        lo, hi = min(linear.values()), max(linear.values())
+        span = f"{lo:.2g}" if f"{lo:.2g}" == f"{hi:.2g}" else f"{lo:.2g}-{hi:.2g} over L"
+        lines[f"linear LS on the L target rows ({span})"] = float(np.mean(list(linear.values())))
+        hlines.append(lines)
     fig = log_axes(
         band_figure(panels, hlines=hlines, suptitle="Fig 4.4: error vs synthetic budget")
     )
@@ -187,6 +197,7 @@ def _aggregate(config: SyntheticBudgetConfig, results: Mapping[str, UnitResult])
         early[name] = bool(later.size > 0 and drop > 0 and base - float(later[0]) >= 0.5 * drop)
         key_numbers[f"{name}: S=0"] = base
         key_numbers[f"{name}: S={int(budgets[-1])}"] = float(c.mean[-1])
+        key_numbers[f"{name}: linear LS"] = linear[L]
     reproduced = bool(helps) and all(helps.values()) and all(early.values())
     n_runs = min(len(r) for r in by_setting.values())
     measured = (
@@ -196,7 +207,12 @@ def _aggregate(config: SyntheticBudgetConfig, results: Mapping[str, UnitResult])
             f"{key_numbers[f'{k}: S={int(budgets[-1])}']:.3g} at S={int(budgets[-1])}"
             for k in helps
         )
-        + f" (persistence {persistence:.3g}). Synthetic data lower the error at every budget in "
+        + f" (persistence {persistence:.3g}; linear least squares on the same L target "
+        "triplets: "
+        + ", ".join(f"L={L} {v:.3g}" for L, v in linear.items())
+        + f"; best model of any budget below linear least squares in "
+        f"{sum(float(np.min(c.mean)) < linear[L] for (_, L), c in curves.items())}"
+        f"/{len(curves)} settings). Synthetic data lower the error at every budget in "
         f"{sum(helps.values())}/{len(helps)} settings; most of the gain comes with the first "
         f"budget in {sum(early.values())}/{len(early)}."
     )
@@ -217,6 +233,7 @@ def _aggregate(config: SyntheticBudgetConfig, results: Mapping[str, UnitResult])
             "curves": {f"{short_name(e)}/L={L}": c.to_dict() for (e, L), c in curves.items()},
             "persistence": persistence,
             "linear": float(np.mean([r[f"linear_{stat}"] for r in all_runs])),
+            "linear_by_target_size": {str(L): v for L, v in linear.items()},
             "transfer_helps_at_every_budget": helps,
             "gain_mostly_from_first_budget": early,
             "gaan_seconds_mean": float(np.mean([r["gaan_seconds"] for r in all_runs])),
