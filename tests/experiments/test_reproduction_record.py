@@ -76,6 +76,32 @@ def test_add_run_then_mark_stale(tmp_path: Path) -> None:
     assert "**Stale.** defaults changed" in (root / DOC_FILE).read_text(encoding="utf-8")
 
 
+def test_unit_compute_counts_only_the_recorded_seeds(tmp_path: Path) -> None:
+    # a folder resumed with fewer seeds holds extra units; they are not part of this run
+    exp = get_experiment("selftest")
+    run = tmp_path / "run"
+    for seeds in ([0, 1, 2], [0, 1]):
+        run_experiment(
+            "selftest",
+            resolve_config(exp.config_cls),
+            run,
+            seeds=seeds,
+            backend="serial",
+            progress=False,
+            resume=True,
+        )
+    seeds_seen = []
+    for path in (run / "units").glob("*.json"):
+        doc = json.loads(path.read_text())
+        doc["meta"]["seconds"] = 100.0 * (doc["meta"]["seed"] + 1)  # 100, 200, 300 s per unit
+        path.write_text(json.dumps(doc))
+        seeds_seen.append(doc["meta"]["seed"])
+    assert sorted(seeds_seen) == [0, 0, 1, 1, 2, 2]  # two settings per seed
+    entry = add_run(tmp_path / "repo", run, command="x")
+    assert entry.seeds == (0, 1)
+    assert entry.compute_seconds == 600.0  # seeds 0 and 1, not the stored seed-2 units
+
+
 def test_a_changed_config_is_custom_and_flagged(tmp_path: Path) -> None:
     exp = get_experiment("irl-landscape")
     records = {

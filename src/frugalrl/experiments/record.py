@@ -192,10 +192,14 @@ def entry_from_run(
         raise DataFormatError(f"{run_dir}: manifest and results name different experiments")
     exp = get_experiment(name)
     compute = 0.0
+    run_seeds = set(manifest.get("seeds") or ())
     for unit_json in (run_dir / "units").rglob("*.json"):
         meta = _read_json(unit_json)
         if isinstance(meta, dict):
-            secs = meta.get("seconds", (meta.get("meta") or {}).get("seconds"))
+            unit_meta = meta.get("meta") or {}
+            if run_seeds and unit_meta.get("seed", next(iter(run_seeds))) not in run_seeds:
+                continue  # a unit of a larger seed set that shared the folder (--resume)
+            secs = meta.get("seconds", unit_meta.get("seconds"))
             if isinstance(secs, int | float):
                 compute += float(secs)
     if wall_seconds is None:
