@@ -5,9 +5,10 @@ A unit is one GAAN fit: (source, target size ``L``, seed). Inside it, ``T_L`` is
 first ``L`` target triplets and used as ``T̂_T`` of Algorithm 3; the source set is mapped once,
 shuffled, and transition models are trained on the ``L`` target triplets plus the first ``S``
 synthetic ones for every budget ``S`` (nested subsets; ``S = 0`` is ``T_L`` itself, no transfer),
-each from the same initial weights. Compute: one GAAN fit per unit (≈ 215 s with Table 4.2's
-settings here) plus ``len(budgets)`` transition fits (``100 · (L + S) / 100`` Adam steps each);
-the full run, 2 sources × 3 sizes × 20 seeds = 120 units, is about 7.5 CPU-hours.
+each from the same initial weights. Compute: one GAAN fit per unit (≈ 110 s with Table 4.2's
+settings here since session 9) plus ``len(budgets)`` transition fits (``100 · (L + S) / 100``
+Adam steps each): measured ≈ 138 s per unit with another run on the second core (18 units,
+2 484 s), so the full run, 2 sources × 3 sizes × 20 seeds = 120 units, is about 4.6 CPU-hours.
 """
 
 from __future__ import annotations

@@ -5,8 +5,9 @@ A unit is (target size ``L``, seed): ``T_L`` on the first ``L`` target triplets 
 Algorithm 3), one GAAN mapping per source against it (:func:`frugalrl.transfer.
 fit_multi_source`), then ``T_src_L^S`` per source and ``T_multi_L^{S·k}`` (all sources) with the
 fixed budget ``S`` per source, beside persistence and least squares on the same ``L`` triplets.
-Compute: two GAAN fits per unit (≈ 2 × 215 s with Table 4.2's settings here); the default run,
-7 sizes × 5 seeds = 35 units, is about 4.5 CPU-hours.
+Compute: two GAAN fits per unit (≈ 2 × 110 s with Table 4.2's settings here since session 9);
+the default run, 7 sizes × 5 seeds = 35 units, measured 10 190 s of unit compute (≈ 2.8
+CPU-hours, two runs sharing the 2 cores).
 """
 
 from __future__ import annotations
