@@ -34,12 +34,28 @@ def test_quick_preset_runs_and_writes_outputs(name: str, tmp_path: Path) -> None
     assert doc["verdict"].startswith("indicative (quick preset)")
     if name == "tl-control":
         _check_tl_control_curves(doc, tmp_path)
+    if name == "tl-mappings":
+        _check_mapping_choice(doc, config)
     if name == "tl-synthetic-budget":
         # the claim stands beside least squares on the same L target rows, per L
         by_l = doc["results"]["linear_by_target_size"]
         assert set(by_l) == {str(L) for L in config.target_sizes}
         assert all(v > 0 for v in by_l.values())
         assert "linear least squares on the same L target triplets" in doc["measured"]
+
+
+def _check_mapping_choice(doc: dict, config: object) -> None:
+    """The mapping of record is the random-exploration argmin (the box only scores it); the box
+    argmin is reported apart, as the oracle choice."""
+    res = doc["results"]
+    for L in config.target_sizes:  # type: ignore[attr-defined]
+        pools = {k: v for k, v in res["median_error"].items() if f"_{L}^" in k and "[" in k}
+        assert pools
+        chosen = min(pools, key=lambda k: pools[k]["random"])
+        assert res["chosen_mapping_per_L"][str(L)] == chosen
+        assert res["oracle_mapping_per_L"][str(L)] == min(pools, key=lambda k: pools[k]["box"])
+        t_l = res["median_error"][f"T_{L}"]["box"]
+        assert res["aim_met"][str(L)] == (pools[chosen]["box"] <= 0.5 * t_l)
 
 
 def _check_tl_control_curves(doc: dict, folder: Path) -> None:
@@ -75,3 +91,30 @@ def test_lqg_basics_quick_reproduces_the_expert_gain(tmp_path: Path) -> None:
     assert abs(res["expert_gain"] - 0.5884) < 1e-4
     assert res["lstdq_max_coef_error"] < 1e-8
     assert all(abs(e + 0.5884) < 0.05 for e in res["final_eta"])
+
+
+def test_tl_mappings_never_chooses_on_the_box_test_set(tmp_path: Path) -> None:
+    # Make the random-exploration argmin and the box argmin differ on purpose: the mapping of
+    # record must follow the random-exploration set, the box argmin is only the oracle line.
+    from frugalrl.runner.store import RunStore
+
+    exp = get_experiment("tl-mappings")
+    config = resolve_config(exp.config_cls, preset=exp.quick)
+    run_experiment("tl-mappings", config, tmp_path, seeds=[0], backend="serial", progress=False)
+    store = RunStore(tmp_path)
+    units = exp.units(config, [0])
+    results = {u.key: store.load_unit(u.key) for u in units}
+    assert all(r is not None for r in results.values())
+    L = config.target_sizes[0]
+    pools = [k for k in results if f"/L={L}/" in k and "map=" in k]
+    assert len(pools) >= 2
+    good_on_random, good_on_box = pools[0], pools[1]
+    for k in pools:
+        results[k]["errors"] = {"random": 1.0, "box": 1.0}
+    results[good_on_random]["errors"] = {"random": 1e-6, "box": 0.5}
+    results[good_on_box]["errors"] = {"random": 0.5, "box": 1e-6}
+    out = exp.aggregate(config, results).results
+    chosen, oracle = out["chosen_mapping_per_L"][str(L)], out["oracle_mapping_per_L"][str(L)]
+    assert chosen.endswith(f"[{good_on_random.split('map=')[1]}]")
+    assert oracle.endswith(f"[{good_on_box.split('map=')[1]}]")
+    assert out["median_error"][chosen]["box"] == 0.5

@@ -284,7 +284,13 @@ def _aggregate(config: MappingsConfig, results: Mapping[str, UnitResult]) -> Out
         }
         rows.append((name, "-", "-", _fmt(medians[name]["random"]), _fmt(medians[name]["box"])))
     verdicts: list[str] = []
+    # The mapping of record is chosen on the random-exploration test set (drawn like the target
+    # training rows, so it plays the part of a validation set) and scored on the uniform box,
+    # which never chooses anything. The box argmin is also reported, labelled as the optimistic
+    # oracle choice it is.
     best: dict[int, tuple[str, float]] = {}
+    chooser: dict[int, float] = {}
+    oracle: dict[int, tuple[str, float]] = {}
     ratios: dict[str, float] = {}
     coverage: dict[str, float] = {}
     for L in config.target_sizes:
@@ -304,21 +310,27 @@ def _aggregate(config: MappingsConfig, results: Mapping[str, UnitResult]) -> Out
                 rows.append(
                     (label, f"{ratio:.3g}", f"{cov:.3f}", _fmt(st["random"]), _fmt(st["box"]))
                 )
-                if L not in best or st["box"][0] < best[L][1]:
-                    best[L] = (label, st["box"][0])
+                if L not in best or st["random"][0] < chooser[L]:
+                    best[L], chooser[L] = (label, st["box"][0]), st["random"][0]
+                if L not in oracle or st["box"][0] < oracle[L][1]:
+                    oracle[L] = (label, st["box"][0])
         b_label, b_val = best[L]
         beats = b_val <= 0.5 * t_l
+        o_label, o_val = oracle[L]
         verdicts.append(
-            f"L = {L}: best mapping {b_label} has uniform-box median {b_val:.3g} = "
-            f"{b_val / t_l:.3g}× T_{L} ({t_l:.3g}); aim ≤ 0.5×: {'met' if beats else 'NOT met'}; "
+            f"L = {L}: the mapping chosen on the random-exploration set, {b_label}, has "
+            f"uniform-box median {b_val:.3g} = {b_val / t_l:.3g}× T_{L} ({t_l:.3g}); aim ≤ 0.5×: "
+            f"{'met' if beats else 'NOT met'} (the box's own argmin over the "
+            f"{len(config.sources) * len(config.mappings)} pools, an optimistic oracle choice: "
+            f"{o_label} {o_val / t_l:.3g}×); "
             f"linear LS ({L}) {lin:.3g}, persistence {medians['persistence']['box'][0]:.3g}, "
             f"T_{config.large_target} {medians[f'T_{config.large_target}']['box'][0]:.3g}."
         )
     any_beats = any(best[L][1] < medians[f"T_{L}"]["box"][0] for L in config.target_sizes)
     measured = " ".join(verdicts) + (
-        " Some mapping beats the target-only T_L on the uniform box."
+        " The chosen mapping beats the target-only T_L on the uniform box at some L."
         if any_beats
-        else " No mapping beats the target-only T_L on the uniform box."
+        else " The chosen mapping does not beat the target-only T_L on the uniform box at any L."
     )
     cov_d = {
         f"D_T ({L})": float(np.mean([base[s]["coverage"][f"D_T ({L})"] for s in seeds]))
@@ -332,7 +344,9 @@ def _aggregate(config: MappingsConfig, results: Mapping[str, UnitResult]) -> Out
         "L). 'coverage' is the share of uniform-box states with a training state within the "
         "median nearest-neighbour distance of the target states; the target data alone cover "
         + ", ".join(f"{k}: {v:.3f}" for k, v in cov_d.items())
-        + ". Only training data chose the models; the test sets only score them."
+        + ". The mapping of record per L is the one with the lowest random-exploration median "
+        "(that set is drawn like the target training rows); the uniform box only scores it. "
+        "The box argmin is reported beside it as an oracle choice, optimistic by construction."
     )
     caveat = settings_note(config)
     if caveat:
@@ -342,7 +356,12 @@ def _aggregate(config: MappingsConfig, results: Mapping[str, UnitResult]) -> Out
         "median_error_ci": {k: {t: list(v[t][1:]) for t in v} for k, v in medians.items()},
         "box_ratio_to_T_L": ratios,
         "coverage": {**coverage, **cov_d},
-        "best_mapping_per_L": {str(L): best[L][0] for L in config.target_sizes},
+        "chosen_mapping_per_L": {str(L): best[L][0] for L in config.target_sizes},
+        "oracle_mapping_per_L": {str(L): oracle[L][0] for L in config.target_sizes},
+        "oracle_aim_met": {
+            str(L): bool(oracle[L][1] <= 0.5 * medians[f"T_{L}"]["box"][0])
+            for L in config.target_sizes
+        },
         "aim_met": {
             str(L): bool(best[L][1] <= 0.5 * medians[f"T_{L}"]["box"][0])
             for L in config.target_sizes
@@ -373,9 +392,13 @@ def _aggregate(config: MappingsConfig, results: Mapping[str, UnitResult]) -> Out
             )
         },
         key_numbers={
-            **{f"best mapping L={L}": best[L][0] for L in config.target_sizes},
+            **{f"chosen mapping L={L}": best[L][0] for L in config.target_sizes},
             **{
-                f"best box ratio L={L}": best[L][1] / medians[f"T_{L}"]["box"][0]
+                f"chosen box ratio L={L}": best[L][1] / medians[f"T_{L}"]["box"][0]
+                for L in config.target_sizes
+            },
+            **{
+                f"oracle box ratio L={L}": oracle[L][1] / medians[f"T_{L}"]["box"][0]
                 for L in config.target_sizes
             },
         },
