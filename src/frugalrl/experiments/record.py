@@ -197,7 +197,8 @@ def entry_from_run(
         meta = _read_json(unit_json)
         if isinstance(meta, dict):
             unit_meta = meta.get("meta") or {}
-            if run_seeds and unit_meta.get("seed", next(iter(run_seeds))) not in run_seeds:
+            seed = unit_meta.get("seed")
+            if run_seeds and seed is not None and seed not in run_seeds:
                 continue  # a unit of a larger seed set that shared the folder (--resume)
             secs = meta.get("seconds", unit_meta.get("seconds"))
             if isinstance(secs, int | float):

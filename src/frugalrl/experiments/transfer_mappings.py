@@ -289,13 +289,13 @@ def _aggregate(config: MappingsConfig, results: Mapping[str, UnitResult]) -> Out
     # which never chooses anything. The box argmin is also reported, labelled as the optimistic
     # oracle choice it is.
     best: dict[int, tuple[str, float]] = {}
-    chooser: dict[int, float] = {}
     oracle: dict[int, tuple[str, float]] = {}
     ratios: dict[str, float] = {}
     coverage: dict[str, float] = {}
     for L in config.target_sizes:
         t_l = medians[f"T_{L}"]["box"][0]
         lin = medians[f"linear LS ({L})"]["box"][0]
+        pools: list[str] = []
         for env in config.sources:
             for spec in config.mappings:
                 key = f"L={L}/src={short_name(env)}/map={_safe(spec)}"
@@ -304,16 +304,17 @@ def _aggregate(config: MappingsConfig, results: Mapping[str, UnitResult]) -> Out
                 st = {t: _stat([r["errors"][t] for r in unit_res]) for t in ("random", "box")}
                 cov = float(np.mean([r["coverage"] for r in unit_res]))
                 medians[label] = st
+                pools.append(label)
                 ratio = st["box"][0] / t_l
                 ratios[label] = ratio
                 coverage[label] = cov
                 rows.append(
                     (label, f"{ratio:.3g}", f"{cov:.3f}", _fmt(st["random"]), _fmt(st["box"]))
                 )
-                if L not in best or st["random"][0] < chooser[L]:
-                    best[L], chooser[L] = (label, st["box"][0]), st["random"][0]
-                if L not in oracle or st["box"][0] < oracle[L][1]:
-                    oracle[L] = (label, st["box"][0])
+        chosen = min(pools, key=lambda k: medians[k]["random"][0])
+        top = min(pools, key=lambda k: medians[k]["box"][0])
+        best[L] = (chosen, medians[chosen]["box"][0])
+        oracle[L] = (top, medians[top]["box"][0])
         b_label, b_val = best[L]
         beats = b_val <= 0.5 * t_l
         o_label, o_val = oracle[L]

@@ -166,6 +166,12 @@ def _aggregate(config: SyntheticBudgetConfig, results: Mapping[str, UnitResult])
         for L in config.target_sizes
         if any(int(r["target_size"]) == L for r in all_runs)
     }
+    lo, hi = min(linear.values()), max(linear.values())
+    span = f"{lo:.2g}" if f"{lo:.2g}" == f"{hi:.2g}" else f"{lo:.2g}-{hi:.2g} over L"
+    reference_lines = {
+        f"persistence ({persistence:.3g})": persistence,
+        f"linear LS on the L target rows ({span})": float(np.mean(list(linear.values()))),
+    }
     panels = []
     hlines = []
     for env in config.sources:
@@ -174,11 +180,7 @@ def _aggregate(config: SyntheticBudgetConfig, results: Mapping[str, UnitResult])
         panels.append(
             (f"synthetic triplets from {name}", panel, "synthetic triplets S", f"{stat} error")
         )
-        lines = {f"persistence ({persistence:.3g})": persistence}
-        lo, hi = min(linear.values()), max(linear.values())
-        span = f"{lo:.2g}" if f"{lo:.2g}" == f"{hi:.2g}" else f"{lo:.2g}-{hi:.2g} over L"
-        lines[f"linear LS on the L target rows ({span})"] = float(np.mean(list(linear.values())))
-        hlines.append(lines)
+        hlines.append(reference_lines)
     fig = log_axes(
         band_figure(panels, hlines=hlines, suptitle="Fig 4.4: error vs synthetic budget")
     )
