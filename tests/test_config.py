@@ -5,6 +5,7 @@ hypothesis fuzz: any input gives the dataclass or a one-line ConfigError, never 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,23 +17,33 @@ from hypothesis import strategies as st
 
 from frugalrl.config import (
     MAX_CONFIG_BYTES,
+    MEMORY_SHARE,
     Count,
+    DecayFactor,
     Discount,
+    ExplorationStd,
     FiniteFloat,
+    GridSize,
+    LearningRate,
     PositiveFloat,
     PositiveOrInf,
     Samples,
+    StdDev,
     TorchDevice,
     Width,
     add_seed_arguments,
     apply_overrides,
+    check_file_types,
+    check_memory,
     describe,
+    memory_guard,
     parse_cli_value,
+    physical_memory,
     read_toml,
     seeds_from_args,
     validate,
 )
-from frugalrl.errors import ConfigError
+from frugalrl.errors import ConfigError, FrugalError
 
 
 @dataclass(frozen=True)
@@ -253,3 +264,128 @@ def test_fuzz_cli_strings(key: str, text: str) -> None:
         assert str(exc) and "\n" not in str(exc)
         return
     assert isinstance(cfg, Outer)
+
+
+# -- issue 19: typed TOML values, hard bounds, devices, the step-size and std types -------------
+
+
+@pytest.mark.parametrize(
+    ("data", "match"),
+    [
+        ({"budget": "40"}, r"^budget: must be an integer, not the string '40' \(a TOML file"),
+        ({"flag": "yes"}, r"^flag: must be true or false, not the string 'yes'"),
+        ({"flag": 1}, r"^flag: must be true or false, not 1"),
+        ({"std": "0.5"}, r"^std: must be a number, not the string '0.5'"),
+        ({"goals": "0.1, 0.2"}, r"^goals: must be a list, not the string"),
+        ({"goals": [0.1, "0.2"]}, r"^goals\[1\]: must be a number, not the string '0.2'"),
+        ({"cap": "3"}, r"^cap: must be an integer, not the string '3'"),
+        ({"inner": {"widths": ["8"]}}, r"^inner.widths\[0\]: must be an integer, not the string"),
+    ],
+)
+def test_file_values_are_typed_strictly(data: dict[str, Any], match: str) -> None:
+    with pytest.raises(ConfigError, match=match) as exc:
+        check_file_types(Outer, data)
+    assert "\n" not in str(exc.value)
+    # the same strings from --set are parsed by the field's type
+    validate(Outer, apply_overrides(Outer, {}, {"budget": "40", "flag": "yes", "std": "0.5"}))
+
+
+def test_file_values_of_the_right_type_pass() -> None:
+    good = {
+        "budget": 40,
+        "std": 1,  # an integer for a float field
+        "m": "inf",  # the one string spelling of a float
+        "goals": [0, 0.5],
+        "flag": True,
+        "mode": "mean",
+        "cap": 3,
+        "inner": {"widths": [8.0], "device": "cpu"},  # an integral float for an int field
+        "nope": "x",  # unknown fields are left to validate()
+    }
+    check_file_types(Outer, good, where="f.toml: ")
+    with pytest.raises(ConfigError, match=r"^f.toml: budget: must be an integer"):
+        check_file_types(Outer, {"budget": "1"}, where="f.toml: ")
+
+
+def _one_field(tp: Any, default: Any) -> type:
+    """A config with the single field ``x: tp = default``."""
+    return dataclasses.make_dataclass("One", [("x", tp, default)], frozen=True)
+
+
+@pytest.mark.parametrize(
+    ("tp", "text", "match"),
+    [
+        (StdDev, "1e-300", r"must be >= 1e-06 \(a smaller std overflows"),
+        (StdDev, "1e300", r"must be <= 1e\+06"),
+        (StdDev, "0", "must be > 0"),
+        (StdDev, "inf", "must be a finite number"),
+        (ExplorationStd, "0", "must be > 0"),
+        (ExplorationStd, "1e-6", r"must be >= 0.001 \(with less exploration noise"),
+        (LearningRate, "1e300", r"must be <= 10 \(larger steps diverge"),
+        (LearningRate, "-inf", "must be > 0"),
+        (LearningRate, "inf", "must be a finite number"),
+        (DecayFactor, "1e300", "must be <= 1"),
+        (DecayFactor, "0", "must be > 0"),
+    ],
+)
+def test_std_and_step_size_types(tp: Any, text: str, match: str) -> None:
+    One = _one_field(tp, 0.5)
+    with pytest.raises(ConfigError, match=match):
+        validate(One, apply_overrides(One, {}, {"x": text}), allow_large=True)
+    assert validate(One, {"x": 0.5}).x == 0.5
+
+
+@pytest.mark.parametrize(
+    ("tp", "value", "hard"),
+    [
+        (Samples, 10**11, "10_000_000_000"),
+        (Count, 10**9, "100_000_000"),
+        (GridSize, 10**9, "1_000_000"),
+        (Width, 10**6, "65_536"),
+    ],
+)
+def test_hard_bounds_are_not_lifted_by_allow_large(tp: Any, value: int, hard: str) -> None:
+    One = _one_field(tp, 2)
+    with pytest.raises(ConfigError, match=rf"^x: must be <= {hard} \(a hard bound") as exc:
+        validate(One, {"x": value}, allow_large=True)
+    assert "\n" not in str(exc.value)
+    with pytest.raises(ConfigError, match=rf"a size bound: pass --allow-large.*{hard} at most"):
+        validate(One, {"x": value})
+
+
+def test_check_memory_against_this_machine() -> None:
+    total = physical_memory()
+    assert total is not None and total > 2**20
+    check_memory({"small": 1e6})
+    with pytest.raises(ConfigError, match=r"\(huge: .* GiB\), more than 50% .* lower huge$"):
+        check_memory({"small": 1.0, "huge": 2 * MEMORY_SHARE * total})
+
+
+def test_memory_guard_turns_memory_errors_into_one_line_errors() -> None:
+    def allocate() -> None:
+        raise MemoryError  # what numpy raises for an array that does not fit
+
+    expected = r"^not enough memory for the grid \(this machine has"
+    with pytest.raises(ConfigError, match=expected), memory_guard("the grid"):
+        allocate()
+    with memory_guard("nothing"):
+        pass
+
+
+def test_meta_and_missing_devices_are_refused() -> None:
+    import torch
+
+    with pytest.raises(ConfigError, match=r"inner.device: 'meta' is torch's shape-only device"):
+        validate(Outer, {"inner": {"device": "meta"}})
+    if not torch.cuda.is_available():
+        with pytest.raises(ConfigError, match="'cuda:0' is not available: torch finds no cuda"):
+            validate(Outer, {"inner": {"device": "cuda:0"}})
+    if not torch.backends.mps.is_available():
+        with pytest.raises(ConfigError, match="'mps' is not available"):
+            validate(Outer, {"inner": {"device": "mps"}})
+    assert validate(Outer, {"inner": {"device": "cpu"}}).inner.device == "cpu"
+
+
+def test_hard_bound_errors_are_frugal_errors() -> None:
+    with pytest.raises(FrugalError):
+        validate(Outer, {"budget": 10**12}, allow_large=True)

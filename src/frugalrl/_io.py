@@ -5,7 +5,8 @@ Files get the usual mode of a new file (``0o666`` minus the process umask), as i
 ``open(path, "w")``. A failed write (no space left, no permission, a file where a folder should
 be) raises :class:`~frugalrl.errors.OutputError` with a one-line message, and leaves ``path`` as it
 was. :func:`read_json` reads a JSON file and turns every way it can be broken into a
-:class:`~frugalrl.errors.DataFormatError`.
+:class:`~frugalrl.errors.DataFormatError`; :func:`read_bounded` reads any file frugalrl loads with
+a size limit, refusing devices (``/dev/zero``), FIFOs and folders before reading a byte.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import json
 import math
 import os
 import secrets
+import stat
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
@@ -26,17 +28,26 @@ import numpy as np
 from frugalrl.errors import DataFormatError, FrugalError, OutputError
 
 __all__ = [
+    "MAX_JSON_BYTES",
+    "MAX_WEIGHTS_BYTES",
     "atomic_open",
     "atomic_save_npz",
     "atomic_write_bytes",
     "atomic_write_json",
     "atomic_write_text",
+    "npy_claim",
     "output_error",
+    "read_bounded",
     "read_json",
     "to_jsonable",
 ]
 
 _NO_SPACE = (errno.ENOSPC, errno.EDQUOT)
+
+MAX_JSON_BYTES = 64 * 2**20
+"""Default size limit of a JSON file read by :func:`read_json` (metadata, manifests, results)."""
+MAX_WEIGHTS_BYTES = 2**30
+"""Size limit of a weights or arrays file (``weights.pt``, an IRL result's ``.npz``)."""
 
 
 def output_error(path: str | os.PathLike[str], exc: OSError) -> OutputError:
@@ -149,17 +160,139 @@ def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> None:
     atomic_write_text(path, text + "\n")
 
 
-def read_json(path: str | os.PathLike[str], *, what: str = "file") -> Any:
-    """The JSON value stored in ``path``. A missing, unreadable, non-UTF-8, invalid or too deeply
-    nested file raises :class:`DataFormatError` naming ``what`` it is (e.g. ``"manifest"``)."""
+class _UnreadableError(Exception):
+    """Why a file cannot be read (internal: turned into a :class:`DataFormatError`)."""
+
+
+def _file_kind(mode: int) -> str:
+    """What a non-regular file is, for messages."""
+    for test, kind in (
+        (stat.S_ISDIR, "a folder"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return kind
+    return "a special file"
+
+
+def _size_text(n: int) -> str:
+    """``n`` bytes as a short text (``"16 MiB"``, ``"300 bytes"``)."""
+    if n >= 2**30:
+        return f"{n / 2**30:.3g} GiB"
+    if n >= 2**20:
+        return f"{n / 2**20:.3g} MiB"
+    return f"{n} bytes"
+
+
+def _check_regular(mode: int, size: int, max_bytes: int) -> None:
+    """Refuse (:class:`_UnreadableError`) a non-regular file or one over ``max_bytes``."""
+    if not stat.S_ISREG(mode):
+        raise _UnreadableError(
+            f"it is {_file_kind(mode)}, not a regular file; pass the path of a saved file"
+        )
+    if size > max_bytes:
+        raise _UnreadableError(
+            f"it is {_size_text(size)}, more than the {_size_text(max_bytes)} limit for such a "
+            "file: it is not a file frugalrl wrote, or it is damaged"
+        )
+
+
+def _read_at_most(fh: IO[bytes], limit: int, hint: int) -> bytes:
+    """Up to ``limit`` bytes of ``fh``: a first read of ``hint`` bytes (the expected size), then
+    1 MiB chunks, so memory never exceeds what was actually read."""
+    parts = [fh.read(min(hint, limit))]
+    total = len(parts[0])
+    while total < limit:
+        chunk = fh.read(min(2**20, limit - total))
+        if not chunk:
+            break
+        parts.append(chunk)
+        total += len(chunk)
+    return parts[0] if len(parts) == 1 else b"".join(parts)
+
+
+def _bounded_bytes(name: str, max_bytes: int) -> bytes:
+    """The bytes of the regular file ``name`` (at most ``max_bytes``); raises
+    :class:`_UnreadableError` with the reason otherwise."""
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+    flags |= getattr(os, "O_BINARY", 0)
     try:
-        with open(path, encoding="utf-8") as fh:
-            return json.load(fh)
+        st = os.stat(name)  # follows symlinks: a link to /dev/zero is a character device
+        _check_regular(st.st_mode, st.st_size, max_bytes)
+        # O_NONBLOCK: if the path was swapped for a FIFO since the stat, open does not block.
+        with os.fdopen(os.open(name, flags), "rb") as fh:
+            st = os.fstat(fh.fileno())
+            _check_regular(st.st_mode, st.st_size, max_bytes)
+            data = _read_at_most(fh, max_bytes + 1, st.st_size + 1)
+    except OSError as exc:
+        raise _UnreadableError(exc.strerror or str(exc).splitlines()[0]) from None
+    if len(data) > max_bytes:
+        raise _UnreadableError(
+            f"it grew past the {_size_text(max_bytes)} limit while being read; read it again "
+            "once it is complete"
+        )
+    return data
+
+
+def _check_limit(max_bytes: int) -> None:
+    if isinstance(max_bytes, bool) or not isinstance(max_bytes, int) or max_bytes < 0:
+        raise ValueError(f"max_bytes must be an integer >= 0, got {max_bytes!r}")
+
+
+def read_bounded(path: str | os.PathLike[str], *, max_bytes: int, what: str = "file") -> bytes:
+    """The bytes of the regular file ``path``, at most ``max_bytes`` of them.
+
+    A path that is not a regular file once symlinks are followed (a folder, ``/dev/zero``, a
+    FIFO, a socket) is refused before it is opened, and checked again on the opened file; a file
+    larger than ``max_bytes`` is refused by its size, and at most ``max_bytes + 1`` bytes are
+    read, so a file growing while it is read cannot exhaust memory. Every failure, ``OSError``
+    included, is a one-line :class:`DataFormatError` naming ``what`` the file is:
+    ``"<what> <path> cannot be read: <reason>"``.
+    """
+    _check_limit(max_bytes)
+    name = os.fspath(path)
+    try:
+        return _bounded_bytes(name, max_bytes)
+    except _UnreadableError as exc:
+        raise DataFormatError(f"{what} {name} cannot be read: {exc}") from None
+
+
+def read_json(
+    path: str | os.PathLike[str], *, what: str = "file", max_bytes: int = MAX_JSON_BYTES
+) -> Any:
+    """The JSON value stored in ``path``. A missing, unreadable, non-regular (``/dev/zero``),
+    larger than ``max_bytes``, non-UTF-8, invalid or too deeply nested file raises
+    :class:`DataFormatError` naming ``what`` it is (e.g. ``"manifest"``)."""
+    _check_limit(max_bytes)
+    try:
+        return json.loads(_bounded_bytes(os.fspath(path), max_bytes).decode("utf-8"))
     except RecursionError:
         reason = "it is nested too deeply"
-    except (OSError, ValueError) as exc:  # UnicodeDecodeError and JSONDecodeError are ValueErrors
-        reason = getattr(exc, "strerror", None) or str(exc).splitlines()[0]
+    except (_UnreadableError, ValueError) as exc:  # ValueError: UnicodeDecode, JSONDecode
+        reason = str(exc).splitlines()[0]
     raise DataFormatError(f"{what} {os.fspath(path)} cannot be read as JSON: {reason}")
+
+
+def npy_claim(member: IO[bytes]) -> tuple[tuple[int, ...], np.dtype[Any], int] | None:
+    """The shape, dtype and byte count an ``.npy`` stream's header claims, read without
+    allocating the array; the stream is left at the start of the data. None: a ``.npy`` format
+    version other than 1.0 and 2.0 (the ones numpy writes).
+
+    Raises:
+        ValueError: the header is malformed.
+    """
+    version = np.lib.format.read_magic(member)
+    if version == (1, 0):
+        shape, _, dtype = np.lib.format.read_array_header_1_0(member)
+    elif version == (2, 0):
+        shape, _, dtype = np.lib.format.read_array_header_2_0(member)
+    else:
+        return None
+    dims = tuple(int(d) for d in shape)
+    return dims, dtype, math.prod(dims) * int(dtype.itemsize)
 
 
 def atomic_save_npz(path: str | os.PathLike[str], **arrays: Any) -> None:

@@ -15,6 +15,15 @@ what pydantic does not do for us:
 - size bounds (sample budgets, network widths, iteration counts): a value above the bound is a
   clear error unless the caller passes ``allow_large=True`` (the CLI's ``--allow-large``), so a
   typo like ``sample_budget=1e12`` cannot start a run that never ends or exhausts memory;
+- hard bounds that ``allow_large`` does not lift: a generous absolute cap per size type
+  (:class:`SizeBound`), the memory a config's arrays need against this machine's physical
+  memory (:func:`check_memory`, called by the configs that allocate arrays from their sizes),
+  and :func:`memory_guard`, which turns a ``MemoryError`` into a one-line error;
+- values of a typed source (a TOML file) checked strictly before validation
+  (:func:`check_file_types`): ``"40"`` or ``"yes"`` in a file are refused, while ``--set``
+  strings are parsed by the field's type;
+- torch devices checked on this machine (``meta`` and devices torch cannot compute on here are
+  refused);
 - one-line error messages naming the field, the rule and the fix (:class:`ConfigError`);
 - ``--set`` strings parsed by the field's type (:func:`parse_cli_value`), dotted paths into
   nested configs (:func:`apply_overrides`), TOML files read with a size limit (:func:`read_toml`);
@@ -27,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import contextlib
 import dataclasses
 import inspect
 import itertools
@@ -37,7 +47,7 @@ import textwrap
 import tomllib
 import types
 import typing
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
@@ -50,13 +60,17 @@ from frugalrl.errors import ConfigError, FrugalError
 __all__ = [
     "MAX_CONFIG_BYTES",
     "MAX_SEED",
+    "MEMORY_SHARE",
     "Count",
+    "DecayFactor",
     "Discount",
     "Epochs",
+    "ExplorationStd",
     "FiniteFloat",
     "GridSize",
     "HoldOutFraction",
     "Iterations",
+    "LearningRate",
     "NonNegativeFloat",
     "NonNegativeInt",
     "PositiveFloat",
@@ -67,6 +81,7 @@ __all__ = [
     "Samples",
     "Seed",
     "SizeBound",
+    "StdDev",
     "TorchDevice",
     "UnitFraction",
     "UnitInterval",
@@ -74,11 +89,15 @@ __all__ = [
     "add_config_arguments",
     "add_seed_arguments",
     "apply_overrides",
+    "check_file_types",
+    "check_memory",
     "describe",
     "field_docs",
     "field_type",
+    "memory_guard",
     "parse_cli_value",
     "parse_overrides",
+    "physical_memory",
     "read_toml",
     "seeds_from_args",
     "validate",
@@ -108,19 +127,36 @@ def _not_bool(value: Any) -> Any:
 @dataclasses.dataclass(frozen=True)
 class SizeBound:
     """Upper bound on a size (samples, widths, iterations), lifted by ``allow_large=True``
-    (``--allow-large``). Used as ``Annotated[int, ..., AfterValidator(SizeBound(10**8))]``."""
+    (``--allow-large``), and a hard bound that nothing lifts. Used as
+    ``Annotated[int, ..., AfterValidator(SizeBound(10**8, hard=10**10))]``.
+
+    The hard bound is a generous absolute cap (16 to 1000 times :attr:`cap`): a size beyond it
+    cannot run on the machines frugalrl targets (its arrays would not fit, or the run would not
+    end), so ``--allow-large`` still ends in a clear error instead of a crash or a hang. What the
+    arrays of a whole config need is checked against this machine's memory separately
+    (:func:`check_memory`)."""
 
     cap: int
     """Largest value accepted without ``allow_large``."""
+    hard: int | None = None
+    """Largest value accepted at all (None: no hard bound)."""
 
     def __call__(self, value: Any, info: ValidationInfo) -> Any:
-        """Refuse ``value`` above :attr:`cap` unless the validation context allows large sizes."""
+        """Refuse ``value`` above :attr:`cap` unless the validation context allows large sizes,
+        and above :attr:`hard` always."""
         context = info.context if isinstance(info.context, Mapping) else {}
         items = value if isinstance(value, tuple | list) else [value]
+        over_hard = self.hard is not None and any(v > self.hard for v in items)
         if not context.get("allow_large", False) and any(v > self.cap for v in items):
+            hint = f"; {self.hard:_} at most even then" if over_hard else ""
             raise ValueError(
                 f"must be <= {self.cap:_} (a size bound: pass --allow-large, or "
-                "allow_large=True, to lift it)"
+                f"allow_large=True, to lift it{hint})"
+            )
+        if over_hard:
+            raise ValueError(
+                f"must be <= {self.hard:_} (a hard bound that --allow-large does not lift: "
+                "larger sizes do not fit in memory or do not finish)"
             )
         return value
 
@@ -149,38 +185,197 @@ PositiveInt = Annotated[int, _NB, Field(ge=1)]
 """An integer >= 1 without an upper bound."""
 NonNegativeInt = Annotated[int, _NB, Field(ge=0)]
 """An integer >= 0 without an upper bound."""
-Samples = Annotated[int, _NB, Field(ge=1), AfterValidator(SizeBound(10**8))]
-"""A sample budget: 1 ≤ n ≤ 10⁸ (one environment step = one sample)."""
-Rows = Annotated[int, _NB, Field(ge=1), AfterValidator(SizeBound(10**7))]
-"""A number of dataset rows, states or episodes: 1 ≤ n ≤ 10⁷."""
-RowsOrZero = Annotated[int, _NB, Field(ge=0), AfterValidator(SizeBound(10**7))]
-"""A number of dataset rows that may be zero (e.g. a synthetic budget): 0 ≤ n ≤ 10⁷."""
-Count = Annotated[int, _NB, Field(ge=1), AfterValidator(SizeBound(10**6))]
-"""A count of things (initial states, evaluation episodes, restarts): 1 ≤ n ≤ 10⁶."""
-GridSize = Annotated[int, _NB, Field(ge=2), AfterValidator(SizeBound(10**4))]
-"""Points of a grid axis: 2 ≤ n ≤ 10⁴."""
-Iterations = Annotated[int, _NB, Field(ge=0), AfterValidator(SizeBound(10**5))]
-"""Iterations of an outer loop: 0 ≤ n ≤ 10⁵."""
-Epochs = Annotated[int, _NB, Field(ge=0), AfterValidator(SizeBound(10**5))]
-"""Training epochs: 0 ≤ n ≤ 10⁵ (0 leaves a model untrained)."""
-Width = Annotated[int, _NB, Field(ge=1), AfterValidator(SizeBound(4096))]
-"""A hidden-layer width or batch dimension: 1 ≤ n ≤ 4096."""
+Samples = Annotated[int, _NB, Field(ge=1), AfterValidator(SizeBound(10**8, hard=10**10))]
+"""A sample budget: 1 ≤ n ≤ 10⁸ (one environment step = one sample); hard bound 10¹⁰."""
+Rows = Annotated[int, _NB, Field(ge=1), AfterValidator(SizeBound(10**7, hard=10**9))]
+"""A number of dataset rows, states or episodes: 1 ≤ n ≤ 10⁷; hard bound 10⁹ (8 GB per float
+column)."""
+RowsOrZero = Annotated[int, _NB, Field(ge=0), AfterValidator(SizeBound(10**7, hard=10**9))]
+"""A number of dataset rows that may be zero (e.g. a synthetic budget): 0 ≤ n ≤ 10⁷; hard bound
+10⁹."""
+Count = Annotated[int, _NB, Field(ge=1), AfterValidator(SizeBound(10**6, hard=10**8))]
+"""A count of things (initial states, evaluation episodes, restarts, horizons): 1 ≤ n ≤ 10⁶;
+hard bound 10⁸."""
+GridSize = Annotated[int, _NB, Field(ge=2), AfterValidator(SizeBound(10**4, hard=10**6))]
+"""Points of a grid axis: 2 ≤ n ≤ 10⁴; hard bound 10⁶."""
+Iterations = Annotated[int, _NB, Field(ge=0), AfterValidator(SizeBound(10**5, hard=10**8))]
+"""Iterations of an outer loop: 0 ≤ n ≤ 10⁵; hard bound 10⁸."""
+Epochs = Annotated[int, _NB, Field(ge=0), AfterValidator(SizeBound(10**5, hard=10**8))]
+"""Training epochs: 0 ≤ n ≤ 10⁵ (0 leaves a model untrained); hard bound 10⁸."""
+Width = Annotated[int, _NB, Field(ge=1), AfterValidator(SizeBound(4096, hard=2**16))]
+"""A hidden-layer width or batch dimension: 1 ≤ n ≤ 4096; hard bound 65 536 (one square layer
+of that width holds 16 GiB of float32 weights)."""
 
-_DEVICES = ("cpu", "cuda", "mps", "xpu", "meta")
+
+@dataclasses.dataclass(frozen=True)
+class _Within:
+    """Bounds checked after a type's basic range (``> 0``, finite), so that ``-1`` still reads
+    "must be > 0" and ``inf`` "must be a finite number"; each bound comes with its reason."""
+
+    lo: float | None = None
+    """Smallest value accepted."""
+    hi: float | None = None
+    """Largest value accepted."""
+    lo_why: str = ""
+    """Why smaller values are refused."""
+    hi_why: str = ""
+    """Why larger values are refused."""
+
+    def __call__(self, value: float) -> float:
+        """Refuse ``value`` outside ``[lo, hi]``, with the reason."""
+        if self.lo is not None and value < self.lo:
+            raise ValueError(f"must be >= {self.lo:g} ({self.lo_why})")
+        if self.hi is not None and value > self.hi:
+            raise ValueError(f"must be <= {self.hi:g} ({self.hi_why})")
+        return value
+
+
+_POSITIVE = Field(gt=0, allow_inf_nan=False)
+
+StdDev = Annotated[
+    float,
+    _NB,
+    _POSITIVE,
+    AfterValidator(
+        _Within(
+            1e-6,
+            1e6,
+            "a smaller std overflows the score (a - μ)/σ² of the Gaussian policy",
+            "a larger std overflows the sampled actions",
+        )
+    ),
+]
+"""A standard deviation of a Gaussian policy: 10⁻⁶ ≤ σ ≤ 10⁶ (below, the score ``(a - μ)/σ²``
+of the Gaussian log-density overflows; above, the sampled actions do)."""
+ExplorationStd = Annotated[
+    float,
+    _NB,
+    _POSITIVE,
+    AfterValidator(
+        _Within(
+            1e-3,
+            1e6,
+            "with less exploration noise the actions are a linear function of the states and "
+            "the LSTDQ matrix is singular",
+            "a larger std overflows the actions",
+        )
+    ),
+]
+"""Std of the exploration noise on the actions of demonstrations fitted by LSTDQ:
+10⁻³ ≤ σ ≤ 10⁶ (with less noise the actions are a linear function of the states up to
+rounding, and the LSTDQ matrix is singular)."""
+LearningRate = Annotated[
+    float,
+    _NB,
+    _POSITIVE,
+    AfterValidator(_Within(hi=10, hi_why="larger steps diverge on the problems frugalrl ships")),
+]
+"""A step size: 0 < α ≤ 10 (larger steps diverge on every problem frugalrl ships)."""
+DecayFactor = Annotated[float, _NB, Field(gt=0, le=1, allow_inf_nan=False)]
+"""A per-update decay factor in (0, 1] (1: no decay)."""
+
+_DEVICES = ("cpu", "cuda", "mps", "xpu")
+
+
+def _device_count(kind: str) -> int:
+    """Devices of ``kind`` (``cuda``, ``mps``, ``xpu``) torch can compute on here."""
+    import torch
+
+    if kind == "cuda":
+        return int(torch.cuda.device_count()) if torch.cuda.is_available() else 0
+    if kind == "xpu":
+        xpu = getattr(torch, "xpu", None)
+        return int(xpu.device_count()) if xpu is not None and xpu.is_available() else 0
+    return 1 if torch.backends.mps.is_available() else 0
 
 
 def _check_device(value: str) -> str:
     kind, sep, index = value.partition(":")
+    if kind == "meta":
+        raise ValueError(
+            "'meta' is torch's shape-only device: it holds no data and cannot train a model; "
+            "use 'cpu'"
+        )
     if kind not in _DEVICES or (sep and not index.isdigit()):
         raise ValueError(
             f"{value!r} is not a torch device; use 'cpu', 'cuda', 'cuda:0', 'mps' or 'xpu'"
+        )
+    if kind == "cpu":
+        return value
+    count = _device_count(kind)
+    if count == 0:
+        raise ValueError(
+            f"device {value!r} is not available: torch finds no {kind} device on this machine; "
+            "use 'cpu'"
+        )
+    if sep and int(index) >= count:
+        raise ValueError(
+            f"device {value!r} is not available: this machine has {count} {kind} device(s), "
+            f"numbered from 0; use '{kind}:0' or 'cpu'"
         )
     return value
 
 
 TorchDevice = Annotated[str, AfterValidator(_check_device)]
-"""A torch device name: ``cpu``, ``cuda``, ``cuda:N``, ``mps``, ``xpu`` (availability is checked
-when the device is used)."""
+"""A torch device this machine can compute on: ``cpu``, or ``cuda``, ``cuda:N``, ``mps``, ``xpu``
+when torch finds that device here (``meta``, torch's shape-only device, is refused)."""
+
+
+# -- hard bounds on memory ----------------------------------------------------------------------
+
+MEMORY_SHARE = 0.5
+"""Share of this machine's physical memory the arrays of a config may need
+(:func:`check_memory`)."""
+
+
+def physical_memory() -> int | None:
+    """Bytes of physical memory of this machine (``os.sysconf``), or None where unknown."""
+    try:
+        pages, size = os.sysconf("SC_PHYS_PAGES"), os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, OSError, ValueError):
+        return None
+    return pages * size if pages > 0 and size > 0 else None
+
+
+def _gib(nbytes: float) -> str:
+    return f"{nbytes / 2**30:.3g} GiB"
+
+
+def check_memory(parts: Mapping[str, float]) -> None:
+    """Refuse a config whose arrays need more than :data:`MEMORY_SHARE` of this machine's
+    physical memory: a hard bound that ``allow_large`` does not lift (such a run would end in a
+    ``MemoryError``, or be killed by the system, after its output folder was created).
+
+    ``parts`` maps what the arrays come from (e.g. ``"n_starts × demo_horizon"``) to an
+    estimate of their bytes; the message names the largest part.
+
+    Raises:
+        ConfigError: the parts add up to more than that share of the physical memory.
+    """
+    total = physical_memory()
+    need = float(sum(parts.values()))
+    if total is None or not parts or need <= MEMORY_SHARE * total:
+        return
+    largest = max(parts, key=lambda k: parts[k])
+    raise ConfigError(
+        f"this config's arrays need about {_gib(need)} ({largest}: {_gib(parts[largest])}), "
+        f"more than {MEMORY_SHARE:.0%} of this machine's {_gib(total)} of memory (a hard bound "
+        f"that --allow-large does not lift); lower {largest}"
+    )
+
+
+@contextlib.contextmanager
+def memory_guard(what: str) -> Iterator[None]:
+    """Turn a ``MemoryError`` raised in the block into a one-line :class:`ConfigError` naming
+    ``what`` (the config fields whose sizes the failed allocation came from)."""
+    try:
+        yield
+    except MemoryError:
+        total = physical_memory()
+        have = "" if total is None else f" (this machine has {_gib(total)})"
+        raise ConfigError(
+            f"not enough memory for {what}{have}; lower the sizes of the config"
+        ) from None
 
 
 # -- validation ---------------------------------------------------------------------------------
@@ -512,6 +707,103 @@ def read_toml(path: str | os.PathLike[str], *, what: str = "config file") -> dic
         raise ConfigError(f"{p} nests tables or arrays too deeply to be a config") from None
 
 
+_INFINITY = ("inf", "+inf", "-inf", "infinity", "+infinity", "-infinity")
+
+
+def _not_typed(loc: str, expected: str, value: Any) -> str:
+    shown = f"the string {_short(value)}" if isinstance(value, str) else _short(value)
+    return (
+        f"{loc}: must be {expected}, not {shown} (a TOML file has typed values: numbers and "
+        "true/false are written without quotes, lists in [ ])"
+    )
+
+
+def _item_types(tp: Any, n: int) -> list[Any]:
+    """The types of the ``n`` items of a value of sequence type ``tp``."""
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if not args:
+        return [Any] * n
+    if origin is not tuple or (len(args) == 2 and args[1] is Ellipsis):
+        return [args[0]] * n
+    return [*args[:n], *[Any] * max(0, n - len(args))]
+
+
+def _scalar_problem(value: Any, tp: Any, loc: str) -> str | None:
+    """Why ``value`` is not of the scalar type ``tp`` (bool, int, float or a Literal), or None."""
+    if typing.get_origin(tp) is typing.Literal:
+        choices = typing.get_args(tp)
+        if isinstance(value, str) and not any(isinstance(c, str) for c in choices):
+            return _not_typed(loc, "one of " + ", ".join(map(repr, choices)), value)
+        return None
+    if tp is bool:
+        wrong = isinstance(value, str | int | float) and not isinstance(value, bool)
+        return _not_typed(loc, "true or false", value) if wrong else None
+    if isinstance(value, str) and not (tp is float and value.strip().lower() in _INFINITY):
+        return _not_typed(loc, "an integer" if tp is int else "a number", value)
+    return None
+
+
+def _sequence_problem(value: Any, tp: Any, loc: str) -> str | None:
+    """Why ``value`` is not a list of the item types of the sequence type ``tp``, or None."""
+    if isinstance(value, str):
+        return _not_typed(loc, "a list", value)
+    if not isinstance(value, list | tuple):
+        return None  # validate() names the type
+    for i, (item, item_tp) in enumerate(zip(value, _item_types(tp, len(value)), strict=True)):
+        problem = _typed_problem(item, item_tp, f"{loc}[{i}]")
+        if problem is not None:
+            return problem
+    return None
+
+
+def _typed_problem(value: Any, tp: Any, loc: str) -> str | None:
+    """Why ``value``, read from a typed source, does not have the type ``tp`` asks for (a string
+    for a number, a number for true/false, ...), or None. Ranges are left to :func:`validate`."""
+    tp = _strip(tp)
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        arms = [a for a in typing.get_args(tp) if a is not type(None)]
+        problems = [_typed_problem(value, a, loc) for a in arms]
+        return None if any(p is None for p in problems) else problems[0]
+    if origin is typing.Literal or tp in (bool, int, float):
+        return _scalar_problem(value, tp, loc)
+    if origin in (tuple, list, Sequence) or tp in (tuple, list):
+        return _sequence_problem(value, tp, loc)
+    sub = _dataclass_of(tp)
+    if sub is not None and isinstance(value, Mapping):
+        return _fields_problem(sub, value, f"{loc}.")
+    return None
+
+
+def _fields_problem(cls: type, data: Mapping[str, Any], prefix: str = "") -> str | None:
+    hints = _hints(cls)
+    for key, value in data.items():
+        if key in hints:  # unknown keys are refused by validate()
+            problem = _typed_problem(value, hints[key], f"{prefix}{key}")
+            if problem is not None:
+                return problem
+    return None
+
+
+def check_file_types(cls: type, data: Mapping[str, Any], *, where: str = "") -> None:
+    """Check the values of a typed source (a TOML file) strictly against the field types of the
+    dataclass ``cls``, before :func:`validate`: a TOML file has real types, so a string where a
+    number or true/false is expected (``n = "40"``, ``flag = "yes"``), a number where true/false
+    is expected, or a string where a list is expected is refused instead of being coerced, as
+    ``--set`` strings are (:func:`parse_cli_value`). An integer is accepted for a float field,
+    a float with an integral value for an integer field, and the string ``"inf"`` (or
+    ``"-inf"``) for a float field, TOML's own ``inf`` being accepted too. Nested dataclass
+    fields are checked table by table; ranges, unknown fields and everything else are left to
+    :func:`validate`. ``where`` prefixes the message (e.g. the file name or ``"[solver] "``).
+
+    Raises:
+        ConfigError: a value of the wrong TOML type; the one-line message names the field.
+    """
+    problem = _fields_problem(cls, data)
+    if problem is not None:
+        raise ConfigError(_one_line(f"{where}{problem}"))
+
+
 def add_config_arguments(
     p: argparse.ArgumentParser, *, config_help: str | None = None, set_help: str | None = None
 ) -> None:
@@ -660,6 +952,10 @@ def _constraints(tp: Any) -> list[str]:
             func = getattr(m, "func", None)
             if isinstance(func, SizeBound):
                 out.append(f"<= {func.cap:_} (size bound)")
+            elif isinstance(func, _Within):
+                out += [
+                    f"{op} {v:g}" for op, v in ((">=", func.lo), ("<=", func.hi)) if v is not None
+                ]
     origin = typing.get_origin(tp)
     if origin in (tuple, list):
         args = [a for a in typing.get_args(tp) if a is not Ellipsis]

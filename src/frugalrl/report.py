@@ -14,7 +14,10 @@ Figures are embedded as base64 PNG, so the page needs no other file. Only PNG fi
 run's own folder are embedded: a figure path leaving the folder (``../``, an absolute path, a
 symbolic link pointing out) is refused with a note on the page, so a crafted ``results.json``
 cannot copy other files into the report. A missing figure or a malformed ``results.json`` is a
-one-line :class:`~frugalrl.errors.DataFormatError`.
+one-line :class:`~frugalrl.errors.DataFormatError`: every ``results.json`` must be one of the three
+kinds above (an ``experiment`` name, or the ``command`` of ``frugalrl irl`` / ``frugalrl
+transfer``), with the fields the report shows of the types the runs write (:func:`check_results`),
+so a file that is ``{}`` or has ``"seeds": "0,1"`` is refused instead of rendered.
 """
 
 from __future__ import annotations
@@ -28,10 +31,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from frugalrl._io import atomic_write_text, read_json
+from frugalrl._io import atomic_write_text, read_bounded, read_json
 from frugalrl.errors import DataFormatError
 
-__all__ = ["RunRow", "find_runs", "render_report", "run_row", "write_report"]
+__all__ = ["RunRow", "check_results", "find_runs", "render_report", "run_row", "write_report"]
 
 _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,sans-serif;max-width:1100px;margin:2em auto;
@@ -48,6 +51,8 @@ details{margin:.6em 0}pre{background:#f7f7f7;padding:.6em;overflow-x:auto;font-s
 """
 
 _PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+_MAX_FIGURE_BYTES = 64 * 2**20
+"""Largest figure file embedded in report.html."""
 _NOT_A_CLAIM = "— (no thesis claim)"
 
 
@@ -106,6 +111,65 @@ def _kind(doc: Mapping[str, Any]) -> str:
     return "other"
 
 
+_TEXT_FIELDS = {
+    "experiment": ("title", "thesis_ref", "claim", "measured", "notes", "verdict", "preset"),
+    "irl": ("stop_reason",),
+    "transfer": ("best_model",),
+}
+"""Fields shown as text, per kind of results file."""
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _check_seeds(path: Path, key: str, value: Any) -> None:
+    """Seeds are a list of integers (an experiment run) or one integer (irl, transfer)."""
+    ok = (
+        _is_int(value)
+        if key == "seed"
+        else (isinstance(value, list) and all(_is_int(v) for v in value))
+    )
+    if value is not None and not ok:
+        want = "an integer" if key == "seed" else "a list of integers"
+        raise DataFormatError(
+            f"{path}: field {key!r} must be {want}, got {json.dumps(value)[:60]}; rewrite the run "
+            "or remove the field"
+        )
+
+
+def check_results(path: Path, doc: Mapping[str, Any]) -> str:
+    """Check that ``doc`` (the ``results.json`` at ``path``) is a results file the report can
+    show and return its kind (``"experiment"``, ``"irl"``, ``"transfer"``).
+
+    Raises:
+        DataFormatError: it is no kind of frugalrl results file (``{}``, no ``experiment`` and
+            no frugalrl ``command``), or a field the report shows has the wrong type.
+    """
+    kind = _kind(doc)
+    if kind == "other":
+        raise DataFormatError(
+            f"{path} is not a frugalrl results file: it has no 'experiment' (a frugalrl run) "
+            "and no 'command' of frugalrl irl or frugalrl transfer; rewrite the run or move the "
+            "file out of the folder"
+        )
+    if kind == "experiment":
+        name = doc.get("experiment")
+        if not isinstance(name, str) or not name.strip():
+            raise DataFormatError(
+                f"{path}: field 'experiment' must be the experiment's name, got "
+                f"{json.dumps(name)[:60]}; rewrite the run"
+            )
+        prov = _get(doc, "provenance", dict, path) or {}
+        _check_seeds(path, "seeds", doc.get("seeds", prov.get("seeds")))
+    else:
+        _check_seeds(path, "seed", doc.get("seed"))
+    for key in _TEXT_FIELDS[kind]:
+        _get(doc, key, str, path)
+    _get(doc, "wall_seconds", (int, float), path)
+    return kind
+
+
 @dataclass(frozen=True)
 class RunRow:
     """One row of the verdict table."""
@@ -133,7 +197,7 @@ def _legacy_verdict(reproduced: Any) -> str:
 def run_row(run_dir: Path, doc: Mapping[str, Any]) -> RunRow:
     """The verdict-table row of the run in ``run_dir`` whose ``results.json`` is ``doc``."""
     path = run_dir / "results.json"
-    kind = _kind(doc)
+    kind = check_results(path, doc)
     wall = _get(doc, "wall_seconds", (int, float), path)
     if kind == "experiment":
         prov = _get(doc, "provenance", dict, path) or {}
@@ -192,7 +256,7 @@ def _figure(run_dir: Path, name: Any) -> str:
             f"figure {run_dir / name} named in {run_dir / 'results.json'} is missing; rerun the "
             "experiment or remove it from the list"
         )
-    data = path.read_bytes()
+    data = read_bounded(path, max_bytes=_MAX_FIGURE_BYTES, what="figure")
     if not data.startswith(_PNG_MAGIC):
         return _refused(name, "it is not a PNG file")
     b64 = base64.b64encode(data).decode()
@@ -318,20 +382,10 @@ def _transfer_body(run_dir: Path, doc: Mapping[str, Any], row: RunRow) -> list[s
     return parts
 
 
-def _other_body(run_dir: Path, doc: Mapping[str, Any], row: RunRow) -> list[str]:
-    scalars = {k: v for k, v in doc.items() if isinstance(v, str | int | float | bool)}
-    return [
-        "<p>A results file frugalrl does not recognize; its plain values:</p>",
-        _table(scalars),
-        _details("results.json", doc),
-    ]
-
-
 _BODIES: dict[str, Callable[[Path, Mapping[str, Any], RunRow], list[str]]] = {
     "experiment": _experiment_body,
     "irl": _irl_body,
     "transfer": _transfer_body,
-    "other": _other_body,
 }
 
 

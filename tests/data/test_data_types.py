@@ -53,7 +53,7 @@ def test_triplets_and_transitions_round_trip(n: int, ds: int, da: int, seed: int
 
 
 @settings(max_examples=25, deadline=None)
-@given(lengths=st.lists(st.integers(0, 6), min_size=0, max_size=5), ds=dims, da=dims, seed=seeds)
+@given(lengths=st.lists(st.integers(1, 6), min_size=0, max_size=5), ds=dims, da=dims, seed=seeds)
 def test_trajectories_round_trip(lengths: list[int], ds: int, da: int, seed: int) -> None:
     rng = np.random.default_rng(seed)
     trajs = Trajectories(tuple(make_transitions(rng, n, ds, da) for n in lengths))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import time
+import tracemalloc
 import zipfile
 from pathlib import Path
 
@@ -181,10 +181,16 @@ def test_npz_header_claiming_huge_arrays(
     )
     bad = tmp_path / "huge.npz"
     _with_member(good, bad, "obs.npy", header.getvalue() + b"\0" * 64, compress)
-    start = time.perf_counter()
-    with pytest.raises(DataFormatError, match="claims shape") as info:
-        load_npz(bad)
-    assert time.perf_counter() - start < 5
+    # Refused from the header, before any array is allocated: the peak of Python-tracked memory
+    # (numpy allocations included) stays far below the claimed size.
+    tracemalloc.start()
+    try:
+        with pytest.raises(DataFormatError, match="claims shape") as info:
+            load_npz(bad)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 16 * 2**20
     _one_line(info)
 
 

@@ -68,15 +68,15 @@ def _episode(rews: list[float]) -> Transitions:
 
 
 def test_trajectory_returns_ragged() -> None:
-    trajs = Trajectories((_episode([1.0, 2.0]), _episode([]), _episode([3.0, 0.0, 1.0])))
-    np.testing.assert_allclose(trajectory_returns(trajs, 0.5), [2.0, 0.0, 3.25])
-    np.testing.assert_allclose(trajectory_returns(trajs), [3.0, 0.0, 4.0])
+    trajs = Trajectories((_episode([1.0, 2.0]), _episode([5.0]), _episode([3.0, 0.0, 1.0])))
+    np.testing.assert_allclose(trajectory_returns(trajs, 0.5), [2.0, 5.0, 3.25])
+    np.testing.assert_allclose(trajectory_returns(trajs), [3.0, 5.0, 4.0])
     assert trajectory_returns(Trajectories(())).shape == (0,)
 
 
 @settings(max_examples=30, deadline=None)
 @given(
-    eps=st.lists(st.lists(finite, min_size=0, max_size=6), min_size=1, max_size=5),
+    eps=st.lists(st.lists(finite, min_size=1, max_size=6), min_size=1, max_size=5),
     gamma=st.floats(0.0, 1.0),
 )
 def test_trajectory_returns_match_per_episode(eps: list[list[float]], gamma: float) -> None:

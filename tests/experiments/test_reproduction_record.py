@@ -36,6 +36,17 @@ def test_committed_record_covers_every_experiment_at_its_current_defaults() -> N
                 assert (REPO / "results" / rel).is_file(), rel
 
 
+def test_the_committed_record_renders_as_a_report(tmp_path: Path) -> None:
+    """Each compact results.json names only the figure copied beside it, so `frugalrl report
+    results` finds every figure it embeds."""
+    from frugalrl.report import write_report
+
+    for data in (REPO / "results").glob("*/results.json"):
+        for name in json.loads(data.read_text(encoding="utf-8")).get("figures") or []:
+            assert (data.parent / name).is_file(), (data, name)
+    assert write_report(REPO / "results", tmp_path / "report.html").is_file()
+
+
 def test_committed_record_is_compact() -> None:
     total = sum(p.stat().st_size for p in (REPO / "results").rglob("*") if p.is_file())
     assert total < 8 * 2**20
@@ -128,6 +139,8 @@ def test_figures_outside_the_run_folder_are_not_copied(tmp_path: Path) -> None:
     entry = add_run(tmp_path / "repo", run)
     assert entry.figure is None
     assert not (tmp_path / "repo" / "results" / "selftest" / "secret.png").exists()
+    copy = json.loads((tmp_path / "repo" / "results" / "selftest" / "results.json").read_text())
+    assert copy["figures"] == []  # the copy names no figure it does not hold
 
 
 def test_bad_input(tmp_path: Path) -> None:
@@ -139,7 +152,7 @@ def test_bad_input(tmp_path: Path) -> None:
         add_run(tmp_path, tmp_path / "missing")
     (tmp_path / RECORD_FILE).parent.mkdir(parents=True)
     (tmp_path / RECORD_FILE).write_text("{not json")
-    with pytest.raises(DataFormatError, match="not readable JSON"):
+    with pytest.raises(DataFormatError, match="cannot be read as JSON"):
         load_records(tmp_path)
     (tmp_path / RECORD_FILE).write_text(json.dumps({"format": "other"}))
     with pytest.raises(DataFormatError, match="not a frugalrl reproduction record"):

@@ -165,22 +165,17 @@ def test_grid_helpers_and_bad_input(scalar0: IRLProblem) -> None:
         OuterOptions(initial_step=0.0)
 
 
-# Results of solve_irl_grid_refine at x̄ = 0.4 before the outer loop batched its evaluations and
-# cached the per-γ LSTDQ solves (one point at a time): (preset, data seed) → (γ*, θ*, F*, flagged).
-# The literal seeds are flagged, so they also run the 4 validation restarts.
+# Argmins of solve_irl_grid_refine at x̄ = 0.4 before the outer loop batched its evaluations and
+# cached the per-γ LSTDQ solves (one point at a time): (preset, data seed) → (γ*, θ*). The
+# literal seeds are flagged, so they also run the 4 validation restarts. Only the argmin is kept:
+# F there is recomputed in the test by the one-point path (`potential`), on the machine that runs
+# it, since F* near its floor 0 is set by the solvers' tolerances and differs from one BLAS kernel
+# to another (seed 1: 6.25e-07 on one kernel, 1.15e-06 on another; seed 5: 1.25e-05 vs 1.19e-05).
 _BEFORE_BATCHING = {
-    ("thesis-literal", 1): (0.0, [0.9080259484654545, 0.09197405153454555], 6.247330265926176e-07),
-    ("thesis-literal", 5): (0.0, [0.8132791379604588, 0.18672086203954116], 1.251236143827966e-05),
-    ("thesis-literal", 9): (
-        0.9344078460181808,
-        [0.928811300447805, 0.07118869955219498],
-        0.7484553059541154,
-    ),
-    ("recover-expert", 3): (
-        0.896037325806282,
-        [0.9999466371858269, 5.336281417307196e-05],
-        1.0130491494602518,
-    ),
+    ("thesis-literal", 1): (0.0, [0.9080259484654545, 0.09197405153454555]),
+    ("thesis-literal", 5): (0.0, [0.8132791379604588, 0.18672086203954116]),
+    ("thesis-literal", 9): (0.9344078460181808, [0.928811300447805, 0.07118869955219498]),
+    ("recover-expert", 3): (0.896037325806282, [0.9999466371858269, 5.336281417307196e-05]),
 }
 
 
@@ -188,12 +183,23 @@ _BEFORE_BATCHING = {
 def test_batched_outer_loop_gives_the_results_of_one_point_at_a_time(
     preset: str, seed: int
 ) -> None:
+    """The batched loop lands on the one-point loop's argmin with the same F, up to the solvers'
+    tolerances: the outer loop stops once F falls by less than ``rtol·F`` (OuterOptions.rtol =
+    1e-5), and near F = 0 the inner problem resolves F only to ≈ 1e-6 of its scale
+    ``Σ‖π^E(s)‖`` (the tie scale of ``_pick``): measured F* ≈ 1e-5..1e-7 of it at seeds 1, 5."""
     problem = scalar_lqg_irl_problem(0.4, preset=preset, rng=np.random.default_rng(seed))  # type: ignore[arg-type]
     res = solve_irl_grid_refine(problem)
-    gamma, theta, value = _BEFORE_BATCHING[(preset, seed)]
-    assert res.gamma == pytest.approx(gamma, abs=1e-6)
-    np.testing.assert_allclose(res.theta, theta, atol=1e-6)
-    assert res.value == pytest.approx(value, rel=1e-6, abs=1e-12)
+    gamma, theta = _BEFORE_BATCHING[(preset, seed)]
+    # the reported F is F at the reported point, by the one-point path
+    assert res.value == pytest.approx(potential(problem, res.theta, res.gamma).value, rel=1e-9)
+    # the same argmin (a few 1e-7 apart across BLAS kernels)
+    assert res.gamma == pytest.approx(gamma, abs=1e-5)
+    np.testing.assert_allclose(res.theta, theta, atol=1e-5)
+    # F* equals F at the one-point argmin, evaluated here, within the stopping tolerance
+    scale = problem.weight * float(np.sum(np.linalg.norm(problem.expert_actions, axis=1)))
+    old = potential(problem, theta, gamma).value
+    tol = OuterOptions().rtol * old + 1e-6 * scale
+    assert abs(res.value - old) <= tol
     assert res.validation is not None
     assert res.validation.flagged == (preset == "thesis-literal")
 

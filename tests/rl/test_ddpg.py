@@ -97,6 +97,24 @@ def test_tiny_run_on_pendulum_is_deterministic(tmp_path: Path) -> None:
     assert [p.name for p in tmp_path.iterdir()] == ["ddpg.zip"]  # no temporary file left
 
 
+def test_progress_bar_needs_no_rich(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``progress=True`` (the serial tl-control path) works without ``rich``, which frugalrl does
+    not depend on; SB3's own progress bar raised ImportError without it. The bar changes nothing
+    in the training."""
+    import sys
+
+    monkeypatch.setitem(sys.modules, "rich", None)  # `import rich` now raises ImportError
+    m1, c1 = train_ddpg(
+        gym.make("Pendulum-v1"), TINY, seed=0, total_timesteps=TINY_STEPS, progress=True
+    )
+    assert "DDPG" in capsys.readouterr().err
+    m2, c2 = train_ddpg(gym.make("Pendulum-v1"), TINY, seed=0, total_timesteps=TINY_STEPS)
+    assert actor_sum(m1) == actor_sum(m2)
+    np.testing.assert_array_equal(c1.returns, c2.returns)
+
+
 def test_different_seeds_differ() -> None:
     m0 = make_ddpg(gym.make("Pendulum-v1"), TINY, seed=0)
     m1 = make_ddpg(gym.make("Pendulum-v1"), TINY, seed=1)

@@ -5,7 +5,6 @@ input."""
 from __future__ import annotations
 
 import json
-import time
 from dataclasses import replace
 from typing import Any
 
@@ -147,19 +146,17 @@ def test_learns_optimal_lqg_gain() -> None:
 
     Budget 120 000 samples (200 updates of 20 trajectories × 30 steps) from η = 0, σ = 0.3.
     Measured (seeds 0-9): final error ≤ 0.027, every run within 0.05 for good after at most
-    80 400 samples; ≈ 0.35 s per run on one core. The three seeds here take ≈ 1 s.
+    80 400 samples; ≈ 0.35 s per run on one core (timed in benchmarks/, not here).
     """
     eta_star = -float(optimal_gain(SCALAR, 0.9)[0, 0])
     assert eta_star == pytest.approx(-0.588, abs=1e-3)
     pol = LinearGaussianPolicy(1, 1, std=0.3)
-    start = time.perf_counter()
     for seed in range(3):
         res = reinforce(scalar_env(), pol, LQG_PRESET, seed=seed)
         assert res.samples_used == LQG_PRESET.sample_budget
         assert abs(res.policy.params[0] - eta_star) < 0.05
         # the evaluation return improves from the initial (marginally stable) policy
         assert res.curve.eval_return[-1] > res.curve.eval_return[0] + 1.0
-    assert time.perf_counter() - start < 20.0
 
 
 def test_trains_on_custom_reward_and_evaluates_on_another() -> None:

@@ -33,19 +33,36 @@ def _snapshot(root: Path) -> dict[str, bytes]:
     }
 
 
-def test_a_locked_folder_is_refused_at_once_even_with_force(tmp_path: Path) -> None:
+def test_a_locked_folder_is_refused_at_once_even_with_force(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import fcntl
+
     _run(tmp_path)
     before = _snapshot(tmp_path)
     holder = RunStore(tmp_path)
     holder.acquire_lock()
+    # "At once" without a clock: every lock attempt is non-blocking and nothing waits or retries.
+    real_flock = fcntl.flock
+    modes: list[int] = []
+
+    def spy(fd: int, op: int) -> None:
+        modes.append(op)
+        real_flock(fd, op)
+
+    def no_sleep(_: float) -> None:
+        raise AssertionError("the refusal must not wait")
+
+    monkeypatch.setattr(fcntl, "flock", spy)
+    monkeypatch.setattr(time, "sleep", no_sleep)
     try:
         for kw in ({"force": True}, {"resume": True}):
-            start = time.perf_counter()
             with pytest.raises(
                 OutputError, match=rf"in use by another frugalrl run \(pid {os.getpid()}\)"
             ):
                 _run(tmp_path, **kw)
-            assert time.perf_counter() - start < 5
+        exclusive = [op for op in modes if op & fcntl.LOCK_EX]
+        assert exclusive and all(op & fcntl.LOCK_NB for op in exclusive)
     finally:
         holder.close()
     assert _snapshot(tmp_path) == before

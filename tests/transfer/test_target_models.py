@@ -33,6 +33,7 @@ from frugalrl.transfer import (
     save_predictor,
     select_predictor,
 )
+from frugalrl.transfer.io import _meta_digest
 from frugalrl.transfer.testsets import uniform_box_triplets
 
 from .conftest import LinearDomains
@@ -174,6 +175,7 @@ def _rewrite_meta(d: Path, **changes: object) -> None:
         for p in path:
             node = node[p]
         node[last] = v
+    meta["meta_sha256"] = _meta_digest(meta)  # a consistent but edited file
     (d / "meta.json").write_text(json.dumps(meta))
 
 

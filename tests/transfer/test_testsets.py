@@ -89,8 +89,10 @@ def test_bad_sizes_are_refused(n: object) -> None:
 def test_bad_rng_env_and_box_are_refused() -> None:
     with pytest.raises(ParameterError, match="rng must be"):
         uniform_box_triplets(10, rng=0)  # type: ignore[arg-type]
-    with pytest.raises(ParameterError, match="cannot make"):
+    with pytest.raises(ParameterError, match="not a registered Gymnasium id"):
         uniform_box_triplets(10, rng=np.random.default_rng(0), env_id="NoSuchEnv-v9")
+    with pytest.raises(ParameterError, match="names a module to import"):
+        uniform_box_triplets(10, rng=np.random.default_rng(0), env_id="os:NoSuchEnv-v9")
     with pytest.raises(ParameterError, match="unbounded"):
         uniform_box_triplets(10, rng=np.random.default_rng(0), env_id="CartPole-v1")
     with pytest.raises(ParameterError, match="low <= high"):

@@ -21,7 +21,13 @@ from frugalrl.transfer import (
     save_mapping,
     save_transition_model,
 )
+from frugalrl.transfer.io import _meta_digest
 from frugalrl.transfer.mapping import Mapping
+
+
+def sealed(meta: dict[str, object]) -> str:
+    """``meta`` as JSON with its content checksum recomputed (a consistent but edited file)."""
+    return json.dumps({**meta, "meta_sha256": _meta_digest(meta)})
 
 
 @pytest.fixture
@@ -42,7 +48,8 @@ def test_mapping_round_trip(tmp_path: Path, mapping: Mapping, source: Triplets) 
     )
     assert loaded.config == mapping.config
     meta = json.loads((out / "meta.json").read_text())
-    assert meta["version"] == 1 and meta["source_dims"] == {"obs_dim": 3, "act_dim": 1}
+    assert meta["version"] == 2 and meta["source_dims"] == {"obs_dim": 3, "act_dim": 1}
+    assert meta["meta_sha256"] == _meta_digest(meta)
 
 
 def test_overwrite_leaves_no_temporary_files(tmp_path: Path, mapping: Mapping) -> None:
@@ -91,11 +98,11 @@ def test_truncated_and_corrupt_weights(tmp_path: Path, mapping: Mapping) -> None
     weights.write_bytes(garbage)
     meta = json.loads((d / "meta.json").read_text())
     meta["weights_sha256"] = hashlib.sha256(garbage).hexdigest()
-    (d / "meta.json").write_text(json.dumps(meta))
+    (d / "meta.json").write_text(sealed(meta))
     with pytest.raises(DataFormatError, match="not a readable torch checkpoint"):
         load_mapping(d)
     weights.unlink()
-    with pytest.raises(DataFormatError, match="cannot read"):
+    with pytest.raises(DataFormatError, match="cannot be read: No such file"):
         load_mapping(d)
 
 
@@ -103,7 +110,7 @@ def test_weights_of_another_network(tmp_path: Path, mapping: Mapping) -> None:
     d = save_mapping(tmp_path / "m", mapping)
     meta = json.loads((d / "meta.json").read_text())
     meta["config"]["network"]["trunk_hidden"] = [32]
-    (d / "meta.json").write_text(json.dumps(meta))
+    (d / "meta.json").write_text(sealed(meta))
     with pytest.raises(DataFormatError, match="do not fit"):
         load_mapping(d)
 
@@ -121,10 +128,10 @@ def test_wrong_version_format_and_meta(tmp_path: Path, mapping: Mapping) -> None
     meta_path.write_text("{not json")
     with pytest.raises(DataFormatError, match="not valid JSON"):
         load_mapping(d)
-    meta_path.write_text(json.dumps({**meta, "source_dims": {"obs_dim": 0}}))
+    meta_path.write_text(sealed({**meta, "source_dims": {"obs_dim": 0}}))
     with pytest.raises(DataFormatError, match="source_dims"):
         load_mapping(d)
-    meta_path.write_text(json.dumps({**meta, "config": {"lambda_q": 1}}))
+    meta_path.write_text(sealed({**meta, "config": {"lambda_q": 1}}))
     with pytest.raises(DataFormatError, match="invalid config"):
         load_mapping(d)
     with pytest.raises(DataFormatError, match=r"no meta\.json"):

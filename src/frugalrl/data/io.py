@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import math
 import os
 import zipfile
 import zlib
@@ -37,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from frugalrl._io import atomic_save_npz
+from frugalrl._io import atomic_save_npz, npy_claim
 from frugalrl.data._checks import MAX_JSON_DEPTH, json_depth_exceeds
 from frugalrl.data.normalize import Normalizer, TripletNormalizer, normalizer_from_dict
 from frugalrl.data.types import Trajectories, Transitions, Triplets
@@ -194,17 +193,13 @@ def _check_member_sizes(path: Path, fh: Any) -> None:
                 if member.read(6) != b"\x93NUMPY":
                     continue  # not an array: reported when it is read
                 member.seek(0)
-                version = np.lib.format.read_magic(member)
-                if version == (1, 0):
-                    shape, _, dtype = np.lib.format.read_array_header_1_0(member)
-                elif version == (2, 0):
-                    shape, _, dtype = np.lib.format.read_array_header_2_0(member)
-                else:
+                claim = npy_claim(member)
+                if claim is None:
                     raise DataFormatError(
-                        f"{path}: member {info.filename} uses .npy format version {version}, "
-                        "which frugalrl datasets never do"
+                        f"{path}: member {info.filename} uses a .npy format version other than "
+                        "1.0 and 2.0, which frugalrl datasets never do"
                     )
-                claimed = math.prod(int(d) for d in shape) * int(dtype.itemsize)
+                shape, dtype, claimed = claim
                 available = info.file_size - member.tell()
                 if claimed > available:
                     raise DataFormatError(

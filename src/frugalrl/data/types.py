@@ -1,7 +1,7 @@
 """Datasets as frozen, validated dataclasses (SPEC §2).
 
 - :class:`Transitions`: flat ``(s, a, r, s', terminated, truncated)`` rows, the input of LSTDQ.
-- :class:`Trajectories`: a list of episodes, each a :class:`Transitions`.
+- :class:`Trajectories`: a list of episodes, each a :class:`Transitions` of at least one step.
 - :class:`Triplets`: ``(s, a, s')`` rows, the unit of the transfer method of thesis §4.3.
 
 Every array is checked on construction: 2-D observations/actions with matching row counts and at
@@ -208,7 +208,9 @@ class Transitions(_RowDataset):
 
 @dataclass(frozen=True, eq=False)
 class Trajectories:
-    """Episodes, each a :class:`Transitions` with rows in time order."""
+    """Episodes, each a :class:`Transitions` of at least one step, with rows in time order
+    (an episode of length 0 is refused: :class:`~frugalrl.errors.ShapeError`). No episodes at
+    all is an empty dataset."""
 
     episodes: tuple[Transitions, ...]
     """The episodes, in collection order."""
@@ -224,6 +226,11 @@ class Trajectories:
         for i, ep in enumerate(eps):
             if not isinstance(ep, Transitions):
                 raise ShapeError(f"episode {i} is a {type(ep).__name__}, expected Transitions")
+            if len(ep) == 0:
+                raise ShapeError(
+                    f"episode {i} has no steps; an episode holds at least one transition "
+                    "(drop the empty ones)"
+                )
         dims = {(e.obs_dim, e.act_dim) for e in eps}
         if len(dims) > 1:
             raise ShapeError(f"episodes have different dimensions {sorted(dims)}")

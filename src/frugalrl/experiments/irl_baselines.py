@@ -60,6 +60,20 @@ import gymnasium as gym
 import numpy as np
 
 from frugalrl._validation import FloatArray
+from frugalrl.config import (
+    Count,
+    ExplorationStd,
+    FiniteFloat,
+    GridSize,
+    Iterations,
+    LearningRate,
+    NonNegativeFloat,
+    PositiveFloat,
+    Samples,
+    StdDev,
+    UnitFraction,
+    check_memory,
+)
 from frugalrl.data.types import Triplets
 from frugalrl.envs.lqg import BatchedLQG, LQGSystem, affine_policy_q, lqg_reward, optimal_gain
 from frugalrl.envs.pitch import PITCH_SHIFTED_GOAL, pitch_control_system
@@ -160,66 +174,68 @@ class BaselinesConfig:
     """Cases to run (subset of :data:`CASES`)."""
     methods: tuple[str, ...] = LQG_METHODS
     """Methods on the LQG cases (subset of :data:`LQG_METHODS`)."""
-    gamma_expert: float = 0.9
-    """Discount γ^E of the expert and the real reward."""
-    goal: float = 0.0
+    gamma_expert: UnitFraction = 0.9
+    """Discount γ^E of the expert and the real reward, in (0, 1)."""
+    goal: FiniteFloat = 0.0
     """Shifted goal x̄ of the feature ``Q_x̄^{π^E}`` on the scalar cases (Fig 3.3 uses 0)."""
-    n_demo_starts: int = 40
+    n_demo_starts: Count = 40
     """Demonstrated trajectories (``D_LSTD`` initial states) in the standard cases."""
-    demo_horizon: int = 5
+    demo_horizon: Count = 5
     """Steps per demonstrated trajectory."""
-    expert_noise: float = 0.05
-    """Std of the expert's action noise in the demonstrations."""
-    noisy_expert_noise: float = 0.3
+    expert_noise: ExplorationStd = 0.05
+    """Std of the expert's action noise in the demonstrations (LSTDQ needs exploration)."""
+    noisy_expert_noise: ExplorationStd = 0.3
     """Action-noise std of the ``scalar_noisy`` case."""
-    saturation: float = 0.3
+    saturation: PositiveFloat = 0.3
     """``u`` of the saturated expert ``-u·tanh(K s / u)``."""
-    shift_range: tuple[float, float] = (1.0, 3.0)
+    shift_range: tuple[NonNegativeFloat, NonNegativeFloat] = (1.0, 3.0)
     """Deployment states of ``scalar_saturated_shift``: ``|s|`` uniform in this range."""
-    sample_budget: int = 30_000
-    """Forward (REINFORCE) samples per run on the scalar cases."""
-    pitch_sample_budget: int = 60_000
-    """Forward samples per run on pitch control."""
-    max_horizon: int = 20
+    sample_budget: Samples = 30_000
+    """Forward (REINFORCE) samples per run on the scalar cases (at least one update:
+    ``n_init_states × max_horizon``)."""
+    pitch_sample_budget: Samples = 60_000
+    """Forward samples per run on pitch control (at least ``n_init_states × max_horizon``)."""
+    max_horizon: Count = 20
     """REINFORCE horizon for γ > 0: ``min(max_horizon, ⌈log 0.1 / log γ⌉)``; 1 for γ = 0."""
-    n_init_states: int = 20
+    n_init_states: Count = 20
     """Fixed training initial states (one trajectory each per update)."""
-    policy_std: float = 0.3
+    policy_std: StdDev = 0.3
     """Std of the scalar learner's Gaussian policy."""
-    learning_rate: float = 0.1
+    learning_rate: LearningRate = 0.1
     """Scalar REINFORCE step size α₀ (SGD, inv_sqrt schedule, gradient clipped to norm 1:
     the Fig 3.2/3.3 settings)."""
-    pitch_policy_std: float = 0.2
+    pitch_policy_std: StdDev = 0.2
     """Std of the pitch learner's policy (the irl-pitch setting)."""
-    pitch_learning_rate: float = 0.05
+    pitch_learning_rate: LearningRate = 0.05
     """Pitch REINFORCE step size (Adam, inv_sqrt: the irl-pitch setting)."""
-    eval_spacing: int = 200
+    eval_spacing: Samples = 200
     """Approximate learning samples between evaluations."""
-    eval_horizon: int = 50
+    eval_horizon: Count = 50
     """Steps of the evaluation rollouts (real reward, γ^E)."""
-    n_eval_states: int = 50
+    n_eval_states: Count = 50
     """Evaluation initial states (deployment distribution)."""
-    tolerance: float = 0.05
+    tolerance: UnitFraction = 0.05
     """Relative tolerance of "reached" (gain or return)."""
-    irl_n_gammas: int = 30
+    irl_n_gammas: GridSize = 30
     """Discounts of the sample-aware grid in [0, 0.99] before refinement."""
-    irl_n_theta0: int = 31
+    irl_n_theta0: GridSize = 31
     """Values of θ₀ of the sample-aware grid."""
-    irl_max_iter: int = 300
+    irl_max_iter: Iterations = 300
     """Iterations of the outer loop (3.57) refining the grid minimum."""
-    mc_expert_weights: tuple[float, float, float] = (-0.5, 5.0, -0.2)
+    mc_expert_weights: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = (-0.5, 5.0, -0.2)
     """Mountain Car expert ``clip(w·x(s))`` (irl-mountaincar's expert)."""
-    mc_demo_episodes: int = 5
+    mc_demo_episodes: Count = 5
     """Demonstrated Mountain Car episodes."""
-    mc_sample_budget: int = 60_000
-    """Forward samples per Mountain Car run."""
-    mc_checkpoints: int = 7
-    """Policies evaluated along a Mountain Car run (including 0 and the end)."""
-    mc_eval_episodes: int = 5
+    mc_sample_budget: Samples = 60_000
+    """Forward samples per Mountain Car run (at least one trajectory of the longest horizon, the
+    real reward's 500 steps)."""
+    mc_checkpoints: Count = 7
+    """Policies evaluated along a Mountain Car run (including 0 and the end; at least 2)."""
+    mc_eval_episodes: Count = 5
     """Episodes per Mountain Car evaluation."""
-    mc_irl_n_gammas: int = 12
+    mc_irl_n_gammas: GridSize = 12
     """Discounts in [0, 0.99] of the Mountain Car sample-aware grid before refinement."""
-    mc_irl_n_directions: int = 200
+    mc_irl_n_directions: Count = 200
     """Random unit-norm θ of the Mountain Car sample-aware grid (θ on the unit ball)."""
 
     def __post_init__(self) -> None:
@@ -229,36 +245,46 @@ class BaselinesConfig:
         badm = [m for m in self.methods if m not in LQG_METHODS]
         if not self.methods or badm:
             raise ConfigError(f"unknown method(s) {badm}; known: {', '.join(LQG_METHODS)}")
-        if not 0 < self.gamma_expert < 1:
-            raise ConfigError(f"gamma_expert must lie in (0, 1), got {self.gamma_expert}")
-        for name in (
-            "n_demo_starts",
-            "demo_horizon",
-            "sample_budget",
-            "pitch_sample_budget",
-            "max_horizon",
-            "n_init_states",
-            "eval_horizon",
-            "n_eval_states",
-            "irl_n_gammas",
-            "irl_n_theta0",
-            "irl_max_iter",
-            "mc_demo_episodes",
-            "mc_sample_budget",
-            "mc_eval_episodes",
-            "mc_irl_n_gammas",
-            "mc_irl_n_directions",
-        ):
-            v = getattr(self, name)
-            if isinstance(v, bool) or int(v) < 1:
-                raise ConfigError(f"{name} must be an integer >= 1, got {v!r}")
         if self.mc_checkpoints < 2:
             raise ConfigError("mc_checkpoints must be >= 2")
-        if not 0 < self.tolerance < 1:
-            raise ConfigError(f"tolerance must lie in (0, 1), got {self.tolerance}")
         lo, hi = self.shift_range
         if not 0 <= lo < hi:
             raise ConfigError(f"shift_range must be 0 <= lo < hi, got {self.shift_range}")
+        self._check_budgets()
+        check_memory(self._array_bytes())
+
+    def _check_budgets(self) -> None:
+        """Every forward budget pays for at least one REINFORCE update at the longest horizon
+        (on Mountain Car: one trajectory)."""
+        update = self.n_init_states * self.max_horizon
+        for name in ("sample_budget", "pitch_sample_budget"):
+            if getattr(self, name) < update:
+                raise ConfigError(
+                    f"{name} ({getattr(self, name)}) is less than one REINFORCE update "
+                    f"(n_init_states × max_horizon = {update} samples); raise it"
+                )
+        if self.mc_sample_budget < _MC_LONGEST_HORIZON:
+            raise ConfigError(
+                f"mc_sample_budget ({self.mc_sample_budget}) is less than one Mountain Car "
+                f"trajectory of the real reward ({_MC_LONGEST_HORIZON} steps); raise it"
+            )
+
+    def _array_bytes(self) -> dict[str, float]:
+        """Estimated bytes of the largest arrays a unit allocates (:func:`check_memory`)."""
+        return {
+            "n_demo_starts × demo_horizon": 512.0 * self.n_demo_starts * self.demo_horizon,
+            "irl_n_gammas × irl_n_theta0": 64.0 * self.irl_n_gammas * self.irl_n_theta0,
+            "mc_irl_n_gammas × mc_irl_n_directions": (
+                64.0 * self.mc_irl_n_gammas * self.mc_irl_n_directions
+            ),
+            "n_init_states × max_horizon": 80.0 * self.n_init_states * self.max_horizon,
+            "n_eval_states × eval_horizon": 80.0 * self.n_eval_states * self.eval_horizon,
+        }
+
+
+_MC_LONGEST_HORIZON = 500
+"""REINFORCE horizon of the real reward on Mountain Car, the longest of the Mountain Car runs
+(an update of fewer than its 10 trajectories still runs when the budget ends)."""
 
 
 # -- helpers --------------------------------------------------------------------------------------

@@ -32,10 +32,12 @@ from frugalrl.config import (
     Count,
     Discount,
     GridSize,
+    LearningRate,
     NonNegativeFloat,
-    PositiveFloat,
     Samples,
+    StdDev,
     UnitFraction,
+    check_memory,
 )
 from frugalrl.envs.lqg import BatchedLQG, LQGSystem
 from frugalrl.errors import ConfigError, ParameterError, ShapeError
@@ -423,11 +425,11 @@ class ScalarReinforceFields:
     n_init_states: Count = 20
     """Fixed initial states U[-1, 1], drawn once per run; each update runs one trajectory from
     each ("we randomly select 20 initial states")."""
-    policy_std: PositiveFloat = 0.3
+    policy_std: StdDev = 0.3
     """Std σ of the Gaussian policy N(ηs, σ²)."""
     optimizer: Literal["sgd", "adam"] = "sgd"
     """Update rule: ``sgd`` is (2.38)."""
-    learning_rate: PositiveFloat = 0.1
+    learning_rate: LearningRate = 0.1
     """Initial step size α₀."""
     lr_schedule: Literal["constant", "inv_sqrt", "exponential"] = "inv_sqrt"
     """Step-size schedule over updates."""
@@ -461,6 +463,29 @@ class ScalarReinforceFields:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
         if not 0 < self.tolerance < 1:
             raise ConfigError(f"tolerance must lie in (0, 1), got {self.tolerance}")
+        self.check_update_budget(self.irl_horizon, "irl_horizon")
+
+    def check_update_budget(self, horizon: int, name: str) -> None:
+        """Refuse a ``sample_budget`` below one REINFORCE update at ``horizon`` (the field
+        ``name``): ``n_init_states × horizon`` samples; and sizes whose arrays (an update, the
+        evaluation rollouts, the IRL grid) do not fit in this machine's memory.
+
+        Raises:
+            ConfigError: the budget would not pay for one update, or the arrays would not fit.
+        """
+        update = self.n_init_states * horizon
+        if self.sample_budget < update:
+            raise ConfigError(
+                f"sample_budget ({self.sample_budget}) is less than one REINFORCE update "
+                f"(n_init_states × {name} = {update} samples); raise it"
+            )
+        check_memory(
+            {
+                f"n_init_states × {name}": 80.0 * update,
+                "n_eval_states × eval_horizon": 80.0 * self.n_eval_states * self.eval_horizon,
+                "irl_n_gammas × irl_n_theta0": 64.0 * self.irl_n_gammas * self.irl_n_theta0,
+            }
+        )
 
     def reinforce_config(self, *, horizon: int, gamma: float) -> ReinforceConfig:
         """The :class:`~frugalrl.rl.ReinforceConfig` of a run with this horizon and discount."""

@@ -44,6 +44,7 @@ from frugalrl.config import (
     Rows,
     UnitFraction,
     UnitInterval,
+    check_memory,
 )
 from frugalrl.envs.lqg import optimal_gain
 from frugalrl.envs.scalar import scalar_lqg_system
@@ -126,6 +127,14 @@ class LandscapeConfig:
             raise ConfigError("n_gammas and n_theta0 must be >= 2")
         if not 0.0 < self.verdict_share <= 1.0:
             raise ConfigError(f"verdict_share must lie in (0, 1], got {self.verdict_share}")
+        # D_LSTD with its features and LSTDQ, the grid of F, D_IRL (a hard bound on memory)
+        check_memory(
+            {
+                "n_lstd_starts × lstd_horizon": 512.0 * self.n_lstd_starts * self.lstd_horizon,
+                "n_gammas × n_theta0": 64.0 * self.n_gammas * self.n_theta0,
+                "n_irl": 256.0 * self.n_irl,
+            }
+        )
 
 
 def _grid_axes(config: LandscapeConfig) -> tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]:

@@ -31,11 +31,20 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
-import gymnasium as gym
 import numpy as np
 
 from frugalrl._validation import FloatArray, as_float_array
-from frugalrl.config import Count, Discount, FiniteFloat, NonNegativeFloat, PositiveFloat, Samples
+from frugalrl.config import (
+    Count,
+    Discount,
+    FiniteFloat,
+    LearningRate,
+    NonNegativeFloat,
+    Samples,
+    StdDev,
+    check_memory,
+)
+from frugalrl.envs.ids import EnvId, make_env
 from frugalrl.envs.wrappers import RewardFunctionWrapper
 from frugalrl.errors import ConfigError, ShapeError
 from frugalrl.evaluation.plotting import band_figure
@@ -133,7 +142,7 @@ class MountainCarConfig:
     """Settings of Fig 3.6 (the thesis gives the rewards and 5 runs; the rest are choices, see
     the module docstring)."""
 
-    env_id: str = "MountainCarContinuous-v0"
+    env_id: EnvId = "MountainCarContinuous-v0"
     """Gymnasium environment, used as it is."""
     expert_weights: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = (-0.5, 5.0, -0.2)
     """π^E: weights of clip(w·x(s)) (from :func:`search_expert`)."""
@@ -147,13 +156,13 @@ class MountainCarConfig:
     """REINFORCE horizon on r₀ (the expert needs ≈ 90 steps, π̃ ≈ 190; exploration finds the
     goal far more often in 500-step than in 300-step trajectories: 3/4 vs 1/4 seeds by 300 000
     samples)."""
-    r0_std: PositiveFloat = 1.0
+    r0_std: StdDev = 1.0
     """Policy std on r₀ (broad exploration: the goal must be found by chance first)."""
     r1_gamma: Discount = 0.9
     """Training discount on r₁ (small: r₁ is dense and π̃ maximizes it at every step)."""
     r1_horizon: Count = 50
     """REINFORCE horizon on r₁ (≈ 5/(1 - γ))."""
-    r1_std: PositiveFloat = 0.3
+    r1_std: StdDev = 0.3
     """Policy std on r₁."""
     sample_budget: Samples = 600_000
     """Learning samples per run (environment steps)."""
@@ -161,7 +170,7 @@ class MountainCarConfig:
     """Trajectories per gradient estimate."""
     optimizer: Literal["sgd", "adam"] = "adam"
     """Update rule."""
-    learning_rate: PositiveFloat = 0.05
+    learning_rate: LearningRate = 0.05
     """Step size (constant)."""
     estimator: Literal["reinforce", "gpomdp"] = "gpomdp"
     """Gradient estimator (G(PO)MDP: each reward weighted by the scores before it)."""
@@ -176,12 +185,18 @@ class MountainCarConfig:
                 raise ConfigError(f"{name} must be >= 1")
         if self.n_checkpoints < 2 or self.eval_episodes < 1:
             raise ConfigError("n_checkpoints must be >= 2 and eval_episodes >= 1")
-        if self.sample_budget < max(self.r0_horizon, self.r1_horizon):
-            raise ConfigError("sample_budget must hold at least one trajectory of each reward")
+        update = self.trajectories_per_update * max(self.r0_horizon, self.r1_horizon)
+        if self.sample_budget < update:
+            raise ConfigError(
+                f"sample_budget ({self.sample_budget}) is less than one REINFORCE update "
+                f"(trajectories_per_update × max(r0_horizon, r1_horizon) = {update} samples); "
+                "raise it"
+            )
+        check_memory({"trajectories_per_update × max(r0_horizon, r1_horizon)": 80.0 * update})
 
 
 def _goal_reward(config: MountainCarConfig) -> GoalActionReward:
-    env = gym.make(config.env_id)
+    env = make_env(config.env_id)
     try:
         u = env.unwrapped
         return GoalActionReward(
@@ -196,7 +211,7 @@ def _goal_reward(config: MountainCarConfig) -> GoalActionReward:
 def _evaluate(
     config: MountainCarConfig, policy: Any, seed: int, r0: GoalActionReward
 ) -> dict[str, float]:
-    env = gym.make(config.env_id)
+    env = make_env(config.env_id)
     try:
         st = evaluate_policy(
             env, policy, config.eval_episodes, seed=seed, gamma=config.r0_gamma, reward_fn=r0
@@ -226,7 +241,7 @@ def search_expert(
     ``w = (position gain, velocity gain, offset)`` over ``n_episodes`` seeded episodes, best
     first. With the defaults the best is ``(-0.5, 5, -0.2)`` (return ≈ 42.8, 94 steps)."""
     r0 = GoalActionReward(bonus)
-    env = gym.make(env_id)
+    env = make_env(env_id)
     out = []
     try:
         for kv, k0, kp in itertools.product(velocity_gains, offsets, position_gains):
@@ -267,7 +282,7 @@ def _run_unit(config: MountainCarConfig, unit: Unit, ctx: UnitContext) -> UnitRe
     gamma = config.r0_gamma if kind == "r0" else config.r1_gamma
     horizon = config.r0_horizon if kind == "r0" else config.r1_horizon
     std = config.r0_std if kind == "r0" else config.r1_std
-    env = RewardFunctionWrapper(gym.make(config.env_id), reward)
+    env = RewardFunctionWrapper(make_env(config.env_id), reward)
     rcfg = ReinforceConfig(
         sample_budget=config.sample_budget,
         horizon=horizon,

@@ -38,7 +38,17 @@ from typing import Any, Literal
 
 import numpy as np
 
-from frugalrl.config import Count, Discount, NonNegativeFloat, PositiveFloat, Samples, UnitInterval
+from frugalrl.config import (
+    Count,
+    Discount,
+    LearningRate,
+    NonNegativeFloat,
+    PositiveFloat,
+    Samples,
+    StdDev,
+    UnitInterval,
+    check_memory,
+)
 from frugalrl.envs.lqg import BatchedLQG, affine_policy_q, optimal_policy
 from frugalrl.envs.pitch import PITCH_SHIFTED_GOAL, cost_equivalent_goal, pitch_control_system
 from frugalrl.errors import ConfigError
@@ -87,14 +97,15 @@ class PitchConfig:
     r1_horizon: Count = 10
     """REINFORCE horizon on r₁ when γ* > 0 (γ* = 0: one step, a Q-function as reward)."""
     sample_budget: Samples = 100_000
-    """Learning samples per run."""
+    """Learning samples per run (at least one update: ``n_init_states`` trajectories of the
+    longer horizon)."""
     n_init_states: Count = 20
     """Fixed initial states U[-1, 1]³, drawn once per run (one trajectory each per update)."""
-    policy_std: PositiveFloat = 0.2
+    policy_std: StdDev = 0.2
     """Std of the Gaussian policy (elevator angle, rad)."""
     optimizer: Literal["sgd", "adam"] = "adam"
     """Update rule (Adam: r₀ and r₁ have gradients of very different scales, Q = 500)."""
-    learning_rate: PositiveFloat = 0.05
+    learning_rate: LearningRate = 0.05
     """Initial step size."""
     lr_schedule: Literal["constant", "inv_sqrt", "exponential"] = "inv_sqrt"
     """Step-size schedule over updates."""
@@ -127,6 +138,18 @@ class PitchConfig:
             raise ConfigError(f"irl_c must be a finite number > 0, got {self.irl_c}")
         if not 0 < self.early_samples < self.sample_budget:
             raise ConfigError("early_samples must lie between 0 and sample_budget")
+        update = self.n_init_states * max(self.r0_horizon, self.r1_horizon)
+        if self.sample_budget < update:
+            raise ConfigError(
+                f"sample_budget ({self.sample_budget}) is less than one REINFORCE update "
+                f"(n_init_states × max(r0_horizon, r1_horizon) = {update} samples); raise it"
+            )
+        check_memory(
+            {
+                "n_init_states × max(r0_horizon, r1_horizon)": 80.0 * update,
+                "n_eval_states × eval_horizon": 80.0 * self.n_eval_states * self.eval_horizon,
+            }
+        )
 
 
 def shifted_expert_q(gamma_expert: float) -> tuple[Any, Any]:

@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from frugalrl._validation import FloatArray
-from frugalrl.config import Count, PositiveFloat, Seed
+from frugalrl.config import Count, LearningRate, Seed
 from frugalrl.envs.lqg import optimal_gain
 from frugalrl.envs.scalar import scalar_lqg_system
 from frugalrl.errors import ConfigError, NonFiniteError
@@ -72,7 +72,7 @@ class SampleEfficiencyConfig(ScalarReinforceFields):
     step_size_grid: bool = True
     """Also run every setting on the grid ``learning_rates`` × ``lr_schedules`` and report the
     step sizes chosen on training seeds and the best-vs-best ratio on the held-out seeds."""
-    learning_rates: tuple[PositiveFloat, ...] = (0.03, 0.1, 0.3, 1.0, 3.0)
+    learning_rates: tuple[LearningRate, ...] = (0.03, 0.1, 0.3, 1.0, 3.0)
     """Initial step sizes α₀ of the grid."""
     lr_schedules: tuple[str, ...] = ("constant", "inv_sqrt")
     """Schedules of the grid."""
@@ -99,6 +99,7 @@ class SampleEfficiencyConfig(ScalarReinforceFields):
             raise ConfigError(f"real_horizons must be integers >= 1, got {self.real_horizons}")
         if len(set(self.real_horizons)) != len(self.real_horizons):
             raise ConfigError(f"real_horizons lists a horizon twice: {self.real_horizons}")
+        self.check_update_budget(max(self.real_horizons), "max(real_horizons)")
 
 
 def _settings(config: SampleEfficiencyConfig) -> list[str]:

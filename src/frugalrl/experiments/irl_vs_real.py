@@ -66,6 +66,7 @@ class IRLvsRealConfig(ScalarReinforceFields):
         super().__post_init__()
         if self.real_horizon < 1:
             raise ConfigError(f"real_horizon must be >= 1, got {self.real_horizon}")
+        self.check_update_budget(self.real_horizon, "real_horizon")
         if not 0 < self.early_samples < self.sample_budget:
             raise ConfigError("early_samples must lie between 0 and sample_budget")
 

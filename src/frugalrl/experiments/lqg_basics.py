@@ -13,9 +13,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from frugalrl.config import Count, Discount, NonNegativeFloat, PositiveFloat, Samples, UnitFraction
+from frugalrl.config import (
+    Count,
+    DecayFactor,
+    Discount,
+    ExplorationStd,
+    LearningRate,
+    Samples,
+    StdDev,
+    UnitFraction,
+    check_memory,
+)
 from frugalrl.envs.lqg import BatchedLQG, affine_policy_q, lqg_reward, optimal_gain
 from frugalrl.envs.scalar import scalar_lqg_system
+from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.stats import CurveStats, seed_ci, seed_ci_label
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
@@ -37,22 +48,40 @@ class LQGBasicsConfig:
     """Initial states of the demonstrations, uniform on [-1, 1] (D_LSTD of §3.4.3.1)."""
     demo_horizon: Count = 5
     """Steps per demonstration (H = 5 in §3.4.3.1)."""
-    action_noise_std: NonNegativeFloat = 0.2
-    """Std of the Gaussian noise on the expert's actions (exploration for LSTDQ)."""
+    action_noise_std: ExplorationStd = 0.2
+    """Std of the Gaussian noise on the expert's actions (exploration for LSTDQ: without it the
+    LSTDQ matrix is singular)."""
     sample_budget: Samples = 120_000
-    """REINFORCE sample budget (one environment step = one sample)."""
+    """REINFORCE sample budget (one environment step = one sample); at least one update,
+    ``horizon × trajectories_per_update``."""
     horizon: Count = 30
     """REINFORCE trajectory length."""
     trajectories_per_update: Count = 20
     """Trajectories per REINFORCE gradient step."""
-    learning_rate: PositiveFloat = 0.02
+    learning_rate: LearningRate = 0.02
     """REINFORCE initial step size."""
-    lr_decay: PositiveFloat = 0.99
-    """Exponential decay of the step size per update."""
-    policy_std: PositiveFloat = 0.3
+    lr_decay: DecayFactor = 0.99
+    """Exponential decay of the step size per update, in (0, 1]."""
+    policy_std: StdDev = 0.3
     """Std of the learner's Gaussian policy N(η s, σ²)."""
     tolerance: UnitFraction = 0.05
     """A run 'reaches the expert' when |η - η*| stays below this."""
+
+    def __post_init__(self) -> None:
+        update = self.horizon * self.trajectories_per_update
+        if self.sample_budget < update:
+            raise ConfigError(
+                f"sample_budget ({self.sample_budget}) is less than one REINFORCE update "
+                f"(horizon × trajectories_per_update = {update} samples); raise it"
+            )
+        # The demonstrations, their features and LSTDQ (about 20 floats per step), and one
+        # REINFORCE update (about 10 floats per step).
+        check_memory(
+            {
+                "n_starts × demo_horizon": 160.0 * self.n_starts * self.demo_horizon,
+                "horizon × trajectories_per_update": 80.0 * update,
+            }
+        )
 
 
 def _units(config: LQGBasicsConfig, seeds: Sequence[int]) -> list[Unit]:

@@ -22,7 +22,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from frugalrl._io import atomic_write_json, atomic_write_text, to_jsonable
+from frugalrl._io import atomic_write_json, atomic_write_text, read_json, to_jsonable
 from frugalrl.errors import ConfigError, DataFormatError
 from frugalrl.experiments.base import get_experiment, list_experiments
 from frugalrl.experiments.config import config_hash
@@ -111,12 +111,9 @@ def default_config_hash(name: str) -> str:
 
 
 def _read_json(path: Path) -> Any:
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise DataFormatError(f"{path} does not exist") from None
-    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
-        raise DataFormatError(f"{path} is not readable JSON ({type(exc).__name__})") from None
+    if not path.exists():
+        raise DataFormatError(f"{path} does not exist")
+    return read_json(path)
 
 
 def load_records(root: str | Path = ".") -> dict[str, RecordEntry]:
@@ -256,7 +253,8 @@ def add_run(
             shutil.copyfile(src, dest / src.name)
             figure = f"{entry.experiment}/{src.name}"
             break
-    compact = dict(results)
+    # The copy names only the figure copied with it, so `frugalrl report results` finds them all.
+    compact = {**results, "figures": [] if figure is None else [Path(figure).name]}
     if len(json.dumps(compact)) > _MAX_RESULTS_BYTES:
         compact.pop("results", None)
         compact["results_omitted"] = "bulky per-unit results left in the run folder"

@@ -48,6 +48,7 @@ from frugalrl.data.collect import random_exploration_triplets
 from frugalrl.data.io import load_npz, save_npz
 from frugalrl.data.normalize import TripletNormalizer
 from frugalrl.data.types import Triplets
+from frugalrl.envs.ids import EnvId, make_env, make_vec_env
 from frugalrl.errors import ConfigError, DataFormatError, ParameterError, ShapeError
 from frugalrl.evaluation.stats import seed_ci, seed_ci_label
 
@@ -128,7 +129,7 @@ class TransferConfig:
     Table 4.2); the ``--quick`` presets shrink epochs, iterations and the test set, so quick
     numbers are smoke-run numbers, not the thesis's."""
 
-    target_env: str = "MountainCarContinuous-v0"
+    target_env: EnvId = "MountainCarContinuous-v0"
     """Gymnasium id of the target task (the thesis's continuous Mountain Car)."""
     source_size: Rows = 5000
     """Random-exploration triplets per source domain (§4.3.2.1: 5 000)."""
@@ -359,10 +360,7 @@ def exploration_triplets(
                 CacheWarning,
                 stacklevel=2,
             )
-    try:
-        env = gym.make(env_id)
-    except gym.error.Error as exc:
-        raise ConfigError(f"cannot make the Gymnasium env {env_id!r}: {exc}") from None
+    env = make_env(env_id)
     try:
         raw = random_exploration_triplets(
             env, n, rng=np.random.default_rng(seed), episode_length=episode_length
@@ -596,9 +594,7 @@ def evaluate_time_to_goal(
     _check_count("n_episodes", n_episodes)
     _check_count("max_steps", max_steps)
     actor = _batch_actor(policy)
-    envs = gym.make_vec(
-        env_id, num_envs=int(n_episodes), vectorization_mode="sync", **dict(env_kwargs or {})
-    )
+    envs = make_vec_env(env_id, int(n_episodes), **dict(env_kwargs or {}))
     try:
         seeds = np.random.default_rng(seed).integers(0, 2**31 - 1, size=int(n_episodes))
         # SyncVectorEnv takes one seed per env (the stub says int | None).

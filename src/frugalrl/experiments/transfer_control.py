@@ -38,6 +38,7 @@ from frugalrl.config import (
     Samples,
     UnitInterval,
 )
+from frugalrl.envs.ids import EnvId, make_env
 from frugalrl.errors import ConfigError, FrugalError
 from frugalrl.evaluation.plotting import band_figure, box_figure
 from frugalrl.evaluation.stats import CurveStats
@@ -81,7 +82,7 @@ class ControlConfig(TransferConfig):
     """Settings of Figs 4.6-4.7 (defaults: the thesis's; see :class:`TransferConfig` for the
     data and GAAN settings)."""
 
-    sources: tuple[str, ...] = ("Pendulum-v1", "CartPole-v1")
+    sources: tuple[EnvId, ...] = ("Pendulum-v1", "CartPole-v1")
     """Source domains (the thesis's inverted pendulum and cart-pole)."""
     small_target: Rows = 300
     """Target triplets of the low-data models and of the GAAN fits (``T_300``)."""
@@ -363,7 +364,7 @@ def _run_unit(config: ControlConfig, unit: Unit, ctx: UnitContext) -> UnitResult
     gcfg = gaan_config(config)
     envs: list[gym.Env[Any, Any]] = []
     if group == "real":
-        envs.append(gym.make(config.target_env, max_episode_steps=config.train_episode_steps))
+        envs.append(make_env(config.target_env, max_episode_steps=config.train_episode_steps))
     else:
         tgt = target_data(config, seed, include_test=False)
         big = group == model_label(config.large_target)

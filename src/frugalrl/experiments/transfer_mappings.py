@@ -26,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from frugalrl.config import Epochs, Iterations, Rows
+from frugalrl.envs.ids import EnvId
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.stats import seed_ci
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
@@ -80,25 +82,25 @@ def parse_mapping_spec(spec: str) -> tuple[str, bool, bool]:
 class MappingsConfig(TransferConfig):
     """Settings of ``tl-mappings`` (see :class:`TransferConfig` for the shared ones)."""
 
-    sources: tuple[str, ...] = ("Pendulum-v1", "CartPole-v1")
+    sources: tuple[EnvId, ...] = ("Pendulum-v1", "CartPole-v1")
     """Source domains."""
-    target_sizes: tuple[int, ...] = (100, 200)
+    target_sizes: tuple[Rows, ...] = (100, 200)
     """Target budgets ``L`` (the issue's aim is judged at 100 and 200)."""
-    large_target: int = 5000
+    large_target: Rows = 5000
     """Target triplets of the oracle ``T_5000``."""
     mappings: tuple[str, ...] = DEFAULT_MAPPINGS
     """Mapping specs (:func:`parse_mapping_spec`)."""
     predict_delta: bool = True
     """Every model predicts ``s' − s`` (the issue's measurements; (4.30) predicts ``s'``)."""
-    box_test_size: int = 50_000
+    box_test_size: Rows = 50_000
     """Triplets of the uniform-box test set."""
-    mapping_epochs: int = 10
+    mapping_epochs: Epochs = 10
     """Epochs of structured-map training per adversarial iteration."""
-    mapping_iterations: int = 8
+    mapping_iterations: Iterations = 8
     """Adversarial iterations of the structured maps."""
-    mapping_disc_epochs: int = 18
+    mapping_disc_epochs: Epochs = 18
     """Discriminator epochs per iteration for the structured maps (Table 4.2: 18)."""
-    gw_points: int = 400
+    gw_points: Rows = 400
     """Source (and at most target) rows in the GW coupling."""
 
     def __post_init__(self) -> None:

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from frugalrl.config import Rows
+from frugalrl.envs.ids import EnvId
 from frugalrl.evaluation.plotting import box_figure
 from frugalrl.evaluation.stats import seed_ci, seed_ci_label
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
@@ -57,7 +58,7 @@ __all__ = ["PredictionConfig", "alt_suffix", "prediction_models", "protocol_grou
 class PredictionConfig(TransferConfig):
     """Settings of Fig 4.3 (defaults: the thesis's; see :class:`TransferConfig` for the rest)."""
 
-    sources: tuple[str, ...] = ("Pendulum-v1", "CartPole-v1")
+    sources: tuple[EnvId, ...] = ("Pendulum-v1", "CartPole-v1")
     """Source domains (the thesis's inverted pendulum and cart-pole)."""
     small_target: Rows = 200
     """Target triplets of the low-data models and of the GAAN fit (``T_200``)."""

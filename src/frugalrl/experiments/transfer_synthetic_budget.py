@@ -20,6 +20,7 @@ from typing import Literal
 import numpy as np
 
 from frugalrl.config import Rows, RowsOrZero
+from frugalrl.envs.ids import EnvId
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.stats import CurveStats
@@ -48,7 +49,7 @@ Statistic = Literal["mean", "median"]
 class SyntheticBudgetConfig(TransferConfig):
     """Settings of Fig 4.4 (defaults: the thesis's; see :class:`TransferConfig` for the rest)."""
 
-    sources: tuple[str, ...] = ("Pendulum-v1", "CartPole-v1")
+    sources: tuple[EnvId, ...] = ("Pendulum-v1", "CartPole-v1")
     """Source domains, one panel each (Fig 4.4a: pendulum, 4.4b: cart-pole)."""
     target_sizes: tuple[Rows, ...] = (100, 200, 300)
     """Target set sizes ``L``, one curve each (§4.3.2.1: 100, 200, 300)."""

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from frugalrl.config import Rows, RowsOrZero
+from frugalrl.envs.ids import EnvId
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.stats import CurveStats
@@ -60,7 +61,7 @@ class TargetBudgetConfig(TransferConfig):
     """Settings of Fig 4.5 (the thesis prints neither the sizes nor the budget; see
     :class:`TransferConfig` for the rest)."""
 
-    sources: tuple[str, ...] = ("Pendulum-v1", "CartPole-v1")
+    sources: tuple[EnvId, ...] = ("Pendulum-v1", "CartPole-v1")
     """Source domains; one curve each, plus all of them pooled (``multi``) if more than one."""
     target_sizes: tuple[Rows, ...] = (20, 50, 100, 200, 300, 1000, 5000)
     """Target set sizes ``L`` (x axis); the protocol's small budgets 20-300, and 1000 and

@@ -83,7 +83,8 @@ Each section is a frozen dataclass below (:class:`DataSection`, :class:`ExpertSe
 config layer (:mod:`frugalrl.config`): ranges, size bounds (``--allow-large``), one-line errors,
 ``--show-config``. Import paths are refused before anything is imported unless
 ``--allow-import``; an existing non-empty ``--out`` that is not a previous ``frugalrl irl`` output
-is refused unless ``--force``; ``--seeds``/``--seed-list`` run once per seed.
+is refused unless ``--force``; the output folder is locked for the whole run (a second run into
+it fails at once, as for ``frugalrl run``); ``--seeds``/``--seed-list`` run once per seed.
 
 :func:`write_scalar_lqg_demo` writes the demonstrations of the shipped example
 (``examples/irl_scalar_lqg.toml``): the Fig 3.1 ``D_LSTD`` of the scalar LQG, without rewards.
@@ -121,7 +122,10 @@ from frugalrl.config import (
     SizeBound,
     UnitFraction,
     add_seed_arguments,
+    check_file_types,
+    check_memory,
     describe,
+    memory_guard,
     read_toml,
     seeds_from_args,
     validate,
@@ -146,6 +150,7 @@ from frugalrl.irl.policies import LinearPolicy, LinearPolicyClass, fit_expert_po
 from frugalrl.irl.problem import IRLProblem
 from frugalrl.irl.result import IRLResult
 from frugalrl.irl.validation import LinearDynamics, fit_linear_dynamics
+from frugalrl.runner.store import check_out_folder, hold_out_folders
 
 __all__ = [
     "DataSection",
@@ -169,7 +174,7 @@ __all__ = [
 
 # -- the configuration: one frozen dataclass per TOML section, checked by frugalrl.config -------
 
-_LatticeResolution = Annotated[int, Field(ge=1), AfterValidator(SizeBound(1000))]
+_LatticeResolution = Annotated[int, Field(ge=1), AfterValidator(SizeBound(1000, hard=10**4))]
 
 
 @dataclass(frozen=True)
@@ -396,6 +401,27 @@ def field_docs_of(cls: type) -> str:
     return doc.split(":", 1)[1].strip() if ":" in doc else doc
 
 
+def _grid_bytes(n_gammas: int, n_thetas: int, n_params: int) -> float:
+    """Bytes of the arrays of a potential grid: per point F, η* (``n_params`` floats), the
+    status and the multiplier (:class:`~frugalrl.irl.PotentialGrid`)."""
+    return float(n_gammas) * float(n_thetas) * (25.0 + 8.0 * n_params)
+
+
+def _check_grid_memory(
+    solver: dict[str, Any], n_thetas: int | None = None, n_params: int = 1
+) -> None:
+    """Refuse a ``grid_refine`` grid whose arrays do not fit in this machine's memory (a hard
+    bound, :func:`~frugalrl.config.check_memory`). Before the data are read the number of θ is
+    the smaller of ``n_thetas`` (two reward features) and the lattice of three features, and
+    ``n_params`` is 1: a lower estimate; :func:`run_config` checks again with the problem's."""
+    if solver["method"] != "grid_refine":
+        return
+    if n_thetas is None:
+        n_thetas = min(solver["n_thetas"], math.comb(solver["lattice_resolution"] + 2, 2))
+    size = _grid_bytes(solver["n_gammas"], n_thetas, n_params)
+    check_memory({"the potential grid, [solver] n_gammas × n_thetas": size})
+
+
 def load_config(
     path: str | Path, *, allow_import: bool = False, allow_large: bool = False
 ) -> IRLRunConfig:
@@ -427,8 +453,10 @@ def load_config(
             raise ConfigError(f"[{name}] must be a table, got {table!r}")
         if name == "data" and "path" not in table:
             raise ConfigError("[data] needs the key 'path' (the expert data)")
+        check_file_types(cls, table, where=f"[{name}] ")  # typed values: "40" is refused
         section: Any = validate(cls, table, where=f"[{name}] ", allow_large=allow_large)
         sections[name] = {f.name: getattr(section, f.name) for f in fields(cls)}
+    _check_grid_memory(sections["solver"])
     features = {}
     for name in _FEATURE_SECTIONS:
         if name in doc:
@@ -718,13 +746,17 @@ def run_config(cfg: IRLRunConfig) -> IRLRunOutput:
     )
     grid = None
     if s["method"] == "grid_refine":
-        gammas = np.linspace(0.0, problem.gamma_max, s["n_gammas"])
-        thetas: Any = (
-            np.linspace(0.0, 1.0, s["n_thetas"])
-            if problem.reward_dim == 2
-            else simplex_lattice(problem.reward_dim, s["lattice_resolution"])
-        )
-        grid = potential_grid(problem, gammas, thetas, solver=s["inner"], options=opts.inner)
+        d = problem.reward_dim
+        n_thetas = s["n_thetas"] if d == 2 else math.comb(s["lattice_resolution"] + d - 1, d - 1)
+        _check_grid_memory(s, n_thetas, problem.n_params)
+        with memory_guard("the potential grid of [solver] n_gammas × n_thetas"):
+            gammas = np.linspace(0.0, problem.gamma_max, s["n_gammas"])
+            thetas: Any = (
+                np.linspace(0.0, 1.0, s["n_thetas"])
+                if d == 2
+                else simplex_lattice(d, s["lattice_resolution"])
+            )
+            grid = potential_grid(problem, gammas, thetas, solver=s["inner"], options=opts.inner)
         result = solve_irl_grid_refine(problem, grid=grid, n_starts=s["n_starts"], options=opts)
     else:
         starts = None
@@ -928,25 +960,16 @@ def _is_irl_output(folder: Path) -> bool:
 
 
 def check_out_dir(out_dir: Path, *, force: bool) -> None:
-    """Refuse ``out_dir`` when it is a file, or an existing non-empty folder that is not a
-    previous ``frugalrl irl`` output (unless ``force``): its files would be overwritten.
+    """Refuse ``out_dir`` when it is a file, or an existing non-empty folder (a lock file aside)
+    that is not a previous ``frugalrl irl`` output (unless ``force``): its files would be
+    overwritten.
 
     Raises:
         ConfigError: with the fix (another folder, or ``--force``).
     """
     if out_dir.exists() and not out_dir.is_dir():
         raise ConfigError(f"--out {out_dir} exists and is not a folder; choose another path")
-    if force or not out_dir.is_dir():
-        return
-    try:
-        empty = next(out_dir.iterdir(), None) is None
-    except OSError as exc:
-        raise ConfigError(f"cannot read --out {out_dir}: {exc.strerror or exc}") from None
-    if not empty and not _is_irl_output(out_dir):
-        raise ConfigError(
-            f"--out {out_dir} holds files that are not a frugalrl irl output; choose another "
-            "folder or pass --force to write into it"
-        )
+    check_out_folder(out_dir, force=force, is_own=_is_irl_output, what="frugalrl irl")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -981,10 +1004,13 @@ def main(args: argparse.Namespace) -> int:
         ]
     for _, out_dir in runs:
         check_out_dir(out_dir, force=getattr(args, "force", False))
-    for run_cfg, out_dir in runs:
-        out = run_config(run_cfg)
-        write_outputs(run_cfg, out, out_dir)
-        _print_result(out, out_dir)
+    # Every output folder is locked for the whole command: a second run into one fails at once
+    # (OutputError); on an error, what the locks created is removed where nothing was written.
+    with hold_out_folders([out_dir for _, out_dir in runs]):
+        for run_cfg, out_dir in runs:
+            out = run_config(run_cfg)
+            write_outputs(run_cfg, out, out_dir)
+            _print_result(out, out_dir)
     return 0
 
 

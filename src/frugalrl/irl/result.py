@@ -5,7 +5,12 @@ the problem settings and the validation of the learned reward (:class:`IRLValida
 policy of ``(r_θ*, γ*)`` beside the expert, flagged when far from it); it saves to
 ``<prefix>.npz`` (arrays) then ``<prefix>.json`` (metadata, written last, holding the SHA-256 of
 the npz: a pair mixed from two saves is refused on load), atomically, without pickle, and loads
-back with every field type-checked. The learned reward ``r_θ*(s, a) = φ(s, a)ᵀθ*`` with
+back with every field type-checked and its value checked against the problem settings the result
+records (``settings["problem"]``: ``θ*`` and every iterate in the set Θ, ``γ* ∈ [0, γ_max]``,
+``F* ≥ 0``, ``η*`` of the policy's length, ``θ*, γ*, F*`` the last iterate of the history, the
+reward features present when they were quadratic forms). Both files are read with a size limit
+(:func:`frugalrl._io.read_bounded`), and an npz member whose header claims more data than the
+limit is refused before anything is allocated. The learned reward ``r_θ*(s, a) = φ(s, a)ᵀθ*`` with
 discount ``γ*`` is available as a pure batched function (:class:`LearnedReward`) and as a
 Gymnasium wrapper (:func:`learned_reward_wrapper`, built on
 :class:`frugalrl.envs.RewardFunctionWrapper`), so any forward learner (REINFORCE, SB3) trains on
@@ -27,7 +32,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from frugalrl._io import atomic_write_bytes, atomic_write_json
+from frugalrl._io import atomic_write_bytes, atomic_write_json, npy_claim, read_bounded
 from frugalrl._validation import FloatArray, as_float_array, check_discount
 from frugalrl.envs.wrappers import RewardFunctionWrapper
 from frugalrl.errors import (
@@ -64,6 +69,14 @@ _ARRAY_NAMES = (
     "start_points",
     "start_values",
 )
+JSON_MAX_BYTES = 16 * 2**20
+"""Size limit of a saved result's ``.json`` (a real one is a few KiB)."""
+NPZ_MAX_BYTES = 64 * 2**20
+"""Size limit of a saved result's ``.npz``, and of the arrays its headers claim."""
+THETA_SET_TOL = 1e-9
+"""Tolerance of the Θ membership test (projections are exact up to rounding)."""
+_PROBLEM_KEYS = ("theta_set", "reward_dim", "n_params", "gamma_max")
+"""Fields of ``settings["problem"]`` a result is checked against (``IRLProblem.summary``)."""
 _META_KEYS = {
     "format",
     "version",
@@ -239,6 +252,11 @@ class IRLResult:
         set_(self, "gamma", check_discount(self.gamma))
         if not math.isfinite(float(self.value)):
             raise NonFiniteError(f"an IRLResult needs a finite F, got {self.value}")
+        # F is a (weighted) sum of distances: >= 0 exactly, with no rounding below 0.
+        if not float(self.value) >= 0:
+            raise ParameterError(f"IRLResult.value F must be >= 0, got {self.value!r}")
+        if np.any(self.history.value < 0) or np.any(self.start_values < 0):
+            raise ParameterError("the history's and the starts' values of F must be >= 0")
         if self.start_points.shape[0] != self.start_values.shape[0]:
             raise ShapeError("start_points and start_values must have the same number of rows")
         if self.history.theta.shape[1] != self.theta.size:
@@ -249,6 +267,8 @@ class IRLResult:
             raise ParameterError(f"settings must be JSON-able without NaN/inf: {exc}") from None
         if self.reward_features is not None and self.reward_features.dim != self.theta.size:
             raise ShapeError("reward_features has a different dimension than θ*")
+        if "problem" in self.settings:
+            _check_problem(self, self.settings["problem"])
 
     # ---- the learned reward ----
     def reward_function(self, reward_features: StateActionFeatureFn | None = None) -> LearnedReward:
@@ -270,6 +290,7 @@ class IRLResult:
         Returns the two paths ``(json, npz)``.
         """
         js, npz = _paths(path_prefix)
+        _require_problem(self.settings)
         rf = self.reward_features
         arrays: dict[str, Any] = {
             "history_theta": self.history.theta,
@@ -320,12 +341,14 @@ class IRLResult:
                 the JSON was written with (a pair mixed from two saves).
         """
         js, npz = _paths(path_prefix)
+        if not js.exists():
+            raise DataFormatError(f"no IRL result metadata at {js}")
+        raw = read_bounded(js, max_bytes=JSON_MAX_BYTES, what="IRL result metadata")
         try:
-            meta = json.loads(js.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise DataFormatError(f"no IRL result metadata at {js}") from None
-        except (OSError, ValueError, RecursionError) as exc:
-            raise DataFormatError(f"{js} is not a readable JSON file: {exc}") from None
+            meta = json.loads(raw.decode("utf-8"))
+        except (ValueError, RecursionError) as exc:
+            reason = str(exc).splitlines()[0] if str(exc) else "it is nested too deeply"
+            raise DataFormatError(f"{js} is not a readable JSON file: {reason}") from None
         if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
             raise DataFormatError(f"{js} is not an IRLResult file (format {FORMAT_NAME!r})")
         if meta.get("version") != FORMAT_VERSION:
@@ -339,18 +362,16 @@ class IRLResult:
             raise DataFormatError(
                 f"the saved IRL result at {js} has missing keys {missing} / unknown keys {extra}"
             )
-        try:
-            blob = npz.read_bytes()
-        except FileNotFoundError:
-            raise DataFormatError(f"no IRL result arrays at {npz}") from None
-        except OSError as exc:
-            raise DataFormatError(f"{npz} is not readable: {exc}") from None
+        if not npz.exists():
+            raise DataFormatError(f"no IRL result arrays at {npz}")
+        blob = read_bounded(npz, max_bytes=NPZ_MAX_BYTES, what="IRL result arrays")
         if hashlib.sha256(blob).hexdigest() != meta["npz_sha256"]:
             raise DataFormatError(
                 f"{npz} is not the arrays file {js.name} was saved with (SHA-256 mismatch): the "
                 "pair was mixed by an interrupted or concurrent save, or edited; re-run the solve"
             )
         try:
+            _check_npz_claims(blob, NPZ_MAX_BYTES)
             with np.load(io.BytesIO(blob), allow_pickle=False) as data:
                 arrays = {k: np.array(data[k]) for k in data.files}
         except (
@@ -360,17 +381,24 @@ class IRLResult:
             KeyError,
             zipfile.BadZipFile,
             zlib.error,
+            NotImplementedError,  # zipfile: an unsupported compression method
+            RuntimeError,  # zipfile: an encrypted member
         ) as exc:
-            raise DataFormatError(f"{npz} is not a readable npz file: {exc}") from None
+            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise DataFormatError(f"{npz} is not a readable npz file: {reason}") from None
         try:
             return cls._from_parts(meta, arrays)
         except KeyError as exc:
             raise DataFormatError(f"the saved IRL result at {js} lacks the entry {exc}") from None
         except (FrugalError, TypeError, ValueError) as exc:
-            raise DataFormatError(f"the saved IRL result at {js} is inconsistent: {exc}") from None
+            reason = " ".join(str(exc).split())
+            raise DataFormatError(
+                f"the saved IRL result at {js} is inconsistent: {reason}"
+            ) from None
 
     @classmethod
     def _from_parts(cls, meta: dict[str, Any], arrays: dict[str, Any]) -> IRLResult:
+        _require_problem(meta["settings"])
         for name in (*_ARRAY_NAMES, *(("reward_matrices",) if meta["reward_features"] else ())):
             a = arrays[name]
             if a.dtype.kind not in "fi":
@@ -396,7 +424,7 @@ class IRLResult:
             )
         mult = meta["multiplier"]
         val = meta["validation"]
-        return cls(
+        result = cls(
             theta=_numbers(meta["theta"], "theta"),
             gamma=_number(meta["gamma"], "gamma"),
             eta=_numbers(meta["eta"], "eta"),
@@ -413,6 +441,105 @@ class IRLResult:
             reward_features=rf,
             validation=None if val is None else IRLValidation.from_dict(val),
         )
+        _check_last_iterate(result)
+        return result
+
+
+def _require_problem(settings: Any) -> None:
+    """A result on disk records its problem (``settings["problem"]``, written by
+    :func:`~frugalrl.irl.solve_irl`): without it, its values could not be checked on load."""
+    problem = settings.get("problem") if isinstance(settings, dict) else None
+    if not isinstance(problem, dict) or any(k not in problem for k in _PROBLEM_KEYS):
+        raise ParameterError(
+            f"settings['problem'] must record {', '.join(_PROBLEM_KEYS)} (as solve_irl writes "
+            "them), so that the saved values can be checked on load"
+        )
+
+
+def _in_theta_set(rows: FloatArray, theta_set: str) -> bool:
+    """Whether every row of ``rows`` (k, d) lies in Θ (up to :data:`THETA_SET_TOL`)."""
+    with np.errstate(all="ignore"):  # huge (tampered) entries overflow to inf: not in Θ
+        if theta_set == "simplex":
+            sums_ok = np.abs(rows.sum(axis=1) - 1.0) <= THETA_SET_TOL * max(1, rows.shape[1])
+            return bool(np.all(rows >= -THETA_SET_TOL) and np.all(sums_ok))
+        return bool(np.all(np.linalg.norm(rows, axis=1) <= 1.0 + THETA_SET_TOL))
+
+
+def _check_problem(result: IRLResult, problem: Any) -> None:
+    """The result's values fit the problem it records: dimensions, Θ, γ_max, reward features."""
+    if not isinstance(problem, dict):
+        raise ParameterError("settings['problem'] must be a dict")
+    _require_problem({"problem": problem})
+    theta_set = problem["theta_set"]
+    if theta_set not in ("simplex", "ball"):
+        raise ParameterError(
+            f"settings.problem.theta_set must be simplex or ball, got {theta_set!r}"
+        )
+    d_theta = _int(problem["reward_dim"], "settings.problem.reward_dim")
+    n_params = _int(problem["n_params"], "settings.problem.n_params")
+    gamma_max = _number(problem["gamma_max"], "settings.problem.gamma_max")
+    if result.theta.size != d_theta or result.start_points.shape[1] != d_theta + 1:
+        raise ShapeError(
+            f"theta has {result.theta.size} entries and the start points "
+            f"{result.start_points.shape[1]} columns, but the problem has reward_dim={d_theta}"
+        )
+    if result.eta.size != n_params:
+        raise ShapeError(
+            f"eta has {result.eta.size} entries but the problem's policy has n_params={n_params}"
+        )
+    if not _in_theta_set(np.vstack([result.theta, result.history.theta]), theta_set):
+        raise ParameterError(
+            f"theta = {result.theta[:6].tolist()}{' ...' if result.theta.size > 6 else ''} or "
+            f"an iterate of the history lies outside the {theta_set} Θ of the problem"
+        )
+    if not 0.0 < gamma_max < 1.0:
+        raise ParameterError(f"settings.problem.gamma_max must lie in (0, 1), got {gamma_max!r}")
+    gammas = np.append(result.history.gamma, result.gamma)
+    if np.any(gammas < 0) or np.any(gammas > gamma_max + THETA_SET_TOL):
+        raise ParameterError(f"gamma or an iterate of the history lies outside [0, {gamma_max}]")
+    described = problem.get("reward_features")
+    if (
+        isinstance(described, dict)
+        and described.get("type") == "QuadraticFormFeatures"
+        and result.reward_features is None
+    ):
+        raise ParameterError(
+            "reward_features is null, but the problem's reward features are quadratic forms, "
+            "which a result always carries"
+        )
+
+
+def _check_last_iterate(result: IRLResult) -> None:
+    """``θ*, γ*, F*`` are the last iterate of the saved history (as :func:`solve_irl` builds
+    them), so none of them can be edited alone."""
+    h = result.history
+    pairs: tuple[tuple[str, Any, Any], ...] = (
+        ("theta", result.theta, h.theta[-1]),
+        ("gamma", result.gamma, h.gamma[-1]),
+        ("value", result.value, h.value[-1]),
+    )
+    for name, got, want in pairs:
+        if not np.allclose(got, want, rtol=1e-9, atol=1e-12):
+            raise ParameterError(f"{name} is not the last iterate of the saved history")
+
+
+def _check_npz_claims(blob: bytes, limit: int) -> None:
+    """Refuse an npz whose ``.npy`` headers claim more than ``limit`` bytes in all, or more
+    than a member holds, before :func:`numpy.load` allocates them."""
+    total = 0
+    with zipfile.ZipFile(io.BytesIO(blob)) as zf:
+        for info in zf.infolist():
+            with zf.open(info) as member:
+                claim = npy_claim(member)
+                if claim is None:
+                    raise ValueError(f"member {info.filename} has an unknown .npy version")
+                shape, dtype, claimed = claim
+                total += claimed
+                if claimed > info.file_size - member.tell() or total > limit:
+                    raise ValueError(
+                        f"member {info.filename} claims shape {tuple(shape)} of {dtype}, more "
+                        "than the file holds"
+                    )
 
 
 def _number(v: Any, name: str) -> float:

@@ -60,6 +60,7 @@ from __future__ import annotations
 
 import importlib.util
 import io
+import itertools
 import pickle
 import re
 import zipfile
@@ -81,7 +82,7 @@ from stable_baselines3.common.noise import (
     OrnsteinUhlenbeckActionNoise,
 )
 
-from frugalrl._io import atomic_open
+from frugalrl._io import atomic_open, read_bounded
 from frugalrl._validation import FloatArray, check_discount, check_positive
 from frugalrl.data.minari_io import MissingDependencyError
 from frugalrl.errors import ConfigError, DataFormatError, ParameterError
@@ -408,6 +409,31 @@ class _IterationHook(BaseCallback):
         self._fire()
 
 
+class _TqdmProgress(BaseCallback):
+    """A tqdm bar over env steps. SB3's own ``progress_bar=True`` needs ``rich`` as well, which
+    frugalrl does not depend on (a serial ``tl-control`` run crashed on it)."""
+
+    def __init__(self, total: int) -> None:
+        super().__init__()
+        self.total = int(total)
+        self.bar: Any = None
+
+    def _on_training_start(self) -> None:
+        from tqdm.auto import tqdm
+
+        self.bar = tqdm(total=self.total, desc="DDPG", unit="step", leave=False)
+
+    def _on_step(self) -> bool:
+        if self.bar is not None:
+            self.bar.update(int(self.training_env.num_envs))
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
 def train_ddpg(
     env: Any,
     config: DDPGConfig = THESIS_DDPG,
@@ -427,7 +453,7 @@ def train_ddpg(
         config: hyperparameters; the default is the thesis preset.
         seed: seed of the run.
         callback: an extra SB3 callback, run after the episode recorder.
-        progress: show SB3's progress bar.
+        progress: show a tqdm progress bar over env steps.
         total_timesteps: override ``config.total_timesteps`` (e.g. for a smoke run).
         tensorboard_log: folder for TensorBoard event files (SB3's ``tensorboard_log``); None
             logs nothing.
@@ -448,8 +474,10 @@ def train_ddpg(
     if on_iteration is not None:
         on_iteration(model, 0)
         extra.append(_IterationHook(on_iteration, config.steps_per_iteration))
+    if progress:
+        extra.append(_TqdmProgress(steps))
     cb: BaseCallback = recorder if not extra else CallbackList([recorder, *extra])
-    model.learn(total_timesteps=steps, callback=cb, progress_bar=progress, tb_log_name=tb_log_name)
+    model.learn(total_timesteps=steps, callback=cb, tb_log_name=tb_log_name)
     curve = DDPGTrainingCurve(
         np.asarray(recorder.timesteps, dtype=np.int64),
         np.asarray(recorder.returns, dtype=np.float64),
@@ -512,6 +540,11 @@ def load_ddpg(
 _POLICY_FORMAT = "frugalrl.ddpg_policy"
 _POLICY_FORMAT_VERSION = 1
 _ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "SiLU", "GELU")
+POLICY_MAX_BYTES = 256 * 2**20
+"""Size limit of a policy file read by :func:`load_ddpg_policy`."""
+POLICY_MAX_PARAMS = 2**24
+"""Largest actor (in parameters, ~16.8 million) :func:`load_ddpg_policy` builds; the thesis
+actor [32, 64] has a few thousand."""
 
 
 def _check_readable_file(p: Path) -> None:
@@ -538,6 +571,8 @@ def _box_from(name: str, d: Any, path: Path) -> gym.spaces.Box:
         dtype = np.dtype(str(d["dtype"]))
         if dtype.kind != "f" or low.shape != high.shape or low.ndim != 1 or low.size == 0:
             raise ValueError(f"a 1-D float box is required, got {dtype} {low.shape}/{high.shape}")
+        if np.any(np.isnan(low)) or np.any(np.isnan(high)) or np.any(low > high):
+            raise ValueError("its bounds are NaN or low > high")
         return gym.spaces.Box(low.astype(dtype), high.astype(dtype), dtype=dtype)
     except (KeyError, TypeError, ValueError, AttributeError) as exc:
         raise DataFormatError(f"{path}: the saved {name} space is malformed ({exc})") from None
@@ -576,6 +611,53 @@ def save_ddpg_policy(model: DDPG, path: str | PathLike[str]) -> None:
         torch.save(payload, fh)
 
 
+def _tensors(obj: Any) -> list[torch.Tensor]:
+    """Every tensor inside ``obj`` (nested dicts and lists of a loaded payload)."""
+    if isinstance(obj, torch.Tensor):
+        return [obj]
+    if isinstance(obj, dict):
+        return [t for v in obj.values() for t in _tensors(v)]
+    if isinstance(obj, list | tuple):
+        return [t for v in obj for t in _tensors(v)]
+    return []
+
+
+def _actor_size(features_dim: int, net_arch: list[int], action_dim: int) -> int:
+    """Parameters of SB3's actor MLP ``features_dim → *net_arch → action_dim`` (weights and
+    biases of each linear layer)."""
+    sizes = [features_dim, *net_arch, action_dim]
+    return sum((a + 1) * b for a, b in itertools.pairwise(sizes))
+
+
+def _check_actor_weights(weights: Any, n_params: int, p: Path) -> dict[str, torch.Tensor]:
+    """The saved actor weights, checked: a dict of tensors with as many values as the saved
+    layers need, all finite, and at most :data:`POLICY_MAX_PARAMS` of them."""
+    if n_params > POLICY_MAX_PARAMS:
+        raise DataFormatError(
+            f"{p}: the saved layers describe an actor of {n_params} parameters, more than the "
+            f"{POLICY_MAX_PARAMS} limit; the file is damaged or was not written by frugalrl"
+        )
+    if not isinstance(weights, dict) or not all(
+        isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in weights.items()
+    ):
+        raise DataFormatError(f"{p}: the saved actor weights are not a state_dict of tensors")
+    saved = sum(v.numel() for v in weights.values())
+    if saved != n_params:
+        raise DataFormatError(
+            f"{p}: the saved weights do not fit the saved layers ({saved} values for "
+            f"{n_params} parameters)"
+        )
+    bad = sorted(
+        k for k, v in weights.items() if v.is_floating_point() and not bool(v.isfinite().all())
+    )
+    if bad:
+        raise DataFormatError(
+            f"{p} holds NaN or infinite actor weights ({', '.join(bad[:3])}); the training "
+            "diverged or the file was altered"
+        )
+    return weights
+
+
 def _version() -> str:
     from frugalrl import __version__
 
@@ -589,16 +671,20 @@ def load_ddpg_policy(path: str | PathLike[str], *, device: str = "cpu") -> Actor
     deterministic=True)`` gives the actions of the saved model, so it works with
     :func:`frugalrl.evaluation.evaluate_policy` and SB3's ``evaluate_policy``.
 
-    Raises :class:`DataFormatError` for a missing, corrupt or foreign file, or one holding
-    anything but tensors and plain values (``torch.load(weights_only=True)`` refuses it).
+    Raises :class:`DataFormatError` for a missing, non-regular (``/dev/zero``), oversized
+    (:data:`POLICY_MAX_BYTES`), corrupt or foreign file, one holding anything but tensors and
+    plain values (``torch.load(weights_only=True)`` refuses it), layer sizes describing more than
+    :data:`POLICY_MAX_PARAMS` parameters (checked before any network is built), or NaN or
+    infinite weights.
     """
     from stable_baselines3.common.torch_layers import FlattenExtractor
     from stable_baselines3.td3.policies import Actor
 
     p = Path(path)
     _check_readable_file(p)
+    data = read_bounded(p, max_bytes=POLICY_MAX_BYTES, what="DDPG policy file")
     try:
-        payload = torch.load(p, map_location="cpu", weights_only=True)
+        payload = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as exc:
         found = re.search(r"Unsupported global: GLOBAL (\S+)", str(exc))
         if found is None:
@@ -609,7 +695,7 @@ def load_ddpg_policy(path: str | PathLike[str], *, device: str = "cpu") -> Actor
             f"{p} holds objects other than tensors and plain values ({found.group(1)}); "
             "refusing to load it (no code from the file was run)"
         ) from None
-    except (RuntimeError, EOFError, OSError, ValueError, zipfile.BadZipFile) as exc:
+    except Exception as exc:  # a damaged archive or pickle raises many types (IndexError, ...)
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise DataFormatError(
             f"{p} is not a readable frugalrl DDPG policy file ({type(exc).__name__}: {first})"
@@ -621,6 +707,11 @@ def load_ddpg_policy(path: str | PathLike[str], *, device: str = "cpu") -> Actor
             f"{p} has policy format version {payload.get('format_version')!r}, this frugalrl "
             f"reads {_POLICY_FORMAT_VERSION}"
         )
+    if sum(t.numel() for t in _tensors(payload)) > len(data):
+        raise DataFormatError(
+            f"{p} holds tensors with more values than its {len(data)} bytes can store "
+            "(expanded or overlapping views): it was not written by frugalrl"
+        )
     obs_space = _box_from("observation", payload.get("observation_space"), p)
     act_space = _box_from("action", payload.get("action_space"), p)
     net_arch = payload.get("net_arch")
@@ -631,6 +722,10 @@ def load_ddpg_policy(path: str | PathLike[str], *, device: str = "cpu") -> Actor
         or activation not in _ACTIVATIONS
     ):
         raise DataFormatError(f"{p}: the saved layer sizes or activation are malformed")
+    n_params = _actor_size(
+        int(np.prod(obs_space.shape)), list(net_arch), int(np.prod(act_space.shape))
+    )
+    weights = _check_actor_weights(payload.get("actor"), n_params, p)
     extractor = FlattenExtractor(obs_space)
     actor = Actor(
         obs_space,
@@ -640,10 +735,7 @@ def load_ddpg_policy(path: str | PathLike[str], *, device: str = "cpu") -> Actor
         features_dim=extractor.features_dim,
         activation_fn=getattr(torch.nn, str(activation)),
     )
-    weights = payload.get("actor")
     try:
-        if not isinstance(weights, dict):
-            raise TypeError("no state_dict")
         actor.load_state_dict(weights)
     except (RuntimeError, TypeError, AttributeError) as exc:
         first = str(exc).strip().splitlines()[0]

@@ -5,7 +5,8 @@ with its own torch thread setting) and ``ray`` (Ray tasks on a local Ray started
 cluster at ``ray_address``; needs ``pip install 'frugalrl[ray]'``). A unit's randomness depends only
 on the experiment name, its key and its seed, so every backend gives identical results.
 
-The output folder is locked for the whole run (:class:`~frugalrl.runner.RunStore`). Local-pool
+The output folder is locked for the whole run (:class:`~frugalrl.runner.RunStore`); a run that
+fails before it saved a unit leaves the folder as it found it. Local-pool
 workers end with the parent even when it is killed (:mod:`frugalrl.runner.workers`), and an
 interrupted run (Ctrl-C, an error in a unit) stops its workers instead of waiting for the queue.
 """
@@ -30,6 +31,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from frugalrl._io import atomic_write_bytes, atomic_write_text, to_jsonable
+from frugalrl.config import memory_guard
 from frugalrl.errors import ConfigError, FrugalError, OutputError
 from frugalrl.experiments.base import (
     PRESETS,
@@ -81,7 +83,8 @@ def run_unit_by_name(
         progress=progress,
     )
     start = time.perf_counter()
-    result = exp.run_unit(config, unit, ctx)
+    with memory_guard(f"unit {unit.key} of {name}"):
+        result = exp.run_unit(config, unit, ctx)
     return result, time.perf_counter() - start
 
 
@@ -230,6 +233,7 @@ def run_experiment(
         **_provenance(),
     }
     store.open(manifest, resume=resume, force=force)
+    failed = True
     try:
         outcome, n_computed = _run_locked(
             exp,
@@ -246,8 +250,11 @@ def run_experiment(
             threads_per_worker=threads_per_worker,
             start=start,
         )
+        failed = False
     finally:
-        store.close()
+        # A run that fails before it saved a unit removes what it created (the manifest, an
+        # empty units/, the folder), so the corrected rerun is not refused.
+        store.close(discard=failed)
     return RunSummary(
         out_dir=Path(out_dir),
         outcome=outcome,

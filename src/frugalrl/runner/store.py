@@ -5,24 +5,37 @@ Layout of ``--out DIR``::
     .frugalrl.lock        lock file: a run holds an exclusive flock on it while it runs
     manifest.json         experiment, config, config hash, preset, seeds, frugalrl version
     units/<key>.npz       the unit's numpy arrays (written first)
-    units/<key>.json      the unit's other values, seed, timing (written last: the commit marker)
+    units/<key>.json      the unit's other values, seed, timing, sha256 digests of both files
+                          (written last: the commit marker)
 
-A unit counts as finished only when its JSON exists and both files load; a unit killed mid-write
-leaves at most a temporary file, which is ignored.
+A unit counts as finished only when its JSON exists, both files load and both match the sha256
+digests stored in its metadata at save time (``meta["sha256"]``: the npz file and the JSON result);
+a unit killed mid-write leaves at most a temporary file, which is ignored, and a unit edited or
+damaged on disk is recomputed with a :class:`UnitFileWarning`. A manifest of a version this
+frugalrl does not know, or whose config no longer hashes to its stored ``config_hash`` (an edited
+manifest), is refused.
 
 Only one run at a time can use a folder: :meth:`RunStore.open` takes an exclusive ``flock`` on
 ``.frugalrl.lock`` (released by the kernel when the process ends, even on ``SIGKILL``), and a
 second run into the same folder fails at once, ``--force`` or not. A folder that exists and is not
-a frugalrl run (no manifest, other files) is refused unless ``force``.
+a frugalrl run (no manifest, other files) is refused unless ``force``. A run that fails before it
+saved a unit removes what it created (:meth:`RunStore.close` with ``discard``), so the corrected
+rerun is not refused.
+
+:class:`FolderLock`, :func:`check_out_folder` and :func:`hold_out_folders` give the same lock and
+refusal to the other commands that write a folder (``frugalrl irl``, ``frugalrl transfer``).
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
+import io
 import json
 import os
 import secrets
 import warnings
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
 
@@ -33,20 +46,33 @@ from frugalrl._io import (
     atomic_write_json,
     atomic_write_text,
     output_error,
+    read_bounded,
     read_json,
 )
-from frugalrl.errors import ConfigError, DataFormatError, OutputError
+from frugalrl.errors import ConfigError, DataFormatError, FrugalError, OutputError
 
 try:
     import fcntl
 except ImportError:  # pragma: no cover - not POSIX: runs are not locked
     fcntl = None  # type: ignore[assignment]
 
-__all__ = ["LOCK_NAME", "RunStore", "UnitFileWarning", "is_run_folder"]
+__all__ = [
+    "LOCK_NAME",
+    "MANIFEST_VERSION",
+    "FolderLock",
+    "RunStore",
+    "UnitFileWarning",
+    "check_out_folder",
+    "config_dict_hash",
+    "hold_out_folders",
+    "is_run_folder",
+]
 
 MANIFEST_VERSION = 1
 LOCK_NAME = ".frugalrl.lock"
 """Name of the lock file inside a run folder."""
+MAX_UNIT_NPZ_BYTES = 2**30
+"""Largest unit array file read back on ``--resume``."""
 
 # Files a run folder may hold before its manifest exists (a run killed right after starting).
 _OWN_NAMES = {LOCK_NAME, "units"}
@@ -82,7 +108,198 @@ def is_run_folder(path: str | os.PathLike[str]) -> bool:
 
 
 class UnitFileWarning(UserWarning):
-    """A stored unit file was corrupt and will be recomputed."""
+    """A stored unit file was corrupt, or edited after it was saved, and will be recomputed."""
+
+
+def config_dict_hash(config: Mapping[str, Any]) -> str:
+    """The ``config_hash`` of a stored config (the JSON form of
+    :func:`~frugalrl.experiments.config.config_to_dict`): the same short sha256 of its sorted
+    JSON text, so a manifest's config can be checked against its stored hash."""
+    text = json.dumps(config, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _missing_dirs(root: Path) -> list[Path]:
+    """``root`` and those of its parents that do not exist yet, innermost first."""
+    missing = []
+    for folder in (root, *root.parents):
+        if folder.exists():
+            break
+        missing.append(folder)
+    return missing
+
+
+def _same_file(fh: IO[bytes], path: Path) -> bool:
+    """Whether the open file ``fh`` is still the file at ``path`` (not removed or replaced)."""
+    try:
+        a, b = os.fstat(fh.fileno()), os.stat(path)
+    except OSError:
+        return False
+    return (a.st_dev, a.st_ino) == (b.st_dev, b.st_ino)
+
+
+class FolderLock:
+    """The exclusive lock of an output folder: a ``flock`` on its :data:`LOCK_NAME` file, held by
+    one frugalrl run while it writes there (the kernel releases it when the process ends, even on
+    ``SIGKILL``). A second lock of the same folder fails at once with :class:`OutputError`.
+
+    It remembers what :meth:`acquire` created (the folder and missing parents, the lock file), so
+    :meth:`release` with ``discard`` can remove exactly that, and nothing that existed before.
+    """
+
+    def __init__(self, root: str | os.PathLike[str]) -> None:
+        self.root = Path(root)
+        self._fh: IO[bytes] | None = None
+        self._created_dirs: list[Path] = []
+        self._created_file = False
+
+    @property
+    def held(self) -> bool:
+        """Whether this lock is held."""
+        return self._fh is not None
+
+    @property
+    def path(self) -> Path:
+        """Path of the lock file."""
+        return self.root / LOCK_NAME
+
+    def acquire(self) -> None:
+        """Create the folder if needed and take its lock, or raise :class:`OutputError` at once if
+        another run holds it."""
+        if self._fh is not None:
+            return
+        created = _missing_dirs(self.root)
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            existed = self.path.exists()
+        except OSError as exc:
+            raise output_error(self.root, exc) from None
+        try:
+            fh = self._lock_file()
+        except BaseException:
+            for folder in created:
+                with contextlib.suppress(OSError):
+                    folder.rmdir()  # only if empty
+            raise
+        with contextlib.suppress(OSError):
+            fh.truncate(0)
+            fh.write(str(os.getpid()).encode())
+            fh.flush()
+        self._fh, self._created_dirs, self._created_file = fh, created, not existed
+
+    def _lock_file(self) -> IO[bytes]:
+        """Open and lock the lock file. A run that ends removes the lock file it created, so
+        retry on the new file if the one locked here was removed meanwhile (a lock on a removed
+        file guards nothing)."""
+        for _ in range(100):
+            fh = self._open_and_lock()
+            if fcntl is None or _same_file(fh, self.path):
+                return fh
+            fh.close()
+        raise OutputError(  # pragma: no cover - the lock file keeps being replaced
+            f"cannot lock {self.path}: it keeps being replaced; try again"
+        )
+
+    def _open_and_lock(self) -> IO[bytes]:
+        try:
+            fh = open(self.path, "a+b")  # noqa: SIM115 - held until release()
+        except OSError as exc:
+            raise output_error(self.root, exc) from None
+        if fcntl is not None:
+            try:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                fh.seek(0)
+                holder = fh.read(32).decode(errors="replace").strip() or "?"
+                fh.close()
+                raise OutputError(
+                    f"{self.root} is in use by another frugalrl run (pid {holder}); wait for it "
+                    "to finish or choose another --out"
+                ) from None
+        return fh
+
+    def release(self, *, discard: bool = False) -> None:
+        """Release the lock. The lock file stays (it is harmless), unless ``discard``: then the
+        lock file and the folders that :meth:`acquire` created are removed where nothing else
+        is in them."""
+        fh = self._fh
+        if fh is None:
+            return
+        with contextlib.suppress(OSError):
+            fh.truncate(0)
+        if discard and self._created_file:
+            with contextlib.suppress(OSError):
+                self.path.unlink()  # while still locked: see acquire()
+        fh.close()  # closing the descriptor releases the flock
+        self._fh = None
+        if discard:
+            for folder in self._created_dirs:
+                with contextlib.suppress(OSError):
+                    folder.rmdir()  # only if empty
+
+
+def _names_besides_lock(root: Path) -> list[str]:
+    """Names in the folder ``root`` other than the lock file."""
+    try:
+        return [p.name for p in root.iterdir() if p.name != LOCK_NAME]
+    except OSError as exc:
+        raise ConfigError(f"cannot read --out {root}: {exc.strerror or exc}") from None
+
+
+def _is_previous_output(folder: Path, is_own: Callable[[Path], bool]) -> bool:
+    """Whether ``folder`` is empty (a lock file aside), a previous output (``is_own``), or only
+    holds ``seed=S`` folders that are (the layout of a run with several seeds)."""
+    names = _names_besides_lock(folder)
+    if not names or is_own(folder):
+        return True
+    return all(name.startswith("seed=") and (folder / name).is_dir() for name in names) and all(
+        _is_previous_output(folder / name, is_own) for name in names
+    )
+
+
+def check_out_folder(
+    root: str | os.PathLike[str],
+    *,
+    force: bool,
+    is_own: Callable[[Path], bool],
+    what: str,
+) -> None:
+    """Refuse an existing folder ``root`` that holds files (a lock file aside) and is not a
+    previous output of ``what`` (``is_own(root)`` false, nor only ``seed=S`` folders that are),
+    unless ``force``: its files would be overwritten. A path that is not a folder is left to the
+    caller.
+
+    Raises:
+        ConfigError: with the fix (another folder, or ``--force``).
+    """
+    folder = Path(root)
+    if force or not folder.is_dir():
+        return
+    if not _is_previous_output(folder, is_own):
+        raise ConfigError(
+            f"--out {folder} holds files that are not a {what} output; choose another "
+            "folder or pass --force to write into it"
+        )
+
+
+@contextlib.contextmanager
+def hold_out_folders(roots: Sequence[str | os.PathLike[str]]) -> Iterator[list[FolderLock]]:
+    """Hold the locks of the output folders ``roots`` for the ``with`` block (a second run into
+    one of them fails at once with :class:`OutputError`). If the block raises, what taking the
+    locks created (folders, lock files) is removed again where nothing else was written there."""
+    locks: list[FolderLock] = []
+    try:
+        for root in roots:
+            lock = FolderLock(root)
+            lock.acquire()
+            locks.append(lock)
+        yield locks
+    except BaseException:
+        for lock in reversed(locks):
+            lock.release(discard=True)
+        raise
+    for lock in reversed(locks):
+        lock.release()
 
 
 def _split(result: dict[str, Any]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -106,7 +323,11 @@ class RunStore:
             raise ConfigError("the output folder (--out) is empty; give a folder path")
         self.root = Path(root)
         self.units_dir = self.root / "units"
-        self._lock: IO[bytes] | None = None
+        self._lock = FolderLock(self.root)
+        self._created_units_dir = False
+        self._created_manifest = False
+        self.n_saved = 0
+        """Units saved by this store (a failed run with none removes what it created)."""
 
     @property
     def manifest_path(self) -> Path:
@@ -116,7 +337,7 @@ class RunStore:
     @property
     def locked(self) -> bool:
         """Whether this store holds the folder's lock."""
-        return self._lock is not None
+        return self._lock.held
 
     def _check_target(self, *, force: bool) -> None:
         if self.root.exists() and not self.root.is_dir():
@@ -135,7 +356,10 @@ class RunStore:
         :class:`OutputError` otherwise."""
         for folder in (self.root, self.units_dir):
             try:
+                created = not folder.exists()
                 folder.mkdir(parents=True, exist_ok=True)
+                if created and folder == self.units_dir:
+                    self._created_units_dir = True
                 probe = folder / f".probe-{secrets.token_hex(6)}.tmp"
                 os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
                 probe.unlink()
@@ -145,37 +369,28 @@ class RunStore:
     def acquire_lock(self) -> None:
         """Take the exclusive lock of the folder, or raise :class:`OutputError` at once if
         another run holds it."""
-        if self._lock is not None:
-            return
-        try:
-            self.root.mkdir(parents=True, exist_ok=True)
-            fh = open(self.root / LOCK_NAME, "a+b")  # noqa: SIM115 - held until close()
-        except OSError as exc:
-            raise output_error(self.root, exc) from None
-        if fcntl is not None:
-            try:
-                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                fh.seek(0)
-                holder = fh.read(32).decode(errors="replace").strip() or "?"
-                fh.close()
-                raise OutputError(
-                    f"{self.root} is in use by another frugalrl run (pid {holder}); wait for it "
-                    "to finish or choose another --out"
-                ) from None
-        with contextlib.suppress(OSError):
-            fh.truncate(0)
-            fh.write(str(os.getpid()).encode())
-            fh.flush()
-        self._lock = fh
+        self._lock.acquire()
 
-    def close(self) -> None:
-        """Release the lock (the lock file stays; it is harmless)."""
-        if self._lock is not None:
+    def close(self, *, discard: bool = False) -> None:
+        """Release the lock (the lock file stays; it is harmless).
+
+        With ``discard`` (a run that failed), first remove what this store created, provided it
+        saved no unit: the manifest, an empty ``units/``, the lock file and the folder (where it
+        created them and they hold nothing else). Nothing that existed before is touched.
+        """
+        if discard and self.locked and self.n_saved == 0:
+            self._remove_created()
+        self._lock.release(discard=discard and self.n_saved == 0)
+
+    def _remove_created(self) -> None:
+        if self._created_manifest:
             with contextlib.suppress(OSError):
-                self._lock.truncate(0)
-            self._lock.close()  # closing the descriptor releases the flock
-            self._lock = None
+                self.manifest_path.unlink()
+            self._created_manifest = False
+        if self._created_units_dir:
+            with contextlib.suppress(OSError):
+                self.units_dir.rmdir()  # only if empty
+            self._created_units_dir = False
 
     def __enter__(self) -> RunStore:
         return self
@@ -202,10 +417,12 @@ class RunStore:
 
         A folder used by a running run is refused at once (whatever ``force`` says). A folder
         that is not a frugalrl run is refused unless ``force``. An existing run of a different
-        experiment or config is refused unless ``force`` (which discards its units). An existing
-        run of the same config is refused unless ``resume`` or ``force``, so results are never
-        silently mixed or overwritten. Nothing in the folder changes before every check passed.
-        Call :meth:`close` (or use the store as a context manager) to release the lock.
+        experiment or config is refused unless ``force`` (which discards its units); so is a
+        manifest of an unknown version, or one edited by hand (its config no longer hashes to its
+        ``config_hash``). An existing run of the same config is refused unless ``resume`` or
+        ``force``, so results are never silently mixed or overwritten. Nothing in the folder
+        changes before every check passed (what taking the lock created is removed again on a
+        refusal). Call :meth:`close` (or use the store as a context manager) to release the lock.
         """
         try:
             text = json.dumps({"manifest_version": MANIFEST_VERSION, **manifest}, indent=2)
@@ -218,12 +435,13 @@ class RunStore:
         try:
             self._open_locked(manifest, text, resume=resume, force=force)
         except BaseException:
-            self.close()
+            self.close(discard=True)
             raise
 
     def _open_locked(
         self, manifest: dict[str, Any], text: str, *, resume: bool, force: bool
     ) -> None:
+        had_manifest = self.manifest_path.exists()
         self.check_writable()
         old = None if force else self.read_manifest()
         if old is not None and not _looks_like_manifest(old):
@@ -232,15 +450,12 @@ class RunStore:
                 "--force to write into the folder anyway"
             )
         if old is not None:
-            same = (
-                old.get("experiment") == manifest["experiment"]
-                and old.get("config_hash") == manifest["config_hash"]
-            )
-            if not same:
+            self._check_stored_manifest(old)
+            mismatch = _mismatch(old, manifest)
+            if mismatch:
                 raise ConfigError(
-                    f"{self.root} holds a run of {old.get('experiment')!r} with another config "
-                    f"(hash {old.get('config_hash')} != {manifest['config_hash']}); use another "
-                    "--out, or --force to discard it"
+                    f"{self.root} holds a run of {mismatch}; use another --out, or --force to "
+                    "discard it"
                 )
             if not resume:
                 raise ConfigError(
@@ -255,36 +470,71 @@ class RunStore:
                     except OSError as exc:
                         raise output_error(path, exc) from None
         atomic_write_text(self.manifest_path, text + "\n")
+        self._created_manifest = not had_manifest
+
+    def _check_stored_manifest(self, old: Mapping[str, Any]) -> None:
+        """Refuse a stored manifest of an unknown version, or whose config was edited (it no
+        longer hashes to its stored ``config_hash``)."""
+        version = old.get("manifest_version")
+        if type(version) is not int or version != MANIFEST_VERSION:
+            raise DataFormatError(
+                f"{self.manifest_path} has manifest version {version!r}, which this frugalrl "
+                f"does not know (it reads version {MANIFEST_VERSION}); use the frugalrl that "
+                "wrote it, or --force to start again"
+            )
+        config, stored = old.get("config"), old.get("config_hash")
+        actual = config_dict_hash(config) if isinstance(config, dict) else None
+        if actual is None or actual != stored:
+            raise DataFormatError(
+                f"{self.manifest_path} was edited: its config "
+                + ("is not a table" if actual is None else f"hashes to {actual}")
+                + f", not to its stored config_hash {stored!r}, so its units may belong to "
+                "another config; use another --out, or --force to start again"
+            )
 
     def _paths(self, key: str) -> tuple[Path, Path]:
         safe = key.replace("/", "__")
         return self.units_dir / f"{safe}.json", self.units_dir / f"{safe}.npz"
 
     def save_unit(self, key: str, result: dict[str, Any], meta: dict[str, Any]) -> None:
-        """Store a finished unit atomically (arrays first, then the JSON commit marker)."""
+        """Store a finished unit atomically (arrays first, then the JSON commit marker), with the
+        sha256 of the npz file and of the JSON result in ``meta["sha256"]``."""
         plain, arrays = _split(result)
         jpath, npath = self._paths(key)
+        names = sorted(arrays)
+        result_digest = _result_digest(plain, names)
         atomic_save_npz(npath, **arrays)
+        try:
+            npz_digest = hashlib.sha256(npath.read_bytes()).hexdigest()
+        except OSError as exc:
+            raise output_error(npath, exc) from None
+        digests = {"npz": npz_digest, "result": result_digest}
         atomic_write_json(
-            jpath, {"key": key, "meta": meta, "result": plain, "arrays": sorted(arrays)}
+            jpath,
+            {
+                "key": key,
+                "meta": {**meta, "sha256": digests},
+                "result": plain,
+                "arrays": names,
+            },
         )
+        self.n_saved += 1
 
     def load_unit(self, key: str) -> dict[str, Any] | None:
-        """The stored result of ``key``, or None if it is missing. A corrupt unit gives a
+        """The stored result of ``key``, or None if it is missing. A corrupt unit, or one whose
+        files do not match the sha256 digests stored when it was saved (edited on disk), gives a
         :class:`UnitFileWarning` and None, so it is recomputed."""
         jpath, npath = self._paths(key)
         if not jpath.exists():
             return None
         try:
-            doc = json.loads(jpath.read_text())
-            result = dict(doc["result"])
-            with np.load(npath, allow_pickle=False) as npz:
-                for name in doc["arrays"]:
-                    result[name] = np.array(npz[name])
+            result = _read_unit(key, jpath, npath)
         except Exception as exc:  # any corruption: recompute the unit
+            reason = (
+                str(exc) if isinstance(exc, _UnitMismatchError) else f"{type(exc).__name__}: {exc}"
+            )
             warnings.warn(
-                f"unit {key!r} in {self.units_dir} is corrupt ({type(exc).__name__}: {exc}); "
-                "recomputing it",
+                f"unit {key!r} in {self.units_dir} is corrupt ({reason}); recomputing it",
                 UnitFileWarning,
                 stacklevel=2,
             )
@@ -292,10 +542,66 @@ class RunStore:
         return result
 
     def unit_meta(self, key: str) -> dict[str, Any] | None:
-        """The stored metadata (seed, timing) of a finished unit."""
+        """The stored metadata (seed, timing, sha256 digests) of a finished unit."""
         jpath, _ = self._paths(key)
         try:
-            meta = json.loads(jpath.read_text())["meta"]
-        except (OSError, ValueError, KeyError, TypeError, RecursionError):
+            meta = read_json(jpath, what="unit file")["meta"]
+        except (FrugalError, KeyError, TypeError):
             return None
         return meta if isinstance(meta, dict) else None
+
+
+class _UnitMismatchError(Exception):
+    """A unit file does not match its key or its stored digests."""
+
+
+def _result_digest(plain: Mapping[str, Any], arrays: list[str]) -> str:
+    """sha256 of a unit's JSON result, in a canonical form that survives the JSON round trip
+    (tuples as lists, keys as strings, sorted keys)."""
+    doc = json.loads(json.dumps({"result": plain, "arrays": arrays}, allow_nan=False))
+    text = json.dumps(doc, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _read_unit(key: str, jpath: Path, npath: Path) -> dict[str, Any]:
+    """The result stored in a unit's file pair, checked against its key and digests."""
+    doc = read_json(jpath, what="unit file")
+    if doc.get("key") != key:
+        raise _UnitMismatchError(f"its file names unit {doc.get('key')!r}")
+    digests = doc["meta"].get("sha256")
+    if not isinstance(digests, dict):
+        raise _UnitMismatchError("it has no sha256 digests (not written by this frugalrl)")
+    if _result_digest(doc["result"], doc["arrays"]) != digests.get("result"):
+        raise _UnitMismatchError(f"{jpath.name} does not match the sha256 stored when it was saved")
+    data = read_bounded(npath, max_bytes=MAX_UNIT_NPZ_BYTES, what="unit array file")
+    if hashlib.sha256(data).hexdigest() != digests.get("npz"):
+        raise _UnitMismatchError(f"{npath.name} does not match the sha256 stored when it was saved")
+    result = dict(doc["result"])
+    with np.load(io.BytesIO(data), allow_pickle=False) as npz:
+        for name in doc["arrays"]:
+            result[name] = np.array(npz[name])
+    return result
+
+
+def _config_diff(old: Any, new: Mapping[str, Any], limit: int = 4) -> str:
+    """The fields whose values differ, as ``field stored -> now`` (at most ``limit``)."""
+    old = old if isinstance(old, dict) else {}
+    missing = "<absent>"
+    keys = sorted(k for k in {*old, *new} if old.get(k, missing) != new.get(k, missing))
+    parts = [f"{k} {old.get(k, missing)!r} -> {new.get(k, missing)!r}" for k in keys[:limit]]
+    if len(keys) > limit:
+        parts.append(f"and {len(keys) - limit} more")
+    return ", ".join(parts)
+
+
+def _mismatch(old: Mapping[str, Any], manifest: Mapping[str, Any]) -> str:
+    """What differs between a stored manifest and this run's (empty if it is the same run)."""
+    if old.get("experiment") != manifest["experiment"]:
+        return f"experiment {old.get('experiment')!r}, not {manifest['experiment']!r}"
+    if old.get("config_hash") == manifest["config_hash"]:
+        return ""
+    return (
+        f"{manifest['experiment']!r} with another config (stored hash {old.get('config_hash')}, "
+        f"this run's {manifest['config_hash']}; stored -> now: "
+        f"{_config_diff(old.get('config'), manifest['config'])})"
+    )

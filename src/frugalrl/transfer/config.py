@@ -26,8 +26,8 @@ from frugalrl.config import (
     Epochs,
     HoldOutFraction,
     Iterations,
+    LearningRate,
     NonNegativeFloat,
-    PositiveFloat,
     TorchDevice,
     Width,
 )
@@ -74,8 +74,8 @@ def _check_choice(name: str, value: object, choices: Any) -> None:
 class TrainSettings:
     """Adam training of one model: learning rate, minibatch size, number of epochs."""
 
-    lr: PositiveFloat
-    """Adam learning rate."""
+    lr: LearningRate
+    """Adam learning rate, in (0, 10]."""
     batch_size: Count
     """Rows per minibatch; the last minibatch of an epoch may be smaller."""
     epochs: Epochs

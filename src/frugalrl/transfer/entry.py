@@ -11,7 +11,9 @@ dataset, :func:`run_transfer`
    episodes held out where the data mark several: ``Trajectories``, or ``Transitions`` with
    episode-end flags; else trailing contiguous blocks of the one trajectory — never random rows
    of one trajectory): ``held_out_fraction`` for the test report, a quarter of the rest for
-   validation (:func:`frugalrl.transfer.recommend.split_by_episode`);
+   validation (:func:`frugalrl.transfer.recommend.split_by_episode`); with several episodes every
+   part is whole episodes, so at least 3 are needed, and a fraction that leaves one episode for
+   training and validation is refused;
 3. trains the target transition model ``T̂_T`` on the training rows (4.30) and learns one
    mapping per source against it (:func:`~frugalrl.transfer.fit_multi_source`, Algorithm 3);
 4. fits every target-model class on the training rows (persistence, linear LS, s′ and Δs MLPs,
@@ -42,6 +44,10 @@ a saved normalizer whose dimensions differ from its data, a target too small to 
 or ill-typed ``--set`` field — raises a :class:`~frugalrl.errors.FrugalError` before anything is
 written (the CLI prints it as one line).
 
+``frugalrl transfer`` refuses an existing non-empty ``--out`` that is not a previous ``frugalrl
+transfer`` output unless ``--force`` (as ``frugalrl irl`` does), and locks its output folder(s) for
+the whole run, as ``frugalrl run`` does: a second run into one fails at once.
+
 ``--set field=value`` sets any field of :class:`~frugalrl.transfer.GAANConfig` by its dotted path,
 e.g. ``--set adversarial_iterations=5 --set autoencoder.epochs=10 --set transition.train.epochs=50
 --set network.branch_hidden=32,64``; ``--config FILE.toml`` sets them from TOML tables laid out
@@ -57,6 +63,7 @@ from __future__ import annotations
 
 import argparse
 import io
+import json
 import math
 import os
 import time
@@ -72,6 +79,7 @@ from frugalrl.config import (
     add_config_arguments,
     add_seed_arguments,
     apply_overrides,
+    check_file_types,
     describe,
     parse_overrides,
     read_toml,
@@ -81,6 +89,7 @@ from frugalrl.config import (
 from frugalrl.data.io import load_npz, save_npz
 from frugalrl.data.normalize import TripletNormalizer
 from frugalrl.data.types import Trajectories, Transitions, Triplets
+from frugalrl.envs.ids import check_env_id
 from frugalrl.errors import (
     ConfigError,
     DataFormatError,
@@ -89,6 +98,7 @@ from frugalrl.errors import (
     ParameterError,
     ShapeError,
 )
+from frugalrl.runner.store import check_out_folder, hold_out_folders
 from frugalrl.transfer._torch import check_seed, child_seeds
 from frugalrl.transfer.config import GAANConfig
 from frugalrl.transfer.io import save_mapping, save_predictor
@@ -100,6 +110,7 @@ from frugalrl.transfer.train import fit_multi_source, fit_transition_model, pool
 __all__ = [
     "MINARI_PREFIX",
     "add_arguments",
+    "check_out_dir",
     "gaan_config_from_overrides",
     "load_domain",
     "main",
@@ -145,7 +156,9 @@ def gaan_config_from_overrides(
     """
     data: dict[str, Any] = (base if base is not None else GAANConfig()).to_dict()
     if config_file is not None:
-        data = _merge(data, read_toml(config_file))
+        doc = read_toml(config_file)
+        check_file_types(GAANConfig, doc, where=f"{config_file}: ")  # typed: "40" is refused
+        data = _merge(data, doc)
     data = apply_overrides(GAANConfig, data, overrides or {})
     cfg = validate(GAANConfig, data, allow_large=allow_large)
     _check_device_available(cfg.device)
@@ -220,7 +233,7 @@ def _name_of(spec: str) -> str:
     return safe or "dataset"
 
 
-def load_domain(spec: PathLike, *, role: str) -> Domain:
+def load_domain(spec: PathLike, *, role: str, allow_import: bool = False) -> Domain:
     """Load a dataset as (possibly normalized) triplets: an ``.npz`` path, or ``minari:ID``.
 
     ``role`` ("source 1", "target", ...) names the dataset in error messages. Raises
@@ -245,7 +258,12 @@ def load_domain(spec: PathLike, *, role: str) -> Domain:
         triplets = _as_triplets(loaded.data, where)
         lengths = _episode_lengths(loaded.data)
         meta_env = loaded.metadata.get("env_id")
-        env_id = meta_env if isinstance(meta_env, str) and meta_env else None
+        if meta_env is not None:
+            # The id is made into an env later (the uniform-box test set): an unregistered or
+            # "module:Env" id would import code, so it is refused here, before anything runs.
+            env_id = check_env_id(
+                meta_env, allow_import=allow_import, what=f"{where}: its metadata env_id"
+            )
         norm = loaded.normalizer
         if norm is not None:
             if not isinstance(norm, TripletNormalizer):
@@ -303,12 +321,15 @@ def run_transfer(
     held_out_fraction: float = 0.2,
     progress: bool = False,
     allow_large: bool = False,
+    allow_import: bool = False,
     config: GAANConfig | None = None,
 ) -> dict[str, Any]:
     """Fit the mapping(s) from ``sources`` to ``target``, write the synthetic dataset, the
     mappings and a report of the held-out target error with and without transfer into ``out``
     (see the module docstring); returns the report (the content of ``results.json``).
-    ``config`` (an already validated :class:`GAANConfig`) replaces ``overrides``."""
+    ``config`` (an already validated :class:`GAANConfig`) replaces ``overrides``.
+    ``allow_import`` lets a dataset's metadata ``env_id`` be an unregistered or
+    ``"module:Env"`` id, which Gymnasium imports (:func:`frugalrl.envs.ids.check_env_id`)."""
     started = time.perf_counter()
     if isinstance(sources, str | os.PathLike) or not isinstance(sources, Sequence):
         raise ParameterError("sources must be a list of dataset paths or minari:IDs")
@@ -328,8 +349,11 @@ def run_transfer(
     )
 
     # Load and check everything before writing anything.
-    tgt = load_domain(target, role="target")
-    srcs = [load_domain(s, role=f"source {i + 1}") for i, s in enumerate(sources)]
+    tgt = load_domain(target, role="target", allow_import=allow_import)
+    srcs = [
+        load_domain(s, role=f"source {i + 1}", allow_import=allow_import)
+        for i, s in enumerate(sources)
+    ]
     names = _unique_names(srcs)
     n = len(tgt.triplets)
     split_seed, model_seed, gaan_seed, mixed_seed = child_seeds(seed, 4)
@@ -603,6 +627,27 @@ def _summary_md(report: Mapping[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _is_transfer_output(folder: Path) -> bool:
+    """Whether ``folder`` holds a previous ``frugalrl transfer`` output (its ``results.json``,
+    or the ``synthetic.npz`` it writes first)."""
+    if (folder / "synthetic.npz").is_file():
+        return True
+    try:
+        results = json.loads((folder / "results.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return False
+    return isinstance(results, dict) and results.get("command") == "frugalrl transfer"
+
+
+def check_out_dir(out_dir: Path, *, force: bool) -> None:
+    """Refuse ``out_dir`` when it is a file (:class:`ParameterError`), or an existing non-empty
+    folder (a lock file aside) that is not a previous ``frugalrl transfer`` output, unless
+    ``force`` (:class:`ConfigError`): its files would be overwritten."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ParameterError(f"--out {out_dir} exists and is not a folder; choose another path")
+    check_out_folder(out_dir, force=force, is_own=_is_transfer_output, what="frugalrl transfer")
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the options of ``frugalrl transfer`` to ``parser``."""
     parser.add_argument(
@@ -614,6 +659,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--target", default=None, metavar="DATA", help="target dataset")
     parser.add_argument("--out", default=None, help="output folder")
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="write into an existing folder that is not a previous frugalrl transfer output",
+    )
     add_config_arguments(
         parser,
         config_help="GAAN config (TOML tables as in GAANConfig.to_dict, e.g. [autoencoder])",
@@ -631,6 +681,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="fraction of the target rows held out for the report (default 0.2)",
     )
     parser.add_argument("--no-progress", action="store_true", help="hide progress bars")
+    parser.add_argument(
+        "--allow-import",
+        action="store_true",
+        dest="allow_import",
+        help="let a dataset's metadata env_id name an unregistered or 'module:Env' Gymnasium id "
+        "(Gymnasium imports that module, which runs its code)",
+    )
 
 
 def main(args: argparse.Namespace) -> int:
@@ -652,31 +709,42 @@ def main(args: argparse.Namespace) -> int:
         missing.append("--out")
     if missing:
         raise ConfigError(f"frugalrl transfer needs {', '.join(missing)} (see --help)")
-    for seed in seeds:
-        out = Path(args.out) if len(seeds) == 1 else Path(args.out) / f"seed={seed}"
-        report = run_transfer(
-            args.source,
-            args.target,
-            out,
-            config=cfg,
-            seed=seed,
-            held_out_fraction=args.held_out,
-            progress=not args.no_progress,
-        )
-        errs = report["errors"]
-        print(
-            "frugalrl transfer: held-out median error "
-            + ", ".join(f"{k} {v['median']:.4g}" for k, v in errs.items())
-        )
-        verdict = report["transfer_verdict"].get("held_out")
-        if verdict:
-            print(
-                f"  transfer {'helped' if verdict['helped'] else 'did NOT help'}: "
-                f"{verdict['best_transfer']} {verdict['transfer_median']:.4g} vs "
-                f"{verdict['best_target_only']} {verdict['target_only_median']:.4g}"
-            )
-        print(
-            f"  recommended (chosen on validation): {report['recommended_model']}, saved in "
-            f"{out}/model; outputs in {out} ({report['seconds']:.1f} s)"
-        )
+    outs = [Path(args.out) if len(seeds) == 1 else Path(args.out) / f"seed={s}" for s in seeds]
+    for out in outs:
+        check_out_dir(out, force=getattr(args, "force", False))
+    # Every output folder is locked for the whole command: a second run into one fails at once
+    # (OutputError); on an error, what the locks created is removed where nothing was written.
+    with hold_out_folders(outs):
+        for seed, out in zip(seeds, outs, strict=True):
+            _run_one_seed(args, cfg, seed, out)
     return 0
+
+
+def _run_one_seed(args: argparse.Namespace, cfg: GAANConfig, seed: int, out: Path) -> None:
+    """One run of ``frugalrl transfer`` (one seed) into ``out``, and its printed summary."""
+    report = run_transfer(
+        args.source,
+        args.target,
+        out,
+        config=cfg,
+        seed=seed,
+        held_out_fraction=args.held_out,
+        progress=not args.no_progress,
+        allow_import=getattr(args, "allow_import", False),
+    )
+    errs = report["errors"]
+    print(
+        "frugalrl transfer: held-out median error "
+        + ", ".join(f"{k} {v['median']:.4g}" for k, v in errs.items())
+    )
+    verdict = report["transfer_verdict"].get("held_out")
+    if verdict:
+        print(
+            f"  transfer {'helped' if verdict['helped'] else 'did NOT help'}: "
+            f"{verdict['best_transfer']} {verdict['transfer_median']:.4g} vs "
+            f"{verdict['best_target_only']} {verdict['target_only_median']:.4g}"
+        )
+    print(
+        f"  recommended (chosen on validation): {report['recommended_model']}, saved in "
+        f"{out}/model; outputs in {out} ({report['seconds']:.1f} s)"
+    )

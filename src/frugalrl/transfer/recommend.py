@@ -66,6 +66,25 @@ def _sub_lengths(lengths: np.ndarray, rows: np.ndarray) -> np.ndarray:
     return counts
 
 
+def _check_rest(lengths: np.ndarray, rest_lengths: np.ndarray, test_fraction: float) -> None:
+    """Refuse a test split that leaves too little for training and validation: one episode (of
+    several; both need whole episodes), or fewer than 2 rows of a single trajectory."""
+    n_rows, n_rest = int(lengths.sum()), int(rest_lengths.sum())
+    if lengths.size > 1 and rest_lengths.size < 2:
+        raise ParameterError(
+            f"a held-out fraction of {test_fraction:g} holds out {lengths.size - 1} of the "
+            f"{lengths.size} target episodes ({n_rows - n_rest} of {n_rows} rows), leaving one "
+            "episode for training and validation, which each need whole episodes; lower "
+            "--held-out (held_out_fraction)"
+        )
+    if lengths.size == 1 and n_rest < 2:
+        raise ParameterError(
+            f"a held-out fraction of {test_fraction:g} leaves {n_rest} of the {n_rows} target "
+            "rows for training and validation (at least 2 are needed); lower --held-out "
+            "(held_out_fraction)"
+        )
+
+
 def split_by_episode(
     n_rows: int,
     episode_lengths: Sequence[int] | None,
@@ -76,7 +95,16 @@ def split_by_episode(
 ) -> Split:
     """Hold out ``test_fraction`` of the rows for the test split, then ``val_fraction`` of the
     rest for validation, both by whole episodes where there are several (else trailing blocks:
-    the test block is the end of the trajectory, the validation block precedes it)."""
+    the test block is the end of the trajectory, the validation block precedes it).
+
+    Where the data mark several episodes, every split is made of whole episodes, so at least
+    three episodes are needed.
+
+    Raises:
+        EmptyDataError: fewer than 3 rows, or exactly 2 episodes.
+        ParameterError: ``test_fraction`` leaves one episode (or, for one trajectory, fewer than
+            2 rows) for training and validation together.
+    """
     lengths = np.asarray(episode_lengths if episode_lengths is not None else [n_rows])
     if int(lengths.sum()) != n_rows:
         raise ParameterError(
@@ -87,8 +115,14 @@ def split_by_episode(
             f"the target data have {n_rows} row(s): too few for a train/validation/test "
             "split; give at least 3 rows"
         )
+    if lengths.size == 2:
+        raise EmptyDataError(
+            "the target data have 2 episodes: a split into whole episodes needs at least 3 "
+            "(training, validation and held-out test); give more episodes"
+        )
     rest, test = episode_split(lengths, test_fraction, rng=rng)
     rest_lengths = _sub_lengths(lengths, rest)
+    _check_rest(lengths, rest_lengths, test_fraction)
     tr, va = episode_split(rest_lengths, val_fraction, rng=rng)
     return Split(rest[tr], rest[va], test, by_episode=lengths.size > 1)
 

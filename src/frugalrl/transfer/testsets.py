@@ -34,7 +34,8 @@ from numpy.typing import ArrayLike
 from frugalrl._validation import FloatArray
 from frugalrl.data.collect import collect, random_exploration_triplets
 from frugalrl.data.types import Triplets
-from frugalrl.errors import ParameterError
+from frugalrl.envs.ids import make_env
+from frugalrl.errors import ConfigError, ParameterError
 
 __all__ = [
     "DEFAULT_ENV_ID",
@@ -71,12 +72,13 @@ def _check_rng(rng: object) -> np.random.Generator:
 
 
 def _make(env_id: str) -> gym.Env[Any, Any]:
+    # A registered id only: "module:Env" would import code (frugalrl.envs.ids).
     if not isinstance(env_id, str) or not env_id:
         raise ParameterError(f"env_id must be a Gymnasium id string, got {env_id!r}")
     try:
-        return gym.make(env_id)
-    except gym.error.Error as exc:
-        raise ParameterError(f"cannot make Gymnasium env {env_id!r}: {exc}") from None
+        return make_env(env_id)
+    except ConfigError as exc:
+        raise ParameterError(str(exc)) from None
 
 
 def _box(space: spaces.Space[Any], what: str, env_id: str) -> tuple[FloatArray, FloatArray]:
