@@ -1,0 +1,95 @@
+"""Fingerprint every experiment's ``--quick`` results, to show a refactor changes no behaviour.
+
+Runs each registered experiment's quick preset serially into a temporary folder and prints one
+sha256 per experiment over its unit results and its ``results.json``, with run-time figures
+left out (``wall_seconds``, ``provenance``, every ``*_seconds`` / ``seconds`` key, and the
+summary's prose, which quotes them). Run it before and after a change and compare:
+
+    python benchmarks/quick_fingerprint.py --json before.json
+    ... change the code ...
+    python benchmarks/quick_fingerprint.py --compare before.json
+
+``--only NAME`` (repeatable) runs a subset. Exit status 1 when ``--compare`` finds a difference.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from frugalrl.experiments import get_experiment, list_experiments
+from frugalrl.experiments.config import resolve_config
+from frugalrl.runner import run_experiment
+
+_DROPPED = {"wall_seconds", "provenance", "seconds", "measured", "notes", "summary"}
+
+
+def _clean(value: Any) -> Any:
+    """``value`` without run-time figures; floats rounded to 12 significant digits."""
+    if isinstance(value, dict):
+        return {
+            k: _clean(v)
+            for k, v in sorted(value.items())
+            if k not in _DROPPED and not str(k).endswith("_seconds")
+        }
+    if isinstance(value, list):
+        return [_clean(v) for v in value]
+    if isinstance(value, float):
+        return float(f"{value:.12g}")
+    return value
+
+
+def fingerprint(name: str, root: Path) -> str:
+    """sha256 of the cleaned unit results and results.json of ``name``'s quick preset."""
+    exp = get_experiment(name)
+    out = root / name
+    run_experiment(
+        name,
+        resolve_config(exp.config_cls, preset=exp.quick),
+        out,
+        seeds=list(range(exp.quick_seeds)),
+        backend="serial",
+        progress=False,
+        preset="quick",
+    )
+    digest = hashlib.sha256()
+    for unit in sorted((out / "units").glob("*.json")):
+        doc = json.loads(unit.read_text(encoding="utf-8"))
+        digest.update(json.dumps(_clean(doc["result"]), sort_keys=True).encode())
+        digest.update(doc["meta"]["sha256"]["npz"].encode())
+    results = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    digest.update(json.dumps(_clean(results), sort_keys=True).encode())
+    return digest.hexdigest()[:16]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", action="append", default=None, help="experiment name")
+    parser.add_argument("--json", type=Path, default=None, help="write the fingerprints here")
+    parser.add_argument("--compare", type=Path, default=None, help="compare with this file")
+    args = parser.parse_args()
+    names = args.only or [e.name for e in list_experiments()]
+    prints: dict[str, str] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in names:
+            start = time.perf_counter()
+            prints[name] = fingerprint(name, Path(tmp))
+            print(f"{name:<24} {prints[name]}  ({time.perf_counter() - start:.1f} s)", flush=True)
+    if args.json is not None:
+        args.json.write_text(json.dumps(prints, indent=2) + "\n", encoding="utf-8")
+    if args.compare is not None:
+        before = json.loads(args.compare.read_text(encoding="utf-8"))
+        differ = [n for n in prints if before.get(n) != prints[n]]
+        print("identical" if not differ else f"DIFFERENT: {', '.join(differ)}")
+        return 1 if differ else 0
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
