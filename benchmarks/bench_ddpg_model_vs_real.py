@@ -12,9 +12,12 @@ import gymnasium as gym
 import numpy as np
 
 from frugalrl.data import random_exploration_triplets
+from frugalrl.models.config import (
+    TrainSettings,
+    TransitionModelConfig,
+)
 from frugalrl.rl import THESIS_DDPG, train_ddpg
 from frugalrl.transfer import ModelEnv, fit_transition_model
-from frugalrl.transfer.config import TrainSettings, TransitionModelConfig
 
 
 def main() -> None:

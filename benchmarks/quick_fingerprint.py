@@ -2,8 +2,8 @@
 
 Runs each registered experiment's quick preset serially into a temporary folder and prints one
 sha256 per experiment over its unit results and its ``results.json``, with run-time figures
-left out (``wall_seconds``, ``provenance``, every ``*_seconds`` / ``seconds`` key, and the
-summary's prose, which quotes them). Run it before and after a change and compare:
+left out (``wall_seconds``, ``wall_s``, ``provenance``, every key naming ``seconds``,
+and the summary's prose, which quotes them). Run it before and after a change and compare:
 
     python benchmarks/quick_fingerprint.py --json before.json
     ... change the code ...
@@ -23,11 +23,15 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from frugalrl.experiments import get_experiment, list_experiments
 from frugalrl.experiments.config import resolve_config
 from frugalrl.runner import run_experiment
 
-_DROPPED = {"wall_seconds", "provenance", "seconds", "measured", "notes", "summary"}
+_DROPPED = {"wall_seconds", "wall_s", "provenance", "seconds", "measured", "notes", "summary"}
+_DROPPED_ARRAYS = {"wall", "seconds", "wall_seconds"}
+"""Unit arrays of run times (irl-baselines stores each method's wall time as ``wall``)."""
 
 
 def _clean(value: Any) -> Any:
@@ -36,7 +40,7 @@ def _clean(value: Any) -> Any:
         return {
             k: _clean(v)
             for k, v in sorted(value.items())
-            if k not in _DROPPED and not str(k).endswith("_seconds")
+            if k not in _DROPPED and "seconds" not in str(k)
         }
     if isinstance(value, list):
         return [_clean(v) for v in value]
@@ -62,7 +66,10 @@ def fingerprint(name: str, root: Path) -> str:
     for unit in sorted((out / "units").glob("*.json")):
         doc = json.loads(unit.read_text(encoding="utf-8"))
         digest.update(json.dumps(_clean(doc["result"]), sort_keys=True).encode())
-        digest.update(doc["meta"]["sha256"]["npz"].encode())
+        with np.load(unit.with_suffix(".npz"), allow_pickle=False) as arrays:
+            for key in sorted(arrays.files):
+                if key not in _DROPPED_ARRAYS:
+                    digest.update(key.encode() + np.ascontiguousarray(arrays[key]).tobytes())
     results = json.loads((out / "results.json").read_text(encoding="utf-8"))
     digest.update(json.dumps(_clean(results), sort_keys=True).encode())
     return digest.hexdigest()[:16]

@@ -136,15 +136,18 @@ def _cmd_record(args: argparse.Namespace) -> int:
     from frugalrl.experiments import record
 
     root = Path(args.root)
+    if args.wall_seconds is not None:
+        raise ConfigError(
+            "--wall-seconds is refused: the wall time comes from the run's own manifest.json "
+            "(summed over its sessions), never from the command line"
+        )
     if args.stale is not None:
         if not (args.why or "").strip():
             raise ConfigError("--stale NAME needs --why TEXT (the reason the entry is stale)")
         entry = record.mark_stale(root, args.stale, args.why)
         print(f"{entry.experiment}: marked stale -> {root / record.RECORD_FILE}")
     elif args.run_dir is not None:
-        entry = record.add_run(
-            root, args.run_dir, command=args.command or "", wall_seconds=args.wall_seconds
-        )
+        entry = record.add_run(root, args.run_dir, command=args.command or "")
         print(f"{entry.experiment}: recorded ({entry.verdict}) -> {root / record.RECORD_FILE}")
     else:
         record.save_records(root, record.load_records(root))
@@ -241,7 +244,8 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     p.add_argument("run_dir", nargs="?", help="a finished run folder to record")
     p.add_argument("--root", default=".", help="repository root holding results/ and docs/")
     p.add_argument("--command", help="the command that produced the run (stored verbatim)")
-    p.add_argument("--wall-seconds", type=float, help="wall time of the run, if known")
+    # refused (issue 20): the wall time comes from the run's manifest; kept to say so
+    p.add_argument("--wall-seconds", metavar="S", help=argparse.SUPPRESS)
     p.add_argument("--stale", metavar="NAME", help="mark experiment NAME's entry as stale")
     p.add_argument("--why", help="with --stale: the reason")
     p.set_defaults(func=_cmd_record)

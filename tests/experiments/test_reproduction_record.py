@@ -12,6 +12,8 @@ from frugalrl.experiments import get_experiment, resolve_config
 from frugalrl.experiments.record import (
     DOC_FILE,
     RECORD_FILE,
+    WALL_FROM_RESULTS,
+    WALL_TYPED,
     RecordEntry,
     add_run,
     check_records,
@@ -69,12 +71,13 @@ def _selftest_run(tmp_path: Path) -> Path:
 def test_add_run_then_mark_stale(tmp_path: Path) -> None:
     root = tmp_path / "repo"
     run = _selftest_run(tmp_path)
-    entry = add_run(root, run, command="frugalrl run selftest --seeds 2", wall_seconds=1.5)
+    entry = add_run(root, run, command="frugalrl run selftest --seeds 2")
     assert entry.status == "measured"
     assert entry.config_hash == default_config_hash("selftest")
     assert entry.preset == "full"
     assert entry.seeds == (0, 1)
-    assert entry.wall_seconds == 1.5
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert entry.wall_seconds == manifest["wall_seconds"] and entry.wall_source == "manifest"
     assert entry.data == "selftest/results.json"
     assert (root / "results" / "selftest" / "results.json").is_file()
     loaded = load_records(root)
@@ -101,6 +104,18 @@ def test_unit_compute_counts_only_the_recorded_seeds(tmp_path: Path) -> None:
             progress=False,
             resume=True,
         )
+    # The manifest's unit_seconds (what the record reads) sums this run's units only.
+    manifest = json.loads((run / "manifest.json").read_text())
+    own = 0.0
+    for path in (run / "units").glob("*.json"):
+        doc = json.loads(path.read_text())
+        if doc["meta"]["seed"] in (0, 1):
+            own += doc["meta"]["seconds"]
+    assert manifest["unit_seconds"] == pytest.approx(own, abs=2e-3)
+    # A run folder from before issue 20 (no timing in its manifest) falls back on the unit files.
+    for key in ("unit_seconds", "wall_seconds", "sessions", "session_wall_seconds"):
+        manifest.pop(key)
+    (run / "manifest.json").write_text(json.dumps(manifest))
     seeds_seen = []
     for path in (run / "units").glob("*.json"):
         doc = json.loads(path.read_text())
@@ -111,6 +126,95 @@ def test_unit_compute_counts_only_the_recorded_seeds(tmp_path: Path) -> None:
     entry = add_run(tmp_path / "repo", run, command="x")
     assert entry.seeds == (0, 1)
     assert entry.compute_seconds == 600.0  # seeds 0 and 1, not the stored seed-2 units
+    results = json.loads((run / "results.json").read_text())
+    assert entry.wall_seconds == results["wall_seconds"]
+    assert entry.wall_source == WALL_FROM_RESULTS
+
+
+# -- only generated numbers (issue 20) ---------------------------------------------------------
+
+
+def test_wall_time_comes_from_the_manifest(tmp_path: Path) -> None:
+    run = _selftest_run(tmp_path)
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["wall_seconds"] > 0 and len(manifest["sessions"]) == 1
+    assert manifest["sessions"][0]["n_computed"] == manifest["n_units"]
+    # A changed manifest changes the record: the number is the manifest's, not results.json's.
+    manifest["wall_seconds"] = 1234.5
+    manifest["unit_seconds"] = 2000.0
+    (run / "manifest.json").write_text(json.dumps(manifest))
+    entry = add_run(tmp_path / "repo", run, command="x")
+    assert (entry.wall_seconds, entry.compute_seconds) == (1234.5, 2000.0)
+    assert entry.wall_source == "manifest"
+    doc = (tmp_path / "repo" / DOC_FILE).read_text(encoding="utf-8")
+    assert "wall time 1234 s (manifest)" in doc and "20.6 min |" in doc
+
+
+def _resume(run: Path) -> int:
+    exp = get_experiment("selftest")
+    cfg = resolve_config(exp.config_cls)
+    summary = run_experiment(
+        "selftest", cfg, run, seeds=[0, 1], backend="serial", progress=False, resume=True
+    )
+    return summary.n_computed
+
+
+def test_a_resumed_re_aggregation_keeps_the_original_wall_time(tmp_path: Path) -> None:
+    run = _selftest_run(tmp_path)
+    manifest = json.loads((run / "manifest.json").read_text())
+    manifest["sessions"][0]["wall_seconds"] = 1000.0  # as if the units had taken 1000 s
+    manifest["wall_seconds"] = 1000.0
+    (run / "manifest.json").write_text(json.dumps(manifest))
+    assert _resume(run) == 0  # nothing computed: only the aggregation runs again
+    after = json.loads((run / "manifest.json").read_text())
+    assert len(after["sessions"]) == 2 and after["sessions"][1]["n_computed"] == 0
+    assert 1000.0 < after["wall_seconds"] < 1060.0
+    assert after["wall_seconds"] == pytest.approx(1000.0 + after["session_wall_seconds"])
+    results = json.loads((run / "results.json").read_text())
+    assert results["wall_seconds"] == after["wall_seconds"]
+    assert "over 2 sessions" in (run / "summary.md").read_text(encoding="utf-8")
+    entry = add_run(tmp_path / "repo", run, command="x")
+    assert entry.wall_seconds == after["wall_seconds"] and entry.wall_source == "manifest"
+
+
+def test_a_resume_of_a_folder_from_before_issue_20_counts_its_results_wall_time(
+    tmp_path: Path,
+) -> None:
+    run = _selftest_run(tmp_path)
+    manifest = json.loads((run / "manifest.json").read_text())
+    for key in ("unit_seconds", "wall_seconds", "sessions", "session_wall_seconds"):
+        manifest.pop(key)
+    (run / "manifest.json").write_text(json.dumps(manifest))
+    results = json.loads((run / "results.json").read_text())
+    results["wall_seconds"] = 500.0
+    (run / "results.json").write_text(json.dumps(results))
+    assert _resume(run) == 0
+    after = json.loads((run / "manifest.json").read_text())
+    assert 500.0 < after["wall_seconds"] < 560.0
+    assert after["sessions"][0]["wall_seconds"] == 500.0 and "source" in after["sessions"][0]
+
+
+def test_cli_refuses_a_typed_wall_time(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from frugalrl.cli import main
+
+    run = _selftest_run(tmp_path)
+    root = tmp_path / "repo"
+    assert main(["record", str(run), "--root", str(root), "--wall-seconds", "1.5"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "manifest" in err and "--wall-seconds" in err
+    assert not (root / RECORD_FILE).exists()  # nothing recorded
+    with pytest.raises(TypeError):
+        add_run(root, run, wall_seconds=1.5)  # type: ignore[call-arg]
+
+
+def test_committed_wall_times_say_where_they_came_from() -> None:
+    for entry in load_records(REPO).values():
+        if entry.wall_seconds is not None:
+            assert entry.wall_source in ("manifest", WALL_FROM_RESULTS) or (
+                entry.wall_source or ""
+            ).startswith(WALL_TYPED), entry.experiment
+    doc = (REPO / DOC_FILE).read_text(encoding="utf-8")
+    assert "(typed by hand (--wall-seconds, before issue 20)" in doc
 
 
 def test_a_changed_config_is_custom_and_flagged(tmp_path: Path) -> None:

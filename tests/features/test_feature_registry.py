@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import ast
+import subprocess
 import sys
 from pathlib import Path
 
@@ -107,6 +109,53 @@ def test_import_paths_are_refused_without_allow_import(
     phi = make_features("frugalrl.irl.entry:lqg_reward_features", A=1.0, B=1.0, Q=1.0, R=1.0)
     assert phi.out_dim(1, 1) == 2
     assert make_features("lqg_reward", A=1.0, B=1.0, Q=1.0, R=1.0).out_dim(1, 1) == 2
+    new_path = "frugalrl.irl.lqg_features:lqg_reward_features"
+    assert make_features(new_path, A=1.0, B=1.0, Q=1.0, R=1.0).out_dim(1, 1) == 2
+
+
+def test_features_imports_nothing_from_irl() -> None:
+    """Issue 20, circle 1: the low ``features`` package does not reach into ``irl`` (nor its CLI
+    entry); ``lqg_reward`` is resolved through an import path only when it is asked for."""
+    code = (
+        "import frugalrl.features, sys; "
+        "print([m for m in sys.modules if m.startswith('frugalrl.irl')])"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    )
+    assert out.stdout.strip() == "[]"
+    # And no import statement of frugalrl.irl anywhere in the package's source.
+    import frugalrl.features as features_pkg
+
+    for src in Path(features_pkg.__file__).parent.glob("*.py"):
+        for node in ast.walk(ast.parse(src.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom):
+                assert not (node.module or "").startswith("frugalrl.irl"), src.name
+            elif isinstance(node, ast.Import):
+                assert not any(a.name.startswith("frugalrl.irl") for a in node.names), src.name
+
+
+def test_lqg_reward_old_import_path_is_an_alias() -> None:
+    """``frugalrl.irl.entry:lqg_reward_features`` (named by configs in the wild) stays trusted and
+    builds the same features as the new home, ``frugalrl.irl.lqg_features``."""
+    from frugalrl.features.registry import TRUSTED_IMPORTS, check_import_allowed
+    from frugalrl.irl import entry, lqg_features
+    from frugalrl.irl import lqg_reward_features as exported
+
+    for path in (
+        "frugalrl.irl.entry:lqg_reward_features",
+        "frugalrl.irl.lqg_features:lqg_reward_features",
+    ):
+        assert path in TRUSTED_IMPORTS
+        check_import_allowed(path, "features", allow_import=False)
+    assert entry.lqg_reward_features is lqg_features.lqg_reward_features is exported
+    kw = {"A": 1.0, "B": 1.0, "Q": 1.0, "R": 1.0, "goal": 0.5}
+    old = make_features("frugalrl.irl.entry:lqg_reward_features", **kw)
+    new = make_features("lqg_reward", **kw)
+    s, a = np.array([[1.0], [0.2]]), np.array([[0.0], [-1.0]])
+    np.testing.assert_allclose(old(s, a), new(s, a))
+    with pytest.raises(ConfigError, match="bad arguments for features 'lqg_reward'"):
+        make_features("lqg_reward", A=1.0)
 
 
 @pytest.mark.parametrize(

@@ -254,6 +254,18 @@ def test_demo_writer_is_deterministic(tmp_path: Path) -> None:
     assert 0.03 < float(np.std(resid)) < 0.07
 
 
+def test_library_homes_are_re_exported() -> None:
+    """Issue 20: the feature factory and the demonstration writer live in library modules
+    (``irl.lqg_features``, ``irl.demos``); ``irl.entry`` and ``frugalrl.irl`` re-export them."""
+    import frugalrl.irl as irl
+    import frugalrl.irl.entry as entry
+    from frugalrl.irl import demos, lqg_features
+
+    assert entry.lqg_reward_features is lqg_features.lqg_reward_features is irl.lqg_reward_features
+    assert entry.LQGRewardFeatures is lqg_features.LQGRewardFeatures is irl.LQGRewardFeatures
+    assert entry.write_scalar_lqg_demo is demos.write_scalar_lqg_demo is irl.write_scalar_lqg_demo
+
+
 def test_lqg_reward_features_is_a_feature_map() -> None:
     phi = lqg_reward_features(A=1.0, B=1.0, Q=1.0, R=1.0, goal=0.0)
     assert phi.out_dim(1, 1) == 2 and phi.names == ("r0", "Q_goal")

@@ -111,6 +111,19 @@ def test_saved_units_and_their_manifest_are_kept(tmp_path: Path) -> None:
     assert again.n_computed == 0
 
 
+def test_a_failed_session_that_saved_units_counts_in_the_wall_time(tmp_path: Path) -> None:
+    """Issue 20: the wall time is summed over a run's sessions, including one that failed after
+    it saved units; the resume that finishes the run adds its own."""
+    with pytest.raises(ParameterError, match="seed 1"):
+        _run(tmp_path, fail_from=1)
+    failed = json.loads((tmp_path / "manifest.json").read_text())
+    assert failed["sessions"][0]["finished"] is False and failed["sessions"][0]["n_computed"] == 1
+    _run(tmp_path, fail_from=1, seeds=[0], resume=True)
+    done = json.loads((tmp_path / "manifest.json").read_text())
+    assert [s.get("finished", True) for s in done["sessions"]] == [False, True]
+    assert done["wall_seconds"] == pytest.approx(sum(s["wall_seconds"] for s in done["sessions"]))
+
+
 def test_a_failed_resume_keeps_the_run(tmp_path: Path) -> None:
     _run(tmp_path, fail_from=1, seeds=[0])
     before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}

@@ -11,6 +11,7 @@ import torch
 
 from frugalrl.data import Triplets
 from frugalrl.errors import EmptyDataError, FrugalError, ParameterError, ShapeError
+from frugalrl.models.networks import TripletDims
 from frugalrl.transfer import (
     TrainSettings,
     TransitionModelConfig,
@@ -19,7 +20,6 @@ from frugalrl.transfer import (
     prediction_errors,
 )
 from frugalrl.transfer.gw import GWConfig, barycentric_targets, gw_coupling
-from frugalrl.transfer.models import TripletDims
 from frugalrl.transfer.structured import (
     FittedMapping,
     MappingConfig,

@@ -10,6 +10,7 @@ import pytest
 
 from frugalrl.data.types import Triplets
 from frugalrl.errors import DataFormatError, ParameterError
+from frugalrl.models.bundles import _meta_digest
 from frugalrl.transfer import (
     GAANConfig,
     NetworkConfig,
@@ -21,7 +22,6 @@ from frugalrl.transfer import (
     save_mapping,
     save_transition_model,
 )
-from frugalrl.transfer.io import _meta_digest
 from frugalrl.transfer.mapping import Mapping
 
 

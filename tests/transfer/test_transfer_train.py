@@ -11,6 +11,7 @@ import torch
 
 from frugalrl.data.types import Triplets
 from frugalrl.errors import EmptyDataError, NonFiniteError, ParameterError, ShapeError
+from frugalrl.models._torch import frozen, torch_threads
 from frugalrl.transfer import (
     Discriminator,
     GAANConfig,
@@ -32,7 +33,6 @@ from frugalrl.transfer import (
     pretrain_discriminator,
     reference_predictors,
 )
-from frugalrl.transfer._torch import frozen, torch_threads
 
 SMALL = NetworkConfig(branch_hidden=(8, 16), trunk_hidden=(8,))
 TERMS = ("reconstruction", "model", "adversarial")

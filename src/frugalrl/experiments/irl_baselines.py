@@ -89,6 +89,7 @@ from frugalrl.experiments.irl_mountaincar import (
     GoalActionReward,
     MountainCarFeatures,
 )
+from frugalrl.experiments.verdicts import Verdict
 from frugalrl.features.quadratic import quadratic_features
 from frugalrl.irl import (
     IRLProblem,
@@ -118,7 +119,18 @@ from frugalrl.irl.validation import validate_reward
 from frugalrl.rl.policies import LinearGaussianPolicy
 from frugalrl.rl.reinforce import ReinforceConfig, reinforce
 
-__all__ = ["CASES", "LQG_METHODS", "BaselinesConfig", "samples_above"]
+__all__ = [
+    "AIM_RATIO",
+    "CASES",
+    "LQG_METHODS",
+    "BaselinesConfig",
+    "BaselinesStats",
+    "ComparisonStats",
+    "ComparisonVerdict",
+    "baselines_verdict",
+    "comparison_verdict",
+    "samples_above",
+]
 
 LQG_METHODS = (
     "sample_aware",
@@ -964,11 +976,103 @@ def _fmt(x: float) -> str:
     return "n/a" if not math.isfinite(x) else f"{x:.3g}"
 
 
+AIM_RATIO = 5.0
+"""The aim of issue 9: sample-aware IRL needs at least this many times fewer samples than the
+best baseline."""
+
+
+@dataclass(frozen=True)
+class ComparisonStats:
+    """What :func:`comparison_verdict` uses, for one case."""
+
+    sample_aware_median_samples: float
+    """Median samples to the target of sample-aware IRL (``inf``: the median run never
+    reaches)."""
+    baselines: Mapping[str, tuple[float, float]]
+    """Baseline method → ``(median samples to the target, final gap)`` (every method but the
+    sample-aware ones and the real reward), in the order of the case's methods."""
+
+
+@dataclass(frozen=True)
+class ComparisonVerdict(Verdict):
+    """A :class:`Verdict` of one case: sample-aware IRL against the best baseline."""
+
+    best_baseline: str = ""
+    """The baseline of fewest median samples (ties: smaller final gap, then the first)."""
+    ratio: float = math.nan
+    """Best baseline's median samples / sample-aware IRL's (``inf``: the baseline never
+    reaches; ``0``: sample-aware IRL never reaches; ``nan``: neither reaches)."""
+    label: str = ""
+    """Who wins, as printed: ``sample-aware IRL wins``, ``tie``, ``the baseline wins``, ...."""
+
+
+def comparison_verdict(stats: ComparisonStats) -> ComparisonVerdict:
+    """Sample-aware IRL against the best baseline in one case (thesis §3.2, §3.4; issue 9).
+
+    Rule: the best baseline has the fewest median samples (ties: the smaller final gap). If
+    neither reaches, ``neither reaches`` (ratio nan); if only the baseline reaches, it wins
+    (ratio 0); if only sample-aware IRL reaches, it wins (ratio inf); otherwise ratio = baseline
+    / sample-aware median samples (``inf`` if sample-aware needs 0 samples and the baseline
+    more, 1 if both need 0) and sample-aware IRL wins above 1, ties at 1, loses below. There is
+    no thesis yes/no claim (``reproduced`` is None); ``aim_met`` is the aim ratio ≥
+    :data:`AIM_RATIO` (None when neither reaches).
+    """
+    base = stats.baselines
+    best = min(base, key=lambda m: base[m])
+    sa, bb = stats.sample_aware_median_samples, base[best][0]
+    if not math.isfinite(sa) and not math.isfinite(bb):
+        verdict, ratio = "neither reaches", math.nan
+    elif not math.isfinite(sa):
+        verdict, ratio = "the baseline wins", 0.0
+    elif not math.isfinite(bb):
+        verdict, ratio = "sample-aware IRL wins (the baseline never reaches)", math.inf
+    else:
+        ratio = bb / sa if sa > 0 else (math.inf if bb > 0 else 1.0)
+        verdict = (
+            "sample-aware IRL wins" if ratio > 1 else ("tie" if ratio == 1 else "the baseline wins")
+        )
+    return ComparisonVerdict(
+        reproduced=None,
+        aim_met=None if math.isnan(ratio) else ratio >= AIM_RATIO,
+        reason=f"{verdict} against {best}",
+        best_baseline=best,
+        ratio=ratio,
+        label=verdict,
+    )
+
+
+@dataclass(frozen=True)
+class BaselinesStats:
+    """What :func:`baselines_verdict` uses."""
+
+    comparisons: Mapping[str, ComparisonVerdict]
+    """Case → its :func:`comparison_verdict` (cases with sample-aware IRL only)."""
+
+
+def baselines_verdict(stats: BaselinesStats) -> Verdict:
+    """The aim of issue 9 (thesis §3.2, §3.4): a regime with a ≥ 5× advantage of sample-aware IRL
+    over the best baseline.
+
+    Rule: a case is a win iff its comparison meets the aim (ratio ≥ :data:`AIM_RATIO`);
+    ``checks`` maps each case to that. ``aim_met`` iff some case wins; ``reproduced`` is
+    always None: the thesis makes no yes/no claim against these baselines.
+    """
+    checks = {c: v.aim_met is True for c, v in stats.comparisons.items()}
+    wins = [c for c, ok in checks.items() if ok]
+    return Verdict(
+        reproduced=None,
+        aim_met=bool(wins),
+        reason=f"≥ {AIM_RATIO:g}× advantage in {len(wins)}/{len(checks)} cases",
+        checks=checks,
+    )
+
+
 def _aggregate(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> Outcome:
     rows: list[tuple[Any, ...]] = []
     per_case: dict[str, Any] = {}
     sentences: list[str] = []
     key_numbers: dict[str, Any] = {}
+    comparisons: dict[str, ComparisonVerdict] = {}
     for case in config.cases:
         runs = select_runs(results, case=case)
         if not runs:
@@ -1023,21 +1127,17 @@ def _aggregate(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> Ou
         sa_key = next((m for m in ("sample_aware", "sample_aware_irl") if m in methods), None)
         if sa_key is not None:
             base = [m for m in methods if not m.startswith("sample_aware") and m != "real_reward"]
-            best = min(base, key=lambda m: (stats[m]["median_samples"], stats[m]["final_gap"]))
-            sa, bb = stats[sa_key]["median_samples"], stats[best]["median_samples"]
-            if not math.isfinite(sa) and not math.isfinite(bb):
-                verdict, ratio = "neither reaches", math.nan
-            elif not math.isfinite(sa):
-                verdict, ratio = "the baseline wins", 0.0
-            elif not math.isfinite(bb):
-                verdict, ratio = "sample-aware IRL wins (the baseline never reaches)", math.inf
-            else:
-                ratio = bb / sa if sa > 0 else (math.inf if bb > 0 else 1.0)
-                verdict = (
-                    "sample-aware IRL wins"
-                    if ratio > 1
-                    else ("tie" if ratio == 1 else "the baseline wins")
+            comparison = comparison_verdict(
+                ComparisonStats(
+                    sample_aware_median_samples=stats[sa_key]["median_samples"],
+                    baselines={
+                        m: (stats[m]["median_samples"], stats[m]["final_gap"]) for m in base
+                    },
                 )
+            )
+            comparisons[case] = comparison
+            best, ratio, verdict = comparison.best_baseline, comparison.ratio, comparison.label
+            sa, bb = stats[sa_key]["median_samples"], stats[best]["median_samples"]
             stats["comparison"] = {"best_baseline": best, "ratio": ratio, "verdict": verdict}
             if math.isfinite(ratio) and ratio > 1:
                 how = f" ({ratio:.3g}× fewer samples for sample-aware IRL)"
@@ -1092,7 +1192,8 @@ def _aggregate(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> Ou
             )
         sentences.append(sentence)
         per_case[case] = stats
-    wins = [c for c, s in per_case.items() if "comparison" in s and s["comparison"]["ratio"] >= 5]
+    overall = baselines_verdict(BaselinesStats(comparisons=comparisons))
+    wins = [c for c in per_case if overall.checks.get(c)]
     n_runs = [len(select_runs(results, case=c)) for c in per_case]
     indicative = (
         min(n_runs, default=0) < 10
@@ -1130,7 +1231,7 @@ def _aggregate(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> Ou
         measured=headline + " " + "; ".join(sentences) + ".",
         tables={"comparison": (header, rows)},
         key_numbers=key_numbers,
-        reproduced=None,
+        reproduced=overall.reproduced,
         notes=(
             f"Intervals: {seed_ci_label(min(n_runs, default=0))} (percentile bootstrap, "
             "seeded; it stays within the range of the per-seed values). "

@@ -59,9 +59,15 @@ from frugalrl.experiments.irl_common import (
     check_variants,
     interval,
 )
+from frugalrl.experiments.verdicts import Verdict
 from frugalrl.irl import potential_grid, scalar_lqg_irl_problem
 
-__all__ = ["LandscapeConfig", "claim_hits"]
+__all__ = [
+    "LandscapeConfig",
+    "LandscapeStats",
+    "claim_hits",
+    "landscape_verdict",
+]
 
 
 @dataclass(frozen=True)
@@ -299,6 +305,37 @@ def _gain_text(s: dict[str, Any], tol: float) -> str:
     return f"{m:.1%}{ci}, within ±{tol:.0%} in {s['within']}/{s['n']}"
 
 
+@dataclass(frozen=True)
+class LandscapeStats:
+    """What :func:`landscape_verdict` uses: hit rates of the ``verdict_variant`` over the data
+    seeds (a hit per seed is :func:`claim_hits`)."""
+
+    share_goal0: float
+    """Share of seeds whose argmin at x̄ = 0 is (γ* ≈ 0, θ₀* ≈ 0), i.e. ``r = Q^{π^E}``."""
+    share_claim_goal: float
+    """Share of seeds whose argmin at ``claim_goal`` is (γ* ≈ γ^E, θ₀* ≈ 1), i.e. the expert's
+    ``(γ^E, r^E)``."""
+
+
+def landscape_verdict(stats: LandscapeStats, config: LandscapeConfig) -> Verdict:
+    """Whether Fig 3.1's claim (thesis §3.4.3.1) holds: the min-max (3.55) picks γ* = 0 and
+    ``r = Q^{π^E}`` at x̄ = 0 and the expert's ``(γ^E, r^E)`` at x̄ = ``claim_goal``.
+
+    Rule: reproduced iff both claims hold in at least ``verdict_share`` of the data seeds
+    (``share_goal0 >= verdict_share`` and ``share_claim_goal >= verdict_share``); otherwise not
+    reproduced (there is no "no verdict" case).
+    """
+    zero_ok = stats.share_goal0 >= config.verdict_share
+    goal_ok = stats.share_claim_goal >= config.verdict_share
+    return Verdict(
+        reproduced=zero_ok and goal_ok,
+        reason=f"x̄ = 0 claim in {stats.share_goal0:.0%} of the seeds, x̄ = "
+        f"{config.claim_goal:g} claim in {stats.share_claim_goal:.0%} (need "
+        f"{config.verdict_share:.0%})",
+        checks={"goal0_claim": zero_ok, "claim_goal_claim": goal_ok},
+    )
+
+
 def _aggregate(config: LandscapeConfig, results: Mapping[str, UnitResult]) -> Outcome:
     eta_e = -float(optimal_gain(scalar_lqg_system(), config.gamma_expert)[0, 0])
     rows_gain: list[tuple[Any, ...]] = []
@@ -418,10 +455,12 @@ def _aggregate(config: LandscapeConfig, results: Mapping[str, UnitResult]) -> Ou
     figures["argmin_drift"] = _drift_figure(config, arrays)
 
     verdict = stats[config.verdict_variant]
-    reproduced = (
-        verdict["share_goal0"] >= config.verdict_share
-        and verdict["share_claim_goal"] >= config.verdict_share
-    )
+    reproduced = landscape_verdict(
+        LandscapeStats(
+            share_goal0=verdict["share_goal0"], share_claim_goal=verdict["share_claim_goal"]
+        ),
+        config,
+    ).reproduced
     n = len(verdict["seeds"])
     zero_part = "; ".join(f"{v} {s['hits_goal0']}/{len(s['seeds'])}" for v, s in stats.items())
     real_part = "; ".join(

@@ -58,6 +58,7 @@ from frugalrl.experiments.irl_common import (
     fmt_samples,
     select_runs,
 )
+from frugalrl.experiments.verdicts import Verdict
 from frugalrl.rl.policies import LinearGaussianPolicy
 from frugalrl.rl.reinforce import ReinforceConfig, reinforce
 
@@ -67,6 +68,8 @@ __all__ = [
     "ImitationReward",
     "MountainCarConfig",
     "MountainCarFeatures",
+    "MountainCarStats",
+    "mountaincar_verdict",
     "search_expert",
 ]
 
@@ -323,6 +326,37 @@ def _run_unit(config: MountainCarConfig, unit: Unit, ctx: UnitContext) -> UnitRe
 _COLUMNS = ("discounted_r0", "r0", "success", "time_to_goal")
 
 
+@dataclass(frozen=True)
+class MountainCarStats:
+    """What :func:`mountaincar_verdict` uses (mean discounted r₀ return curves over runs)."""
+
+    early_return_r1: float
+    """Mean discounted r₀ return of the r₁ runs at the early checkpoint (the third sample
+    count)."""
+    early_return_r0: float
+    """The same for the r₀ runs."""
+    crossover_kind: str
+    """:func:`~frugalrl.experiments.irl_common.find_crossover`'s kind for the mean r₀ curve
+    against the mean r₁ curve (``"crossover"``: r₀ overtakes r₁ for good)."""
+
+
+def mountaincar_verdict(stats: MountainCarStats) -> Verdict:
+    """Whether Fig 3.6's claim (thesis §3.4.3.3) holds: r₁ (imitate the perturbed expert) learns
+    faster early, and the real reward r₀ eventually leads to the better policy.
+
+    Rule: reproduced iff r₁'s mean discounted r₀ return is strictly above r₀'s at the early
+    checkpoint and the mean r₀ curve overtakes the mean r₁ curve for good (crossover kind
+    ``"crossover"``); otherwise not reproduced (there is no "no verdict" case).
+    """
+    r1_early = bool(stats.early_return_r1 > stats.early_return_r0)
+    overtakes = stats.crossover_kind == "crossover"
+    return Verdict(
+        reproduced=bool(r1_early and overtakes),
+        reason=f"r₁ ahead early: {r1_early}; r₀ overtakes r₁ for good: {overtakes}",
+        checks={"r1_early": r1_early, "r0_overtakes": overtakes},
+    )
+
+
 def _aggregate(config: MountainCarConfig, results: Mapping[str, UnitResult]) -> Outcome:
     ref = results["reference"]
     expert = dict(zip(_COLUMNS, np.asarray(ref["expert"]).tolist(), strict=True))
@@ -400,8 +434,11 @@ def _aggregate(config: MountainCarConfig, results: Mapping[str, UnitResult]) -> 
 
     early_x = float(grid[min(2, grid.size - 1)])
     early = {k: curve_at(ret[labels[k]], early_x)[0] for k in REWARDS}
-    r1_early = early["r1"] > early["r0"]
-    reproduced = bool(r1_early and cross.kind == "crossover")
+    reproduced = mountaincar_verdict(
+        MountainCarStats(
+            early_return_r1=early["r1"], early_return_r0=early["r0"], crossover_kind=cross.kind
+        )
+    ).reproduced
     med = {k: float(np.median(stats[k]["samples_to_full_success"])) for k in REWARDS}
     measured = (
         f"Expert π^E: discounted r₀ {expert['discounted_r0']:.1f}, {expert['success']:.0%} "

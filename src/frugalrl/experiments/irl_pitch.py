@@ -62,12 +62,21 @@ from frugalrl.experiments.irl_common import (
     fmt_samples,
     select_runs,
 )
+from frugalrl.experiments.verdicts import Verdict
 from frugalrl.features.base import LinearFeatures
 from frugalrl.irl import IRL_PRESETS, IRLResult, lqg_irl_problem, solve_irl
 from frugalrl.rl.policies import LinearGaussianPolicy
 from frugalrl.rl.reinforce import ReinforceConfig, reinforce
 
-__all__ = ["PitchConfig", "reward_keys", "shifted_expert_q", "solve_pitch_irl"]
+__all__ = [
+    "PitchConfig",
+    "PitchStats",
+    "pitch_verdict",
+    "r1_ahead",
+    "reward_keys",
+    "shifted_expert_q",
+    "solve_pitch_irl",
+]
 
 POLICIES = ("linear", "offset")
 
@@ -281,6 +290,66 @@ def _run_unit(config: PitchConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
     }
 
 
+Interval = tuple[float, float, float]
+"""``(mean, lo, hi)`` of a return over the runs (lo/hi: the seed confidence interval)."""
+
+
+def r1_ahead(r1: Interval, r0: Interval) -> tuple[bool, bool]:
+    """``(better, clearly better)``: r₁'s mean return is above r₀'s; r₁'s interval lies entirely
+    above r₀'s (lower bound above the other's upper bound)."""
+    return bool(r1[0] > r0[0]), bool(r1[1] > r0[2])
+
+
+@dataclass(frozen=True)
+class PitchStats:
+    """What :func:`pitch_verdict` uses: returns of the first learner class of ``policies`` at
+    the smallest and the largest IRL budget M (r₀ at the same number of samples)."""
+
+    r1_small: Interval
+    """Return of REINFORCE on the IRL reward r₁(M) at the smallest M."""
+    r0_small: Interval
+    """Return of REINFORCE on the real reward r₀ at the same samples."""
+    r1_large: Interval
+    """Return on r₁(M) at the largest M."""
+    r0_large: Interval
+    """Return on r₀ at the same samples."""
+    single_budget: bool
+    """Only one budget M (the smallest is the largest)."""
+
+
+def pitch_verdict(stats: PitchStats) -> Verdict:
+    """Whether Fig 3.5's claim (thesis §3.4.3.2) holds: with few samples the IRL reward r₁ beats
+    the real reward r₀, and r₀ catches up as the sample budget grows.
+
+    Rule: not reproduced when r₁'s mean return is not above r₀'s at the smallest M, or (with
+    more than one M) r₁ is clearly ahead (intervals apart) at the largest M; reproduced when r₁
+    is clearly ahead at the smallest M and (with more than one M) its mean is not above r₀'s
+    at the largest; otherwise (means on the claim's side but overlapping intervals) no verdict.
+    """
+    small_better, small_clearly = r1_ahead(stats.r1_small, stats.r0_small)
+    large_better, large_clearly = r1_ahead(stats.r1_large, stats.r0_large)
+    reproduced: bool | None
+    if not small_better or (not stats.single_budget and large_clearly):
+        reproduced = False
+        reason = "r₁ not ahead at the smallest budget, or clearly ahead at the largest"
+    elif small_clearly and (stats.single_budget or not large_better):
+        reproduced = True
+        reason = "r₁ clearly ahead at the smallest budget and not ahead at the largest"
+    else:
+        reproduced = None
+        reason = "means on the claim's side, but the intervals overlap"
+    return Verdict(
+        reproduced=reproduced,
+        reason=reason,
+        checks={
+            "r1_better_small": small_better,
+            "r1_clearly_better_small": small_clearly,
+            "r1_better_large": large_better,
+            "r1_clearly_better_large": large_clearly,
+        },
+    )
+
+
 def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcome:
     K, _ = optimal_policy(pitch_control_system(), config.gamma_expert)
     _, k_shift = shifted_expert_q(config.gamma_expert)
@@ -370,9 +439,10 @@ def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcom
                 }
             )
             r1_ret, r0_ret = s[k]["return_at_budget"], s[k]["r0_return_at_budget"]
-            s[k]["r1_better_at_budget"] = bool(r1_ret[0] > r0_ret[0])
+            better, clearly = r1_ahead(r1_ret, r0_ret)
+            s[k]["r1_better_at_budget"] = better
             # Better beyond doubt: the 95 % intervals over runs do not overlap.
-            s[k]["r1_clearly_better_at_budget"] = bool(r1_ret[1] > r0_ret[2])
+            s[k]["r1_clearly_better_at_budget"] = clearly
             s[k]["r0_clearly_better_at_budget"] = bool(r0_ret[1] > r1_ret[2])
         s["expert_return"] = float(
             np.mean([float(r["expert_return"]) for v in runs.values() for r in v])
@@ -413,18 +483,15 @@ def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcom
 
     main = stats[config.policies[0]]
     small, large = min(budgets, key=budgets.get), max(budgets, key=budgets.get)  # type: ignore[arg-type]
-    # The claim needs r₁ ahead at the small budget beyond the runs' spread and r₀ not behind at
-    # the large one; means on the claim's side with overlapping intervals are no verdict.
-    if not main[small]["r1_better_at_budget"] or (
-        small != large and main[large]["r1_clearly_better_at_budget"]
-    ):
-        reproduced: bool | None = False
-    elif main[small]["r1_clearly_better_at_budget"] and (
-        small == large or not main[large]["r1_better_at_budget"]
-    ):
-        reproduced = True
-    else:
-        reproduced = None
+    reproduced = pitch_verdict(
+        PitchStats(
+            r1_small=main[small]["return_at_budget"],
+            r0_small=main[small]["r0_return_at_budget"],
+            r1_large=main[large]["return_at_budget"],
+            r0_large=main[large]["r0_return_at_budget"],
+            single_budget=small == large,
+        )
+    ).reproduced
 
     def ret(v: tuple[float, float, float]) -> str:
         m, lo, hi = v

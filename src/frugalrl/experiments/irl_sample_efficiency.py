@@ -59,8 +59,14 @@ from frugalrl.experiments.irl_common import (
     scalar_reinforce_optimum,
     solve_on_grid,
 )
+from frugalrl.experiments.verdicts import Verdict
 
-__all__ = ["SampleEfficiencyConfig", "reach_ratios"]
+__all__ = [
+    "SampleEfficiencyConfig",
+    "SampleEfficiencyStats",
+    "reach_ratios",
+    "sample_efficiency_verdict",
+]
 
 
 @dataclass(frozen=True)
@@ -366,6 +372,39 @@ def _step_size_study(
     return study, rows, text
 
 
+@dataclass(frozen=True)
+class SampleEfficiencyStats:
+    """What :func:`sample_efficiency_verdict` uses."""
+
+    irl_n_reached: int
+    """IRL-reward runs that reach and stay within the tolerance of η^E."""
+    irl_n_runs: int
+    """IRL-reward runs."""
+    irl_median_samples: float
+    """Median samples to the tolerance of the IRL-reward runs (``inf``: the median run never
+    reaches)."""
+    real_median_samples: tuple[float, ...]
+    """The same for the real reward, one per horizon H (``real_horizons``)."""
+
+
+def sample_efficiency_verdict(stats: SampleEfficiencyStats) -> Verdict:
+    """Whether Fig 3.3's claim (thesis §3.4.3.1) holds: REINFORCE on the IRL reward and discount
+    converges to the expert's parameter in fewer samples than on the real reward, at every
+    horizon.
+
+    Rule: reproduced iff at least half of the IRL runs reach the tolerance
+    (``2 · n_reached >= n_runs``) and the IRL median samples to tolerance is strictly below the
+    real reward's median at every horizon; otherwise not reproduced.
+    """
+    enough = stats.irl_n_reached * 2 >= stats.irl_n_runs
+    faster = all(real > stats.irl_median_samples for real in stats.real_median_samples)
+    return Verdict(
+        reproduced=bool(enough and faster),
+        reason=f"half of the IRL runs reach: {enough}; IRL faster at every horizon: {faster}",
+        checks={"irl_mostly_reaches": bool(enough), "irl_faster": bool(faster)},
+    )
+
+
 def _aggregate(config: SampleEfficiencyConfig, results: Mapping[str, UnitResult]) -> Outcome:
     eta_e = -float(optimal_gain(scalar_lqg_system(), config.gamma_expert)[0, 0])
     settings = _settings(config)
@@ -463,11 +502,17 @@ def _aggregate(config: SampleEfficiencyConfig, results: Mapping[str, UnitResult]
         for h in config.real_horizons
     )
     med_irl = irl["median_samples_to_tolerance"]
-    faster = all(
-        per_setting[f"real_H{h}"]["median_samples_to_tolerance"] > med_irl
-        for h in config.real_horizons
-    )
-    reproduced = bool(irl["n_reached"] * 2 >= irl["n_runs"] and faster)
+    reproduced = sample_efficiency_verdict(
+        SampleEfficiencyStats(
+            irl_n_reached=irl["n_reached"],
+            irl_n_runs=irl["n_runs"],
+            irl_median_samples=med_irl,
+            real_median_samples=tuple(
+                per_setting[f"real_H{h}"]["median_samples_to_tolerance"]
+                for h in config.real_horizons
+            ),
+        )
+    ).reproduced
     bc = np.array(
         [
             float(r["bc_eta"])

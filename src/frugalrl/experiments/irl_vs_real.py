@@ -41,8 +41,13 @@ from frugalrl.experiments.irl_common import (
     select_runs,
     solve_on_grid,
 )
+from frugalrl.experiments.verdicts import Verdict
 
-__all__ = ["IRLvsRealConfig"]
+__all__ = [
+    "IRLvsRealConfig",
+    "IRLvsRealStats",
+    "irl_vs_real_verdict",
+]
 
 ENVS = ("same", "perturbed")
 REWARDS = ("irl", "real")
@@ -126,6 +131,69 @@ def _run_unit(config: IRLvsRealConfig, unit: Unit, ctx: UnitContext) -> UnitResu
         )
         out["gamma"] = config.gamma_expert
     return {**out, **curve}
+
+
+@dataclass(frozen=True)
+class IRLvsRealStats:
+    """What :func:`irl_vs_real_verdict` uses, from the same env (A = 1, the IRL env) and the
+    perturbed env (A scaled)."""
+
+    same_irl_recovers: bool
+    """Same env: the IRL reward's mean final η lies within the tolerance of the optimum."""
+    same_real_recovers: bool
+    """Same env: the real reward's mean final η lies within the tolerance of the optimum."""
+    same_irl_median_samples: float
+    """Same env: median samples to the optimum's tolerance, IRL reward (``inf``: never)."""
+    same_real_median_samples: float
+    """Same env: the same for the real reward."""
+    perturbed_real_recovers: bool
+    """Perturbed env: the real reward's mean final η lies within the tolerance of its optimum."""
+    perturbed_irl_recovers: bool
+    """Perturbed env: the IRL reward's mean final η lies within the tolerance of its optimum."""
+    perturbed_irl_early_return: float
+    """Perturbed env: mean return at ``early_samples``, IRL reward."""
+    perturbed_real_early_return: float
+    """Perturbed env: mean return at ``early_samples``, real reward."""
+    perturbed_crossover_kind: str
+    """Perturbed env: crossover kind of the mean real-reward return curve against the IRL one
+    (``"crossover"``: the real reward overtakes for good)."""
+
+
+def irl_vs_real_verdict(stats: IRLvsRealStats) -> Verdict:
+    """Whether Fig 3.2's claim (thesis §3.4.3.1) holds: in the IRL env both rewards recover the
+    optimum and the IRL reward needs fewer samples; in a perturbed env the real reward still
+    finds its optimum, the IRL reward is better early but the real reward overtakes it.
+
+    Rule: reproduced iff (same env) both recover and the IRL median samples to tolerance is
+    strictly below the real reward's, and (perturbed env) the real reward recovers, the IRL
+    reward's early return is strictly higher, and the real reward's return curve crosses over
+    for good. The IRL reward's bias in the perturbed env is reported (``irl_biased``) but does
+    not enter the rule. There is no "no verdict" case.
+    """
+    # The sub-conditions keep the types of their inputs (they are printed as they are).
+    both_recover = stats.same_irl_recovers and stats.same_real_recovers
+    irl_fewer = stats.same_irl_median_samples < stats.same_real_median_samples
+    real_correct = stats.perturbed_real_recovers
+    irl_biased = not stats.perturbed_irl_recovers
+    irl_early = stats.perturbed_irl_early_return > stats.perturbed_real_early_return
+    overtakes = stats.perturbed_crossover_kind == "crossover"
+    reproduced = bool(both_recover and irl_fewer and real_correct and irl_early and overtakes)
+    return Verdict(
+        reproduced=reproduced,
+        reason=(
+            f"same env: both recover {both_recover}, IRL fewer samples {irl_fewer}; perturbed "
+            f"env: real recovers {real_correct}, IRL better early {irl_early}, real overtakes "
+            f"{overtakes}"
+        ),
+        checks={
+            "both_recover": both_recover,
+            "irl_fewer_samples": irl_fewer,
+            "real_correct": real_correct,
+            "irl_biased": irl_biased,
+            "irl_early": irl_early,
+            "real_overtakes": overtakes,
+        },
+    )
 
 
 def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Outcome:
@@ -220,20 +288,26 @@ def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Ou
     )
 
     same, pert = env_stats["same"], env_stats["perturbed"]
-    both_recover = (
-        same["irl"]["final_within_tolerance_of_optimum"]
-        and same["real"]["final_within_tolerance_of_optimum"]
+    decision = irl_vs_real_verdict(
+        IRLvsRealStats(
+            same_irl_recovers=same["irl"]["final_within_tolerance_of_optimum"],
+            same_real_recovers=same["real"]["final_within_tolerance_of_optimum"],
+            same_irl_median_samples=same["irl"]["median_samples_to_tolerance"],
+            same_real_median_samples=same["real"]["median_samples_to_tolerance"],
+            perturbed_real_recovers=pert["real"]["final_within_tolerance_of_optimum"],
+            perturbed_irl_recovers=pert["irl"]["final_within_tolerance_of_optimum"],
+            perturbed_irl_early_return=pert["irl"]["return_at_early_samples"][0],
+            perturbed_real_early_return=pert["real"]["return_at_early_samples"][0],
+            perturbed_crossover_kind=pert["return_crossover"]["kind"],
+        )
     )
-    irl_fewer = (
-        same["irl"]["median_samples_to_tolerance"] < same["real"]["median_samples_to_tolerance"]
-    )
-    real_correct = pert["real"]["final_within_tolerance_of_optimum"]
-    irl_biased = not pert["irl"]["final_within_tolerance_of_optimum"]
-    irl_early = (
-        pert["irl"]["return_at_early_samples"][0] > pert["real"]["return_at_early_samples"][0]
-    )
-    overtakes = pert["return_crossover"]["kind"] == "crossover"
-    reproduced = bool(both_recover and irl_fewer and real_correct and irl_early and overtakes)
+    both_recover = decision.checks["both_recover"]
+    irl_fewer = decision.checks["irl_fewer_samples"]
+    real_correct = decision.checks["real_correct"]
+    irl_biased = decision.checks["irl_biased"]
+    irl_early = decision.checks["irl_early"]
+    overtakes = decision.checks["real_overtakes"]
+    reproduced = decision.reproduced
 
     def fin(env: dict[str, Any], k: str) -> str:
         return ci_text(env[k]["final_eta"], digits=3)

@@ -30,12 +30,17 @@ from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.stats import CurveStats, seed_ci, seed_ci_label
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.verdicts import Verdict
 from frugalrl.features.quadratic import quadratic_features
 from frugalrl.rl.lstdq import lstdq
 from frugalrl.rl.policies import LinearGaussianPolicy
 from frugalrl.rl.reinforce import ReinforceConfig, reinforce
 
-__all__ = ["LQGBasicsConfig"]
+__all__ = [
+    "LQGBasicsConfig",
+    "LQGBasicsStats",
+    "lqg_basics_verdict",
+]
 
 
 @dataclass(frozen=True)
@@ -149,6 +154,40 @@ def _samples_to_reach(samples: np.ndarray, err: np.ndarray, tol: float) -> float
     return float("inf")
 
 
+THESIS_GAIN = 0.588
+"""The expert gain K of (3.58) for A = B = Q = R = 1, γ^E = 0.9 (the thesis prints ≈ 0.58)."""
+
+
+@dataclass(frozen=True)
+class LQGBasicsStats:
+    """What :func:`lqg_basics_verdict` uses."""
+
+    expert_gain: float
+    """The Riccati expert gain K (π^E(s) = -K s)."""
+    final_eta_mean: float
+    """REINFORCE's final parameter η, mean over runs."""
+    optimal_eta: float
+    """The optimal parameter η* = -K."""
+
+
+def lqg_basics_verdict(stats: LQGBasicsStats, config: LQGBasicsConfig) -> Verdict:
+    """Whether (3.58) (thesis §3.4.3.1) holds: the expert gain is ≈ 0.588 and REINFORCE on the
+    real reward recovers the optimal parameter.
+
+    Rule: reproduced iff ``|K - 0.588| < 5e-4`` and the mean final η lies within ``tolerance`` of
+    η* (both strict); there is no "no verdict" case.
+    """
+    gain_ok = abs(stats.expert_gain - THESIS_GAIN) < 5e-4
+    eta_ok = abs(stats.final_eta_mean - stats.optimal_eta) < config.tolerance
+    ok = gain_ok and eta_ok
+    return Verdict(
+        reproduced=ok,
+        reason=f"expert gain ≈ {THESIS_GAIN}: {bool(gain_ok)}; mean final η within tolerance of "
+        f"η*: {bool(eta_ok)}",
+        checks={"expert_gain": bool(gain_ok), "reinforce_recovers": bool(eta_ok)},
+    )
+
+
 def _aggregate(config: LQGBasicsConfig, results: Mapping[str, UnitResult]) -> Outcome:
     runs = list(results.values())
     K = runs[0]["expert_gain"]
@@ -183,7 +222,9 @@ def _aggregate(config: LQGBasicsConfig, results: Mapping[str, UnitResult]) -> Ou
     else:
         m = float(finals[0])
         final_text = f"{m:.4f}"
-    ok = abs(K - 0.588) < 5e-4 and abs(m - eta_star) < config.tolerance
+    ok = lqg_basics_verdict(
+        LQGBasicsStats(expert_gain=K, final_eta_mean=m, optimal_eta=eta_star), config
+    ).reproduced
     reached = sum(np.isfinite(reach))
     return Outcome(
         results={

@@ -9,6 +9,12 @@ and :func:`check_records` (run by the test suite) lists every experiment that do
 
 ``frugalrl record RUN_DIR`` adds a finished run; ``frugalrl record --stale NAME --why TEXT``
 marks an experiment as stale; ``frugalrl record --render`` rewrites the markdown.
+
+Only generated numbers enter the record (issue 20): the wall time and the unit compute time come
+from the run's own ``manifest.json``, where the runner sums the wall time over the run's sessions
+(a ``--resume`` that only re-aggregates keeps the original run's time). ``wall_source`` says where
+an entry's wall time came from; entries recorded before issue 20 keep their hand-typed values,
+labelled as such.
 """
 
 from __future__ import annotations
@@ -30,6 +36,9 @@ from frugalrl.experiments.config import config_hash
 __all__ = [
     "DOC_FILE",
     "RECORD_FILE",
+    "WALL_FROM_MANIFEST",
+    "WALL_FROM_RESULTS",
+    "WALL_TYPED",
     "RecordEntry",
     "add_run",
     "check_records",
@@ -52,6 +61,13 @@ _MAX_RESULTS_BYTES = 400_000
 _MAX_FIGURE_BYTES = 600_000
 
 Status = Literal["measured", "stale"]
+
+WALL_FROM_MANIFEST = "manifest"
+"""``wall_source`` of a wall time read from the run's ``manifest.json``."""
+WALL_FROM_RESULTS = "results.json (a run folder from before issue 20: its last session only)"
+"""``wall_source`` of a run folder whose manifest holds no timing (written before issue 20)."""
+WALL_TYPED = "typed by hand (--wall-seconds, before issue 20)"
+"""``wall_source`` of the entries whose wall time was typed on the command line."""
 
 
 @dataclass(frozen=True)
@@ -79,9 +95,13 @@ class RecordEntry:
     seeds: tuple[int, ...] = ()
     """Seeds of the run."""
     wall_seconds: float | None = None
-    """Wall time of the run, when known."""
+    """Wall time of the run (summed over its sessions), when known."""
     compute_seconds: float | None = None
     """Sum of the units' own run times (CPU-seconds of work at one thread per unit)."""
+    wall_source: str | None = None
+    """Where ``wall_seconds`` came from: ``"manifest"`` (the run's own ``manifest.json``),
+    :data:`WALL_FROM_RESULTS` (a run folder from before issue 20), or, for entries recorded
+    before issue 20, :data:`WALL_TYPED`."""
     machine: str = ""
     """Platform and core count of the machine that ran it."""
     versions: Mapping[str, str] = field(default_factory=dict)
@@ -172,11 +192,17 @@ def _preset(name: str, manifest: Mapping[str, Any], results: Mapping[str, Any]) 
     return "full" if manifest.get("config_hash") == default_config_hash(name) else "custom"
 
 
-def entry_from_run(
-    run_dir: str | Path, *, command: str = "", wall_seconds: float | None = None
-) -> RecordEntry:
+def _number(doc: Any, key: str) -> float | None:
+    value = doc.get(key) if isinstance(doc, Mapping) else None
+    return float(value) if isinstance(value, int | float) and not isinstance(value, bool) else None
+
+
+def entry_from_run(run_dir: str | Path, *, command: str = "") -> RecordEntry:
     """A :class:`RecordEntry` for the finished run in ``run_dir`` (``manifest.json``,
-    ``results.json`` and the per-unit records written by the runner)."""
+    ``results.json`` and the per-unit records written by the runner). The wall and compute times
+    are the manifest's (``wall_seconds`` summed over the run's sessions, ``unit_seconds``); a
+    run folder from before issue 20, whose manifest holds no timing, falls back on its
+    ``results.json`` (the last session's wall time) and on the unit files' times."""
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise ConfigError(f"{run_dir} is not a run folder")
@@ -188,9 +214,10 @@ def entry_from_run(
     if not isinstance(name, str) or results.get("experiment") != name:
         raise DataFormatError(f"{run_dir}: manifest and results name different experiments")
     exp = get_experiment(name)
-    compute = 0.0
+    compute = _number(manifest, "unit_seconds") or 0.0
     run_seeds = set(manifest.get("seeds") or ())
-    for unit_json in (run_dir / "units").rglob("*.json"):
+    unit_files = () if "unit_seconds" in manifest else (run_dir / "units").rglob("*.json")
+    for unit_json in unit_files:
         meta = _read_json(unit_json)
         if isinstance(meta, dict):
             unit_meta = meta.get("meta") or {}
@@ -200,11 +227,11 @@ def entry_from_run(
             secs = meta.get("seconds", unit_meta.get("seconds"))
             if isinstance(secs, int | float):
                 compute += float(secs)
+    wall_seconds = _number(manifest, "wall_seconds")
+    wall_source: str | None = WALL_FROM_MANIFEST
     if wall_seconds is None:
-        for doc in (results, manifest, results.get("provenance") or {}):
-            value = doc.get("wall_seconds") if isinstance(doc, Mapping) else None
-            if isinstance(value, int | float):
-                wall_seconds = float(value)
+        wall_seconds = _number(results, "wall_seconds")
+        wall_source = WALL_FROM_RESULTS if wall_seconds is not None else None
     preset = _preset(name, manifest, results)
 
     return RecordEntry(
@@ -220,6 +247,7 @@ def entry_from_run(
         seeds=tuple(manifest.get("seeds") or ()),
         wall_seconds=wall_seconds,
         compute_seconds=round(compute, 1) if compute else None,
+        wall_source=wall_source,
         machine=f"{manifest.get('platform', platform.platform())}, {os.cpu_count()} cores",
         versions={
             k: str(manifest[k]) for k in ("frugalrl_version", "python", "numpy") if k in manifest
@@ -234,12 +262,12 @@ def add_run(
     run_dir: str | Path,
     *,
     command: str = "",
-    wall_seconds: float | None = None,
 ) -> RecordEntry:
     """Add (or replace) the entry of the run in ``run_dir``: copy its key figure and a compact
-    ``results.json`` to ``results/<name>/`` and rewrite the record and its markdown."""
+    ``results.json`` to ``results/<name>/`` and rewrite the record and its markdown. Its wall
+    time is the run's own (:func:`entry_from_run`); there is no way to type one in."""
     root, run_dir = Path(root), Path(run_dir)
-    entry = entry_from_run(run_dir, command=command, wall_seconds=wall_seconds)
+    entry = entry_from_run(run_dir, command=command)
     dest = root / "results" / entry.experiment
     dest.mkdir(parents=True, exist_ok=True)
     results = _read_json(run_dir / "results.json")
@@ -315,12 +343,17 @@ def render_markdown(records: Mapping[str, RecordEntry]) -> str:
         "with the reason. The test suite checks that every experiment has an entry whose hash "
         "matches its current defaults or is marked stale.",
         "",
+        "Wall times come from the run's own manifest (summed over its sessions) unless marked "
+        "*typed*: those were typed by hand with `--wall-seconds` before issue 20 removed it.",
+        "",
         "| experiment | thesis | status | verdict | preset | seeds | wall time |",
         "|---|---|---|---|---|---|---|",
     ]
     for name in sorted(records):
         e = records[name]
         wall = f"{e.wall_seconds / 60:.1f} min" if e.wall_seconds else "—"
+        if e.wall_seconds and e.wall_source and e.wall_source.startswith("typed"):
+            wall += " (typed)"
         lines.append(
             f"| [{name}](#{name}) | {_cell(e.thesis_ref)} | {e.status} | {_cell(e.verdict or '—')}"
             f" | {e.preset or '—'} | {len(e.seeds) or '—'} | {wall} |"
@@ -344,7 +377,8 @@ def render_markdown(records: Mapping[str, RecordEntry]) -> str:
         if e.config_hash:
             facts.append(f"config hash `{e.config_hash}`")
         if e.wall_seconds:
-            facts.append(f"wall time {e.wall_seconds:.0f} s")
+            source = f" ({e.wall_source})" if e.wall_source else ""
+            facts.append(f"wall time {e.wall_seconds:.0f} s{source}")
         if e.compute_seconds:
             facts.append(f"unit compute {e.compute_seconds:.0f} s")
         if e.machine:

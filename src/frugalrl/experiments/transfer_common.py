@@ -53,8 +53,8 @@ from frugalrl.errors import ConfigError, DataFormatError, ParameterError, ShapeE
 from frugalrl.evaluation.stats import seed_ci, seed_ci_label
 
 if TYPE_CHECKING:  # frugalrl.transfer imports torch and stable-baselines3: load it lazily
+    from frugalrl.models.predictors import Predictor
     from frugalrl.transfer.config import GAANConfig
-    from frugalrl.transfer.predictors import Predictor
 
 __all__ = [
     "CACHE_ENV_VAR",
@@ -318,11 +318,11 @@ def cache_path(env_id: str, n: int, seed: int, *, episode_length: int | None = N
 
 
 def _encode_actions(env: gym.Env[Any, Any], raw: Triplets) -> Triplets:
-    from frugalrl.transfer.actions import encode_discrete_actions
+    from frugalrl.models.actions import encode_discrete_actions
 
     space = env.action_space
     if isinstance(space, gym.spaces.Discrete):
-        # Index → float code (2 actions: ±1, else one-hot), frugalrl.transfer.actions.
+        # Index → float code (2 actions: ±1, else one-hot), frugalrl.models.actions.
         acts = encode_discrete_actions(raw.acts - float(space.start), int(space.n))
         return Triplets(raw.obs, acts, raw.next_obs)
     return raw
@@ -466,7 +466,7 @@ def error_summary(errors: ArrayLike) -> dict[str, float]:
 def reference_errors(train: Triplets, test: Triplets) -> dict[str, FloatArray]:
     """Per-sample test errors of persistence (``ŝ' = s``) and of the least-squares affine
     model fitted on ``train`` (SPEC §8)."""
-    from frugalrl.transfer.predictors import fit_linear_model, prediction_errors
+    from frugalrl.models.predictors import fit_linear_model, prediction_errors
 
     persistence: FloatArray = np.sum((test.next_obs - test.obs) ** 2, axis=1)
     return {
@@ -477,7 +477,7 @@ def reference_errors(train: Triplets, test: Triplets) -> dict[str, FloatArray]:
 
 def model_errors(predictor: Predictor, test: Triplets) -> FloatArray:
     """Per-sample test errors of one model (:func:`frugalrl.transfer.prediction_errors`)."""
-    from frugalrl.transfer.predictors import prediction_errors
+    from frugalrl.models.predictors import prediction_errors
 
     return prediction_errors(predictor, test)
 
@@ -657,7 +657,7 @@ def settings_note(config: Any) -> str:
 PROTOCOL_TARGET_SIZES = (20, 50, 100, 200, 300)
 """The small target budgets ``L`` of the protocol."""
 TEST_SETS = ("random_exploration", "uniform_box", "goal_trajectories")
-"""The three test sets (:mod:`frugalrl.transfer.testsets`), in table order."""
+"""The three test sets (:mod:`frugalrl.models.testsets`), in table order."""
 TEST_SET_TITLES = {
     "random_exploration": "random exploration (thesis)",
     "uniform_box": "uniform state box",
@@ -675,7 +675,7 @@ def protocol_test_sets(
     (``tgt.test``), the uniform state box and goal-reaching trajectories (energy pumping), each
     of ``config.test_size`` triplets from its own seed, normalized with the target normalizer.
     Never used for training or model choice."""
-    from frugalrl.transfer.testsets import goal_trajectory_triplets, uniform_box_triplets
+    from frugalrl.models.testsets import goal_trajectory_triplets, uniform_box_triplets
 
     env = config.target_env
     n = config.test_size
@@ -696,7 +696,7 @@ def protocol_test_sets(
 def class_specs(config: TransferConfig, *, ensemble_size: int = 5) -> dict[str, Any]:
     """``{label: PredictorSpec}`` of :data:`CLASS_LABELS` with the experiment's transition
     training (Table 4.2 by default); ``"ensemble"`` is a bootstrap ensemble of Δs MLPs."""
-    from frugalrl.transfer.target_models import PredictorSpec
+    from frugalrl.models.target_models import PredictorSpec
 
     t_cfg = gaan_config(config).transition
     return {
@@ -715,7 +715,7 @@ def validation_choice(
     out, never random rows), refitted on all of ``d_t``. Returns ``(class label, model on
     normalized rows, validation table)``. Candidates: linear LS and every class of
     :func:`class_specs` (persistence is a reference, not a candidate)."""
-    from frugalrl.transfer.target_models import (
+    from frugalrl.models.target_models import (
         PredictorSpec,
         episode_split,
         fit_predictor,

@@ -59,15 +59,18 @@ from frugalrl.experiments.transfer_common import (
     source_data,
     target_data,
 )
+from frugalrl.experiments.verdicts import Verdict
 
 if TYPE_CHECKING:  # torch and stable-baselines3 load when a unit runs, not on `frugalrl list`
+    from frugalrl.models.model_env import ModelEnv
+    from frugalrl.models.networks import TransitionModel
     from frugalrl.rl.ddpg import DDPGConfig, DDPGTrainingCurve
-    from frugalrl.transfer.model_env import ModelEnv
-    from frugalrl.transfer.models import TransitionModel
 
 __all__ = [
     "ControlConfig",
+    "ControlStats",
     "control_groups",
+    "control_verdict",
     "curve_point",
     "iteration_curve",
     "transfer_metric_rows",
@@ -192,7 +195,7 @@ class ControlConfig(TransferConfig):
             if not 0.0 < float(self.guard_quantile) <= 1.0:
                 raise ConfigError(f"guard_quantile must lie in (0, 1], got {self.guard_quantile}")
         if guarded:
-            from frugalrl.transfer.model_env import UncertaintyGuard
+            from frugalrl.models.model_env import UncertaintyGuard
 
             try:
                 UncertaintyGuard(self.guard_penalty, self.guard_max_disagreement)
@@ -258,7 +261,7 @@ def _units(config: ControlConfig, seeds: Sequence[int]) -> list[Unit]:
 
 
 def _model_env(config: ControlConfig, model: TransitionModel, tgt: TargetData) -> ModelEnv:
-    from frugalrl.transfer.model_env import ModelEnv, mountain_car_task
+    from frugalrl.models.model_env import ModelEnv, mountain_car_task
 
     return ModelEnv(
         model,
@@ -273,9 +276,9 @@ def _fit_model(
 ) -> tuple[Any, ModelEnv]:
     """The generative model of one policy and its env: a single transition model (the
     thesis's), or, with ``ensemble_size > 1``, a bootstrap ensemble bundle with the guard."""
-    from frugalrl.transfer.model_env import ModelEnv, UncertaintyGuard, mountain_car_task
-    from frugalrl.transfer.target_models import PredictorSpec, fit_predictor
-    from frugalrl.transfer.train import fit_transition_model
+    from frugalrl.models.model_env import ModelEnv, UncertaintyGuard, mountain_car_task
+    from frugalrl.models.target_models import PredictorSpec, fit_predictor
+    from frugalrl.models.training import fit_transition_model
 
     t_cfg = gaan_config(config).transition
     if config.ensemble_size == 1:
@@ -356,8 +359,9 @@ def _train_and_test(
 
 
 def _run_unit(config: ControlConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
-    from frugalrl.transfer.models import TransitionModel as TransitionModelCls
-    from frugalrl.transfer.train import fit_multi_source, fit_transition_model
+    from frugalrl.models.networks import TransitionModel as TransitionModelCls
+    from frugalrl.models.training import fit_transition_model
+    from frugalrl.transfer.train import fit_multi_source
 
     seed, group = unit.seed, str(unit.params["group"])
     labels = control_groups(config)[group]
@@ -509,6 +513,64 @@ def _seed_of(key: str, default: int) -> int:
         return default
 
 
+@dataclass(frozen=True)
+class ControlStats:
+    """The real-env success rates (pooled over runs and episodes) that :func:`control_verdict`
+    uses; ``None`` where a policy was not measured."""
+
+    small_success: float | None
+    """Policy trained in the small target-only model (``T_300``)."""
+    large_success: float | None
+    """Policy trained in the large target-only model (``T_5000``)."""
+    transfer_success: tuple[float | None, ...]
+    """Policies trained in the transfer models (``T_pend``, ``T_cp``, ``T_multi``)."""
+    real_success: float | None
+    """The reference: DDPG trained in the real env."""
+
+
+def control_verdict(stats: ControlStats, config: ControlConfig) -> Verdict:
+    """Whether Fig 4.7's claim (thesis §4.3.2.2) holds: ``T_300``'s policy fails in the real env
+    while every transfer model's policy reaches the goal consistently, like ``T_5000``'s.
+
+    Rule: with all of the small, large and transfer policies measured, reproduced iff the small
+    model's success rate is below ``fail_below`` and every transfer model's is at least
+    ``max(fail_below, large - like_within)``; otherwise (some policy missing) no verdict. A failed
+    reference (the real-env policy's success below ``fail_below``) is no verdict either: a
+    failing model policy then says nothing about its model.
+    """
+    reproduced: bool | None = None
+    small_fails = mixed_like_big = False
+    if (
+        stats.small_success is not None
+        and stats.large_success is not None
+        and all(t is not None for t in stats.transfer_success)
+    ):
+        small_fails = stats.small_success < config.fail_below
+        # "Reach the goal consistently, like T_5000": not failing, and close to T_5000.
+        target = max(config.fail_below, stats.large_success - config.like_within)
+        mixed_like_big = all(t is not None and t >= target for t in stats.transfer_success)
+        reproduced = bool(small_fails and mixed_like_big)
+        reason = (
+            f"small model fails: {small_fails}; every transfer model like the large one: "
+            f"{mixed_like_big}"
+        )
+    else:
+        reason = "not every policy the claim compares was measured"
+    reference_failed = stats.real_success is not None and stats.real_success < config.fail_below
+    if reference_failed:
+        reproduced = None
+        reason = "the reference policy trained in the real env fails"
+    return Verdict(
+        reproduced=reproduced,
+        reason=reason,
+        checks={
+            "small_target_fails": small_fails,
+            "transfer_like_large": mixed_like_big,
+            "reference_failed": reference_failed,
+        },
+    )
+
+
 def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outcome:
     order = [lab for labs in control_groups(config).values() for lab in labs]
     curves_by: dict[str, list[FloatArray]] = {lab: [] for lab in order}
@@ -616,18 +678,23 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
     small, big = model_label(config.small_target), model_label(config.large_target)
     transfer = control_groups(config)["transfer"]
     have = small in stats and big in stats and all(t in stats for t in transfer)
-    reproduced: bool | None = None
-    small_fails = mixed_like_big = False
-    if have:
-        small_fails = stats[small]["success_rate"] < config.fail_below
-        # "Reach the goal consistently, like T_5000": not failing, and close to T_5000.
-        target = max(config.fail_below, stats[big]["success_rate"] - config.like_within)
-        mixed_like_big = all(stats[t]["success_rate"] >= target for t in transfer)
-        reproduced = bool(small_fails and mixed_like_big)
-    # A comparison whose reference (DDPG trained in the real env) failed is not a verdict.
-    reference_failed = REAL in stats and stats[REAL]["success_rate"] < config.fail_below
-    if reference_failed:
-        reproduced = None
+
+    def _rate(lab: str) -> float | None:
+        return stats[lab]["success_rate"] if lab in stats else None
+
+    decision = control_verdict(
+        ControlStats(
+            small_success=_rate(small),
+            large_success=_rate(big),
+            transfer_success=tuple(_rate(t) for t in transfer),
+            real_success=_rate(REAL),
+        ),
+        config,
+    )
+    reproduced = decision.reproduced
+    small_fails = decision.checks["small_target_fails"]
+    mixed_like_big = decision.checks["transfer_like_large"]
+    reference_failed = decision.checks["reference_failed"]
     n_runs = min(len(v) for v in steps_by.values() if v)
 
     def _ci(pair: Sequence[float | None], fmt: str) -> str:

@@ -7,7 +7,7 @@ triplets (continuous Mountain Car), with ``T_L`` (the target-only model) as ``T�
 (:func:`frugalrl.transfer.structured.fit_mapping`); the target model ``T_src_L^5000`` is trained on
 the pool of the ``L`` target and the mapped triplets. Beside it, on the same two test sets — the
 thesis's random exploration and states uniform over Mountain Car's box
-(:func:`frugalrl.transfer.testsets.uniform_box_triplets`) — stand ``T_L``, ``T_5000``, linear
+(:func:`frugalrl.models.testsets.uniform_box_triplets`) — stand ``T_L``, ``T_5000``, linear
 least squares on the ``L`` target triplets and persistence. All models are of one class (the
 branched MLP of Fig 4.2, predicting ``s' − s`` by default). Coverage of each pool is measured as
 the share of uniform-box test states with a training state within the target data's own typical
@@ -21,7 +21,7 @@ discriminator ``(a, s' − s)`` instead of the triplet (see :mod:`frugalrl.trans
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -44,8 +44,17 @@ from frugalrl.experiments.transfer_common import (
     source_data,
     target_data,
 )
+from frugalrl.experiments.verdicts import Verdict
 
-__all__ = ["DEFAULT_MAPPINGS", "MappingsConfig", "parse_mapping_spec"]
+__all__ = [
+    "AIM_RATIO",
+    "DEFAULT_MAPPINGS",
+    "MappingsConfig",
+    "MappingsStats",
+    "MappingsVerdict",
+    "mappings_verdict",
+    "parse_mapping_spec",
+]
 
 DEFAULT_MAPPINGS: tuple[str, ...] = (
     "thesis",
@@ -145,7 +154,7 @@ def _units(config: MappingsConfig, seeds: Sequence[int]) -> list[Unit]:
 
 
 def _box_test(config: MappingsConfig, seed: int, normalizer: Any) -> Any:
-    from frugalrl.transfer.testsets import uniform_box_triplets
+    from frugalrl.models.testsets import uniform_box_triplets
 
     rng = np.random.default_rng(derive_seed(seed, "box-test", config.target_env))
     raw = uniform_box_triplets(config.box_test_size, rng=rng, env_id=config.target_env)
@@ -169,7 +178,7 @@ def _radius(obs: np.ndarray) -> float:
 
 
 def _structured_config(config: MappingsConfig, support: bool, dynamics: bool) -> Any:
-    from frugalrl.transfer.config import TrainSettings
+    from frugalrl.models.config import TrainSettings
     from frugalrl.transfer.gw import GWConfig
     from frugalrl.transfer.structured import StructuredMappingConfig
 
@@ -194,8 +203,8 @@ def _structured_config(config: MappingsConfig, support: bool, dynamics: bool) ->
 
 
 def _run_unit(config: MappingsConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
+    from frugalrl.models.training import fit_transition_model
     from frugalrl.transfer.structured import MappingConfig, fit_mapping
-    from frugalrl.transfer.train import fit_transition_model
 
     seed = unit.seed
     tgt = target_data(config, seed)
@@ -274,6 +283,71 @@ def _fmt(stat: tuple[float, float, float]) -> str:
     return f"{m:.3g}" if np.isnan(lo) else f"{m:.3g} [{lo:.3g}, {hi:.3g}]"
 
 
+AIM_RATIO = 0.5
+"""The aim of issue 8: the chosen mapping's uniform-box error at most this times ``T_L``'s."""
+
+
+@dataclass(frozen=True)
+class MappingsStats:
+    """What :func:`mappings_verdict` uses: median errors (mean over seeds of per-seed medians)
+    per target size L."""
+
+    target_only_box: Mapping[int, float]
+    """L → the target-only ``T_L``'s uniform-box median error."""
+    pool_random: Mapping[int, Mapping[str, float]]
+    """L → pooled model (source × mapping) → its random-exploration median error, in order."""
+    pool_box: Mapping[int, Mapping[str, float]]
+    """L → pooled model → its uniform-box median error (same models and order)."""
+
+
+@dataclass(frozen=True)
+class MappingsVerdict(Verdict):
+    """A :class:`Verdict` with the per-L choices and aims."""
+
+    chosen: Mapping[int, str] = field(default_factory=dict)
+    """L → the mapping of record: lowest random-exploration median (first on ties)."""
+    oracle: Mapping[int, str] = field(default_factory=dict)
+    """L → the uniform box's own argmin (an optimistic oracle choice)."""
+    aim_met_per_size: Mapping[int, bool] = field(default_factory=dict)
+    """L → the chosen mapping's box median is at most :data:`AIM_RATIO` × ``T_L``'s."""
+    oracle_aim_met_per_size: Mapping[int, bool] = field(default_factory=dict)
+    """L → the same for the oracle choice."""
+
+
+def mappings_verdict(stats: MappingsStats) -> MappingsVerdict:
+    """Issue 8's aim on the thesis §4.3.2.1 protocol (Fig 4.3): a dynamics-consistent mapping
+    makes the pooled model at most 0.5× the error of the target-only ``T_L`` on the uniform box.
+
+    Rule: per L, the mapping of record is chosen on the random-exploration set (never on the
+    box, which only scores it); the aim is met at L iff its box median ≤ ``AIM_RATIO`` ×
+    ``T_L``'s. ``aim_met`` iff the aim is met at every L; ``checks["beats_target_only"]``
+    iff the chosen mapping is strictly below ``T_L`` at some L. ``reproduced`` is None: the
+    thesis does not make this claim.
+    """
+    chosen: dict[int, str] = {}
+    oracle: dict[int, str] = {}
+    aim_met: dict[int, bool] = {}
+    oracle_aim_met: dict[int, bool] = {}
+    beats = False
+    for L, t_l in stats.target_only_box.items():
+        rnd, box = stats.pool_random[L], stats.pool_box[L]
+        chosen[L] = min(rnd, key=lambda k: rnd[k])
+        oracle[L] = min(box, key=lambda k: box[k])
+        aim_met[L] = bool(box[chosen[L]] <= AIM_RATIO * t_l)
+        oracle_aim_met[L] = bool(box[oracle[L]] <= AIM_RATIO * t_l)
+        beats = beats or box[chosen[L]] < t_l
+    return MappingsVerdict(
+        reproduced=None,
+        aim_met=all(aim_met.values()),
+        reason=f"aim ≤ {AIM_RATIO:g}× T_L met at {sum(aim_met.values())}/{len(aim_met)} sizes",
+        checks={"beats_target_only": bool(beats)},
+        chosen=chosen,
+        oracle=oracle,
+        aim_met_per_size=aim_met,
+        oracle_aim_met_per_size=oracle_aim_met,
+    )
+
+
 def _aggregate(config: MappingsConfig, results: Mapping[str, UnitResult]) -> Outcome:
     seeds = sorted({int(k.split("/")[0].split("=")[1]) for k in results})
     base = {s: results[f"seed={s}/baselines"] for s in seeds}
@@ -294,10 +368,10 @@ def _aggregate(config: MappingsConfig, results: Mapping[str, UnitResult]) -> Out
     oracle: dict[int, tuple[str, float]] = {}
     ratios: dict[str, float] = {}
     coverage: dict[str, float] = {}
+    pools_by_size: dict[int, list[str]] = {}
     for L in config.target_sizes:
         t_l = medians[f"T_{L}"]["box"][0]
-        lin = medians[f"linear LS ({L})"]["box"][0]
-        pools: list[str] = []
+        pools: list[str] = pools_by_size.setdefault(L, [])
         for env in config.sources:
             for spec in config.mappings:
                 key = f"L={L}/src={short_name(env)}/map={_safe(spec)}"
@@ -313,12 +387,26 @@ def _aggregate(config: MappingsConfig, results: Mapping[str, UnitResult]) -> Out
                 rows.append(
                     (label, f"{ratio:.3g}", f"{cov:.3f}", _fmt(st["random"]), _fmt(st["box"]))
                 )
-        chosen = min(pools, key=lambda k: medians[k]["random"][0])
-        top = min(pools, key=lambda k: medians[k]["box"][0])
+    decision = mappings_verdict(
+        MappingsStats(
+            target_only_box={L: medians[f"T_{L}"]["box"][0] for L in config.target_sizes},
+            pool_random={
+                L: {k: medians[k]["random"][0] for k in pools_by_size[L]}
+                for L in config.target_sizes
+            },
+            pool_box={
+                L: {k: medians[k]["box"][0] for k in pools_by_size[L]} for L in config.target_sizes
+            },
+        )
+    )
+    for L in config.target_sizes:
+        t_l = medians[f"T_{L}"]["box"][0]
+        lin = medians[f"linear LS ({L})"]["box"][0]
+        chosen, top = decision.chosen[L], decision.oracle[L]
         best[L] = (chosen, medians[chosen]["box"][0])
         oracle[L] = (top, medians[top]["box"][0])
         b_label, b_val = best[L]
-        beats = b_val <= 0.5 * t_l
+        beats = decision.aim_met_per_size[L]
         o_label, o_val = oracle[L]
         verdicts.append(
             f"L = {L}: the mapping chosen on the random-exploration set, {b_label}, has "
@@ -329,7 +417,7 @@ def _aggregate(config: MappingsConfig, results: Mapping[str, UnitResult]) -> Out
             f"linear LS ({L}) {lin:.3g}, persistence {medians['persistence']['box'][0]:.3g}, "
             f"T_{config.large_target} {medians[f'T_{config.large_target}']['box'][0]:.3g}."
         )
-    any_beats = any(best[L][1] < medians[f"T_{L}"]["box"][0] for L in config.target_sizes)
+    any_beats = decision.checks["beats_target_only"]
     measured = " ".join(verdicts) + (
         " The chosen mapping beats the target-only T_L on the uniform box at some L."
         if any_beats
@@ -362,13 +450,9 @@ def _aggregate(config: MappingsConfig, results: Mapping[str, UnitResult]) -> Out
         "chosen_mapping_per_L": {str(L): best[L][0] for L in config.target_sizes},
         "oracle_mapping_per_L": {str(L): oracle[L][0] for L in config.target_sizes},
         "oracle_aim_met": {
-            str(L): bool(oracle[L][1] <= 0.5 * medians[f"T_{L}"]["box"][0])
-            for L in config.target_sizes
+            str(L): decision.oracle_aim_met_per_size[L] for L in config.target_sizes
         },
-        "aim_met": {
-            str(L): bool(best[L][1] <= 0.5 * medians[f"T_{L}"]["box"][0])
-            for L in config.target_sizes
-        },
+        "aim_met": {str(L): decision.aim_met_per_size[L] for L in config.target_sizes},
         "seeds": seeds,
         "fit_seconds": {
             k: float(np.mean([r["seconds"] for kk, r in results.items() if kk.endswith(k)]))
@@ -405,7 +489,7 @@ def _aggregate(config: MappingsConfig, results: Mapping[str, UnitResult]) -> Out
                 for L in config.target_sizes
             },
         },
-        reproduced=None,
+        reproduced=decision.reproduced,
         notes=notes,
     )
 

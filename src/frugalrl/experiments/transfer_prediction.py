@@ -47,11 +47,20 @@ from frugalrl.experiments.transfer_common import (
     target_data,
     validation_choice,
 )
+from frugalrl.experiments.verdicts import Verdict
 
 if TYPE_CHECKING:
-    from frugalrl.transfer.predictors import Predictor
+    from frugalrl.models.predictors import Predictor
 
-__all__ = ["PredictionConfig", "alt_suffix", "prediction_models", "protocol_groups"]
+__all__ = [
+    "PredictionConfig",
+    "PredictionStats",
+    "PredictionVerdict",
+    "alt_suffix",
+    "prediction_models",
+    "prediction_verdict",
+    "protocol_groups",
+]
 
 
 @dataclass(frozen=True)
@@ -103,7 +112,8 @@ def _units(config: PredictionConfig, seeds: Sequence[int]) -> list[Unit]:
 
 def _run_unit(config: PredictionConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
     # torch and stable-baselines3 load when a unit runs, not on `frugalrl list`
-    from frugalrl.transfer.train import fit_multi_source, fit_transition_model
+    from frugalrl.models.training import fit_transition_model
+    from frugalrl.transfer.train import fit_multi_source
 
     seed = unit.seed
     tgt = target_data(config, seed)
@@ -167,8 +177,8 @@ def _protocol(
 ) -> tuple[dict[str, dict[str, dict[str, float]]], str, dict[str, dict[str, float]]]:
     """Every model of Fig 4.3 plus the other target-only classes, the validation-chosen
     target-only model and the references, on the three test sets."""
-    from frugalrl.transfer.predictors import PersistencePredictor, fit_linear_model
-    from frugalrl.transfer.target_models import fit_predictor
+    from frugalrl.models.predictors import PersistencePredictor, fit_linear_model
+    from frugalrl.models.target_models import fit_predictor
 
     L, big = config.small_target, config.large_target
     d_t = tgt.pool[:L]
@@ -234,6 +244,65 @@ def _mean_text(values: Sequence[float]) -> str:
     return f"{m:.3g} ({seed_ci_label(len(values))} {lo:.3g}-{hi:.3g})"
 
 
+@dataclass(frozen=True)
+class PredictionStats:
+    """What :func:`prediction_verdict` uses."""
+
+    median_error: Mapping[str, float]
+    """Model label → its median test error, averaged over the seeds."""
+    models: tuple[str, ...]
+    """The generative models compared (target-only and transfer)."""
+    mixed: tuple[str, ...]
+    """The transfer models trained on source and target data (``T_pend``, ``T_cp``,
+    ``T_multi``), in order; the first one starting with ``T_multi`` is the multi-source one."""
+    transfer: tuple[str, ...]
+    """The models that use source data."""
+    small_target: str
+    """The small target-only model (``T_300``)."""
+    large_target: str
+    """The large target-only model (``T_5000``)."""
+
+
+@dataclass(frozen=True)
+class PredictionVerdict(Verdict):
+    """A :class:`Verdict` with the two winners the rule names."""
+
+    best_transfer: str = ""
+    """The transfer model with the lowest median error."""
+    best_model: str = ""
+    """The model with the lowest median error."""
+
+
+def prediction_verdict(stats: PredictionStats) -> PredictionVerdict:
+    """Whether Fig 4.3's claim (thesis §4.3.2.1) holds: every mixed model predicts better than the
+    small target-only model, the multi-source model is the best transfer model, and the large
+    target-only model is the best overall.
+
+    Rule: reproduced iff every mixed model's median error is strictly below ``T_300``'s, a
+    ``T_multi`` model exists and is the transfer model of lowest median error (ties: the first
+    in order), and the model of lowest median error is ``T_5000``; otherwise not reproduced.
+    """
+    med = stats.median_error
+    multi = [m for m in stats.mixed if m.startswith("T_multi")]
+    claim_mixed = all(med[m] < med[stats.small_target] for m in stats.mixed)
+    best_transfer = min(stats.transfer, key=lambda m: med[m])
+    claim_multi = bool(multi) and best_transfer == multi[0]
+    best_model = min(stats.models, key=lambda m: med[m])
+    claim_big = best_model == stats.large_target
+    return PredictionVerdict(
+        reproduced=claim_mixed and claim_multi and claim_big,
+        reason=f"mixed below {stats.small_target}: {claim_mixed}; best transfer model "
+        f"{best_transfer}; best model {best_model}",
+        checks={
+            "mixed_below_target_only": claim_mixed,
+            "multi_best_transfer": claim_multi,
+            "large_target_best": claim_big,
+        },
+        best_transfer=best_transfer,
+        best_model=best_model,
+    )
+
+
 def _aggregate(config: PredictionConfig, results: Mapping[str, UnitResult]) -> Outcome:
     runs = list(results.values())
     labels: list[str] = list(runs[0]["labels"])
@@ -251,14 +320,22 @@ def _aggregate(config: PredictionConfig, results: Mapping[str, UnitResult]) -> O
     t_small, t_big = model_label(L), model_label(config.large_target)
     mixed = [m[0] for m in models if m[1] > 0 and m[2] > 0]
     transfer = [m[0] for m in models if m[2] > 0]
-    multi = [m for m in mixed if m.startswith("T_multi")]
 
-    claim_mixed = all(medians[m] < medians[t_small] for m in mixed)
-    best_transfer = min(transfer, key=lambda m: medians[m])
-    claim_multi = bool(multi) and best_transfer == multi[0]
-    best_model = min(model_names, key=lambda m: medians[m])
-    claim_big = best_model == t_big
-    reproduced = claim_mixed and claim_multi and claim_big
+    decision = prediction_verdict(
+        PredictionStats(
+            median_error=medians,
+            models=tuple(model_names),
+            mixed=tuple(mixed),
+            transfer=tuple(transfer),
+            small_target=t_small,
+            large_target=t_big,
+        )
+    )
+    claim_mixed = decision.checks["mixed_below_target_only"]
+    claim_multi = decision.checks["multi_best_transfer"]
+    claim_big = decision.checks["large_target_best"]
+    best_transfer, best_model = decision.best_transfer, decision.best_model
+    reproduced = decision.reproduced
 
     rows = []
     for lab in labels:

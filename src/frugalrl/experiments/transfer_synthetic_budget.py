@@ -14,11 +14,12 @@ Adam steps each): measured ≈ 138 s per unit with another run on the second cor
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
+from frugalrl._validation import FloatArray
 from frugalrl.config import Rows, RowsOrZero
 from frugalrl.envs.ids import EnvId
 from frugalrl.errors import ConfigError
@@ -39,8 +40,16 @@ from frugalrl.experiments.transfer_common import (
     source_data,
     target_data,
 )
+from frugalrl.experiments.verdicts import Verdict
 
-__all__ = ["SyntheticBudgetConfig", "error_statistics", "log_axes"]
+__all__ = [
+    "SyntheticBudgetConfig",
+    "SyntheticBudgetStats",
+    "SyntheticBudgetVerdict",
+    "error_statistics",
+    "log_axes",
+    "synthetic_budget_verdict",
+]
 
 Statistic = Literal["mean", "median"]
 
@@ -110,7 +119,8 @@ def _units(config: SyntheticBudgetConfig, seeds: Sequence[int]) -> list[Unit]:
 
 def _run_unit(config: SyntheticBudgetConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
     # torch and stable-baselines3 load when a unit runs, not on `frugalrl list`
-    from frugalrl.transfer.train import fit_gaan, fit_transition_model
+    from frugalrl.models.training import fit_transition_model
+    from frugalrl.transfer.train import fit_gaan
 
     seed, env, L = unit.seed, str(unit.params["source"]), int(unit.params["target_size"])
     tgt = target_data(config, seed)
@@ -146,6 +156,56 @@ def _run_unit(config: SyntheticBudgetConfig, unit: Unit, ctx: UnitContext) -> Un
     out["gaan_seconds"] = float(sum(fit.history.seconds.values()))
     out["source"], out["target_size"] = env, L
     return out
+
+
+@dataclass(frozen=True)
+class SyntheticBudgetStats:
+    """What :func:`synthetic_budget_verdict` uses."""
+
+    budgets: FloatArray
+    """The synthetic budgets S, increasing (the first is 0 for a baseline without transfer)."""
+    mean_error: Mapping[str, FloatArray]
+    """Setting name (source, L) → mean test error over runs at each budget."""
+
+
+@dataclass(frozen=True)
+class SyntheticBudgetVerdict(Verdict):
+    """A :class:`Verdict` with the two per-setting conditions of the rule."""
+
+    helps: Mapping[str, bool] = field(default_factory=dict)
+    """Setting → every positive budget's error is below the S = 0 error."""
+    early: Mapping[str, bool] = field(default_factory=dict)
+    """Setting → the first positive budget brings at least half of the largest error drop."""
+
+
+def synthetic_budget_verdict(stats: SyntheticBudgetStats) -> SyntheticBudgetVerdict:
+    """Whether Fig 4.4's claim (thesis §4.3.2.1) holds: synthetic source triplets help at every
+    budget, and most of the gain comes with the first budget.
+
+    Rule, per setting: *helps* iff the first budget is 0, there is a later budget, and the mean
+    error at every later budget is strictly below the error at S = 0; *early* iff there is a
+    later budget, the error drops (S = 0 minus the minimum is positive) and the first later
+    budget brings at least half of that drop. Reproduced iff there is at least one setting and
+    every setting helps and is early; otherwise not reproduced.
+    """
+    helps: dict[str, bool] = {}
+    early: dict[str, bool] = {}
+    for name, curve in stats.mean_error.items():
+        mean = np.asarray(curve, dtype=np.float64)
+        base = float(mean[0])
+        later = mean[1:]
+        helps[name] = bool(stats.budgets[0] == 0 and later.size > 0 and np.all(later < base))
+        drop = base - float(np.min(mean))
+        early[name] = bool(later.size > 0 and drop > 0 and base - float(later[0]) >= 0.5 * drop)
+    reproduced = bool(helps) and all(helps.values()) and all(early.values())
+    return SyntheticBudgetVerdict(
+        reproduced=reproduced,
+        reason=f"transfer helps at every budget in {sum(helps.values())}/{len(helps)} settings, "
+        f"gain mostly from the first budget in {sum(early.values())}/{len(early)}",
+        checks={"helps_everywhere": all(helps.values()), "early_everywhere": all(early.values())},
+        helps=helps,
+        early=early,
+    )
 
 
 def _aggregate(config: SyntheticBudgetConfig, results: Mapping[str, UnitResult]) -> Outcome:
@@ -189,20 +249,22 @@ def _aggregate(config: SyntheticBudgetConfig, results: Mapping[str, UnitResult])
     rows = []
     helps: dict[str, bool] = {}
     early: dict[str, bool] = {}
+    mean_curves: dict[str, FloatArray] = {}
     key_numbers: dict[str, object] = {}
     for (env, L), c in curves.items():
         name = f"{short_name(env)}, L={L}"
         for x, m, lo, hi in zip(c.x, c.mean, c.lo, c.hi, strict=True):
             rows.append((short_name(env), L, int(x), float(m), float(lo), float(hi)))
-        base = float(c.mean[0])
-        later = c.mean[1:]
-        helps[name] = bool(budgets[0] == 0 and later.size > 0 and np.all(later < base))
-        drop = base - float(np.min(c.mean))
-        early[name] = bool(later.size > 0 and drop > 0 and base - float(later[0]) >= 0.5 * drop)
-        key_numbers[f"{name}: S=0"] = base
+        mean_curves[name] = c.mean
+        key_numbers[f"{name}: S=0"] = float(c.mean[0])
         key_numbers[f"{name}: S={int(budgets[-1])}"] = float(c.mean[-1])
         key_numbers[f"{name}: linear LS"] = linear[L]
-    reproduced = bool(helps) and all(helps.values()) and all(early.values())
+    decision = synthetic_budget_verdict(
+        SyntheticBudgetStats(budgets=budgets, mean_error=mean_curves)
+    )
+    helps.update(decision.helps)
+    early.update(decision.early)
+    reproduced = decision.reproduced
     n_runs = min(len(r) for r in by_setting.values())
     measured = (
         f"{stat} test error over {n_runs} run(s) per setting: "

@@ -13,11 +13,12 @@ CPU-hours, two runs sharing the 2 cores).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from frugalrl._validation import FloatArray
 from frugalrl.config import Rows, RowsOrZero
 from frugalrl.envs.ids import EnvId
 from frugalrl.errors import ConfigError
@@ -47,11 +48,20 @@ from frugalrl.experiments.transfer_common import (
     validation_choice,
 )
 from frugalrl.experiments.transfer_synthetic_budget import Statistic, error_statistics, log_axes
+from frugalrl.experiments.verdicts import Verdict
 
 if TYPE_CHECKING:
-    from frugalrl.transfer.predictors import Predictor
+    from frugalrl.models.predictors import Predictor
 
-__all__ = ["TargetBudgetConfig", "mix_class", "protocol_groups", "target_budget_labels"]
+__all__ = [
+    "TargetBudgetConfig",
+    "TargetBudgetStats",
+    "TargetBudgetVerdict",
+    "mix_class",
+    "protocol_groups",
+    "target_budget_labels",
+    "target_budget_verdict",
+]
 
 TARGET_ONLY = "target only (T_L)"
 
@@ -102,7 +112,8 @@ def _units(config: TargetBudgetConfig, seeds: Sequence[int]) -> list[Unit]:
 
 def _run_unit(config: TargetBudgetConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
     # torch and stable-baselines3 load when a unit runs, not on `frugalrl list`
-    from frugalrl.transfer.train import fit_multi_source, fit_transition_model
+    from frugalrl.models.training import fit_transition_model
+    from frugalrl.transfer.train import fit_multi_source
 
     seed, L = unit.seed, int(unit.params["target_size"])
     tgt = target_data(config, seed)
@@ -167,8 +178,8 @@ def _protocol(
     t_l: Predictor,
     mixes: Mapping[str, Predictor],
 ) -> tuple[dict[str, dict[str, dict[str, float]]], str]:
-    from frugalrl.transfer.predictors import PersistencePredictor, fit_linear_model
-    from frugalrl.transfer.target_models import fit_predictor
+    from frugalrl.models.predictors import PersistencePredictor, fit_linear_model
+    from frugalrl.models.target_models import fit_predictor
 
     d_t = tgt.pool[:L]
     models: dict[str, Predictor] = {
@@ -246,6 +257,51 @@ def _protocol_outcome(
     return tables, rows, verdicts, sentences
 
 
+@dataclass(frozen=True)
+class TargetBudgetStats:
+    """What :func:`target_budget_verdict` uses."""
+
+    target_sizes: FloatArray
+    """The target budgets L, increasing."""
+    mean_error: Mapping[str, FloatArray]
+    """Transfer curve label → mean test error over runs at each L."""
+
+
+@dataclass(frozen=True)
+class TargetBudgetVerdict(Verdict):
+    """A :class:`Verdict` with the per-curve condition of the rule."""
+
+    decreasing: Mapping[str, bool] = field(default_factory=dict)
+    """Transfer curve → its error decreases with L."""
+
+
+def target_budget_verdict(stats: TargetBudgetStats) -> TargetBudgetVerdict:
+    """Whether Fig 4.5's claim (thesis §4.3.2.1) holds: the transfer models' error decreases as
+    the number L of target triplets grows.
+
+    Rule, per transfer curve: *decreasing* iff the error at the largest L is strictly below the
+    error at the smallest L and Spearman's ρ between L and the error is at most -0.8 (with two
+    or fewer sizes ρ counts as -1, so only the first condition decides). Reproduced iff there
+    is at least one transfer curve and every one is decreasing; otherwise not reproduced.
+    """
+    import scipy.stats
+
+    xs = np.asarray(stats.target_sizes, dtype=np.float64)
+    decreasing: dict[str, bool] = {}
+    for lab, curve in stats.mean_error.items():
+        m = np.asarray(curve, dtype=np.float64)
+        rho = float(scipy.stats.spearmanr(xs, m).statistic) if len(xs) > 2 else -1.0
+        decreasing[lab] = bool(m[-1] < m[0] and rho <= -0.8)
+    reproduced = bool(decreasing) and all(decreasing.values())
+    return TargetBudgetVerdict(
+        reproduced=reproduced,
+        reason=f"error decreases with L for {sum(decreasing.values())}/{len(decreasing)} "
+        "transfer curves",
+        checks={"all_decreasing": all(decreasing.values())},
+        decreasing=decreasing,
+    )
+
+
 def _aggregate(config: TargetBudgetConfig, results: Mapping[str, UnitResult]) -> Outcome:
     stat = config.statistic
     labels = target_budget_labels(config)
@@ -280,16 +336,15 @@ def _aggregate(config: TargetBudgetConfig, results: Mapping[str, UnitResult]) ->
     )
     for ax in getattr(fig, "axes", []):
         ax.set_xscale("log")
-    import scipy.stats
-
-    decreasing: dict[str, bool] = {}
+    decision = target_budget_verdict(
+        TargetBudgetStats(target_sizes=xs, mean_error={lab: curves[lab].mean for lab in labels[1:]})
+    )
+    decreasing: dict[str, bool] = dict(decision.decreasing)
     below_target_only: dict[str, list[bool]] = {}
     for lab in labels[1:]:
         m = curves[lab].mean
-        rho = float(scipy.stats.spearmanr(xs, m).statistic) if len(xs) > 2 else -1.0
-        decreasing[lab] = bool(m[-1] < m[0] and rho <= -0.8)
         below_target_only[lab] = [bool(v) for v in m < curves[TARGET_ONLY].mean]
-    reproduced = bool(decreasing) and all(decreasing.values())
+    reproduced = decision.reproduced
     rows = [
         (lab, int(x), float(mu), float(lo), float(hi))
         for lab, c in {**curves, **refs}.items()

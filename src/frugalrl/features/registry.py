@@ -22,8 +22,10 @@ A *spec* (for ``concat`` parts and ``action_block``'s ``state``) is a dict ``{"n
 **kwargs}`` (or just the name), i.e. what a JSON/TOML config holds.
 
 ``lqg_reward`` builds ``φ = [r₀, Q_x̄^{π^E}]`` of an LQG model
-(:func:`frugalrl.irl.entry.lqg_reward_features`: ``A``, ``B``, ``Q``, ``R``, ``goal``,
-``gamma_expert``, ...).
+(:func:`frugalrl.irl.lqg_features.lqg_reward_features`: ``A``, ``B``, ``Q``, ``R``, ``goal``,
+``gamma_expert``, ...). It lives in :mod:`frugalrl.irl` (it needs the IRL features), so this
+package resolves it lazily through its import path when it is asked for: ``frugalrl.features``
+imports nothing from ``frugalrl.irl``.
 
 **Import paths run code.** ``"package.module:attr"`` imports a module named in the config, and
 importing a module runs it (``name = "os:system"`` would run a shell command). So import paths are
@@ -58,7 +60,13 @@ from frugalrl.features.rbf import RBFFeatures
 
 __all__ = ["FEATURE_NAMES", "TRUSTED_IMPORTS", "check_import_allowed", "make_features"]
 
-TRUSTED_IMPORTS: frozenset[str] = frozenset({"frugalrl.irl.entry:lqg_reward_features"})
+_LQG_REWARD = "frugalrl.irl.lqg_features:lqg_reward_features"
+
+_ALIASES: dict[str, str] = {"frugalrl.irl.entry:lqg_reward_features": _LQG_REWARD}
+"""Older import paths of frugalrl's own factories (configs in the wild name them), resolved to
+where the factory lives now, so naming one does not import the CLI entry module."""
+
+TRUSTED_IMPORTS: frozenset[str] = frozenset({_LQG_REWARD, *_ALIASES})
 """Import paths of frugalrl's own feature factories, allowed without ``allow_import``."""
 
 _ALLOW_IMPORT: contextvars.ContextVar[bool] = contextvars.ContextVar(
@@ -109,13 +117,7 @@ def _action_block(state: Any = None, n_actions: Any = None) -> Features:
     return ActionBlockFeatures(_spec(state, "action_block state"), n_actions)
 
 
-def _lqg_reward(**kwargs: Any) -> Any:
-    from frugalrl.irl.entry import lqg_reward_features
-
-    return lqg_reward_features(**kwargs)
-
-
-_BUILDERS: dict[str, Callable[..., Features]] = {
+_BUILDERS: dict[str, Callable[..., Features] | str] = {
     "linear": LinearFeatures,
     "quadratic": QuadraticFeatures,
     "polynomial": PolynomialFeatures,
@@ -123,7 +125,7 @@ _BUILDERS: dict[str, Callable[..., Features]] = {
     "rbf_grid": RBFFeatures.grid,
     "concat": _concat,
     "action_block": _action_block,
-    "lqg_reward": _lqg_reward,
+    "lqg_reward": _LQG_REWARD,  # an import path: resolved (imported) only when asked for
 }
 
 #: The short names :func:`make_features` knows.
@@ -131,6 +133,7 @@ FEATURE_NAMES: tuple[str, ...] = tuple(sorted(_BUILDERS))
 
 
 def _import(path: str) -> Any:
+    path = _ALIASES.get(path.strip(), path)
     module_name, _, attr = path.partition(":")
     if not module_name or not attr:
         raise ConfigError(f"import path {path!r} must look like 'package.module:function'")
@@ -183,7 +186,10 @@ def _make(name: str, allow_import: bool, kwargs: dict[str, Any]) -> Features:
                 f"unknown features {name!r}; known: {', '.join(FEATURE_NAMES)}, "
                 "or an import path 'package.module:function' (with --allow-import)"
             )
-        return _checked(_call(_BUILDERS[name], kwargs, name), name)
+        builder = _BUILDERS[name]
+        if isinstance(builder, str):
+            builder = _import(builder)
+        return _checked(_call(builder, kwargs, name), name)
     check_import_allowed(name, "features", allow_import=allow_import)
     obj = _import(name)
     if "dim" in kwargs and not inspect.isclass(obj) and not isinstance(obj, Features):

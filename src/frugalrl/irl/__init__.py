@@ -25,11 +25,14 @@ Modules: :mod:`~frugalrl.irl.problem` (problem, ε (3.52), projections, per-γ L
 :mod:`~frugalrl.irl.w2` (the exact W₂ inner maximum for a vector η),
 :mod:`~frugalrl.irl.policies`, :mod:`~frugalrl.irl.features`,
 :mod:`~frugalrl.irl.lqg_settings` (the thesis settings: presets ``"recover-expert"``, the
-default, and ``"thesis-literal"``, the printed 3.55). See ``docs/irl.md``.
+default, and ``"thesis-literal"``, the printed 3.55), :mod:`~frugalrl.irl.lqg_features` (the
+``lqg_reward`` feature map of an LQG model), :mod:`~frugalrl.irl.demos` (the demonstrations of the
+shipped example). See ``docs/irl.md``.
 """
 
 from __future__ import annotations
 
+from frugalrl.irl.demos import write_scalar_lqg_demo
 from frugalrl.irl.features import QuadraticFormFeatures, QuadraticQFeatures, StateActionFeatureFn
 from frugalrl.irl.inner import (
     STATUS_CODES,
@@ -43,6 +46,7 @@ from frugalrl.irl.inner import (
     potential_gradient,
     resolve_solver,
 )
+from frugalrl.irl.lqg_features import LQGRewardFeatures, lqg_reward_features
 from frugalrl.irl.lqg_settings import (
     DEFAULT_PRESET,
     IRL_PRESETS,
@@ -111,6 +115,7 @@ __all__ = [
     "InnerOptions",
     "InnerSolution",
     "InnerStatus",
+    "LQGRewardFeatures",
     "LearnedReward",
     "LinearDynamics",
     "LinearPolicy",
@@ -138,6 +143,7 @@ __all__ = [
     "learned_reward_wrapper",
     "lqg_irl_problem",
     "lqg_optimal_affine_policy",
+    "lqg_reward_features",
     "potential",
     "potential_gradient",
     "potential_grid",
@@ -151,4 +157,5 @@ __all__ = [
     "solve_irl",
     "solve_irl_grid_refine",
     "two_feature_thetas",
+    "write_scalar_lqg_demo",
 ]

@@ -86,9 +86,11 @@ config layer (:mod:`frugalrl.config`): ranges, size bounds (``--allow-large``), 
 is refused unless ``--force``; the output folder is locked for the whole run (a second run into
 it fails at once, as for ``frugalrl run``); ``--seeds``/``--seed-list`` run once per seed.
 
-:func:`write_scalar_lqg_demo` writes the demonstrations of the shipped example
-(``examples/irl_scalar_lqg.toml``): the Fig 3.1 ``D_LSTD`` of the scalar LQG, without rewards.
-:func:`lqg_reward_features` builds ``φ = [r₀, Q_x̄^{π^E}]`` (§3.4.3) for an LQG model.
+:func:`write_scalar_lqg_demo` (re-exported from :mod:`frugalrl.irl.demos`) writes the
+demonstrations of the shipped example (``examples/irl_scalar_lqg.toml``): the Fig 3.1 ``D_LSTD``
+of the scalar LQG, without rewards. :func:`lqg_reward_features` (re-exported from
+:mod:`frugalrl.irl.lqg_features`) builds ``φ = [r₀, Q_x̄^{π^E}]`` (§3.4.3) for an LQG model; the
+import path ``frugalrl.irl.entry:lqg_reward_features`` stays a trusted alias of it.
 """
 
 from __future__ import annotations
@@ -106,8 +108,9 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import AfterValidator, Field
 
+from frugalrl._folders import check_out_folder, hold_out_folders
 from frugalrl._io import atomic_write_bytes, atomic_write_json, atomic_write_text
-from frugalrl._validation import FloatArray, as_float_array
+from frugalrl._validation import FloatArray
 from frugalrl.config import (
     Count,
     Discount,
@@ -130,14 +133,14 @@ from frugalrl.config import (
     seeds_from_args,
     validate,
 )
-from frugalrl.data.io import load_npz, save_npz
+from frugalrl.data.io import load_npz
 from frugalrl.data.types import Trajectories, Transitions, Triplets
-from frugalrl.envs.lqg import BatchedLQG, LQGSystem, optimal_gain
 from frugalrl.errors import ConfigError, DataFormatError, FrugalError, ShapeError
 from frugalrl.features.registry import check_import_allowed, make_features
+from frugalrl.irl.demos import write_scalar_lqg_demo
 from frugalrl.irl.features import QuadraticFormFeatures
 from frugalrl.irl.inner import InnerOptions
-from frugalrl.irl.lqg_settings import QFeaturePolicy, expert_and_features
+from frugalrl.irl.lqg_features import LQGRewardFeatures, lqg_reward_features
 from frugalrl.irl.outer import (
     OuterOptions,
     PotentialGrid,
@@ -150,7 +153,6 @@ from frugalrl.irl.policies import LinearPolicy, LinearPolicyClass, fit_expert_po
 from frugalrl.irl.problem import IRLProblem
 from frugalrl.irl.result import IRLResult
 from frugalrl.irl.validation import LinearDynamics, fit_linear_dynamics
-from frugalrl.runner.store import check_out_folder, hold_out_folders
 
 __all__ = [
     "DataSection",
@@ -1021,91 +1023,3 @@ def _print_result(out: IRLRunOutput, out_dir: Path) -> None:
         f"frugalrl irl: θ* = {np.round(r.theta, 4).tolist()}, γ* = {r.gamma:.4g}, "
         f"η* = {np.round(r.eta, 4).tolist()}, F* = {r.value:.4g}; {check} -> {out_dir}"
     )
-
-
-# -- the shipped example: demonstrations and reward features of an LQG --------------------------
-
-
-@dataclass(frozen=True, eq=False)
-class LQGRewardFeatures(QuadraticFormFeatures):
-    """:class:`~frugalrl.irl.QuadraticFormFeatures` usable as a frugalrl feature map (it has
-    ``out_dim``), so a TOML file can name it through :func:`lqg_reward_features`."""
-
-    def out_dim(self, *part_dims: int) -> int:
-        """Number of features, whatever the inputs."""
-        return self.dim
-
-
-def lqg_reward_features(
-    *,
-    A: Any,
-    B: Any,
-    Q: Any,
-    R: Any,
-    goal: Any = 0.0,
-    gamma_expert: float = 0.9,
-    q_feature_gamma: float | None = None,
-    q_feature_policy: QFeaturePolicy = "shifted_expert",
-) -> LQGRewardFeatures:
-    """``φ = [r₀, Q_x̄^{π^E}]`` (§3.4.3) of the LQG ``x' = Ax + Bu`` with costs ``Q``, ``R``:
-    ``r₀ = -xᵀQx - uᵀRu`` and the exact Q-function of the expert of the problem shifted to
-    ``goal`` (:func:`frugalrl.irl.expert_and_features`). Scalars are read as 1 × 1 matrices.
-    Name it in a TOML file as ``name = "frugalrl.irl.entry:lqg_reward_features"``."""
-
-    def mat(name: str, v: Any) -> FloatArray:
-        arr = as_float_array(name, v, ndim=(0, 1, 2))
-        return arr.reshape(1, 1) if arr.ndim == 0 else np.atleast_2d(arr)
-
-    system = LQGSystem(mat("A", A), mat("B", B), mat("Q", Q), mat("R", R))
-    _, phi, _ = expert_and_features(
-        system,
-        np.atleast_1d(np.asarray(goal, dtype=np.float64)),
-        gamma_expert=gamma_expert,
-        q_feature_gamma=q_feature_gamma,
-        q_feature_policy=q_feature_policy,
-    )
-    return LQGRewardFeatures(phi.matrices, phi.state_dim, phi.names)
-
-
-def write_scalar_lqg_demo(
-    path: str | Path,
-    *,
-    seed: int = 0,
-    n_starts: int = 40,
-    horizon: int = 5,
-    noise_std: float = 0.05,
-    gamma_expert: float = 0.9,
-) -> Path:
-    """Write expert demonstrations of the scalar LQG ``A = B = Q = R = 1`` (§3.4.3.1) to ``path``
-    (a frugalrl ``.npz`` of :class:`Triplets`, no rewards): ``n_starts`` initial states U[-1, 1],
-    each followed for ``horizon`` steps by the expert ``u = -K s`` optimal at ``gamma_expert``
-    with action noise N(0, noise_std²) — the ``D_LSTD`` of Fig 3.1."""
-    one = np.ones((1, 1))
-    system = LQGSystem(one, one, one, one)
-    K = optimal_gain(system, gamma_expert)
-    rng = np.random.default_rng(seed)
-    sim = BatchedLQG(system)
-    s = sim.reset(int(n_starts), rng)
-    obs, acts, nxt = [], [], []
-    for _ in range(int(horizon)):
-        a = -s @ K.T + float(noise_std) * rng.standard_normal((s.shape[0], 1))
-        s_next, _ = sim.step(s, a, rng)
-        obs.append(s)
-        acts.append(a)
-        nxt.append(s_next)
-        s = s_next
-    p = Path(path)
-    save_npz(
-        p,
-        Triplets(np.vstack(obs), np.vstack(acts), np.vstack(nxt)),
-        metadata={
-            "what": "expert demonstrations of the scalar LQG A = B = Q = R = 1 (thesis §3.4.3.1)",
-            "expert_gain": float(K[0, 0]),
-            "gamma_expert": float(gamma_expert),
-            "n_starts": int(n_starts),
-            "horizon": int(horizon),
-            "action_noise_std": float(noise_std),
-            "seed": int(seed),
-        },
-    )
-    return p

@@ -13,6 +13,7 @@ interrupted run (Ctrl-C, an error in a unit) stops its workers instead of waitin
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
@@ -232,7 +233,9 @@ def run_experiment(
         "default_seeds": exp.quick_seeds if preset == "quick" else exp.default_seeds,
         **_provenance(),
     }
-    store.open(manifest, resume=resume, force=force)
+    previous = store.open(manifest, resume=resume, force=force)
+    sessions = _past_sessions(previous, store.root)
+    timed: list[bool] = []  # set once the manifest holds this session's timing
     failed = True
     try:
         outcome, n_computed = _run_locked(
@@ -249,8 +252,16 @@ def run_experiment(
             progress=progress,
             threads_per_worker=threads_per_worker,
             start=start,
+            sessions=sessions,
+            timed=timed,
         )
         failed = False
+    except BaseException:
+        if store.n_saved and not timed:  # units were saved: their session's time counts
+            with contextlib.suppress(Exception):
+                session = _session(manifest, start, store.n_saved, finished=False)
+                store.write_manifest({**manifest, **_timing([*sessions, session])})
+        raise
     finally:
         # A run that fails before it saved a unit removes what it created (the manifest, an
         # empty units/, the folder), so the corrected rerun is not refused.
@@ -264,6 +275,63 @@ def run_experiment(
         preset=preset,
         verdict=verdict_label(outcome.reproduced, preset),
     )
+
+
+def _session(
+    manifest: Mapping[str, Any], start: float, n_computed: int, *, finished: bool = True
+) -> dict[str, Any]:
+    """One session of a run (the first, or one ``--resume``): when it started, its wall time."""
+    session: dict[str, Any] = {
+        "started": manifest.get("time"),
+        "wall_seconds": round(time.perf_counter() - start, 3),
+        "n_computed": int(n_computed),
+    }
+    if not finished:
+        session["finished"] = False
+    return session
+
+
+def _timing(sessions: list[dict[str, Any]]) -> dict[str, Any]:
+    """The run's wall time: the sum over its sessions, so a ``--resume`` that only re-aggregates
+    adds its few seconds to the original run's time instead of replacing it."""
+    total = sum(float(s.get("wall_seconds") or 0.0) for s in sessions)
+    return {
+        "wall_seconds": round(total, 3),
+        "session_wall_seconds": sessions[-1]["wall_seconds"],
+        "sessions": sessions,
+    }
+
+
+def _past_sessions(previous: Mapping[str, Any] | None, root: Path) -> list[dict[str, Any]]:
+    """The sessions of the run a ``--resume`` continues, from its stored manifest. A manifest
+    written before sessions were kept (issue 20) holds no timing; its last finished session's wall
+    time is then read from the folder's ``results.json``, if that belongs to the same config."""
+    if previous is None:
+        return []
+    stored = previous.get("sessions")
+    if isinstance(stored, list):
+        return [dict(s) for s in stored if isinstance(s, Mapping)]
+    path = root / "results.json"
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else None
+    except (OSError, ValueError):
+        doc = None
+    prov = doc.get("provenance") if isinstance(doc, dict) else None
+    wall = doc.get("wall_seconds") if isinstance(doc, dict) else None
+    if (
+        not isinstance(prov, dict)
+        or prov.get("config_hash") != previous.get("config_hash")
+        or not isinstance(wall, int | float)
+    ):
+        return []
+    return [
+        {
+            "started": prov.get("time"),
+            "wall_seconds": float(wall),
+            "n_computed": prov.get("n_computed"),
+            "source": "results.json of a session before issue 20 (earlier sessions not counted)",
+        }
+    ]
 
 
 def _detect_preset(exp: Experiment, config: Any, n_seeds: int) -> Preset:
@@ -325,6 +393,8 @@ def _run_locked(
     progress: bool,
     threads_per_worker: int,
     start: float,
+    sessions: list[dict[str, Any]],
+    timed: list[bool],
 ) -> tuple[Outcome, int]:
     name = exp.name
     results: dict[str, UnitResult] = {}
@@ -403,11 +473,13 @@ def _run_locked(
         took = meta.get("seconds")
         unit_seconds += float(took) if isinstance(took, int | float) else 0.0
     timing = {
-        "wall_seconds": round(time.perf_counter() - start, 3),
+        **_timing([*sessions, _session(manifest, start, len(todo))]),
         "unit_seconds": round(unit_seconds, 3),
         "n_units": len(units),
         "n_computed": len(todo),
     }
+    store.write_manifest({**manifest, **timing})
+    timed.append(True)
     write_outcome(exp, config, outcome, store.root, {**manifest, **timing})
     return outcome, len(todo)
 
@@ -521,7 +593,13 @@ def write_outcome(
     lines += [
         "",
         f"Config hash `{manifest.get('config_hash')}`, preset {preset}, seeds {seeds}, "
-        + (f"wall time {float(wall):.1f} s, " if isinstance(wall, int | float) else "")
+        + (f"wall time {float(wall):.1f} s" if isinstance(wall, int | float) else "")
+        + (
+            f" over {len(manifest['sessions'])} sessions"
+            if isinstance(wall, int | float) and len(manifest.get("sessions") or ()) > 1
+            else ""
+        )
+        + (", " if isinstance(wall, int | float) else "")
         + f"frugalrl {manifest.get('frugalrl_version')}.",
     ]
     files["summary.md"] = ("\n".join(lines) + "\n").encode()

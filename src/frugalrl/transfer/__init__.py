@@ -9,7 +9,8 @@ model on the pool. :class:`ModelEnv` / :class:`ModelVecEnv` turn a learned model
 environment (continuous Mountain Car reward, termination and start states by default) that
 stable-baselines3 trains in unchanged; importing this package registers ``ModelEnv`` with Gymnasium
 as ``frugalrl/ModelEnv-v0``. :func:`prediction_errors` with the persistence and linear
-references measures models (§4.3.2.1). :mod:`frugalrl.transfer.io` saves and loads models.
+references measures models (§4.3.2.1). :mod:`frugalrl.transfer.io` saves and loads mappings and
+transition models.
 :func:`fit_mapping` selects among Algorithm 3 and the dynamics-consistent mappings of
 :mod:`frugalrl.transfer.structured` (one state map for ``s`` and ``s'``, an action map; GW
 alignment in :mod:`frugalrl.transfer.gw`).
@@ -17,32 +18,24 @@ Target-model classes (persistence, linear LS, s′/Δs MLPs, linear + residual M
 ensembles) are fitted by :func:`fit_predictor` into a :class:`TargetModel` that predicts in the
 env's units and is saved as one bundle (:func:`save_predictor` / :func:`load_predictor`,
 ``ModelEnv.load(dir)``); :func:`select_predictor` chooses one on validation data.
+
+The learned dynamics models (everything above but the mappings: target models, predictors,
+:class:`ModelEnv`, bundles, :class:`TransitionModel` and its training) live in
+:mod:`frugalrl.models`, which this package builds on; their names are re-exported here.
 """
 
 from __future__ import annotations
 
-from frugalrl.transfer.actions import (
+# The learned dynamics models (target-model classes, predictors, action encodings, ModelEnv,
+# bundles IO, TransitionModel and its config and training) now live in frugalrl.models; they are
+# re-exported here under their old names so that existing scripts keep working.
+from frugalrl.models.actions import (
     decode_discrete_actions,
     encode_discrete_actions,
     encoded_action_dim,
 )
-from frugalrl.transfer.config import (
-    GAANConfig,
-    NetworkConfig,
-    TrainSettings,
-    TransitionModelConfig,
-)
-from frugalrl.transfer.gw import GWConfig
-from frugalrl.transfer.io import (
-    load_mapping,
-    load_predictor,
-    load_transition_model,
-    save_mapping,
-    save_predictor,
-    save_transition_model,
-)
-from frugalrl.transfer.mapping import Mapping
-from frugalrl.transfer.model_env import (
+from frugalrl.models.config import NetworkConfig, TrainSettings, TransitionModelConfig
+from frugalrl.models.model_env import (
     MODEL_ENV_ID,
     ArrayNormalizer,
     IdentityNormalizer,
@@ -52,14 +45,8 @@ from frugalrl.transfer.model_env import (
     UncertaintyGuard,
     mountain_car_task,
 )
-from frugalrl.transfer.models import (
-    BranchedMLP,
-    Discriminator,
-    TransitionModel,
-    TripletAutoencoder,
-    TripletDims,
-)
-from frugalrl.transfer.predictors import (
+from frugalrl.models.networks import BranchedMLP, TransitionModel, TripletDims
+from frugalrl.models.predictors import (
     LinearPredictor,
     PersistencePredictor,
     Predictor,
@@ -68,15 +55,7 @@ from frugalrl.transfer.predictors import (
     prediction_errors,
     reference_predictors,
 )
-from frugalrl.transfer.structured import (
-    FittedMapping,
-    MappingConfig,
-    StructuredMapping,
-    StructuredMappingConfig,
-    fit_mapping,
-    fit_structured,
-)
-from frugalrl.transfer.target_models import (
+from frugalrl.models.target_models import (
     PREDICTOR_KINDS,
     ActionEncoding,
     PredictorSpec,
@@ -84,7 +63,28 @@ from frugalrl.transfer.target_models import (
     TargetModel,
     episode_split,
     fit_predictor,
+    load_predictor,
+    save_predictor,
     select_predictor,
+)
+from frugalrl.models.training import fit_transition_model, pool, transition_loss
+from frugalrl.transfer.config import GAANConfig
+from frugalrl.transfer.gw import GWConfig
+from frugalrl.transfer.io import (
+    load_mapping,
+    load_transition_model,
+    save_mapping,
+    save_transition_model,
+)
+from frugalrl.transfer.mapping import Mapping
+from frugalrl.transfer.models import Discriminator, TripletAutoencoder
+from frugalrl.transfer.structured import (
+    FittedMapping,
+    MappingConfig,
+    StructuredMapping,
+    StructuredMappingConfig,
+    fit_mapping,
+    fit_structured,
 )
 from frugalrl.transfer.train import (
     AutoencoderLoss,
@@ -95,11 +95,8 @@ from frugalrl.transfer.train import (
     discriminator_loss,
     fit_gaan,
     fit_multi_source,
-    fit_transition_model,
     make_negatives,
-    pool,
     pretrain_discriminator,
-    transition_loss,
 )
 
 __all__ = [

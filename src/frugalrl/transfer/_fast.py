@@ -31,11 +31,13 @@ import numpy as np
 import torch
 from torch.nn import functional
 
+from frugalrl.models.networks import (
+    BranchedMLP,
+    TransitionModel,
+)
 from frugalrl.transfer.config import GAANConfig
 from frugalrl.transfer.models import (
-    BranchedMLP,
     Discriminator,
-    TransitionModel,
     TripletAutoencoder,
 )
 

@@ -20,7 +20,7 @@ from tqdm.auto import tqdm
 from frugalrl._validation import FloatArray
 from frugalrl.data.types import Triplets
 from frugalrl.errors import NonFiniteError, ParameterError, ShapeError
-from frugalrl.transfer._torch import (
+from frugalrl.models._torch import (
     adam,
     check_seed,
     child_seeds,
@@ -31,18 +31,21 @@ from frugalrl.transfer._torch import (
     to_tensor,
     torch_threads,
 )
-from frugalrl.transfer.config import GAANConfig, TrainSettings
+from frugalrl.models.config import TrainSettings
+from frugalrl.models.networks import (
+    TransitionModel,
+    TripletDims,
+)
+from frugalrl.models.training import _check_config, _check_triplets, fit_transition_model
+from frugalrl.transfer.config import GAANConfig
 from frugalrl.transfer.mapping import Mapping
-from frugalrl.transfer.models import Discriminator, TransitionModel, TripletAutoencoder, TripletDims
+from frugalrl.transfer.models import Discriminator, TripletAutoencoder
 from frugalrl.transfer.train import (
     AutoencoderLoss,
     GAANHistory,
     GAANResult,
-    _check_config,
-    _check_triplets,
     autoencoder_loss,
     discriminator_accuracy,
-    fit_transition_model,
     pretrain_discriminator,
 )
 

@@ -11,7 +11,7 @@ dataset, :func:`run_transfer`
    episodes held out where the data mark several: ``Trajectories``, or ``Transitions`` with
    episode-end flags; else trailing contiguous blocks of the one trajectory — never random rows
    of one trajectory): ``held_out_fraction`` for the test report, a quarter of the rest for
-   validation (:func:`frugalrl.transfer.recommend.split_by_episode`); with several episodes every
+   validation (:func:`frugalrl.models.recommend.split_by_episode`); with several episodes every
    part is whole episodes, so at least 3 are needed, and a fraction that leaves one episode for
    training and validation is refused;
 3. trains the target transition model ``T̂_T`` on the training rows (4.30) and learns one
@@ -19,7 +19,7 @@ dataset, :func:`run_transfer`
 4. fits every target-model class on the training rows (persistence, linear LS, s′ and Δs MLPs,
    linear + residual MLP, a bootstrap ensemble) and every mix — the training rows plus each
    source's synthetic rows, and plus all of them — with s′ and Δs MLPs
-   (:func:`frugalrl.transfer.recommend.fit_candidates`);
+   (:func:`frugalrl.models.recommend.fit_candidates`);
 5. chooses the recommended model, the best target-only model and the best transfer model on the
    **validation** rows (lowest median error), reports every model on the held-out test rows
    (and, where the target metadata name a Gymnasium env as ``"env_id"`` whose observation is its
@@ -74,6 +74,7 @@ from typing import Any
 
 import numpy as np
 
+from frugalrl._folders import check_out_folder, hold_out_folders
 from frugalrl._io import atomic_write_bytes, atomic_write_json, atomic_write_text
 from frugalrl.config import (
     add_config_arguments,
@@ -98,14 +99,17 @@ from frugalrl.errors import (
     ParameterError,
     ShapeError,
 )
-from frugalrl.runner.store import check_out_folder, hold_out_folders
-from frugalrl.transfer._torch import check_seed, child_seeds
+from frugalrl.models._torch import check_seed, child_seeds
+from frugalrl.models.predictors import prediction_errors
+from frugalrl.models.recommend import fit_candidates, recommend, split_by_episode
+from frugalrl.models.target_models import fit_predictor, save_predictor
+from frugalrl.models.training import (
+    fit_transition_model,
+    pool,
+)
 from frugalrl.transfer.config import GAANConfig
-from frugalrl.transfer.io import save_mapping, save_predictor
-from frugalrl.transfer.predictors import prediction_errors
-from frugalrl.transfer.recommend import fit_candidates, recommend, split_by_episode
-from frugalrl.transfer.target_models import fit_predictor
-from frugalrl.transfer.train import fit_multi_source, fit_transition_model, pool
+from frugalrl.transfer.io import save_mapping
+from frugalrl.transfer.train import fit_multi_source
 
 __all__ = [
     "MINARI_PREFIX",
@@ -528,7 +532,7 @@ def _uniform_box(
     target normalizer) where that is possible; say why not otherwise."""
     if env_id is None:
         return {"used": False, "reason": "the target metadata name no Gymnasium env (env_id)"}
-    from frugalrl.transfer.testsets import uniform_box_triplets
+    from frugalrl.models.testsets import uniform_box_triplets
 
     try:
         box = uniform_box_triplets(

@@ -15,10 +15,14 @@ import torch
 from frugalrl._validation import FloatArray, as_float_array
 from frugalrl.data.types import Triplets
 from frugalrl.errors import NonFiniteError, ParameterError, ShapeError
+from frugalrl.models._torch import to_numpy, to_tensor, torch_threads
+from frugalrl.models.networks import (
+    BranchedMLP,
+    TripletDims,
+)
 from frugalrl.transfer._fast import FusedNet
-from frugalrl.transfer._torch import to_numpy, to_tensor, torch_threads
 from frugalrl.transfer.config import GAANConfig
-from frugalrl.transfer.models import BranchedMLP, TripletAutoencoder, TripletDims
+from frugalrl.transfer.models import TripletAutoencoder
 
 __all__ = ["Mapping"]
 

@@ -52,7 +52,7 @@ from torch.nn import functional
 from frugalrl._validation import FloatArray, as_float_array
 from frugalrl.data.types import Triplets
 from frugalrl.errors import NonFiniteError, ParameterError, ShapeError
-from frugalrl.transfer._torch import (
+from frugalrl.models._torch import (
     adam,
     check_seed,
     child_seeds,
@@ -63,14 +63,22 @@ from frugalrl.transfer._torch import (
     to_tensor,
     torch_threads,
 )
-from frugalrl.transfer.config import GAANConfig, NetworkConfig, TrainSettings, TransitionModelConfig
+from frugalrl.models.config import (
+    NetworkConfig,
+    TrainSettings,
+    TransitionModelConfig,
+)
+from frugalrl.models.networks import (
+    BranchedMLP,
+    TransitionModel,
+    TripletDims,
+)
+from frugalrl.models.training import _check_triplets, fit_transition_model
+from frugalrl.transfer.config import GAANConfig
 from frugalrl.transfer.gw import GWConfig, barycentric_targets, gw_coupling, gw_features
-from frugalrl.transfer.models import BranchedMLP, TransitionModel, TripletDims
 from frugalrl.transfer.train import (
     AutoencoderLoss,
-    _check_triplets,
     fit_gaan,
-    fit_transition_model,
     history_to_dict,
 )
 

@@ -37,8 +37,7 @@ from tqdm.auto import tqdm
 from frugalrl._validation import FloatArray
 from frugalrl.data.types import Triplets
 from frugalrl.errors import ConfigError, EmptyDataError, NonFiniteError, ParameterError, ShapeError
-from frugalrl.transfer._fast import FastGAAN, flush_denormals
-from frugalrl.transfer._torch import (
+from frugalrl.models._torch import (
     adam,
     check_seed,
     child_seeds,
@@ -47,9 +46,26 @@ from frugalrl.transfer._torch import (
     to_tensor,
     torch_threads,
 )
-from frugalrl.transfer.config import GAANConfig, Reduction, TrainSettings, TransitionModelConfig
+from frugalrl.models.config import TrainSettings
+from frugalrl.models.networks import (
+    TransitionModel,
+    TripletDims,
+)
+from frugalrl.models.training import (
+    _check_config,
+    _check_triplets,
+    _reduce,
+    fit_transition_model,
+    pool,
+    transition_loss,
+)
+from frugalrl.transfer._fast import FastGAAN, flush_denormals
+from frugalrl.transfer.config import GAANConfig
 from frugalrl.transfer.mapping import Mapping
-from frugalrl.transfer.models import Discriminator, TransitionModel, TripletAutoencoder, TripletDims
+from frugalrl.transfer.models import (
+    Discriminator,
+    TripletAutoencoder,
+)
 
 __all__ = [
     "AutoencoderLoss",
@@ -70,20 +86,6 @@ __all__ = [
 
 # --------------------------------------------------------------------------------------------
 # losses
-
-
-def _reduce(x: torch.Tensor, reduction: Reduction) -> torch.Tensor:
-    """Per-row combination of columns (sum = the printed norm, mean = per column), then the
-    mean over rows."""
-    per_row = x.sum(dim=1) if reduction == "sum" else x.mean(dim=1)
-    return per_row.mean()
-
-
-def transition_loss(
-    model: TransitionModel, obs: torch.Tensor, acts: torch.Tensor, next_obs: torch.Tensor
-) -> torch.Tensor:
-    """(4.30): ``mean_i ‖T̂_T(s_i, a_i) − s'_i‖²₂``."""
-    return _reduce((model(obs, acts) - next_obs) ** 2, "sum")
 
 
 class AutoencoderLoss(NamedTuple):
@@ -261,64 +263,6 @@ def _fit_discriminator(
 
 # --------------------------------------------------------------------------------------------
 # public training steps
-
-
-def _check_triplets(name: str, triplets: object) -> Triplets:
-    if not isinstance(triplets, Triplets):
-        raise ParameterError(
-            f"{name} must be frugalrl.data.Triplets, got {type(triplets).__name__}"
-        )
-    if len(triplets) == 0:
-        raise EmptyDataError(f"the {name} triplet dataset is empty; at least one row is needed")
-    return triplets
-
-
-def _check_config(config: object, cls: type) -> None:
-    if not isinstance(config, cls):
-        raise ParameterError(f"config must be a {cls.__name__}, got {type(config).__name__}")
-
-
-def fit_transition_model(
-    triplets: Triplets,
-    config: TransitionModelConfig | None = None,
-    *,
-    seed: int,
-) -> tuple[TransitionModel, FloatArray]:
-    """Train ``T̂_T`` on normalized triplets by (4.30) (Algorithm 3, line 6).
-
-    Returns the model (in eval mode) and its per-epoch mean loss ``(epochs,)``.
-    """
-    cfg = config if config is not None else TransitionModelConfig()
-    _check_config(cfg, TransitionModelConfig)
-    triplets = _check_triplets("triplets", triplets)
-    init_seed, shuffle_seed = child_seeds(check_seed(seed), 2)
-    dev = cfg.device
-    with torch_threads(cfg.torch_threads):
-        model = TransitionModel(
-            triplets.obs_dim,
-            triplets.act_dim,
-            network=cfg.network,
-            predict_delta=cfg.predict_delta,
-            generator=make_generator(init_seed),
-        ).to(dev)
-        obs, acts = to_tensor(triplets.obs, dev), to_tensor(triplets.acts, dev)
-        next_obs = to_tensor(triplets.next_obs, dev)
-        optimizer = adam(list(model.parameters()), cfg.train.lr)
-
-        def loss(idx: torch.Tensor) -> tuple[torch.Tensor]:
-            return (transition_loss(model, obs[idx], acts[idx], next_obs[idx]),)
-
-        history = run_epochs(
-            optimizer,
-            len(triplets),
-            cfg.train.batch_size,
-            cfg.train.epochs,
-            loss,
-            make_generator(shuffle_seed, dev),
-            what="transition model",
-            device=dev,
-        )[:, 0]
-    return model.eval(), history
 
 
 def pretrain_discriminator(
@@ -798,16 +742,3 @@ def fit_multi_source(
         fit_gaan(src, target, cfg, seed=s, transition_model=transition_model, progress=progress)
         for src, s in zip(sources, seeds[1:], strict=True)
     ]
-
-
-def pool(target: Triplets, *synthetic: Triplets) -> Triplets:
-    """Target triplets followed by synthetic ones (e.g. ``M(D_S)`` of each source), for training
-    the target transition model ``T_L^S`` of §4.3.2."""
-    parts = [_check_triplets("target", target)]
-    dims = TripletDims.of(target)
-    for i, syn in enumerate(synthetic):
-        if not isinstance(syn, Triplets):
-            raise ParameterError(f"synthetic set {i} is a {type(syn).__name__}, not Triplets")
-        dims.check(syn, f"synthetic set {i}")
-        parts.append(syn)
-    return Triplets.concatenate(parts)

@@ -1,5 +1,5 @@
 """Tests of the target-model classes, their bundles and model choice
-(frugalrl.transfer.target_models, frugalrl.transfer.io.save_predictor/load_predictor)."""
+(frugalrl.models.target_models, frugalrl.models.save_predictor/load_predictor)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import torch
 from frugalrl.data.normalize import TripletNormalizer
 from frugalrl.data.types import Triplets
 from frugalrl.errors import ConfigError, DataFormatError, EmptyDataError, ParameterError
-from frugalrl.transfer import (
+from frugalrl.models import (
     PREDICTOR_KINDS,
     IdentityNormalizer,
     ModelEnv,
@@ -33,8 +33,8 @@ from frugalrl.transfer import (
     save_predictor,
     select_predictor,
 )
-from frugalrl.transfer.io import _meta_digest
-from frugalrl.transfer.testsets import uniform_box_triplets
+from frugalrl.models.bundles import _meta_digest
+from frugalrl.models.testsets import uniform_box_triplets
 
 from .conftest import LinearDomains
 
@@ -240,7 +240,10 @@ def test_bundle_refuses_bad_files(tmp_path: Path) -> None:
 
 
 def test_legacy_transition_model_loader_refuses_fractional_dims_and_nan(tmp_path: Path) -> None:
-    from frugalrl.transfer import load_transition_model, save_transition_model
+    from frugalrl.transfer import (
+        load_transition_model,
+        save_transition_model,
+    )
 
     d = tmp_path / "t"
     save_transition_model(d, TransitionModel(2, 1))
@@ -324,7 +327,7 @@ def test_bad_specs_and_inputs() -> None:
 
 
 def test_uncertainty_guard_penalizes_and_truncates(mc_raw: Triplets) -> None:
-    from frugalrl.transfer import UncertaintyGuard
+    from frugalrl.models import UncertaintyGuard
 
     ens = fit_predictor(spec("mlp_delta", 3), mc_raw, seed=0)
     plain, guarded = ModelEnv(ens), ModelEnv(ens, guard=UncertaintyGuard(penalty=10.0))
@@ -363,7 +366,7 @@ def test_uncertainty_guard_penalizes_and_truncates(mc_raw: Triplets) -> None:
 
 def test_calibrated_guard_uses_the_quantile_of_the_calibration_rows(mc_raw: Triplets) -> None:
     from frugalrl.errors import NonFiniteError
-    from frugalrl.transfer import UncertaintyGuard
+    from frugalrl.models import UncertaintyGuard
 
     ens = fit_predictor(spec("mlp_delta", 3), mc_raw, seed=0)
     _, u = ens.predict_with_disagreement(mc_raw.obs, mc_raw.acts)
@@ -390,7 +393,7 @@ def test_calibrated_guard_uses_the_quantile_of_the_calibration_rows(mc_raw: Trip
 
 
 def test_discrete_action_encoding_travels_with_the_bundle(tmp_path: Path) -> None:
-    from frugalrl.transfer import ActionEncoding
+    from frugalrl.models import ActionEncoding
 
     rng = np.random.default_rng(0)
     s = rng.uniform(-1, 1, (200, 2))

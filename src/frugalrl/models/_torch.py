@@ -1,5 +1,6 @@
-"""Small torch helpers shared by :mod:`frugalrl.transfer`: thread control, seeding, tensors,
-minibatches. Private: the public API takes numpy arrays and :class:`~frugalrl.data.Triplets`."""
+"""Small torch helpers shared by :mod:`frugalrl.models` and :mod:`frugalrl.transfer`: thread
+control, seeding, tensors, minibatches. Private: the public API takes numpy arrays and
+:class:`~frugalrl.data.Triplets`."""
 
 from __future__ import annotations
 

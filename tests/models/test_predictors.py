@@ -9,7 +9,7 @@ import pytest
 
 from frugalrl.data.types import Triplets
 from frugalrl.errors import EmptyDataError, NonFiniteError, ParameterError, ShapeError
-from frugalrl.transfer import (
+from frugalrl.models import (
     LinearPredictor,
     PersistencePredictor,
     Predictor,

@@ -2,9 +2,9 @@
 SPEC §6, §8; issue 8 parts 2-3).
 
 - :func:`split_by_episode`: train / validation / test row indices that keep trajectories whole
-  (:func:`frugalrl.transfer.episode_split`), so held-out errors are not flattered by rows of a
+  (:func:`frugalrl.models.episode_split`), so held-out errors are not flattered by rows of a
   trajectory the model was trained on.
-- :func:`fit_candidates`: every target-only model class (:mod:`frugalrl.transfer.target_models`)
+- :func:`fit_candidates`: every target-only model class (:mod:`frugalrl.models.target_models`)
   and every mix (target + synthetic rows of one or all sources) on the training split.
 - :func:`median_ci`: a percentile-bootstrap CI of a median error.
 - :func:`recommend`: the candidate with the lowest validation median (the test split plays no
@@ -23,15 +23,15 @@ from frugalrl._validation import FloatArray
 from frugalrl.data.normalize import TripletNormalizer
 from frugalrl.data.types import Triplets
 from frugalrl.errors import EmptyDataError, ParameterError
-from frugalrl.transfer.config import TransitionModelConfig
-from frugalrl.transfer.predictors import prediction_errors
-from frugalrl.transfer.target_models import (
+from frugalrl.models.config import TransitionModelConfig
+from frugalrl.models.predictors import prediction_errors
+from frugalrl.models.target_models import (
     PredictorSpec,
     TargetModel,
     episode_split,
     fit_predictor,
 )
-from frugalrl.transfer.train import pool
+from frugalrl.models.training import pool
 
 __all__ = [
     "Candidate",

@@ -4,10 +4,10 @@ issue 10 "model bundles").
 A :class:`TargetModel` is a fitted transition model of the target system that carries
 everything needed to use it: its normalizer, dimensions, action encoding and prediction target.
 :meth:`TargetModel.predict` takes states and actions **in the env's own units** and returns next
-states in the same units, so it is a :class:`~frugalrl.transfer.Predictor` that
-:class:`~frugalrl.transfer.ModelEnv` steps without any extra normalizer; errors of §4.3.2.1 are
+states in the same units, so it is a :class:`~frugalrl.models.Predictor` that
+:class:`~frugalrl.models.ModelEnv` steps without any extra normalizer; errors of §4.3.2.1 are
 computed on normalized rows by :meth:`TargetModel.normalized` (the model on normalized rows).
-:func:`frugalrl.transfer.save_predictor` / :func:`frugalrl.transfer.load_predictor` write and
+:func:`frugalrl.models.save_predictor` / :func:`frugalrl.models.load_predictor` write and
 read it as one bundle directory.
 
 Model classes (:data:`PREDICTOR_KINDS`), all fitted on normalized target triplets by
@@ -15,7 +15,7 @@ Model classes (:data:`PREDICTOR_KINDS`), all fitted on normalized target triplet
 
 - ``"persistence"``: ``ŝ' = s`` (no parameters; the SPEC §8 reference);
 - ``"linear"``: ridge least squares ``ŝ' = W [s; a; 1]``
-  (:func:`frugalrl.transfer.fit_linear_model`);
+  (:func:`frugalrl.models.fit_linear_model`);
 - ``"mlp"``: the branched MLP of Fig 4.2 predicting ``s'`` (4.30);
 - ``"mlp_delta"``: the same network predicting ``Δs = s' − s`` (``ŝ' = s + f(s, a)``);
 - ``"linear_residual"``: linear LS plus an MLP fitted to the linear model's residual, scaled per
@@ -37,19 +37,46 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any, Literal, get_args
 
 import numpy as np
+import torch
 from numpy.typing import ArrayLike
 
+from frugalrl._io import to_jsonable
 from frugalrl._validation import FloatArray, as_float_array
 from frugalrl.data.normalize import TripletNormalizer
 from frugalrl.data.types import Triplets
-from frugalrl.errors import ConfigError, EmptyDataError, ParameterError, ShapeError
-from frugalrl.transfer.actions import encode_discrete_actions
-from frugalrl.transfer.config import TransitionModelConfig
-from frugalrl.transfer.models import TransitionModel
-from frugalrl.transfer.predictors import (
+from frugalrl.errors import (
+    ConfigError,
+    DataFormatError,
+    EmptyDataError,
+    FrugalError,
+    NonFiniteError,
+    ParameterError,
+    ShapeError,
+)
+from frugalrl.models.actions import encode_discrete_actions
+from frugalrl.models.bundles import (
+    META_FILE,
+    PREDICTOR_FORMAT,
+    WEIGHTS_FILE,
+    PathLike,
+    _action_width,
+    _build_fitting,
+    _check_normalizer,
+    _dims,
+    _int_field,
+    _load,
+    _load_state,
+    _model_dims,
+    _save,
+    _StateReader,
+)
+from frugalrl.models.config import NetworkConfig, TransitionModelConfig
+from frugalrl.models.networks import TransitionModel, TripletDims
+from frugalrl.models.predictors import (
     LinearPredictor,
     PersistencePredictor,
     Predictor,
@@ -68,6 +95,8 @@ __all__ = [
     "TargetModel",
     "episode_split",
     "fit_predictor",
+    "load_predictor",
+    "save_predictor",
     "select_predictor",
 ]
 
@@ -159,7 +188,7 @@ class ActionEncoding:
 
     scheme: Literal["identity", "signed", "onehot"] = "identity"
     """``"identity"``: Box actions (or stored indices) as they are; ``"signed"`` / ``"onehot"``:
-    discrete indices encoded by :func:`frugalrl.transfer.encode_discrete_actions`."""
+    discrete indices encoded by :func:`frugalrl.models.encode_discrete_actions`."""
     n_actions: int | None = None
     """Number of discrete actions (required unless ``"identity"``)."""
 
@@ -358,16 +387,12 @@ class TargetModel:
         )
 
     def save(self, path: Any) -> Any:
-        """Write the bundle directory (:func:`frugalrl.transfer.save_predictor`)."""
-        from frugalrl.transfer.io import save_predictor
-
+        """Write the bundle directory (:func:`frugalrl.models.save_predictor`)."""
         return save_predictor(path, self)
 
     @classmethod
     def load(cls, path: Any) -> TargetModel:
-        """Read a bundle directory (:func:`frugalrl.transfer.load_predictor`)."""
-        from frugalrl.transfer.io import load_predictor
-
+        """Read a bundle directory (:func:`frugalrl.models.load_predictor`)."""
         model: TargetModel = load_predictor(path)
         return model
 
@@ -384,7 +409,7 @@ def _seed(seed: object) -> int:
 
 def _fit_core(spec: PredictorSpec, train: Triplets, seed: int) -> Predictor:
     """One model of ``spec.kind`` on normalized ``train`` (no ensemble)."""
-    from frugalrl.transfer.train import fit_transition_model
+    from frugalrl.models.training import fit_transition_model
 
     kind = spec.kind
     if kind == "persistence":
@@ -600,3 +625,229 @@ def select_predictor(
         table[name] = {"median": float(np.median(err)), "mean": float(np.mean(err))}
     choice = min(named, key=lambda k: table[k][statistic])
     return Selection(choice, models[choice], table, models, statistic)
+
+
+# --------------------------------------------------------------------------------------------
+# bundles: a TargetModel as a plain description (frugalrl.models.bundles writes and reads it)
+
+
+def _core_state(core: Any, prefix: str, state: dict[str, torch.Tensor]) -> dict[str, Any]:
+    """Add ``core``'s tensors to ``state`` under ``prefix``; return its JSON description."""
+    if isinstance(core, PersistencePredictor):
+        return {"type": "persistence"}
+    if isinstance(core, LinearPredictor):
+        state[prefix + "weights"] = torch.from_numpy(core.weights.copy())
+        return {"type": "linear", "obs_dim": core.obs_dim, "act_dim": core.act_dim}
+    if isinstance(core, TransitionModel):
+        for k, v in core.state_dict().items():
+            state[prefix + k] = v.detach().cpu()
+        return {
+            "type": "mlp",
+            "dims": core.dims.to_dict(),
+            "network": core.network.to_dict(),
+            "predict_delta": core.predict_delta,
+        }
+    if isinstance(core, ResidualCore):
+        state[prefix + "scale"] = torch.from_numpy(np.asarray(core.scale, dtype=np.float64).copy())
+        return {
+            "type": "residual",
+            "linear": _core_state(core.linear, prefix + "linear.", state),
+            "net": _core_state(core.net, prefix + "net.", state),
+        }
+    if isinstance(core, EnsembleCore):
+        return {
+            "type": "ensemble",
+            "members": [
+                _core_state(m, f"{prefix}members.{i}.", state) for i, m in enumerate(core.members)
+            ],
+        }
+    raise ParameterError(
+        f"cannot save a model core of type {type(core).__name__}; fit it with fit_predictor"
+    )
+
+
+def _core_from(desc: Any, prefix: str, reader: _StateReader) -> Any:
+    where = reader.where
+    if not isinstance(desc, dict):
+        raise DataFormatError(f"{where / META_FILE}: a model core description must be a dict")
+    kind = desc.get("type")
+    if kind == "persistence":
+        return PersistencePredictor()
+    if kind == "linear":
+        obs_dim = _int_field(desc.get("obs_dim"), "obs_dim", where)
+        act_dim = _int_field(desc.get("act_dim"), "act_dim", where)
+        w = reader.take(prefix + "weights").double().numpy()
+        try:
+            return LinearPredictor(np.asarray(w, dtype=np.float64), obs_dim, act_dim)
+        except FrugalError as exc:
+            raise DataFormatError(f"{where}: invalid linear weights: {exc}") from None
+    if kind == "mlp":
+        dims = _dims(desc, "dims", where)
+        try:
+            network = NetworkConfig.from_dict(desc.get("network", {}))
+        except FrugalError as exc:
+            raise DataFormatError(f"{where / META_FILE} has an invalid network: {exc}") from None
+        delta = desc.get("predict_delta")
+        if not isinstance(delta, bool):
+            raise DataFormatError(f"{where / META_FILE} has no boolean 'predict_delta'")
+        tensors = reader.prefixed(prefix)
+        model = _build_fitting(
+            lambda: TransitionModel(
+                dims.obs_dim, dims.act_dim, network=network, predict_delta=delta
+            ),
+            tensors,
+            where,
+            "network",
+        )
+        _load_state(model, tensors, where)
+        return model.eval()
+    if kind == "residual":
+        linear = _core_from(desc.get("linear"), prefix + "linear.", reader)
+        net = _core_from(desc.get("net"), prefix + "net.", reader)
+        scale = reader.take(prefix + "scale").double().numpy()
+        if not isinstance(linear, LinearPredictor) or not isinstance(net, TransitionModel):
+            raise DataFormatError(f"{where / META_FILE}: malformed residual model")
+        if scale.shape != (linear.obs_dim,):
+            raise DataFormatError(f"{where}: the residual scale has shape {scale.shape}")
+        if np.any(scale < 0):
+            raise DataFormatError(f"{where / WEIGHTS_FILE}: the residual scale must be >= 0")
+        if net.dims != TripletDims(linear.obs_dim, linear.act_dim):
+            raise DataFormatError(
+                f"{where / META_FILE}: the residual network's dims differ from its linear part's"
+            )
+        return ResidualCore(linear, net, np.asarray(scale, dtype=np.float64))
+    if kind == "ensemble":
+        members = desc.get("members")
+        if not isinstance(members, list) or len(members) < 2:
+            raise DataFormatError(f"{where / META_FILE}: an ensemble needs >= 2 members")
+        return EnsembleCore(
+            tuple(_core_from(m, f"{prefix}members.{i}.", reader) for i, m in enumerate(members))
+        )
+    raise DataFormatError(f"{where / META_FILE}: unknown model core type {kind!r}")
+
+
+def save_predictor(path: PathLike, model: Any) -> Path:
+    """Save a :class:`TargetModel` as one self-contained bundle directory:
+    ``weights.pt`` (every tensor, one state_dict) and ``meta.json`` (format and version, model
+    class and hyperparameters, dims, normalizer, action encoding, prediction target, the
+    SHA-256 of the weights). NaN or infinite weights are refused."""
+    if not isinstance(model, TargetModel):
+        raise ParameterError(
+            f"model must be a TargetModel (from fit_predictor), got {type(model).__name__}"
+        )
+    state: dict[str, torch.Tensor] = {}
+    core = _core_state(model.core, "core.", state)
+    if any(v.is_floating_point() and not bool(torch.isfinite(v).all()) for v in state.values()):
+        raise NonFiniteError("the model has NaN or infinite weights; retrain it before saving")
+    meta = {
+        "format": PREDICTOR_FORMAT,
+        "spec": model.spec.to_dict(),
+        "label": model.spec.label,
+        "prediction_target": model.prediction_target,
+        "dims": {"obs_dim": model.obs_dim, "act_dim": model.act_dim},
+        "normalizer": None if model.normalizer is None else model.normalizer.to_dict(),
+        "action_encoding": model.action_encoding.to_dict(),
+        "core": core,
+        "info": to_jsonable(dict(model.info)),
+    }
+    return _save(path, state, meta)
+
+
+def _member_kind(core: Any) -> str:
+    """The :data:`PREDICTOR_KINDS` name of one (non-ensemble) core."""
+    if isinstance(core, PersistencePredictor):
+        return "persistence"
+    if isinstance(core, LinearPredictor):
+        return "linear"
+    if isinstance(core, TransitionModel):
+        return "mlp_delta" if core.predict_delta else "mlp"
+    if isinstance(core, ResidualCore):
+        return "linear_residual" if core.net.predict_delta else "residual of an s' network"
+    return type(core).__name__
+
+
+def _input_widths(core: Any) -> tuple[int, int] | None:
+    """``(state, action)`` input widths of one core; None for persistence (no inputs)."""
+    if isinstance(core, LinearPredictor):
+        return core.obs_dim, core.act_dim
+    if isinstance(core, TransitionModel):
+        return core.dims.obs_dim, core.dims.act_dim
+    if isinstance(core, ResidualCore):
+        return core.linear.obs_dim, core.linear.act_dim
+    return None
+
+
+def _check_core(spec: Any, core: Any, widths: tuple[int, int], where: Path) -> None:
+    """The loaded core is what the bundle's spec says: its class (``predict_delta`` included),
+    ensemble size, network shape and input widths."""
+    members = core.members if isinstance(core, EnsembleCore) else (core,)
+    if isinstance(core, EnsembleCore) != (spec.ensemble_size > 1) or len(members) != (
+        spec.ensemble_size
+    ):
+        raise DataFormatError(
+            f"{where / META_FILE}: the spec is {spec.label!r} but the saved core has "
+            f"{len(members)} member(s)"
+        )
+    for member in members:
+        kind = _member_kind(member)
+        if kind != spec.kind:
+            raise DataFormatError(
+                f"{where / META_FILE}: the spec is {spec.kind!r} but the saved core is a "
+                f"{kind!r} model (is predict_delta altered?)"
+            )
+        net = member.net if isinstance(member, ResidualCore) else member
+        if isinstance(net, TransitionModel) and net.network != spec.transition.network:
+            raise DataFormatError(
+                f"{where / META_FILE}: the saved network differs from the spec's network"
+            )
+        got = _input_widths(member)
+        if got is not None and got != widths:
+            raise DataFormatError(
+                f"{where / META_FILE}: the core takes {got[0]} state and {got[1]} action "
+                f"column(s), the bundle gives {widths[0]} and {widths[1]}"
+            )
+
+
+def load_predictor(
+    path: PathLike, *, obs_dim: int | None = None, act_dim: int | None = None
+) -> Any:
+    """Load a bundle written by :func:`save_predictor` as a :class:`TargetModel` (predicting in
+    the env's units with its own normalizer). Anything wrong — missing, oversized or non-regular
+    files, a checksum mismatch of either file, non-integer dims (``2.7``), NaN weights, a
+    malformed normalizer (non-finite, scale <= 0, wrong length), a core other than the spec's
+    class, dims other than the given ``obs_dim`` / ``act_dim`` — raises
+    :class:`DataFormatError`."""
+    directory = Path(path)
+    meta, state = _load(directory, PREDICTOR_FORMAT)
+    dims = _model_dims(meta, directory, obs_dim, act_dim)
+    try:
+        spec = PredictorSpec.from_dict(meta.get("spec"))
+        encoding = ActionEncoding.from_dict(meta.get("action_encoding"))
+        raw_norm = meta.get("normalizer")
+        with np.errstate(all="ignore"):  # huge bounds overflow in the finiteness check's sum
+            normalizer = None if raw_norm is None else TripletNormalizer.from_dict(raw_norm)
+    except FrugalError as exc:
+        raise DataFormatError(f"{directory / META_FILE} is invalid: {exc}") from None
+    for key, want in (("label", spec.label), ("prediction_target", spec.prediction_target)):
+        if meta.get(key) != want:
+            raise DataFormatError(
+                f"{directory / META_FILE}: {key} is {meta.get(key)!r} but its spec says {want!r}"
+            )
+    widths = (dims.obs_dim, _action_width(encoding, dims.act_dim, directory))
+    if normalizer is not None:
+        _check_normalizer(normalizer, widths, directory)
+    reader = _StateReader(state, directory)
+    core = _core_from(meta.get("core"), "core.", reader)
+    unused = sorted(set(state) - reader.used)
+    if unused:
+        raise DataFormatError(
+            f"{directory / WEIGHTS_FILE} holds tensors the model does not use ({unused[:3]})"
+        )
+    _check_core(spec, core, widths, directory)
+    info = meta.get("info", {})
+    if not isinstance(info, dict):
+        raise DataFormatError(f"{directory / META_FILE}: info must be a dict")
+    try:
+        return TargetModel(spec, core, dims.obs_dim, dims.act_dim, normalizer, encoding, info)
+    except FrugalError as exc:
+        raise DataFormatError(f"{directory} holds an inconsistent model: {exc}") from None

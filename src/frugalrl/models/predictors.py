@@ -1,7 +1,7 @@
 """Transition predictors and their prediction error (thesis §4.3.2.1; SPEC §8).
 
 A :class:`Predictor` is anything with ``predict(obs, acts) -> next_obs`` on numpy batches: the
-learned :class:`~frugalrl.transfer.TransitionModel`, and two reference predictors that every
+learned :class:`~frugalrl.models.TransitionModel`, and two reference predictors that every
 prediction-error report sets beside it, fitted on the same data:
 
 - :class:`PersistencePredictor`: ``ŝ' = s`` (on continuous Mountain Car random-exploration data it

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from frugalrl.errors import ParameterError, ShapeError
-from frugalrl.transfer import (
+from frugalrl.models import (
     decode_discrete_actions,
     encode_discrete_actions,
     encoded_action_dim,

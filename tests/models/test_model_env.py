@@ -14,7 +14,7 @@ from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.vec_env import VecEnv
 
 from frugalrl.errors import NonFiniteError, ParameterError, ShapeError
-from frugalrl.transfer import (
+from frugalrl.models import (
     MODEL_ENV_ID,
     IdentityNormalizer,
     ModelEnv,

@@ -1,4 +1,4 @@
-"""Tests of the transfer test-set builders (frugalrl.transfer.testsets)."""
+"""Tests of the test-set builders (frugalrl.models.testsets)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 
 from frugalrl.data.collect import collect
 from frugalrl.errors import ParameterError
-from frugalrl.transfer.testsets import (
+from frugalrl.models.testsets import (
     TEST_SET_NAMES,
     build_test_sets,
     energy_pumping_action,

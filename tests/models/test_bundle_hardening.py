@@ -31,10 +31,10 @@ import torch
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import frugalrl.transfer.io as tio
+import frugalrl.models.bundles as tio
 from frugalrl.data.types import Triplets
 from frugalrl.errors import DataFormatError, FrugalError
-from frugalrl.transfer import (
+from frugalrl.models import (
     ModelEnv,
     NetworkConfig,
     PredictorSpec,
@@ -44,14 +44,16 @@ from frugalrl.transfer import (
     TransitionModelConfig,
     TripletDims,
     fit_predictor,
-    load_mapping,
     load_predictor,
+    save_predictor,
+)
+from frugalrl.models.bundles import _meta_digest
+from frugalrl.transfer import (
+    load_mapping,
     load_transition_model,
     save_mapping,
-    save_predictor,
     save_transition_model,
 )
-from frugalrl.transfer.io import _meta_digest
 from frugalrl.transfer.mapping import Mapping
 from frugalrl.transfer.models import TripletAutoencoder
 

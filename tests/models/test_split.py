@@ -14,8 +14,8 @@ from hypothesis import strategies as st
 from frugalrl.data import Triplets, save_npz
 from frugalrl.data.types import Transitions
 from frugalrl.errors import EmptyDataError, ParameterError
+from frugalrl.models.recommend import Split, split_by_episode
 from frugalrl.transfer.entry import run_transfer
-from frugalrl.transfer.recommend import Split, split_by_episode
 
 
 def _episode_of_row(lengths: list[int]) -> np.ndarray:

@@ -2,7 +2,7 @@
 
 :class:`ModelEnv` (a ``gymnasium.Env``) and :class:`ModelVecEnv` (a stable-baselines3 ``VecEnv``
 stepping many copies in one forward pass) replace the real target dynamics by a
-:class:`~frugalrl.transfer.Predictor` working on normalized triplets, and keep everything else of
+:class:`~frugalrl.models.Predictor` working on normalized triplets, and keep everything else of
 the target task, which §4.3.2.2 assumes known: reward, termination, initial-state distribution,
 observation/action spaces, state bounds and the step limit. These pieces are a :class:`TaskSpec`
 of small batched callables; :func:`mountain_car_task` gives continuous Mountain Car
@@ -22,7 +22,7 @@ One step, from the real (unnormalized) state ``s`` and action ``a``:
    truncation where the ensemble disagreement ``u`` exceeds ``max_disagreement`` (MOPO-style
    protection against policies that exploit model errors).
 
-A model bundle (:class:`~frugalrl.transfer.TargetModel`, :meth:`ModelEnv.load`) carries its
+A model bundle (:class:`~frugalrl.models.TargetModel`, :meth:`ModelEnv.load`) carries its
 normalizer and predicts in the env's units, so it needs none here; a bare network trained on
 normalized rows without its normalizers is refused.
 
@@ -49,7 +49,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvS
 
 from frugalrl._validation import FloatArray, as_float_array
 from frugalrl.errors import NonFiniteError, ParameterError, ShapeError
-from frugalrl.transfer.predictors import Predictor
+from frugalrl.models.predictors import Predictor
 
 __all__ = [
     "MODEL_ENV_ID",
@@ -217,7 +217,7 @@ def mountain_car_task(
 class UncertaintyGuard:
     """Protection against a policy exploiting model errors (MOPO, Yu et al. 2020, eq. 6):
     with an ensemble's disagreement ``u(s, a)`` (see
-    :meth:`frugalrl.transfer.TargetModel.predict_with_disagreement`, normalized units), the
+    :meth:`frugalrl.models.TargetModel.predict_with_disagreement`, normalized units), the
     reward becomes ``r − penalty · u`` and an episode is truncated as soon as ``u`` exceeds
     ``max_disagreement``."""
 
@@ -275,8 +275,8 @@ def _check_normalizers(
     model: Predictor, obs_normalizer: object | None, act_normalizer: object | None
 ) -> None:
     """A bundle carries its normalizer; a bare network trained on normalized rows needs one."""
-    from frugalrl.transfer.models import TransitionModel
-    from frugalrl.transfer.target_models import EnsembleCore, ResidualCore, TargetModel
+    from frugalrl.models.networks import TransitionModel
+    from frugalrl.models.target_models import EnsembleCore, ResidualCore, TargetModel
 
     given = obs_normalizer is not None or act_normalizer is not None
     if isinstance(model, TargetModel):
@@ -421,8 +421,8 @@ class _ModelDynamics:
 class ModelEnv(gym.Env[NDArray[Any], NDArray[Any]]):
     """A ``gymnasium.Env`` whose dynamics are a learned model (see the module docstring).
 
-    ``model``: a :class:`~frugalrl.transfer.Predictor` on normalized rows (e.g. a
-    :class:`~frugalrl.transfer.TransitionModel`); ``task``: reward, termination, start states and
+    ``model``: a :class:`~frugalrl.models.Predictor` on normalized rows (e.g. a
+    :class:`~frugalrl.models.TransitionModel`); ``task``: reward, termination, start states and
     bounds (default :func:`mountain_car_task`); ``max_episode_steps`` overrides the task's.
     """
 
@@ -464,9 +464,9 @@ class ModelEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         max_episode_steps: int | None = None,
         guard: UncertaintyGuard | None = None,
     ) -> ModelEnv:
-        """The env of a saved model bundle (:func:`frugalrl.transfer.save_predictor`), with the
+        """The env of a saved model bundle (:func:`frugalrl.models.save_predictor`), with the
         bundle's own normalizer: correct dynamics in the env's units."""
-        from frugalrl.transfer.io import load_predictor
+        from frugalrl.models.target_models import load_predictor
 
         return cls(
             load_predictor(path), task=task, max_episode_steps=max_episode_steps, guard=guard
@@ -605,7 +605,7 @@ class ModelVecEnv(VecEnv):
         guard: UncertaintyGuard | None = None,
     ) -> ModelVecEnv:
         """``n_envs`` copies of the env of a saved model bundle (its own normalizer)."""
-        from frugalrl.transfer.io import load_predictor
+        from frugalrl.models.target_models import load_predictor
 
         return cls(
             load_predictor(path),
@@ -666,4 +666,4 @@ MODEL_ENV_ID = "frugalrl/ModelEnv-v0"
 """Gymnasium id of :class:`ModelEnv`: ``gymnasium.make(MODEL_ENV_ID, model=..., ...)``."""
 
 if MODEL_ENV_ID not in gym.registry:
-    gym.register(id=MODEL_ENV_ID, entry_point="frugalrl.transfer.model_env:ModelEnv")
+    gym.register(id=MODEL_ENV_ID, entry_point="frugalrl.models.model_env:ModelEnv")

@@ -1,0 +1,131 @@
+"""Learned dynamics models of a target system (thesis §4.3; SPEC §6).
+
+Fit a model of the target's transitions ``(s, a) → s'`` on its triplets and use it in place of
+the system:
+
+- target-model classes (persistence, linear LS, s′/Δs MLPs, linear + residual MLP, bootstrap
+  ensembles) fitted by :func:`fit_predictor` from a :class:`PredictorSpec` into a
+  :class:`TargetModel` that predicts in the env's units, saved as one bundle
+  (:func:`save_predictor` / :func:`load_predictor`, ``ModelEnv.load(dir)``);
+  :func:`select_predictor` and :func:`recommend` choose one on validation data
+  (:func:`episode_split`, :func:`split_by_episode`);
+- the branched-MLP :class:`TransitionModel` of Fig. 4.2 and its training
+  :func:`fit_transition_model` (:class:`TransitionModelConfig`, :class:`NetworkConfig`,
+  :class:`TrainSettings`);
+- :func:`prediction_errors` with the persistence and linear references (§4.3.2.1), and the test
+  sets of :func:`build_test_sets` / :func:`uniform_box_triplets`;
+- :class:`ModelEnv` / :class:`ModelVecEnv` turn a learned model into an environment (continuous
+  Mountain Car reward, termination and start states by default) that stable-baselines3 trains in
+  unchanged; importing this package registers ``ModelEnv`` with Gymnasium as
+  ``frugalrl/ModelEnv-v0``.
+
+The inter-task mappings that produce synthetic target data for these models (GAAN, structured
+maps, GW) are :mod:`frugalrl.transfer`, which builds on this package; nothing here imports it.
+"""
+
+from __future__ import annotations
+
+from frugalrl.models.actions import (
+    decode_discrete_actions,
+    encode_discrete_actions,
+    encoded_action_dim,
+)
+from frugalrl.models.config import NetworkConfig, TrainSettings, TransitionModelConfig
+from frugalrl.models.model_env import (
+    MODEL_ENV_ID,
+    ArrayNormalizer,
+    IdentityNormalizer,
+    ModelEnv,
+    ModelVecEnv,
+    TaskSpec,
+    UncertaintyGuard,
+    mountain_car_task,
+)
+from frugalrl.models.networks import BranchedMLP, TransitionModel, TripletDims
+from frugalrl.models.predictors import (
+    LinearPredictor,
+    PersistencePredictor,
+    Predictor,
+    compare_predictors,
+    fit_linear_model,
+    prediction_errors,
+    reference_predictors,
+)
+from frugalrl.models.recommend import (
+    Candidate,
+    Split,
+    fit_candidates,
+    recommend,
+    split_by_episode,
+    target_only_specs,
+)
+from frugalrl.models.target_models import (
+    PREDICTOR_KINDS,
+    ActionEncoding,
+    PredictorSpec,
+    Selection,
+    TargetModel,
+    episode_split,
+    fit_predictor,
+    load_predictor,
+    save_predictor,
+    select_predictor,
+)
+from frugalrl.models.testsets import (
+    TEST_SET_NAMES,
+    build_test_sets,
+    goal_trajectory_triplets,
+    random_exploration_test_triplets,
+    uniform_box_triplets,
+)
+from frugalrl.models.training import fit_transition_model, pool
+
+__all__ = [
+    "MODEL_ENV_ID",
+    "PREDICTOR_KINDS",
+    "TEST_SET_NAMES",
+    "ActionEncoding",
+    "ArrayNormalizer",
+    "BranchedMLP",
+    "Candidate",
+    "IdentityNormalizer",
+    "LinearPredictor",
+    "ModelEnv",
+    "ModelVecEnv",
+    "NetworkConfig",
+    "PersistencePredictor",
+    "Predictor",
+    "PredictorSpec",
+    "Selection",
+    "Split",
+    "TargetModel",
+    "TaskSpec",
+    "TrainSettings",
+    "TransitionModel",
+    "TransitionModelConfig",
+    "TripletDims",
+    "UncertaintyGuard",
+    "build_test_sets",
+    "compare_predictors",
+    "decode_discrete_actions",
+    "encode_discrete_actions",
+    "encoded_action_dim",
+    "episode_split",
+    "fit_candidates",
+    "fit_linear_model",
+    "fit_predictor",
+    "fit_transition_model",
+    "goal_trajectory_triplets",
+    "load_predictor",
+    "mountain_car_task",
+    "pool",
+    "prediction_errors",
+    "random_exploration_test_triplets",
+    "recommend",
+    "reference_predictors",
+    "save_predictor",
+    "select_predictor",
+    "split_by_episode",
+    "target_only_specs",
+    "uniform_box_triplets",
+]
