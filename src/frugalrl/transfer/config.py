@@ -6,10 +6,8 @@ construction with a docstring per field. The settings it nests — :class:`Train
 :class:`NetworkConfig`, :class:`TransitionModelConfig` — live in :mod:`frugalrl.models.config`
 (the learned dynamics models) and are re-exported here.
 
-Every default is the thesis's (Table 4.2); the optimizer is Adam throughout (the thesis states
-learning rates but not the optimizer; Adam with PyTorch's default β = (0.9, 0.999), ε = 1e-8 is
-what such rates are usually tuned for). Change a value with :func:`dataclasses.replace`.
-``to_dict``/``from_dict`` give a JSON-able form that refuses unknown fields.
+Every default is the thesis's (Table 4.2), with Adam as in :mod:`frugalrl.models.config`. Change
+a value with :func:`dataclasses.replace`; ``to_dict``/``from_dict`` refuse unknown fields.
 """
 
 from __future__ import annotations

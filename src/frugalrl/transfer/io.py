@@ -4,30 +4,9 @@ The bundle format and its checks are :mod:`frugalrl.models.bundles`, shared with
 target-model bundles of :mod:`frugalrl.models` (:func:`save_predictor` /
 :func:`load_predictor`, re-exported here for existing scripts).
 
-Each model is a directory with two files:
-
-- ``weights.pt``: the ``state_dict``, written by ``torch.save`` to memory and then atomically
-  (:func:`frugalrl._io.atomic_write_bytes`), read back with ``torch.load(weights_only=True)``
-  (no pickle code execution);
-- ``meta.json``: format name, format version, dimensions, network shape / config, torch version,
-  the SHA-256 of ``weights.pt`` and (``meta_sha256``) the SHA-256 of its own content: the
-  canonical JSON (sorted keys, no spaces) of every other field. It is written last, so a save
-  interrupted between the two files is caught on load by the checksum instead of loading a
-  mismatched pair, and an edited or damaged ``meta.json`` (a normalizer scaled by 10, a flipped
-  ``predict_delta``) is refused instead of silently changing the predictions.
-
-Both files are read with a size limit (:func:`frugalrl._io.read_bounded`: a symlink to
-``/dev/zero``, a FIFO or a folder is refused before a byte is read), and every value is checked
-on load: dimensions and widths are positive integers and the network they describe is no larger
-than the tensors ``weights.pt`` holds (checked on torch's ``meta`` device, before anything is
-allocated), weights and normalizers are finite with positive scales and the right lengths, flags
-are booleans, and a bundle's model class matches its core.
-
-Every problem on load (missing or unreadable files, a different format or version, a truncated or
-corrupt weights file, an altered ``meta.json``, dimensions other than the caller expects) raises
-:class:`~frugalrl.errors.DataFormatError` naming the file and what to do. Bundles of format
-version 1 (written before ``meta.json`` was checksummed) are refused with that explanation: their
-metadata cannot be verified, so the model has to be saved again.
+Each model is a directory of ``weights.pt`` and a checksummed ``meta.json``, read with size
+limits and value checks; :mod:`frugalrl.models.bundles` describes the format, its checks and the
+:class:`~frugalrl.errors.DataFormatError` every problem on load raises.
 """
 
 from __future__ import annotations
