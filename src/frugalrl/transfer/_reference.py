@@ -1,6 +1,7 @@
 """The reference implementation of Algorithm 3 (thesis §4.3.1): :func:`fit_gaan` as it was before
-the fast training loop of :mod:`frugalrl.transfer._fast`, kept verbatim so the two can be compared
-side by side (``tests/transfer/test_transfer_fast.py``, ``benchmarks/bench_transfer.py
+the fast training loop of :mod:`frugalrl.transfer._fast`, kept as it was (its epoch loop is the
+library's :func:`~frugalrl.models._torch.run_epochs`, which it used to copy) so the two can be
+compared side by side (``tests/transfer/test_transfer_fast.py``, ``benchmarks/bench_transfer.py
 --baseline``). Every minibatch is an autograd forward and backward pass through the four
 ``nn.Module`` s with ``torch.optim.Adam``; the fast loop computes the same quantities with
 hand-written passes. Private: use :func:`frugalrl.transfer.fit_gaan`.
@@ -9,7 +10,7 @@ hand-written passes. Private: use :func:`frugalrl.transfer.fit_gaan`.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -19,15 +20,14 @@ from tqdm.auto import tqdm
 
 from frugalrl._validation import FloatArray
 from frugalrl.data.types import Triplets
-from frugalrl.errors import NonFiniteError, ParameterError, ShapeError
+from frugalrl.errors import ParameterError, ShapeError
 from frugalrl.models._torch import (
     adam,
     check_seed,
     child_seeds,
     frozen,
     make_generator,
-    minibatches,
-    to_numpy,
+    run_epochs,
     to_tensor,
     torch_threads,
 )
@@ -50,49 +50,6 @@ from frugalrl.transfer.train import (
 )
 
 __all__ = ["fit_gaan_reference"]
-
-
-def _run_epochs(
-    optimizer: torch.optim.Optimizer,
-    n: int,
-    batch_size: int,
-    epochs: int,
-    batch_loss: Callable[[torch.Tensor], Sequence[torch.Tensor]],
-    generator: torch.Generator,
-    *,
-    what: str,
-    device: str | torch.device = "cpu",
-    on_epoch: Callable[[], None] | None = None,
-    n_terms: int = 1,
-) -> FloatArray:
-    """Minimize ``batch_loss(indices)[0]`` over ``epochs`` shuffled passes over ``n`` rows.
-
-    ``batch_loss`` returns ``n_terms`` scalar tensors: the first is minimized, all are recorded.
-    Returns (epochs, n_terms) per-epoch means (rows weighted equally). ``on_epoch`` runs before
-    each epoch (e.g. to redraw negatives). Raises :class:`NonFiniteError` as soon as an epoch's
-    recorded values are NaN or infinite.
-    """
-    history: FloatArray = np.empty((epochs, n_terms), dtype=np.float64)
-    for epoch in range(epochs):
-        if on_epoch is not None:
-            on_epoch()
-        total: torch.Tensor | None = None
-        for idx in minibatches(n, batch_size, generator, device):
-            terms = batch_loss(idx)
-            optimizer.zero_grad(set_to_none=True)
-            terms[0].backward()  # type: ignore[no-untyped-call]
-            optimizer.step()
-            record = torch.stack([t.detach() for t in terms]).to(torch.float64) * idx.numel()
-            total = record if total is None else total + record
-        assert total is not None  # n >= 1 is checked by the callers
-        values = to_numpy(total) / n
-        if not np.all(np.isfinite(values)):
-            raise NonFiniteError(
-                f"{what} training diverged (loss {values[0]} in epoch {epoch + 1}); lower its "
-                "learning rate or check that the triplets are normalized"
-            )
-        history[epoch] = values
-    return history
 
 
 def _constant(x: torch.Tensor) -> Callable[[], torch.Tensor]:
@@ -144,7 +101,7 @@ def _fit_discriminator(
             draw()
         started = True
 
-    return _run_epochs(
+    return run_epochs(
         optimizer,
         n,
         settings.batch_size,
@@ -250,7 +207,7 @@ def fit_gaan_reference(
         for it in bar:
             with frozen(model, disc):  # line 9: (4.34) with T̂_T and D̂_T fixed
                 autoencoder.train()
-                ae_hist[it] = _run_epochs(
+                ae_hist[it] = run_epochs(
                     ae_opt,
                     len(source),
                     cfg.autoencoder.batch_size,
