@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 
 from frugalrl.data import random_exploration_triplets
+from frugalrl.models import mountain_car_task
 from frugalrl.models.config import (
     TrainSettings,
     TransitionModelConfig,
@@ -19,13 +20,18 @@ from frugalrl.models.config import (
 from frugalrl.rl import THESIS_DDPG, train_ddpg
 from frugalrl.transfer import ModelEnv, fit_transition_model
 
+MC_TASK = mountain_car_task()
+
 
 def main() -> None:
     real = gym.make("MountainCarContinuous-v0")
     trip = random_exploration_triplets(real, 300, rng=np.random.default_rng(0))
     cfg = TransitionModelConfig(train=TrainSettings(lr=1e-3, batch_size=100, epochs=5))
     model, _ = fit_transition_model(trip, cfg, seed=0)
-    envs = (("learned model (ModelEnv)", ModelEnv(model)), ("real MountainCarContinuous-v0", real))
+    envs = (
+        ("learned model (ModelEnv)", ModelEnv(model, task=MC_TASK)),
+        ("real MountainCarContinuous-v0", real),
+    )
     for name, env in envs:
         t = time.perf_counter()
         train_ddpg(env, THESIS_DDPG, seed=0)

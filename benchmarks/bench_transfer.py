@@ -31,6 +31,7 @@ import torch
 
 from frugalrl._io import atomic_write_json
 from frugalrl.data.types import Triplets
+from frugalrl.models import mountain_car_task
 from frugalrl.transfer import (
     BranchedMLP,
     Discriminator,
@@ -48,6 +49,8 @@ from frugalrl.transfer import (
     prediction_errors,
 )
 from frugalrl.transfer._reference import fit_gaan_reference
+
+MC_TASK = mountain_car_task()
 
 MC_LOW, MC_HIGH = np.array([-1.2, -0.07]), np.array([0.6, 0.07])
 
@@ -362,7 +365,7 @@ def main() -> None:
     obs_norm = BoundsMinMax(MC_LOW, MC_HIGH)
     act_norm = BoundsMinMax(np.array([-1.0]), np.array([1.0]))
     model = result.transition_model
-    env = ModelEnv(model, obs_normalizer=obs_norm, act_normalizer=act_norm)
+    env = ModelEnv(model, obs_normalizer=obs_norm, act_normalizer=act_norm, task=MC_TASK)
     actions = rng.uniform(-1, 1, (5000, 1)).astype(np.float32)
 
     def run_single() -> None:
@@ -376,7 +379,9 @@ def main() -> None:
     results["model_env_steps_per_s"] = {"single": single}
     print(f"ModelEnv: {single:,.0f} steps/s")
     for n_envs in (16, 256):
-        venv = ModelVecEnv(model, n_envs, obs_normalizer=obs_norm, act_normalizer=act_norm, seed=0)
+        venv = ModelVecEnv(
+            model, n_envs, obs_normalizer=obs_norm, act_normalizer=act_norm, seed=0, task=MC_TASK
+        )
         venv.reset()
         steps = 200
         acts = rng.uniform(-1, 1, (steps, n_envs, 1)).astype(np.float32)

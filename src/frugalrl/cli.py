@@ -4,8 +4,10 @@
 ``frugalrl run NAME`` runs one experiment (``--quick``, ``--config FILE.toml``, ``--set
 field=value``, ``--show-config``, ``--allow-large``, ``--seeds N | --seed-list 1,2,3``, ``--out
 DIR``, ``--workers``, ``--backend``, ``--resume``), ``frugalrl irl`` and ``frugalrl transfer`` run
-on the user's own data with the same config and seed options (:mod:`frugalrl.config`), and
-``frugalrl demo`` runs the quick presets of the flagship experiments. Errors in the input end with
+on the user's own data with the same config and seed options (:mod:`frugalrl.config`),
+``frugalrl control --env ID (--model DIR | --data T.npz)`` plans on a learned model of a real
+system and evaluates it on real episodes (:mod:`frugalrl.control.entry`), and ``frugalrl demo``
+runs the quick presets of the flagship experiments. Errors in the input end with
 a one-line message and exit status 2, never a traceback, and nothing is written.
 """
 
@@ -186,6 +188,10 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
 ENTRY_COMMANDS = {
     "irl": ("frugalrl.irl.entry", "sample-aware IRL on your own demonstrations (--config FILE)"),
     "transfer": ("frugalrl.transfer.entry", "fit GAAN mappings from source datasets to a target"),
+    "control": (
+        "frugalrl.control.entry",
+        "model-predictive control of a real env from a learned model (--model or --data)",
+    ),
 }
 
 

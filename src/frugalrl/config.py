@@ -55,7 +55,7 @@ import annotated_types
 import pydantic
 from pydantic import AfterValidator, BeforeValidator, Field, ValidationInfo
 
-from frugalrl.errors import ConfigError, FrugalError
+from frugalrl.errors import ConfigError, FrugalError, ParameterError
 
 __all__ = [
     "MAX_CONFIG_BYTES",
@@ -89,6 +89,7 @@ __all__ = [
     "add_config_arguments",
     "add_seed_arguments",
     "apply_overrides",
+    "check_fields",
     "check_file_types",
     "check_memory",
     "describe",
@@ -1019,3 +1020,28 @@ def describe(config: Any, *, prefix: str = "", width: int = 96, defaults: Any = 
                 docs[f.name], width, initial_indent="    ", subsequent_indent="    "
             )
     return lines
+
+
+def check_fields(config: Any) -> None:
+    """Check every field of the dataclass instance ``config`` against its annotated type (the
+    same rules :func:`validate` applies to files and ``--set``), for configs built directly in
+    Python. Call it from ``__post_init__``; values are checked, never converted (``"3"`` for an
+    int field is refused).
+
+    Raises:
+        ParameterError: the first field whose value breaks its type's rule (one line).
+    """
+    cls = type(config)
+    for name, tp in _hints(cls).items():
+        value = getattr(config, name)
+        if _dataclass_of(tp) is not None and dataclasses.is_dataclass(value):
+            continue  # a nested config checked itself when it was built
+        try:
+            _adapter(tp).validate_python(value, strict=True, context={"allow_large": True})
+        except pydantic.ValidationError as exc:
+            msg = _message(exc.errors()[0]) if exc.errors() else str(exc)
+            raise ParameterError(
+                _one_line(f"{cls.__name__}.{name}: {msg}, got {_short(value)}")
+            ) from None
+        except (FrugalError, ValueError) as exc:
+            raise ParameterError(_one_line(f"{cls.__name__}.{name}: {exc}")) from None

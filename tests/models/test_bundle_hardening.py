@@ -45,6 +45,7 @@ from frugalrl.models import (
     TripletDims,
     fit_predictor,
     load_predictor,
+    mountain_car_task,
     save_predictor,
 )
 from frugalrl.models.bundles import _meta_digest
@@ -57,7 +58,9 @@ from frugalrl.transfer import (
 from frugalrl.transfer.mapping import Mapping
 from frugalrl.transfer.models import TripletAutoencoder
 
-from .conftest import LinearDomains
+from .._domains import LinearDomains
+
+MC_TASK = mountain_car_task()
 
 EXAMPLES = int(os.environ.get("FRUGALRL_FUZZ_EXAMPLES", "40"))
 FUZZ = settings(
@@ -145,7 +148,7 @@ def test_an_edited_normalizer_is_refused(
         load_predictor(d)
     _one_line(info.value)
     with pytest.raises(DataFormatError, match="altered or damaged"):
-        ModelEnv.load(d)
+        ModelEnv.load(d, task=MC_TASK)
 
 
 def _flip(path: tuple[str, ...]) -> Callable[[dict[str, Any]], None]:
@@ -391,7 +394,7 @@ def test_oversized_and_non_regular_files_are_refused(
     (d / "meta.json").unlink()
     (d / "meta.json").symlink_to("/dev/zero")
     with pytest.raises(DataFormatError, match="character device"):
-        ModelEnv.load(d)
+        ModelEnv.load(d, task=MC_TASK)
 
 
 # -- fuzzing: anything in either file loads or is a one-line FrugalError ---------------------------

@@ -22,7 +22,10 @@ from frugalrl.models import (
     NetworkConfig,
     TaskSpec,
     TransitionModel,
+    mountain_car_task,
 )
+
+MC_TASK = mountain_car_task()
 
 LOW, HIGH = np.array([-1.2, -0.07]), np.array([0.6, 0.07])
 
@@ -85,9 +88,14 @@ def rollout(env: gym.Env[Any, Any], seed: int, steps: int) -> tuple[list[Any], l
 def test_oracle_model_env_reproduces_the_real_env(normalized: bool) -> None:
     obs_norm, act_norm = (MinMax(LOW, HIGH), MinMax(np.array([-1.0]), np.array([1.0])))
     if normalized:
-        env = ModelEnv(Oracle(obs_norm, act_norm), obs_normalizer=obs_norm, act_normalizer=act_norm)
+        env = ModelEnv(
+            Oracle(obs_norm, act_norm),
+            obs_normalizer=obs_norm,
+            act_normalizer=act_norm,
+            task=MC_TASK,
+        )
     else:
-        env = ModelEnv(Oracle())
+        env = ModelEnv(Oracle(), task=MC_TASK)
     real = gym.make("MountainCarContinuous-v0")
     for seed in (0, 1):
         traj_m, rew_m = rollout(env, seed, 400)
@@ -100,7 +108,7 @@ def test_oracle_model_env_reproduces_the_real_env(normalized: bool) -> None:
 
 
 def test_step_limit_and_unclipped_action_penalty() -> None:
-    env = ModelEnv(Oracle(), max_episode_steps=3)
+    env = ModelEnv(Oracle(), max_episode_steps=3, task=MC_TASK)
     env.reset(seed=0)
     flags = []
     for _ in range(3):
@@ -111,7 +119,7 @@ def test_step_limit_and_unclipped_action_penalty() -> None:
 
 
 def test_initial_states_follow_the_real_distribution() -> None:
-    env = ModelEnv(Oracle())
+    env = ModelEnv(Oracle(), task=MC_TASK)
     starts = np.array([env.reset(seed=s)[0] for s in range(200)])
     assert np.all((starts[:, 0] >= -0.6) & (starts[:, 0] <= -0.4)) and np.all(starts[:, 1] == 0)
     assert starts[:, 0].std() > 0.04
@@ -126,7 +134,7 @@ def test_states_are_clipped_to_the_bounds() -> None:
         def predict(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
             return np.tile([-5.0, -1.0], (obs.shape[0], 1))
 
-    env = ModelEnv(Wild())
+    env = ModelEnv(Wild(), task=MC_TASK)
     env.reset(seed=0)
     obs, *_ = env.step(np.zeros(1, dtype=np.float32))
     np.testing.assert_allclose(obs, [-1.2, 0.0], atol=1e-7)  # velocity stops at the wall
@@ -145,8 +153,14 @@ def _model() -> TransitionModel:
 def test_check_env_passes_without_warnings() -> None:
     obs_norm, act_norm = MinMax(LOW, HIGH), MinMax(np.array([-1.0]), np.array([1.0]))
     made = [
-        gym.make(MODEL_ENV_ID, model=_model(), obs_normalizer=obs_norm, act_normalizer=act_norm),
-        gym.make(MODEL_ENV_ID, model=Oracle()),
+        gym.make(
+            MODEL_ENV_ID,
+            model=_model(),
+            obs_normalizer=obs_norm,
+            act_normalizer=act_norm,
+            task=MC_TASK,
+        ),
+        gym.make(MODEL_ENV_ID, model=Oracle(), task=MC_TASK),
     ]
     for env in made:
         assert isinstance(env.unwrapped, ModelEnv) and env.unwrapped.spec is not None
@@ -155,7 +169,7 @@ def test_check_env_passes_without_warnings() -> None:
             check_env(env.unwrapped)
     with warnings.catch_warnings():  # also without a spec, skipping only the render-mode probe
         warnings.simplefilter("error")
-        check_env(ModelEnv(Oracle()), skip_render_check=True)
+        check_env(ModelEnv(Oracle(), task=MC_TASK), skip_render_check=True)
 
 
 def test_custom_task_pieces_are_used() -> None:
@@ -184,19 +198,19 @@ def test_custom_task_pieces_are_used() -> None:
 
 def test_bad_use() -> None:
     with pytest.raises(ResetNeeded):
-        ModelEnv(Oracle()).step(np.zeros(1, dtype=np.float32))
+        ModelEnv(Oracle(), task=MC_TASK).step(np.zeros(1, dtype=np.float32))
     with pytest.raises(ShapeError, match="use a model trained for this task"):
-        ModelEnv(TransitionModel(3, 1))
+        ModelEnv(TransitionModel(3, 1), task=MC_TASK)
     with pytest.raises(ParameterError, match="predict"):
-        ModelEnv(object())  # type: ignore[arg-type]
+        ModelEnv(object(), task=MC_TASK)  # type: ignore[arg-type]
     with pytest.raises(ParameterError, match="obs_normalizer"):
-        ModelEnv(Oracle(), obs_normalizer=object())  # type: ignore[arg-type]
+        ModelEnv(Oracle(), obs_normalizer=object(), task=MC_TASK)  # type: ignore[arg-type]
 
     class NaNModel:
         def predict(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
             return np.full_like(obs, np.nan) if obs.shape[0] and obs[0, 0] != 0 else obs
 
-    env = ModelEnv(NaNModel())
+    env = ModelEnv(NaNModel(), task=MC_TASK)
     env.reset(seed=0)
     with pytest.raises(NonFiniteError, match="NaN"):
         env.step(np.zeros(1, dtype=np.float32))
@@ -204,7 +218,7 @@ def test_bad_use() -> None:
     with pytest.raises(ShapeError, match="action"):
         env.step(np.zeros(3, dtype=np.float32))
     with pytest.raises(ParameterError, match="max_episode_steps"):
-        ModelEnv(Oracle(), max_episode_steps=0)
+        ModelEnv(Oracle(), max_episode_steps=0, task=MC_TASK)
 
 
 # ---- vectorized --------------------------------------------------------------------------------
@@ -212,7 +226,7 @@ def test_bad_use() -> None:
 
 def test_vec_env_matches_single_envs_and_autoresets() -> None:
     n = 5
-    venv = ModelVecEnv(Oracle(), n, seed=0, max_episode_steps=30)
+    venv = ModelVecEnv(Oracle(), n, seed=0, max_episode_steps=30, task=MC_TASK)
     assert isinstance(venv, VecEnv) and venv.num_envs == n
     obs = venv.reset()
     assert obs.shape == (n, 2) and obs.dtype == np.float32
@@ -233,17 +247,17 @@ def test_vec_env_matches_single_envs_and_autoresets() -> None:
 
 
 def test_vec_env_seeding_is_reproducible() -> None:
-    a, b = ModelVecEnv(Oracle(), 3), ModelVecEnv(Oracle(), 3)
+    a, b = ModelVecEnv(Oracle(), 3, task=MC_TASK), ModelVecEnv(Oracle(), 3, task=MC_TASK)
     a.seed(42)
     b.seed(42)
     np.testing.assert_array_equal(a.reset(), b.reset())
-    c = ModelVecEnv(Oracle(), 3)
+    c = ModelVecEnv(Oracle(), 3, task=MC_TASK)
     c.seed(43)
     assert not np.array_equal(a.reset(), c.reset())
     assert a.get_attr("max_episode_steps") == [999, 999, 999]
     assert a.env_is_wrapped(gym.Wrapper) == [False] * 3
     with pytest.raises(ParameterError, match="num_envs"):
-        ModelVecEnv(Oracle(), 0)
+        ModelVecEnv(Oracle(), 0, task=MC_TASK)
 
 
 def test_sb3_trains_in_the_vec_env_unchanged() -> None:
@@ -251,7 +265,13 @@ def test_sb3_trains_in_the_vec_env_unchanged() -> None:
 
     ident = IdentityNormalizer()
     venv = ModelVecEnv(
-        _model(), 2, seed=0, max_episode_steps=20, obs_normalizer=ident, act_normalizer=ident
+        _model(),
+        2,
+        seed=0,
+        max_episode_steps=20,
+        obs_normalizer=ident,
+        act_normalizer=ident,
+        task=MC_TASK,
     )
     agent = DDPG(
         "MlpPolicy",

@@ -29,6 +29,7 @@ from frugalrl.models import (
     episode_split,
     fit_predictor,
     load_predictor,
+    mountain_car_task,
     prediction_errors,
     save_predictor,
     select_predictor,
@@ -36,7 +37,9 @@ from frugalrl.models import (
 from frugalrl.models.bundles import _meta_digest
 from frugalrl.models.testsets import uniform_box_triplets
 
-from .conftest import LinearDomains
+from .._domains import LinearDomains
+
+MC_TASK = mountain_car_task()
 
 SMALL = TransitionModelConfig(
     train=TrainSettings(lr=0.003, batch_size=50, epochs=5),
@@ -122,7 +125,7 @@ def test_bundle_round_trip(tmp_path: Path, kind: str, k: int) -> None:
 def test_model_env_from_bundle_equals_in_memory_model(tmp_path: Path, mc_raw: Triplets) -> None:
     model = fit_predictor(spec("mlp_delta"), mc_raw, seed=0)
     save_predictor(tmp_path / "b", model)
-    envs = [ModelEnv(model), ModelEnv.load(tmp_path / "b")]
+    envs = [ModelEnv(model, task=MC_TASK), ModelEnv.load(tmp_path / "b", task=MC_TASK)]
     obs = [e.reset(seed=5)[0] for e in envs]
     np.testing.assert_array_equal(obs[0], obs[1])
     rng = np.random.default_rng(0)
@@ -137,34 +140,37 @@ def test_model_env_from_bundle_equals_in_memory_model(tmp_path: Path, mc_raw: Tr
         model.core,
         obs_normalizer=model.normalizer.obs,
         act_normalizer=model.normalizer.acts,
+        task=MC_TASK,
     )
     o_b, _ = bare.reset(seed=5)
-    o_m, _ = ModelEnv(model).reset(seed=5)
+    o_m, _ = ModelEnv(model, task=MC_TASK).reset(seed=5)
     np.testing.assert_array_equal(o_b, o_m)
 
 
 def test_vec_env_load_accepts_sb3_n_envs(tmp_path: Path, mc_raw: Triplets) -> None:
     model = fit_predictor(spec("linear"), mc_raw, seed=0)
     save_predictor(tmp_path / "b", model)
-    venv = ModelVecEnv.load(tmp_path / "b", n_envs=3, seed=0)
+    venv = ModelVecEnv.load(tmp_path / "b", n_envs=3, seed=0, task=MC_TASK)
     assert venv.num_envs == 3 and venv.reset().shape == (3, 2)
-    assert ModelVecEnv(model, n_envs=2).num_envs == 2
-    assert ModelVecEnv(model).num_envs == 1
+    assert ModelVecEnv(model, n_envs=2, task=MC_TASK).num_envs == 2
+    assert ModelVecEnv(model, task=MC_TASK).num_envs == 1
     with pytest.raises(ParameterError, match="differ"):
-        ModelVecEnv(model, 2, n_envs=3)
+        ModelVecEnv(model, 2, n_envs=3, task=MC_TASK)
     with pytest.raises(ParameterError, match="positive integer"):
-        ModelVecEnv(model, n_envs=0)
+        ModelVecEnv(model, n_envs=0, task=MC_TASK)
 
 
 def test_model_env_refuses_missing_or_doubled_normalizers(mc_raw: Triplets) -> None:
     model = fit_predictor(spec("linear"), mc_raw, seed=0)
     assert model.normalizer is not None
     with pytest.raises(ParameterError, match="carries its own normalizer"):
-        ModelEnv(model, obs_normalizer=model.normalizer.obs)
+        ModelEnv(model, obs_normalizer=model.normalizer.obs, task=MC_TASK)
     with pytest.raises(ParameterError, match="no normalizer"):
-        ModelEnv(TransitionModel(2, 1))
+        ModelEnv(TransitionModel(2, 1), task=MC_TASK)
     ident = IdentityNormalizer()
-    ModelEnv(TransitionModel(2, 1), obs_normalizer=ident, act_normalizer=ident)  # explicit: ok
+    ModelEnv(
+        TransitionModel(2, 1), obs_normalizer=ident, act_normalizer=ident, task=MC_TASK
+    )  # explicit: ok
 
 
 def _rewrite_meta(d: Path, **changes: object) -> None:
@@ -330,7 +336,10 @@ def test_uncertainty_guard_penalizes_and_truncates(mc_raw: Triplets) -> None:
     from frugalrl.models import UncertaintyGuard
 
     ens = fit_predictor(spec("mlp_delta", 3), mc_raw, seed=0)
-    plain, guarded = ModelEnv(ens), ModelEnv(ens, guard=UncertaintyGuard(penalty=10.0))
+    plain, guarded = (
+        ModelEnv(ens, task=MC_TASK),
+        ModelEnv(ens, guard=UncertaintyGuard(penalty=10.0), task=MC_TASK),
+    )
     plain.reset(seed=1)
     guarded.reset(seed=1)
     a = np.array([0.5], dtype=np.float32)
@@ -339,17 +348,21 @@ def test_uncertainty_guard_penalizes_and_truncates(mc_raw: Triplets) -> None:
     _, spread = ens.predict_with_disagreement(np.asarray([plain.reset(seed=1)[0]]), [[0.5]])
     assert spread[0] > 0
     assert s_g[1] == pytest.approx(s_p[1] - 10.0 * spread[0], rel=1e-5)
-    tiny = ModelEnv(ens, guard=UncertaintyGuard(max_disagreement=1e-12))
+    tiny = ModelEnv(ens, guard=UncertaintyGuard(max_disagreement=1e-12), task=MC_TASK)
     tiny.reset(seed=1)
     _, _, terminated, truncated, info = tiny.step(a)
     assert truncated and not terminated and info == {"uncertain": True}
-    venv = ModelVecEnv(ens, n_envs=2, seed=0, guard=UncertaintyGuard(max_disagreement=1e-12))
+    venv = ModelVecEnv(
+        ens, n_envs=2, seed=0, guard=UncertaintyGuard(max_disagreement=1e-12), task=MC_TASK
+    )
     venv.reset()
     venv.step_async(np.zeros((2, 1), dtype=np.float32))
     _, _, dones, infos = venv.step_wait()
     assert dones.all() and all(i["uncertain"] and i["TimeLimit.truncated"] for i in infos)
     single = fit_predictor(spec("linear"), mc_raw, seed=0)
-    ModelEnv(single, guard=UncertaintyGuard())  # a single model has zero disagreement: allowed
+    ModelEnv(
+        single, guard=UncertaintyGuard(), task=MC_TASK
+    )  # a single model has zero disagreement: allowed
     with pytest.raises(ParameterError, match="predict_with_disagreement"):
         ident = IdentityNormalizer()
         ModelEnv(
@@ -357,6 +370,7 @@ def test_uncertainty_guard_penalizes_and_truncates(mc_raw: Triplets) -> None:
             obs_normalizer=ident,
             act_normalizer=ident,
             guard=UncertaintyGuard(penalty=1.0),
+            task=MC_TASK,
         )
     with pytest.raises(ParameterError, match="penalty"):
         UncertaintyGuard(penalty=-1.0)

@@ -6,10 +6,19 @@
 - Normalization: :class:`MinMaxNormalizer`, :class:`ZScoreNormalizer`, :class:`TripletNormalizer`.
 - Storage: :func:`save_npz` / :func:`load_npz` (no pickle), and Minari import/export
   (:func:`to_minari` / :func:`from_minari`, optional ``minari`` extra).
+- Discrete actions as floats: :func:`encode_discrete_actions` / :func:`decode_discrete_actions`.
+- The dataset cache: :func:`exploration_triplets` (random-exploration triplets generated once,
+  stored under :func:`cache_dir`, :mod:`frugalrl.data.cache`).
 """
 
 from __future__ import annotations
 
+from frugalrl.data.actions import (
+    decode_discrete_actions,
+    encode_discrete_actions,
+    encoded_action_dim,
+)
+from frugalrl.data.cache import CacheWarning, cache_dir, cache_path, exploration_triplets
 from frugalrl.data.collect import Policy, SupportsPredict, collect, random_exploration_triplets
 from frugalrl.data.io import FORMAT_VERSION, LoadedDataset, load_npz, save_npz
 from frugalrl.data.minari_io import MissingDependencyError, from_minari, to_minari
@@ -24,6 +33,7 @@ from frugalrl.data.types import Trajectories, Transitions, Triplets
 
 __all__ = [
     "FORMAT_VERSION",
+    "CacheWarning",
     "LoadedDataset",
     "MinMaxNormalizer",
     "MissingDependencyError",
@@ -35,7 +45,13 @@ __all__ = [
     "TripletNormalizer",
     "Triplets",
     "ZScoreNormalizer",
+    "cache_dir",
+    "cache_path",
     "collect",
+    "decode_discrete_actions",
+    "encode_discrete_actions",
+    "encoded_action_dim",
+    "exploration_triplets",
     "from_minari",
     "load_npz",
     "normalizer_from_dict",

@@ -1,10 +1,8 @@
 """Shared pieces of the GAAN instance-transfer experiments (thesis §4.3.2, Figs 4.3-4.7;
 SPEC §6-§8).
 
-- **Datasets by random exploration**, generated once and cached (:func:`exploration_triplets`):
-  uniform random actions from the env's own initial states (:func:`frugalrl.data.
-  random_exploration_triplets`), stored as ``.npz`` under :func:`cache_dir`, keyed by env id, size,
-  seed and episode length, written atomically; a corrupt or mismatched cache file is recomputed.
+- **Datasets by random exploration**, generated once and cached
+  (:func:`frugalrl.data.cache.exploration_triplets`, re-exported here).
 - **Per-domain normalization** (:func:`fit_normalizer`): z-score by default, fitted on the domain's
   training pool (5 000 triplets), the reading of §4.3.2 that matches SPEC §8's persistence figure
   (``docs/transfer.md`` gives the measurements behind the choice).
@@ -14,15 +12,15 @@ SPEC §6-§8).
 - **The thesis's model names** ``T_L^S`` (:func:`model_label`) and the training pools behind them
   (:func:`mixed_training_set`).
 - **Error summaries** with the persistence and linear least-squares references beside every model
-  (:func:`error_summary`, :func:`reference_errors`).
+  (:func:`reference_errors`; :func:`frugalrl.evaluation.protocol.error_summary`, re-exported).
 - **The evaluation protocol** (issue 8 part 3): three test sets (:func:`protocol_test_sets`:
   random exploration, uniform state box, goal-reaching trajectories), the target-model classes
   (:func:`class_specs`), the target-only model chosen on a validation split of the target data
   (:func:`validation_choice`), and per-run summaries aggregated over runs with bootstrap CIs
-  (:func:`set_summaries`, :func:`protocol_table`).
-- **Time to goal** of control policies in the real env (:class:`TimeToGoal`,
-  :func:`time_to_goal`, :func:`evaluate_time_to_goal`): failures are kept, as the step limit and a
-  ``reached = False`` flag, never dropped.
+  (:func:`set_summaries`; :func:`frugalrl.evaluation.protocol.protocol_table` and
+  :func:`~frugalrl.evaluation.protocol.transfer_verdict`, re-exported).
+- **Time to goal** of control policies in the real env (:mod:`frugalrl.evaluation.goal`,
+  re-exported here): failures are kept, as the step limit and a ``reached = False`` flag.
 
 Seeds: every dataset and model seed is derived from the *run* seed (``unit.seed``) and a role
 name (:func:`derive_seed`), so units of the same run share identical data and target-only models.
@@ -30,26 +28,39 @@ name (:func:`derive_seed`), so units of the same run share identical data and ta
 
 from __future__ import annotations
 
-import os
-import warnings
 import zlib
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
-import gymnasium as gym
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from frugalrl._validation import FloatArray
 from frugalrl.config import Count, Epochs, Iterations, Rows
-from frugalrl.data.collect import random_exploration_triplets
-from frugalrl.data.io import load_npz, save_npz
+from frugalrl.data.cache import (
+    CACHE_ENV_VAR,
+    DATASET_CACHE_VERSION,
+    CacheWarning,
+    cache_dir,
+    cache_path,
+    exploration_triplets,
+)
 from frugalrl.data.normalize import TripletNormalizer
 from frugalrl.data.types import Triplets
-from frugalrl.envs.ids import EnvId, make_env, make_vec_env
-from frugalrl.errors import ConfigError, DataFormatError, ParameterError, ShapeError
+from frugalrl.envs.ids import EnvId
+from frugalrl.errors import ConfigError, ParameterError
+from frugalrl.evaluation.goal import (
+    TimeToGoal,
+    evaluate_time_to_goal,
+    time_to_goal,
+)
+from frugalrl.evaluation.protocol import (
+    PROTOCOL_HEADER,
+    error_summary,
+    protocol_table,
+    transfer_verdict,
+)
 from frugalrl.evaluation.stats import seed_ci, seed_ci_label
 
 if TYPE_CHECKING:  # frugalrl.transfer imports torch and stable-baselines3: load it lazily
@@ -100,12 +111,6 @@ __all__ = [
     "validation_choice",
 ]
 
-CACHE_ENV_VAR = "FRUGALRL_CACHE"
-"""Environment variable naming the cache folder (default ``$XDG_CACHE_HOME/frugalrl`` or
-``~/.cache/frugalrl``)."""
-DATASET_CACHE_VERSION = 1
-"""Bumped whenever the way cached datasets are generated changes (old files are then ignored)."""
-
 Normalization = Literal["zscore", "minmax"]
 NegativeScheme = Literal["box_and_shuffled", "box", "shuffled", "encoder"]
 """The choices of :attr:`frugalrl.transfer.GAANConfig.pretrain_negatives` (validated there)."""
@@ -113,10 +118,6 @@ Reduction = Literal["sum", "mean"]
 """The choices of :attr:`frugalrl.transfer.GAANConfig.loss_reduction`."""
 
 _SHORT_NAMES = {"Pendulum-v1": "pend", "CartPole-v1": "cp", "MountainCarContinuous-v0": "mc"}
-
-
-class CacheWarning(UserWarning):
-    """A cached dataset was unreadable or did not match its key and is being recomputed."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -283,102 +284,6 @@ def mixed_training_set(
 
 
 # --------------------------------------------------------------------------------------------
-# cached random-exploration datasets
-
-
-def cache_dir() -> Path:
-    """The cache folder: ``$FRUGALRL_CACHE``, else ``$XDG_CACHE_HOME/frugalrl``, else
-    ``~/.cache/frugalrl``."""
-    explicit = os.environ.get(CACHE_ENV_VAR)
-    if explicit:
-        return Path(explicit).expanduser()
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    base = Path(xdg).expanduser() if xdg else Path.home() / ".cache"
-    return base / "frugalrl"
-
-
-def _cache_key(env_id: str, n: int, seed: int, episode_length: int | None) -> dict[str, Any]:
-    return {
-        "generator": "frugalrl.random_exploration_triplets",
-        "cache_version": DATASET_CACHE_VERSION,
-        "env_id": env_id,
-        "n": int(n),
-        "seed": int(seed),
-        "episode_length": episode_length,
-        "gymnasium_version": gym.__version__,
-    }
-
-
-def cache_path(env_id: str, n: int, seed: int, *, episode_length: int | None = None) -> Path:
-    """Where :func:`exploration_triplets` caches a dataset."""
-    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in env_id)
-    ep = "env" if episode_length is None else str(int(episode_length))
-    name = f"{safe}__n{int(n)}__seed{int(seed)}__ep{ep}__v{DATASET_CACHE_VERSION}.npz"
-    return cache_dir() / "datasets" / name
-
-
-def _encode_actions(env: gym.Env[Any, Any], raw: Triplets) -> Triplets:
-    from frugalrl.models.actions import encode_discrete_actions
-
-    space = env.action_space
-    if isinstance(space, gym.spaces.Discrete):
-        # Index → float code (2 actions: ±1, else one-hot), frugalrl.models.actions.
-        acts = encode_discrete_actions(raw.acts - float(space.start), int(space.n))
-        return Triplets(raw.obs, acts, raw.next_obs)
-    return raw
-
-
-def exploration_triplets(
-    env_id: str,
-    n: int,
-    seed: int,
-    *,
-    episode_length: int | None = None,
-    use_cache: bool = True,
-) -> Triplets:
-    """``n`` random-exploration triplets of ``env_id`` in real units (thesis §4.3.2), with
-    discrete actions encoded as floats (two actions: ``-1``/``+1``).
-
-    Deterministic in ``(env_id, n, seed, episode_length)``. With ``use_cache`` the dataset is read
-    from :func:`cache_path` if present and valid, else generated and written there atomically; an
-    unreadable or mismatched file gives a :class:`CacheWarning` and is regenerated.
-    """
-    _check_count("n", n)
-    key = _cache_key(env_id, n, seed, episode_length)
-    path = cache_path(env_id, n, seed, episode_length=episode_length)
-    if use_cache and path.exists():
-        try:
-            loaded = load_npz(path, kind="triplets")
-            if loaded.metadata != key or not isinstance(loaded.data, Triplets):
-                raise DataFormatError(f"{path} was written for another dataset")
-            if len(loaded.data) != n:
-                raise DataFormatError(f"{path} holds {len(loaded.data)} rows, expected {n}")
-            return loaded.data
-        except DataFormatError as exc:
-            warnings.warn(
-                f"cached dataset {path} is unusable ({exc}); regenerating it",
-                CacheWarning,
-                stacklevel=2,
-            )
-    env = make_env(env_id)
-    try:
-        raw = random_exploration_triplets(
-            env, n, rng=np.random.default_rng(seed), episode_length=episode_length
-        )
-        data = _encode_actions(env, raw)
-    finally:
-        env.close()
-    if use_cache:
-        try:
-            save_npz(path, data, metadata=key)
-        except OSError as exc:  # a read-only cache must not stop the experiment
-            warnings.warn(
-                f"cannot write the dataset cache {path}: {exc}", CacheWarning, stacklevel=2
-            )
-    return data
-
-
-# --------------------------------------------------------------------------------------------
 # the data of one run
 
 
@@ -448,21 +353,6 @@ def shuffled(triplets: Triplets, rng: np.random.Generator) -> Triplets:
 # errors and references
 
 
-def error_summary(errors: ArrayLike) -> dict[str, float]:
-    """Median, quartiles and mean of per-sample errors ``‖T(s, a) − s'‖²`` (§4.3.2.1)."""
-    e = np.asarray(errors, dtype=np.float64).reshape(-1)
-    if e.size == 0:
-        raise ParameterError("no errors to summarize")
-    q25, q50, q75 = np.percentile(e, [25, 50, 75])
-    return {
-        "median": float(q50),
-        "q25": float(q25),
-        "q75": float(q75),
-        "mean": float(np.mean(e)),
-        "n": int(e.size),
-    }
-
-
 def reference_errors(train: Triplets, test: Triplets) -> dict[str, FloatArray]:
     """Per-sample test errors of persistence (``ŝ' = s``) and of the least-squares affine
     model fitted on ``train`` (SPEC §8)."""
@@ -485,139 +375,6 @@ def model_errors(predictor: Predictor, test: Triplets) -> FloatArray:
 def beats(median: float, reference_median: float) -> bool:
     """Whether a model's median error is strictly below a reference's."""
     return bool(median < reference_median)
-
-
-# --------------------------------------------------------------------------------------------
-# time to goal (Fig 4.7)
-
-
-@dataclass(frozen=True, eq=False)
-class TimeToGoal:
-    """Steps to the goal in evaluation episodes; failures are kept, never dropped."""
-
-    steps: NDArray[np.int64]
-    """(n,) steps until the goal, or ``max_steps`` where the goal was not reached."""
-    reached: NDArray[np.bool_]
-    """(n,) True where the episode reached the goal within ``max_steps`` steps."""
-    max_steps: int
-    """Step limit of an evaluation episode (450 in Fig 4.7)."""
-    returns: FloatArray | None = None
-    """(n,) undiscounted real return of each episode (within ``max_steps``), if recorded."""
-
-    @property
-    def n(self) -> int:
-        """Number of episodes."""
-        return int(self.steps.size)
-
-    @property
-    def success_rate(self) -> float:
-        """Fraction of episodes that reached the goal."""
-        return float(np.mean(self.reached))
-
-    @property
-    def median_steps(self) -> float:
-        """Median over all episodes, failures counted as ``max_steps``."""
-        return float(np.median(self.steps))
-
-    @property
-    def median_success_steps(self) -> float | None:
-        """Median over the successful episodes only (None if there are none)."""
-        return float(np.median(self.steps[self.reached])) if self.reached.any() else None
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary."""
-        return {
-            "n": self.n,
-            "max_steps": self.max_steps,
-            "success_rate": self.success_rate,
-            "median_steps": self.median_steps,
-            "median_success_steps": self.median_success_steps,
-            "failures": int(self.n - int(self.reached.sum())),
-        }
-
-
-def time_to_goal(first_goal_step: ArrayLike, max_steps: int) -> TimeToGoal:
-    """Bookkeeping of Fig 4.7: ``first_goal_step[i]`` is the step (1-based) at which episode ``i``
-    reached the goal, or 0 if it did not within ``max_steps``; failures become ``max_steps``
-    with ``reached = False``."""
-    _check_count("max_steps", max_steps)
-    raw = np.asarray(first_goal_step)
-    if raw.ndim != 1:
-        raise ShapeError(f"first_goal_step must be 1-D, got shape {raw.shape}")
-    if raw.size and (not np.all(np.isfinite(raw)) or np.any(raw != np.round(raw))):
-        raise ParameterError("first_goal_step must hold whole step counts")
-    steps = raw.astype(np.int64)
-    if np.any(steps < 0) or np.any(steps > max_steps):
-        raise ParameterError(f"goal steps must lie in 0..{max_steps} (0 = not reached)")
-    reached = steps > 0
-    return TimeToGoal(np.where(reached, steps, max_steps).astype(np.int64), reached, int(max_steps))
-
-
-BatchPolicy = Callable[[NDArray[np.float32]], ArrayLike]
-"""``obs (n, d) -> actions (n, d_a)``."""
-
-
-def _batch_actor(policy: Any) -> BatchPolicy:
-    if hasattr(policy, "predict"):
-        model = policy
-
-        def act(obs: NDArray[np.float32]) -> ArrayLike:
-            action, _ = model.predict(obs, deterministic=True)
-            return np.asarray(action)
-
-        return act
-    if callable(policy):
-        fn: BatchPolicy = policy
-        return fn
-    raise ParameterError(
-        f"policy must be an SB3 model or a callable obs -> action, got {type(policy).__name__}"
-    )
-
-
-def evaluate_time_to_goal(
-    policy: Any,
-    env_id: str,
-    n_episodes: int,
-    *,
-    max_steps: int,
-    seed: int,
-    env_kwargs: Mapping[str, Any] | None = None,
-) -> TimeToGoal:
-    """Run the deterministic ``policy`` for ``n_episodes`` episodes of the real ``env_id`` at
-    once (a synchronous Gymnasium vector env, one batched policy call per step), each cut at
-    ``max_steps`` steps; record the step at which each episode terminated (reached the goal)
-    and each episode's return (``TimeToGoal.returns``).
-
-    Episode ``i`` is reset with seed ``s_i`` drawn from ``default_rng(seed)``, so two policies
-    evaluated with the same seed start from the same states.
-    """
-    _check_count("n_episodes", n_episodes)
-    _check_count("max_steps", max_steps)
-    actor = _batch_actor(policy)
-    envs = make_vec_env(env_id, int(n_episodes), **dict(env_kwargs or {}))
-    try:
-        seeds = np.random.default_rng(seed).integers(0, 2**31 - 1, size=int(n_episodes))
-        # SyncVectorEnv takes one seed per env (the stub says int | None).
-        obs, _ = envs.reset(seed=[int(s) for s in seeds])  # type: ignore[arg-type]
-        first = np.zeros(int(n_episodes), dtype=np.int64)
-        done = np.zeros(int(n_episodes), dtype=np.bool_)
-        returns = np.zeros(int(n_episodes), dtype=np.float64)
-        space = envs.single_action_space
-        for t in range(1, int(max_steps) + 1):
-            action = np.asarray(actor(np.asarray(obs, dtype=np.float32)), dtype=np.float64)
-            if isinstance(space, gym.spaces.Box):
-                action = np.clip(action.reshape(int(n_episodes), -1), space.low, space.high)
-                action = action.astype(space.dtype)
-            obs, reward, terminated, truncated, _ = envs.step(action)
-            returns += np.where(done, 0.0, np.asarray(reward, dtype=np.float64))
-            hit = np.asarray(terminated, dtype=np.bool_) & ~done
-            first[hit] = t
-            done |= np.asarray(terminated, dtype=np.bool_) | np.asarray(truncated, dtype=np.bool_)
-            if done.all():
-                break
-    finally:
-        envs.close()
-    return replace(time_to_goal(first, int(max_steps)), returns=returns)
 
 
 def pooled(arrays: Sequence[ArrayLike]) -> FloatArray:
@@ -756,108 +513,3 @@ def ci_text(values: ArrayLike) -> str:
     if lo is None or hi is None:
         return f"{m:.3g} (n=1, no CI)"
     return f"{m:.3g} ({seed_ci_label(v.size)}: {lo:.3g}-{hi:.3g})"
-
-
-def protocol_table(
-    per_run: Sequence[Mapping[str, Mapping[str, Mapping[str, float]]]],
-    *,
-    statistic: str = "median",
-) -> tuple[dict[str, dict[str, dict[str, Any]]], list[tuple[Any, ...]]]:
-    """Aggregate per-run :func:`set_summaries` over runs: ``{set: {model: {mean, lo, hi, n,
-    beats_persistence, beats_linear}}}`` and table rows ``(test set, model, mean, lo, hi, n,
-    beats persistence, beats linear LS)``. A model beats a reference when its mean over runs of
-    the per-run ``statistic`` is below the reference's. The linear reference is the row named
-    ``"linear LS"``."""
-    out: dict[str, dict[str, dict[str, Any]]] = {}
-    rows: list[tuple[Any, ...]] = []
-    if not per_run:
-        return out, rows
-    for name in per_run[0]:
-        labels = list(per_run[0][name])
-        out[name] = {}
-        for label in labels:
-            vals = [r[name][label][statistic] for r in per_run if label in r.get(name, {})]
-            m, lo, hi = seed_ci(vals)
-            out[name][label] = {"mean": m, "lo": lo, "hi": hi, "n": len(vals)}
-        pers = out[name].get("persistence", {}).get("mean")
-        lin = out[name].get("linear LS", {}).get("mean")
-        for label, s in out[name].items():
-            s["beats_persistence"] = None if pers is None else bool(s["mean"] < pers)
-            s["beats_linear"] = None if lin is None else bool(s["mean"] < lin)
-            rows.append(
-                (
-                    name,
-                    label,
-                    s["mean"],
-                    s["lo"],
-                    s["hi"],
-                    s["n"],
-                    s["beats_persistence"],
-                    s["beats_linear"],
-                )
-            )
-    return out, rows
-
-
-PROTOCOL_HEADER = (
-    "test set",
-    "model",
-    "median error (mean over runs)",
-    "95% bootstrap CI lo",
-    "95% bootstrap CI hi",
-    "runs",
-    "beats persistence",
-    "beats linear LS",
-)
-
-
-def _stat_text(s: Mapping[str, Any]) -> str:
-    if s.get("lo") is None or s.get("hi") is None:
-        return f"{s['mean']:.3g}"
-    return f"{s['mean']:.3g} [{s['lo']:.3g}, {s['hi']:.3g}]"
-
-
-def transfer_verdict(
-    table: Mapping[str, Mapping[str, Any]],
-    target_only: Sequence[str],
-    transfer: Sequence[str],
-) -> dict[str, Any]:
-    """Whether transfer helped on one test set: the best transfer model (lowest mean) against
-    the best target-only model, with persistence and linear LS beside them. "Helped" means
-    the best transfer model's mean is below the best target-only model's; "clearly" means its
-    CI lies entirely below the other's CI as well (CIs over runs)."""
-    only = [m for m in target_only if m in table]
-    trans = [m for m in transfer if m in table]
-    if not only or not trans:
-        raise ParameterError("transfer_verdict needs target-only and transfer models in the table")
-    best_only = min(only, key=lambda m: table[m]["mean"])
-    best_trans = min(trans, key=lambda m: table[m]["mean"])
-    a, b = table[best_trans], table[best_only]
-    helped = bool(a["mean"] < b["mean"])
-    clearly = bool(
-        helped and a.get("hi") is not None and b.get("lo") is not None and a["hi"] < b["lo"]
-    )
-    ratio = float(a["mean"] / b["mean"]) if b["mean"] > 0 else float("inf")
-    pers = table.get("persistence")
-    lin = table.get("linear LS")
-    text = (
-        f"best transfer model {best_trans} {_stat_text(a)} vs best target-only model "
-        f"{best_only} {_stat_text(b)} (ratio {ratio:.3g}): transfer "
-        + (
-            "helped" + (" (CIs apart)" if clearly else " (CIs overlap)")
-            if helped
-            else "did NOT help"
-        )
-        + (f"; persistence {_stat_text(pers)}" if pers else "")
-        + (f"; linear LS {_stat_text(lin)}" if lin else "")
-    )
-    return {
-        "best_transfer": best_trans,
-        "best_target_only": best_only,
-        "ratio": ratio,
-        "helped": helped,
-        "clearly": clearly,
-        "beats_persistence": None if pers is None else bool(a["mean"] < pers["mean"]),
-        "beats_linear": None if lin is None else bool(a["mean"] < lin["mean"]),
-        "text": text,
-    }

@@ -14,10 +14,11 @@ the system:
   :class:`TrainSettings`);
 - :func:`prediction_errors` with the persistence and linear references (§4.3.2.1), and the test
   sets of :func:`build_test_sets` / :func:`uniform_box_triplets`;
-- :class:`ModelEnv` / :class:`ModelVecEnv` turn a learned model into an environment (continuous
-  Mountain Car reward, termination and start states by default) that stable-baselines3 trains in
-  unchanged; importing this package registers ``ModelEnv`` with Gymnasium as
-  ``frugalrl/ModelEnv-v0``.
+- tasks (:class:`TaskSpec`, :func:`task_for`: Mountain Car, Pendulum, the LQG envs, your own):
+  the known reward, termination, start states and bounds, and named planning shapings;
+- :class:`ModelEnv` / :class:`ModelVecEnv` turn a learned model into an environment of its task
+  (given, or recorded in the bundle) that stable-baselines3 trains in unchanged; importing this
+  package registers ``ModelEnv`` with Gymnasium as ``frugalrl/ModelEnv-v0``.
 
 The inter-task mappings that produce synthetic target data for these models (GAAN, structured
 maps, GW) are :mod:`frugalrl.transfer`, which builds on this package; nothing here imports it.
@@ -37,9 +38,9 @@ from frugalrl.models.model_env import (
     IdentityNormalizer,
     ModelEnv,
     ModelVecEnv,
-    TaskSpec,
     UncertaintyGuard,
-    mountain_car_task,
+    recorded_task,
+    resolve_task,
 )
 from frugalrl.models.networks import BranchedMLP, TransitionModel, TripletDims
 from frugalrl.models.predictors import (
@@ -71,6 +72,16 @@ from frugalrl.models.target_models import (
     save_predictor,
     select_predictor,
 )
+from frugalrl.models.tasks import (
+    SHAPINGS,
+    TaskSpec,
+    known_tasks,
+    lqg_task,
+    mountain_car_task,
+    pendulum_task,
+    register_task,
+    task_for,
+)
 from frugalrl.models.testsets import (
     TEST_SET_NAMES,
     build_test_sets,
@@ -83,6 +94,7 @@ from frugalrl.models.training import fit_transition_model, pool
 __all__ = [
     "MODEL_ENV_ID",
     "PREDICTOR_KINDS",
+    "SHAPINGS",
     "TEST_SET_NAMES",
     "ActionEncoding",
     "ArrayNormalizer",
@@ -116,16 +128,23 @@ __all__ = [
     "fit_predictor",
     "fit_transition_model",
     "goal_trajectory_triplets",
+    "known_tasks",
     "load_predictor",
+    "lqg_task",
     "mountain_car_task",
+    "pendulum_task",
     "pool",
     "prediction_errors",
     "random_exploration_test_triplets",
     "recommend",
+    "recorded_task",
     "reference_predictors",
+    "register_task",
+    "resolve_task",
     "save_predictor",
     "select_predictor",
     "split_by_episode",
     "target_only_specs",
+    "task_for",
     "uniform_box_triplets",
 ]

@@ -5,8 +5,9 @@ stepping many copies in one forward pass) replace the real target dynamics by a
 :class:`~frugalrl.models.Predictor` working on normalized triplets, and keep everything else of
 the target task, which §4.3.2.2 assumes known: reward, termination, initial-state distribution,
 observation/action spaces, state bounds and the step limit. These pieces are a :class:`TaskSpec`
-of small batched callables; :func:`mountain_car_task` gives continuous Mountain Car
-(``MountainCarContinuous-v0``, thesis Appendix A.2, eqs. A.12-A.17), the target of §4.3.2.
+(:mod:`frugalrl.models.tasks`: Mountain Car, the target of §4.3.2, Pendulum, the LQG envs, your
+own). The task is the one given, or the one the model records (``TargetModel.info["task"]``);
+a model that records none and is given none is refused, never run as a default task.
 
 One step, from the real (unnormalized) state ``s`` and action ``a``:
 
@@ -33,9 +34,8 @@ the model is assumed to work in real units (:class:`IdentityNormalizer`).
 
 from __future__ import annotations
 
-import functools
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
@@ -50,6 +50,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvS
 from frugalrl._validation import FloatArray, as_float_array
 from frugalrl.errors import NonFiniteError, ParameterError, ShapeError
 from frugalrl.models.predictors import Predictor
+from frugalrl.models.tasks import TaskSpec, mountain_car_task, task_for
 
 __all__ = [
     "MODEL_ENV_ID",
@@ -60,13 +61,11 @@ __all__ = [
     "TaskSpec",
     "UncertaintyGuard",
     "mountain_car_task",
+    "recorded_task",
+    "resolve_task",
 ]
 
 BoolArray = NDArray[np.bool_]
-InitialStateFn = Callable[[np.random.Generator, int], FloatArray]
-RewardFn = Callable[[FloatArray, FloatArray, FloatArray, BoolArray], FloatArray]
-TerminationFn = Callable[[FloatArray], BoolArray]
-ClipStateFn = Callable[[FloatArray], FloatArray]
 
 
 @runtime_checkable
@@ -92,125 +91,6 @@ class IdentityNormalizer:
     def inverse_transform(self, x: FloatArray) -> FloatArray:
         """Return ``x``."""
         return x
-
-
-@dataclass(frozen=True, eq=False)
-class TaskSpec:
-    """The known parts of the target task. Every callable works on batches of rows."""
-
-    obs_low: FloatArray
-    """(d_s,) lower state bounds (also the observation space's)."""
-    obs_high: FloatArray
-    """(d_s,) upper state bounds."""
-    act_low: FloatArray
-    """(d_a,) lower action bounds (also the action space's)."""
-    act_high: FloatArray
-    """(d_a,) upper action bounds."""
-    initial_state: InitialStateFn
-    """``(rng, n) -> (n, d_s)`` draws of the initial-state distribution."""
-    reward: RewardFn
-    """``(s, a, s', terminated) -> (n,)`` rewards; ``a`` as given by the agent (unclipped)."""
-    terminated: TerminationFn
-    """``s' -> (n,)`` bool, True where the episode ends in a terminal state."""
-    clip_state: ClipStateFn | None = None
-    """``s' -> s'`` projection onto valid states; None clips to ``[obs_low, obs_high]``."""
-    max_episode_steps: int = 999
-    """Steps after which an episode is truncated."""
-
-    def __post_init__(self) -> None:
-        for name in ("obs_low", "obs_high", "act_low", "act_high"):
-            arr = as_float_array(name, getattr(self, name), ndim=(0, 1)).reshape(-1).copy()
-            arr.setflags(write=False)
-            object.__setattr__(self, name, arr)
-        if self.obs_low.shape != self.obs_high.shape or np.any(self.obs_low > self.obs_high):
-            raise ShapeError("obs_low and obs_high must have equal shapes with low <= high")
-        if self.act_low.shape != self.act_high.shape or np.any(self.act_low > self.act_high):
-            raise ShapeError("act_low and act_high must have equal shapes with low <= high")
-        for name in ("initial_state", "reward", "terminated"):
-            if not callable(getattr(self, name)):
-                raise ParameterError(f"{name} must be callable")
-        if self.clip_state is not None and not callable(self.clip_state):
-            raise ParameterError("clip_state must be callable or None")
-        steps = self.max_episode_steps
-        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
-            raise ParameterError(f"max_episode_steps must be a positive integer, got {steps!r}")
-
-    @property
-    def obs_dim(self) -> int:
-        """State dimension."""
-        return int(self.obs_low.size)
-
-    @property
-    def act_dim(self) -> int:
-        """Action dimension."""
-        return int(self.act_low.size)
-
-
-# ---- continuous Mountain Car (gymnasium continuous_mountain_car.py; thesis A.12-A.17) ---------
-
-_MC_MIN_POSITION, _MC_MAX_POSITION, _MC_MAX_SPEED = -1.2, 0.6, 0.07
-
-
-def _f32(x: float) -> float:
-    return float(np.float32(x))  # the real env's bounds are float32
-
-
-def _mc_initial_state(rng: np.random.Generator, n: int, *, low: float, high: float) -> FloatArray:
-    out = np.zeros((n, 2))
-    out[:, 0] = rng.uniform(low=low, high=high, size=n)
-    return out
-
-
-def _mc_clip_state(next_obs: FloatArray) -> FloatArray:
-    out = np.array(next_obs, dtype=np.float64, copy=True)
-    out[:, 1] = np.clip(out[:, 1], _f32(-_MC_MAX_SPEED), _f32(_MC_MAX_SPEED))
-    out[:, 0] = np.clip(out[:, 0], _f32(_MC_MIN_POSITION), _f32(_MC_MAX_POSITION))
-    wall = (out[:, 0] <= _f32(_MC_MIN_POSITION)) & (out[:, 1] < 0)
-    out[wall, 1] = 0.0  # the real env stops the car against the left wall
-    return out
-
-
-def _mc_terminated(
-    next_obs: FloatArray, *, goal_position: float, goal_velocity: float
-) -> BoolArray:
-    return np.asarray((next_obs[:, 0] >= goal_position) & (next_obs[:, 1] >= goal_velocity))
-
-
-def _mc_reward(
-    obs: FloatArray, acts: FloatArray, next_obs: FloatArray, terminated: BoolArray
-) -> FloatArray:
-    # (A.16): +100 on reaching the goal, −0.1 a² every step.
-    return np.asarray(100.0 * terminated - 0.1 * acts[:, 0] ** 2, dtype=np.float64)
-
-
-def mountain_car_task(
-    *,
-    goal_position: float = 0.45,
-    goal_velocity: float = 0.0,
-    initial_low: float = -0.6,
-    initial_high: float = -0.4,
-    max_episode_steps: int = 999,
-) -> TaskSpec:
-    """Continuous Mountain Car as in gymnasium's ``MountainCarContinuous-v0``.
-
-    States ``(x, v) ∈ [−1.2, 0.6] × [−0.07, 0.07]`` (A.14), action ``a ∈ [−1, 1]`` (A.15); start at
-    ``x ~ U[−0.6, −0.4]``, ``v = 0``; terminated when ``x ≥ 0.45`` and ``v ≥ goal_velocity``
-    (A.17; the printed "≠" is a typo for reaching the goal); reward ``100·1[terminated] − 0.1 a²``
-    (A.16); velocity and position clipped to their bounds, velocity zeroed against the left wall.
-    """
-    return TaskSpec(
-        obs_low=np.array([_MC_MIN_POSITION, -_MC_MAX_SPEED], dtype=np.float32),
-        obs_high=np.array([_MC_MAX_POSITION, _MC_MAX_SPEED], dtype=np.float32),
-        act_low=np.array([-1.0]),
-        act_high=np.array([1.0]),
-        initial_state=functools.partial(_mc_initial_state, low=initial_low, high=initial_high),
-        reward=_mc_reward,
-        terminated=functools.partial(
-            _mc_terminated, goal_position=goal_position, goal_velocity=goal_velocity
-        ),
-        clip_state=_mc_clip_state,
-        max_episode_steps=max_episode_steps,
-    )
 
 
 @dataclass(frozen=True)
@@ -423,7 +303,8 @@ class ModelEnv(gym.Env[NDArray[Any], NDArray[Any]]):
 
     ``model``: a :class:`~frugalrl.models.Predictor` on normalized rows (e.g. a
     :class:`~frugalrl.models.TransitionModel`); ``task``: reward, termination, start states and
-    bounds (default :func:`mountain_car_task`); ``max_episode_steps`` overrides the task's.
+    bounds (default: the task the model records, :func:`resolve_task`; a model that records none
+    needs one); ``max_episode_steps`` overrides the task's.
     """
 
     metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012 - gymnasium's convention
@@ -438,9 +319,9 @@ class ModelEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         max_episode_steps: int | None = None,
         guard: UncertaintyGuard | None = None,
     ) -> None:
-        task = task if task is not None else mountain_car_task()
+        task = resolve_task(model, task)
         if max_episode_steps is not None:
-            task = _with_steps(task, max_episode_steps)
+            task = task.with_steps(max_episode_steps)
         self._dyn = _ModelDynamics(model, task, obs_normalizer, act_normalizer, guard)
         self.task = task
         self.max_episode_steps = task.max_episode_steps
@@ -468,9 +349,9 @@ class ModelEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         bundle's own normalizer: correct dynamics in the env's units."""
         from frugalrl.models.target_models import load_predictor
 
-        return cls(
-            load_predictor(path), task=task, max_episode_steps=max_episode_steps, guard=guard
-        )
+        model = load_predictor(path)
+        task = resolve_task(model, task, where=f"the model bundle {os.fspath(path)}")
+        return cls(model, task=task, max_episode_steps=max_episode_steps, guard=guard)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -500,18 +381,38 @@ class ModelEnv(gym.Env[NDArray[Any], NDArray[Any]]):
         )
 
 
-def _with_steps(task: TaskSpec, steps: int) -> TaskSpec:
-    return TaskSpec(
-        obs_low=task.obs_low,
-        obs_high=task.obs_high,
-        act_low=task.act_low,
-        act_high=task.act_high,
-        initial_state=task.initial_state,
-        reward=task.reward,
-        terminated=task.terminated,
-        clip_state=task.clip_state,
-        max_episode_steps=steps,
-    )
+def recorded_task(model: Any) -> str | None:
+    """The task name a model records (``TargetModel.info["task"]``, set when it was fitted or
+    saved for a task), or None."""
+    info = getattr(model, "info", None)
+    name = info.get("task") if isinstance(info, Mapping) else None
+    return name if isinstance(name, str) and name else None
+
+
+def resolve_task(model: Any, task: TaskSpec | None, *, where: str = "the model") -> TaskSpec:
+    """``task`` if given, else the built-in spec of the task ``model`` records.
+
+    Raises:
+        ParameterError: no task is given and the model records none, or one with no built-in
+            spec (one line, never a silent default).
+    """
+    if task is not None:
+        if not isinstance(task, TaskSpec):
+            raise ParameterError(f"task must be a TaskSpec, got {type(task).__name__}")
+        return task
+    name = recorded_task(model)
+    if name is None:
+        raise ParameterError(
+            f"{where} records no task: pass task=TaskSpec(...) (e.g. "
+            "frugalrl.models.task_for('MountainCarContinuous-v0'))"
+        )
+    try:
+        return task_for(name)
+    except ParameterError:
+        raise ParameterError(
+            f"{where} records the task {name!r}, which has no built-in spec: pass "
+            "task=TaskSpec(...) or frugalrl.models.register_task it"
+        ) from None
 
 
 class ModelVecEnv(VecEnv):
@@ -539,9 +440,9 @@ class ModelVecEnv(VecEnv):
         guard: UncertaintyGuard | None = None,
     ) -> None:
         num_envs = _env_count(num_envs, n_envs)
-        task = task if task is not None else mountain_car_task()
+        task = resolve_task(model, task)
         if max_episode_steps is not None:
-            task = _with_steps(task, max_episode_steps)
+            task = task.with_steps(max_episode_steps)
         self._dyn = _ModelDynamics(model, task, obs_normalizer, act_normalizer, guard)
         self.task = task
         self.max_episode_steps = task.max_episode_steps
@@ -607,10 +508,11 @@ class ModelVecEnv(VecEnv):
         """``n_envs`` copies of the env of a saved model bundle (its own normalizer)."""
         from frugalrl.models.target_models import load_predictor
 
+        model = load_predictor(path)
         return cls(
-            load_predictor(path),
+            model,
             n_envs=n_envs,
-            task=task,
+            task=resolve_task(model, task, where=f"the model bundle {os.fspath(path)}"),
             max_episode_steps=max_episode_steps,
             seed=seed,
             guard=guard,

@@ -358,6 +358,31 @@ class TargetModel:
         o, a = self._to_model(obs, acts)
         return self._from_model(np.asarray(self.core.predict(o, a), dtype=np.float64))
 
+    @property
+    def task(self) -> str | None:
+        """The task name recorded when the model was fitted (``info["task"]``), or None."""
+        name = self.info.get("task")
+        return name if isinstance(name, str) and name else None
+
+    @property
+    def members(self) -> int:
+        """Number of ensemble members (1 for a single model)."""
+        return len(self.core.members) if isinstance(self.core, EnsembleCore) else 1
+
+    def member_predictions(self, obs: FloatArray, acts: FloatArray) -> FloatArray:
+        """(K, n, d_s) next states of every ensemble member in the env's units (K = 1 for a
+        single model): the trajectory sampling of PETS (Chua et al. 2018) rolls each candidate
+        through one member."""
+        o, a = self._to_model(obs, acts)
+        if isinstance(self.core, EnsembleCore):
+            preds = self.core.member_predictions(o, a)
+        else:
+            preds = np.asarray(self.core.predict(o, a), dtype=np.float64)[None]
+        if self.normalizer is None:
+            return preds
+        k, n, d = preds.shape
+        return self._from_model(preds.reshape(k * n, d)).reshape(k, n, d)
+
     def predict_with_disagreement(
         self, obs: FloatArray, acts: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
@@ -473,8 +498,14 @@ def fit_predictor(
     train_is_normalized: bool = False,
     action_encoding: ActionEncoding | None = None,
     info: Mapping[str, Any] | None = None,
+    task: str | None = None,
 ) -> TargetModel:
     """Fit a model of class ``spec`` on target triplets and return it as a :class:`TargetModel`.
+
+    ``task`` names the task the rows come from (a Gymnasium id with a built-in
+    :class:`~frugalrl.models.TaskSpec`, :func:`~frugalrl.models.task_for`); it is recorded in
+    ``info["task"]`` and the bundle, so that ``ModelEnv.load`` and the planners of
+    :mod:`frugalrl.control` know the reward and termination without being told.
 
     ``train`` is in env units, normalized here by ``normalizer`` (``"zscore"`` / ``"minmax"``:
     fitted on ``train``; a :class:`TripletNormalizer`: applied; None: no normalization), or, with
@@ -507,15 +538,12 @@ def fit_predictor(
         core = EnsembleCore(tuple(members))
     if encoding.scheme != "identity":
         act_dim = train.act_dim  # env actions: the index column
-    return TargetModel(
-        spec,
-        core,
-        data.obs_dim,
-        act_dim,
-        norm,
-        encoding,
-        dict(info or {"train_rows": len(train)}),
-    )
+    meta = dict(info or {"train_rows": len(train)})
+    if task is not None:
+        if not isinstance(task, str) or not task:
+            raise ParameterError(f"task must be a task name (a Gymnasium id), got {task!r}")
+        meta["task"] = task
+    return TargetModel(spec, core, data.obs_dim, act_dim, norm, encoding, meta)
 
 
 # --------------------------------------------------------------------------------------------

@@ -68,7 +68,6 @@ import math
 import os
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -87,21 +86,25 @@ from frugalrl.config import (
     seeds_from_args,
     validate,
 )
-from frugalrl.data.io import load_npz, save_npz
+from frugalrl.data.io import save_npz
 from frugalrl.data.normalize import TripletNormalizer
-from frugalrl.data.types import Trajectories, Transitions, Triplets
-from frugalrl.envs.ids import check_env_id
+from frugalrl.data.types import Triplets
 from frugalrl.errors import (
     ConfigError,
-    DataFormatError,
     EmptyDataError,
     FrugalError,
     ParameterError,
-    ShapeError,
 )
 from frugalrl.models._torch import check_seed, child_seeds
 from frugalrl.models.predictors import prediction_errors
-from frugalrl.models.recommend import fit_candidates, recommend, split_by_episode
+from frugalrl.models.recommend import fit_candidates, recommend
+from frugalrl.models.target_data import (
+    MINARI_PREFIX,
+    Domain,
+    load_domain,
+    split_target,
+)
+from frugalrl.models.target_data import episode_lengths as _episode_lengths  # noqa: F401
 from frugalrl.models.target_models import fit_predictor, save_predictor
 from frugalrl.models.training import (
     fit_transition_model,
@@ -120,9 +123,6 @@ __all__ = [
     "main",
     "run_transfer",
 ]
-
-MINARI_PREFIX = "minari:"
-"""Prefix of a Minari dataset id given as ``--source`` / ``--target``."""
 
 PathLike = str | os.PathLike[str]
 
@@ -186,108 +186,7 @@ def _check_device_available(device: str) -> None:
 
 
 # --------------------------------------------------------------------------------------------
-# loading datasets
-
-
-@dataclass(frozen=True, eq=False)
-class Domain:
-    """One loaded, normalized domain dataset."""
-
-    name: str
-    """Short name (file stem or Minari id), unique among the inputs."""
-    origin: str
-    """What the user passed (path or ``minari:ID``)."""
-    triplets: Triplets
-    """Normalized triplets."""
-    normalizer: TripletNormalizer | None
-    """The normalizer saved with the data (None: to be fitted)."""
-    episode_lengths: tuple[int, ...] | None = None
-    """Rows per episode, in order, where the data mark episodes (None: unknown)."""
-    env_id: str | None = None
-    """The Gymnasium env the data come from, if the metadata name it (``"env_id"``)."""
-
-
-def _as_triplets(data: object, where: str) -> Triplets:
-    if isinstance(data, Triplets):
-        return data
-    if isinstance(data, Transitions):
-        return data.triplets()
-    if isinstance(data, Trajectories):
-        if len(data) == 0:
-            raise EmptyDataError(f"{where} holds no episodes; it needs at least one triplet")
-        return data.flatten().triplets()
-    raise DataFormatError(f"{where} holds {type(data).__name__}, not a frugalrl dataset")
-
-
-def _episode_lengths(data: object) -> tuple[int, ...] | None:
-    """Rows per episode: from Trajectories, or from the episode-end flags of Transitions."""
-    if isinstance(data, Trajectories):
-        return tuple(len(e) for e in data.episodes) or None
-    if isinstance(data, Transitions) and len(data):
-        ends = np.flatnonzero(np.asarray(data.terminated) | np.asarray(data.truncated))
-        if ends.size == 0 or ends[-1] != len(data) - 1:
-            ends = np.append(ends, len(data) - 1)
-        return tuple(int(x) for x in np.diff(np.concatenate([[-1], ends])))
-    return None
-
-
-def _name_of(spec: str) -> str:
-    raw = spec[len(MINARI_PREFIX) :] if spec.startswith(MINARI_PREFIX) else Path(spec).stem
-    safe = "".join(c if c.isalnum() or c in "-_." else "-" for c in raw).strip("-.")
-    return safe or "dataset"
-
-
-def load_domain(spec: PathLike, *, role: str, allow_import: bool = False) -> Domain:
-    """Load a dataset as (possibly normalized) triplets: an ``.npz`` path, or ``minari:ID``.
-
-    ``role`` ("source 1", "target", ...) names the dataset in error messages. Raises
-    :class:`DataFormatError` for unreadable files, :class:`EmptyDataError` for datasets without
-    rows, :class:`ShapeError` for a saved normalizer of other dimensions than the data.
-    """
-    text = os.fspath(spec)
-    where = f"the {role} dataset {text!r}"
-    normalizer: TripletNormalizer | None = None
-    env_id: str | None = None
-    if text.startswith(MINARI_PREFIX):
-        from frugalrl.data.minari_io import from_minari
-
-        dataset_id = text[len(MINARI_PREFIX) :]
-        if not dataset_id:
-            raise ParameterError(f"{where}: give a Minari dataset id after {MINARI_PREFIX!r}")
-        minari_data = from_minari(dataset_id)
-        triplets = _as_triplets(minari_data, where)
-        lengths = _episode_lengths(minari_data)
-    else:
-        loaded = load_npz(text)
-        triplets = _as_triplets(loaded.data, where)
-        lengths = _episode_lengths(loaded.data)
-        meta_env = loaded.metadata.get("env_id")
-        if meta_env is not None:
-            # The id is made into an env later (the uniform-box test set): an unregistered or
-            # "module:Env" id would import code, so it is refused here, before anything runs.
-            env_id = check_env_id(
-                meta_env, allow_import=allow_import, what=f"{where}: its metadata env_id"
-            )
-        norm = loaded.normalizer
-        if norm is not None:
-            if not isinstance(norm, TripletNormalizer):
-                raise DataFormatError(
-                    f"{where} carries a {type(norm).__name__}; a triplet dataset needs a "
-                    "TripletNormalizer (one for states, one for actions) or none"
-                )
-            if norm.obs.dim != triplets.obs_dim or norm.acts.dim != triplets.act_dim:
-                raise ShapeError(
-                    f"{where}: its saved normalizer is for states of dimension {norm.obs.dim} and "
-                    f"actions of dimension {norm.acts.dim}, but the data has "
-                    f"{triplets.obs_dim} and {triplets.act_dim}; save the data with the "
-                    "normalizer fitted on it"
-                )
-            if loaded.metadata.get("normalized") is False:
-                triplets = norm.transform(triplets)
-            normalizer = norm
-    if len(triplets) == 0:
-        raise EmptyDataError(f"{where} has no rows; it needs at least one triplet")
-    return Domain(_name_of(text), text, triplets, normalizer, lengths, env_id)
+# loading datasets (frugalrl.models.target_data)
 
 
 def _unique_names(domains: Sequence[Domain]) -> list[str]:
@@ -298,17 +197,6 @@ def _unique_names(domains: Sequence[Domain]) -> list[str]:
         seen[d.name] = n
         out.append(d.name if n == 1 else f"{d.name}_{n}")
     return out
-
-
-def _summary(errors: np.ndarray) -> dict[str, float]:
-    q25, q50, q75 = np.percentile(errors, [25, 50, 75])
-    return {
-        "median": float(q50),
-        "q25": float(q25),
-        "q75": float(q75),
-        "mean": float(np.mean(errors)),
-        "n": int(errors.size),
-    }
 
 
 # --------------------------------------------------------------------------------------------
@@ -361,18 +249,9 @@ def run_transfer(
     names = _unique_names(srcs)
     n = len(tgt.triplets)
     split_seed, model_seed, gaan_seed, mixed_seed = child_seeds(seed, 4)
-    split = split_by_episode(n, tgt.episode_lengths, frac, rng=np.random.default_rng(split_seed))
-    train_raw = tgt.triplets[split.train]
-    val_raw, test_raw = tgt.triplets[split.val], tgt.triplets[split.test]
-    if tgt.normalizer is not None:
-        t_norm, t_norm_from = tgt.normalizer, "saved with the data"
-        train, val, test = train_raw, val_raw, test_raw
-    else:
-        t_norm, t_norm_from = (
-            TripletNormalizer.from_data(train_raw, kind="zscore"),
-            ("z-score fitted on the target training split"),
-        )
-        train, val, test = (t_norm.transform(x) for x in (train_raw, val_raw, test_raw))
+    parts = split_target(tgt, frac, rng=np.random.default_rng(split_seed))
+    split, t_norm, t_norm_from = parts.split, parts.normalizer, parts.normalizer_source
+    train, val, test = parts.train, parts.val, parts.test
     src_sets: list[Triplets] = []
     src_info: list[dict[str, Any]] = []
     for name, d in zip(names, srcs, strict=True):
@@ -425,6 +304,7 @@ def run_transfer(
             "synthetic_sources": [names[i] for i in chosen.synthetic],
             "seed": seed,
         },
+        task=_known_task(tgt.env_id),
     )
     model_labels = [c.label for c in candidates if c.label not in ("persistence", "linear LS")]
 
@@ -518,6 +398,13 @@ def run_transfer(
     atomic_write_json(out_dir / "results.json", report)
     atomic_write_text(out_dir / "summary.md", _summary_md(report))
     return report
+
+
+def _known_task(env_id: str | None) -> str | None:
+    """``env_id`` if it has a built-in task spec (the bundle records it), else None."""
+    from frugalrl.models.tasks import known_tasks
+
+    return env_id if env_id is not None and env_id in known_tasks() else None
 
 
 def _uniform_box(

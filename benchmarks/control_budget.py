@@ -1,0 +1,168 @@
+"""Real-system results of model-predictive control per real transition (issue 16; indicative).
+
+    python benchmarks/control_budget.py mc-static  [--seeds 2] [--episodes 5] [--out FILE]
+    python benchmarks/control_budget.py mc-refit   [--seeds 2] [--episodes 6] [--out FILE]
+    python benchmarks/control_budget.py pendulum   [--seeds 2] [--episodes 10] [--out FILE]
+    python benchmarks/control_budget.py pendulum-sac [--steps 20000] [--out FILE]
+
+``mc-static``: MountainCarContinuous-v0; a model fitted once on L random-exploration rows
+(episodes of 10 uniform actions from the env's reset, :func:`frugalrl.data.cache.
+exploration_triplets`), CEM on it with the default :class:`~frugalrl.control.PlannerConfig`,
+for each L, model class and shaping; ``episodes`` real episodes per seed.
+``mc-refit``: the same from L = 50 rows, refitting after every real episode
+(:func:`frugalrl.control.online.control_with_refits`).
+``pendulum``: Pendulum-v1 from L random rows (episodes of 200 uniform torques), horizon 30.
+``pendulum-sac``: SB3 SAC on the real Pendulum-v1 (the model-free yardstick), final return.
+Every line printed is one measured result; ``--out`` appends them as JSON lines.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from frugalrl.control import MPCPolicy, PlannerConfig, run_episodes, summarize_episodes
+from frugalrl.control.online import control_with_refits
+from frugalrl.data.cache import exploration_triplets
+from frugalrl.models import NetworkConfig, PredictorSpec, TransitionModelConfig, fit_predictor
+from frugalrl.models.tasks import task_for
+
+SMALL = TransitionModelConfig(network=NetworkConfig(branch_hidden=(32,), trunk_hidden=(64,)))
+KINDS = {
+    "linear": PredictorSpec("linear"),
+    "mlp_delta_small": PredictorSpec("mlp_delta", transition=SMALL),
+    "mlp_delta": PredictorSpec("mlp_delta"),
+    "ensemble_small": PredictorSpec("mlp_delta", transition=SMALL, ensemble_size=5),
+}
+
+
+def _emit(out: str | None, record: dict[str, Any]) -> None:
+    print(json.dumps(record), flush=True)
+    if out:
+        with open(out, "a", encoding="utf-8") as fh:
+            fh.write(json.dumps(record) + "\n")
+
+
+def _static(
+    env_id: str, rows: Any, kind: str, shaping: str, cfg: PlannerConfig, seed: int, episodes: int
+) -> dict[str, Any]:
+    env = gym.make(env_id)
+    model = fit_predictor(KINDS[kind], rows, seed=seed, task=env_id)
+    task = task_for(env_id, shaping=shaping)
+    t0 = time.perf_counter()
+    batch = run_episodes(MPCPolicy(model, task, cfg, seed=seed), env, episodes, seed=1000 + seed)
+    s = summarize_episodes(batch, can_terminate=env_id.startswith("MountainCar"))
+    return {
+        "env": env_id,
+        "L": len(rows),
+        "model": kind,
+        "objective": task.objective,
+        "seed": seed,
+        "episodes": episodes,
+        "success_rate": s["success_rate"],
+        "steps": s["steps"],
+        "mean_return": round(s["mean_return"], 2),
+        "plan_ms_median": round(s["plan_ms_median"], 1),
+        "wall_s": round(time.perf_counter() - t0, 1),
+    }
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("what", choices=["mc-static", "mc-refit", "pendulum", "pendulum-sac"])
+    p.add_argument("--seeds", type=int, default=2)
+    p.add_argument("--episodes", type=int, default=None)
+    p.add_argument("--steps", type=int, default=20000)
+    p.add_argument("--sizes", default=None, help="comma-separated L values")
+    p.add_argument("--kinds", default=None, help="comma-separated model classes")
+    p.add_argument("--shapings", default=None, help="comma-separated shapings")
+    p.add_argument("--out", default=None)
+    a = p.parse_args()
+    torch.set_num_threads(1)
+    mc = "MountainCarContinuous-v0"
+    if a.what == "mc-static":
+        sizes = [int(x) for x in (a.sizes or "20,50,300").split(",")]
+        for kind in (a.kinds or "linear,mlp_delta_small").split(","):
+            for shaping in (a.shapings or "height,energy").split(","):
+                for L in sizes:
+                    for seed in range(a.seeds):
+                        rows = exploration_triplets(mc, L, seed, episode_length=10, use_cache=False)
+                        _emit(
+                            a.out,
+                            _static(
+                                mc, rows, kind, shaping, PlannerConfig(), seed, a.episodes or 5
+                            ),
+                        )
+    elif a.what == "mc-refit":
+        for kind in (a.kinds or "mlp_delta_small").split(","):
+            for seed in range(a.seeds):
+                rows = exploration_triplets(mc, 50, seed, episode_length=10, use_cache=False)
+                env = gym.make(mc)
+                t0 = time.perf_counter()
+                shaping = (a.shapings or "height").split(",")[0]
+                recs, _, batch = control_with_refits(
+                    env,
+                    task_for(mc, shaping=shaping),
+                    rows,
+                    spec=KINDS[kind],
+                    episodes=a.episodes or 6,
+                    seed=seed,
+                )
+                _emit(
+                    a.out,
+                    {
+                        "env": mc,
+                        "mode": "refit after every episode",
+                        "L0": 50,
+                        "model": kind,
+                        "objective": task_for(mc, shaping=shaping).objective,
+                        "seed": seed,
+                        "episodes": [[r.model_rows, r.steps, r.success] for r in recs],
+                        "plan_ms_median": round(float(np.median(batch.plan_seconds)) * 1e3, 1),
+                        "wall_s": round(time.perf_counter() - t0, 1),
+                    },
+                )
+    elif a.what == "pendulum":
+        pend = "Pendulum-v1"
+        cfg = PlannerConfig(horizon=30)
+        for kind in (a.kinds or "mlp_delta_small").split(","):
+            for L in [int(x) for x in (a.sizes or "2000").split(",")]:
+                for seed in range(a.seeds):
+                    rows = exploration_triplets(pend, L, seed, use_cache=False)
+                    _emit(a.out, _static(pend, rows, kind, "none", cfg, seed, a.episodes or 10))
+    else:
+        from stable_baselines3 import SAC
+        from stable_baselines3.common.evaluation import evaluate_policy
+
+        for seed in range(a.seeds):
+            env = gym.make("Pendulum-v1")
+            t0 = time.perf_counter()
+            agent = SAC("MlpPolicy", env, seed=seed, verbose=0, device="cpu")
+            agent.learn(total_timesteps=a.steps)
+            mean, std = evaluate_policy(
+                agent, gym.make("Pendulum-v1"), n_eval_episodes=a.episodes or 20
+            )
+            _emit(
+                a.out,
+                {
+                    "env": "Pendulum-v1",
+                    "agent": "SB3 SAC (defaults)",
+                    "seed": seed,
+                    "real_transitions": a.steps,
+                    "mean_return": round(float(mean), 2),
+                    "std": round(float(std), 2),
+                    "wall_s": round(time.perf_counter() - t0, 1),
+                },
+            )
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    main()

@@ -1,0 +1,437 @@
+"""Sampling-based model-predictive control on learned models (SPEC §6; issue 16).
+
+At every real step the planner searches action sequences ``a_{0:H}`` that maximize the planned
+return under the model and applies the first action (receding horizon):
+
+    R(a_{0:H}) = Σ_{t<H} γ^t r(s_t, a_t, s_{t+1}) · alive_t  +  γ^H V(s_H) · alive_H
+                 − β Σ_{t<H} u(s_t, a_t),
+    s_{t+1} = clip_state(f(s_t, clip(a_t))),
+
+with the task's reward ``r`` and termination (a terminated rollout earns nothing more:
+``alive``), the task's terminal value ``V`` only if a shaping was chosen
+(:mod:`frugalrl.models.tasks`), and, with an ensemble, PETS' trajectory sampling (each candidate
+through one member for the whole horizon, Chua et al. 2018) and the disagreement penalty ``β u``.
+
+- :func:`planned_returns`: R for a batch of N sequences — the whole cost of planning: one model
+  call on N rows per horizon step.
+- :func:`cem_refit` / :func:`mppi_refit`: the two updates of the sampling distribution.
+- :class:`MPCPolicy`: the controller, warm-started by shifting the previous plan; it has
+  stable-baselines3's ``predict(obs, state, episode_start, deterministic)``, so SB3's
+  ``evaluate_policy`` and :func:`frugalrl.control.run_episodes` run it unchanged.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from frugalrl._validation import FloatArray
+from frugalrl.control.config import PlannerConfig
+from frugalrl.errors import NonFiniteError, ParameterError, ShapeError
+from frugalrl.models.model_env import resolve_task
+from frugalrl.models.predictors import Predictor
+from frugalrl.models.tasks import TaskSpec
+
+__all__ = ["MPCPolicy", "ModelRollout", "cem_refit", "mppi_refit", "planned_returns"]
+
+
+def _clip_to(x: FloatArray, low: FloatArray, high: FloatArray) -> FloatArray:
+    return np.clip(x, low, high)
+
+
+MemberFn = Callable[[FloatArray, FloatArray], FloatArray]
+
+
+def _affine_of(normalizer: Any, dim: int) -> tuple[FloatArray, FloatArray]:
+    """``(m, s)`` with ``normalizer.transform(x) == (x − m) / s`` (z-score and min-max are both
+    affine per column), read off the normalizer at 0 and 1."""
+    f0 = np.asarray(normalizer.transform(np.zeros((1, dim))), dtype=np.float64)[0]
+    f1 = np.asarray(normalizer.transform(np.ones((1, dim))), dtype=np.float64)[0]
+    scale = 1.0 / (f1 - f0)
+    return -f0 * scale, scale
+
+
+_NUMPY_ACTIVATIONS: dict[str, Callable[[FloatArray], FloatArray]] = {
+    "ReLU": lambda x: np.maximum(x, 0.0),
+    "Tanh": np.tanh,
+}
+
+
+def _numpy_layers(
+    seq: Any,
+) -> list[tuple[FloatArray, FloatArray, Callable[[FloatArray], FloatArray] | None]] | None:
+    import torch
+
+    layers: list[tuple[FloatArray, FloatArray, Callable[[FloatArray], FloatArray] | None]] = []
+    for module in seq:
+        if isinstance(module, torch.nn.Linear):
+            w = module.weight.detach().cpu().numpy().astype(np.float64).T
+            b = module.bias.detach().cpu().numpy().astype(np.float64)
+            layers.append((w, b, None))
+        elif type(module).__name__ in _NUMPY_ACTIVATIONS and layers:
+            w, b, _ = layers[-1]
+            layers[-1] = (w, b, _NUMPY_ACTIVATIONS[type(module).__name__])
+        else:
+            return None
+    return layers
+
+
+def _run_layers(layers: Any, x: FloatArray) -> FloatArray:
+    for w, b, act in layers:
+        x = x @ w + b
+        if act is not None:
+            x = act(x)
+    return x
+
+
+def _numpy_net(core: Any) -> Callable[[FloatArray, FloatArray], FloatArray] | None:
+    """A small transition network evaluated in float64 numpy (the planner's hot path: one
+    call per horizon step on a few hundred rows, where torch's per-call overhead dominates);
+    None for activations other than ReLU/tanh."""
+    branches = [_numpy_layers(b) for b in core.net.branches]
+    trunk = _numpy_layers(core.net.trunk)
+    if trunk is None or any(b is None for b in branches):
+        return None
+    b_s, b_a = branches
+    delta = core.predict_delta
+
+    def net(o: FloatArray, a: FloatArray) -> FloatArray:
+        hidden = np.concatenate([_run_layers(b_s, o), _run_layers(b_a, a)], axis=1)
+        out = _run_layers(trunk, hidden)
+        return o + out if delta else out
+
+    return net
+
+
+def _core_fn(core: Any) -> Callable[[FloatArray, FloatArray], FloatArray] | None:
+    """A check-free ``(s, a) -> s'`` of one model core on normalized rows, or None."""
+    from frugalrl.models.networks import TransitionModel
+    from frugalrl.models.predictors import LinearPredictor, PersistencePredictor
+    from frugalrl.models.target_models import ResidualCore
+
+    if isinstance(core, PersistencePredictor):
+        return lambda o, a: o
+    if isinstance(core, LinearPredictor):
+        w = np.asarray(core.weights)
+        ws, wa, c = w[: core.obs_dim], w[core.obs_dim : -1], w[-1]
+        return lambda o, a: o @ ws + a @ wa + c
+    if isinstance(core, TransitionModel):
+        fast = _numpy_net(core)
+        if fast is not None:
+            return fast
+        import torch
+
+        def net(o: FloatArray, a: FloatArray) -> FloatArray:
+            with torch.inference_mode():
+                out = core(
+                    torch.from_numpy(o.astype(np.float32)), torch.from_numpy(a.astype(np.float32))
+                )
+            result: FloatArray = out.numpy().astype(np.float64)
+            return result
+
+        return net
+    if isinstance(core, ResidualCore):
+        lin, res = _core_fn(core.linear), _core_fn(core.net)
+        if lin is None or res is None:
+            return None
+        scale = np.asarray(core.scale)
+        return lambda o, a: lin(o, a) + scale * (res(o, a) - o)
+    return None
+
+
+def _affine_members(
+    members: Any, om: FloatArray, osc: FloatArray, am: FloatArray, asc: FloatArray
+) -> MemberFn:
+    """Linear members with their normalizer folded in: ``s' = s Wₛ + a Wₐ + c`` in env units
+    (the same map as normalize → ``[s, a, 1] W`` → denormalize, in two matrix products)."""
+    ws, wa, cs = [], [], []
+    for m in members:
+        w = np.asarray(m.weights)
+        w_s, w_a, c = w[: m.obs_dim], w[m.obs_dim : -1], w[-1]
+        ws.append(w_s / osc[:, None] * osc[None, :])
+        wa.append(w_a / asc[:, None] * osc[None, :])
+        cs.append((c - (om / osc) @ w_s - (am / asc) @ w_a) * osc + om)
+    if len(members) == 1:
+        w_s1, w_a1, c1 = ws[0], wa[0], cs[0]
+        return lambda s, a: (s @ w_s1 + a @ w_a1 + c1)[None]
+    w_sk, w_ak, ck = np.stack(ws), np.stack(wa), np.stack(cs)[:, None, :]
+    return lambda s, a: s @ w_sk + a @ w_ak + ck
+
+
+def _member_fn(model: Any) -> tuple[MemberFn, int]:
+    """``(s, a) -> (K, N, d_s)`` member predictions in env units, and K.
+
+    A :class:`~frugalrl.models.TargetModel` with continuous actions is compiled into check-free
+    array code (the same arithmetic as its ``predict``); anything else is called as it is."""
+    from frugalrl.models.predictors import LinearPredictor
+    from frugalrl.models.target_models import EnsembleCore, TargetModel
+
+    if isinstance(model, TargetModel) and model.action_encoding.scheme == "identity":
+        members = model.core.members if isinstance(model.core, EnsembleCore) else (model.core,)
+        fns = [_core_fn(m) for m in members]
+        if all(f is not None for f in fns):
+            if model.normalizer is None:
+                om, osc = np.zeros(model.obs_dim), np.ones(model.obs_dim)
+                am, asc = np.zeros(model.act_dim), np.ones(model.act_dim)
+            else:
+                om, osc = _affine_of(model.normalizer.obs, model.obs_dim)
+                am, asc = _affine_of(model.normalizer.acts, model.act_dim)
+            ready = [f for f in fns if f is not None]
+            if all(isinstance(m, LinearPredictor) for m in members):
+                return _affine_members(members, om, osc, am, asc), len(members)
+
+            def compiled(s: FloatArray, a: FloatArray) -> FloatArray:
+                o_n, a_n = (s - om) / osc, (a - am) / asc
+                return np.stack([f(o_n, a_n) for f in ready]) * osc + om
+
+            return compiled, len(ready)
+    if callable(getattr(model, "member_predictions", None)):
+        k = getattr(model, "members", 1)
+        return model.member_predictions, (k if isinstance(k, int) and k >= 1 else 1)
+    return (lambda s, a: np.asarray(model.predict(s, a), dtype=np.float64)[None]), 1
+
+
+class ModelRollout:
+    """A model inside a task, stepped for N candidates at once (env units throughout).
+
+    ``model`` predicts next states in the env's units (a :class:`~frugalrl.models.TargetModel`,
+    an ensemble, or any ``predict(obs, acts)`` in env units); ``task`` gives reward,
+    termination, bounds and the optional terminal value."""
+
+    def __init__(self, model: Predictor, task: TaskSpec) -> None:
+        self.model = model
+        self.task = task
+        self._fn, self.members = _member_fn(model)
+        self._low, self._high = task.act_low, task.act_high
+        self._obs_low = task.obs_low.astype(np.float64)
+        self._obs_high = task.obs_high.astype(np.float64)
+
+    def step(
+        self, s: FloatArray, a: FloatArray, member: NDArray[np.intp] | None
+    ) -> tuple[FloatArray, FloatArray]:
+        """Next states (N, d_s) and disagreement (N,) (zeros for a single model) for actions
+        ``a`` already inside the bounds. Non-finite predictions are not checked here (they
+        propagate into the returns, which :func:`planned_returns` checks once)."""
+        preds = self._fn(s, a)
+        if self.members > 1:
+            spread = np.linalg.norm(preds.std(axis=0), axis=1)
+            nxt = preds.mean(axis=0) if member is None else preds[member, self._rows(s)]
+        else:
+            nxt, spread = preds[0], self._zeros(s)
+        if self.task.clip_state is not None:
+            return np.asarray(self.task.clip_state(nxt), dtype=np.float64), spread
+        return np.minimum(np.maximum(nxt, self._obs_low), self._obs_high), spread
+
+    def _rows(self, s: FloatArray) -> NDArray[np.intp]:
+        return np.arange(s.shape[0])
+
+    def _zeros(self, s: FloatArray) -> FloatArray:
+        return np.zeros(s.shape[0])
+
+
+def planned_returns(
+    rollout: ModelRollout,
+    s0: FloatArray,
+    actions: FloatArray,
+    *,
+    discount: float = 1.0,
+    member: NDArray[np.intp] | None = None,
+    disagreement_penalty: float = 0.0,
+) -> FloatArray:
+    """The planned return R (module docstring) of N action sequences ``actions`` (N, H, d_a)
+    from the state ``s0`` (d_s,); ``member`` (N,) assigns each sequence an ensemble member
+    (None: the ensemble mean)."""
+    n, horizon, _ = actions.shape
+    task = rollout.task
+    actions = np.minimum(np.maximum(actions, task.act_low), task.act_high)
+    s = np.repeat(np.asarray(s0, dtype=np.float64).reshape(1, -1), n, axis=0)
+    alive = np.ones(n)
+    total = np.zeros(n)
+    weight = 1.0
+    for t in range(horizon):
+        a = actions[:, t]
+        nxt, spread = rollout.step(s, a, member)
+        term = task.terminated(nxt)
+        r = task.reward(s, a, nxt, term)
+        if disagreement_penalty:
+            r = r - disagreement_penalty * spread
+        total += (weight * alive) * r
+        alive = alive * ~term
+        s = nxt
+        weight *= discount
+    if task.terminal_value is not None:
+        total += weight * alive * np.asarray(task.terminal_value(s), dtype=np.float64).reshape(n)
+    if not (np.isfinite(total).all() and np.isfinite(s).all()):  # NaN states propagate to s_H
+        raise NonFiniteError(
+            "the planned returns are NaN or infinite: the model predicted NaN or infinite next "
+            "states (retrain it or check its inputs), or the task's reward is not finite"
+        )
+    return total
+
+
+def cem_refit(
+    samples: FloatArray, returns: FloatArray, elites: int
+) -> tuple[FloatArray, FloatArray]:
+    """Mean and standard deviation (H, d_a) of the ``elites`` best sequences."""
+    k = min(int(elites), returns.size)
+    best = np.argpartition(-returns, k - 1)[:k]
+    chosen = samples[best]
+    return chosen.mean(axis=0), chosen.std(axis=0)
+
+
+def mppi_refit(samples: FloatArray, returns: FloatArray, temperature: float) -> FloatArray:
+    """The return-weighted mean sequence (H, d_a): weights ``exp((R − max R) / (λ·std R))``."""
+    spread = float(returns.std())
+    scale = temperature * (spread if spread > 1e-12 else 1.0)
+    w = np.exp((returns - returns.max()) / scale)
+    w /= w.sum()
+    out: FloatArray = np.tensordot(w, samples, axes=1)
+    return out
+
+
+class MPCPolicy:
+    """A receding-horizon controller that plans on a learned model (see the module docstring).
+
+    Args:
+        model: predicts next states in the env's units (a :class:`~frugalrl.models.TargetModel`
+            bundle, an ensemble for trajectory sampling, or any ``predict(obs, acts)``).
+        task: the task planned for; None takes the task the model records.
+        config: the planner's settings (:class:`PlannerConfig`).
+        seed: seed of the sampling (same seed → same actions).
+    """
+
+    def __init__(
+        self,
+        model: Predictor,
+        task: TaskSpec | None = None,
+        config: PlannerConfig | None = None,
+        *,
+        seed: int | np.random.Generator | None = 0,
+    ) -> None:
+        if not isinstance(model, Predictor):
+            raise ParameterError(f"model must have predict(obs, acts), got {type(model).__name__}")
+        self.task = resolve_task(model, task)
+        self.config = config if config is not None else PlannerConfig()
+        if not isinstance(self.config, PlannerConfig):
+            raise ParameterError(f"config must be a PlannerConfig, got {type(config).__name__}")
+        self.rollout = ModelRollout(model, self.task)
+        for attr, want in (("obs_dim", self.task.obs_dim), ("act_dim", self.task.act_dim)):
+            have = getattr(model, attr, want)
+            if isinstance(have, int) and have != want:
+                raise ShapeError(
+                    f"the model has {attr}={have} but the task {self.task.name!r} has "
+                    f"{attr}={want}; use a model fitted on this task's data"
+                )
+        probe = np.asarray(
+            model.predict(np.zeros((1, self.task.obs_dim)), np.zeros((1, self.task.act_dim)))
+        )
+        if probe.shape != (1, self.task.obs_dim):
+            raise ShapeError(
+                f"the model predicts next states of shape {probe.shape[1:]} for the task's "
+                f"{self.task.obs_dim}-dimensional states; use a model fitted for this task"
+            )
+        self.rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+        low, high = self.task.act_low, self.task.act_high
+        finite = np.isfinite(low) & np.isfinite(high)
+        with np.errstate(invalid="ignore"):  # inf − inf where a bound is infinite
+            self._center = np.where(finite, (low + high) / 2, 0.0)
+            self._scale = np.where(finite, (high - low) / 2, 1.0)
+        self._means: list[FloatArray | None] = []
+        self.plan_seconds: list[float] = []
+        """Wall time of every :meth:`plan` call (seconds)."""
+        self.last_planned_return: float = float("nan")
+        """Planned return of the last plan's mean sequence (its model's estimate)."""
+
+    # -- SB3 policy interface ---------------------------------------------------------------------
+
+    def reset(self) -> None:
+        """Forget the warm starts (call at the start of every episode)."""
+        self._means = []
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[NDArray[np.float32], None]:
+        """SB3's policy call: ``(actions, None)`` for one observation (d_s,) or a batch
+        (n, d_s); ``episode_start[i]`` restarts env ``i``'s warm start. The plan is stochastic
+        through the planner's own generator either way; ``deterministic`` is accepted for SB3."""
+        obs = np.asarray(observation, dtype=np.float64)
+        single = obs.ndim == 1
+        batch = obs.reshape(1, -1) if single else obs
+        if batch.ndim != 2 or batch.shape[1] != self.task.obs_dim:
+            raise ShapeError(
+                f"expected observations with {self.task.obs_dim} entries, got shape {obs.shape}"
+            )
+        if len(self._means) != batch.shape[0]:
+            self._means = [None] * batch.shape[0]
+        starts = (
+            np.zeros(batch.shape[0], dtype=bool)
+            if episode_start is None
+            else np.asarray(episode_start, dtype=bool).reshape(-1)
+        )
+        acts = np.empty((batch.shape[0], self.task.act_dim), dtype=np.float32)
+        for i, s in enumerate(batch):
+            if starts.size == batch.shape[0] and starts[i]:
+                self._means[i] = None
+            acts[i], self._means[i] = self._plan_from(s, self._means[i])
+        return (acts[0] if single else acts), None
+
+    def plan(self, obs: Any) -> NDArray[np.float32]:
+        """The action for one observation, continuing the current episode's warm start."""
+        action, _ = self.predict(np.asarray(obs, dtype=np.float64).reshape(-1))
+        return action
+
+    # -- one control step -----------------------------------------------------------------------
+
+    def _plan_from(
+        self, s: FloatArray, warm: FloatArray | None
+    ) -> tuple[NDArray[np.float32], FloatArray]:
+        if not np.all(np.isfinite(s)):
+            raise NonFiniteError(f"the observation {s.tolist()} is NaN or infinite")
+        cfg, task = self.config, self.task
+        t0 = time.perf_counter()
+        h, d_a = cfg.horizon, task.act_dim
+        if warm is None:
+            mean = np.broadcast_to(self._center, (h, d_a)).copy()
+        else:
+            mean = np.concatenate([warm[1:], warm[-1:]], axis=0)
+        std = np.broadcast_to(cfg.init_std * self._scale, (h, d_a)).copy()
+        floor = cfg.min_std * self._scale
+        member = None
+        if self.rollout.members > 1 and cfg.trajectory_sampling:
+            member = self.rng.integers(0, self.rollout.members, size=cfg.samples)
+        a = cfg.smoothing
+        kept: FloatArray | None = None
+        for _ in range(cfg.iterations):
+            noise = self.rng.standard_normal((cfg.samples, h, d_a))
+            seqs = _clip_to(mean + std * noise, task.act_low, task.act_high)
+            seqs[0] = _clip_to(mean, task.act_low, task.act_high)  # the current mean competes
+            if kept is not None:  # CEM: last iteration's elites compete again (iCEM)
+                seqs[1 : 1 + kept.shape[0]] = kept
+            ret = planned_returns(
+                self.rollout,
+                s,
+                seqs,
+                discount=cfg.discount,
+                member=member,
+                disagreement_penalty=cfg.disagreement_penalty,
+            )
+            if cfg.planner == "cem":
+                new_mean, new_std = cem_refit(seqs, ret, cfg.elites)
+                keep = min(cfg.elites, cfg.samples - 1)
+                kept = seqs[np.argpartition(-ret, keep - 1)[:keep]]
+                std = np.maximum(a * std + (1 - a) * new_std, floor)
+            else:
+                new_mean = mppi_refit(seqs, ret, cfg.temperature)
+            mean = a * mean + (1 - a) * new_mean
+            self.last_planned_return = float(ret[0])
+        mean = _clip_to(mean, task.act_low, task.act_high)
+        self.plan_seconds.append(time.perf_counter() - t0)
+        return mean[0].astype(np.float32), mean
