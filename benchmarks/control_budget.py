@@ -78,6 +78,9 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("what", choices=["mc-static", "mc-refit", "pendulum", "pendulum-sac"])
     p.add_argument("--seeds", type=int, default=2)
+    p.add_argument(
+        "--first-seed", type=int, default=0, help="seeds first-seed .. first-seed+seeds-1"
+    )
     p.add_argument("--episodes", type=int, default=None)
     p.add_argument("--steps", type=int, default=20000)
     p.add_argument("--sizes", default=None, help="comma-separated L values")
@@ -92,7 +95,7 @@ def main() -> None:
         for kind in (a.kinds or "linear,mlp_delta_small").split(","):
             for shaping in (a.shapings or "height,energy").split(","):
                 for L in sizes:
-                    for seed in range(a.seeds):
+                    for seed in range(a.first_seed, a.first_seed + a.seeds):
                         rows = exploration_triplets(mc, L, seed, episode_length=10, use_cache=False)
                         _emit(
                             a.out,
@@ -102,7 +105,7 @@ def main() -> None:
                         )
     elif a.what == "mc-refit":
         for kind in (a.kinds or "mlp_delta_small").split(","):
-            for seed in range(a.seeds):
+            for seed in range(a.first_seed, a.first_seed + a.seeds):
                 rows = exploration_triplets(mc, 50, seed, episode_length=10, use_cache=False)
                 env = gym.make(mc)
                 t0 = time.perf_counter()
@@ -134,14 +137,14 @@ def main() -> None:
         cfg = PlannerConfig(horizon=30)
         for kind in (a.kinds or "mlp_delta_small").split(","):
             for L in [int(x) for x in (a.sizes or "2000").split(",")]:
-                for seed in range(a.seeds):
+                for seed in range(a.first_seed, a.first_seed + a.seeds):
                     rows = exploration_triplets(pend, L, seed, use_cache=False)
                     _emit(a.out, _static(pend, rows, kind, "none", cfg, seed, a.episodes or 10))
     else:
         from stable_baselines3 import SAC
         from stable_baselines3.common.evaluation import evaluate_policy
 
-        for seed in range(a.seeds):
+        for seed in range(a.first_seed, a.first_seed + a.seeds):
             env = gym.make("Pendulum-v1")
             t0 = time.perf_counter()
             agent = SAC("MlpPolicy", env, seed=seed, verbose=0, device="cpu")

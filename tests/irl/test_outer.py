@@ -130,8 +130,10 @@ def test_grid_refine_improves_on_the_grid() -> None:
 
 def test_all_starts_infinite_raises(random_problem: Callable[..., IRLProblem]) -> None:
     p = random_problem(0, d_s=1, d_a=1, concave=False)
-    with pytest.raises(InfeasibleError, match="every start"):
+    with pytest.raises(InfeasibleError, match="every start") as info:
         solve_irl(p, starts=[(np.ones(3) / 3, 0.0)])
+    message = str(info.value)  # says where it started and how to start elsewhere (issue 18)
+    assert "γ=0" in message and "start_theta" in message and "starts=" in message
     grid = potential_grid(p, [0.0, 0.5], np.ones((1, 3)) / 3)
     assert np.all(grid.status == STATUS_CODES["unbounded"]) and "unbounded" in grid.reasons
     with pytest.raises(InfeasibleError, match="infinite at every grid point"):

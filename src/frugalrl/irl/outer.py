@@ -639,8 +639,13 @@ def solve_irl(
         runs.append(_descend(problem, th0, g0, opts, which))
     finals = _finals(runs)
     if not np.any(np.isfinite(finals)):
+        tried = ", ".join(f"(θ={np.round(th, 3).tolist()}, γ={g:.3g})" for th, g in checked)
         raise InfeasibleError(
-            "F is infinite at every start point: " + "; ".join(r.reason for r in runs)
+            "F is infinite at every start point: "
+            + "; ".join(r.reason for r in runs)
+            + f". Tried {tried}; start where F is finite: [solver] start_theta and start_gamma "
+            "in a frugalrl irl config, starts=[(theta, gamma)] in Python, or method = "
+            '"grid_refine", which starts from the best point of a grid'
         )
     checks: list[IRLValidation | None] = [_validate_run(problem, r) for r in runs]
     pick = _pick(problem, opts, finals, checks)
