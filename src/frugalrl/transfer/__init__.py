@@ -69,6 +69,7 @@ from frugalrl.models.target_models import (
 )
 from frugalrl.models.training import fit_transition_model, pool, transition_loss
 from frugalrl.transfer.config import GAANConfig
+from frugalrl.transfer.corrections import SourceCorrection, fit_pooled, fit_source_correction
 from frugalrl.transfer.gw import GWConfig
 from frugalrl.transfer.io import (
     load_mapping,
@@ -123,6 +124,7 @@ __all__ = [
     "Predictor",
     "PredictorSpec",
     "Selection",
+    "SourceCorrection",
     "StructuredMapping",
     "StructuredMappingConfig",
     "TargetModel",
@@ -145,7 +147,9 @@ __all__ = [
     "fit_linear_model",
     "fit_mapping",
     "fit_multi_source",
+    "fit_pooled",
     "fit_predictor",
+    "fit_source_correction",
     "fit_structured",
     "fit_transition_model",
     "load_mapping",
