@@ -93,7 +93,10 @@ def test_example_config_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture
     s, a = np.array([[0.5]]), np.array([[-0.3]])
     assert reward.gamma == pytest.approx(0.0, abs=1e-9)
     assert np.isfinite(reward(s, a)).all()
-    assert "θ*" in (out / "summary.md").read_text()
+    summary = (out / "summary.md").read_text()
+    assert "θ*" in summary
+    # the step count is not called "iterations" beside the iteration cap (issue 18)
+    assert f"| outer loop | {loaded.n_iterations} accepted steps" in summary
 
 
 def test_minimal_config_defaults_and_output_dir(

@@ -844,7 +844,8 @@ def _summary_md(cfg: IRLRunConfig, out: IRLRunOutput, files: list[str]) -> str:
         f"| η* (worst learner compatible with (3.55)) | {np.round(r.eta, 4).tolist()} |",
         f"| F* = max distance to the expert | {r.value:.4g} |",
         f"| λ* | {r.multiplier:.4g} |",
-        f"| outer loop | {r.n_iterations} iterations, converged: {r.converged} |",
+        f"| outer loop | {r.n_iterations} accepted steps (joint and γ-only; max_iter caps the "
+        f"outer iterations, each up to two steps), converged: {r.converged} |",
         f"| stop reason | {r.stop_reason} |",
         f"| validation | {'—' if r.validation is None else r.validation.message} |",
         "",

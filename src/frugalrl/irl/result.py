@@ -190,7 +190,9 @@ class IRLResult:
     stop_reason: str
     """Why the outer loop stopped."""
     n_iterations: int
-    """Accepted outer iterations of the best start."""
+    """Accepted steps of the best start: every outer iteration takes a joint (θ, γ) step and,
+    with ``OuterOptions.gamma_steps``, a γ-only step, so this can be up to twice the outer
+    iterations that ``max_iter`` caps."""
     history: IRLHistory
     """Iterates of the best start."""
     start_points: FloatArray
