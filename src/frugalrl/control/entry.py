@@ -344,7 +344,7 @@ def run_control(
                         progress=progress,
                         label=f"control {env_id}",
                     )
-            summary = _finite(summarize_episodes(batch, can_terminate=can_terminate, seed=seed))
+            summary = summarize_episodes(batch, can_terminate=can_terminate, seed=seed)
             if refits is not None:
                 summary["refits"] = refits
                 summary["real_transitions_total"] = refits[-1]["model_rows"] + refits[-1]["steps"]
@@ -411,18 +411,6 @@ def _report(
         },
         "seconds": round(seconds, 3),
     }
-
-
-def _finite(value: Any) -> Any:
-    """``value`` with NaN and infinite floats as None (JSON has no infinity: the bootstrap CI
-    of a single episode is (−∞, ∞), i.e. unknown)."""
-    if isinstance(value, Mapping):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_finite(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def _figure_png(batch: EpisodeBatch, env_id: str, can_terminate: bool) -> bytes:

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 from frugalrl._validation import FloatArray
 from frugalrl.control.config import PlannerConfig
 from frugalrl.errors import NonFiniteError, ParameterError, ShapeError
-from frugalrl.models.model_env import resolve_task
+from frugalrl.models.model_env import check_model_fits_task, resolve_task
 from frugalrl.models.predictors import Predictor
 from frugalrl.models.tasks import TaskSpec
 
@@ -206,7 +206,6 @@ class ModelRollout:
         self.model = model
         self.task = task
         self._fn, self.members = _member_fn(model)
-        self._low, self._high = task.act_low, task.act_high
         self._obs_low = task.obs_low.astype(np.float64)
         self._obs_high = task.obs_high.astype(np.float64)
 
@@ -219,18 +218,12 @@ class ModelRollout:
         preds = self._fn(s, a)
         if self.members > 1:
             spread = np.linalg.norm(preds.std(axis=0), axis=1)
-            nxt = preds.mean(axis=0) if member is None else preds[member, self._rows(s)]
+            nxt = preds.mean(axis=0) if member is None else preds[member, np.arange(s.shape[0])]
         else:
-            nxt, spread = preds[0], self._zeros(s)
+            nxt, spread = preds[0], np.zeros(s.shape[0])
         if self.task.clip_state is not None:
             return np.asarray(self.task.clip_state(nxt), dtype=np.float64), spread
         return np.minimum(np.maximum(nxt, self._obs_low), self._obs_high), spread
-
-    def _rows(self, s: FloatArray) -> NDArray[np.intp]:
-        return np.arange(s.shape[0])
-
-    def _zeros(self, s: FloatArray) -> FloatArray:
-        return np.zeros(s.shape[0])
 
 
 def planned_returns(
@@ -277,10 +270,14 @@ def cem_refit(
     samples: FloatArray, returns: FloatArray, elites: int
 ) -> tuple[FloatArray, FloatArray]:
     """Mean and standard deviation (H, d_a) of the ``elites`` best sequences."""
-    k = min(int(elites), returns.size)
-    best = np.argpartition(-returns, k - 1)[:k]
-    chosen = samples[best]
+    chosen = samples[_best(returns, elites)]
     return chosen.mean(axis=0), chosen.std(axis=0)
+
+
+def _best(returns: FloatArray, k: int) -> NDArray[np.intp]:
+    """Indices of the ``k`` largest returns (in no particular order)."""
+    k = min(int(k), returns.size)
+    return np.argpartition(-returns, k - 1)[:k]
 
 
 def mppi_refit(samples: FloatArray, returns: FloatArray, temperature: float) -> FloatArray:
@@ -319,21 +316,7 @@ class MPCPolicy:
         if not isinstance(self.config, PlannerConfig):
             raise ParameterError(f"config must be a PlannerConfig, got {type(config).__name__}")
         self.rollout = ModelRollout(model, self.task)
-        for attr, want in (("obs_dim", self.task.obs_dim), ("act_dim", self.task.act_dim)):
-            have = getattr(model, attr, want)
-            if isinstance(have, int) and have != want:
-                raise ShapeError(
-                    f"the model has {attr}={have} but the task {self.task.name!r} has "
-                    f"{attr}={want}; use a model fitted on this task's data"
-                )
-        probe = np.asarray(
-            model.predict(np.zeros((1, self.task.obs_dim)), np.zeros((1, self.task.act_dim)))
-        )
-        if probe.shape != (1, self.task.obs_dim):
-            raise ShapeError(
-                f"the model predicts next states of shape {probe.shape[1:]} for the task's "
-                f"{self.task.obs_dim}-dimensional states; use a model fitted for this task"
-            )
+        check_model_fits_task(model, self.task)  # the model predicts in env units
         self.rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
         low, high = self.task.act_low, self.task.act_high
         finite = np.isfinite(low) & np.isfinite(high)
@@ -424,9 +407,10 @@ class MPCPolicy:
                 disagreement_penalty=cfg.disagreement_penalty,
             )
             if cfg.planner == "cem":
-                new_mean, new_std = cem_refit(seqs, ret, cfg.elites)
-                keep = min(cfg.elites, cfg.samples - 1)
-                kept = seqs[np.argpartition(-ret, keep - 1)[:keep]]
+                elite = seqs[_best(ret, cfg.elites)]
+                new_mean, new_std = elite.mean(axis=0), elite.std(axis=0)
+                # the elites compete again, in the slots after the mean (all but one sample)
+                kept = elite if cfg.elites < cfg.samples else seqs[_best(ret, cfg.samples - 1)]
                 std = np.maximum(a * std + (1 - a) * new_std, floor)
             else:
                 new_mean = mppi_refit(seqs, ret, cfg.temperature)

@@ -60,6 +60,7 @@ __all__ = [
     "ModelVecEnv",
     "TaskSpec",
     "UncertaintyGuard",
+    "check_model_fits_task",
     "mountain_car_task",
     "recorded_task",
     "resolve_task",
@@ -177,6 +178,43 @@ def _check_normalizers(
         )
 
 
+def _check_dims(model: Any, task: TaskSpec) -> None:
+    for attr, want in (("obs_dim", task.obs_dim), ("act_dim", task.act_dim)):
+        have = getattr(model, attr, want)
+        if isinstance(have, int) and have != want:
+            raise ShapeError(
+                f"the model has {attr}={have} but the task {task.name!r} has {attr}={want}; "
+                "use a model trained for this task"
+            )
+
+
+def check_model_fits_task(
+    model: Predictor,
+    task: TaskSpec,
+    obs_normalizer: ArrayNormalizer | None = None,
+    act_normalizer: ArrayNormalizer | None = None,
+) -> None:
+    """Refuse a model whose ``obs_dim`` / ``act_dim`` (where it has them) or whose one-row
+    prediction (on zeros, through the normalizers if given) does not fit ``task``.
+
+    Raises:
+        ShapeError: one line naming what differs.
+    """
+    _check_dims(model, task)
+    o, a = np.zeros((1, task.obs_dim)), np.zeros((1, task.act_dim))
+    if obs_normalizer is not None:
+        o = obs_normalizer.transform(o)
+    if act_normalizer is not None:
+        a = act_normalizer.transform(a)
+    probe = model.predict(o, a)
+    if np.shape(probe) != (1, task.obs_dim):
+        raise ShapeError(
+            f"the model predicts next states of shape {np.shape(probe)[1:]} for the task's "
+            f"{task.obs_dim}-dimensional states and {task.act_dim}-dimensional actions; "
+            "use a model trained for this task"
+        )
+
+
 # ---- the shared batched step ------------------------------------------------------------------
 
 
@@ -204,13 +242,7 @@ class _ModelDynamics:
             raise ParameterError(f"model must have predict(obs, acts), got {type(model).__name__}")
         if not isinstance(task, TaskSpec):
             raise ParameterError(f"task must be a TaskSpec, got {type(task).__name__}")
-        for attr, want in (("obs_dim", task.obs_dim), ("act_dim", task.act_dim)):
-            have = getattr(model, attr, want)
-            if isinstance(have, int) and have != want:
-                raise ShapeError(
-                    f"the model has {attr}={have} but the task has {attr}={want}; use a model "
-                    "trained for this task"
-                )
+        _check_dims(model, task)
         self.model = model
         self.task = task
         _check_normalizers(model, obs_normalizer, act_normalizer)
@@ -225,16 +257,7 @@ class _ModelDynamics:
         # The real env computes in float64 and returns float32; clip to the float32 bounds.
         self.obs_low = task.obs_low.astype(np.float32).astype(np.float64)
         self.obs_high = task.obs_high.astype(np.float32).astype(np.float64)
-        probe = self.model.predict(
-            self.obs_norm.transform(np.zeros((1, task.obs_dim))),
-            self.act_norm.transform(np.zeros((1, task.act_dim))),
-        )
-        if np.shape(probe) != (1, task.obs_dim):
-            raise ShapeError(
-                f"the model predicts next states of shape {np.shape(probe)[1:]} for the task's "
-                f"{task.obs_dim}-dimensional states and {task.act_dim}-dimensional actions; "
-                "use a model trained for this task"
-            )
+        check_model_fits_task(model, task, self.obs_norm, self.act_norm)
 
     def observation_space(self) -> spaces.Box:
         return spaces.Box(

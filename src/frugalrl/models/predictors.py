@@ -105,13 +105,23 @@ def fit_linear_model(triplets: Triplets, *, ridge: float = 0.0) -> LinearPredict
     ridge = check_positive("ridge", ridge, strict=False)
     n = len(triplets)
     X = np.hstack([triplets.obs, triplets.acts, np.ones((n, 1))])
-    Y = triplets.next_obs
+    W = ridge_least_squares(X, triplets.next_obs, ridge, penalize_last=False)
+    return LinearPredictor(W, triplets.obs_dim, triplets.act_dim)
+
+
+def ridge_least_squares(
+    X: FloatArray, Y: FloatArray, ridge: float, *, penalize_last: bool = True
+) -> FloatArray:
+    """``argmin_W ‖X W − Y‖² + ridge ‖W‖²`` (minimum-norm least squares for ``ridge = 0``);
+    ``penalize_last=False`` leaves the last row of ``W`` (an intercept) unpenalized."""
     if ridge > 0:
-        reg = np.sqrt(ridge) * np.eye(X.shape[1])[:-1]
+        reg = np.sqrt(ridge) * np.eye(X.shape[1])
+        if not penalize_last:
+            reg = reg[:-1]
         X = np.vstack([X, reg])
         Y = np.vstack([Y, np.zeros((reg.shape[0], Y.shape[1]))])
     W, *_ = np.linalg.lstsq(X, Y, rcond=None)
-    return LinearPredictor(np.asarray(W, dtype=np.float64), triplets.obs_dim, triplets.act_dim)
+    return np.asarray(W, dtype=np.float64)
 
 
 def prediction_errors(predictor: Predictor, triplets: Triplets) -> FloatArray:

@@ -251,6 +251,11 @@ def mountain_car_task(
     )
 
 
+def _never(next_obs: FloatArray) -> BoolArray:
+    # a task without terminal states (Pendulum, LQG)
+    return np.zeros(next_obs.shape[0], dtype=np.bool_)
+
+
 # ---- Pendulum-v1 (gymnasium pendulum.py) -------------------------------------------------------
 
 _PEND_MAX_SPEED, _PEND_MAX_TORQUE = 8.0, 2.0
@@ -270,10 +275,6 @@ def _pend_clip_state(next_obs: FloatArray) -> FloatArray:
     out[:, 1] /= norm
     out[:, 2] = np.clip(out[:, 2], -_PEND_MAX_SPEED, _PEND_MAX_SPEED)
     return out
-
-
-def _pend_terminated(next_obs: FloatArray) -> BoolArray:
-    return np.zeros(next_obs.shape[0], dtype=np.bool_)
 
 
 def _pend_reward(
@@ -297,7 +298,7 @@ def pendulum_task(*, max_episode_steps: int = 200) -> TaskSpec:
         act_high=np.array([_PEND_MAX_TORQUE]),
         initial_state=_pend_initial_state,
         reward=_pend_reward,
-        terminated=_pend_terminated,
+        terminated=_never,
         clip_state=_pend_clip_state,
         max_episode_steps=max_episode_steps,
         name=PENDULUM_ID,
@@ -320,16 +321,11 @@ def _lqg_reward(
     next_obs: FloatArray,
     terminated: BoolArray,
     *,
+    reward_fn: Callable[[Any, FloatArray, FloatArray], FloatArray],
     system: Any,
     bound: float,
 ) -> FloatArray:
-    from frugalrl.envs.lqg import lqg_reward
-
-    return lqg_reward(system, obs, np.clip(acts, -bound, bound))  # charged on the applied action
-
-
-def _never(next_obs: FloatArray) -> BoolArray:
-    return np.zeros(next_obs.shape[0], dtype=np.bool_)
+    return reward_fn(system, obs, np.clip(acts, -bound, bound))  # charged on the applied action
 
 
 def lqg_task(
@@ -345,7 +341,7 @@ def lqg_task(
     """The task of an :class:`~frugalrl.envs.LQGSystem` as :class:`~frugalrl.envs.LQGEnv` poses
     it: reward ``−(x−x̄)ᵀQ(x−x̄) − (u−ū)ᵀR(u−ū)`` (A.10) on the applied (clipped) action, start
     uniform on ``[init_low, init_high]``, never terminated, states clipped to ``±state_bound``."""
-    from frugalrl.envs.lqg import LQGSystem
+    from frugalrl.envs.lqg import LQGSystem, lqg_reward
 
     if not isinstance(system, LQGSystem):
         raise ParameterError(f"system must be an LQGSystem, got {type(system).__name__}")
@@ -360,7 +356,7 @@ def lqg_task(
         act_low=np.full(m, -a_lim),
         act_high=np.full(m, a_lim),
         initial_state=functools.partial(_lqg_initial_state, low=low, high=high),
-        reward=functools.partial(_lqg_reward, system=system, bound=a_lim),
+        reward=functools.partial(_lqg_reward, reward_fn=lqg_reward, system=system, bound=a_lim),
         terminated=_never,
         max_episode_steps=max_episode_steps,
         name=name,

@@ -25,7 +25,7 @@ import numpy as np
 from frugalrl._validation import FloatArray, as_float_array
 from frugalrl.data.types import Triplets
 from frugalrl.errors import NonFiniteError, ParameterError, ShapeError
-from frugalrl.models.predictors import Predictor
+from frugalrl.models.predictors import Predictor, ridge_least_squares
 from frugalrl.models.target_models import PredictorSpec, TargetModel, fit_predictor
 
 __all__ = ["SourceCorrection", "fit_pooled", "fit_source_correction"]
@@ -87,13 +87,8 @@ def fit_source_correction(
         raise ParameterError(f"ridge must be a finite number >= 0, got {ridge!r}")
     target.require_nonempty()
     x, base = _features(source, target.obs, target.acts)
-    y = target.next_obs - base
-    d = x.shape[1]
-    reg = np.sqrt(float(ridge)) * np.eye(d)
-    w, *_ = np.linalg.lstsq(
-        np.vstack([x, reg]), np.vstack([y, np.zeros((d, y.shape[1]))]), rcond=None
-    )
-    return SourceCorrection(source, np.asarray(w, dtype=np.float64), target.obs_dim, target.act_dim)
+    w = ridge_least_squares(x, target.next_obs - base, float(ridge))
+    return SourceCorrection(source, w, target.obs_dim, target.act_dim)
 
 
 def fit_pooled(
