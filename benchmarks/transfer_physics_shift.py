@@ -22,7 +22,12 @@ import torch
 
 from frugalrl.data.collect import random_exploration_triplets
 from frugalrl.data.types import Triplets
-from frugalrl.models import PredictorSpec, fit_linear_model, fit_predictor
+from frugalrl.models import (
+    PersistencePredictor,
+    PredictorSpec,
+    fit_linear_model,
+    fit_predictor,
+)
 from frugalrl.transfer import fit_pooled, fit_source_correction
 
 
@@ -66,6 +71,7 @@ def main() -> None:
             target_env, size, rng=np.random.default_rng(a.seed + size), episode_length=20
         )
         models = {
+            "persistence": PersistencePredictor(),
             "linear LS (target)": fit_linear_model(rows),
             "Δs MLP (target)": fit_predictor(delta, rows, seed=a.seed),
             "source Δs MLP alone": f_source,
