@@ -71,11 +71,15 @@ back, with the reward features when they are quadratic forms), ``results.json`` 
 λ*, stop reason, data and expert summary, the resolved configuration), ``summary.md``,
 ``history.png`` (F, γ and θ along the outer iterations) and, for a 2-feature grid,
 ``landscape.png``. Every result is validated (:mod:`frugalrl.irl.validation`): when φ is made of
-quadratic forms, the optimal policy of ``(r_θ*, γ*)`` on linear dynamics fitted to the
-demonstrations by least squares (Riccati) is set beside the expert; a reward whose policy is more
+quadratic forms (generic maps that are, e.g. ``name = "quadratic"``, are rewritten as
+:class:`~frugalrl.irl.QuadraticFormFeatures` by
+:func:`~frugalrl.irl.features.as_quadratic_form_features`), the optimal policy of
+``(r_θ*, γ*)`` on linear dynamics fitted to the demonstrations by least squares (Riccati) is set
+beside the expert; a reward whose policy is more
 than 5 % from the expert is FLAGGED in the printed line, ``results.json`` and ``summary.md``.
 Bad input — unknown keys, values of the wrong type, missing files, feature
-dimensions that do not fit the data — raises a :class:`~frugalrl.errors.FrugalError` naming the
+dimensions that do not fit the data, fewer transitions than Q-features without ``[irl]
+lstd_ridge`` — raises a :class:`~frugalrl.errors.FrugalError` naming the
 key or the problem (the CLI prints it on one line), and nothing is written.
 
 Each section is a frozen dataclass below (:class:`DataSection`, :class:`ExpertSection`,
@@ -135,10 +139,16 @@ from frugalrl.config import (
 )
 from frugalrl.data.io import load_npz
 from frugalrl.data.types import Trajectories, Transitions, Triplets
-from frugalrl.errors import ConfigError, DataFormatError, FrugalError, ShapeError
+from frugalrl.errors import (
+    ConfigError,
+    DataFormatError,
+    FrugalError,
+    IllConditionedError,
+    ShapeError,
+)
 from frugalrl.features.registry import check_import_allowed, make_features
 from frugalrl.irl.demos import write_scalar_lqg_demo
-from frugalrl.irl.features import QuadraticFormFeatures
+from frugalrl.irl.features import QuadraticFormFeatures, as_quadratic_form_features
 from frugalrl.irl.inner import InnerOptions
 from frugalrl.irl.lqg_features import LQGRewardFeatures, lqg_reward_features
 from frugalrl.irl.outer import (
@@ -619,9 +629,18 @@ def build_problem(cfg: IRLRunConfig) -> tuple[IRLProblem, dict[str, Any]]:
     phi = _features(cfg, "reward_features")
     psi = _features(cfg, "q_features")
     x_fn = _features(cfg, "policy_features")
-    d_theta = _probe("reward_features", phi, probe_s, probe_a).shape[1]
-    _probe("q_features", psi, probe_s, probe_a)
+    phi_probe = _probe("reward_features", phi, probe_s, probe_a)
+    d_theta = phi_probe.shape[1]
+    d_omega = _probe("q_features", psi, probe_s, probe_a).shape[1]
     d_x = _probe("policy_features", x_fn, probe_s).shape[1]
+    _check_enough_data(cfg, len(lstd), d_omega, d_x)
+    # Generic features that are quadratic forms in [s; a] ("quadratic", "linear", ...) are
+    # rewritten as QuadraticFormFeatures (same columns): closed-form validation, saved reward.
+    forms = as_quadratic_form_features(phi, d_s, d_a)
+    if forms is not None and np.allclose(
+        forms(probe_s, probe_a), phi_probe, rtol=1e-10, atol=1e-12
+    ):
+        phi = forms
     policy = LinearPolicyClass(
         d_a, d_x, _StateFeatures(x_fn), name=str(cfg.features["policy_features"]["name"])
     )
@@ -661,6 +680,7 @@ def build_problem(cfg: IRLRunConfig) -> tuple[IRLProblem, dict[str, Any]]:
         expert = obj
         kind = f"callable {ex['policy']}"
     irl = cfg.irl
+    dynamics, dynamics_note = _fitted_dynamics(phi, lstd)
     problem = IRLProblem(
         expert=expert,
         lstd=lstd,
@@ -682,7 +702,11 @@ def build_problem(cfg: IRLRunConfig) -> tuple[IRLProblem, dict[str, Any]]:
         lstd_ridge=irl["lstd_ridge"],
         expert_eta=expert_eta,
         info={"config": str(cfg.path), "data": source},
-        dynamics=_fitted_dynamics(phi, lstd),
+        dynamics=dynamics,
+        validation_note=dynamics_note,
+    )
+    expert_rms = float(
+        np.sqrt(np.mean((np.asarray(expert(lstd.obs), dtype=np.float64) - lstd.acts) ** 2))
     )
     info = {
         "data": source,
@@ -697,21 +721,44 @@ def build_problem(cfg: IRLRunConfig) -> tuple[IRLProblem, dict[str, Any]]:
         "expert": kind,
         "expert_eta": problem.fitted_expert_eta.tolist(),
         "expert_in_learner_class": problem.expert_representable,
-        "expert_fit_rms": problem.expert_residual,
+        "expert_fit_rms": expert_rms,
+        "expert_class_rms": problem.expert_residual,
+        "lstd_ridge": float(irl["lstd_ridge"]),
+        "lstd_underdetermined": len(lstd) < problem.q_dim,
         "exact_inner_solver": problem.quadratic is not None,
     }
     return problem, info
 
 
-def _fitted_dynamics(phi: Any, lstd: Triplets) -> LinearDynamics | None:
+def _check_enough_data(cfg: IRLRunConfig, n: int, d_omega: int, d_x: int) -> None:
+    """Refuse too few demonstration transitions up front, with the count that is needed:
+    LSTDQ's ``Â(γ) = Ψᵀ(Ψ − γΨ')/n`` has rank ≤ n, so without a ridge it is singular below
+    ``d_ω`` transitions; fitting the expert needs at least ``d_x`` states."""
+    rows = f"{n} demonstration transition{'s' if n != 1 else ''}"
+    ridge = cfg.irl["lstd_ridge"]
+    if ridge == 0 and n < d_omega:
+        raise IllConditionedError(
+            f"{rows}, but LSTDQ with {d_omega} Q-features ([q_features]) needs at least "
+            f"{d_omega} (its matrix Ψᵀ(Ψ − γΨ')/n has rank ≤ {n}); give more demonstrations, "
+            "fewer Q-features, or set [irl] lstd_ridge > 0 (recorded in the results; the "
+            "regularized Q̂ is then not determined by the data)"
+        )
+    if cfg.expert["policy"] == "fit" and cfg.expert["eta"] is None and n < d_x:
+        raise IllConditionedError(
+            f"{rows}, but fitting the expert on {d_x} policy features ([policy_features]) needs "
+            f"at least {d_x}; give more demonstrations or the expert explicitly ([expert] eta)"
+        )
+
+
+def _fitted_dynamics(phi: Any, lstd: Triplets) -> tuple[LinearDynamics | None, str | None]:
     """Least-squares linear dynamics of the demonstrations for the closed-form validation, when
-    φ is made of quadratic forms (None otherwise, or when the fit is not unique)."""
+    φ is made of quadratic forms; otherwise (or when the fit is not unique) None and why."""
     if not isinstance(phi, QuadraticFormFeatures):
-        return None
+        return None, None
     try:
-        return fit_linear_dynamics(lstd)
-    except FrugalError:
-        return None
+        return fit_linear_dynamics(lstd), None
+    except FrugalError as exc:
+        return None, f"they cannot be fitted to the demonstrations: {exc}"
 
 
 # -- solving and writing ------------------------------------------------------------------------
@@ -835,7 +882,8 @@ def _summary_md(cfg: IRLRunConfig, out: IRLRunOutput, files: list[str]) -> str:
         f"{info['state_dim']}-D states, {info['action_dim']}-D actions); D_IRL: "
         f"{info['n_irl']} states ({info['irl_states']}).",
         f"Expert: {info['expert']}; η^E = {np.round(info['expert_eta'], 4).tolist()} "
-        f"(in the learner's class: {info['expert_in_learner_class']}).",
+        f"(in the learner's class: {info['expert_in_learner_class']}); RMS of demonstrated − "
+        f"expert actions on the demonstrations: {info['expert_fit_rms']:.4g}.",
         "",
         "| quantity | value |",
         "|---|---|",
@@ -848,13 +896,46 @@ def _summary_md(cfg: IRLRunConfig, out: IRLRunOutput, files: list[str]) -> str:
         f"outer iterations, each up to two steps), converged: {r.converged} |",
         f"| stop reason | {r.stop_reason} |",
         f"| validation | {'—' if r.validation is None else r.validation.message} |",
+        *([f"| LSTDQ | {_ridge_note(info)} |"] if _ridge_note(info) else []),
         "",
-        "Use it: `IRLResult.load('irl_result')` → `result.reward_function()` (r_θ*(s, a) with "
-        "`.gamma = γ*`) or `frugalrl.irl.learned_reward_wrapper(env, result)`.",
+        *_use_it(cfg, r),
         "",
     ]
     lines += [f"![{f}]({f})" for f in files if f.endswith(".png")]
     return "\n".join(lines) + "\n"
+
+
+def _use_it(cfg: IRLRunConfig, r: IRLResult) -> list[str]:
+    """The "Use it" lines of ``summary.md``: code that runs as printed from the output folder
+    (``env`` a Gymnasium env with the demonstrations' state and action spaces). A result that
+    does not carry its reward features gets them rebuilt from the config's spec."""
+    lines = [
+        "Use it (from this folder; `env` is your Gymnasium environment): `result.reward_function()`"
+        " is r_θ*(s, a) with `.gamma = γ*`, the wrapper replaces the env's reward by it (the "
+        'original in `info["original_reward"]`).',
+        "",
+        "```python",
+        "from frugalrl.irl import IRLResult, learned_reward_wrapper",
+        "",
+        'result = IRLResult.load("irl_result")',
+    ]
+    if r.reward_features is not None:
+        lines.append("env = learned_reward_wrapper(env, result)")
+    else:
+        spec = dict(cfg.features["reward_features"])
+        name = spec.pop("name")
+        args = "".join(f", {k}={v!r}" for k, v in spec.items())
+        if ":" in str(name):
+            args += ", allow_import=True"
+        lines += [
+            "from frugalrl.features import make_features",
+            "",
+            "# the reward features are not saved with the result (not quadratic forms): rebuild",
+            "# them as in the config's [reward_features]",
+            f"phi = make_features({name!r}{args})",
+            "env = learned_reward_wrapper(env, result, reward_features=phi)",
+        ]
+    return [*lines, "```"]
 
 
 def write_outputs(cfg: IRLRunConfig, out: IRLRunOutput, out_dir: Path) -> list[Path]:
@@ -1017,10 +1098,29 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
+def _ridge_note(info: dict[str, Any]) -> str:
+    """The note on an LSTDQ with fewer transitions than Q-features (solved only thanks to
+    ``[irl] lstd_ridge``), or ``""``."""
+    if not info.get("lstd_underdetermined"):
+        return ""
+    return (
+        f"LSTDQ underdetermined: {info['n_lstd']} transitions < {info['q_dim']} Q-features, "
+        f"solved with [irl] lstd_ridge = {info['lstd_ridge']:g} (Q̂ is set by the ridge, not "
+        "by the data)"
+    )
+
+
 def _print_result(out: IRLRunOutput, out_dir: Path) -> None:
     r = out.result
     check = "not validated" if r.validation is None else r.validation.message
+    note = _ridge_note(out.info)
+    if r.flagged and not r.converged:
+        note = "; ".join(
+            x for x in (note, f"the outer loop did not converge ({r.stop_reason})") if x
+        )
     print(
         f"frugalrl irl: θ* = {np.round(r.theta, 4).tolist()}, γ* = {r.gamma:.4g}, "
-        f"η* = {np.round(r.eta, 4).tolist()}, F* = {r.value:.4g}; {check} -> {out_dir}"
+        f"η* = {np.round(r.eta, 4).tolist()}, F* = {r.value:.4g}; {check}"
+        + (f"; {note}" if note else "")
+        + f" -> {out_dir}"
     )

@@ -9,6 +9,10 @@
   terms (``ψ = [s², a², sa]`` in the scalar case).
 
 Both are batched callables ``(states (n, d_s), actions (n, d_a)) → (n, d)``.
+:func:`as_quadratic_form_features` rewrites the generic feature maps of :mod:`frugalrl.features`
+that are quadratic forms in ``[s; a]`` (``quadratic``, ``linear``, ``polynomial`` of degree ≤ 2
+and concatenations of them) as :class:`QuadraticFormFeatures`, so that rewards learned on them are
+validated in closed form and saved with the result.
 """
 
 from __future__ import annotations
@@ -22,9 +26,16 @@ import numpy as np
 from frugalrl._validation import FloatArray, as_float_array
 from frugalrl.envs.lqg import QuadraticForm
 from frugalrl.errors import ShapeError
+from frugalrl.features.base import ConcatFeatures, LinearFeatures
+from frugalrl.features.polynomial import PolynomialFeatures, QuadraticFeatures, _monomials
 from frugalrl.features.quadratic import quadratic_feature_dim, quadratic_features
 
-__all__ = ["QuadraticFormFeatures", "QuadraticQFeatures", "StateActionFeatureFn"]
+__all__ = [
+    "QuadraticFormFeatures",
+    "QuadraticQFeatures",
+    "StateActionFeatureFn",
+    "as_quadratic_form_features",
+]
 
 StateActionFeatureFn = Callable[[FloatArray, FloatArray], Any]
 """Batched state-action features: (states (n, d_s), actions (n, d_a)) → (n, d) (array-like)."""
@@ -132,3 +143,83 @@ class QuadraticQFeatures:
     def describe(self) -> dict[str, Any]:
         """JSON-able description."""
         return {"type": "QuadraticQFeatures", "linear": self.linear, "constant": self.constant}
+
+
+def _variable_names(state_dim: int, action_dim: int) -> list[str]:
+    s = ["s"] if state_dim == 1 else [f"s{i}" for i in range(state_dim)]
+    a = ["a"] if action_dim == 1 else [f"a{j}" for j in range(action_dim)]
+    return s + a
+
+
+def _monomial_form(idx: Sequence[int], d: int, names: Sequence[str]) -> tuple[FloatArray, str]:
+    """Symmetric ``H`` over ``[y; 1]`` (``y`` of ``d`` entries) with ``[y; 1]ᵀH[y; 1]`` the
+    monomial ``Π_{i ∈ idx} y_i`` (degree 0, 1 or 2), and its name."""
+    H = np.zeros((d + 1, d + 1))
+    if len(idx) == 0:
+        H[d, d] = 1.0
+        return H, "1"
+    if len(idx) == 1:
+        H[idx[0], d] = H[d, idx[0]] = 0.5
+        return H, names[idx[0]]
+    i, j = idx
+    if i == j:
+        H[i, i] = 1.0
+        return H, f"{names[i]}^2"
+    H[i, j] = H[j, i] = 0.5
+    return H, f"{names[i]}*{names[j]}"
+
+
+def _monomials_of(fn: Any, d: int) -> list[tuple[int, ...]] | None:
+    """The monomials (index tuples into ``y = [s; a]``), in column order, of a generic feature
+    map that is a quadratic form in ``y``; None for any other map."""
+    if isinstance(fn, QuadraticFeatures):
+        iu, ju = np.triu_indices(d, k=1)
+        out: list[tuple[int, ...]] = [(i, i) for i in range(d)]
+        out += [(int(i), int(j)) for i, j in zip(iu, ju, strict=True)]
+        if fn.linear:
+            out += [(i,) for i in range(d)]
+        if fn.constant:
+            out.append(())
+        return out
+    if isinstance(fn, LinearFeatures):
+        return [(i,) for i in range(d)] + ([()] if fn.constant else [])
+    if isinstance(fn, PolynomialFeatures):
+        if fn.degree > 2:
+            return None
+        out = [tuple(int(i) for i in row) for block in _monomials(d, fn.degree) for row in block]
+        return out + ([()] if fn.constant else [])
+    if isinstance(fn, ConcatFeatures):
+        out = []
+        for part in fn.features:
+            sub = _monomials_of(part, d)
+            if sub is None:
+                return None
+            out += sub
+        return out
+    return None
+
+
+def as_quadratic_form_features(
+    fn: Any, state_dim: int, action_dim: int
+) -> QuadraticFormFeatures | None:
+    """``fn`` as :class:`QuadraticFormFeatures` when it is a quadratic form in ``y = [s; a]``:
+    :class:`~frugalrl.features.QuadraticFeatures` (squares, cross terms, optional linear and
+    constant terms), :class:`~frugalrl.features.LinearFeatures`,
+    :class:`~frugalrl.features.PolynomialFeatures` of degree ≤ 2, or a
+    :class:`~frugalrl.features.ConcatFeatures` of these, applied to ``(states, actions)``.
+    Returns ``fn`` itself when it already is one, None for any other map. The features keep
+    their column order and are named after the monomials (``"s0^2"``, ``"s1*a"``, ``"a"``,
+    ``"1"``; ``s``/``a`` without index in one dimension)."""
+    if isinstance(fn, QuadraticFormFeatures):
+        return fn
+    d = int(state_dim) + int(action_dim)
+    if int(state_dim) < 1 or int(action_dim) < 1:
+        return None
+    monomials = _monomials_of(fn, d)
+    if not monomials:
+        return None
+    names = _variable_names(int(state_dim), int(action_dim))
+    forms = [_monomial_form(idx, d, names) for idx in monomials]
+    return QuadraticFormFeatures(
+        np.stack([H for H, _ in forms]), int(state_dim), tuple(name for _, name in forms)
+    )

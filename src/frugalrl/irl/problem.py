@@ -340,6 +340,9 @@ class IRLProblem:
     dynamics (e.g. REINFORCE on the learned reward)."""
     validation_tol: float = DEFAULT_VALIDATION_TOL
     """Relative distance of the induced policy to the expert above which a result is flagged."""
+    validation_note: str | None = None
+    """Why ``dynamics`` is None although φ is made of quadratic forms (e.g. "they cannot be
+    fitted to the demonstrations: ..."), for the "not validated" message."""
 
     # ---- derived ----
     state_dim: int = field(init=False)
@@ -411,6 +414,8 @@ class IRLProblem:
         irl.setflags(write=False)
         set_(self, "irl_states", irl)
         self._check_scalars(irl.shape[0])
+        if self.validation_note is not None and not isinstance(self.validation_note, str):
+            raise ParameterError("validation_note must be a string or None")
         if self.dynamics is not None:
             if not isinstance(self.dynamics, LinearDynamics):
                 raise ParameterError("dynamics must be a frugalrl.irl.LinearDynamics or None")
@@ -628,7 +633,26 @@ class IRLProblem:
             dynamics=self.dynamics,
             oracle=self.policy_oracle,
             tolerance=self.validation_tol,
+            recover_expert=self.uses_recover_expert,
+            dynamics_note=self.validation_note,
         )
+
+    @property
+    def uses_recover_expert(self) -> bool:
+        """Whether the problem uses the recover-expert formulation (``IRL_PRESETS``): ψ
+        quadratic with linear and constant terms (its ``linear`` and ``constant`` flags, as
+        :class:`~frugalrl.irl.QuadraticQFeatures` and :class:`~frugalrl.features.QuadraticFeatures`
+        have) and an affine learner (a linear class whose state features span the constant on
+        D_IRL)."""
+        psi = self.q_features
+        if not (getattr(psi, "linear", False) is True and getattr(psi, "constant", False) is True):
+            return False
+        x = self.policy_state_features
+        if x is None:
+            return False
+        ones = np.ones(x.shape[0])
+        coef, *_ = np.linalg.lstsq(x, ones, rcond=None)
+        return bool(np.linalg.norm(x @ coef - ones) <= 1e-8 * math.sqrt(x.shape[0]))
 
     # ---- small pure helpers of (3.52)/(3.55) ----
     def slack_value(self, gamma: Any) -> Any:

@@ -41,6 +41,7 @@ __all__ = [
     "LinearDynamics",
     "PolicyOracle",
     "fit_linear_dynamics",
+    "formulation_advice",
     "lqg_optimal_affine_policy",
     "validate_reward",
 ]
@@ -288,8 +289,31 @@ def _affine_fit(states: FloatArray, actions: FloatArray) -> tuple[FloatArray, Fl
     )
 
 
+_ADVICE_LITERAL = (
+    "use the recover-expert formulation (ψ with linear and constant terms, affine learner)"
+)
+_ADVICE_RECOVER = (
+    "the recover-expert formulation (ψ with linear and constant terms, affine learner) is "
+    "already in use, so give more or more varied demonstrations, reward features that can "
+    "express a reward the expert is optimal for, or other start points of the outer loop "
+    '(frugalrl irl: [solver] start_theta and start_gamma, or method = "grid_refine" on the '
+    "simplex; Python: solve_irl(starts=...) or solve_irl_grid_refine)"
+)
+
+
+def formulation_advice(recover_expert: bool) -> str:
+    """What to change when a result is flagged: the recover-expert formulation when it was not
+    in use; otherwise the data, the reward features or the start points."""
+    return _ADVICE_RECOVER if recover_expert else _ADVICE_LITERAL
+
+
 def _flag_message(
-    what: str, w2_rel: float, gain_err: float | None, tol: float, value: float
+    what: str,
+    w2_rel: float,
+    gain_err: float | None,
+    tol: float,
+    value: float,
+    recover_expert: bool = False,
 ) -> tuple[bool, str]:
     far = w2_rel > tol or (gain_err is not None and gain_err > tol)
     parts = f"mean W₂ to the expert on D_IRL {100 * w2_rel:.1f} %"
@@ -300,9 +324,24 @@ def _flag_message(
     zero = " although F* ≈ 0" if value <= 1e-3 else ""
     return True, (
         f"FLAGGED: {what} is far from the expert{zero} ({parts} > {100 * tol:g} %): the learned "
-        "reward does not recover the expert; use the recover-expert formulation (ψ with linear "
-        "and constant terms, affine learner)"
+        f"reward does not recover the expert; {formulation_advice(recover_expert)}"
     )
+
+
+def _unavailable_message(has_forms: bool, has_dynamics: bool, dynamics_note: str | None) -> str:
+    if not has_forms:
+        why = (
+            "the reward features are not quadratic forms [s; a; 1]ᵀH[s; a; 1] in the state and "
+            "action (the closed-form Riccati check needs them)"
+        )
+        if has_dynamics:
+            why += ", so the known linear dynamics do not help"
+    else:
+        why = (
+            "the closed-form check needs linear dynamics s' = A s + B a + c, which are not "
+            "given" + (f" ({dynamics_note})" if dynamics_note else "")
+        )
+    return f"not validated: {why}, and no policy_oracle (forward learner) was given"
 
 
 def validate_reward(
@@ -316,13 +355,17 @@ def validate_reward(
     dynamics: LinearDynamics | None,
     oracle: PolicyOracle | None = None,
     tolerance: float = DEFAULT_VALIDATION_TOL,
+    recover_expert: bool = False,
+    dynamics_note: str | None = None,
 ) -> IRLValidation:
     """Validate ``(θ, γ)`` (module docstring); ``value`` is ``F(θ, γ)`` (for the message).
 
     ``reward_matrices`` (d_θ, D, D) are the quadratic forms of φ when φ is a
     :class:`~frugalrl.irl.QuadraticFormFeatures`. The closed form is used when they and the
     ``dynamics`` are known, else the ``oracle``; otherwise the validation is ``"unavailable"``
-    (not flagged, and says so).
+    (not flagged, and its message says what is missing; ``dynamics_note`` says why there are no
+    dynamics). ``recover_expert`` (the problem uses that formulation) chooses the advice of a
+    flagged message (:func:`formulation_advice`).
     """
     if not (math.isfinite(tolerance) and tolerance > 0):
         raise ParameterError(f"the validation tolerance must be > 0, got {tolerance!r}")
@@ -354,7 +397,7 @@ def validate_reward(
             if method == "lqg_riccati"
             else " (Riccati on dynamics fitted to D_LSTD)"
         )
-        flagged, msg = _flag_message(what, w2 / scale, gain_err, tolerance, value)
+        flagged, msg = _flag_message(what, w2 / scale, gain_err, tolerance, value, recover_expert)
         return IRLValidation(
             method,
             flagged,
@@ -385,6 +428,7 @@ def validate_reward(
             None,
             tolerance,
             value,
+            recover_expert,
         )
         return IRLValidation(
             "forward_learner", flagged, msg, float(tolerance), w2, w2 / scale, None
@@ -392,8 +436,7 @@ def validate_reward(
     return IRLValidation(
         "unavailable",
         False,
-        "not validated: the reward features are not quadratic forms with known or fitted linear "
-        "dynamics, and no policy_oracle (forward learner) was given",
+        _unavailable_message(reward_matrices is not None, dynamics is not None, dynamics_note),
         float(tolerance),
         None,
         None,
