@@ -243,7 +243,14 @@ def test_fit_gaan_records_every_term(source: Triplets, target: Triplets, tiny: G
     assert h.discriminator_accuracy.shape == h.discriminator_accuracy_before.shape == (it,)
     assert h.transition_loss.shape == (tiny.transition.train.epochs,)
     assert h.pretrain_loss.shape == (tiny.discriminator_pretrain.epochs,)
-    assert set(h.seconds) == {"transition", "pretrain", "autoencoder", "discriminator", "mapping"}
+    assert set(h.seconds) == {
+        "transition",
+        "pretrain",
+        "autoencoder",
+        "discriminator",
+        "mapping",
+        "diagnostics",
+    }
     d = h.to_dict()
     assert isinstance(d["autoencoder_total"], list)
     m = res.mapping

@@ -59,8 +59,14 @@ from frugalrl.models.training import (
     pool,
     transition_loss,
 )
-from frugalrl.transfer._fast import FastGAAN, flush_denormals
+from frugalrl.transfer._fast import FastGAAN, flush_denormals, unpad
 from frugalrl.transfer.config import GAANConfig
+from frugalrl.transfer.diagnostics import (
+    TrueStep,
+    coverage_from_width,
+    state_width,
+    true_step_error,
+)
 from frugalrl.transfer.mapping import Mapping
 from frugalrl.transfer.models import (
     Discriminator,
@@ -346,7 +352,14 @@ _HISTORY_ARRAYS: dict[str, tuple[int, ...]] = {  # field → its shape when empt
     "validation_objective": (0, 4),
     "validation_accuracy_before": (0,),
     "validation_accuracy": (0,),
+    "mapped_coverage": (0,),
+    "mapped_state_range": (0, 2, 0),
+    "mapped_true_step_error": (0,),
 }
+
+DIAGNOSTIC_ROWS = 1000
+"""At most this many source rows (a fixed seeded subsample) feed the per-iteration mapping
+diagnostics of :class:`GAANHistory`."""
 
 
 def history_to_dict(history: Any) -> dict[str, Any]:
@@ -396,7 +409,8 @@ class GAANHistory:
     discriminator_accuracy: FloatArray
     """(iterations,) the same after the discriminator step (on the rows it was trained on)."""
     seconds: dict[str, float] = field(default_factory=dict)
-    """Wall-clock seconds per phase: transition, pretrain, autoencoder, discriminator, mapping."""
+    """Wall-clock seconds per phase: transition, pretrain, autoencoder, discriminator, mapping,
+    diagnostics (the per-iteration mapping diagnostics, with any ``true_step`` calls)."""
     cpu_seconds: dict[str, float] = field(default_factory=dict)
     """Process CPU seconds per phase (the same keys): on a shared machine the wall clock also
     counts time other processes held the core."""
@@ -416,6 +430,19 @@ class GAANHistory:
     mapped held-out source rows (empty without a validation split)."""
     validation_accuracy: FloatArray = field(default_factory=lambda: np.empty(0))
     """(iterations,): the same after the discriminator step (data it has never seen)."""
+    mapped_coverage: FloatArray = field(default_factory=lambda: np.empty(0))
+    """(iterations,): :func:`~frugalrl.transfer.diagnostics.mapping_coverage` of the rows
+    ``M(D_S)`` mapped right after the autoencoder step against the target training states:
+    ``mean_j (q99_j − q1_j)(mapped s) / (q99_j − q1_j)(target s)``; ≈ 0 when the mapping
+    collapses the source onto a point, ≈ 1 when it spans the target's spread. On a fixed
+    subsample of at most :data:`DIAGNOSTIC_ROWS` training source rows (empty in histories saved
+    before it existed)."""
+    mapped_state_range: FloatArray = field(default_factory=lambda: np.empty((0, 2, 0)))
+    """(iterations, 2, d_s): per target state column ``[min, max]`` of the same mapped states."""
+    mapped_true_step_error: FloatArray = field(default_factory=lambda: np.empty(0))
+    """(iterations,): median over the same rows of ``‖ŝ' − true_step(ŝ, â)‖₂`` with
+    ``[ŝ, â, ŝ'] = M(z_S)``, normalized target units: how far the mapped next states lie from
+    the target's true dynamics (empty unless :func:`fit_gaan` was given ``true_step``)."""
     best_iteration: int = -1
     """0-based iteration whose networks were returned: the last one without a validation split,
     else the one with the lowest validation (4.34); -1 if no iteration ran."""
@@ -507,6 +534,7 @@ def fit_gaan(
     seed: int,
     transition_model: TransitionModel | None = None,
     progress: bool = False,
+    true_step: TrueStep | None = None,
 ) -> GAANResult:
     """Learn an inter-task mapping from normalized source triplets to normalized target
     triplets by Algorithm 3.
@@ -514,6 +542,16 @@ def fit_gaan(
     ``transition_model``: a pre-trained ``T̂_T`` for the target (e.g. shared between sources);
     without one it is trained on ``target`` first (line 6). It is used frozen and not modified.
     ``progress``: show a tqdm bar over the adversarial iterations.
+    ``true_step``: the target's true dynamics in normalized units, ``(obs, acts) → next obs``
+    (numpy arrays), for the ``mapped_true_step_error`` diagnostic; without it that record stays
+    empty.
+
+    Diagnostics. Once per adversarial iteration, on a fixed subsample of at most
+    :data:`DIAGNOSTIC_ROWS` training source rows (drawn once by a numpy generator of its own,
+    seeded from ``seed``), the history records ``mapped_coverage``, ``mapped_state_range`` and,
+    given ``true_step``, ``mapped_true_step_error`` of the freshly mapped rows. They draw from no
+    generator the training uses and read the mapped rows only: the networks and every other
+    record are the same with or without them.
 
     The adversarial loop (lines 8-13) runs on fused copies of the networks with hand-written
     backward passes (:mod:`frugalrl.transfer._fast`), the same arithmetic as autograd on the
@@ -527,6 +565,10 @@ def fit_gaan(
     seed = check_seed(seed)
     src_dims, tgt_dims = TripletDims.of(source), TripletDims.of(target)
     s_model, s_disc, s_ae, s_ae_batches, s_disc_batches, s_split = child_seeds(seed, 6)
+    if true_step is not None and not callable(true_step):
+        raise ParameterError(
+            f"true_step must be a callable (obs, acts) -> next obs, got {type(true_step).__name__}"
+        )
     validate = cfg.validation_fraction > 0
     source_val = target_val = None
     if validate:
@@ -540,6 +582,7 @@ def fit_gaan(
         "autoencoder": 0.0,
         "discriminator": 0.0,
         "mapping": 0.0,
+        "diagnostics": 0.0,
     }
     cpu_seconds = dict(seconds)
     clock, cpu_clock = time.perf_counter(), time.process_time()
@@ -585,6 +628,7 @@ def fit_gaan(
                 )
         disc, pre_hist = pretrain_discriminator(target, cfg, seed=s_disc, negatives=negatives)
         lap("pretrain")
+        diagnose = _Diagnostics.build(source, target, seed, dev, true_step)
 
         with torch.no_grad(), flush_denormals():
             loop = _adversarial_loop(
@@ -600,6 +644,7 @@ def fit_gaan(
                 make_generator(s_disc_batches, dev),
                 lap,
                 progress,
+                diagnose,
             )
 
     history = GAANHistory(
@@ -618,6 +663,56 @@ def fit_gaan(
     )
 
 
+class _Diagnostics:
+    """The per-iteration mapping diagnostics of :class:`GAANHistory` on a fixed subsample of the
+    training source rows (at most :data:`DIAGNOSTIC_ROWS`)."""
+
+    def __init__(
+        self,
+        rows: torch.Tensor,
+        reference_width: FloatArray,
+        dims: TripletDims,
+        true_step: TrueStep | None,
+    ) -> None:
+        self.rows = rows
+        self.reference_width = reference_width
+        self.dims = dims
+        self.true_step = true_step
+
+    @classmethod
+    def build(
+        cls,
+        source: Triplets,
+        target: Triplets,
+        seed: int,
+        device: str,
+        true_step: TrueStep | None,
+    ) -> _Diagnostics:
+        """The subsample is drawn by a numpy generator of its own, seeded from ``seed`` through a
+        ``SeedSequence`` spawn key that :func:`child_seeds` never uses (no training generator is
+        touched); all rows when there are at most :data:`DIAGNOSTIC_ROWS`."""
+        n = len(source)
+        if n > DIAGNOSTIC_ROWS:
+            rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(17,)))
+            idx = np.sort(rng.choice(n, size=DIAGNOSTIC_ROWS, replace=False))
+        else:
+            idx = np.arange(n)
+        rows = torch.as_tensor(idx, dtype=torch.long, device=device)
+        return cls(rows, state_width(target.obs), TripletDims.of(target), true_step)
+
+    def record(
+        self, mapped: torch.Tensor, parts: tuple[int, ...], rec: dict[str, list[Any]]
+    ) -> None:
+        """Append this iteration's diagnostics of ``mapped`` (padded target layout) to ``rec``."""
+        z = unpad(mapped.index_select(1, self.rows), parts).double().cpu().numpy()
+        d, a = self.dims.obs_dim, self.dims.act_dim
+        obs, acts, nxt = z[:, :d], z[:, d : d + a], z[:, d + a :]
+        rec["mapped_coverage"].append(coverage_from_width(obs, self.reference_width))
+        rec["mapped_state_range"].append([obs.min(axis=0), obs.max(axis=0)])
+        if self.true_step is not None:
+            rec["mapped_true_step_error"].append(true_step_error(obs, acts, nxt, self.true_step))
+
+
 def _adversarial_loop(
     cfg: GAANConfig,
     autoencoder: TripletAutoencoder,
@@ -631,9 +726,11 @@ def _adversarial_loop(
     g_d: torch.Generator,
     lap: Callable[[str], None],
     progress: bool,
+    diagnose: _Diagnostics | None = None,
 ) -> dict[str, Any]:
     """Lines 8-13 of Algorithm 3 on the fused networks; writes the trained parameters back into
-    ``autoencoder`` and ``disc`` and returns the per-iteration records for :class:`GAANHistory`."""
+    ``autoencoder`` and ``disc`` and returns the per-iteration records for :class:`GAANHistory`
+    (with ``diagnose``, also the mapping diagnostics of each iteration's ``M(D_S)``)."""
     fast = FastGAAN(autoencoder, model, disc, cfg, z_s, z_t)
     n_s, n_d = z_s.shape[0], z_s.shape[0] + z_t.shape[0]
     ae_set, d_set = cfg.autoencoder, cfg.discriminator_adversarial
@@ -658,6 +755,9 @@ def _adversarial_loop(
         lap("autoencoder")
         mapped = fast.map_source()  # lines 10-11: D̂_T ← M(D_S)
         lap("mapping")
+        if diagnose is not None:  # reads ``mapped`` only: training is unchanged
+            diagnose.record(mapped, fast.tgt_parts, rec)
+            lap("diagnostics")
         acc_before = fast.accuracy(fast.zt3, mapped)
         obj_before = fast.objective(fast.zs3)
         val_before = None
@@ -724,9 +824,11 @@ def fit_multi_source(
     seed: int,
     transition_model: TransitionModel | None = None,
     progress: bool = False,
+    true_step: TrueStep | None = None,
 ) -> list[GAANResult]:
     """Multi-source transfer (§4.3.2.1, ``T_multi``): one mapping per source, all against the
-    same target transition model (trained once on ``target`` unless given)."""
+    same target transition model (trained once on ``target`` unless given). ``true_step`` is
+    passed to every :func:`fit_gaan` (the target's dynamics, for the diagnostics)."""
     cfg = config if config is not None else GAANConfig()
     _check_config(cfg, GAANConfig)
     if isinstance(sources, Triplets) or not isinstance(sources, Sequence):
@@ -739,6 +841,14 @@ def fit_multi_source(
         t_cfg = replace(cfg.transition, torch_threads=cfg.torch_threads, device=cfg.device)
         transition_model, _ = fit_transition_model(target, t_cfg, seed=seeds[0])
     return [
-        fit_gaan(src, target, cfg, seed=s, transition_model=transition_model, progress=progress)
+        fit_gaan(
+            src,
+            target,
+            cfg,
+            seed=s,
+            transition_model=transition_model,
+            progress=progress,
+            true_step=true_step,
+        )
         for src, s in zip(sources, seeds[1:], strict=True)
     ]
