@@ -86,13 +86,16 @@ def test_end_to_end_writes_mappings_synthetic_data_and_report(
     mixes = {
         f"target + {s} [{k}]" for s in ("pend", "cart", "all sources") for k in ("mlp", "mlp_delta")
     }
-    assert labels == only | mixes
+    priors = {f"gaan({s}) model + linear correction" for s in ("pend", "cart")}
+    assert labels == only | mixes | priors  # other spaces: no same-space methods
+    assert report["methods"] == ["gaan", "mapping-residual"]
+    assert set(report["outputs"]["candidates"]) == labels
     assert report["errors"]["linear LS"]["median"] < 1e-12  # the data are exactly affine
     # The choice is made on validation data: the affine model wins there.
     assert report["validation_errors"]["linear LS"]["median"] < 1e-12
     exact = {"linear LS", "target only [linear_residual]"}  # both fit affine data exactly
     assert report["recommended_model"] in exact and report["best_target_only"] in exact
-    assert report["best_transfer"] in mixes
+    assert report["best_transfer"] in mixes | priors
     v = report["transfer_verdict"]["held_out"]
     assert v["helped"] is False and report["transfer_helped"] is False
     assert report["uniform_box"]["used"] is False

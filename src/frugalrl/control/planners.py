@@ -111,7 +111,7 @@ def _core_fn(core: Any) -> Callable[[FloatArray, FloatArray], FloatArray] | None
     """A check-free ``(s, a) -> s'`` of one model core on normalized rows, or None."""
     from frugalrl.models.networks import TransitionModel
     from frugalrl.models.predictors import LinearPredictor, PersistencePredictor
-    from frugalrl.models.target_models import ResidualCore
+    from frugalrl.models.target_models import CorrectedCore, ResidualCore
 
     if isinstance(core, PersistencePredictor):
         return lambda o, a: o
@@ -140,7 +140,34 @@ def _core_fn(core: Any) -> Callable[[FloatArray, FloatArray], FloatArray] | None
             return None
         scale = np.asarray(core.scale)
         return lambda o, a: lin(o, a) + scale * (res(o, a) - o)
+    if isinstance(core, CorrectedCore):
+        return _corrected_fn(core)
     return None
+
+
+def _corrected_fn(core: Any) -> Callable[[FloatArray, FloatArray], FloatArray] | None:
+    """The check-free form of a :class:`~frugalrl.models.CorrectedCore`: the source's function,
+    its linear correction (``W`` split by input block) and the optional residual network."""
+    base = _core_fn(core.base)
+    if base is None:
+        return None
+    w = np.asarray(core.weights)
+    ds = w.shape[1]
+    da = w.shape[0] - 2 * ds - 1
+    w_s, w_a, w_f, c = w[:ds], w[ds : ds + da], w[ds + da : -1], w[-1]
+    net = None if core.net is None else _core_fn(core.net)
+    if core.net is not None and net is None:
+        return None
+    scale = None if core.scale is None else np.asarray(core.scale)
+
+    def fn(o: FloatArray, a: FloatArray) -> FloatArray:
+        f = base(o, a)
+        out: FloatArray = f + o @ w_s + a @ w_a + f @ w_f + c
+        if net is not None and scale is not None:
+            out = out + scale * (net(o, a) - o)
+        return out
+
+    return fn
 
 
 def _affine_members(

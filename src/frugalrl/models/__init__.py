@@ -63,6 +63,7 @@ from frugalrl.models.recommend import (
 from frugalrl.models.target_models import (
     PREDICTOR_KINDS,
     ActionEncoding,
+    CorrectedCore,
     PredictorSpec,
     Selection,
     TargetModel,
@@ -100,6 +101,7 @@ __all__ = [
     "ArrayNormalizer",
     "BranchedMLP",
     "Candidate",
+    "CorrectedCore",
     "IdentityNormalizer",
     "LinearPredictor",
     "ModelEnv",

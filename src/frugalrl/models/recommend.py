@@ -13,8 +13,8 @@ SPEC §6, §8; issue 8 parts 2-3).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -38,6 +38,7 @@ __all__ = [
     "Split",
     "fit_candidates",
     "median_ci",
+    "mix_candidates",
     "recommend",
     "split_by_episode",
     "target_only_specs",
@@ -153,11 +154,45 @@ class Candidate:
     """Indices of the sources whose synthetic rows it was trained on (empty: target only)."""
     model: TargetModel
     """Fitted on the training split (plus synthetic rows)."""
+    method: str = "target only"
+    """How the source data enter (``"target only"``, ``"mix"`` of synthetic rows, or a
+    transfer method of :mod:`frugalrl.transfer.methods`)."""
+    refit: Callable[[Triplets], TargetModel] | None = field(default=None, repr=False)
+    """Fits the same recipe on other (normalized) target rows, for the final model; None: the
+    spec on the rows plus the synthetic rows (:meth:`refit_on`)."""
 
     @property
     def is_transfer(self) -> bool:
-        """Whether it uses transferred (synthetic) data."""
-        return bool(self.synthetic)
+        """Whether it uses source data (synthetic rows, or a source model)."""
+        return bool(self.synthetic) or self.method != "target only"
+
+    def refit_on(
+        self,
+        rows: Triplets,
+        synthetic: Sequence[Triplets],
+        normalizer: TripletNormalizer,
+        *,
+        seed: int,
+        info: Mapping[str, Any] | None = None,
+        task: str | None = None,
+    ) -> TargetModel:
+        """The candidate's recipe fitted on the normalized target ``rows`` (e.g. training +
+        validation) instead of the training split."""
+        if self.refit is not None:
+            model = self.refit(rows)
+            extra = {**dict(model.info), **dict(info or {})}
+            if task is not None:
+                extra["task"] = task
+            return replace(model, info=extra)
+        return fit_predictor(
+            self.spec,
+            pool(rows, *(synthetic[i] for i in self.synthetic)),
+            seed=seed,
+            normalizer=normalizer,
+            train_is_normalized=True,
+            info=info,
+            task=task,
+        )
 
 
 def fit_candidates(
@@ -179,11 +214,32 @@ def fit_candidates(
             spec, train, seed=seed, normalizer=normalizer, train_is_normalized=True
         )
         out.append(Candidate(label, spec, (), model))
+    return out + mix_candidates(
+        train, synthetic, names, normalizer, transition, seed=seed, mix_kinds=mix_kinds
+    )
+
+
+def mix_candidates(
+    train: Triplets,
+    synthetic: Sequence[Triplets],
+    names: Sequence[str],
+    normalizer: TripletNormalizer,
+    transition: TransitionModelConfig,
+    *,
+    seed: int,
+    mix_kinds: Sequence[str] = ("mlp", "mlp_delta"),
+    first_index: int = 0,
+    all_name: str = "all sources",
+) -> list[Candidate]:
+    """Every mix ``target + name`` (and ``target + {all_name}`` for several) of each kind in
+    ``mix_kinds``, fitted on ``train`` plus the synthetic rows; ``first_index`` offsets the
+    recorded indices of ``synthetic`` (when the caller keeps several groups in one list)."""
+    out: list[Candidate] = []
     groups: list[tuple[str, tuple[int, ...]]] = [
         (f"target + {n}", (i,)) for i, n in enumerate(names)
     ]
     if len(synthetic) > 1:
-        groups.append(("target + all sources", tuple(range(len(synthetic)))))
+        groups.append((f"target + {all_name}", tuple(range(len(synthetic)))))
     for kind in mix_kinds:
         spec = PredictorSpec(kind, transition=transition)  # type: ignore[arg-type]
         for label, idx in groups:
@@ -196,7 +252,8 @@ def fit_candidates(
                 train_is_normalized=True,
                 info={"train_rows": len(train), "synthetic_rows": len(data) - len(train)},
             )
-            out.append(Candidate(f"{label} [{kind}]", spec, idx, model))
+            shifted = tuple(i + first_index for i in idx)
+            out.append(Candidate(f"{label} [{kind}]", spec, shifted, model, method="mix"))
     return out
 
 

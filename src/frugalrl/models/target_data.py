@@ -16,9 +16,10 @@ writes), unless its metadata says ``"normalized": false``, in which case the nor
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -60,6 +61,9 @@ class Domain:
     """Rows per episode, in order, where the data mark episodes (None: unknown)."""
     env_id: str | None = None
     """The Gymnasium env the data come from, if the metadata name it (``"env_id"``)."""
+    env_kwargs: Mapping[str, Any] | None = None
+    """Keyword arguments of ``gymnasium.make(env_id, ...)`` for the data's physics, if the
+    metadata give them (``"env_kwargs"``: a table of numbers, strings and booleans)."""
 
 
 def _as_triplets(data: object, where: str) -> Triplets:
@@ -103,6 +107,7 @@ def load_domain(spec: PathLike, *, role: str, allow_import: bool = False) -> Dom
     where = f"the {role} dataset {text!r}"
     normalizer: TripletNormalizer | None = None
     env_id: str | None = None
+    env_kwargs: dict[str, Any] | None = None
     if text.startswith(MINARI_PREFIX):
         from frugalrl.data.minari_io import from_minari
 
@@ -116,6 +121,7 @@ def load_domain(spec: PathLike, *, role: str, allow_import: bool = False) -> Dom
         loaded = load_npz(text)
         triplets = _as_triplets(loaded.data, where)
         lengths = episode_lengths(loaded.data)
+        env_kwargs = _env_kwargs(loaded.metadata.get("env_kwargs"), where)
         meta_env = loaded.metadata.get("env_id")
         if meta_env is not None:
             # The id is made into an env later (the uniform-box test set): an unregistered or
@@ -142,7 +148,22 @@ def load_domain(spec: PathLike, *, role: str, allow_import: bool = False) -> Dom
             normalizer = norm
     if len(triplets) == 0:
         raise EmptyDataError(f"{where} has no rows; it needs at least one triplet")
-    return Domain(_name_of(text), text, triplets, normalizer, lengths, env_id)
+    return Domain(_name_of(text), text, triplets, normalizer, lengths, env_id, env_kwargs)
+
+
+def _env_kwargs(raw: object, where: str) -> dict[str, Any] | None:
+    """The metadata ``env_kwargs``: None, or a table of scalar keyword arguments."""
+    if raw is None:
+        return None
+    if not isinstance(raw, dict) or not all(
+        isinstance(k, str) and k.isidentifier() and isinstance(v, int | float | str | bool)
+        for k, v in raw.items()
+    ):
+        raise DataFormatError(
+            f"{where}: its metadata env_kwargs must be a table of keyword arguments with "
+            f"number, string or boolean values, got {raw!r}"
+        )
+    return {str(k): v for k, v in raw.items()}
 
 
 @dataclass(frozen=True, eq=False)

@@ -87,6 +87,7 @@ from frugalrl.models.predictors import (
 __all__ = [
     "PREDICTOR_KINDS",
     "ActionEncoding",
+    "CorrectedCore",
     "EnsembleCore",
     "PredictorKind",
     "PredictorSpec",
@@ -276,6 +277,49 @@ class EnsembleCore:
         preds = self.member_predictions(obs, acts)
         spread: FloatArray = np.linalg.norm(preds.std(axis=0), axis=1)
         return preds.mean(axis=0), spread
+
+
+@dataclass(frozen=True, eq=False)
+class CorrectedCore:
+    """A source model corrected by target rows, on normalized rows (issue 17; the sim-to-real
+    residual-model literature, e.g. ReDRAW, L4DC 2026):
+
+        ŝ' = f_S(s, a) + [s, a, f_S(s, a), 1] W  (+ σ_r ⊙ (g(s, a) − s) with a residual MLP g)
+
+    ``base`` is the source model ``f_S``, ``weights`` the ridge least-squares ``W`` of the linear
+    correction; ``net`` (a Δs network) and ``scale`` the optional MLP fitted to what the linear
+    correction leaves (scaled per column as :class:`ResidualCore` does)."""
+
+    base: Predictor
+    """The source model ``f_S`` (any core but another correction)."""
+    weights: FloatArray
+    """(2 d_s + d_a + 1, d_s) coefficients of the linear correction."""
+    net: TransitionModel | None = None
+    """Optional Δs network fitted to the scaled residual left by the linear correction."""
+    scale: FloatArray | None = None
+    """(d_s,) per-column scale of ``net``'s residual (with ``net`` only)."""
+
+    def __post_init__(self) -> None:
+        if isinstance(self.base, CorrectedCore):
+            raise ParameterError("the base of a correction cannot itself be a correction")
+        if (self.net is None) != (self.scale is None):
+            raise ParameterError("a residual network needs its scale, and a scale its network")
+
+    def base_and_linear(self, obs: FloatArray, acts: FloatArray) -> FloatArray:
+        """``f_S(s, a) + [s, a, f_S(s, a), 1] W`` (the prediction without the network)."""
+        o, a = _rows(obs, acts)
+        base = np.asarray(self.base.predict(o, a), dtype=np.float64)
+        x = np.hstack([o, a, base, np.ones((o.shape[0], 1))])
+        out: FloatArray = base + x @ self.weights
+        return out
+
+    def predict(self, obs: FloatArray, acts: FloatArray) -> FloatArray:
+        """Predicted next states (normalized)."""
+        out = self.base_and_linear(obs, acts)
+        if self.net is not None and self.scale is not None:
+            o, a = _rows(obs, acts)
+            out = out + self.scale * (self.net.predict(o, a) - o)
+        return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -682,6 +726,17 @@ def _core_state(core: Any, prefix: str, state: dict[str, torch.Tensor]) -> dict[
             "linear": _core_state(core.linear, prefix + "linear.", state),
             "net": _core_state(core.net, prefix + "net.", state),
         }
+    if isinstance(core, CorrectedCore):
+        state[prefix + "weights"] = torch.from_numpy(np.asarray(core.weights).copy())
+        desc: dict[str, Any] = {
+            "type": "corrected",
+            "base": _core_state(core.base, prefix + "base.", state),
+            "net": None,
+        }
+        if core.net is not None and core.scale is not None:
+            state[prefix + "scale"] = torch.from_numpy(np.asarray(core.scale).copy())
+            desc["net"] = _core_state(core.net, prefix + "net.", state)
+        return desc
     if isinstance(core, EnsembleCore):
         return {
             "type": "ensemble",
@@ -751,7 +806,37 @@ def _core_from(desc: Any, prefix: str, reader: _StateReader) -> Any:
         return EnsembleCore(
             tuple(_core_from(m, f"{prefix}members.{i}.", reader) for i, m in enumerate(members))
         )
+    if kind == "corrected":
+        return _corrected_from(desc, prefix, reader)
     raise DataFormatError(f"{where / META_FILE}: unknown model core type {kind!r}")
+
+
+def _corrected_from(desc: dict[str, Any], prefix: str, reader: _StateReader) -> CorrectedCore:
+    where = reader.where
+    base_desc = desc.get("base")
+    if isinstance(base_desc, dict) and base_desc.get("type") == "corrected":
+        raise DataFormatError(f"{where / META_FILE}: a correction of a correction is not valid")
+    base = _core_from(base_desc, prefix + "base.", reader)
+    w = reader.take(prefix + "weights").double().numpy()
+    widths = _input_widths(base if not isinstance(base, EnsembleCore) else base.members[0])
+    net, scale = None, None
+    if desc.get("net") is not None:
+        net = _core_from(desc.get("net"), prefix + "net.", reader)
+        scale = reader.take(prefix + "scale").double().numpy()
+        if not isinstance(net, TransitionModel) or not net.predict_delta:
+            raise DataFormatError(f"{where / META_FILE}: the correction's network must be Δs")
+        widths = widths or (net.dims.obs_dim, net.dims.act_dim)
+        if scale.shape != (net.dims.obs_dim,) or np.any(scale < 0):
+            raise DataFormatError(f"{where / WEIGHTS_FILE}: invalid correction scale")
+    if widths is not None and w.shape != (2 * widths[0] + widths[1] + 1, widths[0]):
+        raise DataFormatError(
+            f"{where / WEIGHTS_FILE}: the correction weights have shape {w.shape}, expected "
+            f"{(2 * widths[0] + widths[1] + 1, widths[0])}"
+        )
+    try:
+        return CorrectedCore(base, np.asarray(w, dtype=np.float64), net, scale)
+    except FrugalError as exc:
+        raise DataFormatError(f"{where}: invalid correction: {exc}") from None
 
 
 def save_predictor(path: PathLike, model: Any) -> Path:
@@ -783,6 +868,8 @@ def save_predictor(path: PathLike, model: Any) -> Path:
 
 def _member_kind(core: Any) -> str:
     """The :data:`PREDICTOR_KINDS` name of one (non-ensemble) core."""
+    if isinstance(core, CorrectedCore):
+        return _member_kind(core.base)
     if isinstance(core, PersistencePredictor):
         return "persistence"
     if isinstance(core, LinearPredictor):
@@ -796,6 +883,8 @@ def _member_kind(core: Any) -> str:
 
 def _input_widths(core: Any) -> tuple[int, int] | None:
     """``(state, action)`` input widths of one core; None for persistence (no inputs)."""
+    if isinstance(core, CorrectedCore):
+        return _input_widths(core.base)
     if isinstance(core, LinearPredictor):
         return core.obs_dim, core.act_dim
     if isinstance(core, TransitionModel):
@@ -807,7 +896,13 @@ def _input_widths(core: Any) -> tuple[int, int] | None:
 
 def _check_core(spec: Any, core: Any, widths: tuple[int, int], where: Path) -> None:
     """The loaded core is what the bundle's spec says: its class (``predict_delta`` included),
-    ensemble size, network shape and input widths."""
+    ensemble size, network shape and input widths (of the source model, for a correction)."""
+    if isinstance(core, CorrectedCore):
+        if core.net is not None and (core.net.dims.obs_dim, core.net.dims.act_dim) != widths:
+            raise DataFormatError(
+                f"{where / META_FILE}: the correction's network takes other widths than the bundle"
+            )
+        core = core.base
     members = core.members if isinstance(core, EnsembleCore) else (core,)
     if isinstance(core, EnsembleCore) != (spec.ensemble_size > 1) or len(members) != (
         spec.ensemble_size

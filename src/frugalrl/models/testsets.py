@@ -23,7 +23,7 @@ seed → identical triplets.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -44,6 +44,7 @@ __all__ = [
     "energy_pumping_action",
     "goal_trajectory_triplets",
     "random_exploration_test_triplets",
+    "simulator_mismatch",
     "state_box",
     "uniform_box_triplets",
 ]
@@ -71,12 +72,14 @@ def _check_rng(rng: object) -> np.random.Generator:
     return rng
 
 
-def _make(env_id: str) -> gym.Env[Any, Any]:
+def _make(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> gym.Env[Any, Any]:
     # A registered id only: "module:Env" would import code (frugalrl.envs.ids).
     if not isinstance(env_id, str) or not env_id:
         raise ParameterError(f"env_id must be a Gymnasium id string, got {env_id!r}")
+    if env_kwargs is not None and not isinstance(env_kwargs, Mapping):
+        raise ParameterError(f"env_kwargs must be a mapping, got {type(env_kwargs).__name__}")
     try:
-        return make_env(env_id)
+        return make_env(env_id, **dict(env_kwargs or {}))
     except ConfigError as exc:
         raise ParameterError(str(exc)) from None
 
@@ -129,9 +132,11 @@ def uniform_box_triplets(
     env_id: str = DEFAULT_ENV_ID,
     low: ArrayLike | None = None,
     high: ArrayLike | None = None,
+    env_kwargs: Mapping[str, Any] | None = None,
 ) -> Triplets:
     """``n`` triplets whose states are uniform over the state box, actions uniform over the
-    action box, and ``s'`` one real step of the env from ``s``.
+    action box, and ``s'`` one real step of the env (``gym.make(env_id, **env_kwargs)``) from
+    ``s``.
 
     The box defaults to the env's ``observation_space`` (Mountain Car: ``x ∈ [−1.2, 0.6]``,
     ``v ∈ [−0.07, 0.07]``); ``low`` / ``high`` override it (needed where the space is unbounded).
@@ -141,7 +146,7 @@ def uniform_box_triplets(
     """
     n = _count("n", n)
     _check_rng(rng)
-    env = _make(env_id)
+    env = _make(env_id, env_kwargs)
     try:
         box_low, box_high = _box(env.observation_space, "observation", env_id)
         if low is not None:
@@ -158,30 +163,68 @@ def uniform_box_triplets(
         obs = rng.uniform(box_low, box_high, size=(n, box_low.size))
         acts = rng.uniform(a_low, a_high, size=(n, a_low.size))
         env.reset(seed=int(rng.integers(_SEED_HIGH)))
-        inner = env.unwrapped
-        if not hasattr(inner, "state"):
-            raise ParameterError(
-                f"{env_id} has no settable 'state' attribute; uniform-box test sets need an env "
-                "whose observation is its state"
-            )
-        if np.asarray(inner.state).size != box_low.size:
-            raise ParameterError(
-                f"{env_id}'s state has {np.asarray(inner.state).size} entries but its "
-                f"observation {box_low.size}; uniform-box test sets need observation = state"
-            )
-        act_dtype = env.action_space.dtype
-        act_shape = env.action_space.shape
-        next_obs = np.empty_like(obs)
-        # One real step per row: the env's own dynamics, no vectorized copy of them.
-        for i in range(n):
-            inner.state = obs[i].copy()
-            raw, *_ = inner.step(acts[i].astype(act_dtype).reshape(act_shape))
-            next_obs[i] = np.asarray(raw, dtype=np.float64).reshape(-1)
-        # The stored action is exactly the one the env received.
-        acts = acts.astype(act_dtype).astype(np.float64)
+        acts, next_obs = _step_from(env, env_id, obs, acts)
     finally:
         env.close()
     return Triplets(obs, acts, next_obs)
+
+
+def _step_from(
+    env: gym.Env[Any, Any], env_id: str, obs: FloatArray, acts: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """One real step of ``env`` from each state ``obs[i]`` with action ``acts[i]`` (the
+    unwrapped env's ``state`` set to it); returns the actions as the env received them and the
+    next observations."""
+    inner = env.unwrapped
+    if not hasattr(inner, "state"):
+        raise ParameterError(
+            f"{env_id} has no settable 'state' attribute; uniform-box test sets need an env "
+            "whose observation is its state"
+        )
+    if np.asarray(inner.state).size != obs.shape[1]:
+        raise ParameterError(
+            f"{env_id}'s state has {np.asarray(inner.state).size} entries but its "
+            f"observation {obs.shape[1]}; uniform-box test sets need observation = state"
+        )
+    act_dtype = env.action_space.dtype
+    act_shape = env.action_space.shape
+    next_obs = np.empty_like(obs)
+    # One real step per row: the env's own dynamics, no vectorized copy of them.
+    for i in range(obs.shape[0]):
+        inner.state = obs[i].copy()
+        raw, *_ = inner.step(acts[i].astype(act_dtype).reshape(act_shape))
+        next_obs[i] = np.asarray(raw, dtype=np.float64).reshape(-1)
+    # The stored action is exactly the one the env received.
+    return acts.astype(act_dtype).astype(np.float64), next_obs
+
+
+def simulator_mismatch(
+    rows: Triplets,
+    *,
+    env_id: str,
+    env_kwargs: Mapping[str, Any] | None = None,
+    max_rows: int = 200,
+) -> float:
+    """How far ``rows`` (env units) are from the simulator ``env_id`` (made with
+    ``env_kwargs``): the largest ``|s'_sim − s'| / σ`` over the first ``max_rows`` rows and the
+    state columns, where ``s'_sim`` is one real step from each row's ``(s, a)`` and ``σ`` the
+    column's standard deviation of ``s'`` in ``rows`` (1 where it is 0). Data recorded from that
+    simulator give ≈ 1e-6 (float32 observations); another physics (a changed power, gravity or
+    mass) gives ≳ 1e-2. Raises :class:`ParameterError` for an env whose observation is not its
+    state."""
+    if not isinstance(rows, Triplets):
+        raise ParameterError(f"rows must be Triplets, got {type(rows).__name__}")
+    rows.require_nonempty()
+    part = rows[: _count("max_rows", max_rows)]
+    env = _make(env_id, env_kwargs)
+    try:
+        env.reset(seed=0)
+        _, sim = _step_from(env, env_id, part.obs, part.acts)
+    finally:
+        env.close()
+    spread = rows.next_obs.std(axis=0)
+    spread = np.where(spread > 0, spread, 1.0)
+    return float(np.max(np.abs(sim - part.next_obs) / spread))
 
 
 def energy_pumping_action(obs: FloatArray) -> FloatArray:

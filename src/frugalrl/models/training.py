@@ -74,10 +74,14 @@ def fit_transition_model(
     config: TransitionModelConfig | None = None,
     *,
     seed: int,
+    init: TransitionModel | None = None,
 ) -> tuple[TransitionModel, FloatArray]:
     """Train ``T̂_T`` on normalized triplets by (4.30) (Algorithm 3, line 6).
 
-    Returns the model (in eval mode) and its per-epoch mean loss ``(epochs,)``.
+    ``init`` (fine-tuning): start from a copy of this network (its dims, shape and
+    ``predict_delta`` must match the data and ``config``) instead of a fresh initialization; the
+    given model is not changed. Returns the model (in eval mode) and its per-epoch mean loss
+    ``(epochs,)``.
     """
     cfg = config if config is not None else TransitionModelConfig()
     _check_config(cfg, TransitionModelConfig)
@@ -85,13 +89,16 @@ def fit_transition_model(
     init_seed, shuffle_seed = child_seeds(check_seed(seed), 2)
     dev = cfg.device
     with torch_threads(cfg.torch_threads):
-        model = TransitionModel(
-            triplets.obs_dim,
-            triplets.act_dim,
-            network=cfg.network,
-            predict_delta=cfg.predict_delta,
-            generator=make_generator(init_seed),
-        ).to(dev)
+        if init is not None:
+            model = _copy_for_finetuning(init, triplets, cfg).to(dev)
+        else:
+            model = TransitionModel(
+                triplets.obs_dim,
+                triplets.act_dim,
+                network=cfg.network,
+                predict_delta=cfg.predict_delta,
+                generator=make_generator(init_seed),
+            ).to(dev)
         obs, acts = to_tensor(triplets.obs, dev), to_tensor(triplets.acts, dev)
         next_obs = to_tensor(triplets.next_obs, dev)
         optimizer = adam(list(model.parameters()), cfg.train.lr)
@@ -110,6 +117,30 @@ def fit_transition_model(
             device=dev,
         )[:, 0]
     return model.eval(), history
+
+
+def _copy_for_finetuning(
+    init: object, triplets: Triplets, cfg: TransitionModelConfig
+) -> TransitionModel:
+    """A trainable copy of ``init`` after checking it fits the data and the config."""
+    import copy
+
+    if not isinstance(init, TransitionModel):
+        raise ParameterError(f"init must be a TransitionModel, got {type(init).__name__}")
+    if init.dims != TripletDims.of(triplets):
+        raise ParameterError(
+            f"init is a network for obs_dim={init.dims.obs_dim}, act_dim={init.dims.act_dim}; "
+            f"the data have {triplets.obs_dim} and {triplets.act_dim}"
+        )
+    if init.predict_delta != cfg.predict_delta:
+        raise ParameterError(
+            f"init has predict_delta={init.predict_delta} but the config "
+            f"predict_delta={cfg.predict_delta}"
+        )
+    model = copy.deepcopy(init)
+    for p in model.parameters():
+        p.requires_grad_(True)
+    return model.train()
 
 
 def pool(target: Triplets, *synthetic: Triplets) -> Triplets:

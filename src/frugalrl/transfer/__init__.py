@@ -69,7 +69,13 @@ from frugalrl.models.target_models import (
 )
 from frugalrl.models.training import fit_transition_model, pool, transition_loss
 from frugalrl.transfer.config import GAANConfig
-from frugalrl.transfer.corrections import SourceCorrection, fit_pooled, fit_source_correction
+from frugalrl.transfer.corrections import (
+    CORRECTIONS,
+    SourceCorrection,
+    fit_finetuned,
+    fit_pooled,
+    fit_source_correction,
+)
 from frugalrl.transfer.gw import GWConfig
 from frugalrl.transfer.io import (
     load_mapping,
@@ -101,6 +107,7 @@ from frugalrl.transfer.train import (
 )
 
 __all__ = [
+    "CORRECTIONS",
     "MODEL_ENV_ID",
     "PREDICTOR_KINDS",
     "ActionEncoding",
@@ -143,6 +150,7 @@ __all__ = [
     "encode_discrete_actions",
     "encoded_action_dim",
     "episode_split",
+    "fit_finetuned",
     "fit_gaan",
     "fit_linear_model",
     "fit_mapping",

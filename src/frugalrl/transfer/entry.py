@@ -66,8 +66,10 @@ import io
 import json
 import math
 import os
+import sys
 import time
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -97,7 +99,7 @@ from frugalrl.errors import (
 )
 from frugalrl.models._torch import check_seed, child_seeds
 from frugalrl.models.predictors import prediction_errors
-from frugalrl.models.recommend import fit_candidates, recommend
+from frugalrl.models.recommend import fit_candidates, mix_candidates, recommend
 from frugalrl.models.target_data import (
     MINARI_PREFIX,
     Domain,
@@ -105,13 +107,21 @@ from frugalrl.models.target_data import (
     split_target,
 )
 from frugalrl.models.target_data import episode_lengths as _episode_lengths  # noqa: F401
-from frugalrl.models.target_models import fit_predictor, save_predictor
+from frugalrl.models.target_models import save_predictor
 from frugalrl.models.training import (
     fit_transition_model,
-    pool,
 )
 from frugalrl.transfer.config import GAANConfig
 from frugalrl.transfer.io import save_mapping
+from frugalrl.transfer.methods import (
+    MAPPING_KINDS,
+    SAME_SPACE_METHODS,
+    correction_candidates,
+    in_target_units,
+    mapping_model,
+    resolve_methods,
+    source_model_candidates,
+)
 from frugalrl.transfer.train import fit_multi_source
 
 __all__ = [
@@ -215,10 +225,12 @@ def run_transfer(
     allow_large: bool = False,
     allow_import: bool = False,
     config: GAANConfig | None = None,
+    methods: Sequence[str] | None = None,
 ) -> dict[str, Any]:
-    """Fit the mapping(s) from ``sources`` to ``target``, write the synthetic dataset, the
-    mappings and a report of the held-out target error with and without transfer into ``out``
-    (see the module docstring); returns the report (the content of ``results.json``).
+    """Fit the transfer ``methods`` (:mod:`frugalrl.transfer.methods`; default ``"auto"``) from
+    ``sources`` to ``target``, choose among them and the target-only models on validation data,
+    and write the models, the synthetic datasets and a report of the held-out target error into
+    ``out`` (see the module docstring); returns the report (the content of ``results.json``).
     ``config`` (an already validated :class:`GAANConfig`) replaces ``overrides``.
     ``allow_import`` lets a dataset's metadata ``env_id`` be an unregistered or
     ``"module:Env"`` id, which Gymnasium imports (:func:`frugalrl.envs.ids.check_env_id`)."""
@@ -249,10 +261,12 @@ def run_transfer(
     names = _unique_names(srcs)
     n = len(tgt.triplets)
     split_seed, model_seed, gaan_seed, mixed_seed = child_seeds(seed, 4)
+    method_seed, mapping_seed = child_seeds(mixed_seed, 2)
     parts = split_target(tgt, frac, rng=np.random.default_rng(split_seed))
     split, t_norm, t_norm_from = parts.split, parts.normalizer, parts.normalizer_source
     train, val, test = parts.train, parts.val, parts.test
     src_sets: list[Triplets] = []
+    src_norms: list[TripletNormalizer] = []
     src_info: list[dict[str, Any]] = []
     for name, d in zip(names, srcs, strict=True):
         if d.normalizer is not None:
@@ -262,6 +276,7 @@ def run_transfer(
             norm, how = TripletNormalizer.from_data(d.triplets, kind="zscore"), "z-score fitted"
             data = norm.transform(d.triplets)
         src_sets.append(data)
+        src_norms.append(norm)
         src_info.append(
             {
                 "name": name,
@@ -269,65 +284,124 @@ def run_transfer(
                 "rows": len(data),
                 "obs_dim": data.obs_dim,
                 "act_dim": data.act_dim,
+                "same_spaces": (data.obs_dim, data.act_dim) == (train.obs_dim, train.act_dim),
                 "normalizer": norm.to_dict(),
                 "normalizer_source": how,
             }
         )
+    same_space = [bool(s["same_spaces"]) for s in src_info]
+    chosen_methods = resolve_methods(methods, same_space=any(same_space))
+    split_info = _split_info(split, tgt.episode_lengths)
+    warnings = _split_warnings(split_info)
+    plan = _plan(chosen_methods, names, src_sets, same_space, cfg, len(train))
+    if progress:
+        print(f"frugalrl transfer: {plan}", file=sys.stderr, flush=True)
+        for w in warnings:
+            print(f"  warning: {w}", file=sys.stderr, flush=True)
     tests: dict[str, Triplets] = {"held_out": test}
-    box_note = _uniform_box(tgt.env_id, t_norm, train, len(test), seed, tests)
+    box_note = _uniform_box(tgt, t_norm, train, len(test), seed, tests)
 
-    # Algorithm 3, one mapping per source, against T̂_T trained on the target training rows.
-    t_model, _ = fit_transition_model(train, cfg.transition, seed=model_seed)
-    fits = fit_multi_source(
-        src_sets, train, cfg, seed=gaan_seed, transition_model=t_model, progress=progress
-    )
-    synthetic = [f.mapping.to_target(s) for f, s in zip(fits, src_sets, strict=True)]
+    # Mappings between spaces: Algorithm 3 (one mapping per source, against T̂_T trained on the
+    # target training rows), and the structured / GW mappings where asked for.
+    synthetic: list[Triplets] = []  # every mapping's rows, in the order of `groups`
+    groups: list[tuple[str, list[str], list[Triplets]]] = []
+    fits: list[Any] = []
+    t_model = None
+    if any(m in MAPPING_KINDS for m in chosen_methods):
+        t_model, _ = fit_transition_model(train, cfg.transition, seed=model_seed)
+    if "gaan" in chosen_methods:
+        fits = fit_multi_source(
+            src_sets, train, cfg, seed=gaan_seed, transition_model=t_model, progress=progress
+        )
+        gaan_rows = [f.mapping.to_target(s) for f, s in zip(fits, src_sets, strict=True)]
+        groups.append(("gaan", list(names), gaan_rows))
+    for method in ("structured", "gw"):
+        if method in chosen_methods:
+            rows = _structured_rows(method, src_sets, train, cfg, t_model, mapping_seed)
+            groups.append((method, [f"{method}({nm})" for nm in names], rows))
     # Every class, target only and mixed, fitted on the training split; chosen on validation.
-    candidates = fit_candidates(train, synthetic, names, t_norm, cfg.transition, seed=mixed_seed)
+    first = groups[0][2] if groups and groups[0][0] == "gaan" else []
+    candidates = fit_candidates(
+        train, first, names if first else [], t_norm, cfg.transition, seed=mixed_seed
+    )
+    synthetic += first
+    for method, labels, rows in groups:
+        if method != "gaan":
+            candidates += mix_candidates(
+                train,
+                rows,
+                labels,
+                t_norm,
+                cfg.transition,
+                seed=mixed_seed,
+                first_index=len(synthetic),
+                all_name=f"all sources by {method}",
+            )
+            synthetic += rows
+        if "mapping-residual" in chosen_methods:
+            for label, syn in zip(
+                labels if method != "gaan" else [f"gaan({nm})" for nm in names], rows, strict=True
+            ):
+                prior = mapping_model(syn, t_norm, cfg.transition, seed=method_seed)
+                candidates += correction_candidates(
+                    label,
+                    prior,
+                    train,
+                    t_norm,
+                    method="mapping-residual",
+                    transition=cfg.transition,
+                    seed=method_seed,
+                )
+    for name, src_rows, norm, same in zip(names, src_sets, src_norms, same_space, strict=True):
+        if same:
+            candidates += source_model_candidates(
+                chosen_methods,
+                name,
+                in_target_units(src_rows, norm, t_norm),
+                train,
+                t_norm,
+                cfg.transition,
+                seed=method_seed,
+            )
     rec = recommend(candidates, val, tests)
     summaries = rec["tests"]["held_out"]
     persistence = summaries["persistence"]["median"]
     linear = summaries["linear LS"]["median"]
     chosen = next(c for c in candidates if c.label == rec["recommended"])
+    if chosen.label == "persistence" and warnings:
+        warnings.append(
+            "persistence (ŝ′ = s) was recommended on a validation split this small: compare "
+            "the next-best models in the table before using it"
+        )
+    task = _known_task(tgt.env_id)
     # The recommended model, refitted on training + validation rows (+ its synthetic rows).
     final_rows = Triplets.concatenate([train, val])
-    final = fit_predictor(
-        chosen.spec,
-        pool(final_rows, *(synthetic[i] for i in chosen.synthetic)),
+    final = chosen.refit_on(
+        final_rows,
+        synthetic,
+        t_norm,
         seed=mixed_seed,
-        normalizer=t_norm,
-        train_is_normalized=True,
         info={
             "label": chosen.label,
             "chosen_on": "validation split of the target data",
             "target_rows": len(final_rows),
-            "synthetic_sources": [names[i] for i in chosen.synthetic],
+            "synthetic_sources": [_synthetic_name(groups, i) for i in chosen.synthetic],
+            "method": chosen.method,
             "seed": seed,
         },
-        task=_known_task(tgt.env_id),
+        task=task,
     )
     model_labels = [c.label for c in candidates if c.label not in ("persistence", "linear LS")]
 
     # Outputs (each file atomically).
     out_dir.mkdir(parents=True, exist_ok=True)
-    all_syn = Triplets.concatenate(synthetic)
-    save_npz(
-        out_dir / "synthetic.npz",
-        all_syn,
-        normalizer=t_norm,
-        metadata={
-            "normalized": True,
-            "description": "synthetic target triplets M(D_S), normalized target units",
-            "sources": names,
-            "rows_per_source": [len(s) for s in synthetic],
-            "seed": seed,
-        },
-    )
+    synthetic_files = _write_synthetic(out_dir, groups, t_norm, seed)
     mapping_dirs = {}
-    for name, fit in zip(names, fits, strict=True):
+    for name, fit in zip(names[: len(fits)], fits, strict=True):
         save_mapping(out_dir / "mappings" / name, fit.mapping)
         mapping_dirs[name] = f"mappings/{name}"
     save_predictor(out_dir / "model", final)
+    candidate_dirs = _save_candidates(out_dir / "candidates", candidates, task)
     figure = "errors.png"
     _write_figure(
         out_dir / figure,
@@ -340,6 +414,9 @@ def run_transfer(
         "command": "frugalrl transfer",
         "seed": seed,
         "held_out_fraction": frac,
+        "methods": list(chosen_methods),
+        "plan": plan,
+        "warnings": warnings,
         "target": {
             "origin": tgt.origin,
             "rows": n,
@@ -347,11 +424,13 @@ def run_transfer(
             "validation_rows": len(val),
             "held_out_rows": len(test),
             "split": "by episode" if split.by_episode else "trailing blocks of one trajectory",
+            "split_episodes": split_info,
             "obs_dim": train.obs_dim,
             "act_dim": train.act_dim,
             "normalizer": t_norm.to_dict(),
             "normalizer_source": t_norm_from,
             "env_id": tgt.env_id,
+            "env_kwargs": dict(tgt.env_kwargs) if tgt.env_kwargs is not None else None,
         },
         "sources": src_info,
         "gaan_config": cfg.to_dict(),
@@ -363,6 +442,7 @@ def run_transfer(
         "recommended_model": rec["recommended"],
         "best_target_only": rec["best_target_only"],
         "best_transfer": rec["best_transfer"],
+        "candidate_methods": {c.label: c.method for c in candidates},
         "transfer_verdict": rec["verdicts"],
         "transfer_helped": bool(verdict.get("helped", False)),
         "beats_persistence": {k: summaries[k]["median"] < persistence for k in model_labels},
@@ -376,19 +456,23 @@ def run_transfer(
             name: float(f.history.discriminator_accuracy[-1])
             if len(f.history.discriminator_accuracy)
             else None
-            for name, f in zip(names, fits, strict=True)
+            for name, f in zip(names[: len(fits)], fits, strict=True)
         },
         "outputs": {
-            "synthetic": "synthetic.npz",
+            "synthetic": synthetic_files.get("gaan"),
+            "synthetic_by_method": synthetic_files,
             "mappings": mapping_dirs,
             "model": "model",
             "model_label": chosen.label,
             "model_trained_on": "target training + validation rows"
             + (
-                " + synthetic rows of " + ", ".join(names[i] for i in chosen.synthetic)
+                " + synthetic rows of "
+                + ", ".join(_synthetic_name(groups, i) for i in chosen.synthetic)
                 if chosen.synthetic
                 else ""
-            ),
+            )
+            + ("" if chosen.refit is None else f" ({chosen.method}, with its source model)"),
+            "candidates": candidate_dirs,
             "figure": figure,
             "summary": "summary.md",
             "results": "results.json",
@@ -400,6 +484,148 @@ def run_transfer(
     return report
 
 
+def _structured_rows(
+    method: str,
+    sources: Sequence[Triplets],
+    train: Triplets,
+    cfg: GAANConfig,
+    t_model: Any,
+    seed: int,
+) -> list[Triplets]:
+    """Synthetic target rows of each source by the structured or GW mapping (default
+    :class:`~frugalrl.transfer.MappingConfig` settings, ``T̂_T`` shared with the GAAN)."""
+    from frugalrl.transfer.structured import MappingConfig, fit_mapping
+
+    rng = np.random.default_rng(seed)
+    mcfg = MappingConfig(gaan=cfg)
+    out = []
+    for src in sources:
+        fitted = fit_mapping(
+            MAPPING_KINDS[method],  # type: ignore[arg-type]
+            src,
+            train,
+            mcfg,
+            rng,
+            transition_model=t_model,
+        )
+        out.append(fitted.to_target(src))
+    return out
+
+
+def _synthetic_name(groups: Sequence[tuple[str, list[str], list[Triplets]]], index: int) -> str:
+    """The source label of synthetic set ``index`` (counting through every mapping's sets)."""
+    for _, labels, _ in groups:
+        if index < len(labels):
+            return labels[index]
+        index -= len(labels)
+    raise IndexError(index)
+
+
+def _write_synthetic(
+    out_dir: Path,
+    groups: Sequence[tuple[str, list[str], list[Triplets]]],
+    norm: TripletNormalizer,
+    seed: int,
+) -> dict[str, str]:
+    """One npz of synthetic target triplets per mapping method (``synthetic.npz`` for the GAAN,
+    ``synthetic-<method>.npz`` for the others); returns ``{method: file}``."""
+    files = {}
+    for method, labels, rows in groups:
+        file = "synthetic.npz" if method == "gaan" else f"synthetic-{method}.npz"
+        save_npz(
+            out_dir / file,
+            Triplets.concatenate(rows),
+            normalizer=norm,
+            metadata={
+                "normalized": True,
+                "description": f"synthetic target triplets M(D_S) of the {method} mapping, "
+                "normalized target units",
+                "sources": labels,
+                "rows_per_source": [len(r) for r in rows],
+                "seed": seed,
+            },
+        )
+        files[method] = file
+    return files
+
+
+def _slug(label: str) -> str:
+    keep = "".join(c if c.isalnum() or c in "-_." else "-" for c in label)
+    return "-".join(p for p in keep.split("-") if p) or "model"
+
+
+def _save_candidates(folder: Path, candidates: Sequence[Any], task: str | None) -> dict[str, str]:
+    """Every candidate (fitted on the training split) as a bundle ``candidates/<slug>/``."""
+    out = {}
+    for c in candidates:
+        info = {**dict(c.model.info), "label": c.label, "method": c.method}
+        info["fitted_on"] = "target training split"
+        if task is not None:
+            info["task"] = task
+        name = _slug(c.label)
+        save_predictor(folder / name, replace(c.model, info=info))
+        out[c.label] = f"candidates/{name}"
+    return out
+
+
+MIN_CHOICE_ROWS = 50
+"""Fewest validation (and held-out) rows below which the split is reported as too small."""
+
+
+def _split_info(split: Any, lengths: Sequence[int] | None) -> dict[str, dict[str, int]]:
+    """Rows and episodes of each part of the split."""
+    ep_of_row = (
+        np.repeat(np.arange(len(lengths)), np.asarray(lengths))
+        if lengths is not None
+        else np.zeros(len(split.train) + len(split.val) + len(split.test), dtype=int)
+    )
+    return {
+        part: {"rows": len(idx), "episodes": int(np.unique(ep_of_row[idx]).size)}
+        for part, idx in (
+            ("train", split.train),
+            ("validation", split.val),
+            ("held_out", split.test),
+        )
+    }
+
+
+def _split_warnings(info: Mapping[str, Mapping[str, int]]) -> list[str]:
+    """Say when the validation or held-out split is too small to choose or to judge."""
+    out = []
+    for part, what in (("validation", "the model choice"), ("held_out", "the held-out report")):
+        rows, eps = info[part]["rows"], info[part]["episodes"]
+        if rows < MIN_CHOICE_ROWS or eps < 2:
+            out.append(
+                f"{what} rests on {rows} {part.replace('_', '-')} rows from {eps} episode(s): "
+                f"too few to choose or judge reliably (fewer than {MIN_CHOICE_ROWS} rows or 2 "
+                "episodes); record more target episodes"
+            )
+    return out
+
+
+def _plan(
+    methods: Sequence[str],
+    names: Sequence[str],
+    sources: Sequence[Triplets],
+    same_space: Sequence[bool],
+    cfg: GAANConfig,
+    train_rows: int,
+) -> str:
+    """What the run will fit, before it starts (the cost of a long run)."""
+    rows = sum(len(s) for s in sources)
+    parts = [f"{', '.join(methods)} on {len(sources)} source(s) ({rows} rows)"]
+    if "gaan" in methods:
+        parts.append(
+            f"GAAN: {cfg.adversarial_iterations} adversarial iterations per source, autoencoder "
+            f"{cfg.autoencoder.epochs} epochs (Table 4.2 defaults take minutes per 10 000 rows "
+            "on one core)"
+        )
+    mlps = 6 + 2 * len(names) * sum(m in methods for m in MAPPING_KINDS)
+    mlps += sum(same_space) * sum(m in methods for m in SAME_SPACE_METHODS)
+    parts.append(f"≈ {mlps} model fits, target training split {train_rows} rows")
+    return "; ".join(parts)
+
+
 def _known_task(env_id: str | None) -> str | None:
     """``env_id`` if it has a built-in task spec (the bundle records it), else None."""
     from frugalrl.models.tasks import known_tasks
@@ -407,30 +633,63 @@ def _known_task(env_id: str | None) -> str | None:
     return env_id if env_id is not None and env_id in known_tasks() else None
 
 
+BOX_PHYSICS_TOLERANCE = 1e-3
+"""Largest :func:`~frugalrl.models.testsets.simulator_mismatch` of the target rows for which
+the simulator is taken to have the target's physics (data recorded from it give ≈ 1e-6)."""
+
+
 def _uniform_box(
-    env_id: str | None,
+    tgt: Domain,
     norm: TripletNormalizer,
     train: Triplets,
     n: int,
     seed: int,
     tests: dict[str, Triplets],
 ) -> dict[str, Any]:
-    """Add a uniform-state-box test set of the named env to ``tests`` (normalized with the
-    target normalizer) where that is possible; say why not otherwise."""
+    """Add a uniform-state-box test set of the target's env to ``tests`` (normalized with the
+    target normalizer) where that is possible and the env's physics are verified against the
+    target's own training rows; say why not otherwise. An env id alone cannot carry changed
+    physics (a power, gravity or mass set after ``gym.make``), so a simulator whose one-step
+    predictions of the target rows differ from the recorded next states is refused."""
+    env_id = tgt.env_id
     if env_id is None:
         return {"used": False, "reason": "the target metadata name no Gymnasium env (env_id)"}
-    from frugalrl.models.testsets import uniform_box_triplets
+    from frugalrl.models.testsets import simulator_mismatch, uniform_box_triplets
 
+    kwargs = dict(tgt.env_kwargs or {})
     try:
+        mismatch = simulator_mismatch(
+            norm.inverse_transform(train), env_id=env_id, env_kwargs=kwargs
+        )
+        if mismatch > BOX_PHYSICS_TOLERANCE:
+            made = f"gymnasium.make({env_id!r}" + "".join(f", {k}={v!r}" for k, v in kwargs.items())
+            return {
+                "used": False,
+                "simulator_mismatch": mismatch,
+                "reason": f"the target rows do not follow {made}) (one-step mismatch "
+                f"{mismatch:.3g} standard deviations > {BOX_PHYSICS_TOLERANCE:g}): their physics "
+                "differ from the simulator's, so a box test from it would score the wrong "
+                "system; give the physics as env_kwargs in the target metadata, or build the "
+                "box test with your own env (frugalrl.models.uniform_box_triplets)",
+            }
         box = uniform_box_triplets(
-            max(1000, n), rng=np.random.default_rng(child_seeds(seed, 5)[4]), env_id=env_id
+            max(1000, n),
+            rng=np.random.default_rng(child_seeds(seed, 5)[4]),
+            env_id=env_id,
+            env_kwargs=kwargs,
         )
         if (box.obs_dim, box.act_dim) != (train.obs_dim, train.act_dim):
             return {"used": False, "reason": f"{env_id} has other dimensions than the data"}
         tests["uniform_box"] = norm.transform(box)
     except FrugalError as exc:
         return {"used": False, "reason": str(exc)}
-    return {"used": True, "env_id": env_id, "rows": len(box)}
+    return {
+        "used": True,
+        "env_id": env_id,
+        "env_kwargs": kwargs,
+        "rows": len(box),
+        "simulator_mismatch": mismatch,
+    }
 
 
 def _write_figure(path: Path, errors: Mapping[str, np.ndarray], persistence: float) -> None:
@@ -470,6 +729,17 @@ def _summary_md(report: Mapping[str, Any]) -> str:
         + ".",
         "",
     ]
+    lines.append(f"Methods: {', '.join(report['methods'])} ({report['plan']}).")
+    lines.append("")
+    split = t["split_episodes"]
+    lines.append(
+        "Split: "
+        + "; ".join(f"{k} {v['rows']} rows / {v['episodes']} episode(s)" for k, v in split.items())
+        + "."
+    )
+    lines.append("")
+    for w in report["warnings"]:
+        lines += [f"**Warning:** {w}.", ""]
     verdicts = report["transfer_verdict"]
     for name, v in verdicts.items():
         where = "held-out target data" if name == "held_out" else f"the {name} test set"
@@ -510,8 +780,13 @@ def _summary_md(report: Mapping[str, Any]) -> str:
         f"saved as a bundle in `{out['model']}/` (trained on {out['model_trained_on']}; load "
         "it with `frugalrl.transfer.load_predictor` or `ModelEnv.load`).",
         "",
-        f"Other outputs: `{out['synthetic']}` (synthetic target triplets with the target "
-        "normalizer), mappings in `mappings/`, `results.json`.",
+        "Every candidate, as fitted on the training split, is saved as a bundle in "
+        "`candidates/` (the folder of each is in `results.json`, `outputs.candidates`).",
+        "",
+        "Other outputs: "
+        + ", ".join(f"`{f}` ({m} synthetic rows)" for m, f in out["synthetic_by_method"].items())
+        + (", " if out["synthetic_by_method"] else "")
+        + "mappings in `mappings/`, `results.json`.",
         "",
         "![errors](errors.png)",
     ]
@@ -549,6 +824,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="source dataset: a frugalrl .npz file or minari:DATASET_ID (repeatable)",
     )
     parser.add_argument("--target", default=None, metavar="DATA", help="target dataset")
+    parser.add_argument(
+        "--method",
+        action="append",
+        default=None,
+        metavar="M",
+        help="transfer method(s), repeatable or comma-separated: auto (default: gaan, "
+        "mapping-residual, and pooling, residual, residual-mlp, finetune for a source with the "
+        "target's dimensions), gaan, structured, gw, mapping-residual, pooling, residual, "
+        "residual-mlp, finetune",
+    )
     parser.add_argument("--out", default=None, help="output folder")
     parser.add_argument(
         "--force",
@@ -600,6 +885,8 @@ def main(args: argparse.Namespace) -> int:
         missing.append("--out")
     if missing:
         raise ConfigError(f"frugalrl transfer needs {', '.join(missing)} (see --help)")
+    if args.method:
+        resolve_methods(args.method, same_space=True)  # unknown names fail before any work
     outs = [Path(args.out) if len(seeds) == 1 else Path(args.out) / f"seed={s}" for s in seeds]
     for out in outs:
         check_out_dir(out, force=getattr(args, "force", False))
@@ -622,6 +909,7 @@ def _run_one_seed(args: argparse.Namespace, cfg: GAANConfig, seed: int, out: Pat
         held_out_fraction=args.held_out,
         progress=not args.no_progress,
         allow_import=getattr(args, "allow_import", False),
+        methods=getattr(args, "method", None),
     )
     errs = report["errors"]
     print(
@@ -637,5 +925,8 @@ def _run_one_seed(args: argparse.Namespace, cfg: GAANConfig, seed: int, out: Pat
         )
     print(
         f"  recommended (chosen on validation): {report['recommended_model']}, saved in "
-        f"{out}/model; outputs in {out} ({report['seconds']:.1f} s)"
+        f"{out}/model; every candidate in {out}/candidates; outputs in {out} "
+        f"({report['seconds']:.1f} s)"
     )
+    for w in report.get("warnings", []):
+        print(f"  warning: {w}")
