@@ -62,6 +62,10 @@ are the printed (3.55), the ``thesis-literal`` preset)::
     # start_theta = [0.5, 0.5]   # method = "gradient": start point (default: center of Θ)
     # start_gamma = 0.495
 
+    [compare]                 # the IRL reward beside behavioural cloning (frugalrl.irl.compare)
+    enabled = true            # hold out demonstrations, fit BC and solve again on the rest,
+    held_out = 0.25           # recommend by the paired held-out action error
+
     [output]
     dir = "irl-out"           # --out overrides
 
@@ -147,6 +151,12 @@ from frugalrl.errors import (
     ShapeError,
 )
 from frugalrl.features.registry import check_import_allowed, make_features
+from frugalrl.irl.compare import (
+    MIN_HELD_OUT_ROWS,
+    Comparison,
+    compare_arms,
+    split_demonstrations,
+)
 from frugalrl.irl.demos import write_scalar_lqg_demo
 from frugalrl.irl.features import QuadraticFormFeatures, as_quadratic_form_features
 from frugalrl.irl.inner import InnerOptions
@@ -285,6 +295,18 @@ class SolverSection:
 
 
 @dataclass(frozen=True)
+class CompareSection:
+    """``[compare]``: the IRL reward beside behavioural cloning on held-out demonstrations."""
+
+    enabled: bool = True
+    """Hold out part of the demonstrations, fit BC and solve the IRL problem again on the rest,
+    and recommend one by their held-out action error (:mod:`frugalrl.irl.compare`)."""
+    held_out: UnitFraction = 0.25
+    """Fraction of the demonstrations held out: whole episodes where the data mark three or
+    more, else the trailing block of the one trajectory."""
+
+
+@dataclass(frozen=True)
 class OutputSection:
     """``[output]``."""
 
@@ -297,6 +319,7 @@ _SECTIONS: dict[str, type] = {
     "expert": ExpertSection,
     "irl": ProblemSection,
     "solver": SolverSection,
+    "compare": CompareSection,
     "output": OutputSection,
 }
 _FEATURE_SECTIONS = ("reward_features", "q_features", "policy_features")
@@ -357,6 +380,10 @@ class IRLRunConfig:
     """``[solver]`` values (:class:`SolverSection`)."""
     output: dict[str, Any] = field(default_factory=dict)
     """``[output]`` values (:class:`OutputSection`)."""
+    compare: dict[str, Any] = field(
+        default_factory=lambda: {"enabled": True, "held_out": CompareSection.held_out}
+    )
+    """``[compare]`` values (:class:`CompareSection`)."""
     allow_import: bool = False
     """Whether import paths (``"module:attr"``) named in the config may be imported (this runs
     their code); frugalrl's registry names need no permission."""
@@ -388,6 +415,7 @@ class IRLRunConfig:
                 **self.features,
                 "irl": self.irl,
                 "solver": self.solver,
+                "compare": self.compare,
                 "output": self.output,
             }
         )
@@ -501,6 +529,7 @@ def load_config(
         irl=irl,
         solver=solver,
         output=sections["output"],
+        compare=sections["compare"],
         allow_import=allow_import,
     )
 
@@ -598,12 +627,19 @@ def _import_attr(path: str, what: str, *, allow_import: bool) -> Any:
     return obj
 
 
-def build_problem(cfg: IRLRunConfig) -> tuple[IRLProblem, dict[str, Any]]:
+def build_problem(
+    cfg: IRLRunConfig, *, rows: tuple[Triplets, Any] | None = None
+) -> tuple[IRLProblem, dict[str, Any]]:
     """Load the data and build the :class:`IRLProblem` of a configuration.
 
-    Returns the problem and a JSON-able description of the data and the expert.
+    ``rows`` (triplets and their terminated flags) replace the demonstrations of ``[data] path``
+    (the held-out comparison solves the problem on a training part). Returns the problem and a
+    JSON-able description of the data and the expert.
     """
-    lstd, terminated, source = _load_rows(cfg, cfg.data["path"], "[data] path")
+    if rows is None:
+        lstd, terminated, source = _load_rows(cfg, cfg.data["path"], "[data] path")
+    else:
+        (lstd, terminated), source = rows, "the training part of the demonstrations"
     if len(lstd) == 0:
         raise DataFormatError(f"[data] path: {source} holds no transitions")
     d_s, d_a = lstd.obs_dim, lstd.act_dim
@@ -776,11 +812,72 @@ class IRLRunOutput:
     """The grid of ``F`` (method ``grid_refine``)."""
     info: dict[str, Any]
     """Data and expert description."""
+    comparison: Comparison | None = None
+    """The held-out comparison with BC (``[compare]``), or None."""
+    comparison_note: str | None = None
+    """Why there is no comparison."""
 
 
 def run_config(cfg: IRLRunConfig) -> IRLRunOutput:
-    """Build the problem of ``cfg`` and solve it (nothing is written)."""
+    """Build the problem of ``cfg``, solve it and, with ``[compare] enabled``, compare the
+    IRL reward with BC on held-out demonstrations (nothing is written)."""
     problem, info = build_problem(cfg)
+    result, grid = _solve(cfg, problem)
+    comparison: Comparison | None = None
+    note: str | None = "disabled ([compare] enabled = false)"
+    if cfg.compare["enabled"]:
+        comparison, note = _compare(cfg, problem)
+    return IRLRunOutput(problem, result, grid, info, comparison, note)
+
+
+def _compare(cfg: IRLRunConfig, problem: IRLProblem) -> tuple[Comparison | None, str | None]:
+    """The held-out comparison of :mod:`frugalrl.irl.compare`, or None and why it was skipped."""
+    lstd, term = problem.lstd, problem.lstd_terminated
+    rng = np.random.default_rng(cfg.data["seed"])
+    train, test, episodes = split_demonstrations(len(lstd), term, cfg.compare["held_out"], rng=rng)
+    if len(test) < MIN_HELD_OUT_ROWS:
+        return None, (
+            f"skipped: {len(test)} held-out demonstration rows < {MIN_HELD_OUT_ROWS}; give more "
+            "demonstrations or raise [compare] held_out"
+        )
+    part = lstd[train]
+    part_term = None if term is None else np.asarray(term, dtype=bool)[train]
+    try:
+        p_train, _ = build_problem(cfg, rows=(part, part_term))
+        r_train, _ = _solve(cfg, p_train)
+    except FrugalError as exc:
+        return None, f"skipped: the IRL problem on the training part failed: {exc}"
+    bc = fit_expert_policy(part.obs, part.acts, p_train.policy)  # type: ignore[arg-type]
+    v = r_train.validation
+    irl_policy = None
+    note = None
+    if v is not None and v.policy_gain is not None:
+        gain = np.asarray(v.policy_gain, dtype=np.float64)
+        offset = np.zeros(gain.shape[0]) if v.policy_offset is None else np.asarray(v.policy_offset)
+
+        def irl_policy(states: FloatArray) -> FloatArray:
+            out: FloatArray = states @ gain.T + offset
+            return out
+
+        if v.flagged:
+            note = "the training-part result is FLAGGED: " + v.message
+    else:
+        note = "no policy for the learned reward: " + ("not validated" if v is None else v.message)
+    comparison = compare_arms(
+        bc,
+        irl_policy,
+        lstd.obs[test],
+        lstd.acts[test],
+        train_rows=len(train),
+        test_episodes=episodes,
+        irl_note=note,
+        seed=cfg.data["seed"],
+    )
+    return comparison, None
+
+
+def _solve(cfg: IRLRunConfig, problem: IRLProblem) -> tuple[IRLResult, PotentialGrid | None]:
+    """Solve ``problem`` with the configuration's ``[solver]``."""
     s = cfg.solver
     opts = OuterOptions(
         step_theta=s["step_theta"],
@@ -817,7 +914,7 @@ def run_config(cfg: IRLRunConfig) -> IRLRunOutput:
                 )
             starts = [(np.asarray(s["start_theta"]), float(s["start_gamma"]))]
         result = solve_irl(problem, starts=starts, options=opts)
-    return IRLRunOutput(problem, result, grid, info)
+    return result, grid
 
 
 def _png(fig: Any) -> bytes:
@@ -898,11 +995,36 @@ def _summary_md(cfg: IRLRunConfig, out: IRLRunOutput, files: list[str]) -> str:
         f"| validation | {'—' if r.validation is None else r.validation.message} |",
         *([f"| LSTDQ | {_ridge_note(info)} |"] if _ridge_note(info) else []),
         "",
+        *_comparison_md(out),
         *_use_it(cfg, r),
         "",
     ]
     lines += [f"![{f}]({f})" for f in files if f.endswith(".png")]
     return "\n".join(lines) + "\n"
+
+
+def _comparison_md(out: IRLRunOutput) -> list[str]:
+    """The held-out comparison with BC as a table and its recommendation."""
+    c = out.comparison
+    if c is None:
+        return [f"Comparison with behavioural cloning: {out.comparison_note}.", ""]
+    held = f"{c.test_episodes} whole episodes" if c.test_episodes else "a trailing block"
+    lines = [
+        f"## IRL reward or behavioural cloning? (held-out demonstrations: {c.test_rows} rows, "
+        f"{held}; both fitted on the other {c.train_rows})",
+        "",
+        "| arm | mean held-out action error ‖π(s) − a‖ [95 % CI] | how | note |",
+        "|---|---|---|---|",
+    ]
+    for a in c.arms:
+        err = (
+            "—"
+            if a.mean is None or a.ci is None
+            else f"{a.mean:.4g} [{a.ci[0]:.4g}, {a.ci[1]:.4g}]"
+        )
+        lines.append(f"| {a.name} | {err} | {a.description} | {a.note or ''} |")
+    lines += ["", f"**Recommendation: {c.recommendation}.**", ""]
+    return lines
 
 
 def _use_it(cfg: IRLRunConfig, r: IRLResult) -> list[str]:
@@ -973,6 +1095,9 @@ def write_outputs(cfg: IRLRunConfig, out: IRLRunOutput, out_dir: Path) -> list[P
             "value": out.grid.best()[2],
         },
         "data": out.info,
+        "comparison": out.comparison.to_dict()
+        if out.comparison is not None
+        else {"skipped": out.comparison_note},
         "problem": out.problem.summary(),
         "config": cfg.to_dict(),
         "files": ["irl_result.json", "irl_result.npz", *pngs, "summary.md"],
@@ -1124,3 +1249,7 @@ def _print_result(out: IRLRunOutput, out_dir: Path) -> None:
         + (f"; {note}" if note else "")
         + f" -> {out_dir}"
     )
+    if out.comparison is not None:
+        print(f"  compared with BC on held-out demonstrations: {out.comparison.recommendation}")
+    elif out.comparison_note:
+        print(f"  comparison with BC: {out.comparison_note}")
