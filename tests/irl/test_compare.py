@@ -97,7 +97,10 @@ def test_frugalrl_irl_compares_with_bc_and_recommends(
 ) -> None:
     cfg = _setup(tmp_path, 120)
     assert _run(cfg, tmp_path / "o") == 0
-    printed = capsys.readouterr().out
+    captured = capsys.readouterr()
+    printed = captured.out
+    assert "frugalrl irl: solving" in captured.err  # the progress bar of each solve
+    assert "frugalrl irl: solving on the training part" in captured.err
     assert "compared with BC on held-out demonstrations: use " in printed
     res = json.loads((tmp_path / "o" / "results.json").read_text())
     c = res["comparison"]
@@ -111,9 +114,15 @@ def test_frugalrl_irl_compares_with_bc_and_recommends(
     assert res["config"]["compare"] == {"enabled": True, "held_out": 0.25}
 
 
-def test_the_comparison_can_be_disabled_and_is_skipped_on_too_few_rows(tmp_path: Path) -> None:
+def test_the_comparison_can_be_disabled_and_is_skipped_on_too_few_rows(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     off = _setup(tmp_path, 60, extra="[compare]\nenabled = false")
-    _run(off, tmp_path / "off")
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    args = ["--config", str(off), "--out", str(tmp_path / "off"), "--no-progress"]
+    assert main(parser.parse_args(args)) == 0
+    assert "solving" not in capsys.readouterr().err
     res = json.loads((tmp_path / "off" / "results.json").read_text())
     assert res["comparison"] == {"skipped": "disabled ([compare] enabled = false)"}
     few = _setup(tmp_path, 24, extra="[compare]\nheld_out = 0.2")  # 5 held-out rows

@@ -62,6 +62,7 @@ from frugalrl.irl.outer import (
     simplex_lattice,
     solve_irl,
     solve_irl_grid_refine,
+    solve_progress,
     two_feature_thetas,
 )
 from frugalrl.irl.policies import (
@@ -156,6 +157,7 @@ __all__ = [
     "simplex_lattice",
     "solve_irl",
     "solve_irl_grid_refine",
+    "solve_progress",
     "two_feature_thetas",
     "write_scalar_lqg_demo",
 ]

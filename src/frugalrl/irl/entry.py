@@ -168,6 +168,7 @@ from frugalrl.irl.outer import (
     simplex_lattice,
     solve_irl,
     solve_irl_grid_refine,
+    solve_progress,
 )
 from frugalrl.irl.policies import LinearPolicy, LinearPolicyClass, fit_expert_policy
 from frugalrl.irl.problem import IRLProblem
@@ -818,15 +819,18 @@ class IRLRunOutput:
     """Why there is no comparison."""
 
 
-def run_config(cfg: IRLRunConfig) -> IRLRunOutput:
+def run_config(cfg: IRLRunConfig, *, progress: bool = False) -> IRLRunOutput:
     """Build the problem of ``cfg``, solve it and, with ``[compare] enabled``, compare the
-    IRL reward with BC on held-out demonstrations (nothing is written)."""
+    IRL reward with BC on held-out demonstrations (nothing is written). ``progress`` shows a
+    progress bar of each solve on stderr."""
     problem, info = build_problem(cfg)
-    result, grid = _solve(cfg, problem)
+    with solve_progress("frugalrl irl: solving", enabled=progress):
+        result, grid = _solve(cfg, problem)
     comparison: Comparison | None = None
     note: str | None = "disabled ([compare] enabled = false)"
     if cfg.compare["enabled"]:
-        comparison, note = _compare(cfg, problem)
+        with solve_progress("frugalrl irl: solving on the training part", enabled=progress):
+            comparison, note = _compare(cfg, problem)
     return IRLRunOutput(problem, result, grid, info, comparison, note)
 
 
@@ -1153,6 +1157,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default_help="they replace [data] seed and [solver] seed; default: one run with the "
         "config's seeds; several write OUT/seed=S/",
     )
+    parser.add_argument("--no-progress", action="store_true", help="hide the progress bars")
 
 
 _IRL_OUTPUT_FILES = ("irl_result.json", "irl_result.npz", "irl_result")
@@ -1217,7 +1222,7 @@ def main(args: argparse.Namespace) -> int:
     # (OutputError); on an error, what the locks created is removed where nothing was written.
     with hold_out_folders([out_dir for _, out_dir in runs]):
         for run_cfg, out_dir in runs:
-            out = run_config(run_cfg)
+            out = run_config(run_cfg, progress=not getattr(args, "no_progress", False))
             write_outputs(run_cfg, out, out_dir)
             _print_result(out, out_dir)
     return 0

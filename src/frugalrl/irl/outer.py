@@ -17,10 +17,13 @@
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import dataclasses
 import itertools
 import math
-from collections.abc import Sequence
+import sys
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -62,8 +65,39 @@ __all__ = [
     "simplex_lattice",
     "solve_irl",
     "solve_irl_grid_refine",
+    "solve_progress",
     "two_feature_thetas",
 ]
+
+
+_BAR: contextvars.ContextVar[Any] = contextvars.ContextVar("frugalrl_irl_progress", default=None)
+
+
+@contextlib.contextmanager
+def solve_progress(desc: str = "IRL solve", *, enabled: bool = True) -> Iterator[None]:
+    """A progress bar (tqdm, on stderr) of the work done inside the ``with`` block: grid points
+    of :func:`potential_grid` and outer-loop iterations of :func:`solve_irl` (with the current
+    ``F``). Nothing is computed differently; ``enabled=False`` shows nothing."""
+    if not enabled:
+        yield
+        return
+    from tqdm.auto import tqdm
+
+    bar = tqdm(desc=desc, unit=" steps", leave=False, file=sys.stderr, dynamic_ncols=True)
+    token = _BAR.set(bar)
+    try:
+        yield
+    finally:
+        _BAR.reset(token)
+        bar.close()
+
+
+def _tick(n: int = 1, **postfix: str) -> None:
+    bar = _BAR.get()
+    if bar is not None:
+        bar.update(n)
+        if postfix:
+            bar.set_postfix(postfix, refresh=False)
 
 
 def two_feature_thetas(theta0: Any) -> FloatArray:
@@ -203,6 +237,7 @@ def potential_grid(
             etas[sl] = b.etas.reshape(block.size, T, p)
             status[sl] = b.status.reshape(block.size, T)
             mult[sl] = b.multipliers.reshape(block.size, T)
+            _tick(block.size * T, phase="grid")
         if np.any(status == STATUS_CODES["unbounded"]):
             reasons["unbounded"] = _UNBOUNDED_REASON
         if np.any(status == STATUS_CODES["infeasible"]):
@@ -219,6 +254,7 @@ def potential_grid(
                     etas[i, j] = sol.eta
                 if sol.status != "optimal":
                     reasons.setdefault(sol.status, sol.reason)
+                _tick(1, phase="grid")
     for arr in (g, th, values, etas, status, mult):
         arr.setflags(write=False)
     return PotentialGrid(g, th, values, etas, status, mult, which, reasons)
@@ -496,6 +532,7 @@ def _descend(
     t = opts.initial_step / gnorm if gnorm > 0 else 1.0
     for _ in range(opts.max_iter):
         F = cur.solution.value
+        _tick(1, phase="outer loop", F=f"{F:.4g}")
         if opts.ftol >= F:
             run.converged, run.reason = True, f"F = {F:.3g} reached its lower bound 0"
             return run
