@@ -24,6 +24,11 @@ from frugalrl.experiments.irl_vs_real import IRLvsRealStats, irl_vs_real_verdict
 from frugalrl.experiments.lqg_basics import LQGBasicsConfig, LQGBasicsStats, lqg_basics_verdict
 from frugalrl.experiments.transfer_control import ControlConfig, ControlStats, control_verdict
 from frugalrl.experiments.transfer_mappings import MappingsStats, mappings_verdict
+from frugalrl.experiments.transfer_physics_shift import (
+    PhysicsShiftStats,
+    PhysicsShiftVerdict,
+    physics_shift_verdict,
+)
 from frugalrl.experiments.transfer_prediction import PredictionStats, prediction_verdict
 from frugalrl.experiments.transfer_synthetic_budget import (
     SyntheticBudgetStats,
@@ -411,6 +416,62 @@ def test_target_budget_verdict() -> None:
     assert _target()[0] is False
 
 
+# --- tl-physics-shift (issue 17) -------------------------------------------------------------
+
+
+def _shift(
+    transfer: list[tuple[float, float | None, float | None]],
+    only: list[tuple[float, float | None, float | None]],
+    *,
+    sizes: tuple[int, ...] = (50, 200, 300),
+    control: dict[str, dict[str, float]] | None = None,
+) -> PhysicsShiftVerdict:
+    return physics_shift_verdict(
+        PhysicsShiftStats(
+            target_sizes=sizes,
+            box_error={
+                "g14": {"tr": transfer, "other tr": [(9.0, 8.0, 10.0)] * len(sizes), "only": only}
+            },
+            transfer_models=("tr", "other tr"),
+            target_only_models=("only",),
+            control_return=control or {},
+        )
+    )
+
+
+def test_physics_shift_verdict_halves_at_some_small_budget() -> None:
+    # at L = 200: 0.4 <= 0.5 x 1.0 and [0.3, 0.45] lies below [0.9, 1.1]
+    v = _shift(
+        [(0.8, 0.7, 0.9), (0.4, 0.3, 0.45), (0.1, 0.05, 0.15)],
+        [(1.0, 0.9, 1.1), (1.0, 0.9, 1.1), (1.0, 0.9, 1.1)],
+    )
+    assert v.reproduced is None and v.aim_met is True
+    assert v.halves == {"g14": True} and v.halves_at == {"g14": [200]}
+    assert v.best["g14"][200] == ("tr", "only", 0.4)
+    assert v.checks == {"every_shift_halved": True}
+
+
+def test_physics_shift_verdict_needs_the_ratio_separated_cis_and_l_at_most_200() -> None:
+    only = [(1.0, 0.9, 1.1)] * 3
+    # ratio 0.6 everywhere up to L = 200; halving only at L = 300 does not count
+    v = _shift([(0.6, 0.55, 0.65), (0.6, 0.55, 0.65), (0.1, 0.05, 0.15)], only)
+    assert v.aim_met is False and v.halves == {"g14": False}
+    # ratio 0.5 but overlapping intervals
+    assert _shift([(0.5, 0.2, 0.95)] * 3, only).aim_met is False
+    # one seed: no interval, never separated
+    assert _shift([(0.1, None, None)] * 3, [(1.0, None, None)] * 3).aim_met is False
+
+
+def test_physics_shift_control_line() -> None:
+    good = [(0.4, 0.3, 0.45)] * 3
+    only = [(1.0, 0.9, 1.1)] * 3
+    near = _shift(good, only, control={"g14": {"transfer": -165.0, "ceiling": -150.0}})
+    assert near.control_within == {"g14": True} and near.checks["control_within_10pct"]
+    far = _shift(good, only, control={"g14": {"transfer": -170.0, "ceiling": -150.0}})
+    assert far.control_within == {"g14": False} and not far.checks["control_within_10pct"]
+    assert far.aim_met is True  # the control line is reported, it does not decide the aim
+
+
 @pytest.mark.parametrize(
     "verdict",
     [
@@ -421,3 +482,27 @@ def test_target_budget_verdict() -> None:
 def test_verdict_is_frozen(verdict: Verdict) -> None:
     with pytest.raises(AttributeError):
         verdict.reproduced = False  # type: ignore[misc]
+
+
+def test_comparison_verdict_decides_seed_by_seed_when_paired() -> None:
+    from frugalrl.experiments.irl_baselines import paired_counts
+
+    inf = math.inf
+    # BC reaches at 0 samples in 6 of 10 seeds, never in 4; the arm needs 500 in every seed.
+    bc = [0.0] * 6 + [inf] * 4
+    arm = [500.0] * 10
+    counts = paired_counts(arm, bc)
+    assert counts == (4, 0, 6)
+    v = comparison_verdict(ComparisonStats(500.0, {"bc": (0.0, 0.0)}, paired={"bc": counts}))
+    assert v.label == "the baseline wins (fewer samples in 4/10 seeds, more in 6/10)"
+    assert v.paired == (4, 0, 6) and v.aim_met is False
+    # the same seeds with BC's median at inf (3 of 10 reaching): the medians would say the
+    # arm wins by an infinite ratio, the paired count says it wins in 7/10 seeds
+    bc3 = [0.0] * 3 + [inf] * 7
+    v = comparison_verdict(
+        ComparisonStats(500.0, {"bc": (inf, 0.0)}, paired={"bc": paired_counts(arm, bc3)})
+    )
+    assert v.label.startswith("sample-aware IRL wins (fewer samples in 7/10 seeds")
+    assert v.aim_met is True
+    tie = comparison_verdict(ComparisonStats(10.0, {"bc": (10.0, 0.0)}, paired={"bc": (2, 1, 2)}))
+    assert tie.label.startswith("tie") and tie.aim_met is False

@@ -157,8 +157,8 @@ CASES = (
     "mountaincar",
 )
 METHOD_LABELS = {
-    "sample_aware": "sample-aware IRL (3.55)",
-    "sample_aware_demos": "sample-aware IRL, expert and Q_x̄ from demonstrations only",
+    "sample_aware": "sample-aware IRL (3.55), ORACLE: the true expert's Q_x̄ and queries",
+    "sample_aware_demos": "sample-aware IRL from demonstrations only (expert and Q_x̄ fitted)",
     "bc": "behavioural cloning",
     "girl": "GIRL",
     "sigma_girl": "Σ-GIRL",
@@ -991,6 +991,10 @@ class ComparisonStats:
     baselines: Mapping[str, tuple[float, float]]
     """Baseline method → ``(median samples to the target, final gap)`` (every method but the
     sample-aware ones and the real reward), in the order of the case's methods."""
+    paired: Mapping[str, tuple[int, int, int]] | None = None
+    """Baseline method → per-seed paired counts ``(fewer, equal, more)``: the seeds where
+    sample-aware IRL needs fewer / as many / more samples than that baseline (never reaching
+    counts as infinitely many). None: decide on the medians alone."""
 
 
 @dataclass(frozen=True)
@@ -1004,6 +1008,8 @@ class ComparisonVerdict(Verdict):
     reaches; ``0``: sample-aware IRL never reaches; ``nan``: neither reaches)."""
     label: str = ""
     """Who wins, as printed: ``sample-aware IRL wins``, ``tie``, ``the baseline wins``, ...."""
+    paired: tuple[int, int, int] | None = None
+    """Per-seed ``(fewer, equal, more)`` samples than the best baseline (None: not given)."""
 
 
 def comparison_verdict(stats: ComparisonStats) -> ComparisonVerdict:
@@ -1016,9 +1022,16 @@ def comparison_verdict(stats: ComparisonStats) -> ComparisonVerdict:
     more, 1 if both need 0) and sample-aware IRL wins above 1, ties at 1, loses below. There is
     no thesis yes/no claim (``reproduced`` is None); ``aim_met`` is the aim ratio ≥
     :data:`AIM_RATIO` (None when neither reaches).
+
+    With per-seed ``paired`` counts (issue 18: a median at the edge of a reach rate flips with
+    the number of seeds), the winner is decided seed by seed instead: sample-aware IRL wins if
+    it needs fewer samples than the best baseline in more seeds than it needs more, the
+    baseline wins in the opposite case, else a tie; the label says in how many seeds; and the
+    aim needs the ratio ≥ :data:`AIM_RATIO` *and* fewer samples in a majority of the seeds.
     """
     base = stats.baselines
     best = min(base, key=lambda m: base[m])
+    paired = None if stats.paired is None else tuple(stats.paired[best])
     sa, bb = stats.sample_aware_median_samples, base[best][0]
     if not math.isfinite(sa) and not math.isfinite(bb):
         verdict, ratio = "neither reaches", math.nan
@@ -1031,14 +1044,35 @@ def comparison_verdict(stats: ComparisonStats) -> ComparisonVerdict:
         verdict = (
             "sample-aware IRL wins" if ratio > 1 else ("tie" if ratio == 1 else "the baseline wins")
         )
+    aim = None if math.isnan(ratio) else ratio >= AIM_RATIO
+    if paired is not None:
+        fewer, equal, more = (int(x) for x in paired)
+        n = fewer + equal + more
+        seeds = f"fewer samples in {fewer}/{n} seeds, more in {more}/{n}"
+        if fewer > more:
+            verdict = f"sample-aware IRL wins ({seeds})"
+        elif more > fewer:
+            verdict = f"the baseline wins ({seeds})"
+        else:
+            verdict = f"tie ({seeds})"
+        if aim is not None:
+            aim = aim and 2 * fewer > n
     return ComparisonVerdict(
         reproduced=None,
-        aim_met=None if math.isnan(ratio) else ratio >= AIM_RATIO,
+        aim_met=aim,
         reason=f"{verdict} against {best}",
         best_baseline=best,
         ratio=ratio,
         label=verdict,
+        paired=None if paired is None else (int(paired[0]), int(paired[1]), int(paired[2])),
     )
+
+
+def paired_counts(arm: Any, baseline: Any) -> tuple[int, int, int]:
+    """Per-seed ``(fewer, equal, more)``: seeds where ``arm`` needs fewer / as many / more
+    samples than ``baseline`` (same seeds in the same order; ``inf`` = never reaches)."""
+    a, b = np.asarray(arm, dtype=np.float64), np.asarray(baseline, dtype=np.float64)
+    return int(np.sum(a < b)), int(np.sum(a == b)), int(np.sum(a > b))
 
 
 @dataclass(frozen=True)
@@ -1124,33 +1158,50 @@ def _aggregate(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> Ou
             )
         # Sample-aware IRL vs the best baseline (every method but itself and the real reward).
         sentence = ""
-        sa_key = next((m for m in ("sample_aware", "sample_aware_irl") if m in methods), None)
+        # The headline arm is the one a user can run: from demonstrations only where the case
+        # has it (issue 18); the oracle arm (the true expert's Q_x̄ and queries) is reported
+        # beside it, named as such.
+        sa_key = next(
+            (m for m in ("sample_aware_demos", "sample_aware_irl", "sample_aware") if m in methods),
+            None,
+        )
         if sa_key is not None:
             base = [m for m in methods if not m.startswith("sample_aware") and m != "real_reward"]
+            per_seed = {m: reach[:, j] for j, m in enumerate(methods)}
             comparison = comparison_verdict(
                 ComparisonStats(
                     sample_aware_median_samples=stats[sa_key]["median_samples"],
                     baselines={
                         m: (stats[m]["median_samples"], stats[m]["final_gap"]) for m in base
                     },
+                    paired={m: paired_counts(per_seed[sa_key], per_seed[m]) for m in base},
                 )
             )
             comparisons[case] = comparison
             best, ratio, verdict = comparison.best_baseline, comparison.ratio, comparison.label
             sa, bb = stats[sa_key]["median_samples"], stats[best]["median_samples"]
-            stats["comparison"] = {"best_baseline": best, "ratio": ratio, "verdict": verdict}
+            stats["comparison"] = {
+                "arm": sa_key,
+                "best_baseline": best,
+                "ratio": ratio,
+                "verdict": verdict,
+                "paired_fewer_equal_more": list(comparison.paired or ()),
+            }
             if math.isfinite(ratio) and ratio > 1:
                 how = f" ({ratio:.3g}× fewer samples for sample-aware IRL)"
             elif math.isfinite(ratio) and 0 < ratio < 1:
                 how = f" ({1 / ratio:.3g}× fewer samples for the baseline)"
             else:
                 how = ""
-            demos_only = ""
-            if "sample_aware_demos" in methods:
-                d = stats["sample_aware_demos"]
-                demos_only = (
-                    f"; from demonstrations only {fmt_samples(d['median_samples'])} "
-                    f"({d['n_reached']}/{len(runs)})"
+            oracle = ""
+            if sa_key != "sample_aware" and "sample_aware" in methods:
+                d = stats["sample_aware"]
+                fewer, _, more = paired_counts(per_seed["sample_aware"], per_seed[best])
+                oracle = (
+                    f"; the ORACLE arm (the true expert's Q_x̄ and queries) "
+                    f"{fmt_samples(d['median_samples'])} ({d['n_reached']}/{len(runs)} reach; "
+                    f"fewer samples than {METHOD_LABELS[best]} in {fewer}/{len(runs)} seeds, "
+                    f"more in {more}/{len(runs)})"
                 )
             mc_irl = ""
             irl_runs = [r["irl.mountaincar"] for r in runs if "irl.mountaincar" in r]
@@ -1175,11 +1226,16 @@ def _aggregate(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> Ou
                 key_numbers[f"{case}: sample-aware IRL validation flagged"] = (
                     f"{n_flag}/{len(irl_runs)}"
                 )
+            arm = {
+                "sample_aware_demos": "sample-aware IRL from demonstrations only",
+                "sample_aware_irl": "sample-aware IRL (from demonstrations)",
+                "sample_aware": "sample-aware IRL (ORACLE: the true expert's Q_x̄ and queries)",
+            }[sa_key]
             sentence = (
-                f"{case}: sample-aware IRL {fmt_samples(sa)} samples (median; "
-                f"{stats[sa_key]['n_reached']}/{len(runs)} reach){demos_only}{mc_irl} vs best "
+                f"{case}: {arm} {fmt_samples(sa)} samples (median; "
+                f"{stats[sa_key]['n_reached']}/{len(runs)} reach){mc_irl} vs best "
                 f"baseline {METHOD_LABELS[best]} {fmt_samples(bb)} "
-                f"({stats[best]['n_reached']}/{len(runs)}) → {verdict}{how}"
+                f"({stats[best]['n_reached']}/{len(runs)}) → {verdict}{how}{oracle}"
             )
             key_numbers[f"{case}: best-baseline/sample-aware median samples"] = (
                 "∞" if ratio == math.inf else _fmt(ratio)
@@ -1201,11 +1257,11 @@ def _aggregate(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> Ou
         or config.pitch_sample_budget < BaselinesConfig.pitch_sample_budget
     )
     headline = (
-        "Regimes with a >= 5x advantage of sample-aware IRL over the best baseline: "
-        + ", ".join(wins)
-        + "."
+        "Regimes with a >= 5x advantage of sample-aware IRL (the demonstrations-only arm where "
+        "there is one) over the best baseline, in a majority of seeds: " + ", ".join(wins) + "."
         if wins
-        else "No regime shows a >= 5x advantage of sample-aware IRL over the best baseline."
+        else "No regime shows a >= 5x advantage of sample-aware IRL (the demonstrations-only arm "
+        "where there is one) over the best baseline in a majority of seeds."
     )
     if indicative:
         headline = (
