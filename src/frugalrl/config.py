@@ -74,6 +74,7 @@ __all__ = [
     "NonNegativeFloat",
     "NonNegativeInt",
     "PositiveFloat",
+    "PositiveFraction",
     "PositiveInt",
     "PositiveOrInf",
     "Rows",
@@ -272,7 +273,9 @@ LearningRate = Annotated[
     AfterValidator(_Within(hi=10, hi_why="larger steps diverge on the problems frugalrl ships")),
 ]
 """A step size: 0 < α ≤ 10 (larger steps diverge on every problem frugalrl ships)."""
-DecayFactor = Annotated[float, _NB, Field(gt=0, le=1, allow_inf_nan=False)]
+PositiveFraction = Annotated[float, _NB, Field(gt=0, le=1, allow_inf_nan=False)]
+"""A share in the half-open interval (0, 1] (1: all of it)."""
+DecayFactor = PositiveFraction
 """A per-update decay factor in (0, 1] (1: no decay)."""
 
 _DEVICES = ("cpu", "cuda", "mps", "xpu")
@@ -455,6 +458,7 @@ _MESSAGES = {
     "list_type": "must be a list",
     "dataclass_type": "must be a table of fields",
     "dict_type": "must be a table",
+    "missing": "is required (it has no default)",
 }
 
 
@@ -490,7 +494,7 @@ def _format_error(cls: type, exc: pydantic.ValidationError, where: str) -> str:
     if not loc:  # raised by __post_init__: the message names the field itself
         return f"invalid {where}{cls.__name__}: {msg}"
     shown = _short(err.get("input"))
-    skip = "input" not in err or "got" in msg or shown in msg
+    skip = "input" not in err or err.get("type") == "missing" or "got" in msg or shown in msg
     got = "" if skip else f" (got {shown})"
     return f"{where}{loc}: {msg}{got}"
 

@@ -324,7 +324,7 @@ def solved(monkeypatch: pytest.MonkeyPatch) -> list[tuple[Any, Path]]:
     import frugalrl.irl.entry as entry
 
     calls: list[tuple[Any, Path]] = []
-    monkeypatch.setattr(entry, "run_config", lambda cfg: cfg)
+    monkeypatch.setattr(entry, "run_config", lambda cfg, **_: cfg)
 
     def fake_write(cfg: Any, out: Any, out_dir: Path) -> list[Path]:
         calls.append((cfg, out_dir))
@@ -471,7 +471,7 @@ def test_fuzz_irl_config_gives_success_or_a_one_line_error(
     text += junk
     out = workdir / "fuzz-out"
 
-    def fake_run_config(cfg: Any) -> Any:
+    def fake_run_config(cfg: Any, **_: Any) -> Any:
         raise AcceptedError
 
     with pytest.MonkeyPatch.context() as mp:

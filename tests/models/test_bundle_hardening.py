@@ -248,6 +248,11 @@ _HUGE_BOUNDS = {"kind": "minmax", "low": [-1e308, -1e308], "high": [1e308, 1e308
 _TWO_COLUMNS = {"kind": "zscore", "mean": [0.0, 0.0], "std": [1.0, 1.0]}
 
 
+_HARD_WIDTH = r"{}_hidden\[0\]: must be <= 65_536 \(a hard bound"
+"""A width beyond the hard bound of :data:`frugalrl.config.Width` is refused when the saved
+network config is read, before any size estimate or allocation."""
+
+
 @pytest.mark.parametrize(
     ("kind", "change", "match"),
     [
@@ -261,7 +266,7 @@ _TWO_COLUMNS = {"kind": "zscore", "mean": [0.0, 0.0], "std": [1.0, 1.0]}
         ("linear", _set("dims.obs_dim", 3), "3 state and|normalizer is for"),
         ("mlp", _set("core.predict_delta", "false"), "boolean 'predict_delta'"),
         ("mlp", _set("core.dims.obs_dim", 10**6), "describes a network of"),
-        ("mlp", _set("core.network.branch_hidden", [10**10]), "describes a network of"),
+        ("mlp", _set("core.network.branch_hidden", [10**10]), _HARD_WIDTH.format("branch")),
         ("mlp", _set("core.network.trunk_hidden", [4]), "do not fit the network"),
         ("mlp", _set("spec.transition.network.trunk_hidden", [4]), "differs from the spec"),
         ("mlp", _set("label", "linear"), "label is 'linear'"),
@@ -309,10 +314,10 @@ def test_resealed_edits_with_invalid_values_are_refused(
     ("loader", "change", "match"),
     [
         ("transition", _set("dims.obs_dim", 10**9), "describes a transition model of"),
-        ("transition", _set("network.branch_hidden", [10**10]), "describes a transition model"),
+        ("transition", _set("network.branch_hidden", [10**10]), _HARD_WIDTH.format("branch")),
         ("transition", _set("predict_delta", 1), "boolean 'predict_delta'"),
         ("mapping", _set("source_dims.obs_dim", 10**9), "describes a mapping of"),
-        ("mapping", _set("config.network.trunk_hidden", [10**10]), "describes a mapping of"),
+        ("mapping", _set("config.network.trunk_hidden", [10**10]), _HARD_WIDTH.format("trunk")),
     ],
 )
 def test_resealed_huge_networks_fail_fast(

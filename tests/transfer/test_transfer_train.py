@@ -407,9 +407,12 @@ def test_bad_inputs(source: Triplets, target: Triplets, tiny: GAANConfig) -> Non
         pool(target, target.stacked())  # type: ignore[arg-type]
     with pytest.raises(NonFiniteError, match="NaN"):
         Triplets(np.array([[np.nan, 0.0]]), np.zeros((1, 1)), np.zeros((1, 2)))
-    huge = replace(tiny.transition, train=TrainSettings(lr=1e10, batch_size=10, epochs=3))
+    with pytest.raises(ParameterError, match=r"^TrainSettings\.lr: must be <= 10"):
+        TrainSettings(lr=1e10, batch_size=10, epochs=3)  # a step size that diverges is refused
+    # finite but unnormalized targets (1e30) overflow the squared error: training diverges
+    unscaled = Triplets(target.obs, target.acts, target.next_obs * 1e30)
     with pytest.raises(NonFiniteError, match="diverged"):
-        fit_transition_model(target, huge, seed=0)
+        fit_transition_model(unscaled, tiny.transition, seed=0)
 
 
 def test_mapping_bad_inputs(source: Triplets, target: Triplets, tiny: GAANConfig) -> None:

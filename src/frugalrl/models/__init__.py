@@ -88,6 +88,7 @@ from frugalrl.models.testsets import (
     build_test_sets,
     goal_trajectory_triplets,
     random_exploration_test_triplets,
+    simulator_mismatch,
     uniform_box_triplets,
 )
 from frugalrl.models.training import fit_transition_model, pool
@@ -145,6 +146,7 @@ __all__ = [
     "resolve_task",
     "save_predictor",
     "select_predictor",
+    "simulator_mismatch",
     "split_by_episode",
     "target_only_specs",
     "task_for",

@@ -1,6 +1,7 @@
 """Hyperparameters of learned dynamics models (thesis §4.3, Table 4.2; SPEC §6).
 
-Frozen dataclasses, validated on construction, with a docstring per field:
+Frozen dataclasses with a docstring per field, each field's rule stated by its annotated type
+(:mod:`frugalrl.config`) and checked on construction (:func:`frugalrl.config.check_fields`):
 
 - :class:`TrainSettings`: learning rate, batch size and epochs of one model's Adam training.
 - :class:`NetworkConfig`: the shared branched-MLP shape of Fig. 4.2.
@@ -12,14 +13,14 @@ The GAAN settings that build on them (:class:`frugalrl.transfer.GAANConfig`) liv
 Every default is the thesis's (Table 4.2); the optimizer is Adam throughout (the thesis states
 learning rates but not the optimizer; Adam with PyTorch's default β = (0.9, 0.999), ε = 1e-8 is
 what such rates are usually tuned for). Change a value with :func:`dataclasses.replace`.
-``to_dict``/``from_dict`` give a JSON-able form that refuses unknown fields.
+``to_dict``/``from_dict`` give a JSON-able form; ``from_dict`` reads it with
+:func:`frugalrl.config.validate` and refuses unknown fields.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import asdict, dataclass, fields
-from typing import Any, Literal, get_args
+from dataclasses import asdict, dataclass
+from typing import Any, Literal, TypeVar
 
 from frugalrl._io import to_jsonable
 from frugalrl.config import (
@@ -28,6 +29,9 @@ from frugalrl.config import (
     LearningRate,
     TorchDevice,
     Width,
+    check_fields,
+    check_file_types,
+    validate,
 )
 from frugalrl.errors import ConfigError, ParameterError
 
@@ -45,26 +49,6 @@ OutputActivation = Literal["linear", "tanh"]
 Reduction = Literal["sum", "mean"]
 
 
-def _check_int(name: str, value: object, minimum: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ParameterError(f"{name} must be an integer >= {minimum}, got {value!r}")
-
-
-def _check_real(name: str, value: object, *, strict: bool) -> None:
-    ok = False
-    if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
-        ok = value > 0 if strict else value >= 0
-    if not ok:
-        sign = ">" if strict else ">="
-        raise ParameterError(f"{name} must be a finite number {sign} 0, got {value!r}")
-
-
-def _check_choice(name: str, value: object, choices: Any) -> None:
-    allowed = get_args(choices)
-    if value not in allowed:
-        raise ParameterError(f"{name} must be one of {list(allowed)}, got {value!r}")
-
-
 @dataclass(frozen=True)
 class TrainSettings:
     """Adam training of one model: learning rate, minibatch size, number of epochs."""
@@ -77,9 +61,7 @@ class TrainSettings:
     """Full passes over the (shuffled) training set; 0 leaves the model untrained."""
 
     def __post_init__(self) -> None:
-        _check_real("lr", self.lr, strict=True)
-        _check_int("batch_size", self.batch_size, 1)
-        _check_int("epochs", self.epochs, 0)
+        check_fields(self)
 
 
 @dataclass(frozen=True)
@@ -107,16 +89,13 @@ class NetworkConfig:
     mapped triplets inside [-1, 1] when the data are min-max normalized from bounds."""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "branch_hidden", tuple(self.branch_hidden))
-        object.__setattr__(self, "trunk_hidden", tuple(self.trunk_hidden))
         for name in ("branch_hidden", "trunk_hidden"):
             widths = getattr(self, name)
-            for w in widths:
-                _check_int(f"{name} width", w, 1)
+            if isinstance(widths, list):
+                object.__setattr__(self, name, tuple(widths))
+        check_fields(self)
         if not self.branch_hidden:
             raise ParameterError("branch_hidden needs at least one layer")
-        _check_choice("activation", self.activation, Activation)
-        _check_choice("autoencoder_output", self.autoencoder_output, OutputActivation)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dict (tuples become lists)."""
@@ -126,8 +105,7 @@ class NetworkConfig:
     @classmethod
     def from_dict(cls, data: Any) -> NetworkConfig:
         """Inverse of :meth:`to_dict`; unknown fields raise :class:`ConfigError`."""
-        out: NetworkConfig = _build(cls, data, "NetworkConfig")
-        return out
+        return _from_dict(cls, data)
 
 
 @dataclass(frozen=True)
@@ -154,11 +132,7 @@ class TransitionModelConfig:
             raise ConfigError("train must be a TrainSettings")
         if not isinstance(self.network, NetworkConfig):
             raise ConfigError("network must be a NetworkConfig")
-        if not isinstance(self.predict_delta, bool):
-            raise ParameterError(f"predict_delta must be a bool, got {self.predict_delta!r}")
-        _check_int("torch_threads", self.torch_threads, 1)
-        if not isinstance(self.device, str) or not self.device:
-            raise ParameterError(f"device must be a torch device string, got {self.device!r}")
+        check_fields(self)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able nested dict (tuples become lists)."""
@@ -169,42 +143,48 @@ class TransitionModelConfig:
     def from_dict(cls, data: Any) -> TransitionModelConfig:
         """Inverse of :meth:`to_dict`; missing fields take defaults, unknown ones raise
         :class:`ConfigError`."""
-        out: TransitionModelConfig = _build(cls, data, "TransitionModelConfig")
-        return out
+        return _from_dict(cls, data)
 
 
-_NESTED: dict[tuple[str, str], type] = {
-    ("TransitionModelConfig", "train"): TrainSettings,
-    ("TransitionModelConfig", "network"): NetworkConfig,
-}
-"""The config classes nested in a field, by (class name, field name), for :func:`_build`."""
+C = TypeVar("C")
 
 
-def _build(
-    cls: Any, data: Any, where: str, nested: dict[tuple[str, str], type] | None = None
-) -> Any:
-    """``cls(**data)`` with nested configs built from their dicts (``nested``: the classes of
-    nested fields, default :data:`_NESTED`); unknown fields and invalid values raise
-    :class:`ConfigError`."""
-    table = _NESTED if nested is None else nested
-    if not isinstance(data, dict):
-        raise ConfigError(f"{where} must be a mapping of field names, got {type(data).__name__}")
-    names = {f.name for f in fields(cls)}
-    unknown = sorted(set(data) - names)
-    if unknown:
-        raise ConfigError(f"unknown {where} field(s) {unknown}; known fields: {sorted(names)}")
-    kwargs: dict[str, Any] = {}
+def _from_dict(cls: type[C], data: Any) -> C:
+    """The config ``cls`` read back from its :meth:`to_dict` form (a saved ``meta.json``), by
+    :func:`frugalrl.config.validate`: missing fields take their defaults, nested dicts build
+    the nested configs, lists become tuples, and sizes are not bounded (``allow_large``: a saved
+    config loads whatever its sizes). Values are checked as typed values first
+    (:func:`frugalrl.config.check_file_types`): ``"3"`` for an integer or ``1`` for true/false
+    is refused, not converted.
+
+    A ``device`` this machine does not have (a model trained on a GPU) reads back as ``"cpu"``.
+
+    Raises:
+        ConfigError: ``data`` is not a mapping, has an unknown field, or a value of the wrong
+            type or outside its range; the one-line message names the field.
+    """
+    if isinstance(data, dict):
+        check_file_types(cls, data)
+        data = _on_this_machine(data)
+    return validate(cls, data, allow_large=True)
+
+
+def _on_this_machine(data: dict[str, Any]) -> dict[str, Any]:
+    """``data`` with every ``device`` this machine does not have read back as ``"cpu"``: a saved
+    config's device is where it was trained, and loading (weights mapped to the CPU) needs none
+    of it, so a model trained on a GPU loads on a CPU-only machine. A value that is not a torch
+    device at all is left for the validation to refuse."""
+    from frugalrl.config import _check_device
+
+    out: dict[str, Any] = {}
     for key, value in data.items():
-        sub = table.get((cls.__name__, key))
-        if sub is not None:
-            kwargs[key] = _build(sub, value, f"{where}.{key}", table)
-        elif isinstance(value, list):
-            kwargs[key] = tuple(value)
-        else:
-            kwargs[key] = value
-    try:
-        return cls(**kwargs)
-    except ParameterError as exc:
-        raise ConfigError(f"invalid {where}: {exc}") from None
-    except TypeError as exc:  # e.g. an unorderable value type in a check
-        raise ConfigError(f"invalid {where}: {exc}") from None
+        if isinstance(value, dict):
+            value = _on_this_machine(value)
+        elif key == "device" and isinstance(value, str):
+            try:
+                _check_device(value)
+            except ValueError as exc:
+                if "is not available" in str(exc):
+                    value = "cpu"
+        out[key] = value
+    return out

@@ -22,20 +22,17 @@ from frugalrl.config import (
     Iterations,
     NonNegativeFloat,
     TorchDevice,
+    check_fields,
 )
-from frugalrl.errors import ConfigError, ParameterError
+from frugalrl.errors import ConfigError
 from frugalrl.models.config import (
-    _NESTED,
     Activation,
     NetworkConfig,
     OutputActivation,
     Reduction,
     TrainSettings,
     TransitionModelConfig,
-    _build,
-    _check_choice,
-    _check_int,
-    _check_real,
+    _from_dict,
 )
 
 __all__ = [
@@ -126,22 +123,7 @@ class GAANConfig:
         for name in ("discriminator_pretrain", "discriminator_adversarial", "autoencoder"):
             if not isinstance(getattr(self, name), TrainSettings):
                 raise ConfigError(f"{name} must be a TrainSettings")
-        _check_int("adversarial_iterations", self.adversarial_iterations, 0)
-        for name in ("lambda_d", "lambda_t", "lambda_r"):
-            _check_real(name, getattr(self, name), strict=False)
-        _check_choice("loss_reduction", self.loss_reduction, Reduction)
-        _check_choice("pretrain_negatives", self.pretrain_negatives, NegativeScheme)
-        _check_real("validation_fraction", self.validation_fraction, strict=False)
-        if self.validation_fraction >= 1:
-            raise ParameterError(
-                f"validation_fraction must be in [0, 1), got {self.validation_fraction!r}; "
-                "0 runs the fixed adversarial_iterations"
-            )
-        _check_int("convergence_patience", self.convergence_patience, 1)
-        _check_real("convergence_tolerance", self.convergence_tolerance, strict=False)
-        _check_int("torch_threads", self.torch_threads, 1)
-        if not isinstance(self.device, str) or not self.device:
-            raise ParameterError(f"device must be a torch device string, got {self.device!r}")
+        check_fields(self)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able nested dict (tuples become lists)."""
@@ -152,15 +134,4 @@ class GAANConfig:
     def from_dict(cls, data: Any) -> GAANConfig:
         """Inverse of :meth:`to_dict`; missing fields take defaults, unknown ones raise
         :class:`ConfigError`."""
-        out: GAANConfig = _build(cls, data, "GAANConfig", _GAAN_NESTED)
-        return out
-
-
-_GAAN_NESTED: dict[tuple[str, str], type] = {
-    ("GAANConfig", "transition"): TransitionModelConfig,
-    ("GAANConfig", "network"): NetworkConfig,
-    ("GAANConfig", "discriminator_pretrain"): TrainSettings,
-    ("GAANConfig", "discriminator_adversarial"): TrainSettings,
-    ("GAANConfig", "autoencoder"): TrainSettings,
-    **_NESTED,
-}
+        return _from_dict(cls, data)

@@ -24,6 +24,7 @@ from typing import Literal
 import numpy as np
 
 from frugalrl._validation import FloatArray, as_float_array
+from frugalrl.config import Count, PositiveFraction, Rows, check_fields
 from frugalrl.errors import EmptyDataError, ParameterError
 
 __all__ = ["GWAlignment", "GWConfig", "barycentric_targets", "gw_coupling", "gw_features"]
@@ -35,40 +36,30 @@ GWFeatures = Literal["delta", "triplet"]
 class GWConfig:
     """Gromov–Wasserstein alignment of source and target transition sets."""
 
-    max_source_points: int = 400
+    max_source_points: Rows = 400
     """Source rows drawn (without replacement) for the coupling; GW costs O(n_S² n_T + n_S n_T²)
     per iteration, so a few hundred rows keep it well under a second."""
-    max_target_points: int = 400
+    max_target_points: Rows = 400
     """Target rows used (all of them when there are fewer)."""
     features: GWFeatures = "delta"
     """Points compared: ``"delta"`` = ``(s, a, s' − s)`` (the transition's position and its
     change, so the dynamics shape the distances), ``"triplet"`` = ``(s, a, s')``."""
-    mass: float = 1.0
+    mass: PositiveFraction = 1.0
     """Transported mass in (0, 1]: 1 is balanced GW (``ot.gromov.gromov_wasserstein``); less
     solves partial GW (``ot.gromov.partial_gromov_wasserstein``), leaving the rest unmatched."""
     normalize_costs: bool = True
     """Divide each domain's distance matrix by its mean, so GW matches shapes, not scales (the
     two domains are normalized separately, and their dimensions differ)."""
-    restarts: int = 4
+    restarts: Count = 4
     """Solves from different initial couplings (the first the product coupling, the others a
     random vertex of the coupling polytope: the exact OT plan of a random cost drawn from
     ``rng``); the lowest GW cost is kept. GW is not convex: restarts guard against a poor local
     optimum and pick among near-isometries."""
-    max_iter: int = 500
+    max_iter: Count = 500
     """Outer iterations of each GW solve."""
 
     def __post_init__(self) -> None:
-        for name in ("max_source_points", "max_target_points", "restarts", "max_iter"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ParameterError(f"{name} must be an integer >= 1, got {v!r}")
-        if self.features not in ("delta", "triplet"):
-            raise ParameterError(f"features must be 'delta' or 'triplet', got {self.features!r}")
-        m = self.mass
-        if isinstance(m, bool) or not isinstance(m, int | float) or not 0.0 < m <= 1.0:
-            raise ParameterError(f"mass must be a number in (0, 1], got {m!r}")
-        if not isinstance(self.normalize_costs, bool):
-            raise ParameterError("normalize_costs must be a bool")
+        check_fields(self)
 
 
 @dataclass(frozen=True, eq=False)

@@ -50,6 +50,15 @@ from torch import nn
 from torch.nn import functional
 
 from frugalrl._validation import FloatArray, as_float_array
+from frugalrl.config import (
+    Count,
+    Iterations,
+    NonNegativeFloat,
+    NonNegativeInt,
+    PositiveFloat,
+    Width,
+    check_fields,
+)
 from frugalrl.data.types import Triplets
 from frugalrl.errors import NonFiniteError, ParameterError, ShapeError
 from frugalrl.models._torch import (
@@ -65,6 +74,7 @@ from frugalrl.models._torch import (
 )
 from frugalrl.models.config import (
     NetworkConfig,
+    Reduction,
     TrainSettings,
     TransitionModelConfig,
 )
@@ -110,25 +120,6 @@ Init = Literal["gw", "random"]
 _BATCH = 8192
 
 
-def _check_int(name: str, value: object, minimum: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ParameterError(f"{name} must be an integer >= {minimum}, got {value!r}")
-
-
-def _check_real(name: str, value: object, *, strict: bool) -> None:
-    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-    if ok:
-        v = float(value)  # type: ignore[arg-type]
-        ok = v > 0 if strict else v >= 0
-    if not ok:
-        raise ParameterError(f"{name} must be a finite number {'>' if strict else '>='} 0")
-
-
-def _check_choice(name: str, value: object, choices: Any) -> None:
-    if value not in get_args(choices):
-        raise ParameterError(f"{name} must be one of {list(get_args(choices))}, got {value!r}")
-
-
 # --------------------------------------------------------------------------------------------
 # configuration
 
@@ -148,11 +139,11 @@ class StructuredMappingConfig:
     """Class of ``χ_A`` (and of its inverse). Affine by default: the thesis's actions are 1-D,
     and a discrete source's actions (CartPole's ±1 codes) take two values, which any class maps
     to two target actions."""
-    state_assignment: tuple[int, ...] | None = None
+    state_assignment: tuple[NonNegativeInt, ...] | None = None
     """For ``"affine-diag"``: the source component feeding each target state component. None:
     with ``init="gw"``, by largest absolute correlation with the (oriented) GW correspondence,
     one-to-one where the dimensions allow; with ``init="random"``, ``j mod d_S``."""
-    mlp_hidden: tuple[int, ...] = (32, 32)
+    mlp_hidden: tuple[Width, ...] = (32, 32)
     """Hidden widths of the residual MLP of ``"mlp"`` maps (tanh activations)."""
     init: Init = "gw"
     """``"gw"``: fit the maps to a Gromov–Wasserstein correspondence first
@@ -163,23 +154,23 @@ class StructuredMappingConfig:
     """Resolve the symmetries GW cannot see (reflections and axis swaps of box-like data): among
     the signed permutations of the matched target states and sign flips of the matched actions,
     keep the one whose least-squares map best satisfies the model consistency (4.31)."""
-    gw_fit_steps: int = 300
+    gw_fit_steps: Iterations = 300
     """Adam steps fitting an MLP map's residual to the GW correspondence (affine parts are
     solved in closed form by least squares)."""
-    lambda_r: float = 12.62707
+    lambda_r: NonNegativeFloat = 12.62707
     """λ_R, weight of the L1 reconstruction through the inverse maps (4.29); Table 4.2."""
-    lambda_t: float = 1.14826
+    lambda_t: NonNegativeFloat = 1.14826
     """λ_T, weight of the model-consistency term ``‖T̂_T(ŝ, â) − ŝ'‖²`` (4.31); Table 4.2."""
-    lambda_d: float = 5.31979
+    lambda_d: NonNegativeFloat = 5.31979
     """λ_D, weight of the adversarial term ``−log D̂_T`` (4.33); Table 4.2. 0 turns the
     discriminator off (no pre-training, no adversarial steps)."""
     support_weighting: SupportWeighting = "none"
     """``"knn"``: weight each row's λ_T term by :func:`knn_support_weights` of its mapped
     ``(ŝ, â)`` against the target ``(s, a)`` rows (weights normalized to mean 1 within a batch);
     ``"none"``: (4.31) as printed."""
-    support_k: int = 5
+    support_k: Count = 5
     """k of the k-th-nearest-neighbour distance in the support weights."""
-    support_scale: float = 1.0
+    support_scale: PositiveFloat = 1.0
     """Bandwidth of the support weights, in units of the median k-NN distance among the target
     rows themselves (so a weight of exp(−1/2) at a typical in-data distance × scale)."""
     discriminator_input: DiscriminatorInput = "triplet"
@@ -197,40 +188,22 @@ class StructuredMappingConfig:
         default_factory=lambda: TrainSettings(lr=0.005, batch_size=256, epochs=10)
     )
     """Adam training of the four maps per adversarial iteration."""
-    adversarial_iterations: int = 8
+    adversarial_iterations: Iterations = 8
     """Alternations of map training and discriminator training (Algorithm 3's loop)."""
     network: NetworkConfig = field(default_factory=NetworkConfig)
     """Discriminator network (the thesis's branched MLP, one branch per input part)."""
     transition: TransitionModelConfig = field(default_factory=TransitionModelConfig)
     """``T̂_T`` trained on the target rows when none is given."""
-    loss_reduction: Literal["sum", "mean"] = "sum"
+    loss_reduction: Reduction = "sum"
     """Per-triplet combination of columns in (4.29) and (4.31), as in :class:`GAANConfig`."""
-    torch_threads: int = 1
+    torch_threads: Count = 1
     """Torch intra-op threads while fitting and mapping."""
 
     def __post_init__(self) -> None:
-        _check_choice("state_map", self.state_map, MapClass)
-        _check_choice("action_map", self.action_map, MapClass)
-        _check_choice("init", self.init, Init)
-        _check_choice("support_weighting", self.support_weighting, SupportWeighting)
-        _check_choice("discriminator_input", self.discriminator_input, DiscriminatorInput)
-        _check_choice("loss_reduction", self.loss_reduction, Literal["sum", "mean"])
-        if self.state_assignment is not None:
-            object.__setattr__(self, "state_assignment", tuple(self.state_assignment))
-            for k in self.state_assignment:
-                _check_int("state_assignment entry", k, 0)
-        object.__setattr__(self, "mlp_hidden", tuple(self.mlp_hidden))
-        for w in self.mlp_hidden:
-            _check_int("mlp_hidden width", w, 1)
-        for name in ("lambda_r", "lambda_t", "lambda_d"):
-            _check_real(name, getattr(self, name), strict=False)
-        _check_real("support_scale", self.support_scale, strict=True)
-        _check_int("support_k", self.support_k, 1)
-        _check_int("gw_fit_steps", self.gw_fit_steps, 0)
-        if not isinstance(self.orient, bool):
-            raise ParameterError(f"orient must be a bool, got {self.orient!r}")
-        _check_int("adversarial_iterations", self.adversarial_iterations, 0)
-        _check_int("torch_threads", self.torch_threads, 1)
+        for name in ("state_assignment", "mlp_hidden"):
+            value = getattr(self, name)
+            if isinstance(value, list):
+                object.__setattr__(self, name, tuple(value))
         for name, cls in (
             ("gw", GWConfig),
             ("discriminator_pretrain", TrainSettings),
@@ -241,6 +214,7 @@ class StructuredMappingConfig:
         ):
             if not isinstance(getattr(self, name), cls):
                 raise ParameterError(f"{name} must be a {cls.__name__}")
+        check_fields(self)
 
 
 @dataclass(frozen=True)
@@ -258,6 +232,7 @@ class MappingConfig:
             raise ParameterError("gaan must be a GAANConfig")
         if not isinstance(self.structured, StructuredMappingConfig):
             raise ParameterError("structured must be a StructuredMappingConfig")
+        check_fields(self)
 
 
 # --------------------------------------------------------------------------------------------
