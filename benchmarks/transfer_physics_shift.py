@@ -8,7 +8,9 @@ Source: 10 000 rows of the standard Pendulum-v1 (g = 10, m = 1) from states unif
 its mass set to M, L rows of random exploration from the env's own reset (episodes of 20 uniform
 torques). Test: 20 000 states uniform over the same box × uniform torques, the true next state
 from the target simulator. Printed: median Euclidean one-step error in observation units of
-each model (one line per model and L).
+each model (one line per model and L). The registered experiment ``frugalrl run
+tl-physics-shift`` (:mod:`frugalrl.experiments.transfer_physics_shift`) runs this comparison
+with more models, shifts, test sets, seeds and MPC.
 """
 
 from __future__ import annotations

@@ -36,12 +36,30 @@ def test_quick_preset_runs_and_writes_outputs(name: str, tmp_path: Path) -> None
         _check_tl_control_curves(doc, tmp_path)
     if name == "tl-mappings":
         _check_mapping_choice(doc, config)
+    if name == "tl-physics-shift":
+        _check_physics_shift(doc, config)
     if name == "tl-synthetic-budget":
         # the claim stands beside least squares on the same L target rows, per L
         by_l = doc["results"]["linear_by_target_size"]
         assert set(by_l) == {str(L) for L in config.target_sizes}
         assert all(v > 0 for v in by_l.values())
         assert "linear least squares on the same L target triplets" in doc["measured"]
+
+
+def _check_physics_shift(doc: dict, config: object) -> None:
+    """Every shift has a box error per model and L, the ratio table and the three MPC runs."""
+    from frugalrl.experiments.transfer_physics_shift import MODELS
+
+    res = doc["results"]
+    sizes = list(config.target_sizes)  # type: ignore[attr-defined]
+    assert set(res["box_error"]) == set(config.shifts)  # type: ignore[attr-defined]
+    for by_model in res["box_error"].values():
+        assert set(by_model) == set(MODELS)
+        assert all(len(v) == len(sizes) and v[0][0] > 0 for v in by_model.values())
+    assert "ratio.csv" in doc["tables"] and "physics_shift.png" in doc["figures"]
+    for control in res["control"].values():
+        assert set(control) == {"transfer", "target_only", "ceiling"}
+    assert res["aim_met"] in (True, False)
 
 
 def _check_mapping_choice(doc: dict, config: object) -> None:

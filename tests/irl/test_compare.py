@@ -138,3 +138,23 @@ def test_a_bad_compare_section_is_refused(tmp_path: Path) -> None:
     cfg = _setup(tmp_path, 60, extra="[compare]\nfolds = 3")
     with pytest.raises(ConfigError, match="folds"):
         load_config(cfg)
+
+
+def test_the_default_start_on_the_ball_is_a_concave_cost(tmp_path: Path) -> None:
+    from frugalrl.irl.entry import build_problem
+    from frugalrl.irl.outer import cost_direction
+
+    cfg = _setup(tmp_path, 80)
+    text = cfg.read_text().split("[irl]")[0]  # no theta set, no start: every default
+    cfg.write_text(text, encoding="utf-8")
+    problem, _ = build_problem(load_config(cfg))
+    assert problem.theta_set == "ball"
+    theta = cost_direction(problem)
+    assert theta is not None and np.isclose(np.linalg.norm(theta), 1.0)
+    rows = problem.lstd
+    r = problem.reward_features(rows.obs, rows.acts) @ theta
+    assert np.all(r <= 1e-9)  # -(|s|² + |a|²), scaled: a cost
+    linear_only = tmp_path / "lin.toml"
+    linear_only.write_text(text.replace('name = "quadratic"', 'name = "linear"'), encoding="utf-8")
+    problem, _ = build_problem(load_config(linear_only))
+    assert cost_direction(problem) is None  # linear features cannot express a quadratic cost

@@ -176,7 +176,6 @@ def test_expert_as_a_callable(workdir: Path) -> None:
         ("\n[solver]\nseed = -1\n", ConfigError, r"\[solver\] seed: must be >= 0"),
         ("\n[data]\nirl_states = 3\n", ConfigError, r"\[data\] irl_states: must be a string"),
         ("\n[data]\nmax_irl_states = 1e9\n", ConfigError, "max_irl_states: must be <="),
-        ('\n[irl]\ntheta_set = "ball"\n', ConfigError, "no default grid on a ball"),
         ('\n[expert]\neta = [1, "a"]\n', ConfigError, r"\[expert\] eta\[1\]: must be a number"),
         ("\n[expert]\neta = []\n", ConfigError, r"\[expert\] eta: .*at least 1"),
         ("\n[expert]\nkwargs = {a = 1}\n", ConfigError, "kwargs only go with"),
@@ -484,3 +483,16 @@ def test_fuzz_irl_config_gives_success_or_a_one_line_error(
     err = capsys.readouterr().err
     assert code == 2 and err.startswith("frugalrl: error: ") and err.count("\n") == 1, err
     assert not out.exists()
+
+
+def test_grid_refine_on_a_ball_is_refused_and_auto_picks_the_set_and_method(
+    workdir: Path,
+) -> None:
+    text = MINIMAL.replace("[solver]\n", '[solver]\nmethod = "grid_refine"\n', 1)
+    with pytest.raises(ConfigError, match="no default grid on a ball"):
+        load_config(_write(workdir, text + '\n[irl]\ntheta_set = "ball"\n'))
+    thesis = load_config(_write(workdir, MINIMAL))  # lqg_reward features: the thesis's setting
+    assert (thesis.irl["theta_set"], thesis.solver["method"]) == ("simplex", "grid_refine")
+    generic = MINIMAL.split("[reward_features]")[0] + '[reward_features]\nname = "quadratic"\n'
+    auto = load_config(_write(workdir, generic))
+    assert (auto.irl["theta_set"], auto.solver["method"]) == ("ball", "gradient")

@@ -15,6 +15,7 @@ from frugalrl.experiments import lqg_basics as _lqg_basics  # noqa: F401
 from frugalrl.experiments import selftest as _selftest  # noqa: F401
 from frugalrl.experiments import transfer_control as _transfer_control  # noqa: F401
 from frugalrl.experiments import transfer_mappings as _transfer_mappings  # noqa: F401
+from frugalrl.experiments import transfer_physics_shift as _transfer_physics  # noqa: F401
 from frugalrl.experiments import transfer_prediction as _transfer_prediction  # noqa: F401
 from frugalrl.experiments import transfer_synthetic_budget as _transfer_synthetic  # noqa: F401
 from frugalrl.experiments import transfer_target_budget as _transfer_target  # noqa: F401

@@ -38,7 +38,7 @@ are the printed (3.55), the ``thesis-literal`` preset)::
     M = "inf"                 # forward budget of ε₁ ("inf" or a number > 0)
     c1 = 0.01
     c2 = 0.01
-    theta_set = "simplex"     # or "ball"
+    theta_set = "auto"        # "simplex" (lqg_reward features) or "ball" (any other), or set it
     gamma_max = 0.99
     aggregate = "sum"         # or "mean"
     slack = "once"            # or "per_state"
@@ -47,7 +47,8 @@ are the printed (3.55), the ``thesis-literal`` preset)::
     lstd_ridge = 0.0
 
     [solver]
-    method = "grid_refine"    # grid of F, then the outer loop (3.57); or "gradient" (3.57 only)
+    method = "auto"           # "grid_refine" (a grid of F, then the outer loop 3.57) on the
+                              # simplex, "gradient" (3.57 only) on the ball
     n_gammas = 100            # grid discounts in [0, gamma_max]
     n_thetas = 101            # grid values of θ₀ (two reward features on the simplex)
     lattice_resolution = 10   # simplex lattice step 1/resolution (more than two features)
@@ -239,8 +240,11 @@ class ProblemSection:
     """Constant c of ε₁ (3.52)."""
     c2: PositiveFloat | None = None
     """Constant c of ε₂ (3.52); default: ``c1``."""
-    theta_set: Literal["simplex", "ball"] = "simplex"
-    """Set of the reward weights θ: the simplex (θ ≥ 0, Σθ = 1, the thesis's) or the unit ball."""
+    theta_set: Literal["auto", "simplex", "ball"] = "auto"
+    """Set of the reward weights θ: the simplex (θ ≥ 0, Σθ = 1, the thesis's) or the unit ball;
+    ``auto``: the simplex for the thesis's ``lqg_reward`` features, the ball for any other
+    (generic features such as ``quadratic`` need signed weights: a positive combination of
+    squares is a convex reward with no optimal action)."""
     gamma_max: UnitFraction = 0.99
     """Largest discount γ searched, in (0, 1)."""
     aggregate: Literal["sum", "mean"] = "sum"
@@ -259,9 +263,12 @@ class ProblemSection:
 class SolverSection:
     """``[solver]``: how ``min_{θ, γ} F(θ, γ)`` is searched."""
 
-    method: Literal["grid_refine", "gradient"] = "grid_refine"
+    method: Literal["auto", "grid_refine", "gradient"] = "auto"
     """``grid_refine``: a grid of F, then the outer loop (3.57) from its lowest points;
-    ``gradient``: the outer loop (3.57) only."""
+    ``gradient``: the outer loop (3.57) only, from ``start_theta``/``start_gamma`` or, without
+    them, the simplex's centre or, on the ball, a concave quadratic cost
+    (:func:`frugalrl.irl.outer.cost_direction`); ``auto``: ``grid_refine`` on the simplex,
+    ``gradient`` on the ball (which has no default grid)."""
     n_gammas: GridSize = 100
     """Grid discounts in [0, gamma_max]."""
     n_thetas: GridSize = 101
@@ -510,6 +517,12 @@ def load_config(
             features[name] = dict(_FEATURE_DEFAULTS[name])
         _check_feature_imports(features[name], f"[{name}] name", allow_import)
     irl, solver, expert = sections["irl"], sections["solver"], sections["expert"]
+    if irl["theta_set"] == "auto":
+        name = str(features["reward_features"].get("name", ""))
+        thesis = name == "lqg_reward" or name.endswith(":lqg_reward_features")
+        irl["theta_set"] = "simplex" if thesis else "ball"
+    if solver["method"] == "auto":
+        solver["method"] = "grid_refine" if irl["theta_set"] == "simplex" else "gradient"
     if (solver["start_theta"] is None) != (solver["start_gamma"] is None):
         raise ConfigError("[solver] start_theta and start_gamma go together: give both or none")
     if solver["method"] == "grid_refine" and irl["theta_set"] == "ball":

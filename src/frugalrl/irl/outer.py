@@ -59,8 +59,10 @@ from frugalrl.irl.result import IRLHistory, IRLResult
 from frugalrl.irl.validation import IRLValidation
 
 __all__ = [
+    "COST_FIT_R2",
     "OuterOptions",
     "PotentialGrid",
+    "cost_direction",
     "potential_grid",
     "simplex_lattice",
     "solve_irl",
@@ -628,11 +630,41 @@ def _record(run: _Run, step: tuple[FloatArray, float, PotentialGradient, float])
 
 
 def _default_start(problem: IRLProblem) -> tuple[FloatArray, float]:
+    """The start of :func:`solve_irl` without ``starts``: the simplex's center; on the ball the
+    direction of a concave quadratic cost (:func:`cost_direction`) where the reward features
+    can express one, else the unit vector along (1, …, 1); γ = γ_max / 2."""
     d = problem.reward_dim
-    theta = (
-        np.full(d, 1.0 / d) if problem.theta_set == "simplex" else np.full(d, 1.0 / math.sqrt(d))
+    theta: FloatArray | None = (
+        np.full(d, 1.0 / d) if problem.theta_set == "simplex" else cost_direction(problem)
     )
+    if theta is None:
+        theta = np.full(d, 1.0 / math.sqrt(d))
     return theta, 0.5 * problem.gamma_max
+
+
+COST_FIT_R2 = 0.9
+"""Smallest R² of :func:`cost_direction`'s fit for its direction to be used."""
+
+
+def cost_direction(problem: IRLProblem) -> FloatArray | None:
+    """The unit θ of the reward ``θ·φ(s, a) ≈ −(‖s‖² + ‖a‖²)`` on the demonstrations (least
+    squares), a reward that is concave in the action — so ``F`` is finite — for any features
+    that contain the squares (``quadratic``, ``polynomial``); None when the fit's R² is below
+    :data:`COST_FIT_R2` (the features cannot express such a cost).
+
+    The centre of the ball (θ = 0, every policy optimal) and a positive direction (a convex
+    reward, no optimal action) both make ``F`` infinite for such features."""
+    rows = problem.lstd
+    phi = np.asarray(problem.reward_features(rows.obs, rows.acts), dtype=np.float64)
+    target = -(np.sum(rows.obs**2, axis=1) + np.sum(rows.acts**2, axis=1))
+    coef, *_ = np.linalg.lstsq(phi, target, rcond=None)
+    resid = target - phi @ coef
+    spread = float(np.sum((target - target.mean()) ** 2))
+    norm = float(np.linalg.norm(coef))
+    if spread <= 0 or norm == 0 or 1.0 - float(resid @ resid) / spread < COST_FIT_R2:
+        return None
+    out: FloatArray = coef / norm
+    return out
 
 
 def _settings(problem: IRLProblem, opts: OuterOptions, extra: dict[str, Any]) -> dict[str, Any]:

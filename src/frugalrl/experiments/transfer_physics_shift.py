@@ -1,0 +1,823 @@
+"""``tl-physics-shift``: transfer where the target budget bites (issue 17 part 2; indicative).
+
+The source is the standard Pendulum-v1 (g = 10, m = 1); each target is Pendulum-v1 with changed
+physics (:data:`SHIFTS`: ``g11`` g = 11, a small shift; ``g14`` g = 14, a large one; ``m1.3``
+mass 1.3 — Pendulum-v1's constructor takes only g, so the mass is set on ``env.unwrapped`` after
+``gymnasium.make``). Source and target share their state and action spaces, so no mapping is
+needed: the source model only has to be told how the target differs
+(:mod:`frugalrl.transfer.corrections`).
+
+A unit is (shift, seed). It fits the source Δs MLP once, on ``source_rows`` source rows from
+states uniform over θ ∈ [−π, π], θ̇ ∈ [−8, 8] × uniform torques, and reuses it at every target
+budget ``L``. The ``L`` target rows are the first ``L`` rows of one random-exploration pool of
+the target (episodes of ``target_episode_length`` uniform torques from the env's own reset), so
+the sets are nested. At each ``L`` the models are:
+
+- target only: persistence, linear least squares, a Δs MLP (``PredictorSpec("mlp_delta")``);
+- transfer: the source Δs MLP alone (zero-shot), pooling (one Δs MLP on source + target rows,
+  :func:`~frugalrl.transfer.fit_pooled`), the source with a linear and with an MLP correction
+  (:func:`~frugalrl.transfer.fit_source_correction`), the source fine-tuned on the target rows
+  (:func:`~frugalrl.transfer.fit_finetuned`);
+- the ceiling: a Δs MLP on ``ceiling_rows`` target rows from the uniform box (once per unit).
+
+Three test sets of ``test_rows`` rows each, all from the target simulator and never used for
+training or for any choice: ``uniform_box`` (as the training box), ``random_exploration`` (from
+the target's reset, same episode length, its own seed) and ``task_trajectories`` (the states
+along real swing-up episodes in the target env of :func:`swingup_torque`, an energy-shaping
+controller with a PD catch near the top that knows the target's g and m; the actions at those
+states are uniform torques, not the controller's — its torques are mostly saturated at ±2, so
+its own actions would test only the extremes of the action range; a swing-up spends most of its
+200 steps held near the top, where sin θ ≈ 0 and a change of g or m matters little, so the
+source model alone is accurate there: 0.0058 against 0.20 on the box, g = 14, seed 0). The
+metric is the median Euclidean one-step error in observation units.
+
+Control (``control_episodes`` > 0): at ``L = control_size`` only, CEM MPC (horizon 30) on the
+real target env with (a) the best transfer model, (b) the best target-only model — "best"
+chosen on a validation split of the ``L`` rows (the last ``validation_fraction`` of the target
+episodes; :func:`validation_split`), never on a test set: the candidates are refitted on the
+rest, scored on it, and the chosen class's model on all ``L`` rows plans — and (c) the ceiling
+model; all three face the same seeded episodes. Planning costs 100-190 ms per control step
+here with the documented settings (300 samples × 4 iterations; ``docs/control.md``), i.e.
+20-40 s per 200-step episode, so the defaults plan with 100 samples × 3 iterations (≈ 4× fewer
+model steps; on a Δs MLP of 10 000 g = 14 rows the same three episodes returned −118, −340,
+−216 with them and −118, −342, −214 with 300 × 4) and 2 episodes per model.
+
+Cost, measured here (``--seeds 1 --set shifts=…``, one core, the machine shared with other
+jobs): one full unit took 171 s for m = 1.3 with the default 2 episodes per model (119 s of
+fits — the source, the ceiling and six pooled ≈ 10 000-row fits dominate — and 53 s of MPC at
+31 ms per control step) and 277 s for g = 14 with 3 episodes (≈ 190 s of fits on a busier
+machine, ≈ 87 s of MPC: 84 ms per step on the MLP-corrected model chosen there, 31 ms on a
+plain Δs MLP). So the default run (3 shifts × 5 seeds = 15 units) takes ≈ 45-65 min on one
+core, about half that with ``--workers 2``.
+
+Not included: a cross-domain pair (Pendulum → MountainCarContinuous with power 0.0025, which
+needs a mapping and the GAAN machinery of the other ``tl-*`` experiments, hours per run) and a
+MuJoCo pair (``mujoco`` is not installed in this environment).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from frugalrl.config import Count, Epochs, NonNegativeInt, Rows, UnitFraction
+from frugalrl.errors import ConfigError
+from frugalrl.evaluation.plotting import band_figure
+from frugalrl.evaluation.stats import CurveStats, seed_ci, seed_ci_label
+from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.transfer_common import derive_seed, settings_note
+from frugalrl.experiments.verdicts import Verdict
+
+if TYPE_CHECKING:
+    import gymnasium as gym
+
+    from frugalrl.data.types import Triplets
+    from frugalrl.models import PredictorSpec
+    from frugalrl.models.predictors import Predictor
+
+__all__ = [
+    "CEILING",
+    "MODELS",
+    "SHIFTS",
+    "TARGET_ONLY",
+    "TEST_SETS",
+    "TRANSFER",
+    "PhysicsShiftConfig",
+    "PhysicsShiftStats",
+    "PhysicsShiftVerdict",
+    "make_pendulum",
+    "physics_shift_verdict",
+    "swingup_torque",
+    "validation_split",
+]
+
+ShiftName = Literal["g11", "g14", "m1.3"]
+SHIFTS: dict[str, tuple[float, float]] = {
+    "g11": (11.0, 1.0),
+    "g14": (14.0, 1.0),
+    "m1.3": (10.0, 1.3),
+}
+"""Shift name → (g, m) of the target Pendulum-v1 (the source is g = 10, m = 1)."""
+SHIFT_TITLES = {"g11": "g = 11 (small shift)", "g14": "g = 14 (large shift)", "m1.3": "m = 1.3"}
+TASK = "Pendulum-v1"
+
+TARGET_ONLY: tuple[str, ...] = ("persistence", "linear LS", "Δs MLP (target)")
+"""Models that see only the L target rows (persistence sees none)."""
+TRANSFER: tuple[str, ...] = (
+    "source Δs MLP alone",
+    "pooling (source + target)",
+    "source + linear correction",
+    "source + MLP correction",
+    "source fine-tuned",
+)
+"""Models that use the source rows (the source model alone is zero-shot transfer)."""
+MODELS: tuple[str, ...] = TARGET_ONLY + TRANSFER
+CEILING = "ceiling (Δs MLP, many target rows)"
+TEST_SETS: tuple[str, ...] = ("uniform_box", "random_exploration", "task_trajectories")
+"""The test sets, in table order; the verdict uses ``uniform_box``."""
+HALVING_RATIO = 0.5
+"""The aim: the best transfer model's box error at most this × the best target-only model's."""
+HALVING_MAX_L = 200
+"""The aim is looked for at target budgets L ≤ this."""
+CONTROL_TOLERANCE = 0.1
+"""The control line: the transfer model's MPC return within this fraction of the ceiling's."""
+
+
+@dataclass(frozen=True)
+class PhysicsShiftConfig:
+    """Settings of ``tl-physics-shift`` (issue 17 part 2; no thesis figure)."""
+
+    shifts: tuple[ShiftName, ...] = ("g11", "g14", "m1.3")
+    """Target physics (:data:`SHIFTS`): ``g11`` (g = 11), ``g14`` (g = 14), ``m1.3`` (m = 1.3)."""
+    source_rows: Rows = 10_000
+    """Rows of the standard Pendulum-v1 from the uniform box (θ ∈ [−π, π], θ̇ ∈ [−8, 8],
+    uniform torques), for the source model and pooling."""
+    target_sizes: tuple[Rows, ...] = (20, 50, 100, 200, 300)
+    """Target budgets ``L`` (x axis), strictly increasing; the first ``L`` rows of one
+    random-exploration pool of the target."""
+    target_episode_length: Count = 20
+    """Steps per random-exploration episode of the target rows and of the ``random_exploration``
+    test set (uniform torques from the env's own reset)."""
+    ceiling_rows: Rows = 10_000
+    """Target rows from the uniform box of the ceiling Δs MLP."""
+    test_rows: Rows = 5000
+    """Rows of each of the three test sets (from the target simulator, own seeds)."""
+    transition_epochs: Epochs = 100
+    """Training epochs of every Δs MLP (source, target, pooling, ceiling, MLP correction,
+    fine-tuning); the rest is Table 4.2's (lr 0.001, batch 100)."""
+    validation_fraction: UnitFraction = 0.2
+    """Fraction of the target episodes (the last ones) held out to choose the best transfer and
+    the best target-only model for control; with one episode, the last rows."""
+    control_episodes: NonNegativeInt = 2
+    """Real target-env MPC episodes per model at ``L = control_size`` (the same seeded resets for
+    every model); 0 disables control. Two keep a full run near an hour (module docstring)."""
+    control_size: Rows = 200
+    """The target budget ``L`` of the control comparison (one of ``target_sizes``)."""
+    control_horizon: Count = 30
+    """CEM planning horizon (``docs/control.md``'s Pendulum setting)."""
+    control_samples: Count = 100
+    """CEM candidate sequences per iteration (``PlannerConfig``'s default is 300; fewer keep a
+    full run near an hour)."""
+    control_iterations: Count = 3
+    """CEM refinements per control step (``PlannerConfig``'s default is 4)."""
+
+    def __post_init__(self) -> None:
+        if not self.shifts:
+            raise ConfigError("shifts must name at least one shift")
+        if len(set(self.shifts)) != len(self.shifts):
+            raise ConfigError(f"shifts must not repeat: {self.shifts!r}")
+        sizes = list(self.target_sizes)
+        if not sizes or sizes != sorted(set(sizes)):
+            raise ConfigError(f"target_sizes must be strictly increasing: {self.target_sizes!r}")
+        if self.control_episodes > 0:
+            if self.control_size not in self.target_sizes:
+                raise ConfigError(
+                    f"control_size {self.control_size} must be one of target_sizes "
+                    f"{self.target_sizes!r} (or set control_episodes=0)"
+                )
+            if self.control_size < 4:
+                raise ConfigError("control_size must be >= 4 (a validation split needs rows)")
+
+    def planner(self) -> Any:
+        """The :class:`~frugalrl.control.PlannerConfig` of the control comparison (CEM)."""
+        from frugalrl.control import PlannerConfig
+
+        return PlannerConfig(
+            planner="cem",
+            horizon=self.control_horizon,
+            samples=self.control_samples,
+            iterations=self.control_iterations,
+            elites=max(1, self.control_samples // 10),
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# the pendulum: envs, rows, the swing-up controller
+
+
+def make_pendulum(g: float, m: float) -> gym.Env[Any, Any]:
+    """``gymnasium.make("Pendulum-v1", g=g)`` with the mass set to ``m`` (the constructor takes
+    only g)."""
+    import gymnasium as gym
+
+    env = gym.make(TASK, g=float(g))
+    env.unwrapped.m = float(m)  # type: ignore[attr-defined]
+    return env
+
+
+def _rows_at(
+    env: gym.Env[Any, Any], th: np.ndarray, thdot: np.ndarray, acts: np.ndarray
+) -> Triplets:
+    """One simulator step of ``env`` from each state (θ, θ̇) with each torque."""
+    from frugalrl.data.types import Triplets
+
+    env.reset(seed=0)
+    base = env.unwrapped
+    nxt = np.empty((len(th), 3))
+    for i in range(len(th)):
+        base.state = np.array([th[i], thdot[i]])  # type: ignore[attr-defined]
+        o, *_ = base.step(acts[i].astype(np.float32))
+        nxt[i] = o
+    obs = np.stack([np.cos(th), np.sin(th), thdot], axis=1)
+    return Triplets(obs, np.asarray(acts, dtype=np.float64), nxt)
+
+
+def uniform_box_rows(env: gym.Env[Any, Any], n: int, rng: np.random.Generator) -> Triplets:
+    """``n`` rows from states uniform over θ ∈ [−π, π], θ̇ ∈ [−8, 8] and uniform torques."""
+    th = rng.uniform(-np.pi, np.pi, n)
+    thdot = rng.uniform(-8.0, 8.0, n)
+    acts = rng.uniform(-2.0, 2.0, (n, 1))
+    return _rows_at(env, th, thdot, acts)
+
+
+def swingup_torque(
+    obs: Sequence[float] | np.ndarray,
+    *,
+    g: float = 10.0,
+    m: float = 1.0,
+    length: float = 1.0,
+    max_torque: float = 2.0,
+    catch_cos: float = 0.9,
+) -> float:
+    """Torque of a simple Pendulum-v1 swing-up: energy shaping far from the top, a PD catch near
+    it (``cos θ > catch_cos``; θ = 0 is upright).
+
+    Pendulum-v1's dynamics are ``I θ̈ = (m g l / 2) sin θ + u`` with ``I = m l² / 3``, so the
+    energy ``E = I θ̇² / 2 + (m g l / 2)(cos θ − 1)`` is 0 at rest upright and ``dE/dt = θ̇ u``:
+    far from the top the torque pumps ``E`` toward 0 (``u = clip(10 (−E) θ̇)``, a push when
+    ``θ̇ = 0``); near it a PD law places both poles of the linearized ``θ̈ = a θ + b u``
+    (``a = 3 g / 2 l``, ``b = 3 / m l²``) at −4: ``u = −((a + 16) θ + 8 θ̇) / b``; the torque
+    is clipped to ±``max_torque``. With the target's own g and m it swings up and holds every
+    target here (mean return over resets with seeds 0-4: −143 for g = 10, −140 g = 11,
+    −182 g = 14, −168 m = 1.3; upright at the end of every episode).
+    """
+    c, s, thdot = (float(v) for v in obs)
+    th = math.atan2(s, c)
+    a, b = 1.5 * g / length, 3.0 / (m * length**2)
+    if c > catch_cos:
+        u = -((a + 16.0) * th + 8.0 * thdot) / b
+    else:
+        energy = m * length**2 * thdot**2 / 6.0 + 0.5 * m * g * length * (c - 1.0)
+        u = max_torque if abs(thdot) < 1e-6 else 10.0 * (-energy) * thdot
+    return float(np.clip(u, -max_torque, max_torque))
+
+
+def task_trajectory_rows(
+    env: gym.Env[Any, Any], g: float, m: float, n: int, rng: np.random.Generator
+) -> Triplets:
+    """``n`` rows at the states of :func:`swingup_torque` episodes in ``env`` (from its own
+    reset, 200 steps each), with uniform torques at those states."""
+    seeds = rng.integers(0, 2**31 - 1, size=max(1, math.ceil(n / 200)))
+    base = env.unwrapped
+    states: list[np.ndarray] = []
+    for sd in seeds:
+        obs, _ = env.reset(seed=int(sd))
+        for _ in range(200):
+            states.append(np.array(base.state, dtype=np.float64))  # type: ignore[attr-defined]
+            u = swingup_torque(obs, g=g, m=m)
+            obs, *_ = base.step(np.array([u], dtype=np.float32))
+    pick = np.stack(states)[rng.permutation(len(states))[:n]]
+    acts = rng.uniform(-2.0, 2.0, (n, 1))
+    return _rows_at(env, pick[:, 0], pick[:, 1], acts)
+
+
+def validation_split(n_rows: int, episode_length: int, fraction: float) -> int:
+    """Rows of the training part of a validation split of ``n_rows`` rows made of episodes of
+    ``episode_length`` steps: the last ``max(1, round(fraction × episodes))`` episodes are held
+    out, or with a single episode its last ``round(fraction × n_rows)`` rows (at least one row
+    on each side)."""
+    if n_rows < 2:
+        raise ConfigError(f"a validation split needs at least 2 rows, got {n_rows}")
+    n_ep = math.ceil(n_rows / episode_length)
+    if n_ep >= 2:
+        held = min(n_ep - 1, max(1, round(fraction * n_ep)))
+        return (n_ep - held) * episode_length
+    return max(1, min(n_rows - 1, round((1.0 - fraction) * n_rows)))
+
+
+# --------------------------------------------------------------------------------------------
+# one unit
+
+
+def _units(config: PhysicsShiftConfig, seeds: Sequence[int]) -> list[Unit]:
+    return [
+        Unit(key=f"shift={sh}/seed={s}", seed=s, params={"shift": sh})
+        for sh in config.shifts
+        for s in seeds
+    ]
+
+
+def _delta_spec(config: PhysicsShiftConfig) -> PredictorSpec:
+    from dataclasses import replace
+
+    from frugalrl.models import PredictorSpec, TransitionModelConfig
+
+    base = TransitionModelConfig()
+    cfg = replace(
+        base,
+        train=replace(base.train, epochs=config.transition_epochs),
+        predict_delta=True,
+        torch_threads=1,
+    )
+    return PredictorSpec("mlp_delta", transition=cfg)
+
+
+def median_error(model: Predictor, test: Triplets) -> float:
+    """Median Euclidean one-step error of ``model`` on ``test`` (observation units)."""
+    pred = np.asarray(model.predict(test.obs, test.acts), dtype=np.float64)
+    return float(np.median(np.linalg.norm(pred - test.next_obs, axis=1)))
+
+
+def _fit_models(
+    spec: PredictorSpec,
+    f_source: Any,
+    source: Triplets,
+    rows: Triplets,
+    seed: int,
+) -> dict[str, Predictor]:
+    """Every model of :data:`MODELS` on the target ``rows`` (the source model is given)."""
+    from frugalrl.models import PersistencePredictor, fit_linear_model, fit_predictor
+    from frugalrl.transfer import fit_finetuned, fit_pooled, fit_source_correction
+
+    t = spec.transition
+    return {
+        "persistence": PersistencePredictor(),
+        "linear LS": fit_linear_model(rows),
+        "Δs MLP (target)": fit_predictor(
+            spec, rows, seed=derive_seed(seed, "target-mlp"), task=TASK
+        ),
+        "source Δs MLP alone": f_source,
+        "pooling (source + target)": fit_pooled(
+            spec, source, rows, seed=derive_seed(seed, "pooled"), task=TASK
+        ),
+        "source + linear correction": fit_source_correction(f_source, rows, residual="linear"),
+        "source + MLP correction": fit_source_correction(
+            f_source, rows, residual="mlp", transition=t, seed=derive_seed(seed, "correction")
+        ),
+        "source fine-tuned": fit_finetuned(
+            f_source, rows, transition=t, seed=derive_seed(seed, "finetune")
+        ),
+    }
+
+
+def _run_unit(config: PhysicsShiftConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
+    # torch loads when a unit runs, not on `frugalrl list`
+    from frugalrl.data.collect import random_exploration_triplets
+    from frugalrl.models import fit_predictor
+
+    t0 = time.perf_counter()
+    seed, shift = unit.seed, str(unit.params["shift"])
+    g, m = SHIFTS[shift]
+    spec = _delta_spec(config)
+
+    def rng(*role: str) -> np.random.Generator:
+        return np.random.default_rng(derive_seed(seed, shift, *role))
+
+    source = uniform_box_rows(
+        make_pendulum(10.0, 1.0),
+        config.source_rows,
+        np.random.default_rng(derive_seed(seed, "source")),
+    )
+    # the same source model for every shift of a run seed
+    f_source = fit_predictor(spec, source, seed=derive_seed(seed, "source-model"), task=TASK)
+    env = make_pendulum(g, m)
+    sizes = list(config.target_sizes)
+    ep = config.target_episode_length
+    pool = random_exploration_triplets(env, sizes[-1], rng=rng("target"), episode_length=ep)
+    n = config.test_rows
+    tests = {
+        "uniform_box": uniform_box_rows(env, n, rng("test-box")),
+        "random_exploration": random_exploration_triplets(
+            env, n, rng=rng("test-exploration"), episode_length=ep
+        ),
+        "task_trajectories": task_trajectory_rows(env, g, m, n, rng("test-task")),
+    }
+    ceiling = fit_predictor(
+        spec,
+        uniform_box_rows(env, config.ceiling_rows, rng("ceiling-rows")),
+        seed=derive_seed(seed, shift, "ceiling"),
+        task=TASK,
+    )
+    errors = np.empty((len(MODELS), len(sizes), len(TEST_SETS)))
+    at_control: dict[str, Predictor] = {}
+    for j, L in enumerate(sizes):
+        models = _fit_models(spec, f_source, source, pool[:L], derive_seed(seed, shift, L))
+        for i, lab in enumerate(MODELS):
+            for k, name in enumerate(TEST_SETS):
+                errors[i, j, k] = median_error(models[lab], tests[name])
+        if config.control_size == L:
+            at_control = models
+    out: UnitResult = {
+        "shift": shift,
+        "target_sizes": sizes,
+        "models": list(MODELS),
+        "test_sets": list(TEST_SETS),
+        "errors": errors,
+        "ceiling_errors": np.asarray([median_error(ceiling, tests[k]) for k in TEST_SETS]),
+    }
+    out["fit_seconds"] = time.perf_counter() - t0
+    if config.control_episodes > 0:
+        out["control"] = _control(
+            config,
+            spec,
+            f_source,
+            source,
+            pool[: config.control_size],
+            at_control,
+            ceiling,
+            derive_seed(seed, shift, "control"),
+            make_pendulum(g, m),
+        )
+    out["seconds"] = time.perf_counter() - t0
+    return out
+
+
+def _control(
+    config: PhysicsShiftConfig,
+    spec: PredictorSpec,
+    f_source: Any,
+    source: Triplets,
+    rows: Triplets,
+    full: Mapping[str, Predictor],
+    ceiling: Predictor,
+    seed: int,
+    env: gym.Env[Any, Any],
+) -> dict[str, Any]:
+    """Choose the best transfer and target-only models on the validation split, then run MPC
+    with them and with the ceiling on the real target env (same episode seeds)."""
+    from frugalrl.control import MPCPolicy, run_episodes, summarize_episodes
+    from frugalrl.models import task_for
+
+    n_train = validation_split(len(rows), config.target_episode_length, config.validation_fraction)
+    val_models = _fit_models(spec, f_source, source, rows[:n_train], derive_seed(seed, "val"))
+    held = rows[n_train:]
+    val = {lab: median_error(val_models[lab], held) for lab in MODELS if lab != "persistence"}
+    chosen = {
+        "transfer": min(TRANSFER, key=lambda k: val[k]),
+        "target_only": min((k for k in TARGET_ONLY if k != "persistence"), key=lambda k: val[k]),
+    }
+    task = task_for(TASK)
+    planner = config.planner()
+    out: dict[str, Any] = {"validation_error": val, "validation_rows": len(held)}
+    for role, model in (
+        ("transfer", full[chosen["transfer"]]),
+        ("target_only", full[chosen["target_only"]]),
+        ("ceiling", ceiling),
+    ):
+        policy = MPCPolicy(model, task, planner, seed=derive_seed(seed, "mpc", role))
+        batch = run_episodes(
+            policy, env, config.control_episodes, seed=derive_seed(seed, "episodes")
+        )
+        s = summarize_episodes(batch, can_terminate=False)
+        out[role] = {
+            "model": chosen.get(role, CEILING),
+            "mean_return": s["mean_return"],
+            "returns": s["returns"],
+            "plan_ms_median": s["plan_ms_median"],
+        }
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# the verdict
+
+CI = tuple[float, float | None, float | None]
+"""(mean over seeds, 95 % bootstrap CI low, high); no interval (None) with one seed."""
+
+
+@dataclass(frozen=True)
+class PhysicsShiftStats:
+    """What :func:`physics_shift_verdict` uses."""
+
+    target_sizes: tuple[int, ...]
+    """The target budgets L, increasing."""
+    box_error: Mapping[str, Mapping[str, Sequence[CI]]]
+    """Shift → model → per L, the uniform-box median error: mean over seeds with its CI."""
+    transfer_models: tuple[str, ...] = TRANSFER
+    """The models that count as transfer."""
+    target_only_models: tuple[str, ...] = TARGET_ONLY
+    """The models that count as target only."""
+    control_return: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
+    """Shift → ``{"transfer": R, "ceiling": R}``, mean MPC episode returns (empty: no control)."""
+
+
+@dataclass(frozen=True)
+class PhysicsShiftVerdict(Verdict):
+    """A :class:`Verdict` with the per-shift conditions of the rule."""
+
+    halves: Mapping[str, bool] = field(default_factory=dict)
+    """Shift → transfer halves the error at some L ≤ :data:`HALVING_MAX_L`."""
+    halves_at: Mapping[str, list[int]] = field(default_factory=dict)
+    """Shift → the L at which it does."""
+    best: Mapping[str, Mapping[int, tuple[str, str, float]]] = field(default_factory=dict)
+    """Shift → L → (best transfer model, best target-only model, ratio of their mean errors)."""
+    control_within: Mapping[str, bool] = field(default_factory=dict)
+    """Shift → the transfer model's MPC return is within :data:`CONTROL_TOLERANCE` of the
+    ceiling's (only shifts with control data)."""
+
+
+def _separated(low: CI, high: CI) -> bool:
+    """``low``'s interval lies strictly below ``high``'s (no interval: not separated)."""
+    hi_of_low, lo_of_high = low[2], high[1]
+    return hi_of_low is not None and lo_of_high is not None and hi_of_low < lo_of_high
+
+
+def physics_shift_verdict(stats: PhysicsShiftStats) -> PhysicsShiftVerdict:
+    """Whether transfer halves the one-step error where the target budget bites (issue 17).
+
+    Rule, per shift and per L ≤ :data:`HALVING_MAX_L` (200): the best transfer model and the
+    best target-only model are those with the lowest mean uniform-box error over seeds (the same
+    rule on both sides); transfer *halves the error* at L iff the best transfer mean ≤ 0.5 × the
+    best target-only mean and their 95 % bootstrap CIs over seeds do not overlap (the transfer
+    interval's top below the target-only interval's bottom; one seed, no interval, never
+    counts). A shift is *halved* iff that holds at some such L. ``aim_met`` iff every shift is
+    halved. Control line, per shift with MPC returns: the transfer model is *within 10 %* of the
+    ceiling iff ``|R_transfer − R_ceiling| ≤ 0.1 |R_ceiling|`` (reported in ``control_within``
+    and ``checks["control_within_10pct"]``, which need every shift). ``reproduced`` is None:
+    the thesis does not make this claim.
+    """
+    halves: dict[str, bool] = {}
+    halves_at: dict[str, list[int]] = {}
+    best: dict[str, dict[int, tuple[str, str, float]]] = {}
+    for shift, by_model in stats.box_error.items():
+        halves_at[shift] = []
+        best[shift] = {}
+        for j, L in enumerate(stats.target_sizes):
+            trans = {k: by_model[k][j] for k in stats.transfer_models if k in by_model}
+            only = {k: by_model[k][j] for k in stats.target_only_models if k in by_model}
+            if not trans or not only:
+                continue
+            bt = min(trans, key=lambda k: trans[k][0])
+            bo = min(only, key=lambda k: only[k][0])
+            ratio = trans[bt][0] / only[bo][0] if only[bo][0] > 0 else math.inf
+            best[shift][int(L)] = (bt, bo, float(ratio))
+            if (
+                L <= HALVING_MAX_L
+                and trans[bt][0] <= HALVING_RATIO * only[bo][0]
+                and _separated(trans[bt], only[bo])
+            ):
+                halves_at[shift].append(int(L))
+        halves[shift] = bool(halves_at[shift])
+    within: dict[str, bool] = {}
+    for shift, r in stats.control_return.items():
+        rt, rc = float(r["transfer"]), float(r["ceiling"])
+        within[shift] = bool(abs(rt - rc) <= CONTROL_TOLERANCE * abs(rc))
+    checks = {"every_shift_halved": bool(halves) and all(halves.values())}
+    if within:
+        checks["control_within_10pct"] = len(within) == len(halves) and all(within.values())
+    return PhysicsShiftVerdict(
+        reproduced=None,
+        aim_met=checks["every_shift_halved"],
+        reason=f"transfer halves the box error at some L ≤ {HALVING_MAX_L} for "
+        f"{sum(halves.values())}/{len(halves)} shifts",
+        checks=checks,
+        halves=halves,
+        halves_at=halves_at,
+        best=best,
+        control_within=within,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# aggregation and rendering
+
+
+def _ci(values: ArrayLike) -> CI:
+    return seed_ci(np.asarray(values, dtype=np.float64))
+
+
+def _fmt_ci(c: CI) -> str:
+    if c[1] is None or c[2] is None:
+        return f"{c[0]:.3g}"
+    return f"{c[0]:.3g} [{c[1]:.3g}, {c[2]:.3g}]"
+
+
+def _aggregate(config: PhysicsShiftConfig, results: Mapping[str, UnitResult]) -> Outcome:
+    sizes = [int(L) for L in config.target_sizes]
+    xs = np.asarray(sizes, dtype=np.float64)
+    by_shift: dict[str, list[UnitResult]] = {}
+    for r in results.values():
+        by_shift.setdefault(str(r["shift"]), []).append(r)
+    shifts = [s for s in config.shifts if s in by_shift]
+    n_runs = min(len(v) for v in by_shift.values())
+    box = TEST_SETS.index("uniform_box")
+    box_error: dict[str, dict[str, list[CI]]] = {}
+    curves: dict[str, dict[str, CurveStats]] = {}
+    ceiling: dict[str, CI] = {}
+    rows: list[tuple[Any, ...]] = []
+    set_rows: list[tuple[Any, ...]] = []
+    for sh in shifts:
+        runs = by_shift[sh]
+        err = np.stack([np.asarray(r["errors"], dtype=np.float64) for r in runs])  # seed, M, L, T
+        ceil = np.stack([np.asarray(r["ceiling_errors"], dtype=np.float64) for r in runs])
+        ceiling[sh] = _ci(ceil[:, box])
+        box_error[sh] = {}
+        curves[sh] = {}
+        for i, lab in enumerate(MODELS):
+            box_error[sh][lab] = [_ci(err[:, i, j, box]) for j in range(len(sizes))]
+            curves[sh][lab] = CurveStats.from_runs(
+                [xs] * len(runs), list(err[:, i, :, box]), allow_single=True
+            )
+            for j, L in enumerate(sizes):
+                m, lo, hi = box_error[sh][lab][j]
+                rows.append((sh, L, lab, m, lo, hi))
+                for k, name in enumerate(TEST_SETS):
+                    set_rows.append((sh, L, lab, name, float(np.mean(err[:, i, j, k]))))
+        rows.append((sh, config.ceiling_rows, CEILING, *ceiling[sh]))
+        for k, name in enumerate(TEST_SETS):
+            set_rows.append((sh, config.ceiling_rows, CEILING, name, float(np.mean(ceil[:, k]))))
+    control: dict[str, dict[str, CI]] = {}
+    control_choice: dict[str, dict[str, list[str]]] = {}
+    for sh in shifts:
+        runs = [r["control"] for r in by_shift[sh] if "control" in r]
+        if runs:
+            control[sh] = {
+                role: _ci([c[role]["mean_return"] for c in runs])
+                for role in ("transfer", "target_only", "ceiling")
+            }
+            control_choice[sh] = {
+                role: [c[role]["model"] for c in runs] for role in ("transfer", "target_only")
+            }
+    decision = physics_shift_verdict(
+        PhysicsShiftStats(
+            target_sizes=tuple(sizes),
+            box_error=box_error,
+            control_return={
+                sh: {"transfer": c["transfer"][0], "ceiling": c["ceiling"][0]}
+                for sh, c in control.items()
+            },
+        )
+    )
+    ratio_rows = [
+        (sh, L, bt, bo, ratio, L in decision.halves_at[sh])
+        for sh in shifts
+        for L, (bt, bo, ratio) in decision.best[sh].items()
+    ]
+    control_rows = [
+        (sh, role, ", ".join(control_choice[sh].get(role, [CEILING])), *c[role])
+        for sh, c in control.items()
+        for role in ("transfer", "target_only", "ceiling")
+    ]
+    fig = band_figure(
+        [
+            (
+                f"{SHIFT_TITLES[sh]}; ceiling {ceiling[sh][0]:.3g}",
+                curves[sh],
+                "target rows L",
+                "median one-step error (box)",
+            )
+            for sh in shifts
+        ],
+        hlines=[
+            {f"ceiling: Δs MLP on {config.ceiling_rows} rows": ceiling[sh][0]} for sh in shifts
+        ],
+        suptitle="Pendulum-v1 physics shift: error vs target rows (log-log)",
+    )
+    from matplotlib.ticker import NullFormatter
+
+    for i, ax in enumerate(getattr(fig, "axes", [])):
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xticks(sizes, [str(L) for L in sizes])
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        legend = ax.get_legend()
+        if i > 0 and legend is not None:
+            legend.remove()  # one legend: the curves are the same in every panel
+        elif legend is not None:
+            ax.legend(fontsize=6, loc="lower left")
+    sentences = []
+    for sh in shifts:
+        best_l = min(
+            (L for L in decision.best[sh] if L <= HALVING_MAX_L),
+            key=lambda L: decision.best[sh][L][2],
+            default=None,
+        )
+        if best_l is None:
+            continue
+        bt, bo, ratio = decision.best[sh][best_l]
+        j = sizes.index(best_l)
+        verdict = (
+            f"halves it at L = {', '.join(map(str, decision.halves_at[sh]))}"
+            if decision.halves[sh]
+            else "does not halve it (ratio > 0.5 or overlapping CIs) at any L ≤ 200"
+        )
+        text = (
+            f"{sh}: lowest ratio at L = {best_l}: {bt} {_fmt_ci(box_error[sh][bt][j])} vs "
+            f"{bo} {_fmt_ci(box_error[sh][bo][j])} (ratio {ratio:.3g}; ceiling "
+            f"{ceiling[sh][0]:.3g}); transfer {verdict}"
+        )
+        if sh in control:
+            c = control[sh]
+            within = decision.control_within[sh]
+            text += (
+                f"; MPC at L = {config.control_size}: transfer {c['transfer'][0]:.1f}, target "
+                f"only {c['target_only'][0]:.1f}, ceiling {c['ceiling'][0]:.1f} "
+                f"({'within' if within else 'not within'} 10 % of the ceiling)"
+            )
+        sentences.append(text)
+    measured = (
+        f"Uniform-box median one-step error, mean over {n_runs} seed(s) "
+        f"[{seed_ci_label(n_runs) if n_runs > 1 else 'one seed: no CI'}]: "
+        + "; ".join(sentences)
+        + ". "
+        + decision.reason
+        + "."
+    )
+    key_numbers: dict[str, Any] = {}
+    for sh in shifts:
+        for L in (50, 200):
+            if L in decision.best[sh]:
+                key_numbers[f"{sh}: best transfer / best target-only at L={L}"] = round(
+                    decision.best[sh][L][2], 4
+                )
+        key_numbers[f"{sh}: transfer halves the error"] = decision.halves[sh]
+        if sh in control:
+            key_numbers[f"{sh}: MPC return transfer / ceiling"] = (
+                round(control[sh]["transfer"][0], 1),
+                round(control[sh]["ceiling"][0], 1),
+            )
+    notes = (
+        "Errors are per-seed medians of ‖ŝ′ − s′‖ (observation units) on test sets from the "
+        "target simulator; tables give the mean over seeds with 95 % percentile-bootstrap CIs "
+        "over seeds. `best` in the ratio table is the lowest mean box error within each group "
+        "(the same rule on both sides); the MPC models are chosen on the validation split of "
+        f"the L = {config.control_size} target rows only. The planner is CEM with horizon "
+        f"{config.control_horizon}, {config.control_samples} samples × "
+        f"{config.control_iterations} iterations, {config.control_episodes} episode(s) per "
+        "model. Cross-domain and MuJoCo pairs are not included (see the module docstring)."
+    )
+    caveat = settings_note(config)
+    if caveat:
+        notes = caveat + " " + notes
+    return Outcome(
+        results={
+            "target_sizes": sizes,
+            "shifts": {sh: {"g": SHIFTS[sh][0], "m": SHIFTS[sh][1]} for sh in shifts},
+            "box_error": {
+                sh: {lab: [list(c) for c in v] for lab, v in by.items()}
+                for sh, by in box_error.items()
+            },
+            "ceiling_box_error": {sh: list(c) for sh, c in ceiling.items()},
+            "best": {
+                sh: {str(L): list(v) for L, v in b.items()} for sh, b in decision.best.items()
+            },
+            "halves": dict(decision.halves),
+            "halves_at": dict(decision.halves_at),
+            "control": {sh: {k: list(v) for k, v in c.items()} for sh, c in control.items()},
+            "control_choice": control_choice,
+            "control_within_10pct": dict(decision.control_within),
+            "aim_met": decision.aim_met,
+            "unit_seconds": {k: r.get("seconds") for k, r in results.items()},
+        },
+        measured=measured,
+        figures={"physics_shift": fig},
+        tables={
+            "box_error": (("shift", "target_size", "model", "mean", "lo", "hi"), rows),
+            "test_sets": (("shift", "target_size", "model", "test_set", "mean"), set_rows),
+            "ratio": (
+                ("shift", "target_size", "best_transfer", "best_target_only", "ratio", "halves"),
+                ratio_rows,
+            ),
+            "control": (("shift", "role", "model", "mean_return", "lo", "hi"), control_rows),
+        },
+        key_numbers=key_numbers,
+        reproduced=decision.reproduced,
+        notes=notes,
+    )
+
+
+register(
+    Experiment(
+        name="tl-physics-shift",
+        title="Transfer where the budget bites: Pendulum-v1 with changed physics",
+        thesis_ref="issue 17, not in the thesis",
+        claim="With the source and target in the same spaces and only the physics changed "
+        "(Pendulum-v1, g = 11 or 14, or m = 1.3), a source model corrected, fine-tuned or pooled "
+        "with L ≤ 200 target rows has at most half the one-step error of the best target-only "
+        "model on the uniform state box, and MPC on it returns within 10 % of MPC on a model "
+        "of 10 000 target rows.",
+        config_cls=PhysicsShiftConfig,
+        units=_units,
+        run_unit=_run_unit,
+        aggregate=_aggregate,
+        quick={
+            "source_rows": 1000,
+            "target_sizes": (20, 100, 200),
+            "ceiling_rows": 1000,
+            "test_rows": 500,
+            "transition_epochs": 5,
+            "control_episodes": 1,
+            "control_horizon": 10,
+            "control_samples": 20,
+            "control_iterations": 1,
+        },
+        default_seeds=5,
+        quick_seeds=2,
+    )
+)
