@@ -158,3 +158,24 @@ def test_the_default_start_on_the_ball_is_a_concave_cost(tmp_path: Path) -> None
     linear_only.write_text(text.replace('name = "quadratic"', 'name = "linear"'), encoding="utf-8")
     problem, _ = build_problem(load_config(linear_only))
     assert cost_direction(problem) is None  # linear features cannot express a quadratic cost
+
+
+def test_time_limited_episodes_are_held_out_whole(tmp_path: Path) -> None:
+    """Episodes that end by a time limit (truncated, never terminated) are still episodes."""
+    from frugalrl.data.types import Transitions
+    from frugalrl.irl.entry import run_config
+
+    n = 120
+    rng = np.random.default_rng(0)
+    s = rng.uniform(-1, 1, (n, 2))
+    a = -s @ K.T + 0.05 * rng.standard_normal((n, 1))
+    truncated = np.zeros(n, dtype=bool)
+    truncated[9::10] = True  # 12 episodes of 10 steps
+    data = Transitions(s, a, np.zeros(n), s @ A.T + a @ B.T, np.zeros(n, dtype=bool), truncated)
+    save_npz(tmp_path / "demos.npz", data)
+    cfg = tmp_path / "irl.toml"
+    cfg.write_text(CONFIG.format(extra=""), encoding="utf-8")
+    out = run_config(load_config(cfg))
+    assert out.comparison is not None
+    assert out.comparison.test_episodes == 3 and out.comparison.test_rows == 30
+    assert out.problem.lstd_terminated is not None and not np.any(out.problem.lstd_terminated)

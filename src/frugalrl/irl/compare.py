@@ -5,7 +5,7 @@ A user with demonstrations asks one question: use the learned reward, or just cl
 demonstrated actions? :func:`compare_on_held_out` answers it on data neither arm saw:
 
 1. :func:`split_demonstrations` holds out ``held_out`` of the demonstrations — whole episodes
-   where the data mark at least three (the episode ends of ``terminated``), else the trailing
+   where the data mark at least three (rows that are terminated or truncated), else the trailing
    block of the one trajectory — never random rows of a trajectory, whose neighbours would
    flatter both arms;
 2. both arms are fitted on the rest: **BC**, least squares of the demonstrated actions on the
@@ -50,24 +50,25 @@ MIN_HELD_OUT_ROWS = 8
 reason recorded)."""
 
 
-def _episode_lengths(n: int, terminated: Any) -> list[int]:
-    if terminated is None:
+def _episode_lengths(n: int, ends_flags: Any) -> list[int]:
+    if ends_flags is None:
         return [n]
-    ends = np.flatnonzero(np.asarray(terminated, dtype=bool))
+    ends = np.flatnonzero(np.asarray(ends_flags, dtype=bool))
     if ends.size == 0 or ends[-1] != n - 1:
         ends = np.append(ends, n - 1)
     return [int(x) for x in np.diff(np.concatenate([[-1], ends]))]
 
 
 def split_demonstrations(
-    n: int, terminated: Any, held_out: float, *, rng: np.random.Generator
+    n: int, ends: Any, held_out: float, *, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """Row indices ``(train, test)`` and the number of held-out episodes: ``held_out`` of the
-    episodes (at least one, at most all but one) when the data mark three or more, else the
-    trailing ``held_out`` block of the one trajectory (0 episodes)."""
+    episodes (at least one, at most all but one) when ``ends`` (the rows that end an episode,
+    terminated or truncated; None: one trajectory) mark three or more, else the trailing
+    ``held_out`` block of the one trajectory (0 episodes)."""
     if not 0.0 < float(held_out) < 1.0:
         raise ParameterError(f"held_out must lie in (0, 1), got {held_out!r}")
-    lengths = _episode_lengths(n, terminated)
+    lengths = _episode_lengths(n, ends)
     if len(lengths) >= 3:
         k = min(len(lengths) - 1, max(1, round(held_out * len(lengths))))
         test_eps = set(rng.choice(len(lengths), size=k, replace=False).tolist())

@@ -567,6 +567,14 @@ def _resolve(cfg: IRLRunConfig, path: str) -> Path:
 
 def _load_rows(cfg: IRLRunConfig, spec: str, what: str) -> tuple[Triplets, Any, str]:
     """Triplets, terminated flags (or None) and a description of a data source."""
+    rows, terminated, _, source = _load_rows_and_ends(cfg, spec, what)
+    return rows, terminated, source
+
+
+def _load_rows_and_ends(cfg: IRLRunConfig, spec: str, what: str) -> tuple[Triplets, Any, Any, str]:
+    """:func:`_load_rows` plus the episode ends (terminated or truncated; None without
+    episode marks), which the held-out comparison splits by: a time limit ends an episode
+    without making its last state terminal."""
     if spec.startswith("minari:"):
         from frugalrl.data.minari_io import from_minari
 
@@ -588,8 +596,10 @@ def _load_rows(cfg: IRLRunConfig, spec: str, what: str) -> tuple[Triplets, Any, 
             raise DataFormatError(f"{what}: {source} holds no episodes")
         data = data.flatten()
     if isinstance(data, Transitions):
-        return Triplets(data.obs, data.acts, data.next_obs), np.asarray(data.terminated), source
-    return data, None, source
+        terminated = np.asarray(data.terminated)
+        ends = terminated | np.asarray(data.truncated)
+        return Triplets(data.obs, data.acts, data.next_obs), terminated, ends, source
+    return data, None, None, source
 
 
 def _features(cfg: IRLRunConfig, section: str) -> Any:
@@ -842,16 +852,20 @@ def run_config(cfg: IRLRunConfig, *, progress: bool = False) -> IRLRunOutput:
     comparison: Comparison | None = None
     note: str | None = "disabled ([compare] enabled = false)"
     if cfg.compare["enabled"]:
+        _, _, ends, _ = _load_rows_and_ends(cfg, cfg.data["path"], "[data] path")
         with solve_progress("frugalrl irl: solving on the training part", enabled=progress):
-            comparison, note = _compare(cfg, problem)
+            comparison, note = _compare(cfg, problem, ends)
     return IRLRunOutput(problem, result, grid, info, comparison, note)
 
 
-def _compare(cfg: IRLRunConfig, problem: IRLProblem) -> tuple[Comparison | None, str | None]:
-    """The held-out comparison of :mod:`frugalrl.irl.compare`, or None and why it was skipped."""
+def _compare(
+    cfg: IRLRunConfig, problem: IRLProblem, ends: Any
+) -> tuple[Comparison | None, str | None]:
+    """The held-out comparison of :mod:`frugalrl.irl.compare` (split at the episode ``ends``),
+    or None and why it was skipped."""
     lstd, term = problem.lstd, problem.lstd_terminated
     rng = np.random.default_rng(cfg.data["seed"])
-    train, test, episodes = split_demonstrations(len(lstd), term, cfg.compare["held_out"], rng=rng)
+    train, test, episodes = split_demonstrations(len(lstd), ends, cfg.compare["held_out"], rng=rng)
     if len(test) < MIN_HELD_OUT_ROWS:
         return None, (
             f"skipped: {len(test)} held-out demonstration rows < {MIN_HELD_OUT_ROWS}; give more "
