@@ -22,8 +22,10 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import sys
 import time
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -48,7 +50,9 @@ from frugalrl.transfer import (
     pool,
     prediction_errors,
 )
-from frugalrl.transfer._reference import fit_gaan_reference
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the test oracle lives in tests/
+from tests.transfer.reference_gaan import fit_gaan_reference
 
 MC_TASK = mountain_car_task()
 

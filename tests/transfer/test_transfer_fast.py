@@ -27,7 +27,8 @@ from frugalrl.transfer import (
     fit_gaan,
 )
 from frugalrl.transfer._fast import FastGAAN, FusedNet, flush_denormals, unpad
-from frugalrl.transfer._reference import fit_gaan_reference
+
+from .reference_gaan import fit_gaan_reference
 
 NETWORKS = {
     "table-4.2": (NetworkConfig(), False, "sum"),

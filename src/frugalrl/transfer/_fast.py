@@ -15,9 +15,10 @@ autograd bookkeeping, ``cat``/``split`` copies and the optimizer's per-tensor lo
 - all parameters of the trained networks live in one flat buffer, so Adam is one fused kernel on
   one tensor (Adam is elementwise: the same update as per-tensor Adam).
 
-The arithmetic is the same as the autograd reference (:mod:`~._reference`) up to float32
-summation order. Parameters are copied from the ``nn.Module`` s at the start and written back at
-the end (:meth:`FusedNet.store`), so every public object stays a plain module. Private.
+The arithmetic is the same as the autograd reference (the test oracle
+``tests/transfer/reference_gaan.py``) up to float32 summation order. Parameters are copied from
+the ``nn.Module`` s at the start and written back at the end (:meth:`FusedNet.store`), so every
+public object stays a plain module. Private.
 """
 
 from __future__ import annotations

@@ -556,7 +556,7 @@ def fit_gaan(
     The adversarial loop (lines 8-13) runs on fused copies of the networks with hand-written
     backward passes (:mod:`frugalrl.transfer._fast`), the same arithmetic as autograd on the
     modules up to float32 rounding; the minibatch order is the same as the reference's
-    (:mod:`frugalrl.transfer._reference`), so the two agree to rounding noise.
+    (the test oracle `tests/transfer/reference_gaan.py`), so the two agree to rounding noise.
     """
     cfg = config if config is not None else GAANConfig()
     _check_config(cfg, GAANConfig)

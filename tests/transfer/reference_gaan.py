@@ -1,10 +1,11 @@
-"""The reference implementation of Algorithm 3 (thesis §4.3.1): :func:`fit_gaan` as it was before
-the fast training loop of :mod:`frugalrl.transfer._fast`, kept as it was (its epoch loop is the
+"""The test oracle of Algorithm 3 (thesis §4.3.1): :func:`fit_gaan` as it was before the fast
+training loop of :mod:`frugalrl.transfer._fast`, kept as it was (its epoch loop is the
 library's :func:`~frugalrl.models._torch.run_epochs`, which it used to copy) so the two can be
 compared side by side (``tests/transfer/test_transfer_fast.py``, ``benchmarks/bench_transfer.py
---baseline``). Every minibatch is an autograd forward and backward pass through the four
-``nn.Module`` s with ``torch.optim.Adam``; the fast loop computes the same quantities with
-hand-written passes. Private: use :func:`frugalrl.transfer.fit_gaan`.
+--baseline``); it lives under ``tests/`` because it is an oracle, not library code. Every
+minibatch is an autograd forward and backward pass through the four ``nn.Module`` s with
+``torch.optim.Adam``; the fast loop computes the same quantities with hand-written passes. Use
+:func:`frugalrl.transfer.fit_gaan`.
 """
 
 from __future__ import annotations
