@@ -6,7 +6,8 @@
 
 Writes ``source.npz`` (``--source-rows`` rows of Pendulum-v1 from states uniform over
 θ ∈ [−π, π], θ̇ ∈ [−8, 8] and uniform torques) and ``target.npz`` (``--L`` rows: random-exploration
-episodes of 20 uniform torques from the env's own reset of ``Pendulum-v1(g=G)``, with
+episodes of 20 uniform torques, at least 3 episodes, from the env's own reset of
+``Pendulum-v1(g=G)``, with
 ``env_id`` and ``env_kwargs`` in the metadata), runs ``frugalrl transfer --source source.npz
 --target target.npz --out OUT`` with every default (one thread), and prints one JSON line with
 its wall and CPU time and the recommended model, then one line per saved candidate bundle with
@@ -107,6 +108,7 @@ def main() -> None:
     head = {
         "target": f"Pendulum-v1 g={a.g:g}",
         "L": a.L,
+        "target_rows": report["target"]["rows"],
         "seed": a.seed,
         "source_rows": a.source_rows,
         "methods": report["methods"],
