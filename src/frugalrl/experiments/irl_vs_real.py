@@ -199,7 +199,7 @@ def irl_vs_real_verdict(stats: IRLvsRealStats) -> Verdict:
 def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Outcome:
     eta_e = -float(optimal_gain(scalar_lqg_system(), config.gamma_expert)[0, 0])
     labels = {
-        "irl": f"IRL reward (γ*, H = {config.irl_horizon})",
+        "irl": f"IRL reward, oracle Q_x̄^π^E (γ*, H = {config.irl_horizon})",
         "real": f"real reward (γ^E, H = {config.real_horizon})",
     }
     eta_panels, ret_panels, eta_lines = [], [], []
@@ -325,6 +325,8 @@ def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Ou
     g_stars = same["irl"]["gamma_star"] + pert["irl"]["gamma_star"]
     n_flagged = same["irl"]["flagged_solves"] + pert["irl"]["flagged_solves"]
     measured = (
+        "The IRL arm here is the thesis's ORACLE formulation (its Q feature Q_x̄^{π^E} is "
+        "computed from the true expert; irl-baselines has the demonstrations-only arm). "
         f"IRL solve: γ* = {np.median(g_stars):.2f} in all runs (range {min(g_stars):.2f}–"
         f"{max(g_stars):.2f}); validation (Riccati policy of the learned reward vs the expert): "
         f"{n_flagged} of {len(g_stars)} solves FLAGGED as far from the expert. "
