@@ -90,6 +90,9 @@ def test_end_to_end_writes_mappings_synthetic_data_and_report(
     assert labels == only | mixes | priors  # other spaces: no same-space methods
     assert report["methods"] == ["gaan", "mapping-residual"]
     assert set(report["outputs"]["candidates"]) == labels
+    cov = report["gaan_diagnostics"]["pend"]["mapped_coverage_first_last"]
+    assert cov is not None and all(c >= 0 for c in cov)
+    assert "coverage of the target's state range" in (out / "summary.md").read_text()
     assert report["errors"]["linear LS"]["median"] < 1e-12  # the data are exactly affine
     # The choice is made on validation data: the affine model wins there.
     assert report["validation_errors"]["linear LS"]["median"] < 1e-12

@@ -452,6 +452,19 @@ def run_transfer(
             for c in candidates
             if c.is_transfer
         },
+        "gaan_diagnostics": {
+            name: {
+                "mapped_coverage_first_last": [
+                    float(f.history.mapped_coverage[0]),
+                    float(f.history.mapped_coverage[-1]),
+                ]
+                if len(f.history.mapped_coverage)
+                else None,
+                "meaning": "range of the mapped states (q1-q99) over the target training "
+                "states', per column, averaged: 0 = collapsed, 1 = as wide as the target",
+            }
+            for name, f in zip(names[: len(fits)], fits, strict=True)
+        },
         "final_discriminator_accuracy": {
             name: float(f.history.discriminator_accuracy[-1])
             if len(f.history.discriminator_accuracy)
@@ -754,6 +767,18 @@ def _summary_md(report: Mapping[str, Any]) -> str:
             f"linear LS: {v['beats_linear']}."
         )
         lines.append("")
+    for name, d in report.get("gaan_diagnostics", {}).items():
+        cov = d["mapped_coverage_first_last"]
+        if cov is not None:
+            acc = report["final_discriminator_accuracy"].get(name)
+            lines.append(
+                f"GAAN mapping of {name}: coverage of the target's state range by the mapped "
+                f"rows {cov[0]:.3g} after the first adversarial iteration, {cov[1]:.3g} after "
+                "the last (1 = as wide as the target's)"
+                + (f"; final discriminator accuracy {acc:.3g}" if acc is not None else "")
+                + "."
+            )
+            lines.append("")
     box = report["uniform_box"]
     if not box.get("used"):
         lines.append(f"No uniform-state-box test: {box.get('reason')}.")
