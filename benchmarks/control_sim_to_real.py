@@ -4,9 +4,10 @@
         [--sim-power 0.0025] [--shaping height] [--out FILE]
 
 The real system is MountainCarContinuous-v0 (power 0.0015). The user also has a simulator of it
-with the wrong engine power (``--sim-power``), written as plain numpy (:class:`MountainCarSim`,
-the env's equations). From L real random-exploration rows (episodes of 10 uniform actions from
-the env's reset, :func:`frugalrl.data.cache.exploration_triplets`), CEM model-predictive control
+with the wrong engine power (``--sim-power``), written as plain numpy
+(:class:`frugalrl.envs.MountainCarSim`, the env's equations). From L real random-exploration
+rows (episodes of 10 uniform actions from the env's reset,
+:func:`frugalrl.data.cache.exploration_triplets`), CEM model-predictive control
 (:class:`frugalrl.control.MPCPolicy`, default :class:`~frugalrl.control.PlannerConfig`) plans on
 
 - ``linear LS``: the target-only least-squares model of the L rows (the strongest simple
@@ -26,32 +27,15 @@ import time
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 
 from frugalrl.control import MPCPolicy, PlannerConfig, run_episodes, summarize_episodes
 from frugalrl.data.cache import exploration_triplets
+from frugalrl.envs import MountainCarSim
 from frugalrl.models import PredictorSpec, fit_predictor
 from frugalrl.models.tasks import task_for
 from frugalrl.transfer import fit_source_correction
 
 ENV_ID = "MountainCarContinuous-v0"
-
-
-class MountainCarSim:
-    """MountainCarContinuous-v0's equations in numpy, batched, with engine power ``power``."""
-
-    def __init__(self, power: float) -> None:
-        self.power = float(power)
-
-    def predict(self, obs: Any, acts: Any) -> np.ndarray:
-        """Next states ``(x', v')`` of (n, 2) states and (n, 1) actions."""
-        o = np.asarray(obs, dtype=np.float64)
-        a = np.clip(np.asarray(acts, dtype=np.float64)[:, 0], -1.0, 1.0)
-        x, v = o[:, 0], o[:, 1]
-        v = np.clip(v + a * self.power - 0.0025 * np.cos(3 * x), -0.07, 0.07)
-        x = np.clip(x + v, -1.2, 0.6)
-        v = np.where((x == -1.2) & (v < 0), 0.0, v)
-        return np.stack([x, v], axis=1)
 
 
 def main() -> None:

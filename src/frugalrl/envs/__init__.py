@@ -18,7 +18,8 @@ registered ids bound the action to ``[-1, 1]`` and the state to ``±1000`` (both
 :data:`REGISTERED_BOUNDS`), because ``check_env`` (Gymnasium's and SB3's) warns about unbounded or
 unnormalized boxes; pass ``action_bound=None, state_bound=None`` to ``gymnasium.make`` for the
 unbounded LQG. The Gymnasium classic-control tasks of the thesis are used as they are
-(:data:`GYMNASIUM_THESIS_ENVS`).
+(:data:`GYMNASIUM_THESIS_ENVS`); :class:`MountainCarSim` is continuous Mountain Car's step in
+batched numpy with the engine power as a parameter (a simulator, right or wrong, to plan on).
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ from frugalrl.envs.lqg import (
     riccati_solution,
 )
 from frugalrl.envs.lqg_env import LQGEnv, noise_covariance
+from frugalrl.envs.mountaincar import MOUNTAIN_CAR_POWER, MountainCarSim
 from frugalrl.envs.pitch import (
     PITCH_A_D_PRINTED,
     PITCH_B_D_PRINTED,
@@ -72,6 +74,7 @@ __all__ = [
     "ENV_DESCRIPTIONS",
     "EXPERT_DISCOUNT",
     "GYMNASIUM_THESIS_ENVS",
+    "MOUNTAIN_CAR_POWER",
     "PERTURBED_A_SCALE",
     "PITCH_A_D_PRINTED",
     "PITCH_B_D_PRINTED",
@@ -84,6 +87,7 @@ __all__ = [
     "BatchedLQG",
     "LQGEnv",
     "LQGSystem",
+    "MountainCarSim",
     "QuadraticForm",
     "RewardFunctionWrapper",
     "affine_policy_q",

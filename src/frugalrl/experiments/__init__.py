@@ -5,6 +5,7 @@ Importing this package registers the built-in experiments; :func:`list_experimen
 is and :mod:`frugalrl.runner` for how it runs.
 """
 
+from frugalrl.experiments import control_budget as _control_budget  # noqa: F401
 from frugalrl.experiments import irl_baselines as _irl_baselines  # noqa: F401
 from frugalrl.experiments import irl_landscape as _irl_landscape  # noqa: F401
 from frugalrl.experiments import irl_mountaincar as _irl_mountaincar  # noqa: F401

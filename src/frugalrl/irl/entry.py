@@ -504,7 +504,6 @@ def load_config(
         check_file_types(cls, table, where=f"[{name}] ")  # typed values: "40" is refused
         section: Any = validate(cls, table, where=f"[{name}] ", allow_large=allow_large)
         sections[name] = {f.name: getattr(section, f.name) for f in fields(cls)}
-    _check_grid_memory(sections["solver"])
     features = {}
     for name in _FEATURE_SECTIONS:
         if name in doc:
@@ -523,6 +522,7 @@ def load_config(
         irl["theta_set"] = "simplex" if thesis else "ball"
     if solver["method"] == "auto":
         solver["method"] = "grid_refine" if irl["theta_set"] == "simplex" else "gradient"
+    _check_grid_memory(solver)
     if (solver["start_theta"] is None) != (solver["start_gamma"] is None):
         raise ConfigError("[solver] start_theta and start_gamma go together: give both or none")
     if solver["method"] == "grid_refine" and irl["theta_set"] == "ball":
