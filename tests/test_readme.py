@@ -46,7 +46,7 @@ def test_the_readme_measured_numbers_are_in_the_record() -> None:
         REPO / "docs" / "reproduction.md"
     ).read_text(encoding="utf-8")
     rows = [line for line in section.splitlines() if line.startswith("| ") and "---" not in line]
-    assert len(rows) == 3  # header + one row per method
+    assert len(rows) >= 3  # header + one row per method (the two thesis methods and beyond)
     measured = [row.split(" | ")[2] for row in rows[1:]]
     numbers = [n for cell in measured for n in re.findall(r"\d[\d .e-]*\d|\d", cell)]
     for number in numbers:
