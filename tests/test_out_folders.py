@@ -70,7 +70,7 @@ def stub_irl(monkeypatch: pytest.MonkeyPatch) -> list[Path]:
         written.append(out_dir)
         return []
 
-    monkeypatch.setattr(entry, "run_config", lambda cfg: cfg)
+    monkeypatch.setattr(entry, "run_config", lambda cfg, **_: cfg)
     monkeypatch.setattr(entry, "write_outputs", fake_write)
     monkeypatch.setattr(entry, "_print_result", lambda out, out_dir: None)
     return written
