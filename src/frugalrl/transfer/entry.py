@@ -55,8 +55,18 @@ like :meth:`GAANConfig.to_dict` (``[autoencoder]`` ``epochs = 10``). Both go thr
 config layer (:mod:`frugalrl.config`): ranges and size bounds (``--allow-large`` lifts the
 bounds) are checked before anything is read or written; ``--show-config`` prints every field with
 its type, range, value, default and docstring. ``--seeds N`` / ``--seed-list 1,2,3`` run once per
-seed (one seed: into ``--out``; several: into ``--out/seed=S/``). The defaults are Table 4.2's (a
-full fit of 5 000 source rows takes ≈ 3.5 min on one CPU core).
+seed (one seed: into ``--out``; several: into ``--out/seed=S/``). The defaults are Table 4.2's;
+at them, with ``--method auto`` on a 10 000-row same-space source and 200 target rows, the
+whole command took 388 s of CPU on one thread (``benchmarks/transfer_user_path.py``,
+``docs/transfer.md``).
+
+``--method`` (:mod:`frugalrl.transfer.methods`) chooses the transfer methods: ``auto`` (the
+default: the GAAN and the mapping as a prior, plus pooling, the corrected and the fine-tuned
+source model for a source with the target's dimensions), or any of ``gaan``, ``structured``,
+``gw``, ``mapping-residual``, ``pooling``, ``residual``, ``residual-mlp``, ``finetune``. Every
+candidate is saved under ``candidates/``; the split's sizes and any warning that they are too
+small to choose on are in the report; a uniform-box test is only computed when the env's
+physics match the target rows (:func:`frugalrl.models.simulator_mismatch`).
 """
 
 from __future__ import annotations
