@@ -187,7 +187,10 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
 #: Their modules import torch, so they are loaded only when their subcommand is used.
 ENTRY_COMMANDS = {
     "irl": ("frugalrl.irl.entry", "sample-aware IRL on your own demonstrations (--config FILE)"),
-    "transfer": ("frugalrl.transfer.entry", "fit GAAN mappings from source datasets to a target"),
+    "transfer": (
+        "frugalrl.transfer.entry",
+        "transfer from source datasets to a target (GAAN, corrections, pooling, ...)",
+    ),
     "control": (
         "frugalrl.control.entry",
         "model-predictive control of a real env from a learned model (--model or --data)",
