@@ -32,10 +32,8 @@ import numpy as np
 from frugalrl.data import save_npz
 from frugalrl.data.collect import collect
 from frugalrl.envs import MountainCarSim
+from frugalrl.experiments.transfer_physics_shift import uniform_box_rows
 from frugalrl.models import load_predictor
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from transfer_user_path import _uniform_rows
 
 POWER = 0.0025
 
@@ -47,7 +45,7 @@ def main() -> None:
     a = p.parse_args()
     work = Path(a.work)
     work.mkdir(parents=True, exist_ok=True)
-    src = _uniform_rows(gym.make("Pendulum-v1"), 10_000, np.random.default_rng(a.seed))
+    src = uniform_box_rows(gym.make("Pendulum-v1"), 10_000, np.random.default_rng(a.seed))
     save_npz(work / "pendulum.npz", src, metadata={"env_id": "Pendulum-v1"})
     env = gym.make("MountainCarContinuous-v0")
     env.unwrapped.power = POWER  # type: ignore[attr-defined]

@@ -24,6 +24,7 @@ import torch
 
 from frugalrl.data.collect import random_exploration_triplets
 from frugalrl.data.types import Triplets
+from frugalrl.experiments.transfer_physics_shift import uniform_box_rows
 from frugalrl.models import (
     PersistencePredictor,
     PredictorSpec,
@@ -31,21 +32,6 @@ from frugalrl.models import (
     fit_predictor,
 )
 from frugalrl.transfer import fit_pooled, fit_source_correction
-
-
-def _uniform_rows(env: gym.Env, n: int, rng: np.random.Generator) -> Triplets:  # type: ignore[type-arg]
-    th = rng.uniform(-np.pi, np.pi, n)
-    thdot = rng.uniform(-8.0, 8.0, n)
-    acts = rng.uniform(-2.0, 2.0, (n, 1))
-    env.reset(seed=0)
-    base = env.unwrapped
-    nxt = np.empty((n, 3))
-    for i in range(n):
-        base.state = np.array([th[i], thdot[i]])
-        o, *_ = env.step(acts[i].astype(np.float32))
-        nxt[i] = o
-    obs = np.stack([np.cos(th), np.sin(th), thdot], axis=1)
-    return Triplets(obs, acts, nxt)
 
 
 def _median_error(model: object, test: Triplets) -> float:
@@ -62,10 +48,10 @@ def main() -> None:
     a = p.parse_args()
     torch.set_num_threads(1)
     rng = np.random.default_rng(a.seed)
-    source = _uniform_rows(gym.make("Pendulum-v1"), 10_000, rng)
+    source = uniform_box_rows(gym.make("Pendulum-v1"), 10_000, rng)
     target_env = gym.make("Pendulum-v1", g=a.g)
     target_env.unwrapped.m = a.m  # type: ignore[attr-defined]  # Pendulum-v1 takes only g
-    test = _uniform_rows(target_env, 20_000, rng)
+    test = uniform_box_rows(target_env, 20_000, rng)
     delta = PredictorSpec("mlp_delta")
     f_source = fit_predictor(delta, source, seed=a.seed)
     for size in (int(x) for x in a.sizes.split(",")):

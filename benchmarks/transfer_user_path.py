@@ -30,24 +30,10 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from frugalrl.data import Triplets, save_npz
+from frugalrl.data import save_npz
 from frugalrl.data.collect import collect
+from frugalrl.experiments.transfer_physics_shift import uniform_box_rows
 from frugalrl.models import load_predictor
-
-
-def _uniform_rows(env: gym.Env, n: int, rng: np.random.Generator) -> Triplets:  # type: ignore[type-arg]
-    th = rng.uniform(-np.pi, np.pi, n)
-    thdot = rng.uniform(-8.0, 8.0, n)
-    acts = rng.uniform(-2.0, 2.0, (n, 1))
-    env.reset(seed=0)
-    base = env.unwrapped
-    nxt = np.empty((n, 3))
-    for i in range(n):
-        base.state = np.array([th[i], thdot[i]])  # type: ignore[attr-defined]
-        o, *_ = env.step(acts[i].astype(np.float32))
-        nxt[i] = o
-    obs = np.stack([np.cos(th), np.sin(th), thdot], axis=1)
-    return Triplets(obs, acts, nxt)
 
 
 def main() -> None:
@@ -62,7 +48,7 @@ def main() -> None:
     work = Path(a.work) / f"g{a.g:g}-L{a.L}-seed{a.seed}"
     work.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(a.seed)
-    source = _uniform_rows(gym.make("Pendulum-v1"), a.source_rows, rng)
+    source = uniform_box_rows(gym.make("Pendulum-v1"), a.source_rows, rng)
     save_npz(work / "source.npz", source, metadata={"env_id": "Pendulum-v1"})
     target_env = gym.make("Pendulum-v1", g=a.g)
     episodes = max(3, a.L // 20)
@@ -121,7 +107,7 @@ def main() -> None:
     }
     print(json.dumps(head), flush=True)
     test_env = gym.make("Pendulum-v1", g=a.g)
-    test = _uniform_rows(test_env, 20_000, np.random.default_rng(10_000 + a.seed))
+    test = uniform_box_rows(test_env, 20_000, np.random.default_rng(10_000 + a.seed))
     for label, folder in report["outputs"]["candidates"].items():
         model = load_predictor(out / folder)
         pred = model.predict(test.obs, test.acts)
