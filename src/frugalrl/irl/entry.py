@@ -652,18 +652,22 @@ def _import_attr(path: str, what: str, *, allow_import: bool) -> Any:
 
 
 def build_problem(
-    cfg: IRLRunConfig, *, rows: tuple[Triplets, Any] | None = None
+    cfg: IRLRunConfig,
+    *,
+    rows: tuple[Triplets, Any] | None = None,
+    source: str = "the training part of the demonstrations",
 ) -> tuple[IRLProblem, dict[str, Any]]:
     """Load the data and build the :class:`IRLProblem` of a configuration.
 
-    ``rows`` (triplets and their terminated flags) replace the demonstrations of ``[data] path``
-    (the held-out comparison solves the problem on a training part). Returns the problem and a
-    JSON-able description of the data and the expert.
+    ``rows`` (triplets and their terminated flags, described by ``source``) replace the
+    demonstrations of ``[data] path``: already loaded ones, or the training part that the
+    held-out comparison solves the problem on. Returns the problem and a JSON-able description
+    of the data and the expert.
     """
     if rows is None:
         lstd, terminated, source = _load_rows(cfg, cfg.data["path"], "[data] path")
     else:
-        (lstd, terminated), source = rows, "the training part of the demonstrations"
+        lstd, terminated = rows
     if len(lstd) == 0:
         raise DataFormatError(f"[data] path: {source} holds no transitions")
     d_s, d_a = lstd.obs_dim, lstd.act_dim
@@ -846,13 +850,13 @@ def run_config(cfg: IRLRunConfig, *, progress: bool = False) -> IRLRunOutput:
     """Build the problem of ``cfg``, solve it and, with ``[compare] enabled``, compare the
     IRL reward with BC on held-out demonstrations (nothing is written). ``progress`` shows a
     progress bar of each solve on stderr."""
-    problem, info = build_problem(cfg)
+    lstd, terminated, ends, source = _load_rows_and_ends(cfg, cfg.data["path"], "[data] path")
+    problem, info = build_problem(cfg, rows=(lstd, terminated), source=source)
     with solve_progress("frugalrl irl: solving", enabled=progress):
         result, grid = _solve(cfg, problem)
     comparison: Comparison | None = None
     note: str | None = "disabled ([compare] enabled = false)"
     if cfg.compare["enabled"]:
-        _, _, ends, _ = _load_rows_and_ends(cfg, cfg.data["path"], "[data] path")
         with solve_progress("frugalrl irl: solving on the training part", enabled=progress):
             comparison, note = _compare(cfg, problem, ends)
     return IRLRunOutput(problem, result, grid, info, comparison, note)
