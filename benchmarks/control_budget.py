@@ -3,7 +3,8 @@
     python benchmarks/control_budget.py mc-static  [--seeds 2] [--episodes 5] [--out FILE]
     python benchmarks/control_budget.py mc-refit   [--seeds 2] [--episodes 6] [--out FILE]
     python benchmarks/control_budget.py pendulum   [--seeds 2] [--episodes 10] [--out FILE]
-    python benchmarks/control_budget.py pendulum-sac [--steps 20000] [--out FILE]
+    python benchmarks/control_budget.py pendulum-sac [--steps 20000] [--tuned] [--out FILE]
+    python benchmarks/control_budget.py mc-sac [--seeds 2] [--steps 50000] [--out FILE]
 
 ``mc-static``: MountainCarContinuous-v0; a model fitted once on L random-exploration rows
 (episodes of 10 uniform actions from the env's reset, :func:`frugalrl.data.cache.
@@ -12,7 +13,14 @@ for each L, model class and shaping; ``episodes`` real episodes per seed.
 ``mc-refit``: the same from L = 50 rows, refitting after every real episode
 (:func:`frugalrl.control.online.control_with_refits`).
 ``pendulum``: Pendulum-v1 from L random rows (episodes of 200 uniform torques), horizon 30.
-``pendulum-sac``: SB3 SAC on the real Pendulum-v1 (the model-free yardstick), final return.
+``pendulum-sac``: SB3 SAC on the real Pendulum-v1 (the model-free yardstick), final return;
+``--tuned`` uses RL Zoo's tuned setting for Pendulum-v1 (learning rate 1e-3) instead of SB3's
+defaults.
+``mc-sac``: SB3 SAC on the real MountainCarContinuous-v0 with RL Zoo's tuned setting for it
+(:data:`SAC_MC`: gSDE exploration, which plain SAC needs to find the hill), evaluated every
+``--eval-every`` real transitions on 20 deterministic real episodes; reports the first number of
+real transitions after which an evaluation reached >= 90 % success (the model-free yardstick
+of issue 16).
 Every line printed is one measured result; ``--out`` appends them as JSON lines.
 """
 
@@ -41,6 +49,57 @@ KINDS = {
     "mlp_delta": PredictorSpec("mlp_delta"),
     "ensemble_small": PredictorSpec("mlp_delta", transition=SMALL, ensemble_size=5),
 }
+
+
+SAC_MC: dict[str, Any] = {
+    "learning_rate": 3e-4,
+    "buffer_size": 50_000,
+    "batch_size": 512,
+    "ent_coef": 0.1,
+    "train_freq": 32,
+    "gradient_steps": 32,
+    "gamma": 0.9999,
+    "tau": 0.01,
+    "learning_starts": 0,
+    "use_sde": True,
+    "policy_kwargs": {"log_std_init": -3.67, "net_arch": [64, 64]},
+}
+"""RL Baselines3 Zoo's tuned SAC hyperparameters for MountainCarContinuous-v0 (hyperparams/sac.yml,
+50 000 timesteps)."""
+
+
+def _mc_sac(seed: int, steps: int, eval_every: int, episodes: int) -> dict[str, Any]:
+    """SAC on the real Mountain Car; success rate of deterministic evaluations along the way."""
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from frugalrl.evaluation.goal import evaluate_time_to_goal
+
+    mc = "MountainCarContinuous-v0"
+    curve: list[list[float]] = []
+
+    class _Eval(BaseCallback):  # type: ignore[misc]
+        def _on_step(self) -> bool:
+            if self.num_timesteps % eval_every == 0:
+                ev = evaluate_time_to_goal(self.model, mc, episodes, max_steps=999, seed=10_000)
+                ret = round(float(np.mean(ev.returns)), 2)
+                curve.append([self.num_timesteps, float(ev.success_rate), ret])
+            return True
+
+    t0 = time.perf_counter()
+    agent = SAC("MlpPolicy", gym.make(mc), seed=seed, verbose=0, device="cpu", **SAC_MC)
+    agent.learn(total_timesteps=steps, callback=_Eval())
+    first = next((int(c[0]) for c in curve if c[1] >= 0.9), None)
+    return {
+        "env": mc,
+        "agent": "SB3 SAC (RL Zoo tuned: gSDE, 64x64)",
+        "seed": seed,
+        "real_transitions": steps,
+        "eval_episodes": episodes,
+        "curve": curve,
+        "first_transitions_to_90pct": first,
+        "wall_s": round(time.perf_counter() - t0, 1),
+    }
 
 
 def _emit(out: str | None, record: dict[str, Any]) -> None:
@@ -76,7 +135,7 @@ def _static(
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("what", choices=["mc-static", "mc-refit", "pendulum", "pendulum-sac"])
+    p.add_argument("what", choices=["mc-static", "mc-refit", "pendulum", "pendulum-sac", "mc-sac"])
     p.add_argument("--seeds", type=int, default=2)
     p.add_argument(
         "--first-seed", type=int, default=0, help="seeds first-seed .. first-seed+seeds-1"
@@ -86,6 +145,10 @@ def main() -> None:
     p.add_argument("--sizes", default=None, help="comma-separated L values")
     p.add_argument("--kinds", default=None, help="comma-separated model classes")
     p.add_argument("--shapings", default=None, help="comma-separated shapings")
+    p.add_argument(
+        "--eval-every", type=int, default=2500, help="mc-sac: transitions per evaluation"
+    )
+    p.add_argument("--tuned", action="store_true", help="pendulum-sac: RL Zoo's learning rate 1e-3")
     p.add_argument("--out", default=None)
     a = p.parse_args()
     torch.set_num_threads(1)
@@ -140,6 +203,9 @@ def main() -> None:
                 for seed in range(a.first_seed, a.first_seed + a.seeds):
                     rows = exploration_triplets(pend, L, seed, use_cache=False)
                     _emit(a.out, _static(pend, rows, kind, "none", cfg, seed, a.episodes or 10))
+    elif a.what == "mc-sac":
+        for seed in range(a.first_seed, a.first_seed + a.seeds):
+            _emit(a.out, _mc_sac(seed, a.steps, a.eval_every, a.episodes or 20))
     else:
         from stable_baselines3 import SAC
         from stable_baselines3.common.evaluation import evaluate_policy
@@ -147,7 +213,8 @@ def main() -> None:
         for seed in range(a.first_seed, a.first_seed + a.seeds):
             env = gym.make("Pendulum-v1")
             t0 = time.perf_counter()
-            agent = SAC("MlpPolicy", env, seed=seed, verbose=0, device="cpu")
+            lr = {"learning_rate": 1e-3} if a.tuned else {}
+            agent = SAC("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **lr)
             agent.learn(total_timesteps=a.steps)
             mean, std = evaluate_policy(
                 agent, gym.make("Pendulum-v1"), n_eval_episodes=a.episodes or 20
@@ -156,7 +223,7 @@ def main() -> None:
                 a.out,
                 {
                     "env": "Pendulum-v1",
-                    "agent": "SB3 SAC (defaults)",
+                    "agent": "SB3 SAC (RL Zoo lr 1e-3)" if a.tuned else "SB3 SAC (defaults)",
                     "seed": seed,
                     "real_transitions": a.steps,
                     "mean_return": round(float(mean), 2),

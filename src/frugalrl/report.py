@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from frugalrl._io import atomic_write_text, read_bounded, read_json
+from frugalrl._prose import prose_lines
 from frugalrl.errors import DataFormatError
 
 __all__ = ["RunRow", "check_results", "find_runs", "render_report", "run_row", "write_report"]
@@ -42,6 +43,7 @@ padding:0 1em;color:#222;line-height:1.45}
 h1{border-bottom:2px solid #444}h2{margin-top:2.2em;border-bottom:1px solid #bbb}
 .claim{background:#f4f6fb;border-left:4px solid #4a6fd1;padding:.6em 1em}
 .measured{background:#f6faf3;border-left:4px solid #3d9a3d;padding:.6em 1em}
+li.sub{margin-left:1.5em;list-style:circle}
 .verdict-true{color:#2a7a2a;font-weight:bold}.verdict-false{color:#b02a2a;font-weight:bold}
 .verdict-none{color:#666;font-weight:bold}.verdict-quick{color:#a06000;font-weight:bold}
 .refused{color:#b02a2a}
@@ -275,11 +277,22 @@ def _details(summary: str, value: Any) -> str:
     return f"<details><summary>{_esc(summary)}</summary><pre>{_esc(text)}</pre></details>"
 
 
+def _measured_html(text: str) -> str:
+    """The measured outcome as a list of short lines (:func:`frugalrl._prose.prose_lines`)."""
+    lines = prose_lines(text)
+    if len(lines) <= 1:
+        return f'<p class="measured"><b>Measured.</b> {_esc(text)}</p>'
+    items = "".join(
+        f"<li{' class=sub' if depth else ''}>{_esc(line)}</li>" for depth, line in lines
+    )
+    return f'<div class="measured"><b>Measured.</b><ul>{items}</ul></div>'
+
+
 def _experiment_body(run_dir: Path, doc: Mapping[str, Any], row: RunRow) -> list[str]:
     path = run_dir / "results.json"
     parts = [
         f'<p class="claim"><b>Thesis claim.</b> {_esc(doc.get("claim", ""))}</p>',
-        f'<p class="measured"><b>Measured.</b> {_esc(doc.get("measured", ""))}</p>',
+        _measured_html(str(doc.get("measured", ""))),
         f'<p>Verdict: <span class="verdict-{row.verdict_class}">{_esc(row.verdict)}</span> '
         f"(preset {_esc(row.preset)}, seeds {row.seeds})</p>",
     ]

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from frugalrl._io import atomic_write_json, atomic_write_text, read_json, to_jsonable
+from frugalrl._prose import markdown_prose
 from frugalrl.errors import ConfigError, DataFormatError
 from frugalrl.experiments.base import get_experiment, list_experiments
 from frugalrl.experiments.config import config_hash
@@ -364,7 +365,7 @@ def render_markdown(records: Mapping[str, RecordEntry]) -> str:
         if e.status == "stale":
             lines += [f"**Stale.** {e.stale_reason}", ""]
         if e.measured:
-            lines += [f"**Measured.** {e.measured}", "", f"**Verdict.** {e.verdict}", ""]
+            lines += [*markdown_prose("Measured", e.measured), "", f"**Verdict.** {e.verdict}", ""]
         if e.key_numbers:
             lines += ["| quantity | value |", "|---|---|"]
             lines += [f"| {_cell(k)} | {_cell(v)} |" for k, v in e.key_numbers.items()]

@@ -32,6 +32,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from frugalrl._io import atomic_write_bytes, atomic_write_text, to_jsonable
+from frugalrl._prose import markdown_prose
 from frugalrl.config import memory_guard
 from frugalrl.errors import ConfigError, FrugalError, OutputError
 from frugalrl.experiments.base import (
@@ -558,7 +559,7 @@ def write_outcome(
         "",
         f"**Thesis claim.** {exp.claim}",
         "",
-        f"**Measured.** {outcome.measured}",
+        *markdown_prose("Measured", outcome.measured),
         "",
         f"**Verdict.** {verdict}",
         "",
