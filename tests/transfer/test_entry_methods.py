@@ -192,3 +192,22 @@ def test_env_kwargs_in_the_metadata_make_the_box_env_and_bad_ones_are_refused(
     with pytest.raises(DataFormatError, match="env_kwargs"):
         run_transfer([source], bad, tmp_path / "o3", overrides=TINY, methods=["gaan"])
     assert not (tmp_path / "o3").exists()
+
+
+def test_the_printed_plan_expects_a_time_that_scales_with_source_rows() -> None:
+    from frugalrl.data.types import Triplets
+    from frugalrl.transfer.config import GAANConfig
+    from frugalrl.transfer.entry import REFERENCE_RUN_CPU_SECONDS, _plan
+
+    def rows(n: int) -> Triplets:
+        return Triplets(np.zeros((n, 2)), np.zeros((n, 1)), np.zeros((n, 2)))
+
+    one = _plan(["gaan"], ["a"], [rows(10_000)], [False], GAANConfig(), 100)
+    two = _plan(["gaan"], ["a"], [rows(20_000)], [False], GAANConfig(), 100)
+    minutes = REFERENCE_RUN_CPU_SECONDS / 60
+    assert f"expected ≈ {minutes:.0f} min CPU" in one
+    assert f"expected ≈ {2 * minutes:.0f} min CPU" in two
+    half = _plan(
+        ["gaan"], ["a"], [rows(10_000)], [False], GAANConfig(adversarial_iterations=10), 100
+    )
+    assert f"expected ≈ {minutes / 2:.0f} min CPU" in half

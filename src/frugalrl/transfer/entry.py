@@ -626,6 +626,17 @@ def _split_warnings(info: Mapping[str, Mapping[str, int]]) -> list[str]:
     return out
 
 
+REFERENCE_RUN_CPU_SECONDS = 388.0
+"""CPU seconds of ``frugalrl transfer`` at its defaults (methods auto, a 10 000-row Pendulum
+source with the target's spaces, 200 target rows) on one core of the project machine
+(``benchmarks/transfer_user_path.py --g 14 --L 200``, ``results/transfer/user_path.jsonl``): the
+basis of the time the printed plan expects."""
+REFERENCE_RUN_ROWS = 10_000
+"""Source rows of that reference run."""
+REFERENCE_RUN_ITERATIONS = 20
+"""Adversarial iterations of that reference run (the GAAN default)."""
+
+
 def _plan(
     methods: Sequence[str],
     names: Sequence[str],
@@ -646,6 +657,16 @@ def _plan(
     mlps = 6 + 2 * len(names) * sum(m in methods for m in MAPPING_KINDS)
     mlps += sum(same_space) * sum(m in methods for m in SAME_SPACE_METHODS)
     parts.append(f"≈ {mlps} model fits, target training split {train_rows} rows")
+    scale = rows / REFERENCE_RUN_ROWS
+    if "gaan" in methods:
+        scale *= cfg.adversarial_iterations / REFERENCE_RUN_ITERATIONS
+    parts.append(
+        f"expected ≈ {REFERENCE_RUN_CPU_SECONDS * scale / 60:.0f} min CPU on one core (scaled by "
+        f"source rows{' and adversarial iterations' if 'gaan' in methods else ''} from "
+        f"{REFERENCE_RUN_CPU_SECONDS:.0f} s measured for one {REFERENCE_RUN_ROWS}-row source with "
+        "every auto method, benchmarks/transfer_user_path.py; fewer methods take less, a shared "
+        "machine longer)"
+    )
     return "; ".join(parts)
 
 
