@@ -211,3 +211,32 @@ def test_the_printed_plan_expects_a_time_that_scales_with_source_rows() -> None:
         ["gaan"], ["a"], [rows(10_000)], [False], GAANConfig(adversarial_iterations=10), 100
     )
     assert f"expected ≈ {minutes / 2:.0f} min CPU" in half
+
+
+def test_set_mapping_fields_reach_the_structured_and_gw_mappings(
+    same_space: dict[str, Path], tmp_path: Path
+) -> None:
+    from frugalrl.transfer.entry import mapping_config_from_overrides, split_overrides
+
+    gaan, mapping = split_overrides({"adversarial_iterations": "2", "mapping.gw.restarts": "1"})
+    assert gaan == {"adversarial_iterations": "2"} and mapping == {"gw.restarts": "1"}
+    assert mapping_config_from_overrides(mapping).gw.restarts == 1
+    with pytest.raises(ConfigError, match="no_such_field"):
+        mapping_config_from_overrides({"no_such_field": "1"})
+    with pytest.raises(ConfigError):
+        mapping_config_from_overrides({"gw.restarts": "0"})
+    report = run_transfer(
+        [same_space["source"]],
+        same_space["target"],
+        tmp_path / "out",
+        overrides={
+            **TINY,
+            "mapping.gw.restarts": "1",
+            "mapping.gw_fit_steps": "5",
+            "mapping.mapping.epochs": "1",
+        },
+        methods=["gw"],
+    )
+    assert report["mapping_config"]["gw"]["restarts"] == 1
+    assert report["mapping_config"]["gw_fit_steps"] == 5
+    assert (tmp_path / "out" / "synthetic-gw.npz").is_file()

@@ -72,6 +72,7 @@ physics match the target rows (:func:`frugalrl.models.simulator_mismatch`).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import io
 import json
 import math
@@ -86,7 +87,7 @@ from typing import Any
 import numpy as np
 
 from frugalrl._folders import check_out_folder, hold_out_folders
-from frugalrl._io import atomic_write_bytes, atomic_write_json, atomic_write_text
+from frugalrl._io import atomic_write_bytes, atomic_write_json, atomic_write_text, to_jsonable
 from frugalrl.config import (
     add_config_arguments,
     add_seed_arguments,
@@ -132,6 +133,7 @@ from frugalrl.transfer.methods import (
     resolve_methods,
     source_model_candidates,
 )
+from frugalrl.transfer.structured import StructuredMappingConfig
 from frugalrl.transfer.train import fit_multi_source
 
 __all__ = [
@@ -141,7 +143,9 @@ __all__ = [
     "gaan_config_from_overrides",
     "load_domain",
     "main",
+    "mapping_config_from_overrides",
     "run_transfer",
+    "split_overrides",
 ]
 
 PathLike = str | os.PathLike[str]
@@ -190,6 +194,40 @@ def gaan_config_from_overrides(
     return cfg
 
 
+MAPPING_PREFIX = "mapping."
+"""``--set mapping.FIELD=VALUE`` sets a field of the structured / GW mappings'
+:class:`~frugalrl.transfer.structured.StructuredMappingConfig`; every other ``--set`` field is
+the GAAN's."""
+
+
+def split_overrides(overrides: Mapping[str, Any] | None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``(GAAN overrides, mapping overrides)``: the fields named ``mapping.FIELD`` (prefix
+    removed) go to the structured / GW mappings, the others to :class:`GAANConfig`."""
+    gaan: dict[str, Any] = {}
+    mapping: dict[str, Any] = {}
+    for key, value in (overrides or {}).items():
+        if key.startswith(MAPPING_PREFIX):
+            mapping[key.removeprefix(MAPPING_PREFIX)] = value
+        else:
+            gaan[key] = value
+    return gaan, mapping
+
+
+def mapping_config_from_overrides(
+    overrides: Mapping[str, Any] | None = None, *, allow_large: bool = False
+) -> StructuredMappingConfig:
+    """The structured / GW mappings' config: its defaults with fields set by dotted path
+    (``"gw.restarts"``, ``"mapping.epochs"``; the ``mapping.`` prefix of ``--set`` removed),
+    validated by the one config layer.
+
+    Raises:
+        ConfigError: an unknown field, an ill-typed or out-of-range value.
+    """
+    base = to_jsonable(dataclasses.asdict(StructuredMappingConfig()))
+    data = apply_overrides(StructuredMappingConfig, base, overrides or {})
+    return validate(StructuredMappingConfig, data, where="--set mapping.", allow_large=allow_large)
+
+
 def _check_device_available(device: str) -> None:
     import torch
 
@@ -236,12 +274,15 @@ def run_transfer(
     allow_import: bool = False,
     config: GAANConfig | None = None,
     methods: Sequence[str] | None = None,
+    mapping_config: StructuredMappingConfig | None = None,
 ) -> dict[str, Any]:
     """Fit the transfer ``methods`` (:mod:`frugalrl.transfer.methods`; default ``"auto"``) from
     ``sources`` to ``target``, choose among them and the target-only models on validation data,
     and write the models, the synthetic datasets and a report of the held-out target error into
     ``out`` (see the module docstring); returns the report (the content of ``results.json``).
-    ``config`` (an already validated :class:`GAANConfig`) replaces ``overrides``.
+    ``config`` (an already validated :class:`GAANConfig`) replaces ``overrides``; fields named
+    ``mapping.FIELD`` in ``overrides`` set the structured / GW mappings' config, which
+    ``mapping_config`` replaces (:func:`mapping_config_from_overrides`).
     ``allow_import`` lets a dataset's metadata ``env_id`` be an unregistered or
     ``"module:Env"`` id, which Gymnasium imports (:func:`frugalrl.envs.ids.check_env_id`)."""
     started = time.perf_counter()
@@ -256,10 +297,16 @@ def run_transfer(
     out_dir = Path(out)
     if out_dir.exists() and not out_dir.is_dir():
         raise ParameterError(f"--out {out_dir} exists and is not a folder; choose another path")
+    gaan_overrides, mapping_overrides = split_overrides(overrides)
     cfg = (
         config
         if config is not None
-        else gaan_config_from_overrides(overrides, allow_large=allow_large)
+        else gaan_config_from_overrides(gaan_overrides, allow_large=allow_large)
+    )
+    mcfg = (
+        mapping_config
+        if mapping_config is not None
+        else mapping_config_from_overrides(mapping_overrides, allow_large=allow_large)
     )
 
     # Load and check everything before writing anything.
@@ -327,7 +374,7 @@ def run_transfer(
         groups.append(("gaan", list(names), gaan_rows))
     for method in ("structured", "gw"):
         if method in chosen_methods:
-            rows = _structured_rows(method, src_sets, train, cfg, t_model, mapping_seed)
+            rows = _structured_rows(method, src_sets, train, cfg, mcfg, t_model, mapping_seed)
             groups.append((method, [f"{method}({nm})" for nm in names], rows))
     # Every class, target only and mixed, fitted on the training split; chosen on validation.
     first = groups[0][2] if groups and groups[0][0] == "gaan" else []
@@ -425,6 +472,11 @@ def run_transfer(
         "seed": seed,
         "held_out_fraction": frac,
         "methods": list(chosen_methods),
+        "mapping_config": (
+            to_jsonable(dataclasses.asdict(mcfg))
+            if any(m in chosen_methods for m in ("structured", "gw"))
+            else None
+        ),
         "plan": plan,
         "warnings": warnings,
         "target": {
@@ -512,15 +564,16 @@ def _structured_rows(
     sources: Sequence[Triplets],
     train: Triplets,
     cfg: GAANConfig,
+    structured: StructuredMappingConfig,
     t_model: Any,
     seed: int,
 ) -> list[Triplets]:
-    """Synthetic target rows of each source by the structured or GW mapping (default
-    :class:`~frugalrl.transfer.MappingConfig` settings, ``T̂_T`` shared with the GAAN)."""
+    """Synthetic target rows of each source by the structured or GW mapping (``structured``:
+    its settings, ``--set mapping.FIELD``; ``T̂_T`` shared with the GAAN)."""
     from frugalrl.transfer.structured import MappingConfig, fit_mapping
 
     rng = np.random.default_rng(seed)
-    mcfg = MappingConfig(gaan=cfg)
+    mcfg = MappingConfig(gaan=cfg, structured=structured)
     out = []
     for src in sources:
         fitted = fit_mapping(
@@ -926,15 +979,18 @@ def main(args: argparse.Namespace) -> int:
     """Run ``frugalrl transfer`` from parsed arguments; prints a short summary. A bad input
     raises :class:`~frugalrl.errors.FrugalError` (the CLI prints it as one line) before anything
     is written."""
+    gaan_overrides, mapping_overrides = split_overrides(parse_overrides(args.set or []))
+    allow_large = getattr(args, "allow_large", False)
     cfg = gaan_config_from_overrides(
-        parse_overrides(args.set or []),
-        config_file=getattr(args, "config", None),
-        allow_large=getattr(args, "allow_large", False),
+        gaan_overrides, config_file=getattr(args, "config", None), allow_large=allow_large
     )
+    mcfg = mapping_config_from_overrides(mapping_overrides, allow_large=allow_large)
     seeds = seeds_from_args(args) or [0]
     if getattr(args, "show_config", False):
         print(f"frugalrl transfer: GAAN config (thesis Algorithm 3, Table 4.2); seeds {seeds}")
         print("\n".join(describe(cfg)))
+        print("structured and GW mappings (--set mapping.FIELD=VALUE):")
+        print("\n".join(describe(mcfg, prefix=MAPPING_PREFIX)))
         return 0
     missing = [f for f, v in (("--source", args.source), ("--target", args.target)) if not v]
     if not args.out:
@@ -950,17 +1006,24 @@ def main(args: argparse.Namespace) -> int:
     # (OutputError); on an error, what the locks created is removed where nothing was written.
     with hold_out_folders(outs):
         for seed, out in zip(seeds, outs, strict=True):
-            _run_one_seed(args, cfg, seed, out)
+            _run_one_seed(args, cfg, mcfg, seed, out)
     return 0
 
 
-def _run_one_seed(args: argparse.Namespace, cfg: GAANConfig, seed: int, out: Path) -> None:
+def _run_one_seed(
+    args: argparse.Namespace,
+    cfg: GAANConfig,
+    mcfg: StructuredMappingConfig,
+    seed: int,
+    out: Path,
+) -> None:
     """One run of ``frugalrl transfer`` (one seed) into ``out``, and its printed summary."""
     report = run_transfer(
         args.source,
         args.target,
         out,
         config=cfg,
+        mapping_config=mcfg,
         seed=seed,
         held_out_fraction=args.held_out,
         progress=not args.no_progress,
