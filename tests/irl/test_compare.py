@@ -105,13 +105,21 @@ def test_frugalrl_irl_compares_with_bc_and_recommends(
     res = json.loads((tmp_path / "o" / "results.json").read_text())
     c = res["comparison"]
     assert (c["train_rows"], c["test_rows"]) == (90, 30)
-    assert [a["name"] for a in c["arms"]] == ["BC", "IRL reward"]
+    names = ["MaxEnt-LQ", "projection (Abbeel & Ng)", "max-margin (Abbeel & Ng)", "GIRL"]
+    assert [a["name"] for a in c["arms"]] == ["BC", "IRL reward", *names]
+    # random states, not trajectories: the baselines that need trajectories say so
+    assert all("no trajectories" in a["note"] for a in c["arms"][3:])
     bc = c["arms"][0]["mean_action_error"]
     assert 0.02 < bc < 0.08  # the demonstrations' action noise is 0.05 (‖·‖ of 1-D noise ≈ 0.04)
     assert c["recommendation"].startswith("use ")
     summary = (tmp_path / "o" / "summary.md").read_text()
     assert "IRL reward or behavioural cloning?" in summary and "**Recommendation: use" in summary
-    assert res["config"]["compare"] == {"enabled": True, "held_out": 0.25}
+    assert res["config"]["compare"] == {
+        "enabled": True,
+        "held_out": 0.25,
+        "baselines": "auto",
+        "baseline_gamma": 0.9,
+    }
 
 
 def test_the_comparison_can_be_disabled_and_is_skipped_on_too_few_rows(

@@ -63,9 +63,17 @@ are the printed (3.55), the ``thesis-literal`` preset)::
     # start_theta = [0.5, 0.5]   # method = "gradient": start point (default: center of Θ)
     # start_gamma = 0.495
 
-    [compare]                 # the IRL reward beside behavioural cloning (frugalrl.irl.compare)
-    enabled = true            # hold out demonstrations, fit BC and solve again on the rest,
-    held_out = 0.25           # recommend by the paired held-out action error
+    [compare]                 # the IRL reward beside BC and the baselines (frugalrl.irl.compare)
+    enabled = true            # hold out demonstrations, fit BC, the baselines and solve again
+    held_out = 0.25           # on the rest, recommend by the paired held-out action error
+    baselines = "auto"        # "auto" (all), "none" or a list of "maxent", "projection",
+                              # "max_margin", "girl"
+    baseline_gamma = 0.9      # the discount the baselines assume (sample-aware IRL learns γ)
+
+    [validation]              # the forward-learner check (frugalrl.irl.forward_validation)
+    forward = "auto"          # "auto": when the closed form is unavailable; "always"; "never"
+    samples = 1500000         # model steps of the forward learner (REINFORCE)
+    # env = "MyEnv-v0"        # run the learner in this Gymnasium env instead of fitted dynamics
 
     [output]
     dir = "irl-out"           # --out overrides
@@ -129,6 +137,7 @@ from frugalrl.config import (
     NonNegativeFloat,
     PositiveFloat,
     PositiveOrInf,
+    Rows,
     RowsOrZero,
     Seed,
     SizeBound,
@@ -144,6 +153,7 @@ from frugalrl.config import (
 )
 from frugalrl.data.io import load_npz
 from frugalrl.data.types import Trajectories, Transitions, Triplets
+from frugalrl.envs.ids import check_env_id, make_env
 from frugalrl.errors import (
     ConfigError,
     DataFormatError,
@@ -153,18 +163,27 @@ from frugalrl.errors import (
 )
 from frugalrl.features.registry import check_import_allowed, make_features
 from frugalrl.irl.compare import (
+    BASELINE_NAMES,
     MIN_HELD_OUT_ROWS,
+    ArmPolicy,
     Comparison,
+    baseline_arms,
     compare_arms,
     split_demonstrations,
 )
 from frugalrl.irl.demos import write_scalar_lqg_demo
 from frugalrl.irl.features import QuadraticFormFeatures, as_quadratic_form_features
+from frugalrl.irl.forward_validation import (
+    ForwardValidation,
+    ForwardValidationConfig,
+    forward_validate,
+)
 from frugalrl.irl.inner import InnerOptions
 from frugalrl.irl.lqg_features import LQGRewardFeatures, lqg_reward_features
 from frugalrl.irl.outer import (
     OuterOptions,
     PotentialGrid,
+    cost_direction,
     potential_grid,
     simplex_lattice,
     solve_irl,
@@ -304,14 +323,70 @@ class SolverSection:
 
 @dataclass(frozen=True)
 class CompareSection:
-    """``[compare]``: the IRL reward beside behavioural cloning on held-out demonstrations."""
+    """``[compare]``: the IRL reward beside behavioural cloning and the IRL baselines on
+    held-out demonstrations."""
 
     enabled: bool = True
-    """Hold out part of the demonstrations, fit BC and solve the IRL problem again on the rest,
-    and recommend one by their held-out action error (:mod:`frugalrl.irl.compare`)."""
+    """Hold out part of the demonstrations, fit BC and the baselines and solve the IRL problem
+    again on the rest, and recommend one by their held-out action error
+    (:mod:`frugalrl.irl.compare`)."""
     held_out: UnitFraction = 0.25
     """Fraction of the demonstrations held out: whole episodes where the data mark three or
     more, else the trailing block of the one trajectory."""
+    baselines: str | tuple[str, ...] = "auto"
+    """The baselines run beside the IRL reward: ``"auto"`` (all of ``maxent``, ``projection``,
+    ``max_margin``, ``girl``; an arm whose assumptions do not hold is reported skipped, with
+    the reason), ``"none"``, or a list of their names."""
+    baseline_gamma: Discount = 0.9
+    """The discount the baselines assume, in [0, 1): they do not learn γ, while sample-aware
+    IRL learns γ* from the demonstrations."""
+
+
+def _check_baselines(value: str | tuple[str, ...]) -> tuple[str, ...]:
+    """The baseline names of ``[compare] baselines`` (``"auto"``: all; ``"none"``: none).
+
+    Raises:
+        ConfigError: an unknown name (one line, with the allowed ones).
+    """
+    allowed = ", ".join(BASELINE_NAMES)
+    if isinstance(value, str):
+        if value == "auto":
+            return BASELINE_NAMES
+        if value == "none":
+            return ()
+        raise ConfigError(
+            f'[compare] baselines must be "auto", "none" or a list of {allowed}; got {value!r}'
+        )
+    for name in value:
+        if name not in BASELINE_NAMES:
+            raise ConfigError(
+                f"[compare] baselines: unknown baseline {name!r}; choose from {allowed} "
+                '(or "auto", "none")'
+            )
+    return tuple(value)
+
+
+ForwardMode = Literal["auto", "always", "never"]
+
+
+@dataclass(frozen=True)
+class ValidationSection:
+    """``[validation]``: the forward-learner check of the learned reward, which needs no Riccati
+    solution (:mod:`frugalrl.irl.forward_validation`)."""
+
+    forward: ForwardMode = "auto"
+    """``"auto"``: when the closed-form validation is unavailable (reward features that are not
+    quadratic forms, or no dynamics), train the forward learner (REINFORCE, a linear Gaussian
+    policy) on ``(r_θ*, γ*)`` in linear dynamics fitted to the demonstrations and compare its
+    policy with the demonstrations' affine fit (FLAGGED beyond the 5 % tolerance); the held-out
+    comparison's IRL arm then uses that policy. ``"always"``: also when the closed form exists
+    (the forward check replaces it as the result's validation). ``"never"``: no forward check."""
+    samples: Rows = 1_500_000
+    """Model samples (steps) the forward learner may spend (a few seconds on one core)."""
+    env: str | None = None
+    """A Gymnasium env id to run the forward learner in (the learned reward replaces its own)
+    instead of the fitted dynamics; slower, and an id that is not registered needs
+    ``--allow-import``."""
 
 
 @dataclass(frozen=True)
@@ -328,6 +403,7 @@ _SECTIONS: dict[str, type] = {
     "irl": ProblemSection,
     "solver": SolverSection,
     "compare": CompareSection,
+    "validation": ValidationSection,
     "output": OutputSection,
 }
 _FEATURE_SECTIONS = ("reward_features", "q_features", "policy_features")
@@ -389,9 +465,13 @@ class IRLRunConfig:
     output: dict[str, Any] = field(default_factory=dict)
     """``[output]`` values (:class:`OutputSection`)."""
     compare: dict[str, Any] = field(
-        default_factory=lambda: {"enabled": True, "held_out": CompareSection.held_out}
+        default_factory=lambda: {f.name: f.default for f in fields(CompareSection)}
     )
     """``[compare]`` values (:class:`CompareSection`)."""
+    validation: dict[str, Any] = field(
+        default_factory=lambda: {f.name: f.default for f in fields(ValidationSection)}
+    )
+    """``[validation]`` values (:class:`ValidationSection`)."""
     allow_import: bool = False
     """Whether import paths (``"module:attr"``) named in the config may be imported (this runs
     their code); frugalrl's registry names need no permission."""
@@ -424,6 +504,7 @@ class IRLRunConfig:
                 "irl": self.irl,
                 "solver": self.solver,
                 "compare": self.compare,
+                "validation": self.validation,
                 "output": self.output,
             }
         )
@@ -530,6 +611,9 @@ def load_config(
             '[solver] method = "grid_refine" has no default grid on a ball; use '
             'method = "gradient" with theta_set = "ball"'
         )
+    _check_baselines(sections["compare"]["baselines"])
+    if sections["validation"]["env"] is not None:
+        check_env_id(sections["validation"]["env"], allow_import=allow_import)
     if expert["policy"] == "fit" and expert["kwargs"] is not None:
         raise ConfigError('[expert] kwargs only go with policy = "package.module:callable"')
     if expert["policy"] != "fit" and expert["eta"] is None:
@@ -544,6 +628,7 @@ def load_config(
         solver=solver,
         output=sections["output"],
         compare=sections["compare"],
+        validation=sections["validation"],
         allow_import=allow_import,
     )
 
@@ -844,6 +929,10 @@ class IRLRunOutput:
     """The held-out comparison with BC (``[compare]``), or None."""
     comparison_note: str | None = None
     """Why there is no comparison."""
+    forward_validation: ForwardValidation | None = None
+    """The forward-learner check of the result (``[validation] forward``), or None."""
+    forward_note: str | None = None
+    """Why there is no forward-learner check."""
 
 
 def run_config(cfg: IRLRunConfig, *, progress: bool = False) -> IRLRunOutput:
@@ -854,19 +943,53 @@ def run_config(cfg: IRLRunConfig, *, progress: bool = False) -> IRLRunOutput:
     problem, info = build_problem(cfg, rows=(lstd, terminated), source=source)
     with solve_progress("frugalrl irl: solving", enabled=progress):
         result, grid = _solve(cfg, problem)
+    result, forward, forward_note = _forward_check(cfg, problem, result)
     comparison: Comparison | None = None
     note: str | None = "disabled ([compare] enabled = false)"
     if cfg.compare["enabled"]:
         with solve_progress("frugalrl irl: solving on the training part", enabled=progress):
             comparison, note = _compare(cfg, problem, ends)
-    return IRLRunOutput(problem, result, grid, info, comparison, note)
+    return IRLRunOutput(problem, result, grid, info, comparison, note, forward, forward_note)
+
+
+def _forward_check(
+    cfg: IRLRunConfig, problem: IRLProblem, result: IRLResult
+) -> tuple[IRLResult, ForwardValidation | None, str | None]:
+    """``(result, check, note)``: ``result`` with the forward-learner validation of
+    ``[validation] forward`` (trained on the problem's demonstrations ``D_LSTD``) as its
+    validation; ``result`` unchanged, no check and the reason when the mode does not ask for it
+    or the check cannot run (e.g. too few transitions to fit dynamics)."""
+    mode = cfg.validation["forward"]
+    v = result.validation
+    closed_form = v is not None and v.method in ("lqg_riccati", "lqg_riccati_fitted")
+    if mode == "never":
+        return result, None, "disabled ([validation] forward = never)"
+    if mode == "auto" and closed_form:
+        return result, None, "not needed: the closed-form validation applies"
+    policy = problem.policy if isinstance(problem.policy, LinearPolicyClass) else None
+    env = cfg.validation["env"]
+    try:
+        fv = forward_validate(
+            problem.reward_features,
+            result.theta,
+            result.gamma,
+            problem.lstd,
+            config=ForwardValidationConfig(samples=cfg.validation["samples"]),
+            env=None if env is None else make_env(env, allow_import=cfg.allow_import),
+            policy_features=policy,
+            seed=cfg.data["seed"],
+        )
+    except FrugalError as exc:
+        return result, None, f"the forward-learner check could not run: {exc}"
+    return replace(result, validation=fv.to_validation()), fv, None
 
 
 def _compare(
     cfg: IRLRunConfig, problem: IRLProblem, ends: Any
 ) -> tuple[Comparison | None, str | None]:
-    """The held-out comparison of :mod:`frugalrl.irl.compare` (split at the episode ``ends``),
-    or None and why it was skipped."""
+    """The held-out comparison of :mod:`frugalrl.irl.compare` (split at the episode ``ends``):
+    BC, the IRL reward (:func:`_irl_arm`) and the baselines of ``[compare] baselines``, all
+    fitted on the training part; or None and why it was skipped."""
     lstd, term = problem.lstd, problem.lstd_terminated
     rng = np.random.default_rng(cfg.data["seed"])
     train, test, episodes = split_demonstrations(len(lstd), ends, cfg.compare["held_out"], rng=rng)
@@ -877,38 +1000,107 @@ def _compare(
         )
     part = lstd[train]
     part_term = None if term is None else np.asarray(term, dtype=bool)[train]
+    part_ends = None if ends is None else np.asarray(ends, dtype=bool)[train]
     try:
         p_train, _ = build_problem(cfg, rows=(part, part_term))
-        r_train, _ = _solve(cfg, p_train)
     except FrugalError as exc:
         return None, f"skipped: the IRL problem on the training part failed: {exc}"
     bc = fit_expert_policy(part.obs, part.acts, p_train.policy)  # type: ignore[arg-type]
-    v = r_train.validation
-    irl_policy = None
-    note = None
-    if v is not None and v.policy_gain is not None:
-        gain = np.asarray(v.policy_gain, dtype=np.float64)
-        offset = np.zeros(gain.shape[0]) if v.policy_offset is None else np.asarray(v.policy_offset)
-
-        def irl_policy(states: FloatArray) -> FloatArray:
-            out: FloatArray = states @ gain.T + offset
-            return out
-
-        if v.flagged:
-            note = "the training-part result is FLAGGED: " + v.message
-    else:
-        note = "no policy for the learned reward: " + ("not validated" if v is None else v.message)
+    irl = _irl_arm(cfg, p_train)
+    baselines = _baseline_arms(cfg, p_train, part_ends)
     comparison = compare_arms(
         bc,
-        irl_policy,
+        irl.policy,
         lstd.obs[test],
         lstd.acts[test],
         train_rows=len(train),
         test_episodes=episodes,
-        irl_note=note,
+        irl_note=irl.note,
         seed=cfg.data["seed"],
+        irl_description=irl.description,
+        baselines=baselines,
     )
     return comparison, None
+
+
+def _irl_arm(cfg: IRLRunConfig, p_train: IRLProblem) -> ArmPolicy:
+    """The IRL arm: ``(θ*, γ*)`` solved on the training part, and its policy (the one place
+    the IRL arm's policy is obtained): the optimal affine policy of ``(r_θ*, γ*)`` on linear
+    dynamics fitted to the training part (the closed-form validation's), or None and why."""
+    name = "IRL reward"
+    try:
+        r_train, _ = _solve(cfg, p_train)
+    except FrugalError as exc:
+        return ArmPolicy(
+            name,
+            "(θ*, γ*) on the training part",
+            None,
+            f"the IRL problem on the training part failed: {exc}",
+            role="IRL",
+        )
+    r_train, fv, _ = _forward_check(cfg, p_train, r_train)
+    v = r_train.validation
+    if fv is not None:
+        note = "the training-part result: " + fv.message if fv.flagged else None
+        if fv.policy is None:
+            return ArmPolicy(name, "(θ*, γ*) on the training part", None, fv.message, role="IRL")
+        return ArmPolicy(
+            name,
+            "the forward learner's policy (REINFORCE on (θ*, γ*), solved on the training part) "
+            f"in {fv.environment}",
+            fv.policy,
+            note,
+            role="IRL",
+        )
+    if v is None or v.policy_gain is None:
+        why = "not validated" if v is None else v.message
+        return ArmPolicy(
+            name,
+            "(θ*, γ*) on the training part",
+            None,
+            "no policy for the learned reward: " + why,
+            role="IRL",
+        )
+    gain = np.asarray(v.policy_gain, dtype=np.float64)
+    offset = np.zeros(gain.shape[0]) if v.policy_offset is None else np.asarray(v.policy_offset)
+
+    def irl_policy(states: FloatArray) -> FloatArray:
+        out: FloatArray = states @ gain.T + offset
+        return out
+
+    note = "the training-part result: " + v.message if v.flagged else None
+    return ArmPolicy(
+        name,
+        "optimal affine policy of (θ*, γ*), solved on the training part, on linear dynamics "
+        "fitted to it",
+        irl_policy,
+        note,
+        role="IRL",
+    )
+
+
+def _baseline_arms(cfg: IRLRunConfig, p_train: IRLProblem, part_ends: Any) -> list[ArmPolicy]:
+    """The baselines of ``[compare] baselines`` fitted on the training part of ``p_train``
+    (:func:`frugalrl.irl.compare.baseline_arms`), at ``[compare] baseline_gamma``."""
+    names = _check_baselines(cfg.compare.get("baselines", CompareSection.baselines))
+    if not names:
+        return []
+    part = p_train.lstd
+    signed = p_train.theta_set == "ball"
+    start = cost_direction(p_train) if signed else None
+    pc = p_train.policy
+    return baseline_arms(
+        names,
+        states=np.asarray(part.obs, dtype=np.float64),
+        actions=np.asarray(part.acts, dtype=np.float64),
+        next_states=np.asarray(part.next_obs, dtype=np.float64),
+        ends=part_ends,
+        reward_features=p_train.reward_features,
+        policy_features=pc.features if isinstance(pc, LinearPolicyClass) else None,
+        signed=signed,
+        gamma=float(cfg.compare.get("baseline_gamma", CompareSection.baseline_gamma)),
+        start=start,
+    )
 
 
 def _solve(cfg: IRLRunConfig, problem: IRLProblem) -> tuple[IRLResult, PotentialGrid | None]:
@@ -1039,25 +1231,31 @@ def _summary_md(cfg: IRLRunConfig, out: IRLRunOutput, files: list[str]) -> str:
 
 
 def _comparison_md(out: IRLRunOutput) -> list[str]:
-    """The held-out comparison with BC as a table and its recommendation."""
+    """The held-out comparison (BC, the IRL reward, the baselines) as a table, how each arm was
+    obtained, and the recommendation."""
     c = out.comparison
     if c is None:
         return [f"Comparison with behavioural cloning: {out.comparison_note}.", ""]
     held = f"{c.test_episodes} whole episodes" if c.test_episodes else "a trailing block"
+
+    def interval(x: float | None, ci: Any) -> str:
+        if x is None or ci is None:
+            return "—"
+        return f"{x:.4g} [{ci[0]:.4g}, {ci[1]:.4g}]"
+
     lines = [
         f"## IRL reward or behavioural cloning? (held-out demonstrations: {c.test_rows} rows, "
-        f"{held}; both fitted on the other {c.train_rows})",
+        f"{held}; every arm fitted on the other {c.train_rows})",
         "",
-        "| arm | mean held-out action error ‖π(s) − a‖ [95 % CI] | how | note |",
+        "| arm | mean held-out action error ‖π(s) − a‖ [95 % CI] | minus BC, paired [95 % CI] "
+        "| note |",
         "|---|---|---|---|",
     ]
     for a in c.arms:
-        err = (
-            "—"
-            if a.mean is None or a.ci is None
-            else f"{a.mean:.4g} [{a.ci[0]:.4g}, {a.ci[1]:.4g}]"
-        )
-        lines.append(f"| {a.name} | {err} | {a.description} | {a.note or ''} |")
+        diff = "—" if a.difference is None else interval(a.difference[0], a.difference[1:])
+        lines.append(f"| {a.name} | {interval(a.mean, a.ci)} | {diff} | {a.note or ''} |")
+    lines += ["", "How each arm's policy was obtained:", ""]
+    lines += [f"- {a.name}: {a.description}." for a in c.arms]
     lines += ["", f"**Recommendation: {c.recommendation}.**", ""]
     return lines
 
@@ -1122,6 +1320,9 @@ def write_outputs(cfg: IRLRunConfig, out: IRLRunOutput, out_dir: Path) -> list[P
         "n_iterations": r.n_iterations,
         "flagged": r.flagged,
         "validation": None if r.validation is None else r.validation.to_dict(),
+        "forward_validation": {"skipped": out.forward_note}
+        if out.forward_validation is None
+        else out.forward_validation.to_dict(),
         "grid_argmin": None
         if out.grid is None
         else {

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import cvxpy
 import numpy as np
@@ -32,7 +32,7 @@ import scipy.optimize
 from numpy.typing import ArrayLike
 
 from frugalrl._validation import FloatArray, as_float_array, check_discount
-from frugalrl.errors import EmptyDataError, InfeasibleError, ShapeError
+from frugalrl.errors import EmptyDataError, InfeasibleError, ParameterError, ShapeError
 from frugalrl.irl.baselines.demos import Demonstrations
 
 cp: Any = cvxpy  # cvxpy's type hints do not export its atoms (norm, sum_squares, ...)
@@ -53,13 +53,13 @@ class GIRLResult:
     """Reward weights of GIRL or Σ-GIRL."""
 
     weights: FloatArray
-    """(k,) weights ω on the simplex."""
+    """(k,) weights ω on the simplex (on the unit sphere with ``girl(..., weights="sphere")``)."""
     objective: float
     """``‖D̂ω‖²`` (GIRL) or the Mahalanobis statistic (Σ-GIRL) at ω."""
     gradient_norm: float
     """``‖D̂ω‖₂``: the norm of the expert's estimated policy gradient under ``r_ω``."""
     method: str
-    """``"girl"`` or ``"sigma_girl"``."""
+    """``"girl"``, ``"girl_sphere"`` (``girl(..., weights="sphere")``) or ``"sigma_girl"``."""
 
 
 def policy_gradient_jacobians(
@@ -104,14 +104,28 @@ def _jacobian(jac: ArrayLike) -> FloatArray:
     return D
 
 
-def girl(jacobian: ArrayLike) -> GIRLResult:
+def girl(jacobian: ArrayLike, *, weights: Literal["simplex", "sphere"] = "simplex") -> GIRLResult:
     """GIRL: ``argmin_{ω ∈ Δ} ‖D̂ω‖²`` (Pirotta & Restelli 2016, eq. 7), a QP solved by Clarabel.
 
     ``jacobian`` is the (d_η, k) estimate ``D̂``, or per-trajectory estimates (n, d_η, k) whose
-    mean is used.
+    mean is used. ``weights = "sphere"``: ``argmin_{‖ω‖₂ = 1} ‖D̂ω‖²`` instead, for features
+    whose weights take both signs: the right singular vector of ``D̂`` of its smallest singular
+    value (a null vector when k > d_η), defined up to its sign, returned with its
+    largest-magnitude entry negative; ``±ω`` give the same gradient norm, and only one of
+    ``r_{±ω}`` can be concave in the action. The minimizer is unique only when the smallest
+    singular value is simple, e.g. not when k > d_η + 1.
     """
     D = _jacobian(jacobian)
     D = D.mean(axis=0) if D.ndim == 3 else D
+    if weights == "sphere":
+        scale = float(np.max(np.abs(D))) or 1.0
+        _, _, vt = np.linalg.svd(D / scale, full_matrices=True)
+        ws = np.asarray(vt[-1], dtype=np.float64)
+        ws = -ws if ws[int(np.argmax(np.abs(ws)))] > 0 else ws
+        gn = float(np.linalg.norm(D @ ws))
+        return GIRLResult(ws, gn**2, gn, "girl_sphere")
+    if weights != "simplex":
+        raise ParameterError(f"weights must be 'simplex' or 'sphere', got {weights!r}")
     k = D.shape[1]
     scale = float(np.max(np.abs(D))) or 1.0
     w = cp.Variable(k)

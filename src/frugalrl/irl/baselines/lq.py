@@ -42,6 +42,16 @@ class LQPolicy:
         return np.asarray(states @ -self.K.T + self.k, dtype=np.float64)
 
 
+def _offset(c: ArrayLike, n: int) -> FloatArray:
+    """The constant term ``c`` of the dynamics as an (n,) vector."""
+    out = as_float_array("c", c, ndim=(0, 1)).reshape(-1)
+    if out.size == 1 and n > 1 and float(out[0]) == 0.0:
+        out = np.zeros(n)
+    if out.shape != (n,):
+        raise ShapeError(f"c must have {n} entries, got {out.size}")
+    return out
+
+
 def _split(H: FloatArray, n: int, m: int) -> tuple[FloatArray, FloatArray, FloatArray]:
     """``H`` over ``[s; a; 1]`` as blocks ``(H_yy, H_ya, H_aa)`` over ``y = [s; 1]`` and ``a``."""
     y_idx = np.r_[np.arange(n), n + m]
@@ -49,10 +59,13 @@ def _split(H: FloatArray, n: int, m: int) -> tuple[FloatArray, FloatArray, Float
     return H[np.ix_(y_idx, y_idx)], H[np.ix_(y_idx, a_idx)], H[np.ix_(a_idx, a_idx)]
 
 
-def lq_optimal_policy(A: ArrayLike, B: ArrayLike, H: ArrayLike, gamma: float) -> LQPolicy:
-    """Optimal affine policy of ``max E Σ_t γ^t zᵀ H z`` under ``s' = As + Ba + v``.
+def lq_optimal_policy(
+    A: ArrayLike, B: ArrayLike, H: ArrayLike, gamma: float, *, c: ArrayLike | None = None
+) -> LQPolicy:
+    """Optimal affine policy of ``max E Σ_t γ^t zᵀ H z`` under ``s' = As + Ba + c + v``.
 
-    On ``y = [s; 1]`` the dynamics are ``y' = Ā y + B̄ a`` (``Ā = diag(A, 1)``, ``B̄ = [B; 0]``);
+    On ``y = [s; 1]`` the dynamics are ``y' = Ā y + B̄ a`` (``Ā = [[A, c], [0, 1]]``, ``c = 0``
+    when omitted, e.g. linear dynamics fitted with a constant term; ``B̄ = [B; 0]``);
     with the cost ``-H`` split into ``C_yy, C_ya, C_aa`` the value is ``V(y) = -yᵀXy`` with X the
     stabilizing solution of the discounted Riccati equation with cross term
     ``X = C_yy + γĀᵀXĀ - (C_ya + γĀᵀXB̄)(C_aa + γB̄ᵀXB̄)⁻¹(C_yaᵀ + γB̄ᵀXĀ)`` (A.7 generalized).
@@ -83,6 +96,8 @@ def lq_optimal_policy(A: ArrayLike, B: ArrayLike, H: ArrayLike, gamma: float) ->
             "definite): it has no optimal policy; use non-negative weights on concave features"
         )
     Abar = scipy.linalg.block_diag(A_, np.ones((1, 1)))
+    if c is not None:
+        Abar[:n, n] = _offset(c, n)
     Bbar = np.vstack([B_, np.zeros((1, m))])
     sg = np.sqrt(g)
     try:
@@ -122,6 +137,7 @@ def lq_feature_expectations(
     horizon: int,
     gamma: float,
     V: ArrayLike | None = None,
+    c: ArrayLike | None = None,
 ) -> FloatArray:
     """Exact ``μ_j = (1/n) Σ_i E Σ_{t<H} γ^t zₜᵀ H_j zₜ`` of ``a = -Ks + k + σε`` from ``n`` states.
 
@@ -134,6 +150,7 @@ def lq_feature_expectations(
         action_std: std of the Gaussian action noise (the expert's demonstration noise).
         init_states: (N, n) initial states (e.g. the demonstrations' first states).
         V: (n, n) process-noise covariance (zero when omitted).
+        c: (n,) constant term of the dynamics ``s' = As + Ba + c + v`` (zero when omitted).
     """
     A_ = np.atleast_2d(as_float_array("A", A))
     n = A_.shape[0]
@@ -159,6 +176,8 @@ def lq_feature_expectations(
     G = np.zeros((n + 1, n + m + 1))
     G[:n, :n] = A_
     G[:n, n : n + m] = B_
+    if c is not None:
+        G[:n, -1] = _offset(c, n)
     G[-1, -1] = 1.0
     Wn = np.zeros((n + 1, n + 1))
     Wn[:n, :n] = Vn

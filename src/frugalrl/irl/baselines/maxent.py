@@ -15,7 +15,10 @@ frequencies ``D`` of Algorithm 1 (backward pass: soft values; forward pass: visi
   ``Σ log π_w(aₜ|sₜ)`` up to w-free dynamics terms. ``w ≥ 0`` carries both the reward's direction
   (``θ = w/Σw`` on the simplex) and its scale (the inverse temperature), fitted by Nelder-Mead
   on ``log w`` (a few parameters; the Riccati solve makes the likelihood cheap but not smooth
-  where the reward stops being concave).
+  where the reward stops being concave). With ``signed=True`` (generic features such as the
+  quadratic monomials of ``[s; a]``, whose weights must take both signs for the reward to be
+  concave) w is free instead: the scale of w is still the inverse temperature, and Nelder-Mead
+  runs on w itself.
 """
 
 from __future__ import annotations
@@ -47,7 +50,8 @@ class MaxEntResult:
     """Reward weights of MaxEnt IRL."""
 
     weights: FloatArray
-    """(k,) reward weights θ (LQ: ``w ≥ 0``, direction and inverse temperature)."""
+    """(k,) reward weights θ (LQ: ``w ≥ 0``, or signed with ``signed=True``; direction and
+    inverse temperature)."""
     log_likelihood: float
     """Mean log-likelihood per trajectory at the optimum."""
     converged: bool
@@ -157,15 +161,24 @@ def maxent_irl_lq(
     gamma: float,
     *,
     w0: ArrayLike | None = None,
+    signed: bool = False,
+    c: ArrayLike | None = None,
+    max_iter: int = 2000,
 ) -> MaxEntResult:
     """Linear-quadratic MaxEnt IRL on an LQG (module docstring).
 
     Args:
         demos: expert trajectories (all steps enter the likelihood).
         A, B: the LQG dynamics.
-        forms: (k, n+m+1, n+m+1) reward features over ``[s; a; 1]`` (weights ``w ≥ 0``).
+        forms: (k, n+m+1, n+m+1) reward features over ``[s; a; 1]`` (weights ``w ≥ 0``, or
+            signed with ``signed``).
         gamma: discount of the soft-optimal expert.
-        w0: starting weights (default: all ones, scaled to the demonstrations' action noise).
+        w0: starting weights (default: all ones and each feature alone, ``w ≥ 0``; with
+            ``signed``, their negatives), scaled to the demonstrations' action noise.
+        signed: fit free weights w (features whose concave combinations need both signs)
+            instead of ``w ≥ 0``.
+        c: (n,) constant term of the dynamics ``s' = As + Ba + c`` (zero when omitted).
+        max_iter: Nelder-Mead iterations per start.
 
     Raises:
         InfeasibleError: no weights give a concave reward with an optimal policy.
@@ -180,7 +193,7 @@ def maxent_irl_lq(
 
     def nll(w: FloatArray) -> float:
         try:
-            pol = lq_optimal_policy(A, B, np.tensordot(w, Hs, axes=1), g)
+            pol = lq_optimal_policy(A, B, np.tensordot(w, Hs, axes=1), g, c=c)
         except InfeasibleError:
             return 1e30
         prec = -2.0 * pol.M_aa
@@ -193,27 +206,39 @@ def maxent_irl_lq(
 
     if w0 is None:
         starts = [np.ones(k), *(np.eye(k) + 1e-3)]
+        starts = [-x for x in starts] if signed else starts
     else:
         starts = [as_float_array("w0", w0, ndim=1)]
+    if isinstance(max_iter, bool) or int(max_iter) < 1:
+        raise ParameterError(f"max_iter must be an integer >= 1, got {max_iter!r}")
+    options = {"xatol": 1e-6, "fatol": 1e-10, "maxiter": int(max_iter)}
     best: scipy.optimize.OptimizeResult | None = None
     for x0 in starts:
         # Scale the start: a coarse 1-D search over the inverse temperature.
         scales = 10.0 ** np.arange(-2, 7)
-        vals = [nll(c * x0) for c in scales]
+        vals = [nll(s_ * x0) for s_ in scales]
         x = scales[int(np.argmin(vals))] * x0
-        logw = np.log(np.maximum(x, 1e-12))
-        res = scipy.optimize.minimize(
-            lambda lw: nll(np.exp(lw)),
-            logw,
-            method="Nelder-Mead",
-            options={"xatol": 1e-6, "fatol": 1e-10, "maxiter": 2000},
-        )
+        if signed:
+            # Free weights: Nelder-Mead on w, its first simplex a step of 10 % of |w| along
+            # every axis (the default step of 0.00025 on a zero weight would not move it).
+            step = 0.1 * float(np.linalg.norm(x)) / np.sqrt(k)
+            res = scipy.optimize.minimize(
+                nll,
+                x,
+                method="Nelder-Mead",
+                options={**options, "initial_simplex": np.vstack([x, x + step * np.eye(k)])},
+            )
+        else:
+            logw = np.log(np.maximum(x, 1e-12))
+            res = scipy.optimize.minimize(
+                lambda lw: nll(np.exp(lw)), logw, method="Nelder-Mead", options=options
+            )
         if best is None or res.fun < best.fun:
             best = res
     assert best is not None
     if best.fun >= 1e29:
-        raise InfeasibleError("no non-negative weights give a reward with an optimal policy")
+        kind = "no" if signed else "no non-negative"
+        raise InfeasibleError(f"{kind} weights give a reward with an optimal policy")
     h = demos.horizon
-    return MaxEntResult(
-        np.exp(np.asarray(best.x)), -float(best.fun) * h, bool(best.success), int(best.nit)
-    )
+    w = np.asarray(best.x) if signed else np.exp(np.asarray(best.x))
+    return MaxEntResult(w, -float(best.fun) * h, bool(best.success), int(best.nit))
