@@ -16,13 +16,39 @@ Units (per seed): ``train=real``, ``train=T_300``, ``train=T_5000`` (one DDPG ru
 models derive from the run seed, so the ``T_300`` inside ``train=transfer`` is the same network
 as in ``train=T_300``. Compute (full settings, here): ≈ 45-60 s per DDPG run and ≈ 215 s per GAAN
 fit, so ≈ 13 min per seed, ≈ 1.1 CPU-hours for the 5 seeds.
+
+MPC arms (issue 16 item 4, not in the thesis; ``mpc = true`` by default): CEM model-predictive
+control (:class:`frugalrl.control.MPCPolicy`) with ``control-budget``'s planner (horizon 10,
+300 × 4, the ``height`` shaping; :meth:`ControlConfig.planner`) runs ``mpc_episodes`` real
+episodes (at most ``eval_max_steps`` steps) per unit on
+
+- the experiment's own models: units ``mpc/model=T_300/seed=s``, ``mpc/model=T_5000/seed=s``
+  and ``mpc/model=transfer/seed=s`` (the GAAN fits again, then the three transfer models), the
+  same networks as the DDPG units' (same rows and seeds);
+- each target-only class of ``mpc_classes`` (:data:`MPC_CLASSES`: linear LS, linear + MLP
+  residual, Δs MLP, ensemble of 5 Δs MLPs; the specs of ``frugalrl control --data``) fitted on
+  the first ``L`` rows of the run's target pool: units ``mpc/model=CLASS/L=L/seed=s`` for ``L``
+  in ``mpc_real_sizes`` (20, 50, 100, 300).
+
+They are separate units, so the DDPG units and their results do not change (their RNG streams
+derive from their own keys). The aggregate adds the per-arm table (``results["arms"]``,
+``arms.csv``, ``arms.png``: every DDPG and MPC arm with the real transitions it used, real
+success, steps to goal, return, planning time) and puts first in the measured text the arm
+that reaches ≥ 90 % real success with the fewest real transitions
+(:func:`fewest_real_transitions_arm`); the thesis's verdict (:func:`control_verdict`) is
+untouched. Cost of the MPC arms at the defaults (one core, the 2-core machine at load ≈ 5; one
+real episode per arm measured): a control step takes ≈ 3.5 ms on linear LS, ≈ 50-65 ms on the
+MLP models and ≈ 260 ms on the 5-member ensemble, so 21 arm × L combinations × 5 seeds × 50
+episodes of 120-450 steps would be ≈ 20-60 CPU-hours, more than half of it the ensemble, so
+the default is 10 episodes per seed (50 per arm, as ``control-budget``): ≈ 4-12 CPU-hours.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import time
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import gymnasium as gym
 import numpy as np
@@ -40,9 +66,10 @@ from frugalrl.config import (
 )
 from frugalrl.envs.ids import EnvId, make_env
 from frugalrl.errors import ConfigError, FrugalError
-from frugalrl.evaluation.plotting import band_figure, box_figure
+from frugalrl.evaluation.plotting import band_figure, box_figure, new_figure
 from frugalrl.evaluation.stats import CurveStats
 from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.control_budget import REACH_SUCCESS, ControlBudgetConfig
 from frugalrl.experiments.transfer_common import (
     TargetData,
     TimeToGoal,
@@ -62,22 +89,48 @@ from frugalrl.experiments.transfer_common import (
 from frugalrl.experiments.verdicts import Verdict
 
 if TYPE_CHECKING:  # torch and stable-baselines3 load when a unit runs, not on `frugalrl list`
+    from frugalrl.control import PlannerConfig
+    from frugalrl.data.types import Triplets
     from frugalrl.models.model_env import ModelEnv
     from frugalrl.models.networks import TransitionModel
+    from frugalrl.models.target_models import TargetModel
     from frugalrl.rl.ddpg import DDPGConfig, DDPGTrainingCurve
 
 __all__ = [
+    "MPC_CLASSES",
+    "ArmResult",
     "ControlConfig",
     "ControlStats",
     "control_groups",
     "control_verdict",
     "curve_point",
+    "fewest_real_transitions_arm",
     "iteration_curve",
+    "mpc_arms",
     "transfer_metric_rows",
 ]
 
 REAL = "real env"
 _MC = "MountainCarContinuous-v0"
+
+MpcClass = Literal["linear", "linear_residual", "mlp_delta", "ensemble"]
+MPC_CLASSES: tuple[str, ...] = ("linear", "linear_residual", "mlp_delta", "ensemble")
+"""Target-only model classes of the MPC arms (issue 16 item 4), each fitted on the first ``L``
+real rows with :func:`frugalrl.models.fit_predictor` and the specs of
+:func:`frugalrl.models.recommend.target_only_specs` (the candidates of ``frugalrl control
+--data``): linear least squares, linear + MLP residual, Δs MLP, bootstrap ensemble of 5 Δs
+MLPs."""
+_MPC_SPEC = {
+    "linear": "linear LS",
+    "linear_residual": "target only [linear_residual]",
+    "mlp_delta": "target only [mlp_delta]",
+    "ensemble": "target only [ensemble]",
+}
+""":data:`MPC_CLASSES` → the label of its spec in ``target_only_specs``."""
+_SHAPINGS = ("none", "height", "energy")
+_CB = ControlBudgetConfig()
+"""The planner setting of ``control-budget`` (CEM, horizon 10, height shaping): the MPC arms'
+defaults are its defaults, not copies of its numbers."""
 
 
 @dataclass(frozen=True)
@@ -143,6 +196,35 @@ class ControlConfig(TransferConfig):
     like_within: UnitInterval = 0.1
     """A transfer model "reaches the goal like ``T_5000``" if its success rate is at least
     ``fail_below`` and at least ``T_5000``'s minus this."""
+    mpc: bool = True
+    """Run the model-predictive-control arms (issue 16 item 4; not in the thesis): CEM MPC
+    (:class:`frugalrl.control.MPCPolicy`) on the real env with each of the experiment's models
+    (``T_300``, ``T_5000``, the transfer models; see ``mpc_experiment_models``) and with each
+    target-only class of ``mpc_classes`` fitted on ``L`` real rows for every ``L`` in
+    ``mpc_real_sizes``. They are separate units (``mpc/...``); the DDPG units do not change."""
+    mpc_experiment_models: bool = True
+    """With ``mpc``: also plan on the experiment's own models (``T_300``, ``T_5000`` and the
+    transfer models, the same networks DDPG trains in; the transfer unit repeats the GAAN
+    fits)."""
+    mpc_classes: tuple[MpcClass, ...] = MPC_CLASSES  # type: ignore[assignment]
+    """Target-only classes planned on (:data:`MPC_CLASSES`): ``linear``, ``linear_residual``,
+    ``mlp_delta``, ``ensemble``; MLPs train like the experiment's transition models."""
+    mpc_real_sizes: tuple[Rows, ...] = (20, 50, 100, 300)
+    """Real rows ``L`` of the target-only MPC models (the first ``L`` of the target pool, also
+    their normalizer's rows), strictly increasing, each ≥ 2 and ≤ ``target_pool_size``."""
+    mpc_episodes: Count = 10
+    """Real MPC episodes per unit (at most ``eval_max_steps`` steps; the same seeded starts for
+    every MPC arm of a seed): 5 seeds × 10 = 50 per arm, as in ``control-budget``."""
+    mpc_shaping: Literal["none", "height", "energy"] = _CB.shaping
+    """Planning shaping of the task (:func:`frugalrl.models.task_for`), control-budget's
+    default; recorded as the objective."""
+    mpc_horizon: Count = _CB.horizon
+    """CEM planning horizon (control-budget's default, chosen there; ``PlannerConfig``'s 60
+    plans through a few-row model's wrong hill)."""
+    mpc_samples: Count = _CB.samples
+    """CEM candidate sequences per iteration (control-budget's default; elites: a tenth)."""
+    mpc_iterations: Count = _CB.iterations
+    """CEM refinements per control step (control-budget's default)."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -209,6 +291,39 @@ class ControlConfig(TransferConfig):
         for name in ("fail_below", "like_within", "success_threshold"):
             if not 0.0 <= float(getattr(self, name)) <= 1.0:
                 raise ConfigError(f"{name} must lie in [0, 1]")
+        for name in ("mpc", "mpc_experiment_models"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
+        for name in ("mpc_episodes", "mpc_horizon", "mpc_samples", "mpc_iterations"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ConfigError(f"{name} must be an integer >= 1, got {v!r}")
+        if self.mpc_samples < 2:
+            raise ConfigError("mpc_samples must be >= 2 (CEM keeps a tenth of them as elites)")
+        if self.mpc_shaping not in _SHAPINGS:
+            raise ConfigError(
+                f"mpc_shaping must be one of {list(_SHAPINGS)}, got {self.mpc_shaping!r}"
+            )
+        classes = list(self.mpc_classes)
+        unknown = [c for c in classes if c not in MPC_CLASSES]
+        if unknown:
+            raise ConfigError(f"unknown mpc_classes {unknown!r}; use some of {list(MPC_CLASSES)}")
+        if len(set(classes)) != len(classes):
+            raise ConfigError(f"mpc_classes must not repeat: {self.mpc_classes!r}")
+        sizes = list(self.mpc_real_sizes)
+        if classes:
+            check_target_sizes("mpc_real_sizes", sizes, self.target_pool_size)
+        if sizes != sorted(set(sizes)) or any(
+            isinstance(n, bool) or not isinstance(n, int) or n < 2 for n in sizes
+        ):
+            raise ConfigError(
+                f"mpc_real_sizes must be strictly increasing integers >= 2: {self.mpc_real_sizes!r}"
+            )
+        if self.mpc and not classes and not self.mpc_experiment_models:
+            raise ConfigError(
+                "mpc is on but plans on nothing: name some mpc_classes, set "
+                "mpc_experiment_models = true, or set mpc = false"
+            )
 
     def ddpg(self) -> DDPGConfig:
         """The DDPG preset of Table 4.3 with this config's iterations and warm-up."""
@@ -222,6 +337,18 @@ class ControlConfig(TransferConfig):
             gradient_steps=self.ddpg_gradient_steps,
             noise_sigma=self.ddpg_noise_sigma,
         )
+
+    def planner(self) -> PlannerConfig:
+        """The CEM planner of every MPC arm: control-budget's
+        (:meth:`ControlBudgetConfig.planner`) with this config's horizon, samples and
+        iterations."""
+        planner: PlannerConfig = ControlBudgetConfig(
+            shaping=self.mpc_shaping,
+            horizon=self.mpc_horizon,
+            samples=self.mpc_samples,
+            iterations=self.mpc_iterations,
+        ).planner()
+        return planner
 
 
 def control_groups(config: ControlConfig) -> dict[str, list[str]]:
@@ -252,12 +379,43 @@ def iteration_curve(
     return out
 
 
+def mpc_arms(config: ControlConfig) -> dict[str, list[str]]:
+    """MPC unit name → the arm labels it plans with: one unit per experiment model group
+    (``T_300``, ``T_5000``, ``transfer`` with its transfer models) and one per target-only
+    class (run at every ``L`` of ``mpc_real_sizes``); empty with ``mpc`` off."""
+    if not config.mpc:
+        return {}
+    out: dict[str, list[str]] = {}
+    if config.mpc_experiment_models:
+        for g, labels in control_groups(config).items():
+            if g != "real":
+                out[g] = [f"MPC on {lab}" for lab in labels]
+    for c in config.mpc_classes:
+        out[c] = [f"MPC on {c}"]
+    return out
+
+
 def _units(config: ControlConfig, seeds: Sequence[int]) -> list[Unit]:
-    return [
+    units = [
         Unit(key=f"train={g}/seed={s}", seed=s, params={"group": g})
         for g in control_groups(config)
         for s in seeds
     ]
+    for g in mpc_arms(config):
+        sizes = list(config.mpc_real_sizes) if g in MPC_CLASSES else [None]
+        for L in sizes:
+            for s in seeds:
+                if L is None:
+                    units.append(Unit(key=f"mpc/model={g}/seed={s}", seed=s, params={"mpc": g}))
+                else:
+                    units.append(
+                        Unit(
+                            key=f"mpc/model={g}/L={L}/seed={s}",
+                            seed=s,
+                            params={"mpc": g, "L": int(L)},
+                        )
+                    )
+    return units
 
 
 def _model_env(config: ControlConfig, model: TransitionModel, tgt: TargetData) -> ModelEnv:
@@ -358,14 +516,54 @@ def _train_and_test(
     return points, ttg, curve, real_curve
 
 
-def _run_unit(config: ControlConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
+def _transfer_sets(
+    config: ControlConfig,
+    tgt: TargetData,
+    t_n: Any,
+    seed: int,
+    labels: Sequence[str],
+    progress: bool,
+) -> Iterator[tuple[str, Triplets]]:
+    """The training sets of the transfer models (``labels``, in order), yielded one at a time
+    (the caller fits each before the next is built): two GAAN fits (Algorithm 3, with ``T_300``
+    ``t_n`` as T̂_T), then ``L`` target rows plus each source's synthetic rows."""
     from frugalrl.models.networks import TransitionModel as TransitionModelCls
     from frugalrl.models.training import fit_transition_model
     from frugalrl.transfer.train import fit_multi_source
 
+    gcfg = gaan_config(config)
+    n = config.small_target
+    if not isinstance(t_n, TransitionModelCls):
+        # Algorithm 3 needs one network as T̂_T: the thesis's T_300.
+        t_n, _ = fit_transition_model(
+            tgt.pool[:n], gcfg.transition, seed=derive_seed(seed, "model", n)
+        )
+    L = config.small_target
+    sources = [source_data(config, e, seed) for e in config.sources]
+    fits = fit_multi_source(
+        sources,
+        tgt.pool[:L],
+        gcfg,
+        seed=derive_seed(seed, "gaan", L),
+        transition_model=t_n,
+        progress=progress,
+    )
+    synthetic = [f.mapping.to_target(s) for f, s in zip(fits, sources, strict=True)]
+    groups = [[i] for i in range(len(sources))]
+    if len(sources) > 1:
+        groups.append(list(range(len(sources))))
+    for label, idx in zip(labels, groups, strict=True):
+        yield (
+            label,
+            mixed_training_set(tgt.pool, L, [synthetic[i] for i in idx], config.source_size),
+        )
+
+
+def _run_unit(config: ControlConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
+    if "mpc" in unit.params:
+        return _run_mpc_unit(config, unit, ctx)
     seed, group = unit.seed, str(unit.params["group"])
     labels = control_groups(config)[group]
-    gcfg = gaan_config(config)
     envs: list[gym.Env[Any, Any]] = []
     if group == "real":
         envs.append(make_env(config.target_env, max_episode_steps=config.train_episode_steps))
@@ -378,29 +576,7 @@ def _run_unit(config: ControlConfig, unit: Unit, ctx: UnitContext) -> UnitResult
             envs.append(t_env)
         else:
             t_env.close()
-            if not isinstance(t_n, TransitionModelCls):
-                # Algorithm 3 needs one network as T̂_T: the thesis's T_300.
-                t_n, _ = fit_transition_model(
-                    tgt.pool[:n], gcfg.transition, seed=derive_seed(seed, "model", n)
-                )
-            L = config.small_target
-            sources = [source_data(config, e, seed) for e in config.sources]
-            fits = fit_multi_source(
-                sources,
-                tgt.pool[:L],
-                gcfg,
-                seed=derive_seed(seed, "gaan", L),
-                transition_model=t_n,
-                progress=ctx.progress,
-            )
-            synthetic = [f.mapping.to_target(s) for f, s in zip(fits, sources, strict=True)]
-            groups = [[i] for i in range(len(sources))]
-            if len(sources) > 1:
-                groups.append(list(range(len(sources))))
-            for label, idx in zip(labels, groups, strict=True):
-                train = mixed_training_set(
-                    tgt.pool, L, [synthetic[i] for i in idx], config.source_size
-                )
+            for label, train in _transfer_sets(config, tgt, t_n, seed, labels, ctx.progress):
                 _, mix_env = _fit_model(config, train, tgt, derive_seed(seed, "model", label))
                 envs.append(mix_env)
     out: UnitResult = {"labels": labels}
@@ -423,6 +599,115 @@ def _run_unit(config: ControlConfig, unit: Unit, ctx: UnitContext) -> UnitResult
         out[f"p{i}_eval_samples"] = iters * config.ddpg_steps_per_iteration
         out[f"p{i}_eval_success"] = real_curve[:, 0]
         out[f"p{i}_eval_return"] = real_curve[:, 1]
+    return out
+
+
+def _planning_model(
+    config: ControlConfig, train: Triplets, tgt: TargetData, seed: int
+) -> TargetModel:
+    """The generative model :func:`_fit_model` fits (same class, rows, seed: the same network
+    DDPG trains in), as a bundle in env units for the planner."""
+    from frugalrl.models.target_models import PredictorSpec, TargetModel, fit_predictor
+    from frugalrl.models.training import fit_transition_model
+
+    t_cfg = gaan_config(config).transition
+    kind: Literal["mlp", "mlp_delta"] = "mlp_delta" if t_cfg.predict_delta else "mlp"
+    if config.ensemble_size == 1:
+        model, _ = fit_transition_model(train, t_cfg, seed=seed)
+        spec = PredictorSpec(kind, transition=t_cfg)
+        return TargetModel(spec, model, train.obs_dim, train.act_dim, tgt.normalizer)
+    return fit_predictor(
+        PredictorSpec(kind, transition=t_cfg, ensemble_size=config.ensemble_size),
+        train,
+        seed=seed,
+        normalizer=tgt.normalizer,
+        train_is_normalized=True,
+    )
+
+
+def _class_model(config: ControlConfig, cls: str, L: int, seed: int) -> TargetModel:
+    """Target-only class ``cls`` fitted on the first ``L`` real rows of run ``seed``'s target
+    pool (env units, normalizer fitted on those rows only), MLPs trained like the
+    experiment's transition models."""
+    from frugalrl.data.cache import exploration_triplets
+    from frugalrl.models.recommend import target_only_specs
+    from frugalrl.models.target_models import fit_predictor
+
+    env = config.target_env
+    rows = exploration_triplets(  # the rows of target_data's pool, in env units
+        env,
+        config.target_pool_size,
+        derive_seed(seed, "target-train", env),
+        episode_length=config.episode_length,
+        use_cache=config.use_cache,
+    )[:L]
+    spec = target_only_specs(gaan_config(config).transition)[_MPC_SPEC[cls]]
+    return fit_predictor(
+        spec,
+        rows,
+        seed=derive_seed(seed, "mpc-model", cls, L),
+        normalizer=config.normalization,
+        task=env,
+    )
+
+
+def _run_mpc_unit(config: ControlConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
+    """One MPC unit: fit its model(s) from the run seed's data, then ``mpc_episodes`` real
+    episodes of CEM MPC on each (starts seeded by the run seed alone, so every MPC arm of a
+    seed faces the same starts)."""
+    from frugalrl.control import MPCPolicy, run_episodes, summarize_episodes
+    from frugalrl.models import task_for
+
+    seed, name = unit.seed, str(unit.params["mpc"])
+    labels = mpc_arms(config)[name]
+    t0 = time.perf_counter()
+    models: list[tuple[int, TargetModel]] = []
+    if name in MPC_CLASSES:
+        L = int(unit.params["L"])
+        models.append((L, _class_model(config, name, L, seed)))
+    else:
+        tgt = target_data(config, seed, include_test=False)
+        n = config.large_target if name == model_label(config.large_target) else config.small_target
+        if name != "transfer":
+            models.append(
+                (n, _planning_model(config, tgt.pool[:n], tgt, derive_seed(seed, "model", n)))
+            )
+        else:
+            t_n, t_env = _fit_model(config, tgt.pool[:n], tgt, derive_seed(seed, "model", n))
+            t_env.close()
+            for label, train in _transfer_sets(
+                config, tgt, t_n, seed, control_groups(config)["transfer"], ctx.progress
+            ):
+                model = _planning_model(config, train, tgt, derive_seed(seed, "model", label))
+                models.append((config.small_target, model))
+    fit_seconds = time.perf_counter() - t0
+    task = task_for(config.target_env, shaping=config.mpc_shaping)
+    planner = config.planner()
+    out: UnitResult = {
+        "mpc_labels": labels,
+        "mpc_model": name,
+        "objective": task.objective,
+        "real_transitions": [n for n, _ in models],
+        "fit_seconds": fit_seconds,
+    }
+    for i, (label, (_, model)) in enumerate(zip(labels, models, strict=True)):
+        t1 = time.perf_counter()
+        policy = MPCPolicy(model, task, planner, seed=derive_seed(seed, "mpc-plan", label))
+        env = make_env(config.target_env, max_episode_steps=config.eval_max_steps)
+        try:
+            batch = run_episodes(
+                policy, env, config.mpc_episodes, seed=derive_seed(seed, "mpc-eval")
+            )
+        finally:
+            env.close()
+        summary = summarize_episodes(batch, can_terminate=True, seed=derive_seed(seed, "mpc-ci"))
+        out[f"m{i}_steps"] = batch.steps
+        out[f"m{i}_reached"] = batch.terminated
+        out[f"m{i}_returns"] = batch.returns
+        out[f"m{i}_return_ci_over_episodes"] = summary["mean_return_ci95"]
+        out[f"m{i}_plan_seconds_median"] = float(np.median(batch.plan_seconds))
+        out[f"m{i}_plan_seconds_p95"] = float(np.percentile(batch.plan_seconds, 95))
+        out[f"m{i}_seconds"] = time.perf_counter() - t1
     return out
 
 
@@ -571,7 +856,8 @@ def control_verdict(stats: ControlStats, config: ControlConfig) -> Verdict:
     )
 
 
-def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outcome:
+def _aggregate_ddpg(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outcome:
+    """The thesis's part: Figs 4.6-4.7, the §4.2.3 metrics and the verdict (DDPG units)."""
     order = [lab for labs in control_groups(config).values() for lab in labs]
     curves_by: dict[str, list[FloatArray]] = {lab: [] for lab in order}
     steps_by: dict[str, list[np.ndarray]] = {lab: [] for lab in order}
@@ -871,6 +1157,344 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
     )
 
 
+# --------------------------------------------------------------------------------------------
+# the MPC arms and the fewest-real-transitions line (issue 16 item 4)
+
+
+@dataclass(frozen=True)
+class ArmResult:
+    """One row of the per-arm table: a controller, the real transitions it used, its real
+    success."""
+
+    arm: str
+    """Label, e.g. ``"MPC on linear"``, ``"DDPG in T_300"``, ``"DDPG in real env"``."""
+    real_transitions: int
+    """Real (target) transitions the controller used: the model's real rows ``L`` (model-based
+    arms; synthetic source rows are not real target transitions), or the real-env DDPG steps."""
+    success_rate: float
+    """Real-env success rate, pooled over runs × episodes."""
+
+
+def fewest_real_transitions_arm(
+    rows: Sequence[ArmResult], level: float = REACH_SUCCESS
+) -> ArmResult | None:
+    """The arm reaching real success ≥ ``level`` (default control-budget's 90 %) with the
+    fewest real transitions; ties: the higher success rate, then the label in alphabetical
+    order. None if no arm reaches it."""
+    hits = [r for r in rows if r.success_rate >= level]
+    if not hits:
+        return None
+    return min(hits, key=lambda r: (int(r.real_transitions), -float(r.success_rate), r.arm))
+
+
+def _fewest_line(best: ArmResult | None, level: float) -> str:
+    if best is None:
+        return f"Fewest real transitions to ≥ {level:.0%} real success: no arm reaches it."
+    return (
+        f"Fewest real transitions to ≥ {level:.0%} real success: {best.arm} from "
+        f"{best.real_transitions} real transitions ({best.success_rate:.0%})."
+    )
+
+
+def _ddpg_arm_rows(
+    config: ControlConfig,
+    policies: Mapping[str, Mapping[str, Any]],
+    results: Mapping[str, UnitResult],
+) -> list[dict[str, Any]]:
+    """Per-arm rows of the DDPG policies: in a model (its real rows ``L``) and in the real env
+    (all its training steps; and, from its real-env curve, the first iteration whose success
+    averaged over runs reaches :data:`REACH_SUCCESS`)."""
+    small, big = model_label(config.small_target), model_label(config.large_target)
+    sizes = {small: config.small_target, big: config.large_target}
+    sizes.update({t: config.small_target for t in control_groups(config)["transfer"]})
+    rows: list[dict[str, Any]] = []
+    for lab, st in policies.items():
+        real = lab == REAL
+        rows.append(
+            {
+                "arm": "DDPG in real env" if real else f"DDPG in {lab}",
+                "method": "DDPG in real env" if real else "DDPG in model",
+                "model": lab,
+                "real_transitions": (
+                    config.ddpg_iterations * config.ddpg_steps_per_iteration
+                    if real
+                    else sizes.get(lab, config.small_target)
+                ),
+                "success_rate": st["success_rate"],
+                "success_rate_ci": st["success_rate_ci"],
+                "runs": len(st["success_rate_per_run"]),
+                "episodes": st["episodes"],
+                "median_steps": st["median_steps"],
+                "median_steps_to_goal": st["median_success_steps"],
+                "mean_return": None,
+                "mean_return_ci": [None, None],
+                "plan_ms_per_step": None,
+                "objective": "the task's reward (DDPG)",
+            }
+        )
+    curves = [
+        np.asarray(r[f"p{i}_eval_success"], dtype=np.float64)
+        for r in results.values()
+        for i, lab in enumerate(r["labels"])
+        if lab == REAL and f"p{i}_eval_success" in r
+    ]
+    curves = [c for c in curves if np.all(np.isfinite(c))]
+    if curves and len({c.size for c in curves}) == 1:
+        mean = np.mean(curves, axis=0)
+        hit = np.flatnonzero(mean >= REACH_SUCCESS)
+        if hit.size:
+            k = int(hit[0])
+            rows.append(
+                {
+                    "arm": f"DDPG in real env, iteration {k}",
+                    "method": "DDPG in real env",
+                    "model": REAL,
+                    "real_transitions": k * config.ddpg_steps_per_iteration,
+                    "success_rate": float(mean[k]),
+                    "success_rate_ci": list(seed_ci([c[k] for c in curves])[1:]),
+                    "runs": len(curves),
+                    "episodes": len(curves) * config.curve_eval_episodes,
+                    "median_steps": None,
+                    "median_steps_to_goal": None,
+                    "mean_return": None,
+                    "mean_return_ci": [None, None],
+                    "plan_ms_per_step": None,
+                    "objective": "the task's reward (DDPG)",
+                }
+            )
+    return rows
+
+
+def _mpc_arm_rows(
+    config: ControlConfig, results: Mapping[str, UnitResult]
+) -> tuple[list[dict[str, Any]], str | None]:
+    """Per-arm rows of the MPC units (one per arm and ``L``, pooled over seeds) and the
+    planning objective."""
+    groups: dict[tuple[str, int], list[tuple[UnitResult, int]]] = {}
+    model_of: dict[str, str] = {}
+    objective = None
+    for r in results.values():
+        objective = str(r["objective"])
+        for i, (lab, n) in enumerate(zip(r["mpc_labels"], r["real_transitions"], strict=True)):
+            groups.setdefault((str(lab), int(n)), []).append((r, i))
+            model_of[str(lab)] = str(lab).removeprefix("MPC on ")
+    order = [lab for labs in mpc_arms(config).values() for lab in labs]
+    rank = {lab: j for j, lab in enumerate(order)}
+    rows: list[dict[str, Any]] = []
+    for lab, n in sorted(groups, key=lambda k: (rank.get(k[0], len(rank)), k[0], k[1])):
+        runs = groups[(lab, n)]
+        reached = [np.asarray(r[f"m{i}_reached"], dtype=bool) for r, i in runs]
+        steps = np.concatenate([np.asarray(r[f"m{i}_steps"]) for r, i in runs])
+        returns = [np.asarray(r[f"m{i}_returns"], dtype=np.float64) for r, i in runs]
+        hit = np.concatenate(reached)
+        _, sr_lo, sr_hi = seed_ci([float(np.mean(x)) for x in reached])
+        _, ret_lo, ret_hi = seed_ci([float(np.mean(x)) for x in returns])
+        plan = [float(r[f"m{i}_plan_seconds_median"]) for r, i in runs]
+        rows.append(
+            {
+                "arm": lab,
+                "method": "MPC",
+                "model": model_of[lab],
+                "real_transitions": n,
+                "success_rate": float(np.mean(hit)),
+                "success_rate_ci": [sr_lo, sr_hi],
+                "runs": len(runs),
+                "episodes": int(hit.size),
+                "median_steps": float(np.median(steps)),
+                "median_steps_to_goal": float(np.median(steps[hit])) if hit.any() else None,
+                "mean_return": float(np.mean(np.concatenate(returns))),
+                "mean_return_ci": [ret_lo, ret_hi],
+                "plan_ms_per_step": 1e3 * float(np.median(plan)),
+                "objective": objective,
+            }
+        )
+    return rows, objective
+
+
+def _arms_figure(rows: Sequence[Mapping[str, Any]], level: float) -> Any:
+    """Real success against real transitions (log x) of every arm in the per-arm table: MPC
+    arms as circles (a line across ``L``), DDPG arms as squares; bars: 95 % CI over runs."""
+    fig, (ax,) = new_figure(width=6.5, height=4.6)
+    by_arm: dict[str, list[Mapping[str, Any]]] = {}
+    for r in rows:
+        by_arm.setdefault(str(r["arm"]), []).append(r)
+    import matplotlib
+
+    cmap = matplotlib.colormaps["tab20"]
+    colors = [cmap(k) for k in range(cmap.N)]
+    for j, (arm, rs) in enumerate(by_arm.items()):
+        rs = sorted(rs, key=lambda r: int(r["real_transitions"]))
+        x = np.asarray([r["real_transitions"] for r in rs], dtype=np.float64)
+        y = np.asarray([r["success_rate"] for r in rs], dtype=np.float64)
+        lo = np.asarray(
+            [
+                y_ if r["success_rate_ci"][0] is None else r["success_rate_ci"][0]
+                for r, y_ in zip(rs, y, strict=True)
+            ]
+        )
+        hi = np.asarray(
+            [
+                y_ if r["success_rate_ci"][1] is None else r["success_rate_ci"][1]
+                for r, y_ in zip(rs, y, strict=True)
+            ]
+        )
+        mpc = rs[0]["method"] == "MPC"
+        ax.errorbar(
+            x,
+            y,
+            yerr=np.stack([y - lo, hi - y]),
+            marker="o" if mpc else "s",
+            ls="-" if mpc and x.size > 1 else "none",
+            ms=4,
+            lw=1,
+            capsize=2,
+            color=colors[j % len(colors)],
+            label=arm,
+        )
+    ax.axhline(level, color="grey", ls=":", lw=1, label=f"{level:.0%} real success")
+    ax.set_xscale("log")
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_xlabel("real transitions used (model rows L; real-env DDPG: training steps)")
+    ax.set_ylabel("real success")
+    ax.set_title("tl-control: real success per real transition, MPC and DDPG arms")
+    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    return fig
+
+
+_ARM_COLUMNS = (
+    "arm",
+    "method",
+    "model",
+    "real_transitions",
+    "success_rate",
+    "success_rate_ci",
+    "runs",
+    "episodes",
+    "median_steps",
+    "median_steps_to_goal",
+    "mean_return",
+    "mean_return_ci",
+    "plan_ms_per_step",
+    "objective",
+)
+
+
+def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outcome:
+    """The thesis's DDPG part (:func:`_aggregate_ddpg`, unchanged) plus the MPC arms, the
+    per-arm table and, first in the measured text, the arm that reaches ≥ 90 % real success
+    with the fewest real transitions (:func:`fewest_real_transitions_arm`)."""
+    ddpg = {k: r for k, r in results.items() if "mpc_labels" not in r}
+    mpc = {k: r for k, r in results.items() if "mpc_labels" in r}
+    base = _aggregate_ddpg(config, ddpg) if ddpg else Outcome(results={}, measured="")
+    rows = _ddpg_arm_rows(config, base.results.get("policies", {}), ddpg)
+    mpc_rows, objective = _mpc_arm_rows(config, mpc)
+    rows += mpc_rows
+    best = fewest_real_transitions_arm(
+        [ArmResult(r["arm"], int(r["real_transitions"]), float(r["success_rate"])) for r in rows]
+    )
+    first = _fewest_line(best, REACH_SUCCESS)
+    measured = first + (" DDPG policies " + base.measured if base.measured else "")
+    notes = base.notes
+    key_numbers = dict(base.key_numbers)
+    tables = dict(base.tables)
+    if rows:
+        header = [
+            h
+            for c in _ARM_COLUMNS
+            for h in (
+                (f"{c.removesuffix('_ci')}_lo", f"{c.removesuffix('_ci')}_hi")
+                if c.endswith("_ci")
+                else (c,)
+            )
+        ]
+        tables["arms"] = (
+            header,
+            [
+                tuple(
+                    v for c in _ARM_COLUMNS for v in (tuple(r[c]) if c.endswith("_ci") else (r[c],))
+                )
+                for r in rows
+            ],
+        )
+    if mpc_rows:
+        n_seeds = min(r["runs"] for r in mpc_rows)
+        measured += (
+            f" MPC arms (CEM, horizon {config.mpc_horizon}, {config.mpc_samples} samples × "
+            f"{config.mpc_iterations} iterations; {n_seeds} run(s) × {config.mpc_episodes} real "
+            f"episodes of at most {config.eval_max_steps} steps; real success "
+            "[95% bootstrap CI over runs]): "
+            + "; ".join(
+                f"{r['arm']} (L = {r['real_transitions']}): {r['success_rate']:.0%}"
+                + (
+                    ""
+                    if r["success_rate_ci"][0] is None
+                    else f" [{r['success_rate_ci'][0]:.0%}, {r['success_rate_ci'][1]:.0%}]"
+                )
+                for r in mpc_rows
+            )
+            + "."
+        )
+        for r in mpc_rows:
+            key_numbers[f"{r['arm']} L={r['real_transitions']} real success"] = r["success_rate"]
+        notes = (
+            notes + " MPC arms (issue 16 item 4, not in the thesis): CEM model-predictive control "
+            "(frugalrl.control.MPCPolicy) with control-budget's planner on the objective "
+            f"`{objective}`, on the real env, {config.mpc_episodes} episodes per run from starts "
+            "seeded by the run seed (the same for every MPC arm of a run); failures count as "
+            f"{config.eval_max_steps} steps in median_steps. Target-only classes are fitted on the "
+            "first L rows of the run's target pool (their normalizer too); the MPC arms on "
+            f"{model_label(config.small_target)}, {model_label(config.large_target)} and the "
+            "transfer models plan on the networks DDPG trains in (the pool's normalizer, as "
+            "there). The §4.2.3 curve metrics need a learning curve and do not apply to MPC (no "
+            "training iterations); its arms report success, steps to goal and return."
+        ).lstrip()
+    key_numbers["fewest real transitions to 90 % real success"] = (
+        None if best is None else [best.arm, best.real_transitions]
+    )
+    results_out = dict(base.results)
+    results_out["arms"] = {
+        "reach_success": REACH_SUCCESS,
+        "fewest_real_transitions": (
+            None
+            if best is None
+            else {
+                "arm": best.arm,
+                "real_transitions": best.real_transitions,
+                "success_rate": best.success_rate,
+            }
+        ),
+        "objective": objective,
+        "planner": {
+            "planner": "cem",
+            "horizon": config.mpc_horizon,
+            "samples": config.mpc_samples,
+            "iterations": config.mpc_iterations,
+            "shaping": config.mpc_shaping,
+        },
+        "table": [
+            {
+                **{k: v for k, v in r.items() if k != "plan_ms_per_step"},
+                "planning_seconds_per_step": (
+                    None if r["plan_ms_per_step"] is None else r["plan_ms_per_step"] / 1e3
+                ),
+            }
+            for r in rows
+        ],
+    }
+    figures = dict(base.figures)
+    if mpc_rows:
+        figures["arms"] = _arms_figure(rows, REACH_SUCCESS)
+    return Outcome(
+        results=results_out,
+        measured=measured,
+        figures=figures,
+        tables=tables,
+        key_numbers=key_numbers,
+        reproduced=base.reproduced,
+        notes=notes,
+    )
+
+
 register(
     Experiment(
         name="tl-control",
@@ -897,6 +1521,10 @@ register(
             "train_episode_steps": 100,
             "eval_episodes": 20,
             "curve_eval_episodes": 5,
+            "mpc_real_sizes": (20,),
+            "mpc_episodes": 1,
+            "mpc_samples": 20,
+            "mpc_iterations": 1,
         },
         default_seeds=5,
         quick_seeds=1,
