@@ -22,10 +22,10 @@ Modules: :mod:`~frugalrl.irl.problem` (problem, ε (3.52), projections, per-γ L
 :mod:`~frugalrl.irl.outer` (grids and the projected-gradient loop 3.57),
 :mod:`~frugalrl.irl.result` (result, persistence, learned reward),
 :mod:`~frugalrl.irl.validation` (the optimal policy of a learned reward beside the expert),
-:mod:`~frugalrl.irl.forward_validation` (the same check without a Riccati solution: the forward
-learner trained on the learned reward in dynamics fitted to the demonstrations),
-:mod:`~frugalrl.irl.compare` (the IRL reward beside BC and the baselines on held-out
-demonstrations, ``frugalrl irl [compare]``),
+:mod:`~frugalrl.irl.forward_validation` (the same check without a Riccati solution:
+``forward_validate`` trains the forward learner on the learned reward in dynamics fitted to the
+demonstrations), :mod:`~frugalrl.irl.compare` (the IRL reward beside BC and the IRL baselines on
+held-out demonstrations, ``frugalrl irl [compare]``),
 :mod:`~frugalrl.irl.w2` (the exact W₂ inner maximum for a vector η),
 :mod:`~frugalrl.irl.policies`, :mod:`~frugalrl.irl.features`,
 :mod:`~frugalrl.irl.lqg_settings` (the thesis settings: presets ``"recover-expert"``, the
@@ -36,22 +36,8 @@ shipped example). See ``docs/irl.md``.
 
 from __future__ import annotations
 
-from frugalrl.irl.compare import (
-    BASELINE_NAMES,
-    ArmPolicy,
-    ArmScore,
-    Comparison,
-    baseline_arms,
-    compare_arms,
-    recommend,
-)
 from frugalrl.irl.demos import write_scalar_lqg_demo
 from frugalrl.irl.features import QuadraticFormFeatures, QuadraticQFeatures, StateActionFeatureFn
-from frugalrl.irl.forward_validation import (
-    ForwardValidation,
-    ForwardValidationConfig,
-    forward_validate,
-)
 from frugalrl.irl.inner import (
     STATUS_CODES,
     InnerOptions,
@@ -118,19 +104,13 @@ from frugalrl.irl.validation import (
 )
 
 __all__ = [
-    "BASELINE_NAMES",
     "DEFAULT_PRESET",
     "IRL_PRESETS",
     "STATUS_CODES",
     "Aggregate",
-    "ArmPolicy",
-    "ArmScore",
-    "Comparison",
     "Distance",
     "ExpertPolicy",
     "ExpertQ",
-    "ForwardValidation",
-    "ForwardValidationConfig",
     "IRLHistory",
     "IRLPreset",
     "IRLProblem",
@@ -158,8 +138,6 @@ __all__ = [
     "StateActionFeatureFn",
     "StateFeatureFn",
     "ThetaSet",
-    "baseline_arms",
-    "compare_arms",
     "epsilon",
     "epsilon_dgamma",
     "exact_solver_available",
@@ -167,7 +145,6 @@ __all__ = [
     "expert_q",
     "fit_expert_policy",
     "fit_linear_dynamics",
-    "forward_validate",
     "learned_reward_wrapper",
     "lqg_irl_problem",
     "lqg_optimal_affine_policy",
@@ -179,7 +156,6 @@ __all__ = [
     "project_gamma",
     "project_simplex",
     "project_theta",
-    "recommend",
     "resolve_solver",
     "scalar_lqg_irl_problem",
     "simplex_lattice",
