@@ -240,3 +240,43 @@ def test_set_mapping_fields_reach_the_structured_and_gw_mappings(
     assert report["mapping_config"]["gw"]["restarts"] == 1
     assert report["mapping_config"]["gw_fit_steps"] == 5
     assert (tmp_path / "out" / "synthetic-gw.npz").is_file()
+    # the GW mapping is saved and loads back to the same map
+    from frugalrl.transfer.io import load_structured_mapping
+
+    label = next(k for k in report["outputs"]["mappings"] if k.startswith("gw-"))
+    mapping = load_structured_mapping(tmp_path / "out" / report["outputs"]["mappings"][label])
+    assert mapping.source_dims.obs_dim == 2 and mapping.target_dims.obs_dim == 2
+    z = _pendulum_like(5, np.random.default_rng(1), gain=-1.0)  # (normalized units: any rows)
+    assert np.all(np.isfinite(mapping.to_target(z).stacked()))
+
+
+def test_structured_mappings_round_trip_and_bad_bundles_are_refused(tmp_path: Path) -> None:
+    import json as _json
+
+    from frugalrl.errors import DataFormatError
+    from frugalrl.transfer.io import load_structured_mapping, save_structured_mapping
+    from frugalrl.transfer.structured import (
+        MappingConfig,
+        StructuredMappingConfig,
+        fit_mapping,
+    )
+
+    rng = np.random.default_rng(0)
+    src = _pendulum_like(120, rng, gain=-1.0)
+    tgt = _pendulum_like(60, rng, gain=-1.6)
+    for state_map in ("affine-diag", "affine", "mlp"):
+        cfg = MappingConfig(structured=StructuredMappingConfig(state_map=state_map, gw_fit_steps=5))
+        fitted = fit_mapping("gw", src, tgt, cfg, np.random.default_rng(0))
+        path = save_structured_mapping(tmp_path / state_map, fitted.mapping)
+        loaded = load_structured_mapping(path)
+        np.testing.assert_array_equal(
+            loaded.to_target(src).stacked(), fitted.mapping.to_target(src).stacked()
+        )
+    with pytest.raises(DataFormatError, match="obs_dim"):
+        load_structured_mapping(tmp_path / "mlp", source_dims=type(loaded.source_dims)(3, 1))
+    meta_file = tmp_path / "mlp" / "meta.json"
+    meta = _json.loads(meta_file.read_text())
+    meta["maps"]["state"]["hidden"] = [10**6]
+    meta_file.write_text(_json.dumps(meta))
+    with pytest.raises(DataFormatError):
+        load_structured_mapping(tmp_path / "mlp")

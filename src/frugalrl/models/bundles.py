@@ -70,10 +70,12 @@ FORMAT_VERSION = 2
 """Version of the on-disk layout written by this module (2: ``meta.json`` carries the SHA-256
 of its own content, ``meta_sha256``)."""
 MAPPING_FORMAT = "frugalrl.transfer.mapping"
+STRUCTURED_MAPPING_FORMAT = "frugalrl.transfer.structured_mapping"
 TRANSITION_FORMAT = "frugalrl.transfer.transition_model"
 PREDICTOR_FORMAT = "frugalrl.transfer.predictor"
 _SAVERS = {
     MAPPING_FORMAT: "save_mapping",
+    STRUCTURED_MAPPING_FORMAT: "save_structured_mapping",
     TRANSITION_FORMAT: "save_transition_model",
     PREDICTOR_FORMAT: "save_predictor",
 }

@@ -27,8 +27,9 @@ dataset, :func:`run_transfer`
    and says plainly whether transfer helped (best transfer vs best target-only model, beside
    persistence and linear LS);
 6. writes, to ``out``: ``synthetic.npz`` (all synthetic target triplets, in normalized target
-   units, with the target normalizer), ``mappings/<source>/`` (:func:`~frugalrl.transfer.
-   save_mapping`), ``model/`` — the recommended model refitted on the training and validation
+   units, with the target normalizer), ``mappings/<source>/`` (the GAAN's,
+   :func:`~frugalrl.transfer.save_mapping`) and ``mappings/<method>-<source>/`` (the structured
+   and GW mappings, :func:`~frugalrl.transfer.io.save_structured_mapping`), ``model/`` — the recommended model refitted on the training and validation
    rows (plus its synthetic rows), as a self-contained bundle with its normalizer
    (:func:`~frugalrl.transfer.save_predictor`; ``load_predictor`` / ``ModelEnv.load`` read it)
    — and a report: ``results.json``, ``summary.md`` and ``errors.png``.
@@ -123,7 +124,7 @@ from frugalrl.models.training import (
     fit_transition_model,
 )
 from frugalrl.transfer.config import GAANConfig
-from frugalrl.transfer.io import save_mapping
+from frugalrl.transfer.io import save_mapping, save_structured_mapping
 from frugalrl.transfer.methods import (
     MAPPING_KINDS,
     SAME_SPACE_METHODS,
@@ -372,10 +373,12 @@ def run_transfer(
         )
         gaan_rows = [f.mapping.to_target(s) for f, s in zip(fits, src_sets, strict=True)]
         groups.append(("gaan", list(names), gaan_rows))
+    structured_maps: dict[str, Any] = {}  # "<method>-<source>" → its StructuredMapping
     for method in ("structured", "gw"):
         if method in chosen_methods:
-            rows = _structured_rows(method, src_sets, train, cfg, mcfg, t_model, mapping_seed)
+            rows, maps = _structured_rows(method, src_sets, train, cfg, mcfg, t_model, mapping_seed)
             groups.append((method, [f"{method}({nm})" for nm in names], rows))
+            structured_maps.update({f"{method}-{nm}": m for nm, m in zip(names, maps, strict=True)})
     # Every class, target only and mixed, fitted on the training split; chosen on validation.
     first = groups[0][2] if groups and groups[0][0] == "gaan" else []
     candidates = fit_candidates(
@@ -457,6 +460,9 @@ def run_transfer(
     for name, fit in zip(names[: len(fits)], fits, strict=True):
         save_mapping(out_dir / "mappings" / name, fit.mapping)
         mapping_dirs[name] = f"mappings/{name}"
+    for label, mapping in structured_maps.items():
+        save_structured_mapping(out_dir / "mappings" / label, mapping)
+        mapping_dirs[label] = f"mappings/{label}"
     save_predictor(out_dir / "model", final)
     candidate_dirs = _save_candidates(out_dir / "candidates", candidates, task)
     figure = "errors.png"
@@ -567,14 +573,14 @@ def _structured_rows(
     structured: StructuredMappingConfig,
     t_model: Any,
     seed: int,
-) -> list[Triplets]:
+) -> tuple[list[Triplets], list[Any]]:
     """Synthetic target rows of each source by the structured or GW mapping (``structured``:
-    its settings, ``--set mapping.FIELD``; ``T̂_T`` shared with the GAAN)."""
+    its settings, ``--set mapping.FIELD``; ``T̂_T`` shared with the GAAN), and the mappings."""
     from frugalrl.transfer.structured import MappingConfig, fit_mapping
 
     rng = np.random.default_rng(seed)
     mcfg = MappingConfig(gaan=cfg, structured=structured)
-    out = []
+    out, maps = [], []
     for src in sources:
         fitted = fit_mapping(
             MAPPING_KINDS[method],  # type: ignore[arg-type]
@@ -585,7 +591,8 @@ def _structured_rows(
             transition_model=t_model,
         )
         out.append(fitted.to_target(src))
-    return out
+        maps.append(fitted.mapping)
+    return out, maps
 
 
 def _synthetic_name(groups: Sequence[tuple[str, list[str], list[Triplets]]], index: int) -> str:

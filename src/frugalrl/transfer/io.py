@@ -18,6 +18,7 @@ from frugalrl.models.bundles import (
     FORMAT_VERSION,
     MAPPING_FORMAT,
     META_FILE,
+    STRUCTURED_MAPPING_FORMAT,
     TRANSITION_FORMAT,
     PathLike,
     _build_fitting,
@@ -37,14 +38,22 @@ from frugalrl.models.target_models import load_predictor, save_predictor
 from frugalrl.transfer.config import GAANConfig
 from frugalrl.transfer.mapping import Mapping
 from frugalrl.transfer.models import TripletAutoencoder
+from frugalrl.transfer.structured import (
+    InterTaskMaps,
+    StructuredMapping,
+    map_from_spec,
+    map_spec,
+)
 
 __all__ = [
     "FORMAT_VERSION",
     "load_mapping",
     "load_predictor",
+    "load_structured_mapping",
     "load_transition_model",
     "save_mapping",
     "save_predictor",
+    "save_structured_mapping",
     "save_transition_model",
 ]
 
@@ -60,6 +69,57 @@ def save_mapping(path: PathLike, mapping: Mapping) -> Path:
         "config": mapping.config.to_dict(),
     }
     return _save(path, mapping.autoencoder.state_dict(), meta)
+
+
+_MAP_NAMES = ("state", "action", "state_inverse", "action_inverse")
+
+
+def save_structured_mapping(path: PathLike, mapping: StructuredMapping) -> Path:
+    """Save a :class:`~frugalrl.transfer.structured.StructuredMapping` (the structured or GW
+    mapping of ``frugalrl transfer --method structured|gw``: ``χ_S``, ``χ_A`` and their
+    inverses, with their architecture and the two domains' dims) to the directory ``path``,
+    checksummed like every frugalrl bundle."""
+    if not isinstance(mapping, StructuredMapping):
+        raise ParameterError(f"mapping must be a StructuredMapping, got {type(mapping).__name__}")
+    maps = mapping.maps
+    meta = {
+        "format": STRUCTURED_MAPPING_FORMAT,
+        "source_dims": maps.source.to_dict(),
+        "target_dims": maps.target.to_dict(),
+        "maps": {name: map_spec(getattr(maps, name)) for name in _MAP_NAMES},
+    }
+    return _save(path, maps.state_dict(), meta)
+
+
+def load_structured_mapping(
+    path: PathLike,
+    *,
+    source_dims: TripletDims | None = None,
+    target_dims: TripletDims | None = None,
+) -> StructuredMapping:
+    """Load a mapping saved by :func:`save_structured_mapping` (weights only, never pickled
+    objects); pass the dims you expect to have them checked.
+
+    Raises:
+        DataFormatError: not such a bundle, a checksum or architecture that does not match, or
+            other dims than expected.
+    """
+    directory = Path(path)
+    meta, state = _load(directory, STRUCTURED_MAPPING_FORMAT)
+    src, tgt = _dims(meta, "source_dims", directory), _dims(meta, "target_dims", directory)
+    _expect("source", src, source_dims, directory)
+    _expect("target", tgt, target_dims, directory)
+    specs = meta.get("maps")
+    if not isinstance(specs, dict) or set(specs) != set(_MAP_NAMES):
+        raise DataFormatError(f"{directory / META_FILE} has no valid 'maps' table")
+
+    def build() -> InterTaskMaps:
+        parts = [map_from_spec(specs[name]) for name in _MAP_NAMES]
+        return InterTaskMaps(src, tgt, *parts)
+
+    maps = _build_fitting(build, state, directory, "structured mapping")
+    _load_state(maps, state, directory)
+    return StructuredMapping(maps)
 
 
 def load_mapping(

@@ -108,6 +108,8 @@ __all__ = [
     "fit_mapping",
     "fit_structured",
     "knn_support_weights",
+    "map_from_spec",
+    "map_spec",
     "structured_loss",
 ]
 
@@ -336,6 +338,60 @@ class _AffineMLP(nn.Module):
 
 
 _Map = _DiagAffine | _Affine | _AffineMLP
+
+
+def map_spec(m: nn.Module) -> dict[str, Any]:
+    """The architecture of one map of :class:`InterTaskMaps` as plain JSON values (kind, dims,
+    the diagonal map's index, the MLP residual's hidden widths): what :func:`map_from_spec`
+    needs to rebuild it before its saved weights are loaded."""
+    if isinstance(m, _DiagAffine):
+        return {
+            "kind": "affine-diag",
+            "in_dim": m.in_dim,
+            "out_dim": m.out_dim,
+            "index": list(m.index),
+        }
+    if isinstance(m, _AffineMLP):
+        hidden = [int(layer.out_features) for layer in m.residual if isinstance(layer, nn.Linear)]
+        return {"kind": "mlp", "in_dim": m.in_dim, "out_dim": m.out_dim, "hidden": hidden[:-1]}
+    if isinstance(m, _Affine):
+        return {"kind": "affine", "in_dim": m.in_dim, "out_dim": m.out_dim}
+    raise ParameterError(f"not a map of a structured mapping: {type(m).__name__}")
+
+
+def map_from_spec(spec: Any) -> _Map:
+    """The map :func:`map_spec` describes, with fresh weights (load the saved ones next).
+
+    Raises:
+        ParameterError: the spec is not one :func:`map_spec` writes (unknown kind, bad dims).
+    """
+    if not isinstance(spec, dict):
+        raise ParameterError(f"a map spec must be a table, got {spec!r}")
+    kind = spec.get("kind")
+    try:
+        d_in, d_out = int(spec["in_dim"]), int(spec["out_dim"])
+    except (KeyError, TypeError, ValueError):
+        raise ParameterError(f"a map spec needs integer in_dim and out_dim, got {spec!r}") from None
+    if not (1 <= d_in <= 4096 and 1 <= d_out <= 4096):
+        raise ParameterError(f"map dims must lie in [1, 4096], got {d_in} and {d_out}")
+    generator = torch.Generator().manual_seed(0)
+    if kind == "affine-diag":
+        index = spec.get("index")
+        if not isinstance(index, list) or not all(isinstance(k, int) for k in index):
+            raise ParameterError(f"a diagonal map spec needs an integer index list, got {index!r}")
+        return _DiagAffine(d_in, d_out, tuple(index))
+    if kind == "affine":
+        return _Affine(d_in, d_out, generator)
+    if kind == "mlp":
+        hidden = spec.get("hidden")
+        if not isinstance(hidden, list) or not all(
+            isinstance(w, int) and 1 <= w <= 4096 for w in hidden
+        ):
+            raise ParameterError(
+                f"an MLP map spec needs hidden widths in [1, 4096], got {hidden!r}"
+            )
+        return _AffineMLP(d_in, d_out, tuple(hidden), generator)
+    raise ParameterError(f"unknown map kind {kind!r} (affine-diag, affine or mlp)")
 
 
 def _make_map(
