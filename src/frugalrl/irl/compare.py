@@ -13,7 +13,9 @@ demonstrated actions? :func:`compare_arms` answers it on data no arm saw:
    ``(θ*, γ*)`` solved again on the training part with the same configuration, whose policy is
    the optimal affine policy of ``(r_θ*, γ*)`` on linear dynamics fitted to the training part
    (the closed-form validation's, :mod:`frugalrl.irl.validation`; it needs reward features that
-   are quadratic forms in ``[s; a; 1]``); and the **baselines** of :func:`baseline_arms`
+   are quadratic forms in ``[s; a; 1]``) or, for any other features, the policy the forward
+   learner trains on ``(r_θ*, γ*)`` in those dynamics (:mod:`frugalrl.irl.forward_validation`,
+   ``frugalrl irl [validation] forward``); and the **baselines** of :func:`baseline_arms`
    (:data:`BASELINE_NAMES`: MaxEnt-LQ, projection and max-margin apprenticeship learning, GIRL),
    each fitted on the same training rows and features, with its assumptions stated in its
    description;
