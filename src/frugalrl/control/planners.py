@@ -44,6 +44,9 @@ def _clip_to(x: FloatArray, low: FloatArray, high: FloatArray) -> FloatArray:
 
 
 MemberFn = Callable[[FloatArray, FloatArray], FloatArray]
+"""``(s, a) -> (K, N, d_s)``: every member's next states for N rows (env units)."""
+OneFn = Callable[[FloatArray, FloatArray], FloatArray]
+"""``(s, a) -> (n, d_s)``: one member's next states (env units)."""
 
 
 def _affine_of(normalizer: Any, dim: int) -> tuple[FloatArray, FloatArray]:
@@ -172,9 +175,10 @@ def _corrected_fn(core: Any) -> Callable[[FloatArray, FloatArray], FloatArray] |
 
 def _affine_members(
     members: Any, om: FloatArray, osc: FloatArray, am: FloatArray, asc: FloatArray
-) -> MemberFn:
+) -> tuple[MemberFn, list[OneFn]]:
     """Linear members with their normalizer folded in: ``s' = s Wₛ + a Wₐ + c`` in env units
-    (the same map as normalize → ``[s, a, 1] W`` → denormalize, in two matrix products)."""
+    (the same map as normalize → ``[s, a, 1] W`` → denormalize, in two matrix products); the
+    stacked function and one per member."""
     ws, wa, cs = [], [], []
     for m in members:
         w = np.asarray(m.weights)
@@ -182,15 +186,27 @@ def _affine_members(
         ws.append(w_s / osc[:, None] * osc[None, :])
         wa.append(w_a / asc[:, None] * osc[None, :])
         cs.append((c - (om / osc) @ w_s - (am / asc) @ w_a) * osc + om)
+    ones: list[OneFn] = [_affine_one(*m) for m in zip(ws, wa, cs, strict=True)]
     if len(members) == 1:
-        w_s1, w_a1, c1 = ws[0], wa[0], cs[0]
-        return lambda s, a: (s @ w_s1 + a @ w_a1 + c1)[None]
+        one = ones[0]
+        return (lambda s, a: one(s, a)[None]), ones
     w_sk, w_ak, ck = np.stack(ws), np.stack(wa), np.stack(cs)[:, None, :]
-    return lambda s, a: s @ w_sk + a @ w_ak + ck
+    return (lambda s, a: s @ w_sk + a @ w_ak + ck), ones
 
 
-def _member_fn(model: Any) -> tuple[MemberFn, int]:
-    """``(s, a) -> (K, N, d_s)`` member predictions in env units, and K.
+def _affine_one(w_s: FloatArray, w_a: FloatArray, c: FloatArray) -> OneFn:
+    return lambda s, a: s @ w_s + a @ w_a + c
+
+
+def _in_env_units(
+    f: OneFn, om: FloatArray, osc: FloatArray, am: FloatArray, asc: FloatArray
+) -> OneFn:
+    return lambda s, a: f((s - om) / osc, (a - am) / asc) * osc + om
+
+
+def _member_fn(model: Any) -> tuple[MemberFn, int, list[OneFn] | None]:
+    """``(s, a) -> (K, N, d_s)`` member predictions in env units, K, and the K members'
+    own ``(s, a) -> (n, d_s)`` (env units) where the model is compiled, else None.
 
     A :class:`~frugalrl.models.TargetModel` with continuous actions is compiled into check-free
     array code (the same arithmetic as its ``predict``); anything else is called as it is."""
@@ -209,17 +225,18 @@ def _member_fn(model: Any) -> tuple[MemberFn, int]:
                 am, asc = _affine_of(model.normalizer.acts, model.act_dim)
             ready = [f for f in fns if f is not None]
             if all(isinstance(m, LinearPredictor) for m in members):
-                return _affine_members(members, om, osc, am, asc), len(members)
+                stacked, ones = _affine_members(members, om, osc, am, asc)
+                return stacked, len(members), ones
 
             def compiled(s: FloatArray, a: FloatArray) -> FloatArray:
                 o_n, a_n = (s - om) / osc, (a - am) / asc
                 return np.stack([f(o_n, a_n) for f in ready]) * osc + om
 
-            return compiled, len(ready)
+            return compiled, len(ready), [_in_env_units(f, om, osc, am, asc) for f in ready]
     if callable(getattr(model, "member_predictions", None)):
         k = getattr(model, "members", 1)
-        return model.member_predictions, (k if isinstance(k, int) and k >= 1 else 1)
-    return (lambda s, a: np.asarray(model.predict(s, a), dtype=np.float64)[None]), 1
+        return model.member_predictions, (k if isinstance(k, int) and k >= 1 else 1), None
+    return (lambda s, a: np.asarray(model.predict(s, a), dtype=np.float64)[None]), 1, None
 
 
 class ModelRollout:
@@ -232,25 +249,64 @@ class ModelRollout:
     def __init__(self, model: Predictor, task: TaskSpec) -> None:
         self.model = model
         self.task = task
-        self._fn, self.members = _member_fn(model)
+        self._fn, self.members, self._member_fns = _member_fn(model)
         self._obs_low = task.obs_low.astype(np.float64)
         self._obs_high = task.obs_high.astype(np.float64)
 
     def step(
-        self, s: FloatArray, a: FloatArray, member: NDArray[np.intp] | None
+        self,
+        s: FloatArray,
+        a: FloatArray,
+        member: NDArray[np.intp] | None,
+        *,
+        disagreement: bool = True,
     ) -> tuple[FloatArray, FloatArray]:
         """Next states (N, d_s) and disagreement (N,) (zeros for a single model) for actions
         ``a`` already inside the bounds. Non-finite predictions are not checked here (they
-        propagate into the returns, which :func:`planned_returns` checks once)."""
+        propagate into the returns, which :func:`planned_returns` checks once).
+
+        With ``member`` and ``disagreement=False`` a compiled ensemble runs each member on its
+        own candidates only (one member's cost per candidate instead of K) and the returned
+        disagreement is zeros; the next states are the same."""
+        if member is not None and not disagreement and self._member_fns is not None:
+            nxt = self._assigned(s, a, np.asarray(member))
+            if nxt is not None:
+                return self._clip(nxt), np.zeros(s.shape[0])
         preds = self._fn(s, a)
         if self.members > 1:
             spread = np.linalg.norm(preds.std(axis=0), axis=1)
             nxt = preds.mean(axis=0) if member is None else preds[member, np.arange(s.shape[0])]
         else:
             nxt, spread = preds[0], np.zeros(s.shape[0])
+        return self._clip(nxt), spread
+
+    def _assigned(
+        self, s: FloatArray, a: FloatArray, member: NDArray[np.intp]
+    ) -> FloatArray | None:
+        """``f_{member[i]}(s_i, a_i)`` (N, d_s): the rows grouped by member, one call each;
+        None for anything but N integers in ``0..K-1`` (left to the full computation)."""
+        fns = self._member_fns
+        assert fns is not None
+        if len(fns) == 1:
+            return fns[0](s, a)
+        if member.shape != (s.shape[0],) or member.dtype.kind not in "iu":
+            return None
+        order = np.argsort(member, kind="stable")
+        bounds = np.searchsorted(member[order], np.arange(len(fns) + 1))
+        if bounds[0] != 0 or bounds[-1] != s.shape[0]:
+            return None
+        s_o, a_o = s[order], a[order]
+        out = np.empty_like(s, dtype=np.float64)
+        for k, fn in enumerate(fns):
+            lo, hi = int(bounds[k]), int(bounds[k + 1])
+            if hi > lo:
+                out[order[lo:hi]] = fn(s_o[lo:hi], a_o[lo:hi])
+        return out
+
+    def _clip(self, nxt: FloatArray) -> FloatArray:
         if self.task.clip_state is not None:
-            return np.asarray(self.task.clip_state(nxt), dtype=np.float64), spread
-        return np.minimum(np.maximum(nxt, self._obs_low), self._obs_high), spread
+            return np.asarray(self.task.clip_state(nxt), dtype=np.float64)
+        return np.minimum(np.maximum(nxt, self._obs_low), self._obs_high)
 
 
 def planned_returns(
@@ -274,7 +330,7 @@ def planned_returns(
     weight = 1.0
     for t in range(horizon):
         a = actions[:, t]
-        nxt, spread = rollout.step(s, a, member)
+        nxt, spread = rollout.step(s, a, member, disagreement=bool(disagreement_penalty))
         term = task.terminated(nxt)
         r = task.reward(s, a, nxt, term)
         if disagreement_penalty:
