@@ -29,8 +29,9 @@ dataset, :func:`run_transfer`
 6. writes, to ``out``: ``synthetic.npz`` (all synthetic target triplets, in normalized target
    units, with the target normalizer), ``mappings/<source>/`` (the GAAN's,
    :func:`~frugalrl.transfer.save_mapping`) and ``mappings/<method>-<source>/`` (the structured
-   and GW mappings, :func:`~frugalrl.transfer.io.save_structured_mapping`), ``model/`` — the recommended model refitted on the training and validation
-   rows (plus its synthetic rows), as a self-contained bundle with its normalizer
+   and GW mappings, :func:`~frugalrl.transfer.io.save_structured_mapping`), ``model/`` — the
+   recommended model refitted on the training and validation rows (plus its synthetic rows), as
+   a self-contained bundle with its normalizer
    (:func:`~frugalrl.transfer.save_predictor`; ``load_predictor`` / ``ModelEnv.load`` read it)
    — and a report: ``results.json``, ``summary.md`` and ``errors.png``.
 
