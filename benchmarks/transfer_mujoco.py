@@ -39,6 +39,7 @@ import torch
 
 from frugalrl.data.collect import random_exploration_triplets
 from frugalrl.data.types import Triplets
+from frugalrl.experiments.transfer_physics_shift import median_error
 from frugalrl.models import PersistencePredictor, PredictorSpec, fit_linear_model, fit_predictor
 from frugalrl.transfer import fit_finetuned, fit_pooled, fit_source_correction
 
@@ -70,11 +71,6 @@ def box_rows(env: gym.Env[Any, Any], n: int, rng: np.random.Generator) -> Triple
         inner.set_state(obs[i, :2], obs[i, 2:])
         nxt[i] = inner.step(acts[i].astype(np.float32))[0]
     return Triplets(obs, acts, nxt)
-
-
-def _median_error(model: Any, test: Triplets) -> float:
-    pred = model.predict(test.obs, test.acts)
-    return float(np.median(np.linalg.norm(pred - test.next_obs, axis=1)))
 
 
 def main() -> None:
@@ -125,7 +121,7 @@ def main() -> None:
                     "seed": seed,
                     "model": name,
                     **{
-                        f"{k}_median_error": round(_median_error(model, t), 5)
+                        f"{k}_median_error": round(median_error(model, t), 5)
                         for k, t in tests.items()
                     },
                 }

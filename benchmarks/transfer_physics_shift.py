@@ -23,8 +23,7 @@ import numpy as np
 import torch
 
 from frugalrl.data.collect import random_exploration_triplets
-from frugalrl.data.types import Triplets
-from frugalrl.experiments.transfer_physics_shift import uniform_box_rows
+from frugalrl.experiments.transfer_physics_shift import median_error, uniform_box_rows
 from frugalrl.models import (
     PersistencePredictor,
     PredictorSpec,
@@ -32,11 +31,6 @@ from frugalrl.models import (
     fit_predictor,
 )
 from frugalrl.transfer import fit_pooled, fit_source_correction
-
-
-def _median_error(model: object, test: Triplets) -> float:
-    pred = model.predict(test.obs, test.acts)  # type: ignore[attr-defined]
-    return float(np.median(np.linalg.norm(pred - test.next_obs, axis=1)))
 
 
 def main() -> None:
@@ -74,7 +68,7 @@ def main() -> None:
                         "L": size,
                         "seed": a.seed,
                         "model": name,
-                        "median_error": round(_median_error(model, test), 4),
+                        "median_error": round(median_error(model, test), 4),
                     }
                 ),
                 flush=True,
