@@ -35,8 +35,6 @@ def test_markdown_prose() -> None:
 
 
 def test_summary_md_shows_measured_as_lines(tmp_path: Path) -> None:
-    from dataclasses import replace
-
     from frugalrl.experiments import get_experiment
     from frugalrl.experiments.base import Outcome
     from frugalrl.experiments.config import resolve_config
@@ -45,6 +43,6 @@ def test_summary_md_shows_measured_as_lines(tmp_path: Path) -> None:
     exp = get_experiment("selftest")
     outcome = Outcome(results={}, measured="One thing. Another thing.")
     config = resolve_config(exp.config_cls)
-    write_outcome(replace(exp), config, outcome, tmp_path, {"preset": "full", "seeds": [0]})
+    write_outcome(exp, config, outcome, tmp_path, {"preset": "full", "seeds": [0]})
     summary = (tmp_path / "summary.md").read_text(encoding="utf-8")
     assert "- One thing.\n- Another thing." in summary

@@ -274,30 +274,19 @@ def test_girl_on_the_sphere_is_the_null_vector_of_the_gradient() -> None:
 
 def test_bad_baseline_arguments_are_parameter_errors() -> None:
     train = _rows(4, 10)
+    data = {
+        "states": train.obs,
+        "actions": train.acts,
+        "next_states": train.next_obs,
+        "ends": None,
+        "reward_features": _squares(),
+        "policy_features": _affine,
+        "signed": True,
+    }
     with pytest.raises(ParameterError, match="unknown baseline 'foo'"):
-        baseline_arms(
-            ["foo"],
-            states=train.obs,
-            actions=train.acts,
-            next_states=train.next_obs,
-            ends=None,
-            reward_features=_squares(),
-            policy_features=_affine,
-            signed=True,
-            gamma=GAMMA,
-        )
+        baseline_arms(["foo"], gamma=GAMMA, **data)
     with pytest.raises(ParameterError, match=r"\[0, 1\)"):
-        baseline_arms(
-            ["maxent"],
-            states=train.obs,
-            actions=train.acts,
-            next_states=train.next_obs,
-            ends=None,
-            reward_features=_squares(),
-            policy_features=_affine,
-            signed=True,
-            gamma=1.0,
-        )
+        baseline_arms(["maxent"], gamma=1.0, **data)
 
 
 CONFIG = """
