@@ -109,7 +109,8 @@ def test_sample_efficiency_unit_runs_the_step_size_grid() -> None:
 def test_step_size_study_chooses_on_train_and_reports_on_test() -> None:
     from frugalrl.experiments.irl_sample_efficiency import (
         SampleEfficiencyConfig,
-        _step_size_study,
+        _step_size_stats,
+        _step_size_text,
     )
 
     cfg = SampleEfficiencyConfig(
@@ -136,7 +137,8 @@ def test_step_size_study_chooses_on_train_and_reports_on_test() -> None:
                 "samples": samples,
                 "grid_eta": np.stack([slow if split == "train" else fast, never]),
             }
-    study, rows, text = _step_size_study(cfg, results, eta_e)
+    study, rows = _step_size_stats(cfg, results, eta_e)
+    text = _step_size_text(cfg, study)
     assert study["chosen"]["irl"]["learning_rate"] == 1.0
     assert study["chosen"]["real_H2"]["learning_rate"] == 0.1
     # Held-out: both arms reach at 100 samples with their chosen step sizes: ratio 1.
@@ -146,12 +148,10 @@ def test_step_size_study_chooses_on_train_and_reports_on_test() -> None:
 
 
 def test_aggregate_labels_small_runs_indicative_and_compares_to_the_best_baseline() -> None:
-    from frugalrl.experiments.irl_baselines import _aggregate
-
     over = {"methods": ["sample_aware", "bc", "girl"], "cases": ["scalar"]}
     results = {f"case=scalar/seed={s}": _unit("scalar", s, **over) for s in (0, 1)}
     cfg = resolve_config(BaselinesConfig, overrides={**_SMALL, **over})
-    out = _aggregate(cfg, results)
+    out = get_experiment("irl-baselines").aggregate(cfg, results)
     assert out.measured.startswith("INDICATIVE ONLY")
     header, rows = out.tables["comparison"]
     assert len(rows) == 3 and header[0] == "case"

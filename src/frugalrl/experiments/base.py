@@ -5,8 +5,14 @@ unit to another process (or a Ray worker) by name:
 
 - ``units(config, seeds) -> list[Unit]``: the independent pieces of work (seed × setting);
 - ``run_unit(config, unit, ctx) -> dict``: one piece; returns JSON-able values and numpy arrays;
-- ``aggregate(config, results, out_dir) -> Outcome``: curves with confidence intervals, tables,
+- ``aggregate(config, results) -> Outcome``: curves with confidence intervals, tables,
   figures and the sentence that sets the measured outcome beside the thesis's claim.
+
+An aggregation is three pure steps, bundled by :class:`Aggregation`:
+``summarize(config, results) -> S`` (the statistics, a frozen dataclass of the module),
+``decide(config, S) -> Verdict`` (calls the module's named verdict function, whose docstring
+states the rule) and ``render(config, S, verdict) -> Outcome`` (figures, tables and prose, which
+decides nothing). Each step can be called and tested on its own.
 """
 
 from __future__ import annotations
@@ -15,14 +21,16 @@ import re
 import zlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Generic, Literal, TypeVar
 
 import numpy as np
 
 from frugalrl.errors import ConfigError
+from frugalrl.experiments.verdicts import Verdict
 
 __all__ = [
     "PRESETS",
+    "Aggregation",
     "Experiment",
     "Outcome",
     "Preset",
@@ -130,6 +138,31 @@ class Outcome:
     def verdict(self, preset: Preset) -> str:
         """The verdict of this outcome in a run with ``preset`` (:func:`verdict_label`)."""
         return verdict_label(self.reproduced, preset)
+
+
+ConfigT = TypeVar("ConfigT")
+StatsT = TypeVar("StatsT")
+VerdictT = TypeVar("VerdictT", bound=Verdict)
+
+
+@dataclass(frozen=True)
+class Aggregation(Generic[ConfigT, StatsT, VerdictT]):
+    """An experiment's aggregation as three pure steps; calling it runs them in order.
+
+    ``render(config, stats, decide(config, stats))`` with ``stats = summarize(config, results)``.
+    """
+
+    summarize: Callable[[ConfigT, Mapping[str, UnitResult]], StatsT]
+    """Unit results → the statistics the verdict and the rendering use (no figures, no prose)."""
+    decide: Callable[[ConfigT, StatsT], VerdictT]
+    """Statistics → the verdict (a :class:`Verdict` or a module's subclass of it), through the
+    module's named verdict function."""
+    render: Callable[[ConfigT, StatsT, VerdictT], Outcome]
+    """Statistics and verdict → figures, tables, key numbers and prose; decides nothing."""
+
+    def __call__(self, config: ConfigT, results: Mapping[str, UnitResult]) -> Outcome:
+        stats = self.summarize(config, results)
+        return self.render(config, stats, self.decide(config, stats))
 
 
 @dataclass(frozen=True)

@@ -71,7 +71,15 @@ from frugalrl.config import Count, PositiveFloat, Rows
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.stats import CurveStats, seed_ci, seed_ci_label
-from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.base import (
+    Aggregation,
+    Experiment,
+    Outcome,
+    Unit,
+    UnitContext,
+    UnitResult,
+    register,
+)
 from frugalrl.experiments.transfer_common import settings_note
 from frugalrl.experiments.verdicts import Verdict
 
@@ -359,7 +367,170 @@ def control_budget_verdict(stats: ControlBudgetStats) -> ControlBudgetVerdict:
 
 
 # --------------------------------------------------------------------------------------------
-# aggregation and rendering
+# aggregation: summarize, decide, render
+
+
+@dataclass(frozen=True)
+class ControlBudgetSummary:
+    """What :func:`summarize` computes from the unit results: the statistics the verdict and the
+    rendering use."""
+
+    arms: list[str]
+    """The configured arms that have results, in :attr:`ControlBudgetConfig.arms` order."""
+    n_seeds: int
+    """The fewest seeds of any (arm, L) group."""
+    objective: str
+    """The planning task's objective, as the first unit recorded it."""
+    success: Mapping[str, dict[int, CI]]
+    """Arm → real transitions used → real success (mean over seeds, 95 % bootstrap CI)."""
+    success_per_seed: Mapping[str, dict[str, list[float]]]
+    """Arm → real transitions used (as a string) → the per-seed success rates."""
+    rows: Sequence[tuple[Any, ...]]
+    """The ``success`` table: one row per (arm, L) (seeds, episodes, successes, success with
+    its CI, median steps, mean return, median planning time)."""
+    curves: Mapping[str, CurveStats]
+    """Arm title → real success against real transitions, over the seeds that ran every L (the
+    arms that use real rows)."""
+    levels: Mapping[str, float]
+    """Arm title → its real success, for the arms that use no real rows (the ``simulator``)."""
+    real_sizes: list[int]
+    """The real-transition counts > 0 that have results (the figure's x ticks)."""
+    unit_seconds: Mapping[str, Any]
+    """Unit key → its run time in seconds."""
+
+    def verdict_stats(self) -> ControlBudgetStats:
+        """The numbers :func:`control_budget_verdict` decides on (the point success rates)."""
+        return ControlBudgetStats(
+            success={a: {n: c[0] for n, c in by.items()} for a, by in self.success.items()}
+        )
+
+
+def _group_row(arm: str, n_real: int, runs: Sequence[UnitResult], ci: CI) -> tuple[Any, ...]:
+    """The ``success`` table's row of one (arm, L) group."""
+    steps = [s for r in runs for s in r["steps"]]
+    return (
+        arm,
+        n_real,
+        len(runs),
+        sum(int(r["episodes"]) for r in runs),
+        sum(int(r["successes"]) for r in runs),
+        *ci,
+        float(np.median(steps)),
+        float(np.mean([r["mean_return"] for r in runs])),
+        float(np.median([r["plan_ms_median"] for r in runs])),
+    )
+
+
+def _success_curve(
+    arm: str, xs: Sequence[int], groups: Mapping[tuple[str, int], Sequence[UnitResult]]
+) -> CurveStats | None:
+    """``arm``'s success against real transitions ``xs`` over the seeds that ran every L (None:
+    no seed did)."""
+    by_seed: dict[int, dict[int, float]] = {}
+    for (a, _), runs in groups.items():
+        if a == arm:
+            for r in runs:
+                by_seed.setdefault(int(r["seed"]), {})[int(r["real_rows"])] = float(
+                    r["success_rate"]
+                )
+    complete = [by_seed[sd] for sd in sorted(by_seed) if len(by_seed[sd]) == len(xs)]
+    if not complete:
+        return None
+    return CurveStats.from_runs(
+        [np.asarray(xs, dtype=np.float64)] * len(complete),
+        [np.asarray([c[n] for n in xs]) for c in complete],
+        allow_single=True,
+        bounds=(0.0, 1.0),
+    )
+
+
+def summarize(
+    config: ControlBudgetConfig, results: Mapping[str, UnitResult]
+) -> ControlBudgetSummary:
+    """Real success per (arm, L) over seeds with its CI, the table rows and the curves."""
+    groups: dict[tuple[str, int], list[UnitResult]] = {}
+    for r in results.values():
+        groups.setdefault((str(r["arm"]), int(r["L"])), []).append(r)
+    arms: list[str] = [a for a in config.arms if any(k[0] == a for k in groups)]
+    success: dict[str, dict[int, CI]] = {}
+    per_seed: dict[str, dict[str, list[float]]] = {}
+    rows: list[tuple[Any, ...]] = []
+    for arm in arms:
+        success[arm] = {}
+        per_seed[arm] = {}
+        for L in sorted(n for a, n in groups if a == arm):
+            runs = groups[(arm, L)]
+            rates = [float(r["success_rate"]) for r in runs]
+            n_real = int(runs[0]["real_rows"])
+            ci = seed_ci(rates)
+            success[arm][n_real] = ci
+            per_seed[arm][str(n_real)] = rates
+            rows.append(_group_row(arm, n_real, runs, ci))
+    curves: dict[str, CurveStats] = {}
+    levels: dict[str, float] = {}
+    for arm in arms:
+        xs = sorted(success[arm])
+        if xs == [0]:  # the simulator alone: no real rows, a level line on a log axis
+            levels[ARM_TITLES[arm]] = success[arm][0][0]
+            continue
+        curve = _success_curve(arm, xs, groups)
+        if curve is not None:
+            curves[ARM_TITLES[arm]] = curve
+    return ControlBudgetSummary(
+        arms=arms,
+        n_seeds=min(len(v) for v in groups.values()),
+        objective=next(iter(results.values()))["objective"],
+        success=success,
+        success_per_seed=per_seed,
+        rows=rows,
+        curves=curves,
+        levels=levels,
+        real_sizes=sorted({n for by in success.values() for n in by if n > 0}),
+        unit_seconds={k: r.get("seconds") for k, r in results.items()},
+    )
+
+
+def decide(config: ControlBudgetConfig, summary: ControlBudgetSummary) -> ControlBudgetVerdict:
+    """:func:`control_budget_verdict` on the summary's success rates."""
+    return control_budget_verdict(summary.verdict_stats())
+
+
+_MEASURED = (
+    "Fewest real transitions to ≥ {reach} real success: {fewest_any}{fewest_any_simulator}; "
+    "{fewest_target_only}; real-env DDPG ≈ {ddpg} (the tl-control record).\n"
+    "Real success over {n_seeds} seed(s) × {episodes} episode(s) [{ci_label}]: {per_arm}. "
+    "Aim {aim}: {reason}."
+)
+"""The measured prose; :func:`render` fills it."""
+
+_SIMULATOR_FIRST = " — a simulator arm (extra information)"
+"""Appended to the fewest-transitions arm when it uses a simulator."""
+
+_NOTES = (
+    "Real success is the fraction of real MountainCarContinuous-v0 episodes (at most 999 "
+    "steps) that reach the goal, over {n_seeds} seed(s) × {episodes} episode(s); "
+    "intervals are 95 % percentile-bootstrap CIs over the per-seed rates. The simulator arms "
+    "use MountainCarSim with engine power {sim_power} (the real env's is 0.0015): "
+    "information beyond the real rows, so the verdict reports target-only arms apart. The "
+    "planner is CEM, horizon {horizon}, {samples} samples × {iterations} iterations; the "
+    "objective is `{objective}`. The DDPG reference (≈ {ddpg} real transitions to 90 %) is the "
+    "tl-control record's, a documented constant (module docstring), not part of the verdict."
+)
+"""The notes; :func:`render` fills them (after the settings caveat, if any)."""
+
+_TABLE_HEADER = (
+    "arm",
+    "real_transitions",
+    "seeds",
+    "episodes",
+    "successes",
+    "success",
+    "lo",
+    "hi",
+    "median_steps",
+    "mean_return",
+    "plan_ms_median",
+)
 
 
 def _fmt_ci(c: CI) -> str:
@@ -375,108 +546,51 @@ def _reach_text(hit: tuple[str, int, float] | None, group: str) -> str:
     return f"{group}: {arm} from {n} real transitions ({_pct(p)})"
 
 
-def _aggregate(config: ControlBudgetConfig, results: Mapping[str, UnitResult]) -> Outcome:
-    groups: dict[tuple[str, int], list[UnitResult]] = {}
-    for r in results.values():
-        groups.setdefault((str(r["arm"]), int(r["L"])), []).append(r)
-    arms = [a for a in config.arms if any(k[0] == a for k in groups)]
-    n_seeds = min(len(v) for v in groups.values())
-    success: dict[str, dict[int, CI]] = {}
-    per_seed: dict[str, dict[str, list[float]]] = {}
-    rows: list[tuple[Any, ...]] = []
-    objective = next(iter(results.values()))["objective"]
-    for arm in arms:
-        success[arm] = {}
-        per_seed[arm] = {}
-        for L in sorted(n for a, n in groups if a == arm):
-            runs = groups[(arm, L)]
-            rates = [float(r["success_rate"]) for r in runs]
-            n_real = int(runs[0]["real_rows"])
-            ci = seed_ci(rates)
-            success[arm][n_real] = ci
-            per_seed[arm][str(n_real)] = rates
-            steps = [s for r in runs for s in r["steps"]]
-            rows.append(
-                (
-                    arm,
-                    n_real,
-                    len(runs),
-                    sum(int(r["episodes"]) for r in runs),
-                    sum(int(r["successes"]) for r in runs),
-                    *ci,
-                    float(np.median(steps)),
-                    float(np.mean([r["mean_return"] for r in runs])),
-                    float(np.median([r["plan_ms_median"] for r in runs])),
-                )
-            )
-    decision = control_budget_verdict(
-        ControlBudgetStats(
-            success={a: {n: c[0] for n, c in by.items()} for a, by in success.items()}
-        )
+def _arm_success_text(arm: str, by_n: Mapping[int, CI]) -> str:
+    """One arm's real success at every real-transition count, for the measured prose."""
+    return f"{arm}: " + ", ".join(f"{n} rows {_fmt_ci(c)}" for n, c in sorted(by_n.items()))
+
+
+def _measured(
+    config: ControlBudgetConfig, summary: ControlBudgetSummary, verdict: ControlBudgetVerdict
+) -> str:
+    """The measured prose: the fewest-transitions arms first, then every arm's success."""
+    fewest = verdict.fewest_to_90
+    return _MEASURED.format(
+        reach=_pct(REACH_SUCCESS),
+        fewest_any=_reach_text(fewest, "any arm"),
+        fewest_any_simulator=_SIMULATOR_FIRST if fewest and fewest[0] in SIMULATOR_ARMS else "",
+        fewest_target_only=_reach_text(verdict.fewest_to_90_target_only, "target only"),
+        ddpg=f"{DDPG_TRANSITIONS_TO_90:,}".replace(",", " "),
+        n_seeds=summary.n_seeds,
+        episodes=config.episodes,
+        ci_label=seed_ci_label(summary.n_seeds) if summary.n_seeds > 1 else "one seed: no CI",
+        per_arm="; ".join(_arm_success_text(arm, summary.success[arm]) for arm in summary.arms),
+        aim="met" if verdict.aim_met else "not met",
+        reason=verdict.reason,
     )
-    first = (
-        f"Fewest real transitions to ≥ {_pct(REACH_SUCCESS)} real success: "
-        f"{_reach_text(decision.fewest_to_90, 'any arm')}"
-        + (
-            " — a simulator arm (extra information)"
-            if decision.fewest_to_90 and decision.fewest_to_90[0] in SIMULATOR_ARMS
-            else ""
-        )
-        + f"; {_reach_text(decision.fewest_to_90_target_only, 'target only')}; real-env DDPG "
-        f"≈ {DDPG_TRANSITIONS_TO_90:,} (the tl-control record)".replace(",", " ")
-        + "."
-    )
-    label = seed_ci_label(n_seeds) if n_seeds > 1 else "one seed: no CI"
-    per_arm = "; ".join(
-        f"{arm}: " + ", ".join(f"{n} rows {_fmt_ci(c)}" for n, c in sorted(success[arm].items()))
-        for arm in arms
-    )
-    measured = (
-        first
-        + f"\nReal success over {n_seeds} seed(s) × {config.episodes} episode(s) [{label}]: "
-        + per_arm
-        + f". Aim {'met' if decision.aim_met else 'not met'}: {decision.reason}."
-    )
-    curves: dict[str, CurveStats] = {}
-    hlines: dict[str, float] = {}
-    for arm in arms:
-        xs = sorted(success[arm])
-        if xs == [0]:  # the simulator alone: no real rows, a level line on a log axis
-            hlines[ARM_TITLES[arm]] = success[arm][0][0]
-            continue
-        by_seed: dict[int, dict[int, float]] = {}
-        for (a, _), runs in groups.items():
-            if a == arm:
-                for r in runs:
-                    by_seed.setdefault(int(r["seed"]), {})[int(r["real_rows"])] = float(
-                        r["success_rate"]
-                    )
-        complete = [by_seed[sd] for sd in sorted(by_seed) if len(by_seed[sd]) == len(xs)]
-        if complete:
-            curves[ARM_TITLES[arm]] = CurveStats.from_runs(
-                [np.asarray(xs, dtype=np.float64)] * len(complete),
-                [np.asarray([c[n] for n in xs]) for c in complete],
-                allow_single=True,
-                bounds=(0.0, 1.0),
-            )
+
+
+def _figure(summary: ControlBudgetSummary) -> Any:
+    """Real success against real transitions (log x), with the DDPG reference."""
+    from matplotlib.ticker import NullFormatter
+
+    levels = dict(summary.levels)
     fig = band_figure(
         [
             (
-                f"{ENV_ID}\nplans on {objective.removeprefix(ENV_ID + ' ')}",
-                curves,
+                f"{ENV_ID}\nplans on {summary.objective.removeprefix(ENV_ID + ' ')}",
+                dict(summary.curves),
                 "real transitions",
                 "real success",
             )
         ],
-        hlines=[hlines],
+        hlines=[levels],
         suptitle="MPC: real success vs real transitions (log x)",
     )
-    sizes = sorted({n for by in success.values() for n in by if n > 0})
     for ax in getattr(fig, "axes", []):
-        from matplotlib.ticker import NullFormatter
-
         for line in ax.get_lines():
-            if line.get_label() not in hlines:
+            if line.get_label() not in levels:
                 line.set_marker("o")  # one L is a single point
         ax.axvline(
             DDPG_TRANSITIONS_TO_90,
@@ -486,88 +600,87 @@ def _aggregate(config: ControlBudgetConfig, results: Mapping[str, UnitResult]) -
             label=f"real-env DDPG to 90 % (≈ {DDPG_TRANSITIONS_TO_90}, tl-control)",
         )
         ax.set_xscale("log")
-        ticks = [*sizes, DDPG_TRANSITIONS_TO_90]
+        ticks = [*summary.real_sizes, DDPG_TRANSITIONS_TO_90]
         ax.set_xticks(ticks, [str(t) for t in ticks])
         ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_ylim(-0.05, 1.05)
         ax.legend(fontsize=7, loc="center right")
+    return fig
+
+
+def _hit_list(hit: tuple[str, int, float] | None, n: int) -> list[Any] | None:
+    """The first ``n`` entries of a fewest-transitions hit as a list (None: no hit)."""
+    return None if hit is None else list(hit[:n])
+
+
+def _key_numbers(summary: ControlBudgetSummary, verdict: ControlBudgetVerdict) -> dict[str, Any]:
+    """Success at 0, 20, 50 and the largest L per arm, the fewest-transitions arms, the aim."""
     key_numbers: dict[str, Any] = {}
-    for arm in arms:
-        for n, c in sorted(success[arm].items()):
-            if n in (0, 20, 50, max(sizes, default=0)):
+    shown = (0, 20, 50, max(summary.real_sizes, default=0))
+    for arm in summary.arms:
+        for n, c in sorted(summary.success[arm].items()):
+            if n in shown:
                 key_numbers[f"{arm}: real success from {n} rows"] = round(c[0], 3)
-    key_numbers["fewest real transitions to 90 % (any arm)"] = (
-        None if decision.fewest_to_90 is None else list(decision.fewest_to_90[:2])
+    key_numbers["fewest real transitions to 90 % (any arm)"] = _hit_list(verdict.fewest_to_90, 2)
+    key_numbers["fewest real transitions to 90 % (target only)"] = _hit_list(
+        verdict.fewest_to_90_target_only, 2
     )
-    key_numbers["fewest real transitions to 90 % (target only)"] = (
-        None
-        if decision.fewest_to_90_target_only is None
-        else list(decision.fewest_to_90_target_only[:2])
-    )
-    key_numbers["target-only arm meets ≥ 95 % from ≤ 50"] = decision.checks["target_only_meets"]
-    key_numbers["simulator arm meets ≥ 95 % from ≤ 50"] = decision.checks["simulator_arm_meets"]
-    notes = (
-        "Real success is the fraction of real MountainCarContinuous-v0 episodes (at most 999 "
-        f"steps) that reach the goal, over {n_seeds} seed(s) × {config.episodes} episode(s); "
-        "intervals are 95 % percentile-bootstrap CIs over the per-seed rates. The simulator arms "
-        f"use MountainCarSim with engine power {config.sim_power} (the real env's is 0.0015): "
-        "information beyond the real rows, so the verdict reports target-only arms apart. The "
-        f"planner is CEM, horizon {config.horizon}, {config.samples} samples × "
-        f"{config.iterations} iterations; the objective is `{objective}`. The DDPG reference "
-        f"(≈ {DDPG_TRANSITIONS_TO_90} real transitions to 90 %) is the tl-control record's, a "
-        "documented constant (module docstring), not part of the verdict."
+    key_numbers["target-only arm meets ≥ 95 % from ≤ 50"] = verdict.checks["target_only_meets"]
+    key_numbers["simulator arm meets ≥ 95 % from ≤ 50"] = verdict.checks["simulator_arm_meets"]
+    return key_numbers
+
+
+def _results(
+    config: ControlBudgetConfig, summary: ControlBudgetSummary, verdict: ControlBudgetVerdict
+) -> dict[str, Any]:
+    """``results.json``'s key results."""
+    return {
+        "env": ENV_ID,
+        "arms": summary.arms,
+        "real_sizes": [int(L) for L in config.real_sizes],
+        "objective": summary.objective,
+        "sim_power": config.sim_power,
+        "episodes_per_unit": config.episodes,
+        "success": {
+            arm: {str(n): list(c) for n, c in sorted(by.items())}
+            for arm, by in summary.success.items()
+        },
+        "success_per_seed": dict(summary.success_per_seed),
+        "meets_aim_at": dict(verdict.meets),
+        "fewest_to_90": _hit_list(verdict.fewest_to_90, 3),
+        "fewest_to_90_target_only": _hit_list(verdict.fewest_to_90_target_only, 3),
+        "target_only_meets_aim": verdict.checks["target_only_meets"],
+        "simulator_arm_meets_aim": verdict.checks["simulator_arm_meets"],
+        "aim_met": verdict.aim_met,
+        "ddpg_transitions_to_90_reference": DDPG_TRANSITIONS_TO_90,
+        "unit_seconds": dict(summary.unit_seconds),
+    }
+
+
+def render(
+    config: ControlBudgetConfig, summary: ControlBudgetSummary, verdict: ControlBudgetVerdict
+) -> Outcome:
+    """The success figure and table, key numbers, the measured prose and the notes."""
+    decision = verdict
+    notes = _NOTES.format(
+        n_seeds=summary.n_seeds,
+        episodes=config.episodes,
+        sim_power=config.sim_power,
+        horizon=config.horizon,
+        samples=config.samples,
+        iterations=config.iterations,
+        objective=summary.objective,
+        ddpg=DDPG_TRANSITIONS_TO_90,
     )
     caveat = settings_note(config)
-    if caveat:
-        notes = caveat + " " + notes
     return Outcome(
-        results={
-            "env": ENV_ID,
-            "arms": arms,
-            "real_sizes": [int(L) for L in config.real_sizes],
-            "objective": objective,
-            "sim_power": config.sim_power,
-            "episodes_per_unit": config.episodes,
-            "success": {
-                arm: {str(n): list(c) for n, c in sorted(by.items())} for arm, by in success.items()
-            },
-            "success_per_seed": per_seed,
-            "meets_aim_at": dict(decision.meets),
-            "fewest_to_90": None if decision.fewest_to_90 is None else list(decision.fewest_to_90),
-            "fewest_to_90_target_only": (
-                None
-                if decision.fewest_to_90_target_only is None
-                else list(decision.fewest_to_90_target_only)
-            ),
-            "target_only_meets_aim": decision.checks["target_only_meets"],
-            "simulator_arm_meets_aim": decision.checks["simulator_arm_meets"],
-            "aim_met": decision.aim_met,
-            "ddpg_transitions_to_90_reference": DDPG_TRANSITIONS_TO_90,
-            "unit_seconds": {k: r.get("seconds") for k, r in results.items()},
-        },
-        measured=measured,
-        figures={"control_budget": fig},
-        tables={
-            "success": (
-                (
-                    "arm",
-                    "real_transitions",
-                    "seeds",
-                    "episodes",
-                    "successes",
-                    "success",
-                    "lo",
-                    "hi",
-                    "median_steps",
-                    "mean_return",
-                    "plan_ms_median",
-                ),
-                rows,
-            )
-        },
-        key_numbers=key_numbers,
-        reproduced=None,
-        notes=notes,
+        results=_results(config, summary, decision),
+        measured=_measured(config, summary, decision),
+        figures={"control_budget": _figure(summary)},
+        tables={"success": (_TABLE_HEADER, list(summary.rows))},
+        key_numbers=_key_numbers(summary, decision),
+        reproduced=decision.reproduced,
+        notes=caveat + " " + notes if caveat else notes,
     )
 
 
@@ -582,7 +695,7 @@ register(
         config_cls=ControlBudgetConfig,
         units=_units,
         run_unit=_run_unit,
-        aggregate=_aggregate,
+        aggregate=Aggregation(summarize, decide, render),
         quick={
             "real_sizes": (20,),
             "episodes": 1,

@@ -82,7 +82,15 @@ from frugalrl.envs.wrappers import RewardFunctionWrapper
 from frugalrl.errors import ConfigError, FrugalError
 from frugalrl.evaluation.returns import evaluate_policy
 from frugalrl.evaluation.stats import seed_ci_label
-from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.base import (
+    Aggregation,
+    Experiment,
+    Outcome,
+    Unit,
+    UnitContext,
+    UnitResult,
+    register,
+)
 from frugalrl.experiments.irl_common import fmt_samples, interval, select_runs
 from frugalrl.experiments.irl_mountaincar import (
     ClippedLinearPolicy,
@@ -1101,211 +1109,348 @@ def baselines_verdict(stats: BaselinesStats) -> Verdict:
     )
 
 
-def _aggregate(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> Outcome:
-    rows: list[tuple[Any, ...]] = []
-    per_case: dict[str, Any] = {}
-    sentences: list[str] = []
-    key_numbers: dict[str, Any] = {}
-    comparisons: dict[str, ComparisonVerdict] = {}
-    for case in config.cases:
-        runs = select_runs(results, case=case)
-        if not runs:
-            continue
-        methods = list(runs[0]["methods"])
-        reach = np.array([np.asarray(r["reach"]) for r in runs])  # (seeds, methods)
-        gap = np.array([np.asarray(r["final_gap"]) for r in runs])
-        wall = np.array([np.asarray(r["wall"]) for r in runs])
-        greedy = np.array([np.asarray(r["greedy_gain_error"]) for r in runs])
-        gam = np.array([np.asarray(r["gamma"]) for r in runs])
-        stats: dict[str, Any] = {}
-        for j, m in enumerate(methods):
-            col = reach[:, j]
-            n_reached = int(np.sum(np.isfinite(col)))
-            med = float(np.median(col))
-            g_m, g_lo, g_hi = _ci(list(gap[:, j]))
-            r_m, r_lo, r_hi = _ci(list(col))
-            w_m, _, _ = _ci(list(wall[:, j]))
-            stats[m] = {
-                "n_reached": n_reached,
-                "n_runs": int(col.size),
-                "median_samples": med,
-                "mean_samples_reached": r_m,
-                "samples_ci": [r_lo, r_hi],
-                "final_gap": g_m,
-                "final_gap_ci": [g_lo, g_hi],
-                "wall_s": w_m,
-                "median_greedy_gain_error": float(np.median(greedy[:, j])),
-                "median_gamma": float(np.nanmedian(gam[:, j]))
-                if np.any(np.isfinite(gam[:, j]))
-                else None,
-            }
-            rows.append(
-                (
-                    case,
-                    m,
-                    f"{n_reached}/{col.size}",
-                    med,
-                    r_m,
-                    r_lo,
-                    r_hi,
-                    g_m,
-                    g_lo,
-                    g_hi,
-                    w_m,
-                    stats[m]["median_greedy_gain_error"],
-                    stats[m]["median_gamma"],
-                )
-            )
-        # Sample-aware IRL vs the best baseline (every method but itself and the real reward).
-        sentence = ""
-        # The headline arm is the one a user can run: from demonstrations only where the case
-        # has it (issue 18); the oracle arm (the true expert's Q_x̄ and queries) is reported
-        # beside it, named as such.
-        sa_key = next(
-            (m for m in ("sample_aware_demos", "sample_aware_irl", "sample_aware") if m in methods),
-            None,
+@dataclass(frozen=True)
+class CaseSummary:
+    """One case's statistics over its seeds."""
+
+    n_runs: int
+    """Runs (seeds) of the case."""
+    stats: dict[str, Any]
+    """Method → its statistics (reach, samples, final gap, wall time, ...), with ``comparison``
+    when the case has a sample-aware arm; as written to ``results.json``."""
+    rows: Sequence[tuple[Any, ...]]
+    """The case's rows of the ``comparison`` table, one per method."""
+    fastest: str
+    """The method of fewest median samples (ties: the smaller final gap); the prose names it
+    when the case has no sample-aware arm."""
+    arm: str | None
+    """The headline sample-aware arm (demonstrations-only where the case has it); None: none."""
+    comparison: ComparisonVerdict | None
+    """The headline arm against the best baseline (:func:`comparison_verdict`); None: no arm."""
+    oracle_paired: tuple[int, int, int] | None
+    """Per-seed ``(fewer, equal, more)`` samples of the ORACLE arm than the best baseline, when
+    the headline arm is another one; else None."""
+
+
+@dataclass(frozen=True)
+class BaselinesSummary:
+    """What :func:`summarize` computes from the unit results: the statistics the verdict and the
+    rendering use."""
+
+    cases: Mapping[str, CaseSummary]
+    """Case → its statistics (cases with runs only, in the config's order)."""
+    indicative: bool
+    """Fewer than 10 seeds in some case or budgets below the defaults (e.g. ``--quick``)."""
+
+    def verdict_stats(self) -> BaselinesStats:
+        """The per-case comparisons :func:`baselines_verdict` decides on."""
+        return BaselinesStats(
+            comparisons={c: s.comparison for c, s in self.cases.items() if s.comparison is not None}
         )
-        if sa_key is not None:
-            base = [m for m in methods if not m.startswith("sample_aware") and m != "real_reward"]
-            per_seed = {m: reach[:, j] for j, m in enumerate(methods)}
-            comparison = comparison_verdict(
-                ComparisonStats(
-                    sample_aware_median_samples=stats[sa_key]["median_samples"],
-                    baselines={
-                        m: (stats[m]["median_samples"], stats[m]["final_gap"]) for m in base
-                    },
-                    paired={m: paired_counts(per_seed[sa_key], per_seed[m]) for m in base},
-                )
-            )
-            comparisons[case] = comparison
-            best, ratio, verdict = comparison.best_baseline, comparison.ratio, comparison.label
-            sa, bb = stats[sa_key]["median_samples"], stats[best]["median_samples"]
-            stats["comparison"] = {
-                "arm": sa_key,
-                "best_baseline": best,
-                "ratio": ratio,
-                "verdict": verdict,
-                "paired_fewer_equal_more": list(comparison.paired or ()),
-            }
-            if math.isfinite(ratio) and ratio > 1:
-                how = f" ({ratio:.3g}× fewer samples for sample-aware IRL)"
-            elif math.isfinite(ratio) and 0 < ratio < 1:
-                how = f" ({1 / ratio:.3g}× fewer samples for the baseline)"
-            else:
-                how = ""
-            oracle = ""
-            if sa_key != "sample_aware" and "sample_aware" in methods:
-                d = stats["sample_aware"]
-                fewer, _, more = paired_counts(per_seed["sample_aware"], per_seed[best])
-                oracle = (
-                    f"; the ORACLE arm (the true expert's Q_x̄ and queries) "
-                    f"{fmt_samples(d['median_samples'])} ({d['n_reached']}/{len(runs)} reach; "
-                    f"fewer samples than {METHOD_LABELS[best]} in {fewer}/{len(runs)} seeds, "
-                    f"more in {more}/{len(runs)})"
-                )
-            mc_irl = ""
-            irl_runs = [r["irl.mountaincar"] for r in runs if "irl.mountaincar" in r]
-            if irl_runs:
-                n_flag = sum(bool(x["validation_flagged"]) for x in irl_runs)
-                g_med = float(np.median([x["gamma"] for x in irl_runs]))
-                w2 = [x["validation_w2_relative"] for x in irl_runs]
-                w2_med = float(np.median([v for v in w2 if v is not None] or [math.nan]))
-                stats[sa_key]["irl"] = {
-                    "median_gamma_star": g_med,
-                    "flagged": n_flag,
-                    "n": len(irl_runs),
-                    "median_validation_w2_relative": w2_med,
-                    "theta_star": [x["theta"] for x in irl_runs],
-                    "imitated_weights": [x["imitated_weights"] for x in irl_runs],
-                }
-                mc_irl = (
-                    f"; γ* median {g_med:.3g}, validation (REINFORCE policy on r_θ* vs the "
-                    f"expert, W₂ on D_IRL, median {w2_med:.1%} of the expert's mean |a|) "
-                    + (f"FLAGGED in {n_flag}/{len(irl_runs)} runs" if n_flag else "passed")
-                )
-                key_numbers[f"{case}: sample-aware IRL validation flagged"] = (
-                    f"{n_flag}/{len(irl_runs)}"
-                )
-            arm = {
-                "sample_aware_demos": "sample-aware IRL from demonstrations only",
-                "sample_aware_irl": "sample-aware IRL (from demonstrations)",
-                "sample_aware": "sample-aware IRL (ORACLE: the true expert's Q_x̄ and queries)",
-            }[sa_key]
-            sentence = (
-                f"{case}: {arm} {fmt_samples(sa)} samples (median; "
-                f"{stats[sa_key]['n_reached']}/{len(runs)} reach){mc_irl} vs best "
-                f"baseline {METHOD_LABELS[best]} {fmt_samples(bb)} "
-                f"({stats[best]['n_reached']}/{len(runs)}) → {verdict}{how}{oracle}"
-            )
-            key_numbers[f"{case}: best-baseline/sample-aware median samples"] = (
-                "∞" if ratio == math.inf else _fmt(ratio)
-            )
-        else:
-            best = min(methods, key=lambda m: (stats[m]["median_samples"], stats[m]["final_gap"]))
-            sentence = (
-                f"{case}: fastest to the target {METHOD_LABELS[best]} "
-                f"({fmt_samples(stats[best]['median_samples'])} samples median)"
-            )
-        sentences.append(sentence)
-        per_case[case] = stats
-    overall = baselines_verdict(BaselinesStats(comparisons=comparisons))
-    wins = [c for c in per_case if overall.checks.get(c)]
-    n_runs = [len(select_runs(results, case=c)) for c in per_case]
+
+
+_ARMS = ("sample_aware_demos", "sample_aware_irl", "sample_aware")
+"""Candidate headline arms, in order of preference: the one a user can run, from
+demonstrations only, where the case has it (issue 18)."""
+
+
+def _method_stats(arrays: Mapping[str, np.ndarray[Any, Any]], j: int) -> dict[str, Any]:
+    """Statistics of the ``j``-th method over the case's runs, from the (seeds, methods)
+    ``arrays`` of the unit results (``reach``, ``final_gap``, ``wall``, ...)."""
+    col = arrays["reach"][:, j]
+    gam = arrays["gamma"][:, j]
+    g_m, g_lo, g_hi = _ci(list(arrays["final_gap"][:, j]))
+    r_m, r_lo, r_hi = _ci(list(col))
+    w_m, _, _ = _ci(list(arrays["wall"][:, j]))
+    return {
+        "n_reached": int(np.sum(np.isfinite(col))),
+        "n_runs": int(col.size),
+        "median_samples": float(np.median(col)),
+        "mean_samples_reached": r_m,
+        "samples_ci": [r_lo, r_hi],
+        "final_gap": g_m,
+        "final_gap_ci": [g_lo, g_hi],
+        "wall_s": w_m,
+        "median_greedy_gain_error": float(np.median(arrays["greedy_gain_error"][:, j])),
+        "median_gamma": float(np.nanmedian(gam)) if np.any(np.isfinite(gam)) else None,
+    }
+
+
+def _table_row(case: str, m: str, s: Mapping[str, Any]) -> tuple[Any, ...]:
+    """Method ``m``'s row of the ``comparison`` table."""
+    return (
+        case,
+        m,
+        f"{s['n_reached']}/{s['n_runs']}",
+        s["median_samples"],
+        s["mean_samples_reached"],
+        *s["samples_ci"],
+        s["final_gap"],
+        *s["final_gap_ci"],
+        s["wall_s"],
+        s["median_greedy_gain_error"],
+        s["median_gamma"],
+    )
+
+
+def _mountaincar_irl(runs: Sequence[UnitResult]) -> dict[str, Any] | None:
+    """Mountain Car's sample-aware IRL solves: γ*, validation, θ* (None: not in the runs)."""
+    irl_runs = [r["irl.mountaincar"] for r in runs if "irl.mountaincar" in r]
+    if not irl_runs:
+        return None
+    w2 = [x["validation_w2_relative"] for x in irl_runs]
+    return {
+        "median_gamma_star": float(np.median([x["gamma"] for x in irl_runs])),
+        "flagged": sum(bool(x["validation_flagged"]) for x in irl_runs),
+        "n": len(irl_runs),
+        "median_validation_w2_relative": float(
+            np.median([v for v in w2 if v is not None] or [math.nan])
+        ),
+        "theta_star": [x["theta"] for x in irl_runs],
+        "imitated_weights": [x["imitated_weights"] for x in irl_runs],
+    }
+
+
+def _summarize_case(case: str, runs: Sequence[UnitResult]) -> CaseSummary:
+    """One case: per-method statistics and, with a sample-aware arm, its comparison against the
+    best baseline (every method but the sample-aware ones and the real reward)."""
+    methods = list(runs[0]["methods"])
+    arrays = {  # (seeds, methods)
+        k: np.array([np.asarray(r[k]) for r in runs])
+        for k in ("reach", "final_gap", "wall", "greedy_gain_error", "gamma")
+    }
+    reach = arrays["reach"]
+    stats: dict[str, Any] = {m: _method_stats(arrays, j) for j, m in enumerate(methods)}
+    rows = [_table_row(case, m, stats[m]) for m in methods]
+    fastest = min(methods, key=lambda m: (stats[m]["median_samples"], stats[m]["final_gap"]))
+    arm = next((m for m in _ARMS if m in methods), None)
+    if arm is None:
+        return CaseSummary(
+            len(runs), stats, rows, fastest, arm=None, comparison=None, oracle_paired=None
+        )
+    base = [m for m in methods if not m.startswith("sample_aware") and m != "real_reward"]
+    per_seed = {m: reach[:, j] for j, m in enumerate(methods)}
+    comparison = comparison_verdict(
+        ComparisonStats(
+            sample_aware_median_samples=stats[arm]["median_samples"],
+            baselines={m: (stats[m]["median_samples"], stats[m]["final_gap"]) for m in base},
+            paired={m: paired_counts(per_seed[arm], per_seed[m]) for m in base},
+        )
+    )
+    best = comparison.best_baseline
+    stats["comparison"] = {
+        "arm": arm,
+        "best_baseline": best,
+        "ratio": comparison.ratio,
+        "verdict": comparison.label,
+        "paired_fewer_equal_more": list(comparison.paired or ()),
+    }
+    oracle = None
+    if arm != "sample_aware" and "sample_aware" in methods:
+        oracle = paired_counts(per_seed["sample_aware"], per_seed[best])
+    mc_irl = _mountaincar_irl(runs)
+    if mc_irl is not None:
+        stats[arm]["irl"] = mc_irl
+    return CaseSummary(len(runs), stats, rows, fastest, arm, comparison, oracle_paired=oracle)
+
+
+def summarize(config: BaselinesConfig, results: Mapping[str, UnitResult]) -> BaselinesSummary:
+    """Per case and method: reach, samples and final gap over seeds (bootstrap CI), wall time;
+    per case with a sample-aware arm, its comparison against the best baseline."""
+    cases = {
+        case: _summarize_case(case, runs)
+        for case in config.cases
+        if (runs := select_runs(results, case=case))
+    }
     indicative = (
-        min(n_runs, default=0) < 10
+        min((c.n_runs for c in cases.values()), default=0) < 10
         or config.sample_budget < BaselinesConfig.sample_budget
         or config.pitch_sample_budget < BaselinesConfig.pitch_sample_budget
     )
-    headline = (
-        "Regimes with a >= 5x advantage of sample-aware IRL (the demonstrations-only arm where "
-        "there is one) over the best baseline, in a majority of seeds: " + ", ".join(wins) + "."
-        if wins
-        else "No regime shows a >= 5x advantage of sample-aware IRL (the demonstrations-only arm "
-        "where there is one) over the best baseline in a majority of seeds."
+    return BaselinesSummary(cases=cases, indicative=indicative)
+
+
+def decide(config: BaselinesConfig, summary: BaselinesSummary) -> Verdict:
+    """:func:`baselines_verdict` on the summary's per-case comparisons."""
+    return baselines_verdict(summary.verdict_stats())
+
+
+_HEADLINE_WINS = (
+    "Regimes with a >= 5x advantage of sample-aware IRL (the demonstrations-only arm where "
+    "there is one) over the best baseline, in a majority of seeds: {wins}."
+)
+"""The headline when some case meets the aim."""
+
+_HEADLINE_NONE = (
+    "No regime shows a >= 5x advantage of sample-aware IRL (the demonstrations-only arm "
+    "where there is one) over the best baseline in a majority of seeds."
+)
+"""The headline when no case meets the aim."""
+
+_INDICATIVE = "INDICATIVE ONLY (fewer than 10 seeds or reduced budgets, e.g. --quick): {headline}"
+"""The headline of an indicative run."""
+
+_CASE = (
+    "{case}: {arm} {arm_samples} samples (median; {arm_reached}/{n} reach){mc_irl} vs best "
+    "baseline {best} {best_samples} ({best_reached}/{n}) → {verdict}{how}{oracle}"
+)
+"""One case's sentence with a sample-aware arm."""
+
+_FASTEST = "{case}: fastest to the target {method} ({samples} samples median)"
+"""One case's sentence without a sample-aware arm."""
+
+_ORACLE = (
+    "; the ORACLE arm (the true expert's Q_x̄ and queries) {samples} ({reached}/{n} reach; "
+    "fewer samples than {best} in {fewer}/{n} seeds, more in {more}/{n})"
+)
+"""The ORACLE arm beside a demonstrations-only headline arm."""
+
+_MC_IRL = (
+    "; γ* median {gamma}, validation (REINFORCE policy on r_θ* vs the expert, W₂ on D_IRL, "
+    "median {w2} of the expert's mean |a|) {result}"
+)
+"""Mountain Car's sample-aware IRL solves (``result``: FLAGGED in k/n runs, or passed)."""
+
+_ARM_LABELS = {
+    "sample_aware_demos": "sample-aware IRL from demonstrations only",
+    "sample_aware_irl": "sample-aware IRL (from demonstrations)",
+    "sample_aware": "sample-aware IRL (ORACLE: the true expert's Q_x̄ and queries)",
+}
+"""The headline arm as named in the prose."""
+
+_NOTES = (
+    "Intervals: {ci_label} (percentile bootstrap, seeded; it stays within the range of the "
+    "per-seed values). Samples: forward REINFORCE samples until the gain stays within ±{tol} of "
+    "the target (the deployment system's optimal gain), or, in the saturated and Mountain Car "
+    "cases, until the return stays above the expert's minus {tol}; BC is a row at 0 samples "
+    "(reached or never). 'median_greedy_gain_error' is the closed-form validation: the optimal "
+    "gain of the learned (θ, γ) in the deployment system against the target. Apprenticeship "
+    "learning and MaxEnt use the LQ model (A, B); GIRL, Σ-GIRL and sample-aware IRL do not. "
+    "'sample_aware' uses the thesis's feature Q_x̄^{{π^E}}, computed in closed form from the "
+    "true expert (information the demonstrations alone do not carry); 'sample_aware_demos' "
+    "fits the expert and Q_x̄ to the demonstrations instead. On Mountain Car, "
+    "'sample_aware_irl' learns (θ, γ) for φ = [-a², a·x_p, a·x_v, a] (the action monomials of "
+    "r₁ = -(a - w·x(s))², θ on the unit ball) from the demonstrations; it is validated by the "
+    "forward learner (W₂ on D_IRL of the REINFORCE policy on r_θ* against the expert; flagged "
+    "above 5 %)."
+)
+"""The notes; :func:`render` fills them."""
+
+_HEADER = (
+    "case",
+    "method",
+    "reached",
+    "median_samples",
+    "mean_samples_reached",
+    "samples_lo",
+    "samples_hi",
+    "final_gap",
+    "gap_lo",
+    "gap_hi",
+    "wall_s",
+    "median_greedy_gain_error",
+    "median_gamma",
+)
+
+
+def _how(ratio: float) -> str:
+    """How many times fewer samples the winner needs, as a parenthesis ("" if not finite)."""
+    if math.isfinite(ratio) and ratio > 1:
+        return f" ({ratio:.3g}× fewer samples for sample-aware IRL)"
+    if math.isfinite(ratio) and 0 < ratio < 1:
+        return f" ({1 / ratio:.3g}× fewer samples for the baseline)"
+    return ""
+
+
+def _mc_irl_text(irl: Mapping[str, Any] | None) -> str:
+    """The Mountain Car IRL clause (:data:`_MC_IRL`), or "" without Mountain Car IRL solves."""
+    if irl is None:
+        return ""
+    n_flag, n = irl["flagged"], irl["n"]
+    return _MC_IRL.format(
+        gamma=f"{irl['median_gamma_star']:.3g}",
+        w2=f"{irl['median_validation_w2_relative']:.1%}",
+        result=f"FLAGGED in {n_flag}/{n} runs" if n_flag else "passed",
     )
-    if indicative:
-        headline = (
-            "INDICATIVE ONLY (fewer than 10 seeds or reduced budgets, e.g. --quick): " + headline
+
+
+def _case_sentence(case: str, c: CaseSummary) -> str:
+    """One case's sentence of the measured prose."""
+    s = c.stats
+    if c.comparison is None or c.arm is None:
+        return _FASTEST.format(
+            case=case,
+            method=METHOD_LABELS[c.fastest],
+            samples=fmt_samples(s[c.fastest]["median_samples"]),
         )
-    header = (
-        "case",
-        "method",
-        "reached",
-        "median_samples",
-        "mean_samples_reached",
-        "samples_lo",
-        "samples_hi",
-        "final_gap",
-        "gap_lo",
-        "gap_hi",
-        "wall_s",
-        "median_greedy_gain_error",
-        "median_gamma",
+    best = c.comparison.best_baseline
+    oracle = ""
+    if c.oracle_paired is not None:
+        d = s["sample_aware"]
+        fewer, _, more = c.oracle_paired
+        oracle = _ORACLE.format(
+            samples=fmt_samples(d["median_samples"]),
+            reached=d["n_reached"],
+            n=c.n_runs,
+            best=METHOD_LABELS[best],
+            fewer=fewer,
+            more=more,
+        )
+    return _CASE.format(
+        case=case,
+        arm=_ARM_LABELS[c.arm],
+        arm_samples=fmt_samples(s[c.arm]["median_samples"]),
+        arm_reached=s[c.arm]["n_reached"],
+        n=c.n_runs,
+        mc_irl=_mc_irl_text(s[c.arm].get("irl")),
+        best=METHOD_LABELS[best],
+        best_samples=fmt_samples(s[best]["median_samples"]),
+        best_reached=s[best]["n_reached"],
+        verdict=c.comparison.label,
+        how=_how(c.comparison.ratio),
+        oracle=oracle,
     )
+
+
+def _key_numbers(summary: BaselinesSummary) -> dict[str, Any]:
+    """Per case with a sample-aware arm: the ratio of median samples (and Mountain Car's
+    validation flags)."""
+    key_numbers: dict[str, Any] = {}
+    for case, c in summary.cases.items():
+        if c.comparison is None or c.arm is None:
+            continue
+        irl = c.stats[c.arm].get("irl")
+        if irl is not None:
+            key_numbers[f"{case}: sample-aware IRL validation flagged"] = (
+                f"{irl['flagged']}/{irl['n']}"
+            )
+        ratio = c.comparison.ratio
+        key_numbers[f"{case}: best-baseline/sample-aware median samples"] = (
+            "∞" if ratio == math.inf else _fmt(ratio)
+        )
+    return key_numbers
+
+
+def render(config: BaselinesConfig, summary: BaselinesSummary, verdict: Verdict) -> Outcome:
+    """The comparison table, per-case ratios as key numbers, the headline and per-case prose."""
+    wins = [c for c in summary.cases if verdict.checks.get(c)]
+    headline = _HEADLINE_WINS.format(wins=", ".join(wins)) if wins else _HEADLINE_NONE
+    if summary.indicative:
+        headline = _INDICATIVE.format(headline=headline)
+    sentences = [_case_sentence(case, c) for case, c in summary.cases.items()]
+    rows = [row for c in summary.cases.values() for row in c.rows]
+    n_min = min((c.n_runs for c in summary.cases.values()), default=0)
     return Outcome(
-        results={"cases": per_case, "headline": headline, "indicative": indicative},
+        results={
+            "cases": {case: c.stats for case, c in summary.cases.items()},
+            "headline": headline,
+            "indicative": summary.indicative,
+        },
         measured=headline + " " + "; ".join(sentences) + ".",
-        tables={"comparison": (header, rows)},
-        key_numbers=key_numbers,
-        reproduced=overall.reproduced,
-        notes=(
-            f"Intervals: {seed_ci_label(min(n_runs, default=0))} (percentile bootstrap, "
-            "seeded; it stays within the range of the per-seed values). "
-            "Samples: forward REINFORCE samples until the gain stays within "
-            f"±{config.tolerance:.0%} of the target (the deployment system's optimal gain), or, "
-            "in the saturated and Mountain Car cases, until the return stays above the expert's "
-            f"minus {config.tolerance:.0%}; BC is a row at 0 samples (reached or never). "
-            "'median_greedy_gain_error' is the closed-form validation: the optimal gain of the "
-            "learned (θ, γ) in the deployment system against the target. Apprenticeship learning "
-            "and MaxEnt use the LQ model (A, B); GIRL, Σ-GIRL and sample-aware IRL do not. "
-            "'sample_aware' uses the thesis's feature Q_x̄^{π^E}, computed in closed form from the "
-            "true expert (information the demonstrations alone do not carry); "
-            "'sample_aware_demos' fits the expert and Q_x̄ to the demonstrations instead. On "
-            "Mountain Car, 'sample_aware_irl' learns (θ, γ) for φ = [-a², a·x_p, a·x_v, a] (the "
-            "action monomials of r₁ = -(a - w·x(s))², θ on the unit ball) from the "
-            "demonstrations; it is validated by the forward learner (W₂ on D_IRL of the "
-            "REINFORCE policy on r_θ* against the expert; flagged above 5 %)."
-        ),
+        tables={"comparison": (_HEADER, rows)},
+        key_numbers=_key_numbers(summary),
+        reproduced=verdict.reproduced,
+        notes=_NOTES.format(ci_label=seed_ci_label(n_min), tol=f"{config.tolerance:.0%}"),
     )
 
 
@@ -1320,7 +1465,7 @@ register(
         config_cls=BaselinesConfig,
         units=_units,
         run_unit=_run_unit,
-        aggregate=_aggregate,
+        aggregate=Aggregation(summarize, decide, render),
         quick={
             "cases": ("scalar", "perturbed", "pitch", "scalar_saturated"),
             "sample_budget": 6_000,

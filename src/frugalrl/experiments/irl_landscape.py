@@ -51,7 +51,15 @@ from frugalrl.envs.scalar import scalar_lqg_system
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import heatmap_figure, new_figure
 from frugalrl.evaluation.stats import seed_ci_label
-from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.base import (
+    Aggregation,
+    Experiment,
+    Outcome,
+    Unit,
+    UnitContext,
+    UnitResult,
+    register,
+)
 from frugalrl.experiments.irl_common import (
     LANDSCAPE_VARIANTS,
     VARIANT_LABELS,
@@ -336,255 +344,379 @@ def landscape_verdict(stats: LandscapeStats, config: LandscapeConfig) -> Verdict
     )
 
 
-def _aggregate(config: LandscapeConfig, results: Mapping[str, UnitResult]) -> Outcome:
+@dataclass(frozen=True)
+class LandscapeSummary:
+    """What :func:`summarize` computes from the unit results: the statistics the verdict and the
+    rendering use."""
+
+    expert_gain: float
+    """The expert's gain η^E (the optimal gain at γ^E)."""
+    variants: Mapping[str, dict[str, Any]]
+    """Variant → its statistics (argmins, hit counts and shares, gain errors), as written to
+    ``results.json``."""
+    argmins: Mapping[str, np.ndarray[Any, Any]]
+    """Variant → the argmins ``(γ*, θ₀*, F*, η*₀)`` of its seeds, shape (seeds, goals, 4), the
+    seeds in increasing order."""
+    grids: Mapping[str, np.ndarray[Any, Any]]
+    """Variant → the landscapes F of its first seed, one per goal (variants whose first seed
+    stored them)."""
+    argmin_rows: Sequence[tuple[Any, ...]]
+    """One row per (variant, seed, goal): the argmin and F at the two reference points."""
+    summary_rows: Sequence[tuple[Any, ...]]
+    """One row per (variant, goal): median and mean argmin over the seeds."""
+    gain_rows: Sequence[tuple[Any, ...]]
+    """One row per (variant, method, goal): mean gain and relative gain error vs the expert."""
+
+    def verdict_stats(self, config: LandscapeConfig) -> LandscapeStats:
+        """The hit rates of ``config.verdict_variant`` that :func:`landscape_verdict` decides on."""
+        main = self.variants[config.verdict_variant]
+        return LandscapeStats(
+            share_goal0=main["share_goal0"], share_claim_goal=main["share_claim_goal"]
+        )
+
+
+def _argmin_rows(
+    config: LandscapeConfig, v: str, items: Sequence[tuple[int, UnitResult]]
+) -> list[tuple[Any, ...]]:
+    """One row per (seed, goal) of variant ``v``: the argmin and the two reference values."""
+    rows = []
+    for s, r in items:
+        a = np.asarray(r["argmin"])
+        ref = np.asarray(r["reference_values"])
+        for k, goal in enumerate(config.goals):
+            rows.append((v, s, goal, a[k, 0], a[k, 1], a[k, 2], a[k, 3], ref[k, 0], ref[k, 1]))
+    return rows
+
+
+def _gain_part(
+    config: LandscapeConfig, v: str, items: Sequence[tuple[int, UnitResult]], eta_e: float
+) -> tuple[dict[str, Any], dict[str, Any], list[tuple[Any, ...]]]:
+    """Variant ``v``'s gains: BC's and the IRL argmins' (statistics for ``results.json``), and
+    the rows of the ``gain_errors`` table."""
+    bc = np.array([float(r.get("bc_gain", math.nan)) for _, r in items])
+    irl = np.stack(
+        [np.asarray(r.get("irl_gain", np.full(len(config.goals), np.nan))) for _, r in items]
+    )
+    bc_err = np.abs(bc - eta_e) / abs(eta_e)
+    irl_err = np.abs(irl - eta_e) / abs(eta_e)  # (S, goals); NaN: no optimal policy
+    bc_stats = _gain_stats(bc_err, config.tolerance)
+    irl_stats = {
+        f"{g:g}": _gain_stats(irl_err[:, k], config.tolerance) for k, g in enumerate(config.goals)
+    }
+    lo_b, hi_b = bc_stats["ci"]
+    rows: list[tuple[Any, ...]] = [
+        (
+            v,
+            "behavioural cloning (0 samples)",
+            "any",
+            float(np.nanmean(bc)),
+            bc_stats["mean"],
+            lo_b,
+            hi_b,
+            bc_stats["within"],
+            bc_stats["n"],
+        )
+    ]
+    for k, g in enumerate(config.goals):
+        gs = irl_stats[f"{g:g}"]
+        finite = irl[:, k][np.isfinite(irl[:, k])]
+        rows.append(
+            (
+                v,
+                "sample-aware IRL argmin (Riccati gain of θ*, γ*)",
+                g,
+                float(np.mean(finite)) if finite.size else math.nan,
+                gs["mean"],
+                gs["ci"][0],
+                gs["ci"][1],
+                gs["within"],
+                gs["n"],
+            )
+        )
+    bc_part = {"gain": bc.tolist(), "gain_error": bc_stats}
+    irl_part = {"gain": irl.tolist(), "gain_error": irl_stats}
+    return bc_part, irl_part, rows
+
+
+def _variant_stats(
+    config: LandscapeConfig,
+    v: str,
+    seeds: Sequence[int],
+    arr: np.ndarray[Any, Any],
+    gains: tuple[dict[str, Any], dict[str, Any]],
+) -> dict[str, Any]:
+    """Variant ``v``'s statistics as written to ``results.json``, from its argmins ``arr``."""
+    zero, real = claim_hits(config, arr)
+    medians = np.median(arr[:, :, :2], axis=0)
+    k0 = config.goals.index(0.0)
+    return {
+        "label": VARIANT_LABELS[v],
+        "bc": gains[0],
+        "irl_argmin_gain": gains[1],
+        "seeds": list(seeds),
+        "argmin_per_goal_first_seed": {
+            f"{g:g}": {"gamma": float(arr[0, k, 0]), "theta0": float(arr[0, k, 1])}
+            for k, g in enumerate(config.goals)
+        },
+        "median_argmin_per_goal": {
+            f"{g:g}": {"gamma": float(medians[k, 0]), "theta0": float(medians[k, 1])}
+            for k, g in enumerate(config.goals)
+        },
+        "argmin_per_seed": {
+            str(s): {
+                f"{g:g}": [float(arr[i, k, 0]), float(arr[i, k, 1])]
+                for k, g in enumerate(config.goals)
+            }
+            for i, s in enumerate(seeds)
+        },
+        "hits_goal0": int(zero.sum()),
+        "hits_claim_goal": int(real.sum()),
+        "share_goal0": float(zero.mean()),
+        "share_claim_goal": float(real.mean()),
+        "eta_at_goal0_argmin": float(np.median(arr[:, k0, 3])),
+    }
+
+
+def _summary_rows(
+    config: LandscapeConfig, v: str, arr: np.ndarray[Any, Any]
+) -> list[tuple[Any, ...]]:
+    """One row per goal of variant ``v``: median and mean argmin over the seeds."""
+    medians = np.median(arr[:, :, :2], axis=0)
+    return [
+        (
+            v,
+            goal,
+            float(medians[k, 0]),
+            float(medians[k, 1]),
+            float(np.mean(arr[:, k, 0])),
+            float(np.mean(arr[:, k, 1])),
+            len(arr),
+        )
+        for k, goal in enumerate(config.goals)
+    ]
+
+
+def summarize(config: LandscapeConfig, results: Mapping[str, UnitResult]) -> LandscapeSummary:
+    """Per variant: the argmins over the data seeds, the claims' hits, the gains' errors."""
     eta_e = -float(optimal_gain(scalar_lqg_system(), config.gamma_expert)[0, 0])
-    rows_gain: list[tuple[Any, ...]] = []
     per_variant: dict[str, list[tuple[int, UnitResult]]] = {v: [] for v in config.variants}
     for key, r in results.items():
         seed = int(key.rsplit("seed=", 1)[1])
         per_variant[str(r["variant"])].append((seed, r))
+    stats: dict[str, Any] = {}
     arrays: dict[str, np.ndarray[Any, Any]] = {}
-    figures: dict[str, Any] = {}
+    grids: dict[str, np.ndarray[Any, Any]] = {}
     rows_argmin: list[tuple[Any, ...]] = []
     rows_summary: list[tuple[Any, ...]] = []
-    stats: dict[str, Any] = {}
-    k0 = config.goals.index(0.0)
-    kc = config.goals.index(config.claim_goal)
+    rows_gain: list[tuple[Any, ...]] = []
     for v, items in per_variant.items():
         items.sort(key=lambda t: t[0])
         seeds = [s for s, _ in items]
         arr = np.stack([np.asarray(r["argmin"]) for _, r in items])  # (S, goals, 4)
         arrays[v] = arr
-        zero, real = claim_hits(config, arr)
-        first = items[0][1]
-        if "grids" in first:
-            figures[f"landscape_{v}"] = _heatmaps(
-                config,
-                v,
-                np.asarray(first["grids"]),
-                [np.asarray(r["argmin"]) for _, r in items],
-                seeds[0],
-            )
-        for s, r in items:
-            a = np.asarray(r["argmin"])
-            ref = np.asarray(r["reference_values"])
-            for k, goal in enumerate(config.goals):
-                rows_argmin.append(
-                    (v, s, goal, a[k, 0], a[k, 1], a[k, 2], a[k, 3], ref[k, 0], ref[k, 1])
-                )
-        medians = np.median(arr[:, :, :2], axis=0)
-        for k, goal in enumerate(config.goals):
-            rows_summary.append(
-                (
-                    v,
-                    goal,
-                    float(medians[k, 0]),
-                    float(medians[k, 1]),
-                    float(np.mean(arr[:, k, 0])),
-                    float(np.mean(arr[:, k, 1])),
-                    len(seeds),
-                )
-            )
-        bc = np.array([float(r.get("bc_gain", math.nan)) for _, r in items])
-        irl = np.stack(
-            [np.asarray(r.get("irl_gain", np.full(len(config.goals), np.nan))) for _, r in items]
-        )
-        bc_err = np.abs(bc - eta_e) / abs(eta_e)
-        irl_err = np.abs(irl - eta_e) / abs(eta_e)  # (S, goals); NaN: no optimal policy
-        bc_stats = _gain_stats(bc_err, config.tolerance)
-        irl_stats = {
-            f"{g:g}": _gain_stats(irl_err[:, k], config.tolerance)
-            for k, g in enumerate(config.goals)
-        }
-        lo_b, hi_b = bc_stats["ci"]
-        rows_gain.append(
-            (
-                v,
-                "behavioural cloning (0 samples)",
-                "any",
-                float(np.nanmean(bc)),
-                bc_stats["mean"],
-                lo_b,
-                hi_b,
-                bc_stats["within"],
-                bc_stats["n"],
-            )
-        )
-        for k, g in enumerate(config.goals):
-            gs = irl_stats[f"{g:g}"]
-            finite = irl[:, k][np.isfinite(irl[:, k])]
-            rows_gain.append(
-                (
-                    v,
-                    "sample-aware IRL argmin (Riccati gain of θ*, γ*)",
-                    g,
-                    float(np.mean(finite)) if finite.size else math.nan,
-                    gs["mean"],
-                    gs["ci"][0],
-                    gs["ci"][1],
-                    gs["within"],
-                    gs["n"],
-                )
-            )
-        stats[v] = {
-            "label": VARIANT_LABELS[v],
-            "bc": {"gain": bc.tolist(), "gain_error": bc_stats},
-            "irl_argmin_gain": {"gain": irl.tolist(), "gain_error": irl_stats},
-            "seeds": seeds,
-            "argmin_per_goal_first_seed": {
-                f"{g:g}": {"gamma": float(arr[0, k, 0]), "theta0": float(arr[0, k, 1])}
-                for k, g in enumerate(config.goals)
-            },
-            "median_argmin_per_goal": {
-                f"{g:g}": {"gamma": float(medians[k, 0]), "theta0": float(medians[k, 1])}
-                for k, g in enumerate(config.goals)
-            },
-            "argmin_per_seed": {
-                str(s): {
-                    f"{g:g}": [float(arr[i, k, 0]), float(arr[i, k, 1])]
-                    for k, g in enumerate(config.goals)
-                }
-                for i, s in enumerate(seeds)
-            },
-            "hits_goal0": int(zero.sum()),
-            "hits_claim_goal": int(real.sum()),
-            "share_goal0": float(zero.mean()),
-            "share_claim_goal": float(real.mean()),
-            "eta_at_goal0_argmin": float(np.median(arr[:, k0, 3])),
-        }
-    figures["argmin_drift"] = _drift_figure(config, arrays)
+        if "grids" in items[0][1]:
+            grids[v] = np.asarray(items[0][1]["grids"])
+        rows_argmin += _argmin_rows(config, v, items)
+        rows_summary += _summary_rows(config, v, arr)
+        bc_part, irl_part, gain_rows = _gain_part(config, v, items, eta_e)
+        rows_gain += gain_rows
+        stats[v] = _variant_stats(config, v, seeds, arr, (bc_part, irl_part))
+    return LandscapeSummary(
+        expert_gain=eta_e,
+        variants=stats,
+        argmins=arrays,
+        grids=grids,
+        argmin_rows=rows_argmin,
+        summary_rows=rows_summary,
+        gain_rows=rows_gain,
+    )
 
-    verdict = stats[config.verdict_variant]
-    reproduced = landscape_verdict(
-        LandscapeStats(
-            share_goal0=verdict["share_goal0"], share_claim_goal=verdict["share_claim_goal"]
-        ),
-        config,
-    ).reproduced
-    n = len(verdict["seeds"])
-    zero_part = "; ".join(f"{v} {s['hits_goal0']}/{len(s['seeds'])}" for v, s in stats.items())
-    real_part = "; ".join(
-        f"{v} {s['hits_claim_goal']}/{len(s['seeds'])} ({s['share_claim_goal']:.0%})"
-        for v, s in stats.items()
-    )
-    lit = stats[config.verdict_variant]["median_argmin_per_goal"]
-    drift = ", ".join(f"{g}: ({lit[g]['gamma']:.2f}, {lit[g]['theta0']:.2f})" for g in lit)
-    measured = (
-        f"x̄ = 0 → argmin γ* ≤ {config.claim_gamma_tol:g}, θ₀* ≤ {config.claim_theta_tol:g} "
-        f"(r = Q^π^E, η* = {verdict['eta_at_goal0_argmin']:.4f}) in {zero_part} data seeds. "
-        f"x̄ = {config.claim_goal:g} → (γ^E ± {config.claim_gamma_tol:g}, θ₀* ≥ "
-        f"{1 - config.claim_theta_tol:g}) in {real_part}. Median argmin (γ*, θ₀*) per goal, "
-        f"{config.verdict_variant}: {drift}."
-    )
-    tol_txt = f"±{config.tolerance:.0%}"
-    bc_v = verdict["bc"]["gain_error"]
-    irl_v = verdict["irl_argmin_gain"]["gain_error"]
-    measured += (
-        f" Gain error vs the expert's {eta_e:.3f} ({config.verdict_variant}): "
-        f"behavioural cloning on the same demonstrations (0 environment samples) "
-        f"{_gain_text(bc_v, config.tolerance)}; the optimal gain of the IRL argmin at x̄ = 0 "
-        f"{_gain_text(irl_v['0'], config.tolerance)}, at x̄ = {config.claim_goal:g} "
-        f"{_gain_text(irl_v[f'{config.claim_goal:g}'], config.tolerance)}."
-    )
+
+def decide(config: LandscapeConfig, summary: LandscapeSummary) -> Verdict:
+    """:func:`landscape_verdict` on the hit rates of the summary's ``verdict_variant``."""
+    return landscape_verdict(summary.verdict_stats(config), config)
+
+
+_MEASURED = (
+    "x̄ = 0 → argmin γ* ≤ {gamma_tol}, θ₀* ≤ {theta_tol} (r = Q^π^E, η* = {eta_goal0}) in "
+    "{zero_part} data seeds. x̄ = {claim_goal} → (γ^E ± {gamma_tol}, θ₀* ≥ {theta_min}) in "
+    "{real_part}. Median argmin (γ*, θ₀*) per goal, {variant}: {drift}. "
+    "Gain error vs the expert's {eta_e} ({variant}): behavioural cloning on the same "
+    "demonstrations (0 environment samples) {bc_gain}; the optimal gain of the IRL argmin at "
+    "x̄ = 0 {irl_gain0}, at x̄ = {claim_goal} {irl_gain_claim}."
+)
+"""The measured prose; :func:`render` fills it."""
+
+_ZERO_PART = "{variant} {hits}/{n}"
+"""One variant's x̄ = 0 hits in the measured prose."""
+
+_REAL_PART = "{variant} {hits}/{n} ({share})"
+"""One variant's ``claim_goal`` hits in the measured prose."""
+
+_DRIFT = "{goal}: ({gamma}, {theta0})"
+"""One goal's median argmin in the measured prose."""
+
+_OTHERS = " Other variants at x̄ = {claim_goal}: {others}."
+"""The sentence on the variants other than ``verdict_variant`` (only when there are some)."""
+
+_OTHER = "{variant} IRL {irl_gain}, BC {bc_gain}"
+"""One other variant's gain errors in :data:`_OTHERS`."""
+
+_NOTES = (
+    "Each unit is one data seed × one interpretation; D_LSTD and D_IRL are drawn with "
+    "`numpy.random.default_rng(seed)` and shared by every goal and variant of that seed. "
+    "Under the literal setting a goal shift reaches the landscape only through the "
+    "least-squares projection of Q_x̄'s linear and constant terms onto ψ = [s², a², sa], so "
+    "the x̄ = 0.4 claim depends on the data draw; with ψ able to represent Q_x̄ and a learner "
+    "with an offset (exact_repr) it holds for every seed. See docs/irl.md. Gain errors "
+    "(table gain_errors): |gain - expert gain| / |expert gain| per seed, for behavioural "
+    "cloning (least squares on D_LSTD, 0 environment samples; the same for every goal) and "
+    "for the Riccati-optimal gain of the grid argmin (θ*, γ*) of each goal (the IRL "
+    "result's validation); mean and 95 % percentile-bootstrap CI over seeds, and the "
+    "number of seeds within ±{tol}."
+)
+"""The notes; :func:`render` fills them."""
+
+_ARGMIN_HEADER = (
+    "variant",
+    "seed",
+    "goal",
+    "gamma_star",
+    "theta0_star",
+    "F_star",
+    "eta_star0",
+    "F_at_gammaE_theta0_1",
+    "F_at_gamma0_theta0_0",
+)
+_SUMMARY_HEADER = (
+    "variant",
+    "goal",
+    "median_gamma_star",
+    "median_theta0_star",
+    "mean_gamma_star",
+    "mean_theta0_star",
+    "n_seeds",
+)
+_GAIN_HEADER = (
+    "variant",
+    "method",
+    "goal",
+    "mean_gain",
+    "mean_rel_gain_error",
+    "ci_lo",
+    "ci_hi",
+    "within_tolerance",
+    "n_seeds",
+)
+
+
+def _figures(config: LandscapeConfig, summary: LandscapeSummary) -> dict[str, Any]:
+    """A heat map of F per variant whose first seed stored its grids, and the argmin drift."""
+    figures: dict[str, Any] = {}
+    for v, grids in summary.grids.items():
+        seed0 = summary.variants[v]["seeds"][0]
+        figures[f"landscape_{v}"] = _heatmaps(config, v, grids, summary.argmins[v], seed0)
+    figures["argmin_drift"] = _drift_figure(config, summary.argmins)
+    return figures
+
+
+def _measured(config: LandscapeConfig, summary: LandscapeSummary) -> str:
+    """The measured prose, from :data:`_MEASURED` (and :data:`_OTHERS` for other variants)."""
+    stats, tol = summary.variants, config.tolerance
+    main = stats[config.verdict_variant]
     cg = f"{config.claim_goal:g}"
+    lit = main["median_argmin_per_goal"]
+    measured = _MEASURED.format(
+        gamma_tol=f"{config.claim_gamma_tol:g}",
+        theta_tol=f"{config.claim_theta_tol:g}",
+        eta_goal0=f"{main['eta_at_goal0_argmin']:.4f}",
+        zero_part="; ".join(
+            _ZERO_PART.format(variant=v, hits=s["hits_goal0"], n=len(s["seeds"]))
+            for v, s in stats.items()
+        ),
+        claim_goal=cg,
+        theta_min=f"{1 - config.claim_theta_tol:g}",
+        real_part="; ".join(
+            _REAL_PART.format(
+                variant=v,
+                hits=s["hits_claim_goal"],
+                n=len(s["seeds"]),
+                share=f"{s['share_claim_goal']:.0%}",
+            )
+            for v, s in stats.items()
+        ),
+        variant=config.verdict_variant,
+        drift=", ".join(
+            _DRIFT.format(goal=g, gamma=f"{lit[g]['gamma']:.2f}", theta0=f"{lit[g]['theta0']:.2f}")
+            for g in lit
+        ),
+        eta_e=f"{summary.expert_gain:.3f}",
+        bc_gain=_gain_text(main["bc"]["gain_error"], tol),
+        irl_gain0=_gain_text(main["irl_argmin_gain"]["gain_error"]["0"], tol),
+        irl_gain_claim=_gain_text(main["irl_argmin_gain"]["gain_error"][cg], tol),
+    )
     others = [
-        f"{v} IRL {_gain_text(st['irl_argmin_gain']['gain_error'][cg], config.tolerance)}, "
-        f"BC {_gain_text(st['bc']['gain_error'], config.tolerance)}"
+        _OTHER.format(
+            variant=v,
+            irl_gain=_gain_text(st["irl_argmin_gain"]["gain_error"][cg], tol),
+            bc_gain=_gain_text(st["bc"]["gain_error"], tol),
+        )
         for v, st in stats.items()
         if v != config.verdict_variant
     ]
     if others:
-        measured += f" Other variants at x̄ = {cg}: " + "; ".join(others) + "."
-    notes = (
-        "Each unit is one data seed × one interpretation; D_LSTD and D_IRL are drawn with "
-        "`numpy.random.default_rng(seed)` and shared by every goal and variant of that seed. "
-        "Under the literal setting a goal shift reaches the landscape only through the "
-        "least-squares projection of Q_x̄'s linear and constant terms onto ψ = [s², a², sa], so "
-        "the x̄ = 0.4 claim depends on the data draw; with ψ able to represent Q_x̄ and a learner "
-        "with an offset (exact_repr) it holds for every seed. See docs/irl.md. Gain errors "
-        "(table gain_errors): |gain - expert gain| / |expert gain| per seed, for behavioural "
-        "cloning (least squares on D_LSTD, 0 environment samples; the same for every goal) and "
-        "for the Riccati-optimal gain of the grid argmin (θ*, γ*) of each goal (the IRL "
-        "result's validation); mean and 95 % percentile-bootstrap CI over seeds, and the "
-        f"number of seeds within ±{config.tolerance:.0%}."
-    )
+        measured += _OTHERS.format(claim_goal=cg, others="; ".join(others))
+    return measured
+
+
+def _key_numbers(config: LandscapeConfig, summary: LandscapeSummary) -> dict[str, Any]:
+    """Hits of each variant, BC's and the IRL argmin's gain errors, the first seed's argmins."""
+    vv, cg, tol_txt = config.verdict_variant, f"{config.claim_goal:g}", f"±{config.tolerance:.0%}"
+    main = summary.variants[vv]
+    n = len(main["seeds"])
     key_numbers: dict[str, Any] = {
-        f"x̄=0 hits ({config.verdict_variant})": f"{verdict['hits_goal0']}/{n}",
-        f"x̄={config.claim_goal:g} hits ({config.verdict_variant})": (
-            f"{verdict['hits_claim_goal']}/{n}"
-        ),
+        f"x̄=0 hits ({vv})": f"{main['hits_goal0']}/{n}",
+        f"x̄={cg} hits ({vv})": f"{main['hits_claim_goal']}/{n}",
     }
-    for v, s in stats.items():
-        if v != config.verdict_variant:
-            key_numbers[f"x̄={config.claim_goal:g} hits ({v})"] = (
-                f"{s['hits_claim_goal']}/{len(s['seeds'])}"
-            )
-    key_numbers[f"BC gain error, mean ({config.verdict_variant})"] = round(bc_v["mean"], 4)
-    key_numbers[f"BC within {tol_txt} ({config.verdict_variant})"] = f"{bc_v['within']}/{bc_v['n']}"
-    key_numbers[
-        f"IRL argmin gain within {tol_txt} at x̄={config.claim_goal:g} ({config.verdict_variant})"
-    ] = f"{irl_v[f'{config.claim_goal:g}']['within']}/{irl_v[f'{config.claim_goal:g}']['n']}"
-    first_seed = verdict["argmin_per_goal_first_seed"]
-    key_numbers[f"argmins seed {verdict['seeds'][0]} ({config.verdict_variant})"] = " ".join(
+    for v, s in summary.variants.items():
+        if v != vv:
+            key_numbers[f"x̄={cg} hits ({v})"] = f"{s['hits_claim_goal']}/{len(s['seeds'])}"
+    bc_v = main["bc"]["gain_error"]
+    irl_c = main["irl_argmin_gain"]["gain_error"][cg]
+    key_numbers[f"BC gain error, mean ({vv})"] = round(bc_v["mean"], 4)
+    key_numbers[f"BC within {tol_txt} ({vv})"] = f"{bc_v['within']}/{bc_v['n']}"
+    key_numbers[f"IRL argmin gain within {tol_txt} at x̄={cg} ({vv})"] = (
+        f"{irl_c['within']}/{irl_c['n']}"
+    )
+    first_seed = main["argmin_per_goal_first_seed"]
+    key_numbers[f"argmins seed {main['seeds'][0]} ({vv})"] = " ".join(
         f"({first_seed[g]['gamma']:.2f}, {first_seed[g]['theta0']:.2f})" for g in first_seed
     )
+    return key_numbers
+
+
+def render(config: LandscapeConfig, summary: LandscapeSummary, verdict: Verdict) -> Outcome:
+    """Fig 3.1's heat maps and argmin drift, the argmin and gain tables, key numbers, prose."""
     return Outcome(
         results={
             "goals": list(config.goals),
             "gammas": [0.0, config.gamma_max, config.n_gammas],
-            "variants": stats,
+            "variants": dict(summary.variants),
             "claim_goal": config.claim_goal,
-            "goal0_index": k0,
-            "claim_goal_index": kc,
-            "expert_gain": eta_e,
+            "goal0_index": config.goals.index(0.0),
+            "claim_goal_index": config.goals.index(config.claim_goal),
+            "expert_gain": summary.expert_gain,
         },
-        measured=measured,
-        figures=figures,
+        measured=_measured(config, summary),
+        figures=_figures(config, summary),
         tables={
-            "argmins": (
-                (
-                    "variant",
-                    "seed",
-                    "goal",
-                    "gamma_star",
-                    "theta0_star",
-                    "F_star",
-                    "eta_star0",
-                    "F_at_gammaE_theta0_1",
-                    "F_at_gamma0_theta0_0",
-                ),
-                rows_argmin,
-            ),
-            "argmin_summary": (
-                (
-                    "variant",
-                    "goal",
-                    "median_gamma_star",
-                    "median_theta0_star",
-                    "mean_gamma_star",
-                    "mean_theta0_star",
-                    "n_seeds",
-                ),
-                rows_summary,
-            ),
-            "gain_errors": (
-                (
-                    "variant",
-                    "method",
-                    "goal",
-                    "mean_gain",
-                    "mean_rel_gain_error",
-                    "ci_lo",
-                    "ci_hi",
-                    "within_tolerance",
-                    "n_seeds",
-                ),
-                rows_gain,
-            ),
+            "argmins": (_ARGMIN_HEADER, list(summary.argmin_rows)),
+            "argmin_summary": (_SUMMARY_HEADER, list(summary.summary_rows)),
+            "gain_errors": (_GAIN_HEADER, list(summary.gain_rows)),
         },
-        key_numbers=key_numbers,
-        reproduced=bool(reproduced),
-        notes=notes,
+        key_numbers=_key_numbers(config, summary),
+        reproduced=bool(verdict.reproduced),
+        notes=_NOTES.format(tol=f"{config.tolerance:.0%}"),
     )
 
 
@@ -599,7 +731,7 @@ register(
         config_cls=LandscapeConfig,
         units=_units,
         run_unit=_run_unit,
-        aggregate=_aggregate,
+        aggregate=Aggregation(summarize, decide, render),
         quick={},
         default_seeds=50,
         quick_seeds=3,

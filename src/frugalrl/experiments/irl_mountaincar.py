@@ -50,7 +50,15 @@ from frugalrl.errors import ConfigError, ShapeError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.returns import evaluate_policy
 from frugalrl.evaluation.stats import CurveStats, seed_ci_label
-from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.base import (
+    Aggregation,
+    Experiment,
+    Outcome,
+    Unit,
+    UnitContext,
+    UnitResult,
+    register,
+)
 from frugalrl.experiments.irl_common import (
     curve_at,
     curves_table,
@@ -357,10 +365,60 @@ def mountaincar_verdict(stats: MountainCarStats) -> Verdict:
     )
 
 
-def _aggregate(config: MountainCarConfig, results: Mapping[str, UnitResult]) -> Outcome:
+@dataclass(frozen=True)
+class MountainCarSummary:
+    """What :func:`summarize` computes from the unit results: the statistics the verdict and the
+    rendering use."""
+
+    labels: Mapping[str, str]
+    """Reward key → the curve label in the figure and tables."""
+    curves: Mapping[str, dict[str, CurveStats]]
+    """Evaluation column (``_COLUMNS``) → curve label → the curve over samples."""
+    stats: Mapping[str, Any]
+    """The statistics written to ``results.json``: the expert's and π̃'s evaluations, the mean
+    and per-run crossovers, and per reward the final values, samples to full success and the
+    mean final parameters."""
+    end: float
+    """Samples at the end of the shortest run (the curves' common end)."""
+    early_samples: float
+    """The early checkpoint (the third sample count of the common grid)."""
+    early_return: Mapping[str, float]
+    """Reward key → mean discounted r₀ return at the early checkpoint."""
+    median_samples_to_success: Mapping[str, float]
+    """Reward key → median samples to the first checkpoint with 100 % success (``inf``: never)."""
+    run_crossovers: Sequence[float]
+    """Sample counts where single r₀ runs overtake the mean r₁ curve for good (those that do)."""
+    n_seeds: int
+    """Runs of the reward with the fewest runs."""
+
+    def verdict_stats(self) -> MountainCarStats:
+        """The numbers :func:`mountaincar_verdict` decides on."""
+        return MountainCarStats(
+            early_return_r1=self.early_return["r1"],
+            early_return_r0=self.early_return["r0"],
+            crossover_kind=self.stats["crossover"]["kind"],
+        )
+
+
+def _reward_stats(
+    curves: Mapping[str, dict[str, CurveStats]], label: str, runs: Sequence[UnitResult], end: float
+) -> dict[str, Any]:
+    """One reward's final values per column, samples to full success and mean final params."""
+    out: dict[str, Any] = {c: {"final": curve_at(curves[c][label], end)} for c in _COLUMNS}
+    first_success = []
+    for r in runs:
+        ok = np.flatnonzero(np.asarray(r["evals"])[:, 2] >= 1.0)
+        first_success.append(float(np.asarray(r["samples"])[ok[0]]) if ok.size else math.inf)
+    out["samples_to_full_success"] = first_success
+    out["final_params_mean"] = np.mean(
+        [np.asarray(r["final_params"]) for r in runs], axis=0
+    ).tolist()
+    return out
+
+
+def summarize(config: MountainCarConfig, results: Mapping[str, UnitResult]) -> MountainCarSummary:
+    """Curves over runs per reward and column, crossovers (mean and per run), final values."""
     ref = results["reference"]
-    expert = dict(zip(_COLUMNS, np.asarray(ref["expert"]).tolist(), strict=True))
-    tilde = dict(zip(_COLUMNS, np.asarray(ref["perturbed"]).tolist(), strict=True))
     runs = {k: select_runs(results, reward=k) for k in REWARDS}
     single = min(len(v) for v in runs.values()) < 2
     labels = {
@@ -386,28 +444,81 @@ def _aggregate(config: MountainCarConfig, results: Mapping[str, UnitResult]) -> 
         find_crossover(grid, ret[labels["r1"]].mean, values, atol=1e-9)
         for values in ret[labels["r0"]].values
     ]
-    run_x = [c.x for c in per_run if c.kind == "crossover" and c.x is not None]
     stats: dict[str, Any] = {
-        "expert": expert,
-        "perturbed": tilde,
+        "expert": dict(zip(_COLUMNS, np.asarray(ref["expert"]).tolist(), strict=True)),
+        "perturbed": dict(zip(_COLUMNS, np.asarray(ref["perturbed"]).tolist(), strict=True)),
         "crossover": {"kind": cross.kind, "samples": cross.x, "text": cross.describe("r₁", "r₀")},
         "per_run_crossover": [{"kind": c.kind, "samples": c.x} for c in per_run],
     }
     for k in REWARDS:
-        stats[k] = {c: {"final": curve_at(curves[c][labels[k]], end)} for c in _COLUMNS}
-        first_success = []
-        for r in runs[k]:
-            ok = np.flatnonzero(np.asarray(r["evals"])[:, 2] >= 1.0)
-            first_success.append(float(np.asarray(r["samples"])[ok[0]]) if ok.size else math.inf)
-        stats[k]["samples_to_full_success"] = first_success
-        stats[k]["final_params_mean"] = np.mean(
-            [np.asarray(r["final_params"]) for r in runs[k]], axis=0
-        ).tolist()
+        stats[k] = _reward_stats(curves, labels[k], runs[k], end)
+    early_x = float(grid[min(2, grid.size - 1)])
+    return MountainCarSummary(
+        labels=labels,
+        curves=curves,
+        stats=stats,
+        end=end,
+        early_samples=early_x,
+        early_return={k: curve_at(ret[labels[k]], early_x)[0] for k in REWARDS},
+        median_samples_to_success={
+            k: float(np.median(stats[k]["samples_to_full_success"])) for k in REWARDS
+        },
+        run_crossovers=[c.x for c in per_run if c.kind == "crossover" and c.x is not None],
+        n_seeds=min(len(v) for v in runs.values()),
+    )
+
+
+def decide(config: MountainCarConfig, summary: MountainCarSummary) -> Verdict:
+    """:func:`mountaincar_verdict` on the summary's numbers."""
+    return mountaincar_verdict(summary.verdict_stats())
+
+
+_MEASURED = (
+    "Expert π^E: discounted r₀ {expert_return:.1f}, {expert_success:.0%} success in "
+    "{expert_time:.0f} steps; π̃: {tilde_return:.1f}, {tilde_success:.0%} in {tilde_time:.0f} "
+    "steps. At {early} samples: discounted r₀ r₁ {early_r1:.1f} vs r₀ {early_r0:.1f}. At the end "
+    "({end}): r₁ {r1_return}, success {r1_success}, {r1_time} steps; r₀ {r0_return}, success "
+    "{r0_success}, {r0_time} steps (brackets: {ci_label}). Median samples to the first "
+    "checkpoint with 100 % success: r₁ {r1_to_success}, r₀ {r0_to_success}; mean curves: "
+    "{crossover}; single r₀ runs overtake the mean r₁ curve for good in {n_overtake}/{n_runs} "
+    "runs{overtake_median}."
+)
+"""The measured prose; :func:`render` fills it."""
+
+_NOTES = (
+    "Checkpoint policies are the mean (deterministic) policies, clipped to [-1, 1], each "
+    "run for {episodes} episodes of at most 999 steps from the same reset "
+    "seeds. The expert and π̃ are evaluated on the same episodes. 'reproduced' needs r₁ "
+    "ahead early and r₀ ahead (for good) by the end of the budget."
+)
+
+
+def _final_text(summary: MountainCarSummary, k: str, c: str, digits: int = 1) -> str:
+    """Reward ``k``'s final value of column ``c``, with its interval when there are several runs."""
+    m, lo, hi = summary.stats[k][c]["final"]
+    return f"{m:.{digits}f}" + (
+        f" ({lo:.{digits}f} to {hi:.{digits}f})" if math.isfinite(lo) else ""
+    )
+
+
+def _figure(summary: MountainCarSummary) -> Any:
+    """Fig 3.6: discounted r₀ return, success rate and time to goal over samples."""
+    expert, tilde = summary.stats["expert"], summary.stats["perturbed"]
     fig = band_figure(
         [
-            ("Discounted r₀ return (γ = 0.99)", ret, "samples", "return"),
-            ("Success rate", curves["success"], "samples", "episodes reaching the goal"),
-            ("Time to goal", curves["time_to_goal"], "samples", "steps (999 = not reached)"),
+            (
+                "Discounted r₀ return (γ = 0.99)",
+                summary.curves["discounted_r0"],
+                "samples",
+                "return",
+            ),
+            ("Success rate", summary.curves["success"], "samples", "episodes reaching the goal"),
+            (
+                "Time to goal",
+                summary.curves["time_to_goal"],
+                "samples",
+                "steps (999 = not reached)",
+            ),
         ],
         hlines=[
             {
@@ -422,62 +533,60 @@ def _aggregate(config: MountainCarConfig, results: Mapping[str, UnitResult]) -> 
         ],
         suptitle="Mountain Car: REINFORCE on r₀ (3.65) vs r₁ (3.66) (Fig 3.6)",
     )
-
     fig.axes[1].set_ylim(-0.05, 1.05)
     fig.axes[2].set_ylim(0.0, 1050.0)
+    return fig
 
-    def final(k: str, c: str, digits: int = 1) -> str:
-        m, lo, hi = stats[k][c]["final"]
-        return f"{m:.{digits}f}" + (
-            f" ({lo:.{digits}f} to {hi:.{digits}f})" if math.isfinite(lo) else ""
-        )
 
-    early_x = float(grid[min(2, grid.size - 1)])
-    early = {k: curve_at(ret[labels[k]], early_x)[0] for k in REWARDS}
-    reproduced = mountaincar_verdict(
-        MountainCarStats(
-            early_return_r1=early["r1"], early_return_r0=early["r0"], crossover_kind=cross.kind
-        )
-    ).reproduced
-    med = {k: float(np.median(stats[k]["samples_to_full_success"])) for k in REWARDS}
-    measured = (
-        f"Expert π^E: discounted r₀ {expert['discounted_r0']:.1f}, {expert['success']:.0%} "
-        f"success in {expert['time_to_goal']:.0f} steps; π̃: {tilde['discounted_r0']:.1f}, "
-        f"{tilde['success']:.0%} in {tilde['time_to_goal']:.0f} steps. At "
-        f"{fmt_samples(early_x)} samples: discounted r₀ r₁ {early['r1']:.1f} vs r₀ "
-        f"{early['r0']:.1f}. At the end ({fmt_samples(end)}): r₁ {final('r1', 'discounted_r0')}, "
-        f"success {final('r1', 'success', 2)}, {final('r1', 'time_to_goal', 0)} steps; r₀ "
-        f"{final('r0', 'discounted_r0')}, success {final('r0', 'success', 2)}, "
-        f"{final('r0', 'time_to_goal', 0)} steps (brackets: "
-        f"{seed_ci_label(min(len(v) for v in runs.values()))}). Median samples to the first "
-        "checkpoint with "
-        f"100 % success: r₁ {fmt_samples(med['r1'])}, r₀ {fmt_samples(med['r0'])}; mean "
-        f"curves: {cross.describe('r₁', 'r₀')}; single r₀ runs overtake the mean r₁ curve for "
-        f"good in {len(run_x)}/{len(per_run)} runs"
-        + (f" (median at {fmt_samples(float(np.median(run_x)))} samples)" if run_x else "")
-        + "."
-    )
-    tables: dict[str, Any] = {
-        f"{c}_curves": curves_table(curves[c], label="reward") for c in _COLUMNS
-    }
-    return Outcome(
-        results=stats,
-        measured=measured,
-        figures={"mountaincar": fig},
-        tables=tables,
-        key_numbers={
-            "r₁ final success": final("r1", "success", 2),
-            "r₀ final success": final("r0", "success", 2),
-            "r₀ overtakes r₁ at": fmt_samples(cross.x) if cross.x is not None else cross.kind,
-            "r₀ runs overtaking r₁": f"{len(run_x)}/{len(per_run)}",
-        },
-        reproduced=reproduced,
-        notes=(
-            "Checkpoint policies are the mean (deterministic) policies, clipped to [-1, 1], each "
-            f"run for {config.eval_episodes} episodes of at most 999 steps from the same reset "
-            "seeds. The expert and π̃ are evaluated on the same episodes. 'reproduced' needs r₁ "
-            "ahead early and r₀ ahead (for good) by the end of the budget."
+def render(config: MountainCarConfig, summary: MountainCarSummary, verdict: Verdict) -> Outcome:
+    """Fig 3.6, the curve tables, key numbers and the measured prose."""
+    expert, tilde = summary.stats["expert"], summary.stats["perturbed"]
+    cross = summary.stats["crossover"]
+    run_x = summary.run_crossovers
+    n_runs = len(summary.stats["per_run_crossover"])
+    med = summary.median_samples_to_success
+    measured = _MEASURED.format(
+        expert_return=expert["discounted_r0"],
+        expert_success=expert["success"],
+        expert_time=expert["time_to_goal"],
+        tilde_return=tilde["discounted_r0"],
+        tilde_success=tilde["success"],
+        tilde_time=tilde["time_to_goal"],
+        early=fmt_samples(summary.early_samples),
+        early_r1=summary.early_return["r1"],
+        early_r0=summary.early_return["r0"],
+        end=fmt_samples(summary.end),
+        r1_return=_final_text(summary, "r1", "discounted_r0"),
+        r1_success=_final_text(summary, "r1", "success", 2),
+        r1_time=_final_text(summary, "r1", "time_to_goal", 0),
+        r0_return=_final_text(summary, "r0", "discounted_r0"),
+        r0_success=_final_text(summary, "r0", "success", 2),
+        r0_time=_final_text(summary, "r0", "time_to_goal", 0),
+        ci_label=seed_ci_label(summary.n_seeds),
+        r1_to_success=fmt_samples(med["r1"]),
+        r0_to_success=fmt_samples(med["r0"]),
+        crossover=cross["text"],
+        n_overtake=len(run_x),
+        n_runs=n_runs,
+        overtake_median=(
+            f" (median at {fmt_samples(float(np.median(run_x)))} samples)" if run_x else ""
         ),
+    )
+    return Outcome(
+        results=dict(summary.stats),
+        measured=measured,
+        figures={"mountaincar": _figure(summary)},
+        tables={f"{c}_curves": curves_table(summary.curves[c], label="reward") for c in _COLUMNS},
+        key_numbers={
+            "r₁ final success": _final_text(summary, "r1", "success", 2),
+            "r₀ final success": _final_text(summary, "r0", "success", 2),
+            "r₀ overtakes r₁ at": (
+                fmt_samples(cross["samples"]) if cross["samples"] is not None else cross["kind"]
+            ),
+            "r₀ runs overtaking r₁": f"{len(run_x)}/{n_runs}",
+        },
+        reproduced=verdict.reproduced,
+        notes=_NOTES.format(episodes=config.eval_episodes),
     )
 
 
@@ -492,7 +601,7 @@ register(
         config_cls=MountainCarConfig,
         units=_units,
         run_unit=_run_unit,
-        aggregate=_aggregate,
+        aggregate=Aggregation(summarize, decide, render),
         quick={"sample_budget": 15_000, "n_checkpoints": 3, "eval_episodes": 2},
         default_seeds=5,
         quick_seeds=1,

@@ -54,7 +54,15 @@ from frugalrl.envs.pitch import PITCH_SHIFTED_GOAL, cost_equivalent_goal, pitch_
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.stats import CurveStats, seed_ci_label
-from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.base import (
+    Aggregation,
+    Experiment,
+    Outcome,
+    Unit,
+    UnitContext,
+    UnitResult,
+    register,
+)
 from frugalrl.experiments.irl_common import (
     curve_at,
     curves_table,
@@ -350,129 +358,247 @@ def pitch_verdict(stats: PitchStats) -> Verdict:
     )
 
 
-def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcome:
+@dataclass(frozen=True)
+class PitchPolicySummary:
+    """One learner class's statistics (:class:`PitchSummary`)."""
+
+    stats: dict[str, Any]
+    """Per reward key: the IRL solves and the returns at M and at the end, r₁'s crossover, and
+    the expert's return (``expert_return``), as written to ``results.json``."""
+    return_curves: dict[str, CurveStats]
+    """Curve label → the cumulative r₀ return over samples (the curve tables)."""
+    cost_curves: dict[str, CurveStats]
+    """Curve label → the cost ``-Σ r₀`` over samples (the figure)."""
+
+
+@dataclass(frozen=True)
+class PitchSummary:
+    """What :func:`summarize` computes from the unit results: the statistics the verdict and the
+    rendering use."""
+
+    expert_gain: Sequence[Sequence[float]]
+    """The expert's gain -K of the pitch problem at γ^E."""
+    shifted_expert_offset: Sequence[float]
+    """The offset k of the expert of the shifted problem (``u = -K s + k``)."""
+    budgets: Mapping[str, float]
+    """r₁ reward key → its forward budget M, in the order of ``irl_budgets``."""
+    policies: Mapping[str, PitchPolicySummary]
+    """Learner class → its statistics, in the order of ``policies``."""
+    solver_rows: Sequence[tuple[Any, ...]]
+    """One row per (learner class, M, run) of the IRL solves."""
+
+    def verdict_stats(self, config: PitchConfig) -> PitchStats:
+        """The numbers :func:`pitch_verdict` decides on: the first learner class, smallest and
+        largest M."""
+        main = self.policies[config.policies[0]].stats
+        small = min(self.budgets, key=self.budgets.__getitem__)
+        large = max(self.budgets, key=self.budgets.__getitem__)
+        return PitchStats(
+            r1_small=main[small]["return_at_budget"],
+            r0_small=main[small]["r0_return_at_budget"],
+            r1_large=main[large]["return_at_budget"],
+            r0_large=main[large]["r0_return_at_budget"],
+            single_budget=small == large,
+        )
+
+
+def _solve_stats(m: float, runs: Sequence[UnitResult]) -> dict[str, Any]:
+    """The IRL solves of one budget M over the runs."""
+    return {
+        "budget": m,
+        "gamma_star": [float(r["irl_gamma"]) for r in runs],
+        "theta_star": np.stack([np.asarray(r["irl_theta"]) for r in runs]).tolist(),
+        "value": [float(r["irl_value"]) for r in runs],
+        "converged": int(sum(bool(r["irl_converged"]) for r in runs)),
+        "flagged": int(sum(bool(r["irl_flagged"]) for r in runs)),
+        "gain_error": [float(r["irl_gain_error"]) for r in runs],
+        "horizon": [int(r["irl_horizon"]) for r in runs],
+        "n_runs": len(runs),
+    }
+
+
+def _solver_rows(pol: str, m: float, runs: Sequence[UnitResult]) -> list[tuple[Any, ...]]:
+    """The rows of the ``irl_solves`` table of one learner class and budget M."""
+    return [
+        (
+            pol,
+            m,
+            i,
+            float(r["irl_gamma"]),
+            *np.asarray(r["irl_theta"]).tolist(),
+            float(r["irl_value"]),
+            bool(r["irl_converged"]),
+            bool(r["irl_flagged"]),
+            float(r["irl_gain_error"]),
+        )
+        for i, r in enumerate(runs)
+    ]
+
+
+def _returns_at_budget(
+    curves: Mapping[str, CurveStats], r1: str, r0: str, grid: Any, m: float, end: float
+) -> dict[str, Any]:
+    """r₁(M)'s and r₀'s returns at M samples, r₁'s final return, their crossover and which is
+    ahead at M."""
+    at = min(m, end)
+    cross = find_crossover(grid, curves[r1].mean, curves[r0].mean, atol=1e-9)
+    r1_ret, r0_ret = curve_at(curves[r1], at), curve_at(curves[r0], at)
+    better, clearly = r1_ahead(r1_ret, r0_ret)
+    return {
+        "return_at_budget": r1_ret,
+        "r0_return_at_budget": r0_ret,
+        "final_return": curve_at(curves[r1], end),
+        "crossover": {
+            "kind": cross.kind,
+            "samples": cross.x,
+            "text": cross.describe(f"r₁(M = {fmt_samples(m)})", "r₀"),
+        },
+        "r1_better_at_budget": better,
+        # Better beyond doubt: the 95 % intervals over runs do not overlap.
+        "r1_clearly_better_at_budget": clearly,
+        "r0_clearly_better_at_budget": bool(r0_ret[1] > r1_ret[2]),
+    }
+
+
+def _policy_summary(
+    config: PitchConfig, pol: str, results: Mapping[str, UnitResult], budgets: Mapping[str, float]
+) -> tuple[PitchPolicySummary, list[tuple[Any, ...]]]:
+    """One learner class's statistics and its rows of the ``irl_solves`` table."""
+    keys = reward_keys(config)
+    runs = {k: select_runs(results, policy=pol, reward=k) for k in keys}
+    single = min(len(v) for v in runs.values()) < 2
+    end = min(float(np.asarray(r["samples"])[-1]) for v in runs.values() for r in v)
+    grid = np.unique(np.concatenate([np.asarray(r["samples"]) for v in runs.values() for r in v]))
+    grid = grid[grid <= end]
+    labels = {"r0": f"r₀ real reward (γ = {config.r0_gamma:g}, H = {config.r0_horizon})"}
+    s: dict[str, Any] = {}
+    rows: list[tuple[Any, ...]] = []
+    for k, m in budgets.items():
+        s[k] = _solve_stats(m, runs[k])
+        labels[k] = (
+            f"r₁ = IRL reward for M = {fmt_samples(m)} (median γ* = "
+            f"{np.median(s[k]['gamma_star']):.2f}, θ*₀ = "
+            f"{np.median(np.asarray(s[k]['theta_star'])[:, 0]):.2f})"
+        )
+        rows += _solver_rows(pol, m, runs[k])
+
+    def curves_of(sign: float) -> dict[str, CurveStats]:
+        return {
+            labels[k]: CurveStats.from_runs(
+                [np.asarray(r["samples"]) for r in runs[k]],
+                [sign * np.asarray(r["eval_return"]) for r in runs[k]],
+                grid=grid,
+                allow_single=single,
+            )
+            for k in keys
+        }
+
+    curves, costs = curves_of(1.0), curves_of(-1.0)
+    s["r0"] = {"final_return": curve_at(curves[labels["r0"]], end)}
+    for k, m in budgets.items():
+        s[k].update(_returns_at_budget(curves, labels[k], labels["r0"], grid, m, end))
+    s["expert_return"] = float(
+        np.mean([float(r["expert_return"]) for v in runs.values() for r in v])
+    )
+    return PitchPolicySummary(stats=s, return_curves=curves, cost_curves=costs), rows
+
+
+def summarize(config: PitchConfig, results: Mapping[str, UnitResult]) -> PitchSummary:
+    """Per learner class: return curves over runs per reward, the IRL solves per budget M, the
+    returns at M samples and the crossovers; the expert's gain and the shifted expert's offset."""
     K, _ = optimal_policy(pitch_control_system(), config.gamma_expert)
     _, k_shift = shifted_expert_q(config.gamma_expert)
-    keys = reward_keys(config)
     budgets = {f"r1_M={float(m):g}": float(m) for m in config.irl_budgets}
-    panels = []
-    lines: list[dict[str, float]] = []
-    stats: dict[str, Any] = {}
-    tables: dict[str, Any] = {}
-    solver_rows = []
+    policies: dict[str, PitchPolicySummary] = {}
+    solver_rows: list[tuple[Any, ...]] = []
     for pol in config.policies:
-        runs = {k: select_runs(results, policy=pol, reward=k) for k in keys}
-        single = min(len(v) for v in runs.values()) < 2
-        end = min(float(np.asarray(r["samples"])[-1]) for v in runs.values() for r in v)
-        grid = np.unique(
-            np.concatenate([np.asarray(r["samples"]) for v in runs.values() for r in v])
+        policies[pol], rows = _policy_summary(config, pol, results, budgets)
+        solver_rows += rows
+    return PitchSummary(
+        expert_gain=(-K).tolist(),
+        shifted_expert_offset=k_shift.tolist(),
+        budgets=budgets,
+        policies=policies,
+        solver_rows=solver_rows,
+    )
+
+
+def decide(config: PitchConfig, summary: PitchSummary) -> Verdict:
+    """:func:`pitch_verdict` on the summary's numbers."""
+    return pitch_verdict(summary.verdict_stats(config))
+
+
+_MEASURED = (
+    "{policies} (returns in brackets: {ci_label}) (thesis: r₁ better below ≈ {thesis} "
+    "samples). Expert gain -K = {gain}, shifted expert offset {offset:.3f}."
+)
+"""The measured prose; :func:`render` fills it (``policies``: the :data:`_POLICY_PART` of each
+learner class, joined by `` | ``)."""
+
+_POLICY_PART = "{pol} learner (expert {expert:.0f}): {budgets}"
+"""One learner class's part of the measured prose (``budgets``: its :data:`_BUDGET_PART`
+sentences joined by ``; ``)."""
+
+_BUDGET_PART = (
+    "M = {m}: IRL γ* = {gamma:.2f}, θ*₀ = {theta0:.2f} (converged {converged}/{n}, flagged "
+    "{flagged}/{n}); cumulative r₀ at {at} samples r₁ {r1} vs r₀ {r0}"
+)
+"""One budget M's sentence of the measured prose."""
+
+_NOTES = (
+    "r₁ comes from the sample-aware IRL solver (θ*, γ*) for each budget M, not from "
+    "hand-set discounts. The verdict uses the first learner class of `policies`: "
+    "reproduced "
+    "when r₁ of the smallest M is above r₀ at M samples beyond the 95 % "
+    "percentile-bootstrap CIs over runs (seeded, as printed) and "
+    "not above it at the largest M; not reproduced when r₁ is behind at the smallest M or "
+    "clearly ahead at the largest; no verdict when the means agree with the claim but the "
+    "CIs overlap. The "
+    "shifted goal is the cost-equivalent equilibrium [0, 0, 0.5236] of the printed "
+    "[0.7854, 0, 0.5236]."
+)
+
+
+def _ret(v: Interval) -> str:
+    """A return at M samples, with its interval when there are several runs."""
+    m, lo, hi = v
+    return f"{m:.0f}" + (f" ({lo:.0f} to {hi:.0f})" if np.isfinite(lo) else "")
+
+
+def _policy_text(config: PitchConfig, summary: PitchSummary, pol: str) -> str:
+    """One learner class's part of the measured prose."""
+    s = summary.policies[pol].stats
+    sentences = [
+        _BUDGET_PART.format(
+            m=fmt_samples(m),
+            gamma=np.median(s[k]["gamma_star"]),
+            theta0=np.median(np.asarray(s[k]["theta_star"])[:, 0]),
+            converged=s[k]["converged"],
+            flagged=s[k]["flagged"],
+            n=s[k]["n_runs"],
+            at=fmt_samples(min(m, config.sample_budget)),
+            r1=_ret(s[k]["return_at_budget"]),
+            r0=_ret(s[k]["r0_return_at_budget"]),
         )
-        grid = grid[grid <= end]
-        labels = {"r0": f"r₀ real reward (γ = {config.r0_gamma:g}, H = {config.r0_horizon})"}
-        s: dict[str, Any] = {}
-        for k, m in budgets.items():
-            g = np.array([float(r["irl_gamma"]) for r in runs[k]])
-            th = np.stack([np.asarray(r["irl_theta"]) for r in runs[k]])
-            labels[k] = (
-                f"r₁ = IRL reward for M = {fmt_samples(m)} (median γ* = {np.median(g):.2f}, "
-                f"θ*₀ = {np.median(th[:, 0]):.2f})"
-            )
-            s[k] = {
-                "budget": m,
-                "gamma_star": g.tolist(),
-                "theta_star": th.tolist(),
-                "value": [float(r["irl_value"]) for r in runs[k]],
-                "converged": int(sum(bool(r["irl_converged"]) for r in runs[k])),
-                "flagged": int(sum(bool(r["irl_flagged"]) for r in runs[k])),
-                "gain_error": [float(r["irl_gain_error"]) for r in runs[k]],
-                "horizon": [int(r["irl_horizon"]) for r in runs[k]],
-                "n_runs": len(runs[k]),
-            }
-            for i, r in enumerate(runs[k]):
-                solver_rows.append(
-                    (
-                        pol,
-                        m,
-                        i,
-                        float(r["irl_gamma"]),
-                        *np.asarray(r["irl_theta"]).tolist(),
-                        float(r["irl_value"]),
-                        bool(r["irl_converged"]),
-                        bool(r["irl_flagged"]),
-                        float(r["irl_gain_error"]),
-                    )
-                )
-        curves = {
-            labels[k]: CurveStats.from_runs(
-                [np.asarray(r["samples"]) for r in runs[k]],
-                [np.asarray(r["eval_return"]) for r in runs[k]],
-                grid=grid,
-                allow_single=single,
-            )
-            for k in keys
-        }
-        costs = {
-            labels[k]: CurveStats.from_runs(
-                [np.asarray(r["samples"]) for r in runs[k]],
-                [-np.asarray(r["eval_return"]) for r in runs[k]],
-                grid=grid,
-                allow_single=single,
-            )
-            for k in keys
-        }
-        s["r0"] = {"final_return": curve_at(curves[labels["r0"]], end)}
-        for k, m in budgets.items():
-            at = min(m, end)
-            cross = find_crossover(
-                grid, curves[labels[k]].mean, curves[labels["r0"]].mean, atol=1e-9
-            )
-            s[k].update(
-                {
-                    "return_at_budget": curve_at(curves[labels[k]], at),
-                    "r0_return_at_budget": curve_at(curves[labels["r0"]], at),
-                    "final_return": curve_at(curves[labels[k]], end),
-                    "crossover": {
-                        "kind": cross.kind,
-                        "samples": cross.x,
-                        "text": cross.describe(f"r₁(M = {fmt_samples(m)})", "r₀"),
-                    },
-                }
-            )
-            r1_ret, r0_ret = s[k]["return_at_budget"], s[k]["r0_return_at_budget"]
-            better, clearly = r1_ahead(r1_ret, r0_ret)
-            s[k]["r1_better_at_budget"] = better
-            # Better beyond doubt: the 95 % intervals over runs do not overlap.
-            s[k]["r1_clearly_better_at_budget"] = clearly
-            s[k]["r0_clearly_better_at_budget"] = bool(r0_ret[1] > r1_ret[2])
-        s["expert_return"] = float(
-            np.mean([float(r["expert_return"]) for v in runs.values() for r in v])
-        )
-        stats[pol] = s
+        for k, m in summary.budgets.items()
+    ]
+    return _POLICY_PART.format(pol=pol, expert=s["expert_return"], budgets="; ".join(sentences))
+
+
+def _figure(config: PitchConfig, summary: PitchSummary) -> Any:
+    """Fig 3.5: the cost of each reward's learner over samples, one panel per learner class."""
+    panels, lines = [], []
+    for pol, p in summary.policies.items():
         panels.append(
             (
                 f"learner a = η{'[s; 1]' if pol == 'offset' else 's'}",
-                costs,
+                p.cost_curves,
                 "samples",
                 f"cost -Σ r₀ over {config.eval_horizon} steps (lower is better)",
             )
         )
-        lines.append({f"expert π^E ({-s['expert_return']:.0f})": -s["expert_return"]})
-        tables[f"return_curves_{pol}"] = curves_table(curves, label="reward")
-    tables["irl_solves"] = (
-        (
-            "policy",
-            "M",
-            "run",
-            "gamma_star",
-            "theta0",
-            "theta1",
-            "F",
-            "converged",
-            "flagged",
-            "gain_error",
-        ),
-        solver_rows,
-    )
+        cost = -p.stats["expert_return"]
+        lines.append({f"expert π^E ({cost:.0f})": cost})
     fig = band_figure(
         panels, hlines=lines, suptitle="Pitch control: REINFORCE on r₀ vs the IRL r₁(M) (Fig 3.5)"
     )
@@ -480,78 +606,67 @@ def _aggregate(config: PitchConfig, results: Mapping[str, UnitResult]) -> Outcom
         ax.set_xscale("symlog", linthresh=max(100.0, config.sample_budget / 500))
         ax.set_xlim(left=0.0)
         ax.set_yscale("log")
+    return fig
 
-    main = stats[config.policies[0]]
-    small, large = min(budgets, key=budgets.get), max(budgets, key=budgets.get)  # type: ignore[arg-type]
-    reproduced = pitch_verdict(
-        PitchStats(
-            r1_small=main[small]["return_at_budget"],
-            r0_small=main[small]["r0_return_at_budget"],
-            r1_large=main[large]["return_at_budget"],
-            r0_large=main[large]["r0_return_at_budget"],
-            single_budget=small == large,
-        )
-    ).reproduced
 
-    def ret(v: tuple[float, float, float]) -> str:
-        m, lo, hi = v
-        return f"{m:.0f}" + (f" ({lo:.0f} to {hi:.0f})" if np.isfinite(lo) else "")
+_SOLVES_HEADER = (
+    "policy",
+    "M",
+    "run",
+    "gamma_star",
+    "theta0",
+    "theta1",
+    "F",
+    "converged",
+    "flagged",
+    "gain_error",
+)
 
-    parts = []
-    for pol, s in stats.items():
-        sub = []
-        for k, m in budgets.items():
-            x = s[k]
-            sub.append(
-                f"M = {fmt_samples(m)}: IRL γ* = {np.median(x['gamma_star']):.2f}, θ*₀ = "
-                f"{np.median(np.asarray(x['theta_star'])[:, 0]):.2f} (converged "
-                f"{x['converged']}/{x['n_runs']}, flagged {x['flagged']}/{x['n_runs']}); "
-                f"cumulative r₀ at {fmt_samples(min(m, config.sample_budget))} samples r₁ "
-                f"{ret(x['return_at_budget'])} vs r₀ {ret(x['r0_return_at_budget'])}"
-            )
-        parts.append(f"{pol} learner (expert {s['expert_return']:.0f}): " + "; ".join(sub))
-    n_seeds = min(int(s[k]["n_runs"]) for s in stats.values() for k in budgets)
-    measured = (
-        " | ".join(parts)
-        + f" (returns in brackets: {seed_ci_label(n_seeds)})"
-        + f" (thesis: r₁ better below ≈ {fmt_samples(config.thesis_crossover)} samples). "
-        f"Expert gain -K = {np.round(-K[0], 3).tolist()}, shifted expert offset "
-        f"{float(k_shift[0]):.3f}."
-    )
+
+def _key_numbers(config: PitchConfig, summary: PitchSummary) -> dict[str, Any]:
+    """Per learner class and budget M: r₁ ahead at M (and beyond the CIs) and the median γ*."""
     key_numbers: dict[str, Any] = {}
-    for pol, s in stats.items():
-        for k, m in budgets.items():
-            key_numbers[f"{pol}: r₁ better at M = {fmt_samples(m)}"] = s[k]["r1_better_at_budget"]
-            key_numbers[f"{pol}: r₁ better beyond the CIs at M = {fmt_samples(m)}"] = s[k][
+    for pol, p in summary.policies.items():
+        for k, m in summary.budgets.items():
+            x, at = p.stats[k], fmt_samples(m)
+            key_numbers[f"{pol}: r₁ better at M = {at}"] = x["r1_better_at_budget"]
+            key_numbers[f"{pol}: r₁ better beyond the CIs at M = {at}"] = x[
                 "r1_clearly_better_at_budget"
             ]
-            key_numbers[f"{pol}: γ*(M = {fmt_samples(m)})"] = round(
-                float(np.median(s[k]["gamma_star"])), 3
-            )
+            key_numbers[f"{pol}: γ*(M = {at})"] = round(float(np.median(x["gamma_star"])), 3)
     key_numbers["thesis crossover"] = fmt_samples(config.thesis_crossover)
+    return key_numbers
+
+
+def render(config: PitchConfig, summary: PitchSummary, verdict: Verdict) -> Outcome:
+    """Fig 3.5, the curve and IRL-solve tables, key numbers and the measured prose."""
+    tables: dict[str, Any] = {
+        f"return_curves_{pol}": curves_table(p.return_curves, label="reward")
+        for pol, p in summary.policies.items()
+    }
+    tables["irl_solves"] = (_SOLVES_HEADER, list(summary.solver_rows))
+    n_seeds = min(
+        int(p.stats[k]["n_runs"]) for p in summary.policies.values() for k in summary.budgets
+    )
+    measured = _MEASURED.format(
+        policies=" | ".join(_policy_text(config, summary, pol) for pol in summary.policies),
+        ci_label=seed_ci_label(n_seeds),
+        thesis=fmt_samples(config.thesis_crossover),
+        gain=np.round(np.asarray(summary.expert_gain)[0], 3).tolist(),
+        offset=float(summary.shifted_expert_offset[0]),
+    )
     return Outcome(
         results={
-            "expert_gain": (-K).tolist(),
-            "shifted_expert_offset": k_shift.tolist(),
-            "policies": stats,
+            "expert_gain": list(summary.expert_gain),
+            "shifted_expert_offset": list(summary.shifted_expert_offset),
+            "policies": {pol: p.stats for pol, p in summary.policies.items()},
         },
         measured=measured,
-        figures={"pitch_returns": fig},
+        figures={"pitch_returns": _figure(config, summary)},
         tables=tables,
-        key_numbers=key_numbers,
-        reproduced=reproduced,
-        notes=(
-            "r₁ comes from the sample-aware IRL solver (θ*, γ*) for each budget M, not from "
-            "hand-set discounts. The verdict uses the first learner class of `policies`: "
-            "reproduced "
-            "when r₁ of the smallest M is above r₀ at M samples beyond the 95 % "
-            "percentile-bootstrap CIs over runs (seeded, as printed) and "
-            "not above it at the largest M; not reproduced when r₁ is behind at the smallest M or "
-            "clearly ahead at the largest; no verdict when the means agree with the claim but the "
-            "CIs overlap. The "
-            "shifted goal is the cost-equivalent equilibrium [0, 0, 0.5236] of the printed "
-            "[0.7854, 0, 0.5236]."
-        ),
+        key_numbers=_key_numbers(config, summary),
+        reproduced=verdict.reproduced,
+        notes=_NOTES,
     )
 
 
@@ -566,7 +681,7 @@ register(
         config_cls=PitchConfig,
         units=_units,
         run_unit=_run_unit,
-        aggregate=_aggregate,
+        aggregate=Aggregation(summarize, decide, render),
         quick={
             "sample_budget": 10_000,
             "n_eval_states": 20,

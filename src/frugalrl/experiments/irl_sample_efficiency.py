@@ -45,7 +45,15 @@ from frugalrl.envs.scalar import scalar_lqg_system
 from frugalrl.errors import ConfigError, NonFiniteError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.stats import CurveStats
-from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.base import (
+    Aggregation,
+    Experiment,
+    Outcome,
+    Unit,
+    UnitContext,
+    UnitResult,
+    register,
+)
 from frugalrl.experiments.irl_common import (
     ScalarReinforceFields,
     StateActionReward,
@@ -277,16 +285,15 @@ def _by_seed(
     return sorted(out, key=lambda t: t[0])
 
 
-def _step_size_study(
+def _step_size_reach(
     config: SampleEfficiencyConfig, results: Mapping[str, UnitResult], eta_e: float
-) -> tuple[dict[str, Any], list[tuple[Any, ...]], str]:
-    """Sensitivity table (every grid point, both splits), the step size chosen per arm on the
-    training seeds, and the best-vs-best paired ratios on the held-out seeds."""
+) -> tuple[dict[tuple[str, str], FloatArray], list[tuple[Any, ...]]]:
+    """Samples to tolerance of every grid point per (setting, split), (G, seeds), and the rows of
+    the sensitivity table."""
     grid = _grid(config)
-    settings = _settings(config)
     rows: list[tuple[Any, ...]] = []
     reach: dict[tuple[str, str], FloatArray] = {}  # (setting, split) -> (G, seeds)
-    for k in settings:
+    for k in _settings(config):
         for split in ("train", "test"):
             items = _by_seed(results, k, split)
             if not items:
@@ -321,8 +328,19 @@ def _step_size_study(
                         float(np.median(finals)),
                     )
                 )
+    return reach, rows
+
+
+def _step_size_stats(
+    config: SampleEfficiencyConfig, results: Mapping[str, UnitResult], eta_e: float
+) -> tuple[dict[str, Any], list[tuple[Any, ...]]]:
+    """The step size chosen per arm on the training seeds and the best-vs-best paired ratios on
+    the held-out seeds (``results.json``'s ``step_size_study``), and the sensitivity table's rows
+    (every grid point, both splits)."""
+    grid = _grid(config)
+    reach, rows = _step_size_reach(config, results, eta_e)
     chosen: dict[str, dict[str, Any]] = {}
-    for k in settings:
+    for k in _settings(config):
         tr = reach.get((k, "train"))
         if tr is None:
             continue
@@ -337,7 +355,6 @@ def _step_size_study(
             "index": g,
         }
     study: dict[str, Any] = {"grid": [list(t) for t in grid], "chosen": chosen, "ratios": {}}
-    parts: list[str] = []
     if "irl" in chosen and ("irl", "test") in reach:
         irl_best = reach[("irl", "test")][chosen["irl"]["index"]]
         for h in config.real_horizons:
@@ -346,30 +363,53 @@ def _step_size_study(
                 continue
             real_best = reach[(k, "test")][chosen[k]["index"]]
             rs, never = reach_ratios(list(real_best), list(irl_best))
-            med_i, med_r = float(np.median(irl_best)), float(np.median(real_best))
             study["ratios"][k] = {
                 "ratios": rs,
                 "n_real_never": never,
                 "text": ci_text(rs),
-                "median_irl": med_i,
-                "median_real": med_r,
+                "median_irl": float(np.median(irl_best)),
+                "median_real": float(np.median(real_best)),
             }
-            parts.append(
-                f"H = {h} (α₀ {chosen[k]['learning_rate']:g} {chosen[k]['lr_schedule']}): "
-                f"{ci_text(rs)}"
-                + (f" + {never} seeds where only IRL reached" if never else "")
-                + f"; medians {fmt_samples(med_r)} vs {fmt_samples(med_i)}"
-            )
-    text = ""
-    if parts:
-        c = chosen["irl"]
-        text = (
-            f"Step sizes chosen on {config.n_train_seeds} training seeds, ratio on the held-out "
-            f"seeds (best vs best; IRL α₀ {c['learning_rate']:g} {c['lr_schedule']}): "
-            + "; ".join(parts)
-            + "."
+    return study, rows
+
+
+_STUDY = (
+    "Step sizes chosen on {n_train} training seeds, ratio on the held-out seeds (best vs best; "
+    "IRL α₀ {irl_lr:g} {irl_schedule}): {parts}."
+)
+"""The step-size study's sentence of the measured prose (``parts``: the :data:`_STUDY_PART` of
+each horizon, joined by ``; ``)."""
+
+_STUDY_PART = "H = {h} (α₀ {lr:g} {schedule}): {ratio}{never}; medians {real} vs {irl}"
+"""One horizon's part of :data:`_STUDY`."""
+
+
+def _step_size_text(config: SampleEfficiencyConfig, study: Mapping[str, Any]) -> str:
+    """The step-size study's sentence of the measured prose ("" without held-out ratios)."""
+    chosen = study["chosen"]
+    parts = [
+        _STUDY_PART.format(
+            h=k.removeprefix("real_H"),
+            lr=chosen[k]["learning_rate"],
+            schedule=chosen[k]["lr_schedule"],
+            ratio=v["text"],
+            never=f" + {v['n_real_never']} seeds where only IRL reached"
+            if v["n_real_never"]
+            else "",
+            real=fmt_samples(v["median_real"]),
+            irl=fmt_samples(v["median_irl"]),
         )
-    return study, rows, text
+        for k, v in study["ratios"].items()
+    ]
+    if not parts:
+        return ""
+    c = chosen["irl"]
+    return _STUDY.format(
+        n_train=config.n_train_seeds,
+        irl_lr=c["learning_rate"],
+        irl_schedule=c["lr_schedule"],
+        parts="; ".join(parts),
+    )
 
 
 @dataclass(frozen=True)
@@ -405,7 +445,82 @@ def sample_efficiency_verdict(stats: SampleEfficiencyStats) -> Verdict:
     )
 
 
-def _aggregate(config: SampleEfficiencyConfig, results: Mapping[str, UnitResult]) -> Outcome:
+@dataclass(frozen=True)
+class SampleEfficiencySummary:
+    """What :func:`summarize` computes from the unit results: the statistics the verdict and the
+    rendering use."""
+
+    expert_eta: float
+    """The expert's gain η^E."""
+    eta_curves: dict[str, CurveStats]
+    """Setting label → the learned gain η over samples (configured step size)."""
+    return_curves: dict[str, CurveStats]
+    """Setting label → the discounted return under the real reward over samples."""
+    settings: Mapping[str, dict[str, Any]]
+    """Setting (``irl``, ``real_H{h}``) → its statistics, as written to ``results.json``."""
+    ratios: Mapping[str, dict[str, Any]]
+    """``real_H{h}`` → paired ratios real / IRL of samples to tolerance (configured step size)."""
+    step_size_study: Mapping[str, Any]
+    """The step sizes chosen on training seeds and the held-out best-vs-best ratios."""
+    sensitivity_rows: Sequence[tuple[Any, ...]]
+    """The sensitivity table's rows (every grid point, both splits; empty without the grid)."""
+    run_rows: Sequence[tuple[Any, ...]]
+    """One row per (setting, seed): γ, final η, samples to tolerance, limit."""
+    bc_eta: Sequence[float]
+    """Behavioural cloning's gain per held-out IRL run."""
+    bc_within: int
+    """Behavioural-cloning gains within the tolerance of η^E."""
+
+    def verdict_stats(self, config: SampleEfficiencyConfig) -> SampleEfficiencyStats:
+        """The numbers :func:`sample_efficiency_verdict` decides on."""
+        irl = self.settings["irl"]
+        return SampleEfficiencyStats(
+            irl_n_reached=irl["n_reached"],
+            irl_n_runs=irl["n_runs"],
+            irl_median_samples=irl["median_samples_to_tolerance"],
+            real_median_samples=tuple(
+                self.settings[f"real_H{h}"]["median_samples_to_tolerance"]
+                for h in config.real_horizons
+            ),
+        )
+
+
+def _setting_stats(
+    config: SampleEfficiencyConfig,
+    k: str,
+    items: Sequence[tuple[int, UnitResult]],
+    label: str,
+    eta_curve: CurveStats,
+    eta_e: float,
+) -> dict[str, Any]:
+    """One setting's statistics over its held-out runs (samples to tolerance, final η, limit)."""
+    reach = [samples_to_reach(r["samples"], r["eta"], eta_e, config.tolerance) for _, r in items]
+    fin_reach = [v for v in reach if math.isfinite(v)]
+    out: dict[str, Any] = {
+        "label": label,
+        "horizon": int(items[0][1]["horizon"]),
+        "samples_to_tolerance": reach,
+        "n_reached": len(fin_reach),
+        "n_runs": len(items),
+        "median_samples_to_tolerance": float(np.median(reach)),
+        "mean_samples_to_tolerance_reached": float(np.mean(fin_reach)) if fin_reach else None,
+        "mean_curve_samples_to_tolerance": samples_to_reach(
+            eta_curve.x, eta_curve.mean, eta_e, config.tolerance
+        ),
+        "final_eta": [float(np.asarray(r["eta"])[-1]) for _, r in items],
+        "limit": float(np.mean([float(r["limit"]) for _, r in items])),
+    }
+    if k == "irl":
+        out["gamma_star"] = [float(r["gamma"]) for _, r in items]
+        out["theta_star"] = [np.asarray(r["theta"]).tolist() for _, r in items]
+    return out
+
+
+def summarize(
+    config: SampleEfficiencyConfig, results: Mapping[str, UnitResult]
+) -> SampleEfficiencySummary:
+    """Curves over seeds per setting, samples to tolerance, paired ratios, the step-size study
+    and the behavioural-cloning baseline."""
     eta_e = -float(optimal_gain(scalar_lqg_system(), config.gamma_expert)[0, 0])
     settings = _settings(config)
     runs = {k: _by_seed(results, k) for k in settings}
@@ -414,7 +529,6 @@ def _aggregate(config: SampleEfficiencyConfig, results: Mapping[str, UnitResult]
     labels.update({f"real_H{h}": f"real reward, H = {h}" for h in config.real_horizons})
     eta_curves: dict[str, CurveStats] = {}
     ret_curves: dict[str, CurveStats] = {}
-    reach: dict[str, list[float]] = {}
     per_setting: dict[str, Any] = {}
     rows_runs: list[tuple[Any, ...]] = []
     for k in settings:
@@ -426,45 +540,149 @@ def _aggregate(config: SampleEfficiencyConfig, results: Mapping[str, UnitResult]
         ret_curves[labels[k]] = CurveStats.from_runs(
             xs, [np.asarray(r["eval_return"]) for _, r in items], allow_single=single
         )
-        reach[k] = [
-            samples_to_reach(r["samples"], r["eta"], eta_e, config.tolerance) for _, r in items
-        ]
-        finals = [float(np.asarray(r["eta"])[-1]) for _, r in items]
-        c = eta_curves[labels[k]]
-        mean_reach = samples_to_reach(c.x, c.mean, eta_e, config.tolerance)
-        fin_reach = [v for v in reach[k] if math.isfinite(v)]
-        per_setting[k] = {
-            "label": labels[k],
-            "horizon": int(items[0][1]["horizon"]),
-            "samples_to_tolerance": reach[k],
-            "n_reached": len(fin_reach),
-            "n_runs": len(items),
-            "median_samples_to_tolerance": float(np.median(reach[k])),
-            "mean_samples_to_tolerance_reached": float(np.mean(fin_reach)) if fin_reach else None,
-            "mean_curve_samples_to_tolerance": mean_reach,
-            "final_eta": finals,
-            "limit": float(np.mean([float(r["limit"]) for _, r in items])),
-        }
-        if k == "irl":
-            per_setting[k]["gamma_star"] = [float(r["gamma"]) for _, r in items]
-            per_setting[k]["theta_star"] = [np.asarray(r["theta"]).tolist() for _, r in items]
-        for (s, r), rt in zip(items, reach[k], strict=True):
+        per_setting[k] = _setting_stats(config, k, items, labels[k], eta_curves[labels[k]], eta_e)
+        for (s, r), rt in zip(items, per_setting[k]["samples_to_tolerance"], strict=True):
             rows_runs.append(
                 (k, s, float(r["gamma"]), float(np.asarray(r["eta"])[-1]), rt, float(r["limit"]))
             )
     ratios: dict[str, Any] = {}
     for h in config.real_horizons:
         k = f"real_H{h}"
-        rs, never = reach_ratios(reach[k], reach["irl"])
+        rs, never = reach_ratios(
+            per_setting[k]["samples_to_tolerance"], per_setting["irl"]["samples_to_tolerance"]
+        )
         ratios[k] = {"ratios": rs, "n_real_never": never, "text": ci_text(rs)}
+    study, sens_rows = _step_size_stats(config, results, eta_e)
+    bc = np.array(
+        [
+            float(r["bc_eta"])
+            for r in results.values()
+            if r.get("setting") == "irl" and r.get("split", "test") == "test" and "bc_eta" in r
+        ]
+    )
+    return SampleEfficiencySummary(
+        expert_eta=eta_e,
+        eta_curves=eta_curves,
+        return_curves=ret_curves,
+        settings=per_setting,
+        ratios=ratios,
+        step_size_study=study,
+        sensitivity_rows=sens_rows,
+        run_rows=rows_runs,
+        bc_eta=bc.tolist(),
+        bc_within=int(np.sum(np.abs(bc - eta_e) <= config.tolerance * abs(eta_e))),
+    )
 
+
+def decide(config: SampleEfficiencyConfig, summary: SampleEfficiencySummary) -> Verdict:
+    """:func:`sample_efficiency_verdict` on the summary's numbers."""
+    return sample_efficiency_verdict(summary.verdict_stats(config))
+
+
+_MEASURED = (
+    "IRL solve: γ* = {gamma_median:.2f} (range {gamma_min:.2f}–{gamma_max:.2f}), θ₀* = "
+    "{theta0_median:.2f} over {n_seeds} seeds. {settings}. Sample ratio real-H / IRL (paired "
+    "seeds where both reached): {ratios}.{study}{bc}"
+)
+"""The measured prose; :func:`render` fills it (``settings``: the :data:`_SETTING_PART` of each
+setting joined by ``; ``, ``ratios``: the :data:`_RATIO_PART` of each horizon joined by ``; ``,
+``study`` and ``bc``: optional sentences, each with its leading space)."""
+
+_SETTING_PART = (
+    "{label}: {n_reached}/{n_runs} runs reach and stay within {tol:.0%} of η^E{after} "
+    "(limit of REINFORCE {limit:.3f})"
+)
+"""One setting's part of the measured prose (``after``: ", after N samples" when some reach)."""
+
+_RATIO_PART = "H = {h}: {ratio}{never}"
+"""One horizon's paired ratio in the measured prose."""
+
+_BC = (
+    " Baseline: behavioural cloning (least squares on the same demonstrations, 0 "
+    "environment samples) gives η {bc_eta}, within ±{tol:.0%} of η^E in {within}/{n} runs."
+)
+"""The behavioural-cloning sentence (left out without BC gains)."""
+
+_NOTES = (
+    "Samples to tolerance: the first evaluation point from which |η - η^E| ≤ "
+    "{tol:g}·|η^E| holds to the end of the budget (∞ if not at the end). "
+    "'limit' is where REINFORCE converges: the maximizer of the exact expected objective "
+    "J_H(η) with the policy noise (real reward), or the greedy gain of r_θ* (IRL, H = 1)."
+)
+
+_SENSITIVITY_HEADER = (
+    "setting",
+    "split",
+    "learning_rate",
+    "lr_schedule",
+    "n_reached",
+    "n_runs",
+    "median_samples_to_tolerance",
+    "median_final_rel_error",
+)
+
+
+def _setting_text(config: SampleEfficiencyConfig, p: Mapping[str, Any]) -> str:
+    """One setting's part of the measured prose."""
+    reached = [v for v in p["samples_to_tolerance"] if math.isfinite(v)]
+    return _SETTING_PART.format(
+        label=p["label"],
+        n_reached=p["n_reached"],
+        n_runs=p["n_runs"],
+        tol=config.tolerance,
+        after=f", after {ci_text(reached, samples=True)} samples" if reached else "",
+        limit=p["limit"],
+    )
+
+
+def _ratio_text(h: int, ratio: Mapping[str, Any]) -> str:
+    """One horizon's paired ratio in the measured prose."""
+    never = ratio["n_real_never"]
+    return _RATIO_PART.format(
+        h=h,
+        ratio=ratio["text"],
+        never=f", and {never} seeds where only IRL reached" if never else "",
+    )
+
+
+def _measured(config: SampleEfficiencyConfig, summary: SampleEfficiencySummary) -> str:
+    """The measured prose: the IRL solve, each setting, the ratios, the study and BC."""
+    irl = summary.settings["irl"]
+    g_stars = irl["gamma_star"]
+    study_text = _step_size_text(config, summary.step_size_study)
+    bc = summary.bc_eta
+    return _MEASURED.format(
+        gamma_median=np.median(g_stars),
+        gamma_min=min(g_stars),
+        gamma_max=max(g_stars),
+        theta0_median=np.median(np.asarray(irl["theta_star"])[:, 0]),
+        n_seeds=len(g_stars),
+        settings="; ".join(_setting_text(config, p) for p in summary.settings.values()),
+        ratios="; ".join(
+            _ratio_text(h, summary.ratios[f"real_H{h}"]) for h in config.real_horizons
+        ),
+        study=f" {study_text}" if study_text else "",
+        bc=_BC.format(
+            bc_eta=ci_text(list(bc), digits=3),
+            tol=config.tolerance,
+            within=summary.bc_within,
+            n=len(bc),
+        )
+        if bc
+        else "",
+    )
+
+
+def _figure(config: SampleEfficiencyConfig, summary: SampleEfficiencySummary) -> Any:
+    """Fig 3.3: the learned gain (with the expert's tolerance band) and the return over samples."""
+    eta_e = summary.expert_eta
     band = {f"expert η^E = {eta_e:.4f}": eta_e}
     band[f"±{config.tolerance:.0%}"] = eta_e * (1 - config.tolerance)
     band["_tolerance_hi"] = eta_e * (1 + config.tolerance)
     fig = band_figure(
         [
-            ("Learned parameter η", eta_curves, "samples", "η"),
-            ("Discounted return (real reward, γ^E)", ret_curves, "samples", "return"),
+            ("Learned parameter η", summary.eta_curves, "samples", "η"),
+            ("Discounted return (real reward, γ^E)", summary.return_curves, "samples", "return"),
         ],
         hlines=[band, {}],
         suptitle="Scalar LQG: IRL reward (γ*, θ*) vs real reward with horizons H (Fig 3.3)",
@@ -473,127 +691,58 @@ def _aggregate(config: SampleEfficiencyConfig, results: Mapping[str, UnitResult]
         ax.set_xscale("symlog", linthresh=max(100.0, config.sample_budget / 200))
         ax.set_xlim(left=0.0)
     fig.axes[0].legend(loc="upper right", fontsize=8)
+    return fig
 
-    irl = per_setting["irl"]
-    g_stars = irl["gamma_star"]
-    th_stars = np.asarray(irl["theta_star"])
-    solver_text = (
-        f"IRL solve: γ* = {np.median(g_stars):.2f} (range {min(g_stars):.2f}–{max(g_stars):.2f}), "
-        f"θ₀* = {np.median(th_stars[:, 0]):.2f} over {len(g_stars)} seeds"
-    )
-    parts = []
-    for k in settings:
-        p = per_setting[k]
-        reached = [v for v in p["samples_to_tolerance"] if math.isfinite(v)]
-        parts.append(
-            f"{p['label']}: {p['n_reached']}/{p['n_runs']} runs reach and stay within "
-            f"{config.tolerance:.0%} of η^E"
-            + (f", after {ci_text(reached, samples=True)} samples" if reached else "")
-            + f" (limit of REINFORCE {p['limit']:.3f})"
-        )
-    study, sens_rows, study_text = _step_size_study(config, results, eta_e)
-    ratio_text = "; ".join(
-        f"H = {h}: {ratios[f'real_H{h}']['text']}"
-        + (
-            f", and {ratios[f'real_H{h}']['n_real_never']} seeds where only IRL reached"
-            if ratios[f"real_H{h}"]["n_real_never"]
-            else ""
-        )
-        for h in config.real_horizons
-    )
-    med_irl = irl["median_samples_to_tolerance"]
-    reproduced = sample_efficiency_verdict(
-        SampleEfficiencyStats(
-            irl_n_reached=irl["n_reached"],
-            irl_n_runs=irl["n_runs"],
-            irl_median_samples=med_irl,
-            real_median_samples=tuple(
-                per_setting[f"real_H{h}"]["median_samples_to_tolerance"]
-                for h in config.real_horizons
-            ),
-        )
-    ).reproduced
-    bc = np.array(
-        [
-            float(r["bc_eta"])
-            for r in results.values()
-            if r.get("setting") == "irl" and r.get("split", "test") == "test" and "bc_eta" in r
-        ]
-    )
-    bc_within = int(np.sum(np.abs(bc - eta_e) <= config.tolerance * abs(eta_e)))
-    bc_text = (
-        f" Baseline: behavioural cloning (least squares on the same demonstrations, 0 "
-        f"environment samples) gives η {ci_text(bc.tolist(), digits=3)}, within "
-        f"±{config.tolerance:.0%} of η^E in {bc_within}/{bc.size} runs."
-        if bc.size
-        else ""
-    )
-    measured = (
-        f"{solver_text}. "
-        + "; ".join(parts)
-        + f". Sample ratio real-H / IRL (paired seeds where both reached): {ratio_text}."
-        + (f" {study_text}" if study_text else "")
-        + bc_text
-    )
+
+def _key_numbers(
+    config: SampleEfficiencyConfig, summary: SampleEfficiencySummary
+) -> dict[str, Any]:
+    """γ*, the median samples to tolerance, BC, the held-out ratios and runs reaching."""
     key_numbers: dict[str, Any] = {
-        "γ* (median)": float(np.median(g_stars)),
-        "IRL median samples to ±5 %": fmt_samples(med_irl),
-        "BC (0 samples) within ±5 %": f"{bc_within}/{bc.size}",
+        "γ* (median)": float(np.median(summary.settings["irl"]["gamma_star"])),
+        "IRL median samples to ±5 %": fmt_samples(
+            summary.settings["irl"]["median_samples_to_tolerance"]
+        ),
+        "BC (0 samples) within ±5 %": f"{summary.bc_within}/{len(summary.bc_eta)}",
     }
-    for k, v in study["ratios"].items():
+    for k, v in summary.step_size_study["ratios"].items():
         key_numbers[f"best-vs-best ratio {k} / IRL (held-out)"] = v["text"]
     for h in config.real_horizons:
-        p = per_setting[f"real_H{h}"]
+        p = summary.settings[f"real_H{h}"]
         key_numbers[f"real H={h} median samples to ±5 %"] = fmt_samples(
             p["median_samples_to_tolerance"]
         )
         key_numbers[f"real H={h} runs reaching"] = f"{p['n_reached']}/{p['n_runs']}"
-    t_eta = curves_table(eta_curves, label="setting")
-    t_ret = curves_table(ret_curves, label="setting")
+    return key_numbers
+
+
+def render(
+    config: SampleEfficiencyConfig, summary: SampleEfficiencySummary, verdict: Verdict
+) -> Outcome:
+    """Fig 3.3, the run, curve and sensitivity tables, key numbers and the measured prose."""
+    tables: dict[str, Any] = {
+        "runs": (
+            ("setting", "seed", "gamma", "final_eta", "samples_to_tolerance", "limit"),
+            list(summary.run_rows),
+        ),
+        "eta_curves": curves_table(summary.eta_curves, label="setting"),
+        "return_curves": curves_table(summary.return_curves, label="setting"),
+    }
+    if summary.sensitivity_rows:
+        tables["step_size_sensitivity"] = (_SENSITIVITY_HEADER, list(summary.sensitivity_rows))
     return Outcome(
         results={
-            "expert_eta": eta_e,
-            "settings": per_setting,
-            "ratios": ratios,
-            "step_size_study": study,
+            "expert_eta": summary.expert_eta,
+            "settings": dict(summary.settings),
+            "ratios": dict(summary.ratios),
+            "step_size_study": dict(summary.step_size_study),
         },
-        measured=measured,
-        figures={"sample_efficiency": fig},
-        tables={
-            "runs": (
-                ("setting", "seed", "gamma", "final_eta", "samples_to_tolerance", "limit"),
-                rows_runs,
-            ),
-            "eta_curves": t_eta,
-            "return_curves": t_ret,
-            **(
-                {
-                    "step_size_sensitivity": (
-                        (
-                            "setting",
-                            "split",
-                            "learning_rate",
-                            "lr_schedule",
-                            "n_reached",
-                            "n_runs",
-                            "median_samples_to_tolerance",
-                            "median_final_rel_error",
-                        ),
-                        sens_rows,
-                    )
-                }
-                if sens_rows
-                else {}
-            ),
-        },
-        key_numbers=key_numbers,
-        reproduced=reproduced,
-        notes=(
-            "Samples to tolerance: the first evaluation point from which |η - η^E| ≤ "
-            f"{config.tolerance:g}·|η^E| holds to the end of the budget (∞ if not at the end). "
-            "'limit' is where REINFORCE converges: the maximizer of the exact expected objective "
-            "J_H(η) with the policy noise (real reward), or the greedy gain of r_θ* (IRL, H = 1)."
-        ),
+        measured=_measured(config, summary),
+        figures={"sample_efficiency": _figure(config, summary)},
+        tables=tables,
+        key_numbers=_key_numbers(config, summary),
+        reproduced=verdict.reproduced,
+        notes=_NOTES.format(tol=config.tolerance),
     )
 
 
@@ -608,7 +757,7 @@ register(
         config_cls=SampleEfficiencyConfig,
         units=_units,
         run_unit=_run_unit,
-        aggregate=_aggregate,
+        aggregate=Aggregation(summarize, decide, render),
         quick={
             "sample_budget": 12_000,
             "eval_horizon": 30,

@@ -25,7 +25,15 @@ from frugalrl.envs.scalar import PERTURBED_A_SCALE, scalar_lqg_system
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.stats import CurveStats, seed_ci_label
-from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.base import (
+    Aggregation,
+    Experiment,
+    Outcome,
+    Unit,
+    UnitContext,
+    UnitResult,
+    register,
+)
 from frugalrl.experiments.irl_common import (
     ScalarReinforceFields,
     StateActionReward,
@@ -196,15 +204,72 @@ def irl_vs_real_verdict(stats: IRLvsRealStats) -> Verdict:
     )
 
 
-def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Outcome:
-    eta_e = -float(optimal_gain(scalar_lqg_system(), config.gamma_expert)[0, 0])
+@dataclass(frozen=True)
+class IRLvsRealSummary:
+    """What :func:`summarize` computes from the unit results: the statistics the verdict and the
+    rendering use."""
+
+    expert_eta: float
+    """The expert's gain η^E (the IRL env's optimum under γ^E)."""
+    labels: Mapping[str, str]
+    """Reward key → the curve label in the figures and tables."""
+    envs: Mapping[str, dict[str, Any]]
+    """Env (``"same"``, ``"perturbed"``) → its statistics, as written to ``results.json``."""
+    eta_curves: Mapping[str, dict[str, CurveStats]]
+    """Env → curve label → the learned gain η over samples."""
+    return_curves: Mapping[str, dict[str, CurveStats]]
+    """Env → curve label → the discounted return under the real reward over samples."""
+    run_rows: Sequence[tuple[Any, ...]]
+    """One row per (env, reward, run): γ, final η, samples to tolerance."""
+
+    def verdict_stats(self) -> IRLvsRealStats:
+        """The numbers :func:`irl_vs_real_verdict` decides on."""
+        same, pert = self.envs["same"], self.envs["perturbed"]
+        return IRLvsRealStats(
+            same_irl_recovers=same["irl"]["final_within_tolerance_of_optimum"],
+            same_real_recovers=same["real"]["final_within_tolerance_of_optimum"],
+            same_irl_median_samples=same["irl"]["median_samples_to_tolerance"],
+            same_real_median_samples=same["real"]["median_samples_to_tolerance"],
+            perturbed_real_recovers=pert["real"]["final_within_tolerance_of_optimum"],
+            perturbed_irl_recovers=pert["irl"]["final_within_tolerance_of_optimum"],
+            perturbed_irl_early_return=pert["irl"]["return_at_early_samples"][0],
+            perturbed_real_early_return=pert["real"]["return_at_early_samples"][0],
+            perturbed_crossover_kind=pert["return_crossover"]["kind"],
+        )
+
+
+def _reward_stats(
+    config: IRLvsRealConfig,
+    runs: Sequence[UnitResult],
+    returns: CurveStats,
+    opt: float,
+    end: float,
+) -> dict[str, Any]:
+    """One reward's statistics in one env (final η, samples to tolerance, early/final return)."""
+    finals = np.array([float(np.asarray(r["eta"])[-1]) for r in runs])
+    reach = [samples_to_reach(r["samples"], r["eta"], opt, config.tolerance) for r in runs]
+    return {
+        "final_eta": finals.tolist(),
+        "final_eta_mean": float(finals.mean()),
+        "final_within_tolerance_of_optimum": bool(
+            abs(finals.mean() - opt) <= config.tolerance * abs(opt)
+        ),
+        "samples_to_tolerance_of_optimum": reach,
+        "median_samples_to_tolerance": float(np.median(reach)),
+        "return_at_early_samples": curve_at(returns, config.early_samples),
+        "final_return": curve_at(returns, end),
+    }
+
+
+def summarize(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> IRLvsRealSummary:
+    """Curves over seeds per (env, reward), samples to tolerance, the BC baseline, crossovers."""
     labels = {
         "irl": f"IRL reward, oracle Q_x̄^π^E (γ*, H = {config.irl_horizon})",
         "real": f"real reward (γ^E, H = {config.real_horizon})",
     }
-    eta_panels, ret_panels, eta_lines = [], [], []
-    env_stats: dict[str, Any] = {}
-    tables: dict[str, Any] = {}
+    env_stats: dict[str, dict[str, Any]] = {}
+    eta_curves: dict[str, dict[str, CurveStats]] = {}
+    return_curves: dict[str, dict[str, CurveStats]] = {}
     rows_runs: list[tuple[Any, ...]] = []
     for env in ENVS:
         opt = -float(optimal_gain(_system(config, env), config.gamma_expert)[0, 0])
@@ -225,23 +290,7 @@ def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Ou
             ret_c[labels[k]] = CurveStats.from_runs(
                 xs, [np.asarray(r["eval_return"]) for r in runs[k]], grid=grid, allow_single=single
             )
-            finals = np.array([float(np.asarray(r["eta"])[-1]) for r in runs[k]])
-            reach = [
-                samples_to_reach(r["samples"], r["eta"], opt, config.tolerance) for r in runs[k]
-            ]
-            early = curve_at(ret_c[labels[k]], config.early_samples)
-            final_ret = curve_at(ret_c[labels[k]], end)
-            stats[k] = {
-                "final_eta": finals.tolist(),
-                "final_eta_mean": float(finals.mean()),
-                "final_within_tolerance_of_optimum": bool(
-                    abs(finals.mean() - opt) <= config.tolerance * abs(opt)
-                ),
-                "samples_to_tolerance_of_optimum": reach,
-                "median_samples_to_tolerance": float(np.median(reach)),
-                "return_at_early_samples": early,
-                "final_return": final_ret,
-            }
+            stats[k] = _reward_stats(config, runs[k], ret_c[labels[k]], opt, end)
             if k == "irl":
                 bc = np.array([float(r["bc_eta"]) for r in runs[k] if "bc_eta" in r])
                 stats["bc"] = {
@@ -254,6 +303,7 @@ def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Ou
                 stats[k]["gamma_star"] = [float(r["gamma"]) for r in runs[k]]
                 stats[k]["theta_star"] = [np.asarray(r["theta"]).tolist() for r in runs[k]]
                 stats[k]["flagged_solves"] = int(sum(bool(r.get("irl_flagged")) for r in runs[k]))
+            reach = stats[k]["samples_to_tolerance_of_optimum"]
             for s, (r, rt) in enumerate(zip(runs[k], reach, strict=True)):
                 rows_runs.append((env, k, s, float(r["gamma"]), float(r["eta"][-1]), rt))
         cross = find_crossover(
@@ -265,6 +315,61 @@ def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Ou
             "text": cross.describe("the IRL reward", "the real reward"),
         }
         env_stats[env] = stats
+        eta_curves[env], return_curves[env] = eta_c, ret_c
+    return IRLvsRealSummary(
+        expert_eta=-float(optimal_gain(scalar_lqg_system(), config.gamma_expert)[0, 0]),
+        labels=labels,
+        envs=env_stats,
+        eta_curves=eta_curves,
+        return_curves=return_curves,
+        run_rows=rows_runs,
+    )
+
+
+def decide(config: IRLvsRealConfig, summary: IRLvsRealSummary) -> Verdict:
+    """:func:`irl_vs_real_verdict` on the summary's numbers."""
+    return irl_vs_real_verdict(summary.verdict_stats())
+
+
+_MEASURED = (
+    "The IRL arm here is the thesis's ORACLE formulation (its Q feature Q_x̄^{{π^E}} is "
+    "computed from the true expert; irl-baselines has the demonstrations-only arm). "
+    "IRL solve: γ* = {gamma_median} in all runs (range {gamma_min}–{gamma_max}); validation "
+    "(Riccati policy of the learned reward vs the expert): {n_flagged} of {n_solves} solves "
+    "FLAGGED as far from the expert. "
+    "Same env (optimum {same_opt}): final η IRL {same_irl}, real {same_real} — both within "
+    "{tol}: {both_recover}; samples to ±{tol} (median) IRL {same_irl_samples} vs real "
+    "{same_real_samples}. "
+    "Perturbed env (optimum {pert_opt}): final η real {pert_real} (within {tol}: "
+    "{real_correct}), IRL {pert_irl} (biased: {irl_biased}); return at {early} samples IRL "
+    "{pert_irl_early} vs real {pert_real_early}; {pert_crossover}. "
+    "Same env: {same_crossover}. "
+    "Baseline: behavioural cloning (least squares on the same demonstrations, 0 environment "
+    "samples) gives η {bc_eta}, within ±{tol} of the same env's optimum in {bc_same}/{bc_runs} "
+    "runs and of the perturbed env's in {bc_pert}/{bc_pert_runs}."
+)
+"""The measured prose; :func:`render` fills it."""
+
+_NOTES = (
+    "Curves of both rewards are interpolated on the union of their evaluation points. "
+    "Samples to tolerance: the first evaluation point from which the gain stays within "
+    "{tol}·|η*| of the environment's optimum η* to the end of the budget."
+)
+
+
+def _early_text(env: Mapping[str, Any], k: str) -> str:
+    m, lo, hi = env[k]["return_at_early_samples"]
+    n = len(env[k]["final_eta"])
+    return f"{m:.3f}" + (f" ({seed_ci_label(n)} {lo:.3f} to {hi:.3f})" if np.isfinite(lo) else "")
+
+
+def render(config: IRLvsRealConfig, summary: IRLvsRealSummary, verdict: Verdict) -> Outcome:
+    """Fig 3.2's two figures, the curve and run tables, key numbers and the measured prose."""
+    eta_panels, ret_panels, eta_lines = [], [], []
+    tables: dict[str, Any] = {}
+    for env in ENVS:
+        opt = summary.envs[env]["optimal_eta"]
+        eta_c, ret_c = summary.eta_curves[env], summary.return_curves[env]
         title = (
             "same env as IRL (A = 1)" if env == "same" else f"perturbed env (A × {config.a_scale})"
         )
@@ -272,7 +377,7 @@ def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Ou
         ret_panels.append((f"Discounted return, {title}", ret_c, "samples", "return"))
         lines = {f"optimum of this env ({opt:.3f})": opt}
         if env == "perturbed":
-            lines[f"expert of the IRL env ({eta_e:.3f})"] = eta_e
+            lines[f"expert of the IRL env ({summary.expert_eta:.3f})"] = summary.expert_eta
         eta_lines.append(lines)
         tables[f"eta_curves_{env}"] = curves_table(eta_c, label="reward")
         tables[f"return_curves_{env}"] = curves_table(ret_c, label="reward")
@@ -284,77 +389,53 @@ def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Ou
             ax.set_xlim(left=0.0)
     tables["runs"] = (
         ("env", "reward", "run", "gamma", "final_eta", "samples_to_tolerance_of_env_optimum"),
-        rows_runs,
+        list(summary.run_rows),
     )
 
-    same, pert = env_stats["same"], env_stats["perturbed"]
-    decision = irl_vs_real_verdict(
-        IRLvsRealStats(
-            same_irl_recovers=same["irl"]["final_within_tolerance_of_optimum"],
-            same_real_recovers=same["real"]["final_within_tolerance_of_optimum"],
-            same_irl_median_samples=same["irl"]["median_samples_to_tolerance"],
-            same_real_median_samples=same["real"]["median_samples_to_tolerance"],
-            perturbed_real_recovers=pert["real"]["final_within_tolerance_of_optimum"],
-            perturbed_irl_recovers=pert["irl"]["final_within_tolerance_of_optimum"],
-            perturbed_irl_early_return=pert["irl"]["return_at_early_samples"][0],
-            perturbed_real_early_return=pert["real"]["return_at_early_samples"][0],
-            perturbed_crossover_kind=pert["return_crossover"]["kind"],
-        )
-    )
-    both_recover = decision.checks["both_recover"]
-    irl_fewer = decision.checks["irl_fewer_samples"]
-    real_correct = decision.checks["real_correct"]
-    irl_biased = decision.checks["irl_biased"]
-    irl_early = decision.checks["irl_early"]
-    overtakes = decision.checks["real_overtakes"]
-    reproduced = decision.reproduced
-
-    def fin(env: dict[str, Any], k: str) -> str:
-        return ci_text(env[k]["final_eta"], digits=3)
-
-    def early_text(env: dict[str, Any], k: str) -> str:
-        m, lo, hi = env[k]["return_at_early_samples"]
-        n = len(env[k]["final_eta"])
-        return f"{m:.3f}" + (
-            f" ({seed_ci_label(n)} {lo:.3f} to {hi:.3f})" if np.isfinite(lo) else ""
-        )
-
-    def bc_text(env: dict[str, Any]) -> str:
-        return ci_text(env["bc"]["eta"], digits=3) if env["bc"]["n_runs"] else "n/a"
-
+    same, pert = summary.envs["same"], summary.envs["perturbed"]
+    checks = verdict.checks
     g_stars = same["irl"]["gamma_star"] + pert["irl"]["gamma_star"]
     n_flagged = same["irl"]["flagged_solves"] + pert["irl"]["flagged_solves"]
-    measured = (
-        "The IRL arm here is the thesis's ORACLE formulation (its Q feature Q_x̄^{π^E} is "
-        "computed from the true expert; irl-baselines has the demonstrations-only arm). "
-        f"IRL solve: γ* = {np.median(g_stars):.2f} in all runs (range {min(g_stars):.2f}–"
-        f"{max(g_stars):.2f}); validation (Riccati policy of the learned reward vs the expert): "
-        f"{n_flagged} of {len(g_stars)} solves FLAGGED as far from the expert. "
-        f"Same env (optimum {same['optimal_eta']:.3f}): final η IRL "
-        f"{fin(same, 'irl')}, real {fin(same, 'real')} — both within {config.tolerance:.0%}: "
-        f"{both_recover}; samples to ±{config.tolerance:.0%} (median) IRL "
-        f"{fmt_samples(same['irl']['median_samples_to_tolerance'])} vs real "
-        f"{fmt_samples(same['real']['median_samples_to_tolerance'])}. Perturbed env (optimum "
-        f"{pert['optimal_eta']:.3f}): final η real {fin(pert, 'real')} (within "
-        f"{config.tolerance:.0%}: {real_correct}), IRL {fin(pert, 'irl')} (biased: "
-        f"{irl_biased}); return at {fmt_samples(config.early_samples)} samples IRL "
-        f"{early_text(pert, 'irl')} vs real {early_text(pert, 'real')}; "
-        f"{pert['return_crossover']['text']}. Same env: "
-        f"{same['return_crossover']['text']}. Baseline: behavioural cloning (least squares on "
-        f"the same demonstrations, 0 environment samples) gives η {bc_text(same)}, within "
-        f"±{config.tolerance:.0%} of the same env's optimum in {same['bc']['within_tolerance']}/"
-        f"{same['bc']['n_runs']} runs and of the perturbed env's in "
-        f"{pert['bc']['within_tolerance']}/{pert['bc']['n_runs']}."
+    tol = f"{config.tolerance:.0%}"
+    measured = _MEASURED.format(
+        gamma_median=f"{np.median(g_stars):.2f}",
+        gamma_min=f"{min(g_stars):.2f}",
+        gamma_max=f"{max(g_stars):.2f}",
+        n_flagged=n_flagged,
+        n_solves=len(g_stars),
+        same_opt=f"{same['optimal_eta']:.3f}",
+        same_irl=ci_text(same["irl"]["final_eta"], digits=3),
+        same_real=ci_text(same["real"]["final_eta"], digits=3),
+        tol=tol,
+        both_recover=checks["both_recover"],
+        same_irl_samples=fmt_samples(same["irl"]["median_samples_to_tolerance"]),
+        same_real_samples=fmt_samples(same["real"]["median_samples_to_tolerance"]),
+        pert_opt=f"{pert['optimal_eta']:.3f}",
+        pert_real=ci_text(pert["real"]["final_eta"], digits=3),
+        real_correct=checks["real_correct"],
+        pert_irl=ci_text(pert["irl"]["final_eta"], digits=3),
+        irl_biased=checks["irl_biased"],
+        early=fmt_samples(config.early_samples),
+        pert_irl_early=_early_text(pert, "irl"),
+        pert_real_early=_early_text(pert, "real"),
+        pert_crossover=pert["return_crossover"]["text"],
+        same_crossover=same["return_crossover"]["text"],
+        bc_eta=ci_text(same["bc"]["eta"], digits=3) if same["bc"]["n_runs"] else "n/a",
+        bc_same=same["bc"]["within_tolerance"],
+        bc_runs=same["bc"]["n_runs"],
+        bc_pert=pert["bc"]["within_tolerance"],
+        bc_pert_runs=pert["bc"]["n_runs"],
     )
+    overtakes = checks["real_overtakes"]
     return Outcome(
-        results={"expert_eta": eta_e, "envs": env_stats},
+        results={"expert_eta": summary.expert_eta, "envs": dict(summary.envs)},
         measured=measured,
         figures={"parameter": fig_eta, "return": fig_ret},
         tables=tables,
         key_numbers={
-            "same env: both recover the optimum": both_recover,
-            "same env: IRL needs fewer samples": irl_fewer,
-            "perturbed: real recovers its optimum": real_correct,
+            "same env: both recover the optimum": checks["both_recover"],
+            "same env: IRL needs fewer samples": checks["irl_fewer_samples"],
+            "perturbed: real recovers its optimum": checks["real_correct"],
             "IRL solves flagged by validation": n_flagged,
             "same env: BC (0 samples) within tolerance": (
                 f"{same['bc']['within_tolerance']}/{same['bc']['n_runs']}"
@@ -362,17 +443,13 @@ def _aggregate(config: IRLvsRealConfig, results: Mapping[str, UnitResult]) -> Ou
             "perturbed: BC (0 samples) within tolerance": (
                 f"{pert['bc']['within_tolerance']}/{pert['bc']['n_runs']}"
             ),
-            "perturbed: IRL better at early samples": irl_early,
+            "perturbed: IRL better at early samples": checks["irl_early"],
             "perturbed: real overtakes at": fmt_samples(pert["return_crossover"]["samples"])
             if overtakes
             else pert["return_crossover"]["kind"],
         },
-        reproduced=reproduced,
-        notes=(
-            "Curves of both rewards are interpolated on the union of their evaluation points. "
-            "Samples to tolerance: the first evaluation point from which the gain stays within "
-            f"{config.tolerance:g}·|η*| of the environment's optimum η* to the end of the budget."
-        ),
+        reproduced=verdict.reproduced,
+        notes=_NOTES.format(tol=f"{config.tolerance:g}"),
     )
 
 
@@ -388,7 +465,7 @@ register(
         config_cls=IRLvsRealConfig,
         units=_units,
         run_unit=_run_unit,
-        aggregate=_aggregate,
+        aggregate=Aggregation(summarize, decide, render),
         quick={"sample_budget": 20_000, "eval_horizon": 30, "n_eval_states": 20},
         default_seeds=10,
         quick_seeds=2,

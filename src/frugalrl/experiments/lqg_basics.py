@@ -29,7 +29,15 @@ from frugalrl.envs.scalar import scalar_lqg_system
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.stats import CurveStats, seed_ci, seed_ci_label
-from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.base import (
+    Aggregation,
+    Experiment,
+    Outcome,
+    Unit,
+    UnitContext,
+    UnitResult,
+    register,
+)
 from frugalrl.experiments.verdicts import Verdict
 from frugalrl.features.quadratic import quadratic_features
 from frugalrl.rl.lstdq import lstdq
@@ -188,27 +196,114 @@ def lqg_basics_verdict(stats: LQGBasicsStats, config: LQGBasicsConfig) -> Verdic
     )
 
 
-def _aggregate(config: LQGBasicsConfig, results: Mapping[str, UnitResult]) -> Outcome:
+@dataclass(frozen=True)
+class LQGBasicsSummary:
+    """What :func:`summarize` computes from the unit results: the statistics the verdict and the
+    rendering use."""
+
+    expert_gain: float
+    """The Riccati expert gain K of the first run (π^E(s) = -K s)."""
+    lstdq_max_error: float
+    """Largest |ω - ω_exact| of the LSTDQ coefficients over runs."""
+    final_eta: Sequence[float]
+    """REINFORCE's final η per run."""
+    final_eta_mean: float
+    """Mean of the final η over runs (the single run's value with one run)."""
+    final_eta_ci: tuple[float | None, float | None] | None
+    """``(lo, hi)`` seed confidence interval of the mean final η (None with one run)."""
+    samples_to_tolerance: Sequence[float]
+    """Per run: samples from which |η - η*| stays below the tolerance (``inf``: never)."""
+    n_reached: int
+    """Runs that reach the tolerance by the end."""
+    run_rows: Sequence[tuple[str, float, float]]
+    """One row per run: unit key, final η, samples to tolerance."""
+    eta_curve: CurveStats
+    """The learned η over samples."""
+    return_curve: CurveStats
+    """The discounted return over samples."""
+
+    @property
+    def optimal_eta(self) -> float:
+        """The optimal parameter η* = -K."""
+        return -self.expert_gain
+
+    def verdict_stats(self) -> LQGBasicsStats:
+        """The numbers :func:`lqg_basics_verdict` decides on."""
+        return LQGBasicsStats(
+            expert_gain=self.expert_gain,
+            final_eta_mean=self.final_eta_mean,
+            optimal_eta=self.optimal_eta,
+        )
+
+
+def summarize(config: LQGBasicsConfig, results: Mapping[str, UnitResult]) -> LQGBasicsSummary:
+    """The expert gain, LSTDQ's error, REINFORCE's final η and samples to tolerance, curves."""
     runs = list(results.values())
     K = runs[0]["expert_gain"]
     eta_star = -K
-    lstdq_err = max(float(np.max(np.abs(r["lstdq_omega"] - r["exact_omega"]))) for r in runs)
     finals = np.array([r["eta"][-1] for r in runs])
     reach = [
         _samples_to_reach(r["samples"], np.abs(r["eta"] - eta_star), config.tolerance) for r in runs
     ]
-    eta_curves = CurveStats.from_runs(
-        [r["samples"] for r in runs], [r["eta"] for r in runs], allow_single=True
+    ci: tuple[float | None, float | None] | None = None
+    if len(finals) >= 2:
+        m, lo, hi = seed_ci(finals)
+        ci = (lo, hi)
+    else:
+        m = float(finals[0])
+    return LQGBasicsSummary(
+        expert_gain=K,
+        lstdq_max_error=max(
+            float(np.max(np.abs(r["lstdq_omega"] - r["exact_omega"]))) for r in runs
+        ),
+        final_eta=finals.tolist(),
+        final_eta_mean=m,
+        final_eta_ci=ci,
+        samples_to_tolerance=reach,
+        n_reached=int(sum(np.isfinite(reach))),
+        run_rows=[
+            (k, float(r["eta"][-1]), s) for (k, r), s in zip(results.items(), reach, strict=True)
+        ],
+        eta_curve=CurveStats.from_runs(
+            [r["samples"] for r in runs], [r["eta"] for r in runs], allow_single=True
+        ),
+        return_curve=CurveStats.from_runs(
+            [r["samples"] for r in runs], [r["eval_return"] for r in runs], allow_single=True
+        ),
     )
-    ret_curves = CurveStats.from_runs(
-        [r["samples"] for r in runs], [r["eval_return"] for r in runs], allow_single=True
-    )
+
+
+def decide(config: LQGBasicsConfig, summary: LQGBasicsSummary) -> Verdict:
+    """:func:`lqg_basics_verdict` on the summary's numbers."""
+    return lqg_basics_verdict(summary.verdict_stats(), config)
+
+
+_MEASURED = (
+    "expert gain K = {gain:.4f} (3.58 prints ≈ 0.58); LSTDQ max coefficient error vs the "
+    "exact Q: {lstdq_err:.2e}; REINFORCE final η = {final} vs η* = {eta_star:.4f}, "
+    "{reached}/{n_runs} runs within {tol} by the end"
+)
+"""The measured prose; :func:`render` fills it."""
+
+
+def _final_text(summary: LQGBasicsSummary) -> str:
+    """The mean final η, with its seed confidence interval when there are several runs."""
+    m = summary.final_eta_mean
+    if summary.final_eta_ci is None:
+        return f"{m:.4f}"
+    lo, hi = summary.final_eta_ci
+    return f"{m:.4f} ({seed_ci_label(len(summary.final_eta))} {lo:.4f} to {hi:.4f})"
+
+
+def render(config: LQGBasicsConfig, summary: LQGBasicsSummary, verdict: Verdict) -> Outcome:
+    """The learning-curve figure, the run and η-curve tables, key numbers and the prose."""
+    eta_star = summary.optimal_eta
     fig = band_figure(
         [
-            ("Learned parameter η", {"REINFORCE, real reward": eta_curves}, "samples", "η"),
+            ("Learned parameter η", {"REINFORCE, real reward": summary.eta_curve}, "samples", "η"),
             (
                 "Discounted return",
-                {"REINFORCE, real reward": ret_curves},
+                {"REINFORCE, real reward": summary.return_curve},
                 "samples",
                 "average discounted return",
             ),
@@ -216,49 +311,39 @@ def _aggregate(config: LQGBasicsConfig, results: Mapping[str, UnitResult]) -> Ou
         hlines=[{f"expert η* = {eta_star:.4f}": eta_star}, {}],
         suptitle="Scalar LQG (A=B=Q=R=1, γ=0.9)",
     )
-    if len(finals) >= 2:
-        m, lo, hi = seed_ci(finals)
-        final_text = f"{m:.4f} ({seed_ci_label(len(finals))} {lo:.4f} to {hi:.4f})"
-    else:
-        m = float(finals[0])
-        final_text = f"{m:.4f}"
-    ok = lqg_basics_verdict(
-        LQGBasicsStats(expert_gain=K, final_eta_mean=m, optimal_eta=eta_star), config
-    ).reproduced
-    reached = sum(np.isfinite(reach))
+    c = summary.eta_curve
+    n_runs = len(summary.final_eta)
     return Outcome(
         results={
-            "expert_gain": K,
-            "lstdq_max_coef_error": lstdq_err,
-            "final_eta": finals.tolist(),
-            "samples_to_tolerance": reach,
+            "expert_gain": summary.expert_gain,
+            "lstdq_max_coef_error": summary.lstdq_max_error,
+            "final_eta": list(summary.final_eta),
+            "samples_to_tolerance": list(summary.samples_to_tolerance),
         },
-        measured=(
-            f"expert gain K = {K:.4f} (3.58 prints ≈ 0.58); LSTDQ max coefficient error vs the "
-            f"exact Q: {lstdq_err:.2e}; REINFORCE final η = {final_text} vs η* = {eta_star:.4f}, "
-            f"{reached}/{len(runs)} runs within {config.tolerance} by the end"
+        measured=_MEASURED.format(
+            gain=summary.expert_gain,
+            lstdq_err=summary.lstdq_max_error,
+            final=_final_text(summary),
+            eta_star=eta_star,
+            reached=summary.n_reached,
+            n_runs=n_runs,
+            tol=config.tolerance,
         ),
         figures={"learning_curve": fig},
         tables={
-            "runs": (
-                ("run", "final_eta", "samples_to_tolerance"),
-                [
-                    (k, float(r["eta"][-1]), s)
-                    for (k, r), s in zip(results.items(), reach, strict=True)
-                ],
-            ),
+            "runs": (("run", "final_eta", "samples_to_tolerance"), list(summary.run_rows)),
             "eta_curve": (
                 ("samples", "mean", "lo", "hi"),
-                list(zip(eta_curves.x, eta_curves.mean, eta_curves.lo, eta_curves.hi, strict=True)),
+                list(zip(c.x, c.mean, c.lo, c.hi, strict=True)),
             ),
         },
         key_numbers={
-            "expert gain K": K,
-            "LSTDQ max |ω - ω_exact|": lstdq_err,
-            "final η (mean)": m,
-            "runs within tolerance": f"{reached}/{len(runs)}",
+            "expert gain K": summary.expert_gain,
+            "LSTDQ max |ω - ω_exact|": summary.lstdq_max_error,
+            "final η (mean)": summary.final_eta_mean,
+            "runs within tolerance": f"{summary.n_reached}/{n_runs}",
         },
-        reproduced=ok,
+        reproduced=verdict.reproduced,
     )
 
 
@@ -273,7 +358,7 @@ register(
         config_cls=LQGBasicsConfig,
         units=_units,
         run_unit=_run_unit,
-        aggregate=_aggregate,
+        aggregate=Aggregation(summarize, decide, render),
         quick={"sample_budget": 100_000},
         default_seeds=10,
         quick_seeds=3,

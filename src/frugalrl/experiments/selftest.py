@@ -12,7 +12,16 @@ import numpy as np
 
 from frugalrl.config import Count, NonNegativeFloat
 from frugalrl.evaluation.stats import seed_ci, seed_ci_label
-from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.base import (
+    Aggregation,
+    Experiment,
+    Outcome,
+    Unit,
+    UnitContext,
+    UnitResult,
+    register,
+)
+from frugalrl.experiments.verdicts import Verdict
 
 __all__ = ["SelftestConfig"]
 
@@ -51,25 +60,69 @@ def _run_unit(config: SelftestConfig, unit: Unit, ctx: UnitContext) -> UnitResul
     }
 
 
-def _aggregate(config: SelftestConfig, results: Mapping[str, UnitResult]) -> Outcome:
+@dataclass(frozen=True)
+class SelftestSummary:
+    """What :func:`summarize` computes from the unit results."""
+
+    empty: bool
+    """The units returned empty results (``empty``: the runner-overhead measurement)."""
+    n_units: int
+    """Number of unit results."""
+    unit_means: Mapping[str, float]
+    """Unit key → mean of its draws, in the order of the results (empty when ``empty``)."""
+    mean_ci: tuple[float, float | None, float | None] | None
+    """``(mean, lo, hi)`` of the unit means over units (None with fewer than two units)."""
+
+
+def summarize(config: SelftestConfig, results: Mapping[str, UnitResult]) -> SelftestSummary:
+    """The mean of each unit's draws and their seed confidence interval."""
     if config.empty:
-        return Outcome(results={"n_units": len(results)}, measured="empty units")
-    means = np.array([float(np.mean(r["draws"])) for r in results.values()])
-    if len(means) >= 2:
-        m, lo, hi = seed_ci(means)
-        measured = f"mean of unit means {m:.3f} ({seed_ci_label(len(means))} {lo:.3f} to {hi:.3f})"
+        return SelftestSummary(empty=True, n_units=len(results), unit_means={}, mean_ci=None)
+    unit_means = {k: float(np.mean(r["draws"])) for k, r in results.items()}
+    means = np.array(list(unit_means.values()))
+    return SelftestSummary(
+        empty=False,
+        n_units=len(results),
+        unit_means=unit_means,
+        mean_ci=seed_ci(means) if len(means) >= 2 else None,
+    )
+
+
+def decide(config: SelftestConfig, summary: SelftestSummary) -> Verdict:
+    """The self-test's verdict.
+
+    Rule: the self-test checks the runner, not a claim of the thesis, so there is never a
+    verdict (``reproduced`` is None).
+    """
+    return Verdict(reproduced=None, reason="the runner self-test makes no claim")
+
+
+_MEASURED = "mean of unit means {mean:.3f} ({ci_label} {lo:.3f} to {hi:.3f})"
+"""The measured prose of two units or more; :func:`render` fills it."""
+
+_MEASURED_SINGLE = "single unit mean {mean:.3f}"
+"""The measured prose of a single unit."""
+
+
+def render(config: SelftestConfig, summary: SelftestSummary, verdict: Verdict) -> Outcome:
+    """The table of unit means, the unit count and the measured prose."""
+    if summary.empty:
+        return Outcome(
+            results={"n_units": summary.n_units},
+            measured="empty units",
+            reproduced=verdict.reproduced,
+        )
+    if summary.mean_ci is not None:
+        m, lo, hi = summary.mean_ci
+        measured = _MEASURED.format(mean=m, ci_label=seed_ci_label(summary.n_units), lo=lo, hi=hi)
     else:
-        measured = f"single unit mean {float(means[0]):.3f}"
+        measured = _MEASURED_SINGLE.format(mean=next(iter(summary.unit_means.values())))
     return Outcome(
-        results={"unit_means": {k: float(np.mean(r["draws"])) for k, r in results.items()}},
+        results={"unit_means": dict(summary.unit_means)},
         measured=measured,
-        tables={
-            "units": (
-                ("key", "mean"),
-                [(k, float(np.mean(r["draws"]))) for k, r in results.items()],
-            )
-        },
-        key_numbers={"units": len(results)},
+        tables={"units": (("key", "mean"), list(summary.unit_means.items()))},
+        key_numbers={"units": summary.n_units},
+        reproduced=verdict.reproduced,
     )
 
 
@@ -83,7 +136,7 @@ register(
         config_cls=SelftestConfig,
         units=_units,
         run_unit=_run_unit,
-        aggregate=_aggregate,
+        aggregate=Aggregation(summarize, decide, render),
         quick={"n_draws": 3},
         default_seeds=3,
         quick_seeds=2,

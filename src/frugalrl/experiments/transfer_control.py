@@ -68,7 +68,15 @@ from frugalrl.envs.ids import EnvId, make_env
 from frugalrl.errors import ConfigError, FrugalError
 from frugalrl.evaluation.plotting import band_figure, box_figure, new_figure
 from frugalrl.evaluation.stats import CurveStats
-from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.base import (
+    Aggregation,
+    Experiment,
+    Outcome,
+    Unit,
+    UnitContext,
+    UnitResult,
+    register,
+)
 from frugalrl.experiments.control_budget import REACH_SUCCESS, ControlBudgetConfig
 from frugalrl.experiments.transfer_common import (
     TargetData,
@@ -856,32 +864,62 @@ def control_verdict(stats: ControlStats, config: ControlConfig) -> Verdict:
     )
 
 
-def _aggregate_ddpg(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outcome:
-    """The thesis's part: Figs 4.6-4.7, the §4.2.3 metrics and the verdict (DDPG units)."""
+# --------------------------------------------------------------------------------------------
+# the thesis's part (DDPG units): summarize, decide, render
+
+
+@dataclass
+class _DDPGRuns:
+    """The DDPG unit results regrouped per policy label (lists over runs, in unit order)."""
+
+    curves: dict[str, list[FloatArray]]
+    """Fig 4.6's training curve of each run."""
+    steps: dict[str, list[np.ndarray]]
+    """Fig 4.7's steps to goal of each run's real episodes."""
+    reached: dict[str, list[np.ndarray]]
+    """Whether each of those episodes reached the goal."""
+    success: dict[str, dict[int, FloatArray]]
+    """Seed → the real-env success curve (iterations 0..n), where the unit recorded it."""
+    returns: dict[str, dict[int, FloatArray]]
+    """Seed → the real-env mean-return curve, where the unit recorded it."""
+    thresholds: dict[str, list[float]]
+    """The calibrated guard threshold of each run, where there is one."""
+
+
+def _collect_runs(config: ControlConfig, results: Mapping[str, UnitResult]) -> _DDPGRuns:
+    """The DDPG unit results regrouped per policy label."""
     order = [lab for labs in control_groups(config).values() for lab in labs]
-    curves_by: dict[str, list[FloatArray]] = {lab: [] for lab in order}
-    steps_by: dict[str, list[np.ndarray]] = {lab: [] for lab in order}
-    reached_by: dict[str, list[np.ndarray]] = {lab: [] for lab in order}
-    success_by: dict[str, dict[int, FloatArray]] = {lab: {} for lab in order}
-    return_by: dict[str, dict[int, FloatArray]] = {lab: {} for lab in order}
-    thresholds_by: dict[str, list[float]] = {}
+    runs = _DDPGRuns(
+        curves={lab: [] for lab in order},
+        steps={lab: [] for lab in order},
+        reached={lab: [] for lab in order},
+        success={lab: {} for lab in order},
+        returns={lab: {} for lab in order},
+        thresholds={},
+    )
     for j, (key, r) in enumerate(results.items()):
         for i, lab in enumerate(r["labels"]):
             if f"p{i}_eval_success" in r:  # absent in runs made before the real-env curves
                 sd = _seed_of(key, j)
-                success_by[lab][sd] = np.asarray(r[f"p{i}_eval_success"], dtype=np.float64)
-                return_by[lab][sd] = np.asarray(r[f"p{i}_eval_return"], dtype=np.float64)
-            curves_by[lab].append(np.asarray(r[f"p{i}_curve"], dtype=np.float64))
-            steps_by[lab].append(np.asarray(r[f"p{i}_steps"]))
-            reached_by[lab].append(np.asarray(r[f"p{i}_reached"], dtype=bool))
+                runs.success[lab][sd] = np.asarray(r[f"p{i}_eval_success"], dtype=np.float64)
+                runs.returns[lab][sd] = np.asarray(r[f"p{i}_eval_return"], dtype=np.float64)
+            runs.curves[lab].append(np.asarray(r[f"p{i}_curve"], dtype=np.float64))
+            runs.steps[lab].append(np.asarray(r[f"p{i}_steps"]))
+            runs.reached[lab].append(np.asarray(r[f"p{i}_reached"], dtype=bool))
             if f"p{i}_guard_threshold" in r:
-                thresholds_by.setdefault(lab, []).append(float(r[f"p{i}_guard_threshold"]))
-    labels = [lab for lab in order if steps_by[lab]]
+                runs.thresholds.setdefault(lab, []).append(float(r[f"p{i}_guard_threshold"]))
+    return runs
+
+
+def _training_bands(
+    config: ControlConfig, runs: _DDPGRuns, labels: Sequence[str]
+) -> dict[str, CurveStats]:
+    """Fig 4.6: per policy, the training curve over runs (its finite points)."""
     iters = np.arange(1, config.ddpg_iterations + 1, dtype=np.float64)
     bands: dict[str, CurveStats] = {}
     for lab in labels:
         xs, ys = [], []
-        for c in curves_by[lab]:
+        for c in runs.curves[lab]:
             ok = np.isfinite(c)
             if ok.any():
                 xs.append(iters[ok])
@@ -891,61 +929,39 @@ def _aggregate_ddpg(config: ControlConfig, results: Mapping[str, UnitResult]) ->
                 bands[lab] = CurveStats.from_runs(xs, ys, allow_single=True)
             except FrugalError:  # the runs' finished-episode ranges do not overlap
                 continue
-    figures: dict[str, Any] = {}
-    if bands:
-        figures["training_curves"] = band_figure(
-            [("Fig 4.6: DDPG training", bands, "training iteration", "episode mean reward")]
-        )
+    return bands
+
+
+def _real_bands(
+    runs: _DDPGRuns, labels: Sequence[str]
+) -> tuple[dict[str, CurveStats], dict[str, CurveStats]]:
+    """Per policy, the real-env success and mean-return curves over the runs whose curve is
+    finite."""
     real_bands: dict[str, CurveStats] = {}
     return_bands: dict[str, CurveStats] = {}
     for lab in labels:
         for src, dst, bounds in (
-            (success_by, real_bands, (0.0, 1.0)),
-            (return_by, return_bands, None),
+            (runs.success, real_bands, (0.0, 1.0)),
+            (runs.returns, return_bands, None),
         ):
-            runs = [c for c in src[lab].values() if np.all(np.isfinite(c))]
-            if runs:
-                x0 = np.arange(runs[0].size, dtype=np.float64)
+            finite = [c for c in src[lab].values() if np.all(np.isfinite(c))]
+            if finite:
+                x0 = np.arange(finite[0].size, dtype=np.float64)
                 dst[lab] = CurveStats.from_runs(
-                    [x0] * len(runs), runs, allow_single=True, bounds=bounds
+                    [x0] * len(finite), finite, allow_single=True, bounds=bounds
                 )
-    if real_bands:
-        figures["real_success_curves"] = band_figure(
-            [
-                (
-                    "real-env success rate per DDPG iteration",
-                    real_bands,
-                    "DDPG iteration",
-                    "success rate",
-                ),
-                (
-                    "real-env mean return per DDPG iteration",
-                    return_bands,
-                    "DDPG iteration",
-                    "mean return",
-                ),
-            ],
-            suptitle=f"{config.curve_eval_episodes} real episodes per point (max "
-            f"{config.eval_max_steps} steps); iteration 0 = untrained actor",
-        )
-        figures["real_success_curves"].axes[0].set_ylim(-0.03, 1.03)
-    tl = transfer_metric_rows(config, success_by)
-    pooled_steps = {lab: np.concatenate(steps_by[lab]) for lab in labels}
-    figures["time_to_goal"] = box_figure(
-        {lab: pooled_steps[lab] for lab in labels},
-        ylabel="steps to goal",
-        title=f"Fig 4.7: {config.eval_episodes} real episodes per policy, "
-        f"max {config.eval_max_steps} steps (failures = {config.eval_max_steps})",
-        log=False,
-        reference={"not reached": float(config.eval_max_steps)},
-    )
+    return real_bands, return_bands
+
+
+def _policy_stats(runs: _DDPGRuns, labels: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """Fig 4.7's numbers per policy: success rate and median steps, pooled and per run."""
     stats: dict[str, dict[str, Any]] = {}
     for lab in labels:
-        reached = np.concatenate(reached_by[lab])
-        steps = pooled_steps[lab]
-        per_run = [float(np.mean(r)) for r in reached_by[lab]]
+        reached = np.concatenate(runs.reached[lab])
+        steps = np.concatenate(runs.steps[lab])
+        per_run = [float(np.mean(r)) for r in runs.reached[lab]]
         _, sr_lo, sr_hi = seed_ci(per_run)
-        med_runs = [float(np.median(s)) for s in steps_by[lab]]
+        med_runs = [float(np.median(s)) for s in runs.steps[lab]]
         ms_m, ms_lo, ms_hi = seed_ci(med_runs)
         stats[lab] = {
             "success_rate": float(np.mean(reached)),
@@ -954,101 +970,298 @@ def _aggregate_ddpg(config: ControlConfig, results: Mapping[str, UnitResult]) ->
             "median_steps_ci": [ms_lo, ms_hi],
             "success_rate_per_run": per_run,
             "median_steps": float(np.median(steps)),
-            "median_steps_per_run": [float(np.median(s)) for s in steps_by[lab]],
+            "median_steps_per_run": [float(np.median(s)) for s in runs.steps[lab]],
             "median_success_steps": float(np.median(steps[reached])) if reached.any() else None,
             "episodes": int(steps.size),
             "failures": int(steps.size - reached.sum()),
         }
-        if lab in thresholds_by:
-            stats[lab]["guard_threshold_per_run"] = thresholds_by[lab]
+        if lab in runs.thresholds:
+            stats[lab]["guard_threshold_per_run"] = runs.thresholds[lab]
+    return stats
+
+
+@dataclass(frozen=True)
+class DDPGSummary:
+    """What :func:`summarize_ddpg` computes from the DDPG units: the statistics the verdict and
+    the rendering of the thesis's part use."""
+
+    labels: list[str]
+    """The policies (model labels) with results, in :func:`control_groups` order."""
+    small_label: str
+    """The small target-only model's label (``T_300``)."""
+    large_label: str
+    """The large target-only model's label (``T_5000``)."""
+    transfer_labels: list[str]
+    """The transfer models' labels."""
+    all_measured: bool
+    """Whether the small, the large and every transfer model's policy have results."""
+    n_runs: int
+    """The fewest runs of any policy with results."""
+    policies: dict[str, dict[str, Any]]
+    """Policy → its real-env success rate and steps to goal (pooled, per run, with CIs), as
+    written to ``results.json``."""
+    pooled_steps: Mapping[str, np.ndarray]
+    """Policy → steps to goal of all its real episodes (failures kept as the step limit)."""
+    guard_threshold_medians: Mapping[str, float]
+    """Policy → the median over runs of its calibrated guard threshold (policies with one)."""
+    training_bands: Mapping[str, CurveStats]
+    """Fig 4.6: policy → the training curve over runs."""
+    success_bands: Mapping[str, CurveStats]
+    """Policy → the real-env success rate per DDPG iteration over runs."""
+    return_bands: Mapping[str, CurveStats]
+    """Policy → the real-env mean return per DDPG iteration over runs."""
+    transfer_metrics: Mapping[tuple[str, str], dict[str, Any]]
+    """(policy, baseline) → the §4.2.3 metrics (:func:`transfer_metric_rows`)."""
+
+    def verdict_stats(self) -> ControlStats:
+        """The numbers :func:`control_verdict` decides on."""
+
+        def rate(lab: str) -> float | None:
+            return self.policies[lab]["success_rate"] if lab in self.policies else None
+
+        return ControlStats(
+            small_success=rate(self.small_label),
+            large_success=rate(self.large_label),
+            transfer_success=tuple(rate(t) for t in self.transfer_labels),
+            real_success=rate(REAL),
+        )
+
+    def metrics_vs_small(self) -> list[tuple[str, dict[str, Any]]]:
+        """(policy, metrics) of the §4.2.3 pairs whose baseline is the small model."""
+        return [(p, row) for (p, b), row in self.transfer_metrics.items() if b == self.small_label]
+
+
+def summarize_ddpg(config: ControlConfig, results: Mapping[str, UnitResult]) -> DDPGSummary:
+    """Figs 4.6-4.7's statistics and the §4.2.3 metrics of the DDPG units."""
+    runs = _collect_runs(config, results)
+    order = [lab for labs in control_groups(config).values() for lab in labs]
+    labels = [lab for lab in order if runs.steps[lab]]
+    policies = _policy_stats(runs, labels)
     small, big = model_label(config.small_target), model_label(config.large_target)
     transfer = control_groups(config)["transfer"]
-    have = small in stats and big in stats and all(t in stats for t in transfer)
+    real_bands, return_bands = _real_bands(runs, labels)
+    return DDPGSummary(
+        labels=labels,
+        small_label=small,
+        large_label=big,
+        transfer_labels=transfer,
+        all_measured=small in policies and big in policies and all(t in policies for t in transfer),
+        n_runs=min(len(v) for v in runs.steps.values() if v),
+        policies=policies,
+        pooled_steps={lab: np.concatenate(runs.steps[lab]) for lab in labels},
+        guard_threshold_medians={
+            lab: float(np.median(v)) for lab, v in runs.thresholds.items() if v
+        },
+        training_bands=_training_bands(config, runs, labels),
+        success_bands=real_bands,
+        return_bands=return_bands,
+        transfer_metrics=transfer_metric_rows(config, runs.success),
+    )
 
-    def _rate(lab: str) -> float | None:
-        return stats[lab]["success_rate"] if lab in stats else None
 
-    decision = control_verdict(
-        ControlStats(
-            small_success=_rate(small),
-            large_success=_rate(big),
-            transfer_success=tuple(_rate(t) for t in transfer),
-            real_success=_rate(REAL),
+def decide_ddpg(config: ControlConfig, summary: DDPGSummary) -> Verdict:
+    """:func:`control_verdict` on the summary's success rates."""
+    return control_verdict(summary.verdict_stats(), config)
+
+
+_DDPG_MEASURED = (
+    "over {n_runs} run(s) × {episodes} real episodes (max {max_steps} steps; [95% bootstrap CI "
+    "over runs]): {policies}."
+)
+"""The DDPG policies' measured prose; :func:`render_ddpg` fills it and appends the sentences
+below that apply."""
+_DDPG_POLICY = "{label}: success {success:.0%}{success_ci}, median steps {steps:.0f}{steps_ci}"
+"""One policy in :data:`_DDPG_MEASURED`."""
+_ENSEMBLE = " Models are {size}-member bootstrap ensembles; guard penalty {penalty}, {truncation}"
+"""With ensembles: how the model environments guard against disagreement."""
+_TRUNCATION_CALIBRATED = (
+    "truncation above the {quantile} quantile of each model's disagreement on its own training "
+    "rows (calibrated thresholds: {thresholds}, median over runs)."
+)
+_TRUNCATION_FIXED = "truncation above disagreement {max_disagreement}."
+"""The two truncations of :data:`_ENSEMBLE`: a calibrated threshold or a fixed one."""
+_CLAIM = (
+    " {small} fails (success < {fail_below:.0%}): {small_fails}; every transfer model succeeds "
+    "in at least {fail_below:.0%} and within {like_within:.0%} of {large}'s success rate: "
+    "{like_large}."
+)
+"""The claim's two checks, when every policy it compares was measured."""
+_CURVES = (
+    " Real-env success curves ({episodes} episodes per iteration 0..{iterations}; §4.2.3 metrics "
+    "vs {small}, mean over runs): {pairs}."
+)
+"""The §4.2.3 metrics against the small model, when there are any."""
+_CURVE_PAIR = (
+    "{policy}: jumpstart {jumpstart}, AUC {auc_policy} vs {auc_baseline}, efficiency "
+    "{efficiency}, iterations to {threshold:.0%} {ttt}"
+)
+"""One policy in :data:`_CURVES`."""
+_NO_VERDICT = (
+    " No verdict: the reference policy trained in the real env also fails (success "
+    "{real_success:.0%} < {fail_below:.0%}), so a failing model policy says nothing about its "
+    "model; train longer (e.g. more ddpg_iterations)."
+)
+"""When the reference failed."""
+_DDPG_NOTES = (
+    "Failures are kept as the step limit (not dropped); median steps count them, "
+    "median_success_steps does not. DDPG is stable-baselines3 with the Table 4.3 preset and "
+    "RLlib 2.2.0 defaults elsewhere (frugalrl.rl.ddpg). tl_metrics: thesis §4.2.3 metrics "
+    "of the real-env success curves (x = DDPG iteration, 0 = untrained actor; time to "
+    "threshold = first iteration with success >= {threshold:.0%}, averaged "
+    "over the runs that reach it; efficiency (4.28) over runs with a non-zero baseline area)."
+)
+"""The thesis part's notes (after the settings caveat, if any)."""
+
+
+def _ci(pair: Sequence[float | None], fmt: str) -> str:
+    lo, hi = pair
+    return "" if lo is None or hi is None else f" [{lo:{fmt}}, {hi:{fmt}}]"
+
+
+def _metric(row: Mapping[str, Any], name: str, fmt: str) -> str:
+    m = row[name]["mean"]
+    return "n/a" if m is None else f"{m:{fmt}}"
+
+
+def _ttt(row: Mapping[str, Any]) -> str:
+    d = row["ttt_policy"]
+    if d["mean"] is None:
+        return "never"
+    return f"{d['mean']:.1f} ({d['n_defined']}/{row['n_runs']} runs)"
+
+
+def _ensemble_sentence(config: ControlConfig, summary: DDPGSummary) -> str:
+    """The guard of the ensemble models (empty without ensembles)."""
+    if config.ensemble_size <= 1:
+        return ""
+    if config.guard_quantile is not None:
+        truncation = _TRUNCATION_CALIBRATED.format(
+            quantile=config.guard_quantile,
+            thresholds=", ".join(
+                f"{lab} {m:.3g}" for lab, m in summary.guard_threshold_medians.items()
+            ),
+        )
+    else:
+        truncation = _TRUNCATION_FIXED.format(max_disagreement=config.guard_max_disagreement)
+    return _ENSEMBLE.format(
+        size=config.ensemble_size, penalty=config.guard_penalty, truncation=truncation
+    )
+
+
+def _ddpg_measured(config: ControlConfig, summary: DDPGSummary, verdict: Verdict) -> str:
+    """The DDPG policies' measured prose: Fig 4.7's numbers, then the sentences that apply."""
+    stats = summary.policies
+    measured = _DDPG_MEASURED.format(
+        n_runs=summary.n_runs,
+        episodes=config.eval_episodes,
+        max_steps=config.eval_max_steps,
+        policies="; ".join(
+            _DDPG_POLICY.format(
+                label=lab,
+                success=stats[lab]["success_rate"],
+                success_ci=_ci(stats[lab]["success_rate_ci"], ".0%"),
+                steps=stats[lab]["median_steps"],
+                steps_ci=_ci(stats[lab]["median_steps_ci"], ".0f"),
+            )
+            for lab in summary.labels
         ),
-        config,
     )
-    reproduced = decision.reproduced
-    small_fails = decision.checks["small_target_fails"]
-    mixed_like_big = decision.checks["transfer_like_large"]
-    reference_failed = decision.checks["reference_failed"]
-    n_runs = min(len(v) for v in steps_by.values() if v)
-
-    def _ci(pair: Sequence[float | None], fmt: str) -> str:
-        lo, hi = pair
-        return "" if lo is None or hi is None else f" [{lo:{fmt}}, {hi:{fmt}}]"
-
-    measured = (
-        f"over {n_runs} run(s) × {config.eval_episodes} real episodes (max "
-        f"{config.eval_max_steps} steps; [95% bootstrap CI over runs]): "
-        + "; ".join(
-            f"{lab}: success {stats[lab]['success_rate']:.0%}"
-            f"{_ci(stats[lab]['success_rate_ci'], '.0%')}, median steps "
-            f"{stats[lab]['median_steps']:.0f}{_ci(stats[lab]['median_steps_ci'], '.0f')}"
-            for lab in labels
+    measured += _ensemble_sentence(config, summary)
+    if summary.all_measured:
+        measured += _CLAIM.format(
+            small=summary.small_label,
+            fail_below=config.fail_below,
+            small_fails=verdict.checks["small_target_fails"],
+            like_within=config.like_within,
+            large=summary.large_label,
+            like_large=verdict.checks["transfer_like_large"],
         )
-        + "."
+    vs_small = summary.metrics_vs_small()
+    if vs_small:
+        measured += _CURVES.format(
+            episodes=config.curve_eval_episodes,
+            iterations=config.ddpg_iterations,
+            small=summary.small_label,
+            pairs="; ".join(
+                _CURVE_PAIR.format(
+                    policy=p,
+                    jumpstart=_metric(row, "jumpstart", "+.2f"),
+                    auc_policy=_metric(row, "auc_policy", ".2f"),
+                    auc_baseline=_metric(row, "auc_baseline", ".2f"),
+                    efficiency=_metric(row, "transfer_efficiency", "+.2f"),
+                    threshold=config.success_threshold,
+                    ttt=_ttt(row),
+                )
+                for p, row in vs_small
+            ),
+        )
+    if verdict.checks["reference_failed"]:
+        measured += _NO_VERDICT.format(
+            real_success=stats[REAL]["success_rate"], fail_below=config.fail_below
+        )
+    return measured
+
+
+def _ddpg_figures(config: ControlConfig, summary: DDPGSummary) -> dict[str, Any]:
+    """Fig 4.6 (training curves), the real-env curves and Fig 4.7 (time to goal)."""
+    figures: dict[str, Any] = {}
+    if summary.training_bands:
+        figures["training_curves"] = band_figure(
+            [
+                (
+                    "Fig 4.6: DDPG training",
+                    dict(summary.training_bands),
+                    "training iteration",
+                    "episode mean reward",
+                )
+            ]
+        )
+    if summary.success_bands:
+        figures["real_success_curves"] = band_figure(
+            [
+                (
+                    "real-env success rate per DDPG iteration",
+                    dict(summary.success_bands),
+                    "DDPG iteration",
+                    "success rate",
+                ),
+                (
+                    "real-env mean return per DDPG iteration",
+                    dict(summary.return_bands),
+                    "DDPG iteration",
+                    "mean return",
+                ),
+            ],
+            suptitle=f"{config.curve_eval_episodes} real episodes per point (max "
+            f"{config.eval_max_steps} steps); iteration 0 = untrained actor",
+        )
+        figures["real_success_curves"].axes[0].set_ylim(-0.03, 1.03)
+    figures["time_to_goal"] = box_figure(
+        dict(summary.pooled_steps),
+        ylabel="steps to goal",
+        title=f"Fig 4.7: {config.eval_episodes} real episodes per policy, "
+        f"max {config.eval_max_steps} steps (failures = {config.eval_max_steps})",
+        log=False,
+        reference={"not reached": float(config.eval_max_steps)},
     )
-    if config.ensemble_size > 1:
-        measured += (
-            f" Models are {config.ensemble_size}-member bootstrap ensembles; guard penalty "
-            f"{config.guard_penalty}, "
-            + (
-                f"truncation above the {config.guard_quantile} quantile of each model's "
-                "disagreement on its own training rows (calibrated thresholds: "
-                + ", ".join(f"{lab} {np.median(v):.3g}" for lab, v in thresholds_by.items() if v)
-                + ", median over runs)."
-                if config.guard_quantile is not None
-                else f"truncation above disagreement {config.guard_max_disagreement}."
-            )
-        )
-    if have:
-        measured += (
-            f" {small} fails (success < {config.fail_below:.0%}): {small_fails}; every transfer "
-            f"model succeeds in at least {config.fail_below:.0%} and within "
-            f"{config.like_within:.0%} of {big}'s success rate: {mixed_like_big}."
-        )
-    small_lab = model_label(config.small_target)
-    tl_small = [(p, row) for (p, b), row in tl.items() if b == small_lab]
-    if tl_small:
+    return figures
 
-        def _v(row: Mapping[str, Any], name: str, fmt: str) -> str:
-            m = row[name]["mean"]
-            return "n/a" if m is None else f"{m:{fmt}}"
 
-        def _ttt(row: Mapping[str, Any]) -> str:
-            d = row["ttt_policy"]
-            if d["mean"] is None:
-                return "never"
-            return f"{d['mean']:.1f} ({d['n_defined']}/{row['n_runs']} runs)"
+_TL_HEADER = (
+    "policy",
+    "baseline",
+    "runs",
+    *(f"{name}{suf}" for name in _METRICS for suf in ("", "_lo", "_hi")),
+    "efficiency_runs_defined",
+    "ttt_policy_runs_reached",
+    "ttt_baseline_runs_reached",
+)
+"""Columns of the ``tl_metrics`` table."""
 
-        measured += (
-            f" Real-env success curves ({config.curve_eval_episodes} episodes per iteration "
-            f"0..{config.ddpg_iterations}; §4.2.3 metrics vs {small_lab}, mean over runs): "
-            + "; ".join(
-                f"{p}: jumpstart {_v(row, 'jumpstart', '+.2f')}, AUC "
-                f"{_v(row, 'auc_policy', '.2f')} vs {_v(row, 'auc_baseline', '.2f')}, "
-                f"efficiency {_v(row, 'transfer_efficiency', '+.2f')}, iterations to "
-                f"{config.success_threshold:.0%} {_ttt(row)}"
-                for p, row in tl_small
-            )
-            + "."
-        )
-    if reference_failed:
-        measured += (
-            f" No verdict: the reference policy trained in the real env also fails (success "
-            f"{stats[REAL]['success_rate']:.0%} < {config.fail_below:.0%}), so a failing model "
-            "policy says nothing about its model; train longer (e.g. more ddpg_iterations)."
-        )
+
+def _ddpg_tables(summary: DDPGSummary) -> dict[str, tuple[Sequence[str], Sequence[Any]]]:
+    """The ``time_to_goal``, ``training_curves`` and (with real-env curves) ``tl_metrics``
+    tables."""
     rows = [
         (
             lab,
@@ -1058,34 +1271,13 @@ def _aggregate_ddpg(config: ControlConfig, results: Mapping[str, UnitResult]) ->
             s["failures"],
             s["episodes"],
         )
-        for lab, s in stats.items()
+        for lab, s in summary.policies.items()
     ]
     curve_rows = [
         (lab, int(x), float(m), float(lo), float(hi))
-        for lab, c in bands.items()
+        for lab, c in summary.training_bands.items()
         for x, m, lo, hi in zip(c.x, c.mean, c.lo, c.hi, strict=True)
     ]
-    notes = (
-        "Failures are kept as the step limit (not dropped); median steps count them, "
-        "median_success_steps does not. DDPG is stable-baselines3 with the Table 4.3 preset and "
-        "RLlib 2.2.0 defaults elsewhere (frugalrl.rl.ddpg). tl_metrics: thesis §4.2.3 metrics "
-        "of the real-env success curves (x = DDPG iteration, 0 = untrained actor; time to "
-        f"threshold = first iteration with success >= {config.success_threshold:.0%}, averaged "
-        "over the runs that reach it; efficiency (4.28) over runs with a non-zero baseline area)."
-    )
-    caveat = settings_note(config)
-    if caveat:
-        notes = caveat + " " + notes
-    key_numbers: dict[str, Any] = {}
-    for lab in labels:
-        key_numbers[f"{lab} success rate"] = stats[lab]["success_rate"]
-        key_numbers[f"{lab} median steps"] = stats[lab]["median_steps"]
-    for p, row in tl_small:
-        key_numbers[f"{p} real-env success AUC"] = row["auc_policy"]["mean"]
-        key_numbers[f"{small_lab} real-env success AUC"] = row["auc_baseline"]["mean"]
-        key_numbers[f"{p} vs {small_lab} jumpstart"] = row["jumpstart"]["mean"]
-        key_numbers[f"{p} vs {small_lab} transfer efficiency"] = row["transfer_efficiency"]["mean"]
-        key_numbers[f"{p} iterations to {config.success_threshold:.0%}"] = row["ttt_policy"]["mean"]
     tl_rows = [
         (
             p,
@@ -1100,60 +1292,82 @@ def _aggregate_ddpg(config: ControlConfig, results: Mapping[str, UnitResult]) ->
             row["ttt_policy"]["n_defined"],
             row["ttt_baseline"]["n_defined"],
         )
-        for (p, b), row in tl.items()
+        for (p, b), row in summary.transfer_metrics.items()
     ]
-    tl_header = (
+    time_header = (
         "policy",
-        "baseline",
-        "runs",
-        *(f"{name}{suf}" for name in _METRICS for suf in ("", "_lo", "_hi")),
-        "efficiency_runs_defined",
-        "ttt_policy_runs_reached",
-        "ttt_baseline_runs_reached",
+        "success_rate",
+        "median_steps",
+        "median_success_steps",
+        "failures",
+        "episodes",
     )
+    return {
+        "time_to_goal": (time_header, rows),
+        "training_curves": (("policy", "iteration", "mean", "lo", "hi"), curve_rows),
+        **({"tl_metrics": (_TL_HEADER, tl_rows)} if tl_rows else {}),
+    }
+
+
+def _ddpg_key_numbers(config: ControlConfig, summary: DDPGSummary) -> dict[str, Any]:
+    """Success rate and median steps per policy, the §4.2.3 metrics against the small model."""
+    key_numbers: dict[str, Any] = {}
+    for lab in summary.labels:
+        key_numbers[f"{lab} success rate"] = summary.policies[lab]["success_rate"]
+        key_numbers[f"{lab} median steps"] = summary.policies[lab]["median_steps"]
+    small = summary.small_label
+    threshold = f"{config.success_threshold:.0%}"
+    for p, row in summary.metrics_vs_small():
+        key_numbers[f"{p} real-env success AUC"] = row["auc_policy"]["mean"]
+        key_numbers[f"{small} real-env success AUC"] = row["auc_baseline"]["mean"]
+        key_numbers[f"{p} vs {small} jumpstart"] = row["jumpstart"]["mean"]
+        key_numbers[f"{p} vs {small} transfer efficiency"] = row["transfer_efficiency"]["mean"]
+        key_numbers[f"{p} iterations to {threshold}"] = row["ttt_policy"]["mean"]
+    return key_numbers
+
+
+def _ddpg_results(config: ControlConfig, summary: DDPGSummary, verdict: Verdict) -> dict[str, Any]:
+    """The thesis part's ``results.json`` entries."""
+    return {
+        "policies": summary.policies,
+        "training_curves": {lab: c.to_dict() for lab, c in summary.training_bands.items()},
+        "real_curves": {
+            "x_iterations": list(range(config.ddpg_iterations + 1)),
+            "samples_per_iteration": config.ddpg_steps_per_iteration,
+            "episodes_per_point": config.curve_eval_episodes,
+            "success": {lab: c.to_dict() for lab, c in summary.success_bands.items()},
+            "mean_return": {lab: c.to_dict() for lab, c in summary.return_bands.items()},
+        },
+        "transfer_metrics": {
+            "curve": "real-env success rate, x in DDPG iterations",
+            "success_threshold": config.success_threshold,
+            "ultimate_last": config.ultimate_last,
+            "pairs": [
+                {"policy": p, "baseline": b, **row}
+                for (p, b), row in summary.transfer_metrics.items()
+            ],
+        },
+        "claims": {
+            "small_target_fails": verdict.checks["small_target_fails"],
+            "transfer_like_large": verdict.checks["transfer_like_large"],
+            "reference_failed": bool(verdict.checks["reference_failed"]),
+        },
+    }
+
+
+def render_ddpg(config: ControlConfig, summary: DDPGSummary, verdict: Verdict) -> Outcome:
+    """The thesis's part: Figs 4.6-4.7, the real-env curves, the §4.2.3 metrics, their tables,
+    key numbers, the measured prose and the notes."""
+    notes = _DDPG_NOTES.format(threshold=config.success_threshold)
+    caveat = settings_note(config)
     return Outcome(
-        results={
-            "policies": stats,
-            "training_curves": {lab: c.to_dict() for lab, c in bands.items()},
-            "real_curves": {
-                "x_iterations": list(range(config.ddpg_iterations + 1)),
-                "samples_per_iteration": config.ddpg_steps_per_iteration,
-                "episodes_per_point": config.curve_eval_episodes,
-                "success": {lab: c.to_dict() for lab, c in real_bands.items()},
-                "mean_return": {lab: c.to_dict() for lab, c in return_bands.items()},
-            },
-            "transfer_metrics": {
-                "curve": "real-env success rate, x in DDPG iterations",
-                "success_threshold": config.success_threshold,
-                "ultimate_last": config.ultimate_last,
-                "pairs": [{"policy": p, "baseline": b, **row} for (p, b), row in tl.items()],
-            },
-            "claims": {
-                "small_target_fails": small_fails,
-                "transfer_like_large": mixed_like_big,
-                "reference_failed": bool(reference_failed),
-            },
-        },
-        measured=measured,
-        figures=figures,
-        tables={
-            "time_to_goal": (
-                (
-                    "policy",
-                    "success_rate",
-                    "median_steps",
-                    "median_success_steps",
-                    "failures",
-                    "episodes",
-                ),
-                rows,
-            ),
-            "training_curves": (("policy", "iteration", "mean", "lo", "hi"), curve_rows),
-            **({"tl_metrics": (tl_header, tl_rows)} if tl_rows else {}),
-        },
-        key_numbers=key_numbers,
-        reproduced=reproduced,
-        notes=notes,
+        results=_ddpg_results(config, summary, verdict),
+        measured=_ddpg_measured(config, summary, verdict),
+        figures=_ddpg_figures(config, summary),
+        tables=_ddpg_tables(summary),
+        key_numbers=_ddpg_key_numbers(config, summary),
+        reproduced=verdict.reproduced,
+        notes=caveat + " " + notes if caveat else notes,
     )
 
 
@@ -1379,80 +1593,124 @@ _ARM_COLUMNS = (
 )
 
 
-def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outcome:
-    """The thesis's DDPG part (:func:`_aggregate_ddpg`, unchanged) plus the MPC arms, the
-    per-arm table and, first in the measured text, the arm that reaches ≥ 90 % real success
-    with the fewest real transitions (:func:`fewest_real_transitions_arm`)."""
+def _arms_header() -> list[str]:
+    """The ``arms`` table's columns: :data:`_ARM_COLUMNS` with each CI split into lo and hi."""
+    return [
+        h
+        for c in _ARM_COLUMNS
+        for h in (
+            (f"{c.removesuffix('_ci')}_lo", f"{c.removesuffix('_ci')}_hi")
+            if c.endswith("_ci")
+            else (c,)
+        )
+    ]
+
+
+@dataclass(frozen=True)
+class ControlSummary:
+    """What :func:`summarize` computes from all units: the thesis's DDPG part and the per-arm
+    table of every DDPG and MPC arm."""
+
+    ddpg: DDPGSummary | None
+    """The thesis's part (:func:`summarize_ddpg`); None without DDPG units."""
+    arm_rows: list[dict[str, Any]]
+    """The per-arm table: the DDPG arms (:func:`_ddpg_arm_rows`), then the MPC arms."""
+    mpc_rows: list[dict[str, Any]]
+    """The MPC arms' rows (:func:`_mpc_arm_rows`; one per arm and ``L``, pooled over seeds)."""
+    mpc_runs: int | None
+    """The fewest runs of any MPC row (None: no MPC rows)."""
+    objective: str | None
+    """The MPC arms' planning objective (None: no MPC units)."""
+    fewest: ArmResult | None
+    """The arm reaching :data:`REACH_SUCCESS` real success with the fewest real transitions
+    (:func:`fewest_real_transitions_arm`); None if none does."""
+
+    def verdict_stats(self) -> ControlStats:
+        """The numbers :func:`control_verdict` decides on (none measured without DDPG units)."""
+        if self.ddpg is None:
+            return ControlStats(
+                small_success=None, large_success=None, transfer_success=(), real_success=None
+            )
+        return self.ddpg.verdict_stats()
+
+
+def summarize(config: ControlConfig, results: Mapping[str, UnitResult]) -> ControlSummary:
+    """The DDPG units' statistics (:func:`summarize_ddpg`), the per-arm rows of the DDPG and
+    MPC arms and the arm with the fewest real transitions to ≥ 90 % real success."""
     ddpg = {k: r for k, r in results.items() if "mpc_labels" not in r}
     mpc = {k: r for k, r in results.items() if "mpc_labels" in r}
-    base = _aggregate_ddpg(config, ddpg) if ddpg else Outcome(results={}, measured="")
-    rows = _ddpg_arm_rows(config, base.results.get("policies", {}), ddpg)
+    ddpg_summary = summarize_ddpg(config, ddpg) if ddpg else None
+    rows = _ddpg_arm_rows(config, ddpg_summary.policies if ddpg_summary else {}, ddpg)
     mpc_rows, objective = _mpc_arm_rows(config, mpc)
     rows += mpc_rows
-    best = fewest_real_transitions_arm(
-        [ArmResult(r["arm"], int(r["real_transitions"]), float(r["success_rate"])) for r in rows]
-    )
-    first = _fewest_line(best, REACH_SUCCESS)
-    measured = first + (" DDPG policies " + base.measured if base.measured else "")
-    notes = base.notes
-    key_numbers = dict(base.key_numbers)
-    tables = dict(base.tables)
-    if rows:
-        header = [
-            h
-            for c in _ARM_COLUMNS
-            for h in (
-                (f"{c.removesuffix('_ci')}_lo", f"{c.removesuffix('_ci')}_hi")
-                if c.endswith("_ci")
-                else (c,)
-            )
-        ]
-        tables["arms"] = (
-            header,
+    return ControlSummary(
+        ddpg=ddpg_summary,
+        arm_rows=rows,
+        mpc_rows=mpc_rows,
+        mpc_runs=min(r["runs"] for r in mpc_rows) if mpc_rows else None,
+        objective=objective,
+        fewest=fewest_real_transitions_arm(
             [
-                tuple(
-                    v for c in _ARM_COLUMNS for v in (tuple(r[c]) if c.endswith("_ci") else (r[c],))
-                )
+                ArmResult(r["arm"], int(r["real_transitions"]), float(r["success_rate"]))
                 for r in rows
-            ],
-        )
-    if mpc_rows:
-        n_seeds = min(r["runs"] for r in mpc_rows)
-        measured += (
-            f" MPC arms (CEM, horizon {config.mpc_horizon}, {config.mpc_samples} samples × "
-            f"{config.mpc_iterations} iterations; {n_seeds} run(s) × {config.mpc_episodes} real "
-            f"episodes of at most {config.eval_max_steps} steps; real success "
-            "[95% bootstrap CI over runs]): "
-            + "; ".join(
-                f"{r['arm']} (L = {r['real_transitions']}): {r['success_rate']:.0%}"
-                + (
-                    ""
-                    if r["success_rate_ci"][0] is None
-                    else f" [{r['success_rate_ci'][0]:.0%}, {r['success_rate_ci'][1]:.0%}]"
-                )
-                for r in mpc_rows
-            )
-            + "."
-        )
-        for r in mpc_rows:
-            key_numbers[f"{r['arm']} L={r['real_transitions']} real success"] = r["success_rate"]
-        notes = (
-            notes + " MPC arms (issue 16 item 4, not in the thesis): CEM model-predictive control "
-            "(frugalrl.control.MPCPolicy) with control-budget's planner on the objective "
-            f"`{objective}`, on the real env, {config.mpc_episodes} episodes per run from starts "
-            "seeded by the run seed (the same for every MPC arm of a run); failures count as "
-            f"{config.eval_max_steps} steps in median_steps. Target-only classes are fitted on the "
-            "first L rows of the run's target pool (their normalizer too); the MPC arms on "
-            f"{model_label(config.small_target)}, {model_label(config.large_target)} and the "
-            "transfer models plan on the networks DDPG trains in (the pool's normalizer, as "
-            "there). The §4.2.3 curve metrics need a learning curve and do not apply to MPC (no "
-            "training iterations); its arms report success, steps to goal and return."
-        ).lstrip()
-    key_numbers["fewest real transitions to 90 % real success"] = (
-        None if best is None else [best.arm, best.real_transitions]
+            ]
+        ),
     )
-    results_out = dict(base.results)
-    results_out["arms"] = {
+
+
+def decide(config: ControlConfig, summary: ControlSummary) -> Verdict:
+    """:func:`control_verdict` on the DDPG part's success rates (no verdict without it)."""
+    return control_verdict(summary.verdict_stats(), config)
+
+
+_MPC_MEASURED = (
+    " MPC arms (CEM, horizon {horizon}, {samples} samples × {iterations} iterations; {runs} "
+    "run(s) × {episodes} real episodes of at most {max_steps} steps; real success [95% "
+    "bootstrap CI over runs]): {arms}."
+)
+"""The MPC arms' measured prose, after the DDPG policies'."""
+_MPC_ARM = "{arm} (L = {L}): {success:.0%}{ci}"
+"""One MPC arm and ``L`` in :data:`_MPC_MEASURED`."""
+_MPC_NOTES = (
+    " MPC arms (issue 16 item 4, not in the thesis): CEM model-predictive control "
+    "(frugalrl.control.MPCPolicy) with control-budget's planner on the objective "
+    "`{objective}`, on the real env, {episodes} episodes per run from starts "
+    "seeded by the run seed (the same for every MPC arm of a run); failures count as "
+    "{max_steps} steps in median_steps. Target-only classes are fitted on the "
+    "first L rows of the run's target pool (their normalizer too); the MPC arms on "
+    "{small}, {large} and the "
+    "transfer models plan on the networks DDPG trains in (the pool's normalizer, as "
+    "there). The §4.2.3 curve metrics need a learning curve and do not apply to MPC (no "
+    "training iterations); its arms report success, steps to goal and return."
+)
+"""Appended to the notes when there are MPC arms."""
+
+
+def _mpc_measured(config: ControlConfig, summary: ControlSummary) -> str:
+    """The MPC arms' real success per arm and ``L``."""
+    return _MPC_MEASURED.format(
+        horizon=config.mpc_horizon,
+        samples=config.mpc_samples,
+        iterations=config.mpc_iterations,
+        runs=summary.mpc_runs,
+        episodes=config.mpc_episodes,
+        max_steps=config.eval_max_steps,
+        arms="; ".join(
+            _MPC_ARM.format(
+                arm=r["arm"],
+                L=r["real_transitions"],
+                success=r["success_rate"],
+                ci=_ci(r["success_rate_ci"], ".0%"),
+            )
+            for r in summary.mpc_rows
+        ),
+    )
+
+
+def _arms_results(config: ControlConfig, summary: ControlSummary) -> dict[str, Any]:
+    """``results["arms"]``: the fewest-transitions arm, the planner and the per-arm table."""
+    best = summary.fewest
+    return {
         "reach_success": REACH_SUCCESS,
         "fewest_real_transitions": (
             None
@@ -1463,7 +1721,7 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
                 "success_rate": best.success_rate,
             }
         ),
-        "objective": objective,
+        "objective": summary.objective,
         "planner": {
             "planner": "cem",
             "horizon": config.mpc_horizon,
@@ -1478,19 +1736,61 @@ def _aggregate(config: ControlConfig, results: Mapping[str, UnitResult]) -> Outc
                     None if r["plan_ms_per_step"] is None else r["plan_ms_per_step"] / 1e3
                 ),
             }
-            for r in rows
+            for r in summary.arm_rows
         ],
     }
+
+
+def render(config: ControlConfig, summary: ControlSummary, verdict: Verdict) -> Outcome:
+    """The thesis's part (:func:`render_ddpg`) plus the MPC arms, the per-arm table and, first
+    in the measured text, the arm that reaches ≥ 90 % real success with the fewest real
+    transitions."""
+    base = (
+        render_ddpg(config, summary.ddpg, verdict)
+        if summary.ddpg is not None
+        else Outcome(results={}, measured="")
+    )
+    measured = _fewest_line(summary.fewest, REACH_SUCCESS)
+    if base.measured:
+        measured += " DDPG policies " + base.measured
+    notes = base.notes
+    key_numbers = dict(base.key_numbers)
+    tables = dict(base.tables)
     figures = dict(base.figures)
-    if mpc_rows:
-        figures["arms"] = _arms_figure(rows, REACH_SUCCESS)
+    if summary.arm_rows:
+        tables["arms"] = (
+            _arms_header(),
+            [
+                tuple(
+                    v for c in _ARM_COLUMNS for v in (tuple(r[c]) if c.endswith("_ci") else (r[c],))
+                )
+                for r in summary.arm_rows
+            ],
+        )
+    if summary.mpc_rows:
+        measured += _mpc_measured(config, summary)
+        for r in summary.mpc_rows:
+            key_numbers[f"{r['arm']} L={r['real_transitions']} real success"] = r["success_rate"]
+        notes += _MPC_NOTES.format(
+            objective=summary.objective,
+            episodes=config.mpc_episodes,
+            max_steps=config.eval_max_steps,
+            small=model_label(config.small_target),
+            large=model_label(config.large_target),
+        )
+        notes = notes.lstrip()
+        figures["arms"] = _arms_figure(summary.arm_rows, REACH_SUCCESS)
+    best = summary.fewest
+    key_numbers["fewest real transitions to 90 % real success"] = (
+        None if best is None else [best.arm, best.real_transitions]
+    )
     return Outcome(
-        results=results_out,
+        results={**base.results, "arms": _arms_results(config, summary)},
         measured=measured,
         figures=figures,
         tables=tables,
         key_numbers=key_numbers,
-        reproduced=base.reproduced,
+        reproduced=verdict.reproduced,
         notes=notes,
     )
 
@@ -1506,7 +1806,7 @@ register(
         config_cls=ControlConfig,
         units=_units,
         run_unit=_run_unit,
-        aggregate=_aggregate,
+        aggregate=Aggregation(summarize, decide, render),
         quick={
             "test_size": 1000,
             "transition_epochs": 3,

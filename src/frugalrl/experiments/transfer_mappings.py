@@ -30,7 +30,15 @@ from frugalrl.config import Epochs, Iterations, Rows
 from frugalrl.envs.ids import EnvId
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.stats import seed_ci
-from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.base import (
+    Aggregation,
+    Experiment,
+    Outcome,
+    Unit,
+    UnitContext,
+    UnitResult,
+    register,
+)
 from frugalrl.experiments.transfer_common import (
     TransferConfig,
     check_target_sizes,
@@ -348,112 +356,63 @@ def mappings_verdict(stats: MappingsStats) -> MappingsVerdict:
     )
 
 
-def _aggregate(config: MappingsConfig, results: Mapping[str, UnitResult]) -> Outcome:
-    seeds = sorted({int(k.split("/")[0].split("=")[1]) for k in results})
-    base = {s: results[f"seed={s}/baselines"] for s in seeds}
-    ref_names = list(base[seeds[0]]["models"])
-    rows: list[tuple[Any, ...]] = []
-    medians: dict[str, dict[str, tuple[float, float, float]]] = {}
-    for name in ref_names:
-        medians[name] = {
-            t: _stat([base[s]["models"][name][t] for s in seeds]) for t in ("random", "box")
-        }
-        rows.append((name, "-", "-", _fmt(medians[name]["random"]), _fmt(medians[name]["box"])))
-    verdicts: list[str] = []
-    # The mapping of record is chosen on the random-exploration test set (drawn like the target
-    # training rows, so it plays the part of a validation set) and scored on the uniform box,
-    # which never chooses anything. The box argmin is also reported, labelled as the optimistic
-    # oracle choice it is.
-    best: dict[int, tuple[str, float]] = {}
-    oracle: dict[int, tuple[str, float]] = {}
-    ratios: dict[str, float] = {}
-    coverage: dict[str, float] = {}
-    pools_by_size: dict[int, list[str]] = {}
-    for L in config.target_sizes:
-        t_l = medians[f"T_{L}"]["box"][0]
-        pools: list[str] = pools_by_size.setdefault(L, [])
-        for env in config.sources:
-            for spec in config.mappings:
-                key = f"L={L}/src={short_name(env)}/map={_safe(spec)}"
-                unit_res = [results[f"seed={s}/{key}"] for s in seeds]
-                label = f"T_{short_name(env)}_{L}^{config.source_size} [{spec}]"
-                st = {t: _stat([r["errors"][t] for r in unit_res]) for t in ("random", "box")}
-                cov = float(np.mean([r["coverage"] for r in unit_res]))
-                medians[label] = st
-                pools.append(label)
-                ratio = st["box"][0] / t_l
-                ratios[label] = ratio
-                coverage[label] = cov
-                rows.append(
-                    (label, f"{ratio:.3g}", f"{cov:.3f}", _fmt(st["random"]), _fmt(st["box"]))
-                )
-    decision = mappings_verdict(
-        MappingsStats(
-            target_only_box={L: medians[f"T_{L}"]["box"][0] for L in config.target_sizes},
+Stat = tuple[float, float, float]
+"""(mean over seeds of per-seed medians, 95 % bootstrap CI low, high); NaN bounds with one
+seed."""
+
+
+@dataclass(frozen=True)
+class MappingsSummary:
+    """What :func:`summarize` computes from the unit results: the statistics the verdict and the
+    rendering use."""
+
+    seeds: list[int]
+    """The run seeds, increasing."""
+    target_sizes: tuple[int, ...]
+    """The target budgets L (the config's)."""
+    reference_models: tuple[str, ...]
+    """The models of the baselines units (``T_L``, ``T_5000``, linear LS, persistence), in
+    their order."""
+    pools_by_size: Mapping[int, Sequence[str]]
+    """L → the pooled models' labels (source × mapping), in table order."""
+    medians: Mapping[str, Mapping[str, Stat]]
+    """Model label → test set (``"random"``, ``"box"``) → its median error over seeds; the
+    reference models first, then the pools."""
+    box_ratio: Mapping[str, float]
+    """Pooled model → its uniform-box median over ``T_L``'s (same L)."""
+    coverage: Mapping[str, float]
+    """Pooled model → the share of uniform-box states its training pool covers (mean over
+    seeds)."""
+    target_coverage: Mapping[str, float]
+    """``"D_T (L)"`` → the same for the ``L`` target rows alone."""
+    fit_seconds: Mapping[str, float]
+    """Unit key without the seed → the mapping fit's mean run time in seconds."""
+    discriminator_accuracy: Mapping[str, list[Any]]
+    """Mapping unit key → [discriminator accuracies before, during the adversarial training]."""
+    mapped_obs_range: Mapping[str, list[Any]]
+    """Mapping unit key → [lowest, highest] mapped observation per dimension."""
+
+    def verdict_stats(self) -> MappingsStats:
+        """The numbers :func:`mappings_verdict` decides on."""
+        m = self.medians
+        return MappingsStats(
+            target_only_box={L: m[f"T_{L}"]["box"][0] for L in self.target_sizes},
             pool_random={
-                L: {k: medians[k]["random"][0] for k in pools_by_size[L]}
-                for L in config.target_sizes
+                L: {k: m[k]["random"][0] for k in self.pools_by_size[L]} for L in self.target_sizes
             },
             pool_box={
-                L: {k: medians[k]["box"][0] for k in pools_by_size[L]} for L in config.target_sizes
+                L: {k: m[k]["box"][0] for k in self.pools_by_size[L]} for L in self.target_sizes
             },
         )
-    )
-    for L in config.target_sizes:
-        t_l = medians[f"T_{L}"]["box"][0]
-        lin = medians[f"linear LS ({L})"]["box"][0]
-        chosen, top = decision.chosen[L], decision.oracle[L]
-        best[L] = (chosen, medians[chosen]["box"][0])
-        oracle[L] = (top, medians[top]["box"][0])
-        b_label, b_val = best[L]
-        beats = decision.aim_met_per_size[L]
-        o_label, o_val = oracle[L]
-        verdicts.append(
-            f"L = {L}: the mapping chosen on the random-exploration set, {b_label}, has "
-            f"uniform-box median {b_val:.3g} = {b_val / t_l:.3g}× T_{L} ({t_l:.3g}); aim ≤ 0.5×: "
-            f"{'met' if beats else 'NOT met'} (the box's own argmin over the "
-            f"{len(config.sources) * len(config.mappings)} pools, an optimistic oracle choice: "
-            f"{o_label} {o_val / t_l:.3g}×); "
-            f"linear LS ({L}) {lin:.3g}, persistence {medians['persistence']['box'][0]:.3g}, "
-            f"T_{config.large_target} {medians[f'T_{config.large_target}']['box'][0]:.3g}."
-        )
-    any_beats = decision.checks["beats_target_only"]
-    measured = " ".join(verdicts) + (
-        " The chosen mapping beats the target-only T_L on the uniform box at some L."
-        if any_beats
-        else " The chosen mapping does not beat the target-only T_L on the uniform box at any L."
-    )
-    cov_d = {
-        f"D_T ({L})": float(np.mean([base[s]["coverage"][f"D_T ({L})"] for s in seeds]))
-        for L in config.target_sizes
-    }
-    notes = (
-        f"Median ‖T(s,a) − s′‖² on normalized triplets ({config.normalization}); mean over "
-        f"{len(seeds)} seed(s) of the per-seed medians, 95% bootstrap CI over seeds in brackets "
-        "when there "
-        "are ≥ 2 seeds. 'ratio' is the uniform-box median over T_L's (same model class, same "
-        "L). 'coverage' is the share of uniform-box states with a training state within the "
-        "median nearest-neighbour distance of the target states; the target data alone cover "
-        + ", ".join(f"{k}: {v:.3f}" for k, v in cov_d.items())
-        + ". The mapping of record per L is the one with the lowest random-exploration median "
-        "(that set is drawn like the target training rows); the uniform box only scores it. "
-        "The box argmin is reported beside it as an oracle choice, optimistic by construction."
-    )
-    caveat = settings_note(config)
-    if caveat:
-        notes = caveat + " " + notes
-    results_out: dict[str, Any] = {
-        "median_error": {k: {t: v[t][0] for t in v} for k, v in medians.items()},
-        "median_error_ci": {k: {t: list(v[t][1:]) for t in v} for k, v in medians.items()},
-        "box_ratio_to_T_L": ratios,
-        "coverage": {**coverage, **cov_d},
-        "chosen_mapping_per_L": {str(L): best[L][0] for L in config.target_sizes},
-        "oracle_mapping_per_L": {str(L): oracle[L][0] for L in config.target_sizes},
-        "oracle_aim_met": {
-            str(L): decision.oracle_aim_met_per_size[L] for L in config.target_sizes
-        },
-        "aim_met": {str(L): decision.aim_met_per_size[L] for L in config.target_sizes},
-        "seeds": seeds,
+
+
+def _pool_label(config: MappingsConfig, L: int, env: str, spec: str) -> str:
+    return f"T_{short_name(env)}_{L}^{config.source_size} [{spec}]"
+
+
+def _unit_diagnostics(results: Mapping[str, UnitResult]) -> dict[str, dict[str, Any]]:
+    """Per mapping unit: fit time (mean over seeds), discriminator accuracies, mapped range."""
+    return {
         "fit_seconds": {
             k: float(np.mean([r["seconds"] for kk, r in results.items() if kk.endswith(k)]))
             for k in {"/".join(kk.split("/")[1:]) for kk in results if "map=" in kk}
@@ -469,27 +428,184 @@ def _aggregate(config: MappingsConfig, results: Mapping[str, UnitResult]) -> Out
             if "map=" in kk
         },
     }
+
+
+def summarize(config: MappingsConfig, results: Mapping[str, UnitResult]) -> MappingsSummary:
+    """Median errors over seeds of every reference and pooled model, ratios to ``T_L`` and
+    coverage."""
+    seeds = sorted({int(k.split("/")[0].split("=")[1]) for k in results})
+    base = {s: results[f"seed={s}/baselines"] for s in seeds}
+    ref_names = list(base[seeds[0]]["models"])
+    medians: dict[str, dict[str, Stat]] = {}
+    for name in ref_names:
+        medians[name] = {
+            t: _stat([base[s]["models"][name][t] for s in seeds]) for t in ("random", "box")
+        }
+    ratios: dict[str, float] = {}
+    coverage: dict[str, float] = {}
+    pools_by_size: dict[int, list[str]] = {}
+    for L in config.target_sizes:
+        t_l = medians[f"T_{L}"]["box"][0]
+        pools: list[str] = pools_by_size.setdefault(L, [])
+        for env in config.sources:
+            for spec in config.mappings:
+                key = f"L={L}/src={short_name(env)}/map={_safe(spec)}"
+                unit_res = [results[f"seed={s}/{key}"] for s in seeds]
+                label = _pool_label(config, L, env, spec)
+                st = {t: _stat([r["errors"][t] for r in unit_res]) for t in ("random", "box")}
+                medians[label] = st
+                pools.append(label)
+                ratios[label] = st["box"][0] / t_l
+                coverage[label] = float(np.mean([r["coverage"] for r in unit_res]))
+    diag = _unit_diagnostics(results)
+    return MappingsSummary(
+        seeds=seeds,
+        target_sizes=tuple(config.target_sizes),
+        reference_models=tuple(ref_names),
+        pools_by_size=pools_by_size,
+        medians=medians,
+        box_ratio=ratios,
+        coverage=coverage,
+        target_coverage={
+            f"D_T ({L})": float(np.mean([base[s]["coverage"][f"D_T ({L})"] for s in seeds]))
+            for L in config.target_sizes
+        },
+        fit_seconds=diag["fit_seconds"],
+        discriminator_accuracy=diag["discriminator_accuracy"],
+        mapped_obs_range=diag["mapped_obs_range"],
+    )
+
+
+def decide(config: MappingsConfig, summary: MappingsSummary) -> MappingsVerdict:
+    """:func:`mappings_verdict` on the summary's numbers."""
+    return mappings_verdict(summary.verdict_stats())
+
+
+# The mapping of record is chosen on the random-exploration test set (drawn like the target
+# training rows, so it plays the part of a validation set) and scored on the uniform box, which
+# never chooses anything. The box argmin is also reported, labelled as the optimistic oracle
+# choice it is.
+_SIZE_SENTENCE = (
+    "L = {L}: the mapping chosen on the random-exploration set, {chosen}, has "
+    "uniform-box median {chosen_box:.3g} = {chosen_ratio:.3g}× T_{L} ({t_l:.3g}); aim ≤ 0.5×: "
+    "{aim} (the box's own argmin over the "
+    "{n_pools} pools, an optimistic oracle choice: "
+    "{oracle} {oracle_ratio:.3g}×); "
+    "linear LS ({L}) {linear:.3g}, persistence {persistence:.3g}, "
+    "T_{large} {t_large:.3g}."
+)
+"""The measured sentence of one target size L; :func:`render` fills one per L."""
+
+_BEATS = " The chosen mapping beats the target-only T_L on the uniform box at some L."
+_NOT_BEATS = " The chosen mapping does not beat the target-only T_L on the uniform box at any L."
+
+_NOTES = (
+    "Median ‖T(s,a) − s′‖² on normalized triplets ({normalization}); mean over "
+    "{n_seeds} seed(s) of the per-seed medians, 95% bootstrap CI over seeds in brackets "
+    "when there "
+    "are ≥ 2 seeds. 'ratio' is the uniform-box median over T_L's (same model class, same "
+    "L). 'coverage' is the share of uniform-box states with a training state within the "
+    "median nearest-neighbour distance of the target states; the target data alone cover "
+    "{target_coverage}"
+    ". The mapping of record per L is the one with the lowest random-exploration median "
+    "(that set is drawn like the target training rows); the uniform box only scores it. "
+    "The box argmin is reported beside it as an oracle choice, optimistic by construction."
+)
+"""The notes; :func:`render` fills them and puts :func:`settings_note`'s caveat first."""
+
+
+def _measured(config: MappingsConfig, summary: MappingsSummary, v: MappingsVerdict) -> str:
+    """One sentence per L on the chosen and the oracle mapping, then whether it beats ``T_L``."""
+    m = summary.medians
+    sentences = [
+        _SIZE_SENTENCE.format(
+            L=L,
+            chosen=v.chosen[L],
+            chosen_box=m[v.chosen[L]]["box"][0],
+            chosen_ratio=summary.box_ratio[v.chosen[L]],
+            t_l=m[f"T_{L}"]["box"][0],
+            aim="met" if v.aim_met_per_size[L] else "NOT met",
+            n_pools=len(config.sources) * len(config.mappings),
+            oracle=v.oracle[L],
+            oracle_ratio=summary.box_ratio[v.oracle[L]],
+            linear=m[f"linear LS ({L})"]["box"][0],
+            persistence=m["persistence"]["box"][0],
+            large=config.large_target,
+            t_large=m[f"T_{config.large_target}"]["box"][0],
+        )
+        for L in summary.target_sizes
+    ]
+    return " ".join(sentences) + (_BEATS if v.checks["beats_target_only"] else _NOT_BEATS)
+
+
+def _error_rows(summary: MappingsSummary) -> list[tuple[str, str, str, str, str]]:
+    """Rows of the ``errors`` table: the reference models, then the pools per L."""
+    m = summary.medians
+    rows = [
+        (name, "-", "-", _fmt(m[name]["random"]), _fmt(m[name]["box"]))
+        for name in summary.reference_models
+    ]
+    for L in summary.target_sizes:
+        for label in summary.pools_by_size[L]:
+            rows.append(
+                (
+                    label,
+                    f"{summary.box_ratio[label]:.3g}",
+                    f"{summary.coverage[label]:.3f}",
+                    _fmt(m[label]["random"]),
+                    _fmt(m[label]["box"]),
+                )
+            )
+    return rows
+
+
+def _results(summary: MappingsSummary, v: MappingsVerdict) -> dict[str, Any]:
+    """The machine-readable results (``results.json``)."""
+    sizes = summary.target_sizes
+    m = summary.medians
+    return {
+        "median_error": {k: {t: by[t][0] for t in by} for k, by in m.items()},
+        "median_error_ci": {k: {t: list(by[t][1:]) for t in by} for k, by in m.items()},
+        "box_ratio_to_T_L": dict(summary.box_ratio),
+        "coverage": {**summary.coverage, **summary.target_coverage},
+        "chosen_mapping_per_L": {str(L): v.chosen[L] for L in sizes},
+        "oracle_mapping_per_L": {str(L): v.oracle[L] for L in sizes},
+        "oracle_aim_met": {str(L): v.oracle_aim_met_per_size[L] for L in sizes},
+        "aim_met": {str(L): v.aim_met_per_size[L] for L in sizes},
+        "seeds": summary.seeds,
+        "fit_seconds": dict(summary.fit_seconds),
+        "discriminator_accuracy": dict(summary.discriminator_accuracy),
+        "mapped_obs_range": dict(summary.mapped_obs_range),
+    }
+
+
+def render(config: MappingsConfig, summary: MappingsSummary, verdict: MappingsVerdict) -> Outcome:
+    """The errors table, key numbers, the measured prose and the notes."""
+    v = verdict
+    sizes = summary.target_sizes
+    notes = _NOTES.format(
+        normalization=config.normalization,
+        n_seeds=len(summary.seeds),
+        target_coverage=", ".join(f"{k}: {c:.3f}" for k, c in summary.target_coverage.items()),
+    )
+    caveat = settings_note(config)
+    if caveat:
+        notes = caveat + " " + notes
     return Outcome(
-        results=results_out,
-        measured=measured,
+        results=_results(summary, v),
+        measured=_measured(config, summary, v),
         tables={
             "errors": (
                 ("model", "box ratio to T_L", "box coverage", "random-exploration", "uniform box"),
-                rows,
+                _error_rows(summary),
             )
         },
         key_numbers={
-            **{f"chosen mapping L={L}": best[L][0] for L in config.target_sizes},
-            **{
-                f"chosen box ratio L={L}": best[L][1] / medians[f"T_{L}"]["box"][0]
-                for L in config.target_sizes
-            },
-            **{
-                f"oracle box ratio L={L}": oracle[L][1] / medians[f"T_{L}"]["box"][0]
-                for L in config.target_sizes
-            },
+            **{f"chosen mapping L={L}": v.chosen[L] for L in sizes},
+            **{f"chosen box ratio L={L}": summary.box_ratio[v.chosen[L]] for L in sizes},
+            **{f"oracle box ratio L={L}": summary.box_ratio[v.oracle[L]] for L in sizes},
         },
-        reproduced=decision.reproduced,
+        reproduced=v.reproduced,
         notes=notes,
     )
 
@@ -505,7 +621,7 @@ register(
         config_cls=MappingsConfig,
         units=_units,
         run_unit=_run_unit,
-        aggregate=_aggregate,
+        aggregate=Aggregation(summarize, decide, render),
         quick={
             "sources": ("Pendulum-v1",),
             "mappings": ("thesis", "gw", "affine-diag", "affine", "mlp", "mlp+support+dynamics"),

@@ -70,7 +70,15 @@ from frugalrl.config import Count, Epochs, NonNegativeInt, Rows, UnitFraction
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.stats import CurveStats, seed_ci, seed_ci_label
-from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.base import (
+    Aggregation,
+    Experiment,
+    Outcome,
+    Unit,
+    UnitContext,
+    UnitResult,
+    register,
+)
 from frugalrl.experiments.transfer_common import derive_seed, settings_note
 from frugalrl.experiments.verdicts import Verdict
 
@@ -598,89 +606,240 @@ def _fmt_ci(c: CI) -> str:
     return f"{c[0]:.3g} [{c[1]:.3g}, {c[2]:.3g}]"
 
 
-def _aggregate(config: PhysicsShiftConfig, results: Mapping[str, UnitResult]) -> Outcome:
+CONTROL_ROLES = ("transfer", "target_only", "ceiling")
+"""The MPC models of the control comparison, in table order."""
+
+
+@dataclass(frozen=True)
+class PhysicsShiftSummary:
+    """What :func:`summarize` computes from the unit results: the statistics the verdict and the
+    rendering use."""
+
+    target_sizes: tuple[int, ...]
+    """The target budgets L, increasing (the config's)."""
+    shifts: tuple[str, ...]
+    """The shifts with results, in the config's order."""
+    n_runs: int
+    """The fewest seeds of any shift."""
+    box_error: Mapping[str, Mapping[str, Sequence[CI]]]
+    """Shift → model → per L, the uniform-box median error: mean over seeds with its CI."""
+    curves: Mapping[str, Mapping[str, CurveStats]]
+    """Shift → model → the uniform-box median error over L (the figure's curves)."""
+    ceiling: Mapping[str, CI]
+    """Shift → the ceiling's uniform-box median error: mean over seeds with its CI."""
+    box_rows: Sequence[tuple[Any, ...]]
+    """Rows of the ``box_error`` table: shift, L, model, mean, lo, hi (the ceiling last)."""
+    set_rows: Sequence[tuple[Any, ...]]
+    """Rows of the ``test_sets`` table: shift, L, model, test set, mean over seeds."""
+    control: Mapping[str, Mapping[str, CI]]
+    """Shift → role (:data:`CONTROL_ROLES`) → mean MPC episode return over seeds with its CI
+    (only shifts with control data)."""
+    control_choice: Mapping[str, Mapping[str, list[str]]]
+    """Shift → ``"transfer"`` / ``"target_only"`` → the model chosen in each seed."""
+    unit_seconds: Mapping[str, Any]
+    """Unit key → its run time in seconds."""
+
+    def verdict_stats(self) -> PhysicsShiftStats:
+        """The numbers :func:`physics_shift_verdict` decides on."""
+        return PhysicsShiftStats(
+            target_sizes=self.target_sizes,
+            box_error=self.box_error,
+            control_return={
+                sh: {"transfer": c["transfer"][0], "ceiling": c["ceiling"][0]}
+                for sh, c in self.control.items()
+            },
+        )
+
+
+@dataclass
+class _Errors:
+    """The error statistics of every shift, filled shift by shift by :func:`_add_shift`."""
+
+    box_error: dict[str, dict[str, list[CI]]] = field(default_factory=dict)
+    """As :attr:`PhysicsShiftSummary.box_error`."""
+    curves: dict[str, dict[str, CurveStats]] = field(default_factory=dict)
+    """As :attr:`PhysicsShiftSummary.curves`."""
+    ceiling: dict[str, CI] = field(default_factory=dict)
+    """As :attr:`PhysicsShiftSummary.ceiling`."""
+    rows: list[tuple[Any, ...]] = field(default_factory=list)
+    """As :attr:`PhysicsShiftSummary.box_rows`."""
+    set_rows: list[tuple[Any, ...]] = field(default_factory=list)
+    """As :attr:`PhysicsShiftSummary.set_rows`."""
+
+
+def _add_shift(
+    acc: _Errors, config: PhysicsShiftConfig, sh: str, runs: Sequence[UnitResult]
+) -> None:
+    """One shift's errors over seeds: per model and L, and the ceiling's."""
     sizes = [int(L) for L in config.target_sizes]
     xs = np.asarray(sizes, dtype=np.float64)
+    box = TEST_SETS.index("uniform_box")
+    err = np.stack([np.asarray(r["errors"], dtype=np.float64) for r in runs])  # seed, M, L, T
+    ceil = np.stack([np.asarray(r["ceiling_errors"], dtype=np.float64) for r in runs])
+    acc.ceiling[sh] = _ci(ceil[:, box])
+    acc.box_error[sh] = {}
+    acc.curves[sh] = {}
+    for i, lab in enumerate(MODELS):
+        acc.box_error[sh][lab] = [_ci(err[:, i, j, box]) for j in range(len(sizes))]
+        acc.curves[sh][lab] = CurveStats.from_runs(
+            [xs] * len(runs), list(err[:, i, :, box]), allow_single=True
+        )
+        for j, L in enumerate(sizes):
+            m, lo, hi = acc.box_error[sh][lab][j]
+            acc.rows.append((sh, L, lab, m, lo, hi))
+            for k, name in enumerate(TEST_SETS):
+                acc.set_rows.append((sh, L, lab, name, float(np.mean(err[:, i, j, k]))))
+    acc.rows.append((sh, config.ceiling_rows, CEILING, *acc.ceiling[sh]))
+    for k, name in enumerate(TEST_SETS):
+        acc.set_rows.append((sh, config.ceiling_rows, CEILING, name, float(np.mean(ceil[:, k]))))
+
+
+def summarize(config: PhysicsShiftConfig, results: Mapping[str, UnitResult]) -> PhysicsShiftSummary:
+    """Errors over seeds per (shift, model, L) and of the ceiling, and the MPC returns."""
     by_shift: dict[str, list[UnitResult]] = {}
     for r in results.values():
         by_shift.setdefault(str(r["shift"]), []).append(r)
     shifts = [s for s in config.shifts if s in by_shift]
-    n_runs = min(len(v) for v in by_shift.values())
-    box = TEST_SETS.index("uniform_box")
-    box_error: dict[str, dict[str, list[CI]]] = {}
-    curves: dict[str, dict[str, CurveStats]] = {}
-    ceiling: dict[str, CI] = {}
-    rows: list[tuple[Any, ...]] = []
-    set_rows: list[tuple[Any, ...]] = []
+    acc = _Errors()
     for sh in shifts:
-        runs = by_shift[sh]
-        err = np.stack([np.asarray(r["errors"], dtype=np.float64) for r in runs])  # seed, M, L, T
-        ceil = np.stack([np.asarray(r["ceiling_errors"], dtype=np.float64) for r in runs])
-        ceiling[sh] = _ci(ceil[:, box])
-        box_error[sh] = {}
-        curves[sh] = {}
-        for i, lab in enumerate(MODELS):
-            box_error[sh][lab] = [_ci(err[:, i, j, box]) for j in range(len(sizes))]
-            curves[sh][lab] = CurveStats.from_runs(
-                [xs] * len(runs), list(err[:, i, :, box]), allow_single=True
-            )
-            for j, L in enumerate(sizes):
-                m, lo, hi = box_error[sh][lab][j]
-                rows.append((sh, L, lab, m, lo, hi))
-                for k, name in enumerate(TEST_SETS):
-                    set_rows.append((sh, L, lab, name, float(np.mean(err[:, i, j, k]))))
-        rows.append((sh, config.ceiling_rows, CEILING, *ceiling[sh]))
-        for k, name in enumerate(TEST_SETS):
-            set_rows.append((sh, config.ceiling_rows, CEILING, name, float(np.mean(ceil[:, k]))))
+        _add_shift(acc, config, sh, by_shift[sh])
     control: dict[str, dict[str, CI]] = {}
     control_choice: dict[str, dict[str, list[str]]] = {}
     for sh in shifts:
         runs = [r["control"] for r in by_shift[sh] if "control" in r]
         if runs:
             control[sh] = {
-                role: _ci([c[role]["mean_return"] for c in runs])
-                for role in ("transfer", "target_only", "ceiling")
+                role: _ci([c[role]["mean_return"] for c in runs]) for role in CONTROL_ROLES
             }
             control_choice[sh] = {
                 role: [c[role]["model"] for c in runs] for role in ("transfer", "target_only")
             }
-    decision = physics_shift_verdict(
-        PhysicsShiftStats(
-            target_sizes=tuple(sizes),
-            box_error=box_error,
-            control_return={
-                sh: {"transfer": c["transfer"][0], "ceiling": c["ceiling"][0]}
-                for sh, c in control.items()
-            },
-        )
+    return PhysicsShiftSummary(
+        target_sizes=tuple(int(L) for L in config.target_sizes),
+        shifts=tuple(shifts),
+        n_runs=min(len(v) for v in by_shift.values()),
+        box_error=acc.box_error,
+        curves=acc.curves,
+        ceiling=acc.ceiling,
+        box_rows=acc.rows,
+        set_rows=acc.set_rows,
+        control=control,
+        control_choice=control_choice,
+        unit_seconds={k: r.get("seconds") for k, r in results.items()},
     )
-    ratio_rows = [
-        (sh, L, bt, bo, ratio, L in decision.halves_at[sh])
-        for sh in shifts
-        for L, (bt, bo, ratio) in decision.best[sh].items()
-    ]
-    control_rows = [
-        (sh, role, ", ".join(control_choice[sh].get(role, [CEILING])), *c[role])
-        for sh, c in control.items()
-        for role in ("transfer", "target_only", "ceiling")
-    ]
+
+
+def decide(config: PhysicsShiftConfig, summary: PhysicsShiftSummary) -> PhysicsShiftVerdict:
+    """:func:`physics_shift_verdict` on the summary's numbers."""
+    return physics_shift_verdict(summary.verdict_stats())
+
+
+_MEASURED = (
+    "Uniform-box median one-step error, mean over {n_runs} seed(s) [{ci}]: {shifts}. {reason}."
+)
+"""The measured prose; :func:`render` fills it (``shifts``: the per-shift sentences)."""
+
+_SHIFT_SENTENCE = (
+    "{shift}: lowest ratio at L = {L}: {best_transfer} {transfer_error} vs {best_target_only} "
+    "{target_only_error} (ratio {ratio:.3g}; ceiling {ceiling:.3g}); transfer {halving}"
+)
+"""One shift's sentence of the measured prose, at the L ≤ 200 of its lowest ratio."""
+
+_HALVES = "halves it at L = {at}"
+_NOT_HALVES = "does not halve it (ratio > 0.5 or overlapping CIs) at any L ≤ 200"
+
+_CONTROL_SENTENCE = (
+    "; MPC at L = {L}: transfer {transfer:.1f}, target only {target_only:.1f}, ceiling "
+    "{ceiling:.1f} ({within} 10 % of the ceiling)"
+)
+"""The control clause of a shift's sentence (shifts with MPC returns)."""
+
+_NOTES = (
+    "Errors are per-seed medians of ‖ŝ′ − s′‖ (observation units) on test sets from the "
+    "target simulator; tables give the mean over seeds with 95 % percentile-bootstrap CIs "
+    "over seeds. `best` in the ratio table is the lowest mean box error within each group "
+    "(the same rule on both sides); the MPC models are chosen on the validation split of "
+    "the L = {control_size} target rows only. The planner is CEM with horizon "
+    "{control_horizon}, {control_samples} samples × "
+    "{control_iterations} iterations, {control_episodes} episode(s) per "
+    "model. Cross-domain and MuJoCo pairs are not included (see the module docstring)."
+)
+"""The notes; :func:`render` fills them and puts :func:`settings_note`'s caveat first."""
+
+
+def _shift_sentence(
+    config: PhysicsShiftConfig, summary: PhysicsShiftSummary, v: PhysicsShiftVerdict, sh: str
+) -> str | None:
+    """The measured sentence of shift ``sh`` (None: no L ≤ 200 with both groups)."""
+    best_l = min(
+        (L for L in v.best[sh] if L <= HALVING_MAX_L),
+        key=lambda L: v.best[sh][L][2],
+        default=None,
+    )
+    if best_l is None:
+        return None
+    bt, bo, ratio = v.best[sh][best_l]
+    j = summary.target_sizes.index(best_l)
+    text = _SHIFT_SENTENCE.format(
+        shift=sh,
+        L=best_l,
+        best_transfer=bt,
+        transfer_error=_fmt_ci(summary.box_error[sh][bt][j]),
+        best_target_only=bo,
+        target_only_error=_fmt_ci(summary.box_error[sh][bo][j]),
+        ratio=ratio,
+        ceiling=summary.ceiling[sh][0],
+        halving=_HALVES.format(at=", ".join(map(str, v.halves_at[sh])))
+        if v.halves[sh]
+        else _NOT_HALVES,
+    )
+    if sh in summary.control:
+        c = summary.control[sh]
+        text += _CONTROL_SENTENCE.format(
+            L=config.control_size,
+            transfer=c["transfer"][0],
+            target_only=c["target_only"][0],
+            ceiling=c["ceiling"][0],
+            within="within" if v.control_within[sh] else "not within",
+        )
+    return text
+
+
+def _measured(
+    config: PhysicsShiftConfig, summary: PhysicsShiftSummary, v: PhysicsShiftVerdict
+) -> str:
+    """The measured prose: one sentence per shift, then the verdict's reason."""
+    sentences = [_shift_sentence(config, summary, v, sh) for sh in summary.shifts]
+    n = summary.n_runs
+    return _MEASURED.format(
+        n_runs=n,
+        ci=seed_ci_label(n) if n > 1 else "one seed: no CI",
+        shifts="; ".join(s for s in sentences if s is not None),
+        reason=v.reason,
+    )
+
+
+def _figure(config: PhysicsShiftConfig, summary: PhysicsShiftSummary) -> Any:
+    """Error against L per shift, log-log, with the ceiling as a line."""
+    from matplotlib.ticker import NullFormatter
+
+    sizes = list(summary.target_sizes)
     fig = band_figure(
         [
             (
-                f"{SHIFT_TITLES[sh]}; ceiling {ceiling[sh][0]:.3g}",
-                curves[sh],
+                f"{SHIFT_TITLES[sh]}; ceiling {summary.ceiling[sh][0]:.3g}",
+                summary.curves[sh],
                 "target rows L",
                 "median one-step error (box)",
             )
-            for sh in shifts
+            for sh in summary.shifts
         ],
         hlines=[
-            {f"ceiling: Δs MLP on {config.ceiling_rows} rows": ceiling[sh][0]} for sh in shifts
+            {f"ceiling: Δs MLP on {config.ceiling_rows} rows": summary.ceiling[sh][0]}
+            for sh in summary.shifts
         ],
         suptitle="Pendulum-v1 physics shift: error vs target rows (log-log)",
     )
-    from matplotlib.ticker import NullFormatter
-
     for i, ax in enumerate(getattr(fig, "axes", [])):
         ax.set_xscale("log")
         ax.set_yscale("log")
@@ -691,103 +850,101 @@ def _aggregate(config: PhysicsShiftConfig, results: Mapping[str, UnitResult]) ->
             legend.remove()  # one legend: the curves are the same in every panel
         elif legend is not None:
             ax.legend(fontsize=6, loc="lower left")
-    sentences = []
-    for sh in shifts:
-        best_l = min(
-            (L for L in decision.best[sh] if L <= HALVING_MAX_L),
-            key=lambda L: decision.best[sh][L][2],
-            default=None,
-        )
-        if best_l is None:
-            continue
-        bt, bo, ratio = decision.best[sh][best_l]
-        j = sizes.index(best_l)
-        verdict = (
-            f"halves it at L = {', '.join(map(str, decision.halves_at[sh]))}"
-            if decision.halves[sh]
-            else "does not halve it (ratio > 0.5 or overlapping CIs) at any L ≤ 200"
-        )
-        text = (
-            f"{sh}: lowest ratio at L = {best_l}: {bt} {_fmt_ci(box_error[sh][bt][j])} vs "
-            f"{bo} {_fmt_ci(box_error[sh][bo][j])} (ratio {ratio:.3g}; ceiling "
-            f"{ceiling[sh][0]:.3g}); transfer {verdict}"
-        )
-        if sh in control:
-            c = control[sh]
-            within = decision.control_within[sh]
-            text += (
-                f"; MPC at L = {config.control_size}: transfer {c['transfer'][0]:.1f}, target "
-                f"only {c['target_only'][0]:.1f}, ceiling {c['ceiling'][0]:.1f} "
-                f"({'within' if within else 'not within'} 10 % of the ceiling)"
-            )
-        sentences.append(text)
-    measured = (
-        f"Uniform-box median one-step error, mean over {n_runs} seed(s) "
-        f"[{seed_ci_label(n_runs) if n_runs > 1 else 'one seed: no CI'}]: "
-        + "; ".join(sentences)
-        + ". "
-        + decision.reason
-        + "."
-    )
+    return fig
+
+
+def _tables(
+    summary: PhysicsShiftSummary, v: PhysicsShiftVerdict
+) -> dict[str, tuple[Sequence[str], Sequence[Sequence[Any]]]]:
+    """The box-error, test-set, ratio and control tables."""
+    ratio_rows = [
+        (sh, L, bt, bo, ratio, L in v.halves_at[sh])
+        for sh in summary.shifts
+        for L, (bt, bo, ratio) in v.best[sh].items()
+    ]
+    control_rows = [
+        (sh, role, ", ".join(summary.control_choice[sh].get(role, [CEILING])), *c[role])
+        for sh, c in summary.control.items()
+        for role in CONTROL_ROLES
+    ]
+    return {
+        "box_error": (
+            ("shift", "target_size", "model", "mean", "lo", "hi"),
+            list(summary.box_rows),
+        ),
+        "test_sets": (
+            ("shift", "target_size", "model", "test_set", "mean"),
+            list(summary.set_rows),
+        ),
+        "ratio": (
+            ("shift", "target_size", "best_transfer", "best_target_only", "ratio", "halves"),
+            ratio_rows,
+        ),
+        "control": (("shift", "role", "model", "mean_return", "lo", "hi"), control_rows),
+    }
+
+
+def _key_numbers(summary: PhysicsShiftSummary, v: PhysicsShiftVerdict) -> dict[str, Any]:
+    """Per shift: the ratios at L = 50 and 200, whether it is halved, the MPC returns."""
     key_numbers: dict[str, Any] = {}
-    for sh in shifts:
+    for sh in summary.shifts:
         for L in (50, 200):
-            if L in decision.best[sh]:
+            if L in v.best[sh]:
                 key_numbers[f"{sh}: best transfer / best target-only at L={L}"] = round(
-                    decision.best[sh][L][2], 4
+                    v.best[sh][L][2], 4
                 )
-        key_numbers[f"{sh}: transfer halves the error"] = decision.halves[sh]
-        if sh in control:
+        key_numbers[f"{sh}: transfer halves the error"] = v.halves[sh]
+        if sh in summary.control:
             key_numbers[f"{sh}: MPC return transfer / ceiling"] = (
-                round(control[sh]["transfer"][0], 1),
-                round(control[sh]["ceiling"][0], 1),
+                round(summary.control[sh]["transfer"][0], 1),
+                round(summary.control[sh]["ceiling"][0], 1),
             )
-    notes = (
-        "Errors are per-seed medians of ‖ŝ′ − s′‖ (observation units) on test sets from the "
-        "target simulator; tables give the mean over seeds with 95 % percentile-bootstrap CIs "
-        "over seeds. `best` in the ratio table is the lowest mean box error within each group "
-        "(the same rule on both sides); the MPC models are chosen on the validation split of "
-        f"the L = {config.control_size} target rows only. The planner is CEM with horizon "
-        f"{config.control_horizon}, {config.control_samples} samples × "
-        f"{config.control_iterations} iterations, {config.control_episodes} episode(s) per "
-        "model. Cross-domain and MuJoCo pairs are not included (see the module docstring)."
+    return key_numbers
+
+
+def _results(summary: PhysicsShiftSummary, v: PhysicsShiftVerdict) -> dict[str, Any]:
+    """The machine-readable results (``results.json``)."""
+    return {
+        "target_sizes": list(summary.target_sizes),
+        "shifts": {sh: {"g": SHIFTS[sh][0], "m": SHIFTS[sh][1]} for sh in summary.shifts},
+        "box_error": {
+            sh: {lab: [list(c) for c in by_l] for lab, by_l in by.items()}
+            for sh, by in summary.box_error.items()
+        },
+        "ceiling_box_error": {sh: list(c) for sh, c in summary.ceiling.items()},
+        "best": {sh: {str(L): list(b) for L, b in best.items()} for sh, best in v.best.items()},
+        "halves": dict(v.halves),
+        "halves_at": dict(v.halves_at),
+        "control": {sh: {k: list(c) for k, c in by.items()} for sh, by in summary.control.items()},
+        "control_choice": dict(summary.control_choice),
+        "control_within_10pct": dict(v.control_within),
+        "aim_met": v.aim_met,
+        "unit_seconds": dict(summary.unit_seconds),
+    }
+
+
+def render(
+    config: PhysicsShiftConfig, summary: PhysicsShiftSummary, verdict: PhysicsShiftVerdict
+) -> Outcome:
+    """The error-vs-L figure, the four tables, key numbers, the measured prose and the notes."""
+    v = verdict
+    notes = _NOTES.format(
+        control_size=config.control_size,
+        control_horizon=config.control_horizon,
+        control_samples=config.control_samples,
+        control_iterations=config.control_iterations,
+        control_episodes=config.control_episodes,
     )
     caveat = settings_note(config)
     if caveat:
         notes = caveat + " " + notes
     return Outcome(
-        results={
-            "target_sizes": sizes,
-            "shifts": {sh: {"g": SHIFTS[sh][0], "m": SHIFTS[sh][1]} for sh in shifts},
-            "box_error": {
-                sh: {lab: [list(c) for c in v] for lab, v in by.items()}
-                for sh, by in box_error.items()
-            },
-            "ceiling_box_error": {sh: list(c) for sh, c in ceiling.items()},
-            "best": {
-                sh: {str(L): list(v) for L, v in b.items()} for sh, b in decision.best.items()
-            },
-            "halves": dict(decision.halves),
-            "halves_at": dict(decision.halves_at),
-            "control": {sh: {k: list(v) for k, v in c.items()} for sh, c in control.items()},
-            "control_choice": control_choice,
-            "control_within_10pct": dict(decision.control_within),
-            "aim_met": decision.aim_met,
-            "unit_seconds": {k: r.get("seconds") for k, r in results.items()},
-        },
-        measured=measured,
-        figures={"physics_shift": fig},
-        tables={
-            "box_error": (("shift", "target_size", "model", "mean", "lo", "hi"), rows),
-            "test_sets": (("shift", "target_size", "model", "test_set", "mean"), set_rows),
-            "ratio": (
-                ("shift", "target_size", "best_transfer", "best_target_only", "ratio", "halves"),
-                ratio_rows,
-            ),
-            "control": (("shift", "role", "model", "mean_return", "lo", "hi"), control_rows),
-        },
-        key_numbers=key_numbers,
-        reproduced=decision.reproduced,
+        results=_results(summary, v),
+        measured=_measured(config, summary, v),
+        figures={"physics_shift": _figure(config, summary)},
+        tables=_tables(summary, v),
+        key_numbers=_key_numbers(summary, v),
+        reproduced=v.reproduced,
         notes=notes,
     )
 
@@ -805,7 +962,7 @@ register(
         config_cls=PhysicsShiftConfig,
         units=_units,
         run_unit=_run_unit,
-        aggregate=_aggregate,
+        aggregate=Aggregation(summarize, decide, render),
         quick={
             "source_rows": 1000,
             "target_sizes": (20, 100, 200),

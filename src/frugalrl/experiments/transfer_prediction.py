@@ -23,7 +23,15 @@ from frugalrl.config import Rows
 from frugalrl.envs.ids import EnvId
 from frugalrl.evaluation.plotting import box_figure
 from frugalrl.evaluation.stats import seed_ci, seed_ci_label
-from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.base import (
+    Aggregation,
+    Experiment,
+    Outcome,
+    Unit,
+    UnitContext,
+    UnitResult,
+    register,
+)
 from frugalrl.experiments.transfer_common import (
     PROTOCOL_HEADER,
     TEST_SET_TITLES,
@@ -303,148 +311,273 @@ def prediction_verdict(stats: PredictionStats) -> PredictionVerdict:
     )
 
 
-def _aggregate(config: PredictionConfig, results: Mapping[str, UnitResult]) -> Outcome:
+@dataclass(frozen=True)
+class PredictionSummary:
+    """What :func:`summarize` computes from the unit results: the statistics the verdict and the
+    rendering use."""
+
+    n_runs: int
+    """Number of runs (units)."""
+    labels: tuple[str, ...]
+    """Every model and reference label, in the units' order."""
+    pooled: Mapping[str, np.ndarray]
+    """Label → the per-sample test errors of all runs, concatenated."""
+    median_error: Mapping[str, float]
+    """Label → its per-run median test error, averaged over runs."""
+    median_error_per_run: Mapping[str, list[float]]
+    """Label → its median test error in each run."""
+    pooled_summary: Mapping[str, dict[str, float]]
+    """Label → summary statistics of its pooled errors."""
+    models: tuple[str, ...]
+    """The generative models of Fig 4.3 (target-only and transfer), in order."""
+    mixed: tuple[str, ...]
+    """The transfer models trained on source and target data, in order."""
+    transfer: tuple[str, ...]
+    """The models that use source data, in order."""
+    small_target: str
+    """Label of the small target-only model (``T_200``)."""
+    large_target: str
+    """Label of the large target-only model (``T_5000``)."""
+    linear_small: str
+    """Label of least squares on the ``small_target`` triplets."""
+    linear_large: str
+    """Label of least squares on the ``large_target`` triplets."""
+    delta_labels: tuple[str, ...]
+    """Labels of the models of the other parametrization (``compare_delta``; may be empty)."""
+    protocol: Mapping[str, dict[str, dict[str, float]]]
+    """Test set → model → the protocol statistics over runs."""
+    protocol_rows: Sequence[tuple[object, ...]]
+    """The rows of the protocol table."""
+    protocol_verdicts: Mapping[str, dict[str, object]]
+    """Test set → :func:`transfer_verdict` of the target-only against the transfer models."""
+    gaan_seconds: Sequence[object]
+    """Per run: GAAN fit seconds per source."""
+    final_discriminator_accuracy: Sequence[object]
+    """Per run: final discriminator accuracy per source."""
+    validation_choices: Sequence[object]
+    """Per run: the target-only class chosen on validation."""
+
+    def verdict_stats(self) -> PredictionStats:
+        """The numbers :func:`prediction_verdict` decides on."""
+        return PredictionStats(
+            median_error=self.median_error,
+            models=self.models,
+            mixed=self.mixed,
+            transfer=self.transfer,
+            small_target=self.small_target,
+            large_target=self.large_target,
+        )
+
+
+def summarize(config: PredictionConfig, results: Mapping[str, UnitResult]) -> PredictionSummary:
+    """Pooled errors and per-run medians per model, the protocol tables and their verdicts."""
     runs = list(results.values())
     labels: list[str] = list(runs[0]["labels"])
     pooled = {
         lab: np.concatenate([np.asarray(r["errors"])[i] for r in runs]).astype(np.float64)
         for i, lab in enumerate(labels)
     }
-    medians = {lab: float(np.mean(v)) for lab, v in _seed_medians(results).items()}
-    summaries = {lab: error_summary(v) for lab, v in pooled.items()}
+    per_seed = _seed_medians(results)
     models = prediction_models(config)
-    model_names = [m[0] for m in models]
     L = config.small_target
-    persistence = medians["persistence"]
-    linear_small = medians[f"linear LS ({L})"]
-    t_small, t_big = model_label(L), model_label(config.large_target)
-    mixed = [m[0] for m in models if m[1] > 0 and m[2] > 0]
-    transfer = [m[0] for m in models if m[2] > 0]
-
-    decision = prediction_verdict(
-        PredictionStats(
-            median_error=medians,
-            models=tuple(model_names),
-            mixed=tuple(mixed),
-            transfer=tuple(transfer),
-            small_target=t_small,
-            large_target=t_big,
-        )
+    suffix = alt_suffix(config)
+    proto, proto_rows = protocol_table([r["protocol"] for r in runs if "protocol" in r])
+    return PredictionSummary(
+        n_runs=len(runs),
+        labels=tuple(labels),
+        pooled=pooled,
+        median_error={lab: float(np.mean(v)) for lab, v in per_seed.items()},
+        median_error_per_run=per_seed,
+        pooled_summary={lab: error_summary(v) for lab, v in pooled.items()},
+        models=tuple(m[0] for m in models),
+        mixed=tuple(m[0] for m in models if m[1] > 0 and m[2] > 0),
+        transfer=tuple(m[0] for m in models if m[2] > 0),
+        small_target=model_label(L),
+        large_target=model_label(config.large_target),
+        linear_small=f"linear LS ({L})",
+        linear_large=f"linear LS ({config.large_target})",
+        delta_labels=tuple(lab for lab in labels if lab.endswith(suffix)),
+        protocol=proto,
+        protocol_rows=proto_rows,
+        protocol_verdicts=_verdicts(config, proto),
+        gaan_seconds=[r["gaan_seconds"] for r in runs],
+        final_discriminator_accuracy=[r["final_discriminator_accuracy"] for r in runs],
+        validation_choices=[r.get("validation_choice") for r in runs],
     )
-    claim_mixed = decision.checks["mixed_below_target_only"]
-    claim_multi = decision.checks["multi_best_transfer"]
-    claim_big = decision.checks["large_target_best"]
-    best_transfer, best_model = decision.best_transfer, decision.best_model
-    reproduced = decision.reproduced
 
-    rows = []
-    for lab in labels:
-        s = summaries[lab]
-        rows.append(
-            (
-                lab,
-                medians[lab],
-                s["median"],
-                s["q25"],
-                s["q75"],
-                s["mean"],
-                medians[lab] < persistence,
-                medians[lab] < linear_small,
-            )
-        )
-    not_beating = [m for m in model_names if medians[m] >= persistence]
-    measured = (
-        f"median test error (mean over {len(runs)} run(s)): {t_small} {medians[t_small]:.3g}, "
-        f"{t_big} {medians[t_big]:.3g}, "
-        + ", ".join(f"{m} {medians[m]:.3g}" for m in transfer)
-        + f"; persistence {persistence:.3g}, linear LS on the {L} target triplets "
-        f"{linear_small:.3g}. Mixed models below {t_small}: {claim_mixed}; best transfer model: "
-        f"{best_transfer} ({'multi as claimed' if claim_multi else 'not multi'}); best model "
-        f"overall: {best_model}. "
-        + (
-            f"Not beating persistence: {', '.join(not_beating)}."
-            if not_beating
-            else "Every model beats persistence."
-        )
-    )
-    groups = {lab: pooled[lab] for lab in model_names}
-    groups["persistence"] = pooled["persistence"]
-    groups[f"linear LS ({L})"] = pooled[f"linear LS ({L})"]
-    groups[f"linear LS ({config.large_target})"] = pooled[f"linear LS ({config.large_target})"]
-    figures = {
+
+def decide(config: PredictionConfig, summary: PredictionSummary) -> PredictionVerdict:
+    """:func:`prediction_verdict` on the summary's numbers."""
+    return prediction_verdict(summary.verdict_stats())
+
+
+_MEASURED = (
+    "median test error (mean over {n_runs} run(s)): {t_small} {med_small}, {t_big} {med_big}, "
+    "{transfer_errors}; persistence {persistence}, linear LS on the {L} target triplets "
+    "{linear_small}. Mixed models below {t_small}: {claim_mixed}; best transfer model: "
+    "{best_transfer} ({multi}); best model overall: {best_model}. {persistence_sentence}"
+)
+"""The measured prose; :func:`render` fills it."""
+
+_MEASURED_PROTOCOL = " Protocol (median error, mean over runs [95% bootstrap CI]): {cells}."
+"""Appended to the measured prose when the protocol has verdicts."""
+
+_PROTOCOL_CELL = "{title}: {text}"
+"""One test set's protocol verdict in the measured prose."""
+
+_NOTES = (
+    "Errors are ‖T(s,a) − s′‖² on per-domain normalized triplets ({normalization}); "
+    "medians are per run, then averaged over runs; box plots pool the runs. "
+    "A model is reported as beating a reference only if its median is below the "
+    "reference's median."
+)
+
+_ERROR_LABEL = "‖T(s,a) − s′‖² (normalized)"
+
+
+def _figures(config: PredictionConfig, summary: PredictionSummary) -> dict[str, object]:
+    """Fig 4.3's box plot, and the s′ vs Δ box plot when both parametrizations were trained."""
+    pooled = summary.pooled
+    persistence = summary.median_error["persistence"]
+    groups = {lab: pooled[lab] for lab in summary.models}
+    for ref in ("persistence", summary.linear_small, summary.linear_large):
+        groups[ref] = pooled[ref]
+    figures: dict[str, object] = {
         "prediction_error": box_figure(
             groups,
-            ylabel="‖T(s,a) − s′‖² (normalized)",
+            ylabel=_ERROR_LABEL,
             title=f"Fig 4.3: prediction error on {config.test_size} target test triplets",
             log=True,
             reference={"persistence median": persistence},
         )
     }
-    suffix = alt_suffix(config)
-    delta_labels = [lab for lab in labels if lab.endswith(suffix)]
-    if delta_labels:
+    if summary.delta_labels:
+        suffix = alt_suffix(config)
         pairs: dict[str, np.ndarray] = {}
-        for m in model_names:
+        for m in summary.models:
             pairs[m] = pooled[m]
             pairs[m + suffix] = pooled[m + suffix]
         figures["prediction_error_delta"] = box_figure(
             pairs,
-            ylabel="‖T(s,a) − s′‖² (normalized)",
+            ylabel=_ERROR_LABEL,
             title="Models predicting s′ (4.30) vs s′ − s (Δ)"
             if not config.predict_delta
             else "Models predicting s′ − s vs s′ (4.30)",
             log=True,
             reference={"persistence median": persistence},
         )
-    proto, proto_rows = protocol_table([r["protocol"] for r in runs if "protocol" in r])
-    verdicts = _verdicts(config, proto)
-    if verdicts:
-        measured += (
-            " Protocol (median error, mean over runs [95% bootstrap CI]): "
-            + "; ".join(f"{TEST_SET_TITLES.get(k, k)}: {v['text']}" for k, v in verdicts.items())
-            + "."
+    return figures
+
+
+def _error_rows(summary: PredictionSummary) -> list[tuple[object, ...]]:
+    """One row per label of the errors table."""
+    med = summary.median_error
+    persistence, linear_small = med["persistence"], med[summary.linear_small]
+    rows: list[tuple[object, ...]] = []
+    for lab in summary.labels:
+        s = summary.pooled_summary[lab]
+        rows.append(
+            (
+                lab,
+                med[lab],
+                s["median"],
+                s["q25"],
+                s["q75"],
+                s["mean"],
+                med[lab] < persistence,
+                med[lab] < linear_small,
+            )
         )
-    key_numbers: dict[str, object] = {f"median {m}": medians[m] for m in model_names}
-    for k, v in verdicts.items():
+    return rows
+
+
+def _persistence_sentence(summary: PredictionSummary) -> str:
+    """Which generative models do not beat persistence, or that every one does."""
+    med = summary.median_error
+    not_beating = [m for m in summary.models if med[m] >= med["persistence"]]
+    if not_beating:
+        return f"Not beating persistence: {', '.join(not_beating)}."
+    return "Every model beats persistence."
+
+
+def _measured(
+    config: PredictionConfig, summary: PredictionSummary, verdict: PredictionVerdict
+) -> str:
+    """The measured prose: the medians, the three claims and the protocol verdicts."""
+    med = summary.median_error
+    measured = _MEASURED.format(
+        n_runs=summary.n_runs,
+        t_small=summary.small_target,
+        med_small=f"{med[summary.small_target]:.3g}",
+        t_big=summary.large_target,
+        med_big=f"{med[summary.large_target]:.3g}",
+        transfer_errors=", ".join(f"{m} {med[m]:.3g}" for m in summary.transfer),
+        persistence=f"{med['persistence']:.3g}",
+        L=config.small_target,
+        linear_small=f"{med[summary.linear_small]:.3g}",
+        claim_mixed=verdict.checks["mixed_below_target_only"],
+        best_transfer=verdict.best_transfer,
+        multi="multi as claimed" if verdict.checks["multi_best_transfer"] else "not multi",
+        best_model=verdict.best_model,
+        persistence_sentence=_persistence_sentence(summary),
+    )
+    if summary.protocol_verdicts:
+        measured += _MEASURED_PROTOCOL.format(
+            cells="; ".join(
+                _PROTOCOL_CELL.format(title=TEST_SET_TITLES.get(k, k), text=v["text"])
+                for k, v in summary.protocol_verdicts.items()
+            )
+        )
+    return measured
+
+
+def _key_numbers(summary: PredictionSummary) -> dict[str, object]:
+    """Medians of the models, protocol verdicts, references and the other parametrization."""
+    med = summary.median_error
+    key_numbers: dict[str, object] = {f"median {m}": med[m] for m in summary.models}
+    for k, v in summary.protocol_verdicts.items():
         key_numbers[f"{k}: transfer helped"] = v["helped"]
         key_numbers[f"{k}: best transfer / best target-only"] = v["ratio"]
-    key_numbers["median persistence"] = persistence
-    key_numbers[f"median linear LS ({L})"] = linear_small
-    for m in delta_labels:
-        key_numbers[f"median {m}"] = medians[m]
-    notes = (
-        f"Errors are ‖T(s,a) − s′‖² on per-domain normalized triplets ({config.normalization}); "
-        "medians are per run, then averaged over runs; box plots pool the runs. "
-        "A model is reported as beating a reference only if its median is below the "
-        "reference's median."
-    )
+    key_numbers["median persistence"] = med["persistence"]
+    key_numbers[f"median {summary.linear_small}"] = med[summary.linear_small]
+    for m in summary.delta_labels:
+        key_numbers[f"median {m}"] = med[m]
+    return key_numbers
+
+
+def render(
+    config: PredictionConfig, summary: PredictionSummary, verdict: PredictionVerdict
+) -> Outcome:
+    """Fig 4.3's box plots, the error and protocol tables, key numbers and the measured prose."""
+    med = summary.median_error
+    persistence, linear_small = med["persistence"], med[summary.linear_small]
+    notes = _NOTES.format(normalization=config.normalization)
     caveat = settings_note(config)
     if caveat:
         notes = caveat + " " + notes
-    per_seed = _seed_medians(results)
     return Outcome(
         results={
-            "median_error": medians,
-            "median_error_per_run": per_seed,
-            "pooled_summary": summaries,
+            "median_error": dict(med),
+            "median_error_per_run": dict(summary.median_error_per_run),
+            "pooled_summary": dict(summary.pooled_summary),
             "claims": {
-                "mixed_below_target_only": claim_mixed,
-                "multi_best_transfer": claim_multi,
-                "large_target_best": claim_big,
+                "mixed_below_target_only": verdict.checks["mixed_below_target_only"],
+                "multi_best_transfer": verdict.checks["multi_best_transfer"],
+                "large_target_best": verdict.checks["large_target_best"],
             },
-            "best_transfer_model": best_transfer,
-            "best_model": best_model,
-            "beats_persistence": {m: medians[m] < persistence for m in labels},
-            "beats_linear_small": {m: medians[m] < linear_small for m in labels},
-            "gaan_seconds": [r["gaan_seconds"] for r in runs],
-            "final_discriminator_accuracy": [r["final_discriminator_accuracy"] for r in runs],
-            "median_text": {m: _mean_text(per_seed[m]) for m in labels},
-            "protocol": proto,
-            "protocol_verdicts": verdicts,
-            "validation_choices": [r.get("validation_choice") for r in runs],
+            "best_transfer_model": verdict.best_transfer,
+            "best_model": verdict.best_model,
+            "beats_persistence": {m: med[m] < persistence for m in summary.labels},
+            "beats_linear_small": {m: med[m] < linear_small for m in summary.labels},
+            "gaan_seconds": list(summary.gaan_seconds),
+            "final_discriminator_accuracy": list(summary.final_discriminator_accuracy),
+            "median_text": {m: _mean_text(summary.median_error_per_run[m]) for m in summary.labels},
+            "protocol": dict(summary.protocol),
+            "protocol_verdicts": dict(summary.protocol_verdicts),
+            "validation_choices": list(summary.validation_choices),
         },
-        measured=measured,
-        figures=figures,
+        measured=_measured(config, summary, verdict),
+        figures=_figures(config, summary),
         tables={
             "errors": (
                 (
@@ -455,14 +588,14 @@ def _aggregate(config: PredictionConfig, results: Mapping[str, UnitResult]) -> O
                     "pooled q75",
                     "pooled mean",
                     "beats persistence",
-                    f"beats linear LS ({L})",
+                    f"beats {summary.linear_small}",
                 ),
-                rows,
+                _error_rows(summary),
             ),
-            "protocol": (PROTOCOL_HEADER, proto_rows),
+            "protocol": (PROTOCOL_HEADER, list(summary.protocol_rows)),
         },
-        key_numbers=key_numbers,
-        reproduced=reproduced,
+        key_numbers=_key_numbers(summary),
+        reproduced=verdict.reproduced,
         notes=notes,
     )
 
@@ -478,7 +611,7 @@ register(
         config_cls=PredictionConfig,
         units=_units,
         run_unit=_run_unit,
-        aggregate=_aggregate,
+        aggregate=Aggregation(summarize, decide, render),
         quick={
             "test_size": 5000,
             "transition_epochs": 5,

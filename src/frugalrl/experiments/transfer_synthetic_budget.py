@@ -25,7 +25,15 @@ from frugalrl.envs.ids import EnvId
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.stats import CurveStats
-from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.base import (
+    Aggregation,
+    Experiment,
+    Outcome,
+    Unit,
+    UnitContext,
+    UnitResult,
+    register,
+)
 from frugalrl.experiments.transfer_common import (
     TransferConfig,
     check_target_sizes,
@@ -208,7 +216,47 @@ def synthetic_budget_verdict(stats: SyntheticBudgetStats) -> SyntheticBudgetVerd
     )
 
 
-def _aggregate(config: SyntheticBudgetConfig, results: Mapping[str, UnitResult]) -> Outcome:
+@dataclass(frozen=True)
+class SyntheticBudgetSummary:
+    """What :func:`summarize` computes from the unit results: the statistics the verdict and the
+    rendering use."""
+
+    budgets: FloatArray
+    """The synthetic budgets S (the config's, as floats)."""
+    curves: Mapping[tuple[str, int], CurveStats]
+    """(source env, target size L) → the error statistic over the budgets, over runs."""
+    n_runs: int
+    """The smallest number of runs of a setting."""
+    persistence: float
+    """Persistence's error statistic, averaged over all runs."""
+    linear: Mapping[int, float]
+    """Target size L → least squares' error statistic on the same L target rows, over runs."""
+    linear_all: float
+    """Least squares' error statistic averaged over all runs (every L)."""
+    n_best_below_linear: int
+    """Settings whose best budget's error is below least squares at the same L."""
+    gaan_seconds_mean: float
+    """Mean seconds of a GAAN fit."""
+
+    @property
+    def mean_curves(self) -> dict[str, FloatArray]:
+        """Setting name (``"pend, L=100"``) → mean error over runs at each budget."""
+        return {_setting_name(env, L): c.mean for (env, L), c in self.curves.items()}
+
+    def verdict_stats(self) -> SyntheticBudgetStats:
+        """The numbers :func:`synthetic_budget_verdict` decides on."""
+        return SyntheticBudgetStats(budgets=self.budgets, mean_error=self.mean_curves)
+
+
+def _setting_name(env: str, L: int) -> str:
+    """A setting's name in the verdict, key numbers and prose."""
+    return f"{short_name(env)}, L={L}"
+
+
+def summarize(
+    config: SyntheticBudgetConfig, results: Mapping[str, UnitResult]
+) -> SyntheticBudgetSummary:
+    """Curves over budgets per (source, L), and the persistence and least-squares references."""
     stat = config.statistic
     budgets = np.asarray(config.budgets, dtype=np.float64)
     by_setting: dict[tuple[str, int], list[UnitResult]] = {}
@@ -220,75 +268,135 @@ def _aggregate(config: SyntheticBudgetConfig, results: Mapping[str, UnitResult])
             [budgets] * len(runs), [np.asarray(r[stat]) for r in runs], allow_single=True
         )
     all_runs = list(results.values())
-    persistence = float(np.mean([r[f"persistence_{stat}"] for r in all_runs]))
     # least squares on the same L target rows: the baseline a user tries first (per L)
     linear = {
         L: float(np.mean([r[f"linear_{stat}"] for r in all_runs if int(r["target_size"]) == L]))
         for L in config.target_sizes
         if any(int(r["target_size"]) == L for r in all_runs)
     }
+    return SyntheticBudgetSummary(
+        budgets=budgets,
+        curves=curves,
+        n_runs=min(len(r) for r in by_setting.values()),
+        persistence=float(np.mean([r[f"persistence_{stat}"] for r in all_runs])),
+        linear=linear,
+        linear_all=float(np.mean([r[f"linear_{stat}"] for r in all_runs])),
+        n_best_below_linear=sum(float(np.min(c.mean)) < linear[L] for (_, L), c in curves.items()),
+        gaan_seconds_mean=float(np.mean([r["gaan_seconds"] for r in all_runs])),
+    )
+
+
+def decide(
+    config: SyntheticBudgetConfig, summary: SyntheticBudgetSummary
+) -> SyntheticBudgetVerdict:
+    """:func:`synthetic_budget_verdict` on the summary's numbers."""
+    return synthetic_budget_verdict(summary.verdict_stats())
+
+
+_MEASURED = (
+    "{stat} test error over {n_runs} run(s) per setting: {settings} (persistence "
+    "{persistence}; linear least squares on the same L target triplets: {linear}; best model of "
+    "any budget below linear least squares in {n_below}/{n_settings} settings). Synthetic data "
+    "lower the error at every budget in {n_helps}/{n_verdicts} settings; most of the gain comes "
+    "with the first budget in {n_early}/{n_verdicts}."
+)
+"""The measured prose; :func:`render` fills it."""
+
+_MEASURED_SETTING = "{name}: {first} at S=0 → {last} at S={budget}"
+"""One setting's errors at the smallest and largest budget in the measured prose."""
+
+_NOTES = (
+    "Per run, the {stat} of ‖T(s,a) − s′‖² over the test set; curves are means over runs "
+    "with 95 % percentile-bootstrap CIs over seeds. Reproduced means: in every (source, L) "
+    "the error at every "
+    "positive budget is below the S = 0 error, and the first budget already gives at least "
+    "half of the largest reduction."
+)
+
+
+def _figure(config: SyntheticBudgetConfig, summary: SyntheticBudgetSummary) -> object:
+    """Fig 4.4: one panel per source, one curve per L, with the reference lines."""
+    stat = config.statistic
+    linear = summary.linear
     lo, hi = min(linear.values()), max(linear.values())
     span = f"{lo:.2g}" if f"{lo:.2g}" == f"{hi:.2g}" else f"{lo:.2g}-{hi:.2g} over L"
     reference_lines = {
-        f"persistence ({persistence:.3g})": persistence,
+        f"persistence ({summary.persistence:.3g})": summary.persistence,
         f"linear LS on the L target rows ({span})": float(np.mean(list(linear.values()))),
     }
     panels = []
     hlines = []
     for env in config.sources:
         name = short_name(env)
-        panel = {f"L = {L}": curves[(env, L)] for L in config.target_sizes if (env, L) in curves}
+        panel = {
+            f"L = {L}": summary.curves[(env, L)]
+            for L in config.target_sizes
+            if (env, L) in summary.curves
+        }
         panels.append(
             (f"synthetic triplets from {name}", panel, "synthetic triplets S", f"{stat} error")
         )
         hlines.append(reference_lines)
-    fig = log_axes(
+    return log_axes(
         band_figure(panels, hlines=hlines, suptitle="Fig 4.4: error vs synthetic budget")
     )
 
-    rows = []
-    helps: dict[str, bool] = {}
-    early: dict[str, bool] = {}
-    mean_curves: dict[str, FloatArray] = {}
+
+def _curve_rows(summary: SyntheticBudgetSummary) -> list[tuple[object, ...]]:
+    """One row per (source, L, budget) of the curves table."""
+    return [
+        (short_name(env), L, int(x), float(m), float(lo), float(hi))
+        for (env, L), c in summary.curves.items()
+        for x, m, lo, hi in zip(c.x, c.mean, c.lo, c.hi, strict=True)
+    ]
+
+
+def _key_numbers(summary: SyntheticBudgetSummary) -> dict[str, object]:
+    """Per setting: the error at S = 0, at the largest budget, and least squares'."""
+    last = int(summary.budgets[-1])
     key_numbers: dict[str, object] = {}
-    for (env, L), c in curves.items():
-        name = f"{short_name(env)}, L={L}"
-        for x, m, lo, hi in zip(c.x, c.mean, c.lo, c.hi, strict=True):
-            rows.append((short_name(env), L, int(x), float(m), float(lo), float(hi)))
-        mean_curves[name] = c.mean
+    for (env, L), c in summary.curves.items():
+        name = _setting_name(env, L)
         key_numbers[f"{name}: S=0"] = float(c.mean[0])
-        key_numbers[f"{name}: S={int(budgets[-1])}"] = float(c.mean[-1])
-        key_numbers[f"{name}: linear LS"] = linear[L]
-    decision = synthetic_budget_verdict(
-        SyntheticBudgetStats(budgets=budgets, mean_error=mean_curves)
+        key_numbers[f"{name}: S={last}"] = float(c.mean[-1])
+        key_numbers[f"{name}: linear LS"] = summary.linear[L]
+    return key_numbers
+
+
+def _measured(
+    config: SyntheticBudgetConfig, summary: SyntheticBudgetSummary, verdict: SyntheticBudgetVerdict
+) -> str:
+    """The measured prose: each setting's errors, the references and the verdict's counts."""
+    last = int(summary.budgets[-1])
+    mean_curves = summary.mean_curves
+    return _MEASURED.format(
+        stat=config.statistic,
+        n_runs=summary.n_runs,
+        settings="; ".join(
+            _MEASURED_SETTING.format(
+                name=k,
+                first=f"{float(mean_curves[k][0]):.3g}",
+                last=f"{float(mean_curves[k][-1]):.3g}",
+                budget=last,
+            )
+            for k in verdict.helps
+        ),
+        persistence=f"{summary.persistence:.3g}",
+        linear=", ".join(f"L={L} {v:.3g}" for L, v in summary.linear.items()),
+        n_below=summary.n_best_below_linear,
+        n_settings=len(summary.curves),
+        n_helps=sum(verdict.helps.values()),
+        n_verdicts=len(verdict.helps),
+        n_early=sum(verdict.early.values()),
     )
-    helps.update(decision.helps)
-    early.update(decision.early)
-    reproduced = decision.reproduced
-    n_runs = min(len(r) for r in by_setting.values())
-    measured = (
-        f"{stat} test error over {n_runs} run(s) per setting: "
-        + "; ".join(
-            f"{k}: {key_numbers[f'{k}: S=0']:.3g} at S=0 → "
-            f"{key_numbers[f'{k}: S={int(budgets[-1])}']:.3g} at S={int(budgets[-1])}"
-            for k in helps
-        )
-        + f" (persistence {persistence:.3g}; linear least squares on the same L target "
-        "triplets: "
-        + ", ".join(f"L={L} {v:.3g}" for L, v in linear.items())
-        + f"; best model of any budget below linear least squares in "
-        f"{sum(float(np.min(c.mean)) < linear[L] for (_, L), c in curves.items())}"
-        f"/{len(curves)} settings). Synthetic data lower the error at every budget in "
-        f"{sum(helps.values())}/{len(helps)} settings; most of the gain comes with the first "
-        f"budget in {sum(early.values())}/{len(early)}."
-    )
-    notes = (
-        f"Per run, the {stat} of ‖T(s,a) − s′‖² over the test set; curves are means over runs "
-        "with 95 % percentile-bootstrap CIs over seeds. Reproduced means: in every (source, L) "
-        "the error at every "
-        "positive budget is below the S = 0 error, and the first budget already gives at least "
-        "half of the largest reduction."
-    )
+
+
+def render(
+    config: SyntheticBudgetConfig, summary: SyntheticBudgetSummary, verdict: SyntheticBudgetVerdict
+) -> Outcome:
+    """Fig 4.4, the curves table, key numbers and the measured prose."""
+    stat = config.statistic
+    notes = _NOTES.format(stat=stat)
     caveat = settings_note(config)
     if caveat:
         notes = caveat + " " + notes
@@ -296,19 +404,23 @@ def _aggregate(config: SyntheticBudgetConfig, results: Mapping[str, UnitResult])
         results={
             "statistic": stat,
             "budgets": config.budgets,
-            "curves": {f"{short_name(e)}/L={L}": c.to_dict() for (e, L), c in curves.items()},
-            "persistence": persistence,
-            "linear": float(np.mean([r[f"linear_{stat}"] for r in all_runs])),
-            "linear_by_target_size": {str(L): v for L, v in linear.items()},
-            "transfer_helps_at_every_budget": helps,
-            "gain_mostly_from_first_budget": early,
-            "gaan_seconds_mean": float(np.mean([r["gaan_seconds"] for r in all_runs])),
+            "curves": {
+                f"{short_name(e)}/L={L}": c.to_dict() for (e, L), c in summary.curves.items()
+            },
+            "persistence": summary.persistence,
+            "linear": summary.linear_all,
+            "linear_by_target_size": {str(L): v for L, v in summary.linear.items()},
+            "transfer_helps_at_every_budget": dict(verdict.helps),
+            "gain_mostly_from_first_budget": dict(verdict.early),
+            "gaan_seconds_mean": summary.gaan_seconds_mean,
         },
-        measured=measured,
-        figures={"synthetic_budget": fig},
-        tables={"curves": (("source", "target_size", "budget", stat, "lo", "hi"), rows)},
-        key_numbers=key_numbers,
-        reproduced=reproduced,
+        measured=_measured(config, summary, verdict),
+        figures={"synthetic_budget": _figure(config, summary)},
+        tables={
+            "curves": (("source", "target_size", "budget", stat, "lo", "hi"), _curve_rows(summary))
+        },
+        key_numbers=_key_numbers(summary),
+        reproduced=verdict.reproduced,
         notes=notes,
     )
 
@@ -324,7 +436,7 @@ register(
         config_cls=SyntheticBudgetConfig,
         units=_units,
         run_unit=_run_unit,
-        aggregate=_aggregate,
+        aggregate=Aggregation(summarize, decide, render),
         quick={
             "target_sizes": (100, 300),
             "budgets": (0, 1000, 5000),

@@ -24,7 +24,15 @@ from frugalrl.envs.ids import EnvId
 from frugalrl.errors import ConfigError
 from frugalrl.evaluation.plotting import band_figure
 from frugalrl.evaluation.stats import CurveStats
-from frugalrl.experiments.base import Experiment, Outcome, Unit, UnitContext, UnitResult, register
+from frugalrl.experiments.base import (
+    Aggregation,
+    Experiment,
+    Outcome,
+    Unit,
+    UnitContext,
+    UnitResult,
+    register,
+)
 from frugalrl.experiments.transfer_common import (
     CLASS_LABELS,
     PROTOCOL_HEADER,
@@ -219,10 +227,48 @@ def _protocol(
     return set_summaries(models, protocol_test_sets(config, seed, tgt)), choice
 
 
-def _protocol_outcome(
+@dataclass(frozen=True)
+class BenchmarkCell:
+    """Issue 8's benchmark at one L on the uniform box: the best mix against target-only."""
+
+    target_size: int
+    """The target size L."""
+    best_mix: str
+    """The transfer model of lowest error."""
+    mix_error: float
+    """Its error (median per run, mean over runs)."""
+    own_error: float
+    """The error of the target-only model of the mixes' class (``T_L``)."""
+    ratio: float | None
+    """``mix_error / own_error`` (None when ``own_error`` is 0)."""
+    meets_aim: bool
+    """Whether the ratio is at most 0.5 (the aim of issue 8)."""
+    linear_error: float
+    """Least squares' error on the same L triplets."""
+    persistence_error: float
+    """Persistence's error."""
+    text: str
+    """The sentence of :func:`transfer_verdict`."""
+
+
+@dataclass(frozen=True)
+class ProtocolSummary:
+    """The protocol tables over L and their transfer verdicts."""
+
+    tables: Mapping[str, Any]
+    """L (as a string) → test set → model → statistics over runs."""
+    rows: Sequence[tuple[Any, ...]]
+    """Rows of the protocol table, each starting with L."""
+    verdicts: Mapping[str, Any]
+    """``"L=…/test set"`` → :func:`transfer_verdict`, plus ``ratio_same_class``."""
+    benchmark: Sequence[BenchmarkCell]
+    """The uniform-box cells at L = 100 and 200."""
+
+
+def _summarize_protocol(
     config: TargetBudgetConfig, by_size: Mapping[int, Sequence[UnitResult]]
-) -> tuple[dict[str, Any], list[tuple[Any, ...]], dict[str, Any], list[str]]:
-    """Per-L protocol tables, verdicts and the benchmark sentences of issue 8."""
+) -> ProtocolSummary:
+    """Per-L protocol tables, verdicts and the benchmark cells of issue 8."""
     from frugalrl.experiments.transfer_common import transfer_verdict
 
     only, trans = protocol_groups(config)
@@ -230,7 +276,7 @@ def _protocol_outcome(
     tables: dict[str, Any] = {}
     rows: list[tuple[Any, ...]] = []
     verdicts: dict[str, Any] = {}
-    sentences: list[str] = []
+    cells: list[BenchmarkCell] = []
     for L in sorted(by_size):
         runs = [r["protocol"] for r in by_size[L] if "protocol" in r]
         if not runs:
@@ -247,14 +293,20 @@ def _protocol_outcome(
             verdicts[f"L={L}/{name}"] = v
             if name == "uniform_box" and L in (100, 200):
                 r = v["ratio_same_class"]
-                aim = "meets" if r is not None and r <= 0.5 else "misses"
-                sentences.append(
-                    f"uniform box, L={L}: best mix {best_mix} {t[best_mix]['mean']:.3g} vs "
-                    f"target-only {own} {t[own]['mean']:.3g} (ratio {r:.3g}; {aim} the aim "
-                    f"<= 0.5), vs linear LS {t['linear LS']['mean']:.3g} and persistence "
-                    f"{t['persistence']['mean']:.3g}; {v['text']}"
+                cells.append(
+                    BenchmarkCell(
+                        target_size=L,
+                        best_mix=best_mix,
+                        mix_error=t[best_mix]["mean"],
+                        own_error=t[own]["mean"],
+                        ratio=r,
+                        meets_aim=r is not None and r <= 0.5,
+                        linear_error=t["linear LS"]["mean"],
+                        persistence_error=t["persistence"]["mean"],
+                        text=v["text"],
+                    )
                 )
-    return tables, rows, verdicts, sentences
+    return ProtocolSummary(tables=tables, rows=rows, verdicts=verdicts, benchmark=cells)
 
 
 @dataclass(frozen=True)
@@ -302,7 +354,40 @@ def target_budget_verdict(stats: TargetBudgetStats) -> TargetBudgetVerdict:
     )
 
 
-def _aggregate(config: TargetBudgetConfig, results: Mapping[str, UnitResult]) -> Outcome:
+@dataclass(frozen=True)
+class TargetBudgetSummary:
+    """What :func:`summarize` computes from the unit results: the statistics the verdict and the
+    rendering use."""
+
+    labels: tuple[str, ...]
+    """Curve labels: target only, then the transfer curves."""
+    sizes: tuple[int, ...]
+    """The target sizes L with results, increasing."""
+    n_runs: int
+    """The smallest number of runs of a size (the runs of each curve)."""
+    curves: Mapping[str, CurveStats]
+    """Curve label → the error statistic over L, over runs."""
+    references: Mapping[str, CurveStats]
+    """``"persistence"`` / ``"linear"`` → the reference's error statistic over L."""
+    persistence: float
+    """Persistence's error statistic, averaged over L."""
+    below_target_only: Mapping[str, list[bool]]
+    """Transfer curve → per L, whether its mean error is below the target-only curve's."""
+    protocol: ProtocolSummary
+    """The protocol tables over L and their transfer verdicts."""
+    validation_choices: Mapping[str, list[object]]
+    """L (as a string) → per run, the target-only class chosen on validation."""
+
+    def verdict_stats(self) -> TargetBudgetStats:
+        """The numbers :func:`target_budget_verdict` decides on."""
+        return TargetBudgetStats(
+            target_sizes=np.asarray(self.sizes, dtype=np.float64),
+            mean_error={lab: self.curves[lab].mean for lab in self.labels[1:]},
+        )
+
+
+def summarize(config: TargetBudgetConfig, results: Mapping[str, UnitResult]) -> TargetBudgetSummary:
+    """Curves over L per model (run j of every size is one run), references and the protocol."""
     stat = config.statistic
     labels = target_budget_labels(config)
     by_size: dict[int, list[UnitResult]] = {}
@@ -326,8 +411,70 @@ def _aggregate(config: TargetBudgetConfig, results: Mapping[str, UnitResult]) ->
         )
         for name in ("persistence", "linear")
     }
-    panel = {**curves, "linear LS on the L target triplets": refs["linear"]}
-    persistence = float(np.mean(refs["persistence"].mean))
+    return TargetBudgetSummary(
+        labels=tuple(labels),
+        sizes=tuple(sizes),
+        n_runs=n_runs,
+        curves=curves,
+        references=refs,
+        persistence=float(np.mean(refs["persistence"].mean)),
+        below_target_only={
+            lab: [bool(v) for v in curves[lab].mean < curves[TARGET_ONLY].mean]
+            for lab in labels[1:]
+        },
+        protocol=_summarize_protocol(config, by_size),
+        validation_choices={
+            str(L): [r.get("validation_choice") for r in by_size[L]] for L in sizes
+        },
+    )
+
+
+def decide(config: TargetBudgetConfig, summary: TargetBudgetSummary) -> TargetBudgetVerdict:
+    """:func:`target_budget_verdict` on the summary's numbers."""
+    return target_budget_verdict(summary.verdict_stats())
+
+
+_MEASURED = (
+    "{stat} test error over {n_runs} run(s): {curves} (persistence {persistence}). The error "
+    "falls with L (Spearman ρ ≤ −0.8 and last < first) for {n_decreasing}/{n_transfer} transfer "
+    "curves; transfer curves below target-only at {below}."
+)
+"""The measured prose; :func:`render` fills it and appends the protocol's sentences."""
+
+_MEASURED_CURVE = "{label}: {first} at L={first_size} → {last} at L={last_size}"
+"""One curve's errors at the smallest and largest L in the measured prose."""
+
+_MEASURED_BENCHMARK = " Protocol (median errors, mean over runs): {cells}."
+"""Appended to the measured prose when there are benchmark cells."""
+
+_BENCHMARK_CELL = (
+    "uniform box, L={L}: best mix {best_mix} {mix_error:.3g} vs target-only {own} "
+    "{own_error:.3g} (ratio {ratio:.3g}; {aim} the aim <= 0.5), vs linear LS "
+    "{linear_error:.3g} and persistence {persistence_error:.3g}; {text}"
+)
+"""One benchmark cell of issue 8 in the measured prose."""
+
+_MEASURED_HELPED = (
+    " Transfer beat the best target-only model in {n_helped}/{n_cells} (L, test set) cells{which}"
+)
+"""Appended to the measured prose when the protocol has verdicts."""
+
+_NOTES = (
+    "Per run, the {stat} of ‖T(s,a) − s′‖² over the test set; curves are means over runs "
+    "with 95 % percentile-bootstrap CIs over seeds; the synthetic budget is per source. "
+    "The protocol table "
+    "(protocol.csv) gives per-run medians on three test sets (random exploration, uniform "
+    "state box, goal-reaching trajectories), averaged over runs with 95 % percentile-"
+    "bootstrap CIs; `T_L [chosen on validation]` is the target-only class chosen on the "
+    "trailing 25 % of the L target triplets, refitted on all L."
+)
+
+
+def _figure(config: TargetBudgetConfig, summary: TargetBudgetSummary) -> object:
+    """Fig 4.5: every curve and least squares over L (log-log), persistence as a line."""
+    stat = config.statistic
+    panel = {**summary.curves, "linear LS on the L target triplets": summary.references["linear"]}
+    persistence = summary.persistence
     fig = log_axes(
         band_figure(
             [("Fig 4.5: error vs target triplets", panel, "target triplets L", f"{stat} error")],
@@ -336,80 +483,118 @@ def _aggregate(config: TargetBudgetConfig, results: Mapping[str, UnitResult]) ->
     )
     for ax in getattr(fig, "axes", []):
         ax.set_xscale("log")
-    decision = target_budget_verdict(
-        TargetBudgetStats(target_sizes=xs, mean_error={lab: curves[lab].mean for lab in labels[1:]})
-    )
-    decreasing: dict[str, bool] = dict(decision.decreasing)
-    below_target_only: dict[str, list[bool]] = {}
-    for lab in labels[1:]:
-        m = curves[lab].mean
-        below_target_only[lab] = [bool(v) for v in m < curves[TARGET_ONLY].mean]
-    reproduced = decision.reproduced
-    rows = [
+    return fig
+
+
+def _curve_rows(summary: TargetBudgetSummary) -> list[tuple[object, ...]]:
+    """One row per (curve or reference, L) of the curves table."""
+    return [
         (lab, int(x), float(mu), float(lo), float(hi))
-        for lab, c in {**curves, **refs}.items()
+        for lab, c in {**summary.curves, **summary.references}.items()
         for x, mu, lo, hi in zip(c.x, c.mean, c.lo, c.hi, strict=True)
     ]
+
+
+def _key_numbers(summary: TargetBudgetSummary) -> dict[str, object]:
+    """Every curve's error at the smallest and the largest L."""
+    first, last = summary.sizes[0], summary.sizes[-1]
     key_numbers: dict[str, object] = {}
-    for lab, c in curves.items():
-        key_numbers[f"{lab}: L={sizes[0]}"] = float(c.mean[0])
-        key_numbers[f"{lab}: L={sizes[-1]}"] = float(c.mean[-1])
-    measured = (
-        f"{stat} test error over {n_runs} run(s): "
-        + "; ".join(
-            f"{lab}: {float(c.mean[0]):.3g} at L={sizes[0]} → {float(c.mean[-1]):.3g} at "
-            f"L={sizes[-1]}"
-            for lab, c in curves.items()
+    for lab, c in summary.curves.items():
+        key_numbers[f"{lab}: L={first}"] = float(c.mean[0])
+        key_numbers[f"{lab}: L={last}"] = float(c.mean[-1])
+    return key_numbers
+
+
+def _protocol_measured(config: TargetBudgetConfig, protocol: ProtocolSummary) -> str:
+    """The protocol's part of the measured prose: the benchmark cells and where transfer
+    helped ('' without a protocol)."""
+    own = f"T_L [{mix_class(config)}]"
+    text = ""
+    if protocol.benchmark:
+        text += _MEASURED_BENCHMARK.format(
+            cells="; ".join(
+                _BENCHMARK_CELL.format(
+                    L=c.target_size,
+                    best_mix=c.best_mix,
+                    mix_error=c.mix_error,
+                    own=own,
+                    own_error=c.own_error,
+                    ratio=c.ratio,
+                    aim="meets" if c.meets_aim else "misses",
+                    linear_error=c.linear_error,
+                    persistence_error=c.persistence_error,
+                    text=c.text,
+                )
+                for c in protocol.benchmark
+            )
         )
-        + f" (persistence {persistence:.3g}). The error falls with L (Spearman ρ ≤ −0.8 and "
-        f"last < first) for {sum(decreasing.values())}/{len(decreasing)} transfer curves; "
-        "transfer curves below target-only at "
-        + ", ".join(f"{lab}: {sum(v)}/{len(v)} sizes" for lab, v in below_target_only.items())
-        + "."
-    )
-    p_tables, p_rows, p_verdicts, p_sentences = _protocol_outcome(config, by_size)
-    if p_sentences:
-        measured += " Protocol (median errors, mean over runs): " + "; ".join(p_sentences) + "."
-    helped = [k for k, v in p_verdicts.items() if v["helped"]]
-    if p_verdicts:
-        measured += (
-            f" Transfer beat the best target-only model in {len(helped)}/{len(p_verdicts)} "
-            "(L, test set) cells" + (f": {', '.join(helped)}." if helped else ".")
+    helped = [k for k, v in protocol.verdicts.items() if v["helped"]]
+    if protocol.verdicts:
+        text += _MEASURED_HELPED.format(
+            n_helped=len(helped),
+            n_cells=len(protocol.verdicts),
+            which=f": {', '.join(helped)}." if helped else ".",
         )
-    notes = (
-        f"Per run, the {stat} of ‖T(s,a) − s′‖² over the test set; curves are means over runs "
-        "with 95 % percentile-bootstrap CIs over seeds; the synthetic budget is per source. "
-        "The protocol table "
-        "(protocol.csv) gives per-run medians on three test sets (random exploration, uniform "
-        "state box, goal-reaching trajectories), averaged over runs with 95 % percentile-"
-        "bootstrap CIs; `T_L [chosen on validation]` is the target-only class chosen on the "
-        "trailing 25 % of the L target triplets, refitted on all L."
+    return text
+
+
+def _measured(
+    config: TargetBudgetConfig, summary: TargetBudgetSummary, verdict: TargetBudgetVerdict
+) -> str:
+    """The measured prose: each curve's errors, the verdict's count and the protocol."""
+    first, last = summary.sizes[0], summary.sizes[-1]
+    measured = _MEASURED.format(
+        stat=config.statistic,
+        n_runs=summary.n_runs,
+        curves="; ".join(
+            _MEASURED_CURVE.format(
+                label=lab,
+                first=f"{float(c.mean[0]):.3g}",
+                first_size=first,
+                last=f"{float(c.mean[-1]):.3g}",
+                last_size=last,
+            )
+            for lab, c in summary.curves.items()
+        ),
+        persistence=f"{summary.persistence:.3g}",
+        n_decreasing=sum(verdict.decreasing.values()),
+        n_transfer=len(verdict.decreasing),
+        below=", ".join(
+            f"{lab}: {sum(v)}/{len(v)} sizes" for lab, v in summary.below_target_only.items()
+        ),
     )
+    return measured + _protocol_measured(config, summary.protocol)
+
+
+def render(
+    config: TargetBudgetConfig, summary: TargetBudgetSummary, verdict: TargetBudgetVerdict
+) -> Outcome:
+    """Fig 4.5, the curve and protocol tables, key numbers and the measured prose."""
+    stat = config.statistic
+    notes = _NOTES.format(stat=stat)
     caveat = settings_note(config)
     if caveat:
         notes = caveat + " " + notes
     return Outcome(
         results={
             "statistic": stat,
-            "target_sizes": sizes,
-            "curves": {lab: c.to_dict() for lab, c in curves.items()},
-            "references": {k: c.to_dict() for k, c in refs.items()},
-            "error_decreases_with_target_size": decreasing,
-            "transfer_below_target_only": below_target_only,
-            "protocol": p_tables,
-            "protocol_verdicts": p_verdicts,
-            "validation_choices": {
-                str(L): [r.get("validation_choice") for r in by_size[L]] for L in sizes
-            },
+            "target_sizes": list(summary.sizes),
+            "curves": {lab: c.to_dict() for lab, c in summary.curves.items()},
+            "references": {k: c.to_dict() for k, c in summary.references.items()},
+            "error_decreases_with_target_size": dict(verdict.decreasing),
+            "transfer_below_target_only": dict(summary.below_target_only),
+            "protocol": dict(summary.protocol.tables),
+            "protocol_verdicts": dict(summary.protocol.verdicts),
+            "validation_choices": dict(summary.validation_choices),
         },
-        measured=measured,
-        figures={"target_budget": fig},
+        measured=_measured(config, summary, verdict),
+        figures={"target_budget": _figure(config, summary)},
         tables={
-            "curves": (("model", "target_size", stat, "lo", "hi"), rows),
-            "protocol": (("target_size", *PROTOCOL_HEADER), p_rows),
+            "curves": (("model", "target_size", stat, "lo", "hi"), _curve_rows(summary)),
+            "protocol": (("target_size", *PROTOCOL_HEADER), list(summary.protocol.rows)),
         },
-        key_numbers=key_numbers,
-        reproduced=reproduced,
+        key_numbers=_key_numbers(summary),
+        reproduced=verdict.reproduced,
         notes=notes,
     )
 
@@ -424,7 +609,7 @@ register(
         config_cls=TargetBudgetConfig,
         units=_units,
         run_unit=_run_unit,
-        aggregate=_aggregate,
+        aggregate=Aggregation(summarize, decide, render),
         quick={
             "target_sizes": (20, 100, 300),
             "synthetic_budget": 2000,
