@@ -755,7 +755,46 @@ def build_problem(
         lstd, terminated = rows
     if len(lstd) == 0:
         raise DataFormatError(f"[data] path: {source} holds no transitions")
-    d_s, d_a = lstd.obs_dim, lstd.act_dim
+    irl_states, irl_source = _irl_states(cfg, lstd)
+    probe_s, probe_a = lstd.obs[: min(4, len(lstd))], lstd.acts[: min(4, len(lstd))]
+    phi, psi, policy, d_theta, d_x = _features_and_policy(cfg, lstd, probe_s, probe_a)
+    expert, expert_eta, kind = _build_expert(cfg, lstd, policy, d_x, probe_s)
+    irl = cfg.irl
+    dynamics, dynamics_note = _fitted_dynamics(phi, lstd)
+    problem = IRLProblem(
+        expert=expert,
+        lstd=lstd,
+        irl_states=irl_states,
+        reward_features=phi,
+        q_features=psi,
+        policy=policy,
+        N=irl["N"] or None,
+        M=irl["M"],
+        c1=irl["c1"],
+        c2=irl["c2"],
+        theta_set=irl["theta_set"],
+        gamma_max=irl["gamma_max"],
+        aggregate=irl["aggregate"],
+        slack=irl["slack"],
+        distance=irl["distance"],
+        infeasible_as=irl["infeasible_as"],
+        lstd_terminated=terminated,
+        lstd_ridge=irl["lstd_ridge"],
+        expert_eta=expert_eta,
+        info={"config": str(cfg.path), "data": source},
+        dynamics=dynamics,
+        validation_note=dynamics_note,
+    )
+    sources = {"data": source, "irl_states": irl_source, "expert": kind}
+    dims = {"n_irl": int(irl_states.shape[0]), "reward_dim": d_theta, "policy_features_dim": d_x}
+    return problem, _problem_info(cfg, problem, expert, lstd, sources, dims)
+
+
+def _irl_states(cfg: IRLRunConfig, lstd: Triplets) -> tuple[FloatArray, str]:
+    """The D_IRL states of a configuration and where they come from: the demonstrations'
+    states, or those of ``[data] irl_states``, at most ``[data] max_irl_states`` of them (picked
+    with ``[data] seed``, in their order)."""
+    d_s = lstd.obs_dim
     if cfg.data["irl_states"] == "data":
         irl_states = lstd.obs
         irl_source = "the demonstrations' states"
@@ -773,8 +812,16 @@ def build_problem(
             irl_states.shape[0], size=cap, replace=False
         )
         irl_states = irl_states[np.sort(pick)]
-    probe_s, probe_a = lstd.obs[: min(4, len(lstd))], lstd.acts[: min(4, len(lstd))]
+    return irl_states, irl_source
 
+
+def _features_and_policy(
+    cfg: IRLRunConfig, lstd: Triplets, probe_s: FloatArray, probe_a: FloatArray
+) -> tuple[Any, Any, LinearPolicyClass, int, int]:
+    """The reward features φ, the Q features ψ, the learner class on the policy features, and
+    the numbers of reward and policy features, probed on ``(probe_s, probe_a)``; refuses too few
+    demonstrations (:func:`_check_enough_data`)."""
+    d_s, d_a = lstd.obs_dim, lstd.act_dim
     phi = _features(cfg, "reward_features")
     psi = _features(cfg, "q_features")
     x_fn = _features(cfg, "policy_features")
@@ -793,7 +840,16 @@ def build_problem(
     policy = LinearPolicyClass(
         d_a, d_x, _StateFeatures(x_fn), name=str(cfg.features["policy_features"]["name"])
     )
+    return phi, psi, policy, d_theta, d_x
 
+
+def _build_expert(
+    cfg: IRLRunConfig, lstd: Triplets, policy: LinearPolicyClass, d_x: int, probe_s: FloatArray
+) -> tuple[Any, Any, str]:
+    """The expert of ``[expert]`` (given parameters in the learner class ``policy`` with ``d_x``
+    policy features, a least-squares fit of the demonstrations, or an imported callable probed on
+    ``probe_s``), its parameters in the learner class when known, and a description."""
+    d_a = lstd.act_dim
     ex = cfg.expert
     expert_eta = None
     if ex["eta"] is not None:
@@ -828,55 +884,42 @@ def build_problem(
             )
         expert = obj
         kind = f"callable {ex['policy']}"
-    irl = cfg.irl
-    dynamics, dynamics_note = _fitted_dynamics(phi, lstd)
-    problem = IRLProblem(
-        expert=expert,
-        lstd=lstd,
-        irl_states=irl_states,
-        reward_features=phi,
-        q_features=psi,
-        policy=policy,
-        N=irl["N"] or None,
-        M=irl["M"],
-        c1=irl["c1"],
-        c2=irl["c2"],
-        theta_set=irl["theta_set"],
-        gamma_max=irl["gamma_max"],
-        aggregate=irl["aggregate"],
-        slack=irl["slack"],
-        distance=irl["distance"],
-        infeasible_as=irl["infeasible_as"],
-        lstd_terminated=terminated,
-        lstd_ridge=irl["lstd_ridge"],
-        expert_eta=expert_eta,
-        info={"config": str(cfg.path), "data": source},
-        dynamics=dynamics,
-        validation_note=dynamics_note,
-    )
+    return expert, expert_eta, kind
+
+
+def _problem_info(
+    cfg: IRLRunConfig,
+    problem: IRLProblem,
+    expert: Any,
+    lstd: Triplets,
+    sources: dict[str, str],
+    dims: dict[str, int],
+) -> dict[str, Any]:
+    """The JSON-able description of the data and the expert that :func:`build_problem` returns
+    for ``problem`` built on ``lstd``: ``sources`` describes the ``data``, the ``irl_states`` and
+    the ``expert``, ``dims`` holds ``n_irl``, ``reward_dim`` and ``policy_features_dim``."""
     expert_rms = float(
         np.sqrt(np.mean((np.asarray(expert(lstd.obs), dtype=np.float64) - lstd.acts) ** 2))
     )
-    info = {
-        "data": source,
+    return {
+        "data": sources["data"],
         "n_lstd": len(lstd),
-        "irl_states": irl_source,
-        "n_irl": int(irl_states.shape[0]),
-        "state_dim": d_s,
-        "action_dim": d_a,
-        "reward_dim": d_theta,
+        "irl_states": sources["irl_states"],
+        "n_irl": dims["n_irl"],
+        "state_dim": lstd.obs_dim,
+        "action_dim": lstd.act_dim,
+        "reward_dim": dims["reward_dim"],
         "q_dim": problem.q_dim,
-        "policy_features_dim": d_x,
-        "expert": kind,
+        "policy_features_dim": dims["policy_features_dim"],
+        "expert": sources["expert"],
         "expert_eta": problem.fitted_expert_eta.tolist(),
         "expert_in_learner_class": problem.expert_representable,
         "expert_fit_rms": expert_rms,
         "expert_class_rms": problem.expert_residual,
-        "lstd_ridge": float(irl["lstd_ridge"]),
+        "lstd_ridge": float(cfg.irl["lstd_ridge"]),
         "lstd_underdetermined": len(lstd) < problem.q_dim,
         "exact_inner_solver": problem.quadratic is not None,
     }
-    return problem, info
 
 
 def _check_enough_data(cfg: IRLRunConfig, n: int, d_omega: int, d_x: int) -> None:

@@ -276,6 +276,298 @@ def _quadratic_in_action(
     return c, L, M
 
 
+def _checked_data(problem: IRLProblem) -> tuple[Triplets, FloatArray]:
+    """Check the user callables and both datasets of ``problem``.
+
+    Returns ``D_LSTD`` as :class:`Triplets` (a plain tuple is converted) and a read-only copy of
+    the ``D_IRL`` states as (n_IRL, d_s) rows.
+    """
+    if not callable(problem.expert):
+        raise ParameterError("expert must be a callable states (n, d_s) -> actions (n, d_a)")
+    for name in ("reward_features", "q_features"):
+        if not callable(getattr(problem, name)):
+            raise ParameterError(f"{name} must be a callable (states, actions) -> (n, d)")
+    lstd = problem.lstd
+    if isinstance(lstd, tuple):
+        lstd = Triplets(*lstd)
+    if not isinstance(lstd, Triplets):
+        raise ParameterError(
+            "lstd must be a frugalrl.data.Triplets (obs, acts, next_obs) or such a tuple"
+        )
+    if len(lstd) == 0:
+        raise EmptyDataError("D_LSTD is empty: LSTDQ needs at least one transition")
+    irl = _rows("irl_states", problem.irl_states)
+    if irl.shape[0] == 0:
+        raise EmptyDataError("D_IRL is empty: f and g of (3.55) need at least one state")
+    d_s = lstd.obs_dim
+    if irl.shape[1] != d_s:
+        raise ShapeError(f"irl_states have {irl.shape[1]} columns but D_LSTD states have {d_s}")
+    irl = irl.copy()
+    irl.setflags(write=False)
+    return lstd, irl
+
+
+def _checked_scalars(problem: IRLProblem, n_irl: int) -> dict[str, Any]:
+    """Check the interpretation choices and the scalar settings of ``problem``.
+
+    Returns the normalized ``gamma_max``, ``N`` (``n_irl`` when omitted), ``M``, ``c1``, ``c2``
+    (``c1`` when omitted) and ``lstd_ridge``, by field name.
+    """
+    for name, allowed in (
+        ("aggregate", Aggregate),
+        ("slack", SlackScaling),
+        ("distance", Distance),
+        ("theta_set", ThetaSet),
+        ("infeasible_as", InfeasibleAs),
+    ):
+        if getattr(problem, name) not in get_args(allowed):
+            raise ParameterError(
+                f"{name} must be one of {get_args(allowed)}, got {getattr(problem, name)!r}"
+            )
+    gamma_max = check_discount(problem.gamma_max, name="gamma_max")
+    n = n_irl if problem.N is None else problem.N
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n <= 0:
+        raise ParameterError(f"N (IRL sample count of ε₂) must be an integer >= 1, got {n!r}")
+    m = float(problem.M)
+    if not m > 0 or math.isnan(m):
+        raise ParameterError(f"M (forward sample budget of ε₁) must be > 0 or math.inf, got {m!r}")
+    c2 = problem.c1 if problem.c2 is None else problem.c2
+    for name, c in (("c1", problem.c1), ("c2", c2)):
+        if not (math.isfinite(float(c)) and float(c) > 0):
+            raise ParameterError(f"{name} must be a finite number > 0, got {c!r}")
+    ridge = float(problem.lstd_ridge)
+    if not (math.isfinite(ridge) and ridge >= 0):
+        raise ParameterError(f"lstd_ridge must be a finite number >= 0, got {problem.lstd_ridge!r}")
+    return {
+        "gamma_max": gamma_max,
+        "N": int(n),
+        "M": m,
+        "c1": float(problem.c1),
+        "c2": float(c2),
+        "lstd_ridge": ridge,
+    }
+
+
+def _check_validation_inputs(problem: IRLProblem, d_s: int, d_a: int) -> None:
+    """Check what validates a result (``validation_note``, ``dynamics`` for ``d_s``-D states and
+    ``d_a``-D actions, ``policy_oracle``, ``validation_tol``)."""
+    if problem.validation_note is not None and not isinstance(problem.validation_note, str):
+        raise ParameterError("validation_note must be a string or None")
+    dynamics = problem.dynamics
+    if dynamics is not None:
+        if not isinstance(dynamics, LinearDynamics):
+            raise ParameterError("dynamics must be a frugalrl.irl.LinearDynamics or None")
+        if (dynamics.state_dim, dynamics.action_dim) != (d_s, d_a):
+            raise ShapeError(
+                f"dynamics are for {dynamics.state_dim}-D states and "
+                f"{dynamics.action_dim}-D actions, the data have {d_s} and {d_a}"
+            )
+    if problem.policy_oracle is not None and not callable(problem.policy_oracle):
+        raise ParameterError("policy_oracle must be a callable (theta, gamma) -> policy")
+    tol = problem.validation_tol
+    if isinstance(tol, bool) or not (math.isfinite(float(tol)) and float(tol) > 0):
+        raise ParameterError(f"validation_tol must be a finite number > 0, got {tol!r}")
+
+
+def _checked_policy(
+    policy: ParametricPolicy | None, d_s: int, d_a: int
+) -> tuple[ParametricPolicy, int]:
+    """The learner class (``LinearPolicyClass.identity`` when ``policy`` is None), checked
+    against ``d_a``-D actions, and its number of parameters."""
+    policy = policy if policy is not None else LinearPolicyClass.identity(d_s, d_a)
+    if not isinstance(policy, ParametricPolicy):
+        raise ParameterError(
+            "policy must follow the ParametricPolicy protocol (n_params, action_dim, "
+            "action(eta, states), jacobian(eta, states))"
+        )
+    if policy.action_dim != d_a:
+        raise ShapeError(
+            f"the learner policy has action_dim {policy.action_dim} but D_LSTD actions have "
+            f"{d_a} columns"
+        )
+    p = int(policy.n_params)
+    if p < 1:
+        raise ParameterError("the learner policy must have at least one parameter")
+    return policy, p
+
+
+def _checked_info(info: Any) -> dict[str, Any]:
+    """A copy of ``info`` as a dict, checked to be JSON-able without NaN/inf."""
+    try:
+        out = dict(info)
+        json.dumps(out, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"info must be a JSON-able mapping without NaN/inf: {exc}") from None
+    return out
+
+
+def _lstd_features(
+    problem: IRLProblem, lstd: Triplets, next_actions: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """LSTDQ features on ``D_LSTD``: ``Ψ = ψ(s, a)``, ``Ψ' = ψ(s', π^E(s'))`` (0 at terminal
+    ``s'``), and the moments ``ΨᵀΦ/n`` and ``ΨᵀΨ'/n``, in that order."""
+    psi_fn = problem.q_features
+    psi = _call_features("Q features ψ", psi_fn, lstd.obs, lstd.acts, None)
+    psi_next = _call_features("Q features ψ", psi_fn, lstd.next_obs, next_actions, psi.shape[1])
+    if problem.lstd_terminated is not None:
+        term = np.asarray(problem.lstd_terminated, dtype=bool).reshape(-1)
+        check_rows("lstd_terminated", term, len(lstd))
+        psi_next = np.where(term[:, None], 0.0, psi_next)
+    phi = _call_features("reward features φ", problem.reward_features, lstd.obs, lstd.acts, None)
+    n_l = psi.shape[0]
+    return psi, psi_next, psi.T @ phi / n_l, psi.T @ psi_next / n_l
+
+
+def _policy_state_features(policy: ParametricPolicy, states: FloatArray) -> FloatArray | None:
+    """State features of a linear learner class on ``states`` (``None`` for another class),
+    checked to have full column rank."""
+    if not isinstance(policy, LinearPolicyClass):
+        return None
+    x = policy.state_features(states)
+    rank = int(np.linalg.matrix_rank(x))
+    if rank < x.shape[1]:
+        raise IllConditionedError(
+            f"the learner's state features on D_IRL have rank {rank} < {x.shape[1]}: "
+            "some policy parameters do not change any action on D_IRL; add D_IRL states "
+            "or remove features"
+        )
+    return x
+
+
+def _expert_parameters(
+    expert_eta: Any,
+    policy: ParametricPolicy,
+    states: FloatArray,
+    actions: FloatArray,
+    x: FloatArray | None,
+    p: int,
+) -> FloatArray:
+    """The expert's ``p`` parameters in the learner's class: ``expert_eta`` when given, else the
+    least-squares fit of ``actions`` on ``states`` (closed form on the state features ``x`` of a
+    linear class)."""
+    if expert_eta is not None:
+        eta = as_float_array("expert_eta", expert_eta).reshape(-1)
+        if eta.size != p:
+            raise ShapeError(f"expert_eta has {eta.size} entries, the policy class has {p}")
+        return eta
+    if x is not None:
+        coef, *_ = np.linalg.lstsq(x, actions, rcond=None)
+        return np.asarray(coef.T.reshape(-1), dtype=np.float64)
+
+    def resid(eta: FloatArray) -> FloatArray:
+        return (policy.action(eta, states) - actions).reshape(-1)
+
+    def jac(eta: FloatArray) -> FloatArray:
+        return policy.jacobian(eta, states).reshape(-1, p)
+
+    fit = scipy.optimize.least_squares(resid, np.zeros(p), jac=jac, xtol=1e-14, ftol=1e-14)
+    return np.asarray(fit.x, dtype=np.float64)
+
+
+def _expert_fit(
+    policy: ParametricPolicy, eta: FloatArray, states: FloatArray, actions: FloatArray
+) -> tuple[float, bool]:
+    """RMS difference between the expert's ``actions`` and ``π_eta`` on ``states``, and whether
+    it is within :data:`REPRESENTABLE_RTOL` (the expert is in the learner's class)."""
+    resid = policy.action(eta, states) - actions
+    rms = float(np.sqrt(np.mean(resid**2)))
+    scale = float(np.sqrt(np.mean(actions**2)))
+    return rms, bool(rms <= REPRESENTABLE_RTOL * (1.0 + scale))
+
+
+def _quadratic_in_eta(
+    psi_fn: StateActionFeatureFn,
+    states: FloatArray,
+    expert_actions: FloatArray,
+    x: FloatArray,
+    weight: float,
+    d_omega: int,
+    p: int,
+) -> QuadraticInEta | None:
+    """The closed-form coefficients of a linear learner with ``p`` parameters and state features
+    ``x`` on ``states``, aggregated with ``weight`` per state; ``None`` if ``ψ`` is not quadratic
+    in the action."""
+    coeffs = _quadratic_in_action(psi_fn, states, expert_actions, d_omega)
+    if coeffs is None:
+        return None
+    c, L, Mq = coeffs
+    d_a = expert_actions.shape[1]
+    lin = weight * np.einsum("nki,nj->kij", L, x).reshape(d_omega, p)
+    q4 = weight * np.einsum("nkil,nj,nm->kijlm", Mq, x, x)
+    quad_t = q4.reshape(d_omega, p, p)
+    quad_t = 0.5 * (quad_t + np.transpose(quad_t, (0, 2, 1)))
+    gram = weight * x.T @ x
+    G = np.asarray(np.kron(np.eye(d_a), gram), dtype=np.float64)
+    return QuadraticInEta(
+        const=weight * c.sum(axis=0),
+        lin=lin,
+        quad=quad_t,
+        G=G,
+        h=weight * (expert_actions.T @ x).reshape(-1),
+        f_const=float(weight * np.sum(expert_actions**2)),
+    )
+
+
+def _readonly(value: Any) -> FloatArray:
+    """A read-only float64 copy of ``value``."""
+    out = np.array(value, dtype=np.float64)
+    out.setflags(write=False)
+    return out
+
+
+def _derived_fields(problem: IRLProblem, lstd: Triplets, irl: FloatArray) -> dict[str, Any]:
+    """The derived fields of ``problem`` (and its checked ``policy``) by name, computed from the
+    checked datasets ``lstd`` and ``irl``; the arrays are read-only."""
+    d_s, d_a = lstd.obs_dim, lstd.act_dim
+    a_next = _call_expert(problem.expert, lstd.next_obs, d_a, "D_LSTD next")
+    a_irl = _call_expert(problem.expert, irl, d_a, "D_IRL")
+    psi, psi_next, B, C = _lstd_features(problem, lstd, a_next)
+    d_omega = psi.shape[1]
+    n_i = irl.shape[0]
+    weight = 1.0 if problem.aggregate == "sum" else 1.0 / n_i
+    kappa = float(n_i) if (problem.aggregate == "sum" and problem.slack == "per_state") else 1.0
+    psi_e = _call_features("Q features ψ", problem.q_features, irl, a_irl, d_omega)
+    policy, p = _checked_policy(problem.policy, d_s, d_a)
+    x_irl = _policy_state_features(policy, irl)
+    eta_e = _expert_parameters(problem.expert_eta, policy, irl, a_irl, x_irl, p)
+    rms, representable = _expert_fit(policy, eta_e, irl, a_irl)
+    quad = None
+    if x_irl is not None:
+        quad = _quadratic_in_eta(problem.q_features, irl, a_irl, x_irl, weight, d_omega, p)
+    out: dict[str, Any] = {"policy": policy}
+    for name, value in (
+        ("psi", psi),
+        ("psi_next", psi_next),
+        ("lstd_reward_moments", B),
+        ("lstd_cross_moments", C),
+        ("expert_actions", a_irl),
+        ("expert_q_features", weight * psi_e.sum(axis=0)),
+        ("fitted_expert_eta", eta_e),
+    ):
+        out[name] = _readonly(value)
+    cands = None
+    if x_irl is not None:
+        x_irl.setflags(write=False)
+        if quad is not None and d_a == 1 and p >= 2 and problem.distance == "w2" and representable:
+            cands = w2_vertices(x_irl, weight)
+            if cands is not None:
+                cands.setflags(write=False)
+    return out | {
+        "policy_state_features": x_irl,
+        "quadratic": quad,
+        "w2_candidates": cands,
+        "state_dim": d_s,
+        "action_dim": d_a,
+        "reward_dim": int(B.shape[1]),
+        "q_dim": int(d_omega),
+        "n_params": p,
+        "weight": weight,
+        "slack_scale": kappa,
+        "expert_residual": rms,
+        "expert_representable": representable,
+    }
+
+
 @dataclass(frozen=True, eq=False)
 class IRLProblem:
     """A sample-aware IRL problem (3.55), validated on construction.
@@ -388,235 +680,16 @@ class IRLProblem:
     expert in the class; ``None`` where it does not apply."""
 
     def __post_init__(self) -> None:
-        set_ = object.__setattr__
-        if not callable(self.expert):
-            raise ParameterError("expert must be a callable states (n, d_s) -> actions (n, d_a)")
-        for name in ("reward_features", "q_features"):
-            if not callable(getattr(self, name)):
-                raise ParameterError(f"{name} must be a callable (states, actions) -> (n, d)")
-        lstd = self.lstd
-        if isinstance(lstd, tuple):
-            lstd = Triplets(*lstd)
-        if not isinstance(lstd, Triplets):
-            raise ParameterError(
-                "lstd must be a frugalrl.data.Triplets (obs, acts, next_obs) or such a tuple"
-            )
-        if len(lstd) == 0:
-            raise EmptyDataError("D_LSTD is empty: LSTDQ needs at least one transition")
-        set_(self, "lstd", lstd)
-        irl = _rows("irl_states", self.irl_states)
-        if irl.shape[0] == 0:
-            raise EmptyDataError("D_IRL is empty: f and g of (3.55) need at least one state")
-        d_s, d_a = lstd.obs_dim, lstd.act_dim
-        if irl.shape[1] != d_s:
-            raise ShapeError(f"irl_states have {irl.shape[1]} columns but D_LSTD states have {d_s}")
-        irl = irl.copy()
-        irl.setflags(write=False)
-        set_(self, "irl_states", irl)
-        self._check_scalars(irl.shape[0])
-        if self.validation_note is not None and not isinstance(self.validation_note, str):
-            raise ParameterError("validation_note must be a string or None")
-        if self.dynamics is not None:
-            if not isinstance(self.dynamics, LinearDynamics):
-                raise ParameterError("dynamics must be a frugalrl.irl.LinearDynamics or None")
-            if (self.dynamics.state_dim, self.dynamics.action_dim) != (d_s, d_a):
-                raise ShapeError(
-                    f"dynamics are for {self.dynamics.state_dim}-D states and "
-                    f"{self.dynamics.action_dim}-D actions, the data have {d_s} and {d_a}"
-                )
-        if self.policy_oracle is not None and not callable(self.policy_oracle):
-            raise ParameterError("policy_oracle must be a callable (theta, gamma) -> policy")
-        tol = self.validation_tol
-        if isinstance(tol, bool) or not (math.isfinite(float(tol)) and float(tol) > 0):
-            raise ParameterError(f"validation_tol must be a finite number > 0, got {tol!r}")
-
-        # Expert on both datasets.
-        a_next = _call_expert(self.expert, lstd.next_obs, d_a, "D_LSTD next")
-        a_irl = _call_expert(self.expert, irl, d_a, "D_IRL")
-
-        # LSTDQ features and moments.
-        psi = _call_features("Q features ψ", self.q_features, lstd.obs, lstd.acts, None)
-        psi_next = _call_features(
-            "Q features ψ", self.q_features, lstd.next_obs, a_next, psi.shape[1]
-        )
-        if self.lstd_terminated is not None:
-            term = np.asarray(self.lstd_terminated, dtype=bool).reshape(-1)
-            check_rows("lstd_terminated", term, len(lstd))
-            psi_next = np.where(term[:, None], 0.0, psi_next)
-        phi = _call_features("reward features φ", self.reward_features, lstd.obs, lstd.acts, None)
-        n_l = psi.shape[0]
-        B = psi.T @ phi / n_l
-        C = psi.T @ psi_next / n_l
-
-        # Aggregation.
-        n_i = irl.shape[0]
-        weight = 1.0 if self.aggregate == "sum" else 1.0 / n_i
-        kappa = float(n_i) if (self.aggregate == "sum" and self.slack == "per_state") else 1.0
-        psi_e = _call_features("Q features ψ", self.q_features, irl, a_irl, psi.shape[1])
-        q_e = weight * psi_e.sum(axis=0)
-
-        # Learner class and the expert's parameters in it.
-        policy = self.policy if self.policy is not None else LinearPolicyClass.identity(d_s, d_a)
-        if not isinstance(policy, ParametricPolicy):
-            raise ParameterError(
-                "policy must follow the ParametricPolicy protocol (n_params, action_dim, "
-                "action(eta, states), jacobian(eta, states))"
-            )
-        if policy.action_dim != d_a:
-            raise ShapeError(
-                f"the learner policy has action_dim {policy.action_dim} but D_LSTD actions have "
-                f"{d_a} columns"
-            )
-        p = int(policy.n_params)
-        if p < 1:
-            raise ParameterError("the learner policy must have at least one parameter")
-        set_(self, "policy", policy)
-        x_irl: FloatArray | None = None
-        if isinstance(policy, LinearPolicyClass):
-            x_irl = policy.state_features(irl)
-            rank = int(np.linalg.matrix_rank(x_irl))
-            if rank < x_irl.shape[1]:
-                raise IllConditionedError(
-                    f"the learner's state features on D_IRL have rank {rank} < {x_irl.shape[1]}: "
-                    "some policy parameters do not change any action on D_IRL; add D_IRL states "
-                    "or remove features"
-                )
-        eta_e = self._expert_parameters(policy, irl, a_irl, x_irl, p)
-        resid = policy.action(eta_e, irl) - a_irl
-        rms = float(np.sqrt(np.mean(resid**2)))
-        scale = float(np.sqrt(np.mean(a_irl**2)))
-        representable = rms <= REPRESENTABLE_RTOL * (1.0 + scale)
-
-        quad: QuadraticInEta | None = None
-        if x_irl is not None:
-            coeffs = _quadratic_in_action(self.q_features, irl, a_irl, psi.shape[1])
-            if coeffs is not None:
-                c, L, Mq = coeffs
-                lin = weight * np.einsum("nki,nj->kij", L, x_irl).reshape(psi.shape[1], p)
-                q4 = weight * np.einsum("nkil,nj,nm->kijlm", Mq, x_irl, x_irl)
-                quad_t = q4.reshape(psi.shape[1], p, p)
-                quad_t = 0.5 * (quad_t + np.transpose(quad_t, (0, 2, 1)))
-                gram = weight * x_irl.T @ x_irl
-                G = np.kron(np.eye(d_a), gram)
-                h = weight * (a_irl.T @ x_irl).reshape(-1)
-                quad = QuadraticInEta(
-                    const=weight * c.sum(axis=0),
-                    lin=lin,
-                    quad=quad_t,
-                    G=G,
-                    h=h,
-                    f_const=float(weight * np.sum(a_irl**2)),
-                )
-
-        for name, value in (
-            ("psi", psi),
-            ("psi_next", psi_next),
-            ("lstd_reward_moments", B),
-            ("lstd_cross_moments", C),
-            ("expert_actions", a_irl),
-            ("expert_q_features", q_e),
-            ("fitted_expert_eta", eta_e),
-        ):
-            value = np.array(value, dtype=np.float64)
-            value.setflags(write=False)
-            set_(self, name, value)
-        if x_irl is not None:
-            x_irl.setflags(write=False)
-        set_(self, "policy_state_features", x_irl)
-        set_(self, "quadratic", quad)
-        cands = None
-        if (
-            quad is not None
-            and x_irl is not None
-            and d_a == 1
-            and p >= 2
-            and self.distance == "w2"
-            and representable
-        ):
-            cands = w2_vertices(x_irl, weight)
-            if cands is not None:
-                cands.setflags(write=False)
-        set_(self, "w2_candidates", cands)
-        set_(self, "state_dim", d_s)
-        set_(self, "action_dim", d_a)
-        set_(self, "reward_dim", int(phi.shape[1]))
-        set_(self, "q_dim", int(psi.shape[1]))
-        set_(self, "n_params", p)
-        set_(self, "weight", weight)
-        set_(self, "slack_scale", kappa)
-        set_(self, "expert_residual", rms)
-        set_(self, "expert_representable", bool(representable))
-        try:
-            info = dict(self.info)
-            json.dumps(info, allow_nan=False)
-        except (TypeError, ValueError) as exc:
-            raise ParameterError(
-                f"info must be a JSON-able mapping without NaN/inf: {exc}"
-            ) from None
-        set_(self, "info", info)
-
-    def _check_scalars(self, n_irl: int) -> None:
-        set_ = object.__setattr__
-        for name, allowed in (
-            ("aggregate", Aggregate),
-            ("slack", SlackScaling),
-            ("distance", Distance),
-            ("theta_set", ThetaSet),
-            ("infeasible_as", InfeasibleAs),
-        ):
-            if getattr(self, name) not in get_args(allowed):
-                raise ParameterError(
-                    f"{name} must be one of {get_args(allowed)}, got {getattr(self, name)!r}"
-                )
-        set_(self, "gamma_max", check_discount(self.gamma_max, name="gamma_max"))
-        n = n_irl if self.N is None else self.N
-        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n <= 0:
-            raise ParameterError(f"N (IRL sample count of ε₂) must be an integer >= 1, got {n!r}")
-        set_(self, "N", int(n))
-        m = float(self.M)
-        if not m > 0 or math.isnan(m):
-            raise ParameterError(
-                f"M (forward sample budget of ε₁) must be > 0 or math.inf, got {m!r}"
-            )
-        set_(self, "M", m)
-        c2 = self.c1 if self.c2 is None else self.c2
-        for name, c in (("c1", self.c1), ("c2", c2)):
-            if not (math.isfinite(float(c)) and float(c) > 0):
-                raise ParameterError(f"{name} must be a finite number > 0, got {c!r}")
-        set_(self, "c1", float(self.c1))
-        set_(self, "c2", float(c2))
-        ridge = float(self.lstd_ridge)
-        if not (math.isfinite(ridge) and ridge >= 0):
-            raise ParameterError(
-                f"lstd_ridge must be a finite number >= 0, got {self.lstd_ridge!r}"
-            )
-        set_(self, "lstd_ridge", ridge)
-
-    def _expert_parameters(
-        self,
-        policy: ParametricPolicy,
-        states: FloatArray,
-        actions: FloatArray,
-        x: FloatArray | None,
-        p: int,
-    ) -> FloatArray:
-        if self.expert_eta is not None:
-            eta = as_float_array("expert_eta", self.expert_eta).reshape(-1)
-            if eta.size != p:
-                raise ShapeError(f"expert_eta has {eta.size} entries, the policy class has {p}")
-            return eta
-        if x is not None:
-            coef, *_ = np.linalg.lstsq(x, actions, rcond=None)
-            return np.asarray(coef.T.reshape(-1), dtype=np.float64)
-
-        def resid(eta: FloatArray) -> FloatArray:
-            return (policy.action(eta, states) - actions).reshape(-1)
-
-        def jac(eta: FloatArray) -> FloatArray:
-            return policy.jacobian(eta, states).reshape(-1, p)
-
-        fit = scipy.optimize.least_squares(resid, np.zeros(p), jac=jac, xtol=1e-14, ftol=1e-14)
-        return np.asarray(fit.x, dtype=np.float64)
+        """Check the inputs (in the order their errors are reported), then set the normalized
+        inputs and the derived fields (:func:`_derived_fields`)."""
+        lstd, irl = _checked_data(self)
+        fields: dict[str, Any] = {"lstd": lstd, "irl_states": irl}
+        fields |= _checked_scalars(self, irl.shape[0])
+        _check_validation_inputs(self, lstd.obs_dim, lstd.act_dim)
+        fields |= _derived_fields(self, lstd, irl)
+        fields["info"] = _checked_info(self.info)
+        for name, value in fields.items():
+            object.__setattr__(self, name, value)
 
     def validate(self, theta: Any, gamma: float, value: float) -> IRLValidation:
         """The optimal policy of ``(r_θ, γ)`` beside the expert on D_IRL
