@@ -140,15 +140,17 @@ def uniform_box_triplets(
 
     The box defaults to the env's ``observation_space`` (Mountain Car: ``x ∈ [−1.2, 0.6]``,
     ``v ∈ [−0.07, 0.07]``); ``low`` / ``high`` override it (needed where the space is unbounded).
-    The env's unwrapped ``state`` attribute is set to each drawn state before stepping, so this
-    works for envs whose observation is their state (Mountain Car, CartPole), not for Pendulum,
-    whose observation ``(cos θ, sin θ, θ̇)`` is not its state.
+    The unwrapped env is put in each drawn state before stepping (its ``state`` attribute, or a
+    MuJoCo env's ``set_state(qpos, qvel)``), so this works for envs whose observation is their
+    state (Mountain Car, CartPole, InvertedPendulum), not for Pendulum, whose observation
+    ``(cos θ, sin θ, θ̇)`` is not its state.
     """
     n = _count("n", n)
     _check_rng(rng)
     env = _make(env_id, env_kwargs)
     try:
-        box_low, box_high = _box(env.observation_space, "observation", env_id)
+        if low is None or high is None:
+            box_low, box_high = _box(env.observation_space, "observation", env_id)
         if low is not None:
             box_low = np.asarray(low, dtype=np.float64).reshape(-1)
         if high is not None:
@@ -169,29 +171,63 @@ def uniform_box_triplets(
     return Triplets(obs, acts, next_obs)
 
 
+def _state_setter(env: gym.Env[Any, Any], env_id: str, dim: int) -> Callable[[FloatArray], None]:
+    """A function that puts the unwrapped env in the state whose observation is its argument:
+    the ``state`` attribute of a classic-control env, or ``set_state(qpos, qvel)`` of a MuJoCo env
+    whose observation is ``(qpos, qvel)`` (InvertedPendulum). Anything else is refused."""
+    inner: Any = env.unwrapped
+    if hasattr(inner, "state"):
+        if np.asarray(inner.state).size != dim:
+            raise ParameterError(
+                f"{env_id}'s state has {np.asarray(inner.state).size} entries but its "
+                f"observation {dim}; uniform-box test sets need observation = state"
+            )
+
+        def put_state(s: FloatArray) -> None:
+            inner.state = s.copy()
+
+        return put_state
+    model = getattr(inner, "model", None)
+    if model is not None and callable(getattr(inner, "set_state", None)):
+        nq, nv = int(model.nq), int(model.nv)
+        if nq + nv == dim and callable(getattr(inner, "_get_obs", None)):
+
+            def put_mujoco(s: FloatArray) -> None:
+                inner.set_state(s[:nq], s[nq:])
+
+            return put_mujoco
+        raise ParameterError(
+            f"{env_id}'s observation ({dim} entries) is not its MuJoCo state (qpos, qvel: "
+            f"{nq} + {nv}); uniform-box test sets need observation = state"
+        )
+    raise ParameterError(
+        f"{env_id} has no settable 'state' attribute; uniform-box test sets need an env "
+        "whose observation is its state"
+    )
+
+
 def _step_from(
     env: gym.Env[Any, Any], env_id: str, obs: FloatArray, acts: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
     """One real step of ``env`` from each state ``obs[i]`` with action ``acts[i]`` (the
-    unwrapped env's ``state`` set to it); returns the actions as the env received them and the
-    next observations."""
-    inner = env.unwrapped
-    if not hasattr(inner, "state"):
-        raise ParameterError(
-            f"{env_id} has no settable 'state' attribute; uniform-box test sets need an env "
-            "whose observation is its state"
-        )
-    if np.asarray(inner.state).size != obs.shape[1]:
-        raise ParameterError(
-            f"{env_id}'s state has {np.asarray(inner.state).size} entries but its "
-            f"observation {obs.shape[1]}; uniform-box test sets need observation = state"
-        )
+    unwrapped env put in that state by :func:`_state_setter`); returns the actions as the env
+    received them and the next observations."""
+    inner: Any = env.unwrapped
+    put = _state_setter(env, env_id, obs.shape[1])
+    if hasattr(inner, "_get_obs") and not hasattr(inner, "state") and obs.shape[0]:
+        put(obs[0])
+        seen = np.asarray(inner._get_obs(), dtype=np.float64).reshape(-1)
+        if seen.shape != obs[0].shape or not np.allclose(seen, obs[0], atol=1e-9):
+            raise ParameterError(
+                f"{env_id}'s observation is not (qpos, qvel) after set_state; uniform-box test "
+                "sets need observation = state"
+            )
     act_dtype = env.action_space.dtype
     act_shape = env.action_space.shape
     next_obs = np.empty_like(obs)
     # One real step per row: the env's own dynamics, no vectorized copy of them.
     for i in range(obs.shape[0]):
-        inner.state = obs[i].copy()
+        put(obs[i])
         raw, *_ = inner.step(acts[i].astype(act_dtype).reshape(act_shape))
         next_obs[i] = np.asarray(raw, dtype=np.float64).reshape(-1)
     # The stored action is exactly the one the env received.

@@ -86,6 +86,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from frugalrl._folders import check_out_folder, hold_out_folders
@@ -112,15 +113,16 @@ from frugalrl.errors import (
 )
 from frugalrl.models._torch import check_seed, child_seeds
 from frugalrl.models.predictors import prediction_errors
-from frugalrl.models.recommend import fit_candidates, mix_candidates, recommend
+from frugalrl.models.recommend import Candidate, fit_candidates, mix_candidates, recommend
 from frugalrl.models.target_data import (
     MINARI_PREFIX,
     Domain,
+    TargetSplit,
     load_domain,
     split_target,
 )
 from frugalrl.models.target_data import episode_lengths as _episode_lengths  # noqa: F401
-from frugalrl.models.target_models import save_predictor
+from frugalrl.models.target_models import TargetModel, save_predictor
 from frugalrl.models.training import (
     fit_transition_model,
 )
@@ -136,7 +138,7 @@ from frugalrl.transfer.methods import (
     source_model_candidates,
 )
 from frugalrl.transfer.structured import StructuredMappingConfig
-from frugalrl.transfer.train import fit_multi_source
+from frugalrl.transfer.train import GAANResult, fit_multi_source
 
 __all__ = [
     "MINARI_PREFIX",
@@ -262,6 +264,131 @@ def _unique_names(domains: Sequence[Domain]) -> list[str]:
 # --------------------------------------------------------------------------------------------
 # the command
 
+_Group = tuple[str, list[str], list[Triplets]]
+"""One mapping method's synthetic rows: ``(method, one label per source, one set per source)``."""
+
+
+@dataclasses.dataclass(frozen=True)
+class _Args:
+    """The checked arguments of one run of :func:`run_transfer`."""
+
+    seed: int
+    """The run's seed (checked: a non-negative integer)."""
+    frac: float
+    """Fraction of the target rows held out for the report, in (0, 1)."""
+    out_dir: Path
+    """The output folder (not an existing file)."""
+    cfg: GAANConfig
+    """The validated GAAN config."""
+    mcfg: StructuredMappingConfig
+    """The validated config of the structured / GW mappings."""
+
+
+@dataclasses.dataclass(frozen=True)
+class _Seeds:
+    """The child seeds of one run, all derived from its seed."""
+
+    split: int
+    """Seed of the target's training / validation / test split."""
+    model: int
+    """Seed of the target transition model ``T̂_T`` shared by the mappings."""
+    gaan: int
+    """Seed of the GAAN mappings (Algorithm 3)."""
+    mixed: int
+    """Seed of the target-only and mixed candidates and of the final refit."""
+    method: int
+    """Seed of the transfer methods' candidates (mapping priors, source models)."""
+    mapping: int
+    """Seed of the structured / GW mappings."""
+
+    @classmethod
+    def derive(cls, seed: int) -> _Seeds:
+        """Four seeds from ``seed`` (split, model, GAAN, mixed), then two from the mixed one
+        (methods, mappings), by :func:`~frugalrl.models._torch.child_seeds`."""
+        split_seed, model_seed, gaan_seed, mixed_seed = child_seeds(seed, 4)
+        method_seed, mapping_seed = child_seeds(mixed_seed, 2)
+        return cls(split_seed, model_seed, gaan_seed, mixed_seed, method_seed, mapping_seed)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Inputs:
+    """The loaded datasets of one run: the target split and the normalized sources."""
+
+    tgt: Domain
+    """The target dataset as loaded."""
+    parts: TargetSplit
+    """The target split by episode, every part normalized by the target normalizer."""
+    names: list[str]
+    """One unique name per source, in the order given."""
+    src_sets: list[Triplets]
+    """Each source's triplets, normalized by its own normalizer."""
+    src_norms: list[TripletNormalizer]
+    """Each source's normalizer (saved with the data, or a z-score fitted on them)."""
+    src_info: list[dict[str, Any]]
+    """Each source's entry of the report's ``"sources"``."""
+    same_space: list[bool]
+    """Whether each source has the target's state and action dimensions."""
+
+
+@dataclasses.dataclass(frozen=True)
+class _RunPlan:
+    """What one run will do, settled before any fitting: the methods, the split and the tests."""
+
+    methods: tuple[str, ...]
+    """The transfer methods to run (:func:`~frugalrl.transfer.methods.resolve_methods`)."""
+    split_info: dict[str, dict[str, int]]
+    """Rows and episodes of each part of the target split."""
+    warnings: list[str]
+    """Warnings that the split is too small to choose or judge on."""
+    text: str
+    """The printed plan (:func:`_plan`)."""
+    tests: dict[str, Triplets]
+    """The test sets: the held-out rows, and the uniform state box where it is used."""
+    box_note: dict[str, Any]
+    """The report's ``"uniform_box"``: whether the box test is used, and why not."""
+
+
+@dataclasses.dataclass(frozen=True)
+class _Mappings:
+    """The fitted mappings between the spaces and their synthetic target rows."""
+
+    groups: list[_Group]
+    """Every mapping method's synthetic rows, the GAAN's first where it is run."""
+    fits: list[GAANResult]
+    """The GAAN fits, one per source (empty without ``gaan``)."""
+    structured_maps: dict[str, Any]
+    """``"<method>-<source>"`` → its fitted structured or GW mapping."""
+
+
+@dataclasses.dataclass(frozen=True)
+class _Choice:
+    """The recommendation on validation data and the refitted recommended model."""
+
+    rec: dict[str, Any]
+    """What :func:`~frugalrl.models.recommend.recommend` returns."""
+    chosen: Candidate
+    """The recommended candidate (fitted on the training split)."""
+    final: TargetModel
+    """The recommended model refitted on training + validation (+ its synthetic) rows."""
+    task: str | None
+    """The target's built-in task id, if any (recorded in the bundles)."""
+    warnings: list[str]
+    """Every warning of the run (the split's, and a recommended persistence's)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class _Outputs:
+    """The files written into the output folder, as the report names them."""
+
+    synthetic_files: dict[str, str]
+    """Mapping method → its synthetic-rows file."""
+    mapping_dirs: dict[str, str]
+    """Mapping label → its folder under ``mappings/``."""
+    candidate_dirs: dict[str, str]
+    """Candidate label → its bundle folder under ``candidates/``."""
+    figure: str
+    """The error figure's file name."""
+
 
 def run_transfer(
     sources: Sequence[PathLike],
@@ -288,6 +415,45 @@ def run_transfer(
     ``allow_import`` lets a dataset's metadata ``env_id`` be an unregistered or
     ``"module:Env"`` id, which Gymnasium imports (:func:`frugalrl.envs.ids.check_env_id`)."""
     started = time.perf_counter()
+    args = _check_arguments(
+        sources,
+        out,
+        overrides=overrides,
+        seed=seed,
+        held_out_fraction=held_out_fraction,
+        allow_large=allow_large,
+        config=config,
+        mapping_config=mapping_config,
+    )
+    # Load and check everything before writing anything.
+    seeds = _Seeds.derive(args.seed)
+    inputs = _load_inputs(sources, target, args.frac, seeds.split, allow_import=allow_import)
+    plan = _plan_run(inputs, methods, args.cfg, args.seed, progress=progress)
+    maps = _fit_mappings(inputs, plan.methods, args.cfg, args.mcfg, seeds, progress=progress)
+    candidates, synthetic = _fit_all_candidates(inputs, plan.methods, maps, args.cfg, seeds)
+    choice = _choose_and_refit(inputs, plan, maps, candidates, synthetic, seeds, args.seed)
+    outputs = _write_outputs(args.out_dir, inputs, maps, choice, candidates, args.seed)
+    report = _report(args, inputs, plan, maps, candidates, choice, outputs, started=started)
+    atomic_write_json(args.out_dir / "results.json", report)
+    atomic_write_text(args.out_dir / "summary.md", _summary_md(report))
+    return report
+
+
+def _check_arguments(
+    sources: Sequence[PathLike],
+    out: PathLike,
+    *,
+    overrides: Mapping[str, str] | None,
+    seed: int,
+    held_out_fraction: float,
+    allow_large: bool,
+    config: GAANConfig | None,
+    mapping_config: StructuredMappingConfig | None,
+) -> _Args:
+    """Check the arguments of :func:`run_transfer` that need no data — the sources a non-empty
+    list, the seed, the held-out fraction in (0, 1), ``out`` not a file — and build the GAAN and
+    mapping configs (``config`` / ``mapping_config``, else from ``overrides``), raising a
+    :class:`~frugalrl.errors.FrugalError` at the first bad one."""
     if isinstance(sources, str | os.PathLike) or not isinstance(sources, Sequence):
         raise ParameterError("sources must be a list of dataset paths or minari:IDs")
     if len(sources) == 0:
@@ -310,81 +476,163 @@ def run_transfer(
         if mapping_config is not None
         else mapping_config_from_overrides(mapping_overrides, allow_large=allow_large)
     )
+    return _Args(seed=seed, frac=frac, out_dir=out_dir, cfg=cfg, mcfg=mcfg)
 
-    # Load and check everything before writing anything.
+
+def _load_inputs(
+    sources: Sequence[PathLike],
+    target: PathLike,
+    frac: float,
+    split_seed: int,
+    *,
+    allow_import: bool,
+) -> _Inputs:
+    """Load the target and every source (:func:`load_domain`; a bad file raises there), split
+    the target rows by episode (``frac`` held out, seeded by ``split_seed``) with the target
+    normalizer, and bring each source into its own normalized units (:func:`_normalize_source`),
+    recording what the report says of it."""
     tgt = load_domain(target, role="target", allow_import=allow_import)
     srcs = [
         load_domain(s, role=f"source {i + 1}", allow_import=allow_import)
         for i, s in enumerate(sources)
     ]
     names = _unique_names(srcs)
-    n = len(tgt.triplets)
-    split_seed, model_seed, gaan_seed, mixed_seed = child_seeds(seed, 4)
-    method_seed, mapping_seed = child_seeds(mixed_seed, 2)
     parts = split_target(tgt, frac, rng=np.random.default_rng(split_seed))
-    split, t_norm, t_norm_from = parts.split, parts.normalizer, parts.normalizer_source
-    train, val, test = parts.train, parts.val, parts.test
     src_sets: list[Triplets] = []
     src_norms: list[TripletNormalizer] = []
     src_info: list[dict[str, Any]] = []
     for name, d in zip(names, srcs, strict=True):
-        if d.normalizer is not None:
-            norm, how = d.normalizer, "saved with the data"
-            data = d.triplets
-        else:
-            norm, how = TripletNormalizer.from_data(d.triplets, kind="zscore"), "z-score fitted"
-            data = norm.transform(d.triplets)
+        data, norm, info = _normalize_source(name, d, parts.train)
         src_sets.append(data)
         src_norms.append(norm)
-        src_info.append(
-            {
-                "name": name,
-                "origin": d.origin,
-                "rows": len(data),
-                "obs_dim": data.obs_dim,
-                "act_dim": data.act_dim,
-                "same_spaces": (data.obs_dim, data.act_dim) == (train.obs_dim, train.act_dim),
-                "normalizer": norm.to_dict(),
-                "normalizer_source": how,
-            }
-        )
-    same_space = [bool(s["same_spaces"]) for s in src_info]
-    chosen_methods = resolve_methods(methods, same_space=any(same_space))
-    split_info = _split_info(split, tgt.episode_lengths)
+        src_info.append(info)
+    return _Inputs(
+        tgt=tgt,
+        parts=parts,
+        names=names,
+        src_sets=src_sets,
+        src_norms=src_norms,
+        src_info=src_info,
+        same_space=[bool(s["same_spaces"]) for s in src_info],
+    )
+
+
+def _normalize_source(
+    name: str, d: Domain, train: Triplets
+) -> tuple[Triplets, TripletNormalizer, dict[str, Any]]:
+    """One source in its normalized units — as stored where it was saved with its normalizer,
+    else z-scored by a normalizer fitted on it — with that normalizer and its entry of the
+    report's ``"sources"`` (whether it has the dimensions of the target ``train`` rows)."""
+    if d.normalizer is not None:
+        norm, how = d.normalizer, "saved with the data"
+        data = d.triplets
+    else:
+        norm, how = TripletNormalizer.from_data(d.triplets, kind="zscore"), "z-score fitted"
+        data = norm.transform(d.triplets)
+    info = {
+        "name": name,
+        "origin": d.origin,
+        "rows": len(data),
+        "obs_dim": data.obs_dim,
+        "act_dim": data.act_dim,
+        "same_spaces": (data.obs_dim, data.act_dim) == (train.obs_dim, train.act_dim),
+        "normalizer": norm.to_dict(),
+        "normalizer_source": how,
+    }
+    return data, norm, info
+
+
+def _plan_run(
+    inputs: _Inputs,
+    methods: Sequence[str] | None,
+    cfg: GAANConfig,
+    seed: int,
+    *,
+    progress: bool,
+) -> _RunPlan:
+    """Settle what the run does before fitting anything: resolve the ``methods`` (an unknown one
+    raises), describe the split and warn when it is too small, print the plan and the warnings
+    when ``progress``, and build the test sets — the held-out rows and, where the target's env
+    allows it, the uniform state box (:func:`_uniform_box`)."""
+    parts = inputs.parts
+    chosen_methods = resolve_methods(methods, same_space=any(inputs.same_space))
+    split_info = _split_info(parts.split, inputs.tgt.episode_lengths)
     warnings = _split_warnings(split_info)
-    plan = _plan(chosen_methods, names, src_sets, same_space, cfg, len(train))
+    text = _plan(
+        chosen_methods, inputs.names, inputs.src_sets, inputs.same_space, cfg, len(parts.train)
+    )
     if progress:
-        print(f"frugalrl transfer: {plan}", file=sys.stderr, flush=True)
+        print(f"frugalrl transfer: {text}", file=sys.stderr, flush=True)
         for w in warnings:
             print(f"  warning: {w}", file=sys.stderr, flush=True)
-    tests: dict[str, Triplets] = {"held_out": test}
-    box_note = _uniform_box(tgt, t_norm, train, len(test), seed, tests)
+    tests: dict[str, Triplets] = {"held_out": parts.test}
+    box_note = _uniform_box(inputs.tgt, parts.normalizer, parts.train, len(parts.test), seed, tests)
+    return _RunPlan(
+        methods=chosen_methods,
+        split_info=split_info,
+        warnings=warnings,
+        text=text,
+        tests=tests,
+        box_note=box_note,
+    )
 
-    # Mappings between spaces: Algorithm 3 (one mapping per source, against T̂_T trained on the
-    # target training rows), and the structured / GW mappings where asked for.
-    synthetic: list[Triplets] = []  # every mapping's rows, in the order of `groups`
-    groups: list[tuple[str, list[str], list[Triplets]]] = []
-    fits: list[Any] = []
+
+def _fit_mappings(
+    inputs: _Inputs,
+    methods: Sequence[str],
+    cfg: GAANConfig,
+    mcfg: StructuredMappingConfig,
+    seeds: _Seeds,
+    *,
+    progress: bool,
+) -> _Mappings:
+    """Learn the mappings between the spaces that ``methods`` ask for: ``T̂_T`` on the target
+    training rows (once, shared), then Algorithm 3's GAAN (one mapping per source against it)
+    and the structured / GW mappings, each with the synthetic target rows it makes of every
+    source (:func:`~frugalrl.transfer.fit_multi_source`, :func:`_structured_rows`)."""
+    train, names, src_sets = inputs.parts.train, inputs.names, inputs.src_sets
+    groups: list[_Group] = []
+    fits: list[GAANResult] = []
     t_model = None
-    if any(m in MAPPING_KINDS for m in chosen_methods):
-        t_model, _ = fit_transition_model(train, cfg.transition, seed=model_seed)
-    if "gaan" in chosen_methods:
+    if any(m in MAPPING_KINDS for m in methods):
+        t_model, _ = fit_transition_model(train, cfg.transition, seed=seeds.model)
+    if "gaan" in methods:
         fits = fit_multi_source(
-            src_sets, train, cfg, seed=gaan_seed, transition_model=t_model, progress=progress
+            src_sets, train, cfg, seed=seeds.gaan, transition_model=t_model, progress=progress
         )
         gaan_rows = [f.mapping.to_target(s) for f, s in zip(fits, src_sets, strict=True)]
         groups.append(("gaan", list(names), gaan_rows))
-    structured_maps: dict[str, Any] = {}  # "<method>-<source>" → its StructuredMapping
+    structured_maps: dict[str, Any] = {}
     for method in ("structured", "gw"):
-        if method in chosen_methods:
-            rows, maps = _structured_rows(method, src_sets, train, cfg, mcfg, t_model, mapping_seed)
+        if method in methods:
+            rows, maps = _structured_rows(
+                method, src_sets, train, cfg, mcfg, t_model, seeds.mapping
+            )
             groups.append((method, [f"{method}({nm})" for nm in names], rows))
             structured_maps.update({f"{method}-{nm}": m for nm, m in zip(names, maps, strict=True)})
-    # Every class, target only and mixed, fitted on the training split; chosen on validation.
+    return _Mappings(groups=groups, fits=fits, structured_maps=structured_maps)
+
+
+def _fit_all_candidates(
+    inputs: _Inputs,
+    methods: Sequence[str],
+    maps: _Mappings,
+    cfg: GAANConfig,
+    seeds: _Seeds,
+) -> tuple[list[Candidate], list[Triplets]]:
+    """Fit every candidate on the target training split: every target-only class and the mixes
+    with the GAAN's synthetic rows (:func:`~frugalrl.models.recommend.fit_candidates`), the
+    mixes with each other mapping's rows, the mapping-residual models on each mapping's rows
+    (:func:`_mapping_residual_candidates`) and the same-space sources' models
+    (:func:`_source_candidates`); returns them and every synthetic set in the order the
+    candidates' ``synthetic`` indices count them."""
+    train, t_norm, names = inputs.parts.train, inputs.parts.normalizer, inputs.names
+    groups = maps.groups
     first = groups[0][2] if groups and groups[0][0] == "gaan" else []
     candidates = fit_candidates(
-        train, first, names if first else [], t_norm, cfg.transition, seed=mixed_seed
+        train, first, names if first else [], t_norm, cfg.transition, seed=seeds.mixed
     )
+    synthetic: list[Triplets] = []  # every mapping's rows, in the order of `groups`
     synthetic += first
     for method, labels, rows in groups:
         if method != "gaan":
@@ -394,119 +642,186 @@ def run_transfer(
                 labels,
                 t_norm,
                 cfg.transition,
-                seed=mixed_seed,
+                seed=seeds.mixed,
                 first_index=len(synthetic),
                 all_name=f"all sources by {method}",
             )
             synthetic += rows
-        if "mapping-residual" in chosen_methods:
-            for label, syn in zip(
-                labels if method != "gaan" else [f"gaan({nm})" for nm in names], rows, strict=True
-            ):
-                prior = mapping_model(syn, t_norm, cfg.transition, seed=method_seed)
-                candidates += correction_candidates(
-                    label,
-                    prior,
-                    train,
-                    t_norm,
-                    method="mapping-residual",
-                    transition=cfg.transition,
-                    seed=method_seed,
-                )
-    for name, src_rows, norm, same in zip(names, src_sets, src_norms, same_space, strict=True):
+        if "mapping-residual" in methods:
+            prior_labels = labels if method != "gaan" else [f"gaan({nm})" for nm in names]
+            candidates += _mapping_residual_candidates(
+                prior_labels, rows, train, t_norm, cfg, seeds.method
+            )
+    candidates += _source_candidates(inputs, methods, cfg, seeds.method)
+    return candidates, synthetic
+
+
+def _mapping_residual_candidates(
+    labels: Sequence[str],
+    rows: Sequence[Triplets],
+    train: Triplets,
+    t_norm: TripletNormalizer,
+    cfg: GAANConfig,
+    seed: int,
+) -> list[Candidate]:
+    """The ``mapping-residual`` candidates of one mapping: for each source's synthetic
+    ``rows``, a model fitted on them (:func:`~frugalrl.transfer.methods.mapping_model`) used as
+    a prior and corrected on the target training rows
+    (:func:`~frugalrl.transfer.methods.correction_candidates`)."""
+    out: list[Candidate] = []
+    for label, syn in zip(labels, rows, strict=True):
+        prior = mapping_model(syn, t_norm, cfg.transition, seed=seed)
+        out += correction_candidates(
+            label,
+            prior,
+            train,
+            t_norm,
+            method="mapping-residual",
+            transition=cfg.transition,
+            seed=seed,
+        )
+    return out
+
+
+def _source_candidates(
+    inputs: _Inputs, methods: Sequence[str], cfg: GAANConfig, seed: int
+) -> list[Candidate]:
+    """The same-space methods' candidates (pooling, residual, fine-tuning, ...) of every source
+    with the target's dimensions, its rows brought into the target's normalized units
+    (:func:`~frugalrl.transfer.methods.source_model_candidates`)."""
+    train, t_norm = inputs.parts.train, inputs.parts.normalizer
+    out: list[Candidate] = []
+    for name, src_rows, norm, same in zip(
+        inputs.names, inputs.src_sets, inputs.src_norms, inputs.same_space, strict=True
+    ):
         if same:
-            candidates += source_model_candidates(
-                chosen_methods,
+            out += source_model_candidates(
+                methods,
                 name,
                 in_target_units(src_rows, norm, t_norm),
                 train,
                 t_norm,
                 cfg.transition,
-                seed=method_seed,
+                seed=seed,
             )
-    rec = recommend(candidates, val, tests)
-    summaries = rec["tests"]["held_out"]
-    persistence = summaries["persistence"]["median"]
-    linear = summaries["linear LS"]["median"]
+    return out
+
+
+def _choose_and_refit(
+    inputs: _Inputs,
+    plan: _RunPlan,
+    maps: _Mappings,
+    candidates: Sequence[Candidate],
+    synthetic: Sequence[Triplets],
+    seeds: _Seeds,
+    seed: int,
+) -> _Choice:
+    """Recommend a model on the validation rows and score every candidate on the test sets
+    (:func:`~frugalrl.models.recommend.recommend`), warn when persistence is recommended on a
+    split too small, and refit the recommended model on the training and validation rows (plus
+    its synthetic rows) as the final model."""
+    parts = inputs.parts
+    rec = recommend(candidates, parts.val, plan.tests)
     chosen = next(c for c in candidates if c.label == rec["recommended"])
+    warnings = list(plan.warnings)
     if chosen.label == "persistence" and warnings:
         warnings.append(
             "persistence (ŝ′ = s) was recommended on a validation split this small: compare "
             "the next-best models in the table before using it"
         )
-    task = _known_task(tgt.env_id)
+    task = _known_task(inputs.tgt.env_id)
     # The recommended model, refitted on training + validation rows (+ its synthetic rows).
-    final_rows = Triplets.concatenate([train, val])
+    final_rows = Triplets.concatenate([parts.train, parts.val])
     final = chosen.refit_on(
         final_rows,
         synthetic,
-        t_norm,
-        seed=mixed_seed,
+        parts.normalizer,
+        seed=seeds.mixed,
         info={
             "label": chosen.label,
             "chosen_on": "validation split of the target data",
             "target_rows": len(final_rows),
-            "synthetic_sources": [_synthetic_name(groups, i) for i in chosen.synthetic],
+            "synthetic_sources": [_synthetic_name(maps.groups, i) for i in chosen.synthetic],
             "method": chosen.method,
             "seed": seed,
         },
         task=task,
     )
-    model_labels = [c.label for c in candidates if c.label not in ("persistence", "linear LS")]
+    return _Choice(rec=rec, chosen=chosen, final=final, task=task, warnings=warnings)
 
-    # Outputs (each file atomically).
+
+def _write_outputs(
+    out_dir: Path,
+    inputs: _Inputs,
+    maps: _Mappings,
+    choice: _Choice,
+    candidates: Sequence[Candidate],
+    seed: int,
+) -> _Outputs:
+    """Write, each file atomically, into ``out_dir`` (made here, the run's first write): the
+    synthetic rows, the GAAN and structured / GW mappings under ``mappings/``, the final model
+    under ``model/``, every candidate under ``candidates/`` and the held-out error figure."""
+    t_norm, test = inputs.parts.normalizer, inputs.parts.test
     out_dir.mkdir(parents=True, exist_ok=True)
-    synthetic_files = _write_synthetic(out_dir, groups, t_norm, seed)
+    synthetic_files = _write_synthetic(out_dir, maps.groups, t_norm, seed)
     mapping_dirs = {}
-    for name, fit in zip(names[: len(fits)], fits, strict=True):
+    for name, fit in zip(inputs.names[: len(maps.fits)], maps.fits, strict=True):
         save_mapping(out_dir / "mappings" / name, fit.mapping)
         mapping_dirs[name] = f"mappings/{name}"
-    for label, mapping in structured_maps.items():
+    for label, mapping in maps.structured_maps.items():
         save_structured_mapping(out_dir / "mappings" / label, mapping)
         mapping_dirs[label] = f"mappings/{label}"
-    save_predictor(out_dir / "model", final)
-    candidate_dirs = _save_candidates(out_dir / "candidates", candidates, task)
+    save_predictor(out_dir / "model", choice.final)
+    candidate_dirs = _save_candidates(out_dir / "candidates", candidates, choice.task)
     figure = "errors.png"
     _write_figure(
         out_dir / figure,
         {c.label: prediction_errors(c.model.normalized(), test) for c in candidates},
-        persistence,
+        choice.rec["tests"]["held_out"]["persistence"]["median"],
     )
-    verdict = rec["verdicts"].get("held_out", {})
+    return _Outputs(
+        synthetic_files=synthetic_files,
+        mapping_dirs=mapping_dirs,
+        candidate_dirs=candidate_dirs,
+        figure=figure,
+    )
 
-    report: dict[str, Any] = {
+
+def _report(
+    args: _Args,
+    inputs: _Inputs,
+    plan: _RunPlan,
+    maps: _Mappings,
+    candidates: Sequence[Candidate],
+    choice: _Choice,
+    outputs: _Outputs,
+    *,
+    started: float,
+) -> dict[str, Any]:
+    """The run's report, the content of ``results.json``: the settings, the target and the
+    sources, every candidate's validation and test errors, the recommendation and the verdict
+    on transfer, the GAAN's diagnostics, the outputs and the seconds since ``started``."""
+    rec = choice.rec
+    verdict = rec["verdicts"].get("held_out", {})
+    return {
         "command": "frugalrl transfer",
-        "seed": seed,
-        "held_out_fraction": frac,
-        "methods": list(chosen_methods),
+        "seed": args.seed,
+        "held_out_fraction": args.frac,
+        "methods": list(plan.methods),
         "mapping_config": (
-            to_jsonable(dataclasses.asdict(mcfg))
-            if any(m in chosen_methods for m in ("structured", "gw"))
+            to_jsonable(dataclasses.asdict(args.mcfg))
+            if any(m in plan.methods for m in ("structured", "gw"))
             else None
         ),
-        "plan": plan,
-        "warnings": warnings,
-        "target": {
-            "origin": tgt.origin,
-            "rows": n,
-            "train_rows": len(train),
-            "validation_rows": len(val),
-            "held_out_rows": len(test),
-            "split": "by episode" if split.by_episode else "trailing blocks of one trajectory",
-            "split_episodes": split_info,
-            "obs_dim": train.obs_dim,
-            "act_dim": train.act_dim,
-            "normalizer": t_norm.to_dict(),
-            "normalizer_source": t_norm_from,
-            "env_id": tgt.env_id,
-            "env_kwargs": dict(tgt.env_kwargs) if tgt.env_kwargs is not None else None,
-        },
-        "sources": src_info,
-        "gaan_config": cfg.to_dict(),
-        "errors": summaries,
+        "plan": plan.text,
+        "warnings": choice.warnings,
+        "target": _target_report(inputs, plan.split_info),
+        "sources": inputs.src_info,
+        "gaan_config": args.cfg.to_dict(),
+        "errors": rec["tests"]["held_out"],
         "validation_errors": rec["validation"],
         "test_sets": rec["tests"],
-        "uniform_box": box_note,
+        "uniform_box": plan.box_note,
         "best_model": rec["recommended"],
         "recommended_model": rec["recommended"],
         "best_target_only": rec["best_target_only"],
@@ -514,6 +829,43 @@ def run_transfer(
         "candidate_methods": {c.label: c.method for c in candidates},
         "transfer_verdict": rec["verdicts"],
         "transfer_helped": bool(verdict.get("helped", False)),
+        **_comparisons(rec, candidates),
+        **_gaan_diagnostics(inputs.names[: len(maps.fits)], maps.fits),
+        "outputs": _outputs_report(outputs, choice.chosen, maps.groups),
+        "seconds": round(time.perf_counter() - started, 3),
+    }
+
+
+def _target_report(inputs: _Inputs, split_info: dict[str, dict[str, int]]) -> dict[str, Any]:
+    """The report's ``"target"``: the target's origin, its rows and how they were split
+    (``split_info``: rows and episodes per part), its dimensions, normalizer and env."""
+    tgt, parts = inputs.tgt, inputs.parts
+    return {
+        "origin": tgt.origin,
+        "rows": len(tgt.triplets),
+        "train_rows": len(parts.train),
+        "validation_rows": len(parts.val),
+        "held_out_rows": len(parts.test),
+        "split": "by episode" if parts.split.by_episode else "trailing blocks of one trajectory",
+        "split_episodes": split_info,
+        "obs_dim": parts.train.obs_dim,
+        "act_dim": parts.train.act_dim,
+        "normalizer": parts.normalizer.to_dict(),
+        "normalizer_source": parts.normalizer_source,
+        "env_id": tgt.env_id,
+        "env_kwargs": dict(tgt.env_kwargs) if tgt.env_kwargs is not None else None,
+    }
+
+
+def _comparisons(rec: Mapping[str, Any], candidates: Sequence[Candidate]) -> dict[str, Any]:
+    """The report's per-model comparisons on the held-out rows: ``"beats_persistence"`` and
+    ``"beats_linear"`` (every model but those two baselines) and ``"transfer_helps"`` (every
+    transfer model against the best target-only one, lower median error)."""
+    summaries = rec["tests"]["held_out"]
+    persistence = summaries["persistence"]["median"]
+    linear = summaries["linear LS"]["median"]
+    model_labels = [c.label for c in candidates if c.label not in ("persistence", "linear LS")]
+    return {
         "beats_persistence": {k: summaries[k]["median"] < persistence for k in model_labels},
         "beats_linear": {k: summaries[k]["median"] < linear for k in model_labels},
         "transfer_helps": {
@@ -521,6 +873,14 @@ def run_transfer(
             for c in candidates
             if c.is_transfer
         },
+    }
+
+
+def _gaan_diagnostics(names: Sequence[str], fits: Sequence[GAANResult]) -> dict[str, Any]:
+    """The report's GAAN diagnostics per source (``names``, one per fit in ``fits``):
+    ``"gaan_diagnostics"`` (the mapped rows' coverage of the target's state range after the
+    first and the last adversarial iteration) and ``"final_discriminator_accuracy"``."""
+    return {
         "gaan_diagnostics": {
             name: {
                 "mapped_coverage_first_last": [
@@ -532,38 +892,41 @@ def run_transfer(
                 "meaning": "range of the mapped states (q1-q99) over the target training "
                 "states', per column, averaged: 0 = collapsed, 1 = as wide as the target",
             }
-            for name, f in zip(names[: len(fits)], fits, strict=True)
+            for name, f in zip(names, fits, strict=True)
         },
         "final_discriminator_accuracy": {
             name: float(f.history.discriminator_accuracy[-1])
             if len(f.history.discriminator_accuracy)
             else None
-            for name, f in zip(names[: len(fits)], fits, strict=True)
+            for name, f in zip(names, fits, strict=True)
         },
-        "outputs": {
-            "synthetic": synthetic_files.get("gaan"),
-            "synthetic_by_method": synthetic_files,
-            "mappings": mapping_dirs,
-            "model": "model",
-            "model_label": chosen.label,
-            "model_trained_on": "target training + validation rows"
-            + (
-                " + synthetic rows of "
-                + ", ".join(_synthetic_name(groups, i) for i in chosen.synthetic)
-                if chosen.synthetic
-                else ""
-            )
-            + ("" if chosen.refit is None else f" ({chosen.method}, with its source model)"),
-            "candidates": candidate_dirs,
-            "figure": figure,
-            "summary": "summary.md",
-            "results": "results.json",
-        },
-        "seconds": round(time.perf_counter() - started, 3),
     }
-    atomic_write_json(out_dir / "results.json", report)
-    atomic_write_text(out_dir / "summary.md", _summary_md(report))
-    return report
+
+
+def _outputs_report(
+    outputs: _Outputs, chosen: Candidate, groups: Sequence[_Group]
+) -> dict[str, Any]:
+    """The report's ``"outputs"``: every file and folder written, and what the final model (the
+    ``chosen`` candidate refitted) was trained on."""
+    return {
+        "synthetic": outputs.synthetic_files.get("gaan"),
+        "synthetic_by_method": outputs.synthetic_files,
+        "mappings": outputs.mapping_dirs,
+        "model": "model",
+        "model_label": chosen.label,
+        "model_trained_on": "target training + validation rows"
+        + (
+            " + synthetic rows of "
+            + ", ".join(_synthetic_name(groups, i) for i in chosen.synthetic)
+            if chosen.synthetic
+            else ""
+        )
+        + ("" if chosen.refit is None else f" ({chosen.method}, with its source model)"),
+        "candidates": outputs.candidate_dirs,
+        "figure": outputs.figure,
+        "summary": "summary.md",
+        "results": "results.json",
+    }
 
 
 def _structured_rows(
@@ -777,11 +1140,14 @@ def _uniform_box(
                 "system; give the physics as env_kwargs in the target metadata, or build the "
                 "box test with your own env (frugalrl.models.uniform_box_triplets)",
             }
+        low, high, box_from = _box_bounds(env_id, kwargs, norm.inverse_transform(train))
         box = uniform_box_triplets(
             max(1000, n),
             rng=np.random.default_rng(child_seeds(seed, 5)[4]),
             env_id=env_id,
             env_kwargs=kwargs,
+            low=low,
+            high=high,
         )
         if (box.obs_dim, box.act_dim) != (train.obs_dim, train.act_dim):
             return {"used": False, "reason": f"{env_id} has other dimensions than the data"}
@@ -793,8 +1159,35 @@ def _uniform_box(
         "env_id": env_id,
         "env_kwargs": kwargs,
         "rows": len(box),
+        "box_from": box_from,
         "simulator_mismatch": mismatch,
     }
+
+
+def _box_bounds(
+    env_id: str, kwargs: Mapping[str, Any], rows: Triplets
+) -> tuple[np.ndarray | None, np.ndarray | None, str]:
+    """The state box of the uniform test: the env's observation space where it is bounded
+    (``None, None``: :func:`uniform_box_triplets` takes it); where it is not (MuJoCo envs), the
+    range of the target rows' states and next states, which says so."""
+    from frugalrl.envs.ids import make_env
+
+    env = make_env(env_id, **dict(kwargs))
+    try:
+        space = env.observation_space
+        bounded = isinstance(space, gym.spaces.Box) and bool(
+            np.all(np.isfinite(space.low)) and np.all(np.isfinite(space.high))
+        )
+    finally:
+        env.close()
+    if bounded:
+        return None, None, "the env's observation space"
+    states = np.concatenate([rows.obs, rows.next_obs])
+    return (
+        states.min(axis=0),
+        states.max(axis=0),
+        "the range of the target rows' states (the env's observation space is unbounded)",
+    )
 
 
 def _write_figure(path: Path, errors: Mapping[str, np.ndarray], persistence: float) -> None:
@@ -820,6 +1213,22 @@ def _ci(s: Mapping[str, Any]) -> str:
 
 
 def _summary_md(report: Mapping[str, Any]) -> str:
+    """``summary.md``: the report in words — the data, the methods and the split with its
+    warnings (:func:`_summary_intro`), whether transfer helped and the GAAN's diagnostics
+    (:func:`_summary_findings`), one error table per test set (:func:`_summary_tables`) and the
+    outputs (:func:`_summary_outputs`)."""
+    lines = [
+        *_summary_intro(report),
+        *_summary_findings(report),
+        *_summary_tables(report),
+        *_summary_outputs(report),
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def _summary_intro(report: Mapping[str, Any]) -> list[str]:
+    """The summary's opening lines: the target and its split into parts, the sources, the
+    methods with the plan, the rows and episodes of each part, and every warning."""
     t = report["target"]
     lines = [
         "# frugalrl transfer",
@@ -845,8 +1254,15 @@ def _summary_md(report: Mapping[str, Any]) -> str:
     lines.append("")
     for w in report["warnings"]:
         lines += [f"**Warning:** {w}.", ""]
-    verdicts = report["transfer_verdict"]
-    for name, v in verdicts.items():
+    return lines
+
+
+def _summary_findings(report: Mapping[str, Any]) -> list[str]:
+    """The summary's findings: on each test set whether transfer helped (the best transfer
+    against the best target-only model, both chosen on validation data), the GAAN mappings'
+    coverage and discriminator accuracy, and whether and over what the uniform box was used."""
+    lines: list[str] = []
+    for name, v in report["transfer_verdict"].items():
         where = "held-out target data" if name == "held_out" else f"the {name} test set"
         word = "HELPED" if v["helped"] else "did NOT help"
         table = report["test_sets"][name]
@@ -874,7 +1290,16 @@ def _summary_md(report: Mapping[str, Any]) -> str:
     box = report["uniform_box"]
     if not box.get("used"):
         lines.append(f"No uniform-state-box test: {box.get('reason')}.")
+    elif box.get("box_from", "").startswith("the range"):
+        lines.append(f"Uniform-state-box test over {box['box_from']}.")
     lines.append("")
+    return lines
+
+
+def _summary_tables(report: Mapping[str, Any]) -> list[str]:
+    """One Markdown table per test set: every model's test median with its 95 % bootstrap CI,
+    quartiles and mean, beside its validation median."""
+    lines: list[str] = []
     for name, table in report["test_sets"].items():
         title = "held-out target data" if name == "held_out" else f"{name} test set"
         lines += [
@@ -891,8 +1316,14 @@ def _summary_md(report: Mapping[str, Any]) -> str:
                 f"| {v:.4g} |"
             )
         lines.append("")
+    return lines
+
+
+def _summary_outputs(report: Mapping[str, Any]) -> list[str]:
+    """The summary's closing lines: the recommended model's bundle and what it was trained on,
+    the candidates' bundles, the other outputs and the error figure."""
     out = report["outputs"]
-    lines += [
+    return [
         f"Recommended model (lowest validation median): **{report['recommended_model']}**, "
         f"saved as a bundle in `{out['model']}/` (trained on {out['model_trained_on']}; load "
         "it with `frugalrl.transfer.load_predictor` or `ModelEnv.load`).",
@@ -907,7 +1338,6 @@ def _summary_md(report: Mapping[str, Any]) -> str:
         "",
         "![errors](errors.png)",
     ]
-    return "\n".join(lines) + "\n"
 
 
 def _is_transfer_output(folder: Path) -> bool:
