@@ -450,6 +450,167 @@ class _Affine:
         return out
 
 
+def _baseline_names(names: Sequence[str], gamma: float) -> list[str]:
+    """Check ``names`` and ``gamma``; the requested baselines in :data:`BASELINE_NAMES` order."""
+    unknown = sorted(set(names) - set(BASELINE_NAMES))
+    if unknown:
+        raise ParameterError(
+            f"unknown baseline {unknown[0]!r}; choose from {', '.join(BASELINE_NAMES)}"
+        )
+    if not 0.0 <= float(gamma) < 1.0:
+        raise ParameterError(f"the baselines' discount must lie in [0, 1), got {gamma!r}")
+    return [b for b in BASELINE_NAMES if b in names]
+
+
+def _baseline_descriptions(g: float, signed: bool) -> dict[str, str]:
+    """Each baseline's description (what it does and assumes) at the assumed discount ``g``."""
+    weights = "signed weights" if signed else "weights on the simplex"
+    return {
+        "maxent": (
+            f"Ziebart et al. 2008, linear-quadratic: maximum likelihood of the demonstrated "
+            f"actions under the soft-optimal policy of r_w ({weights}) at γ = {g:g} (assumed) "
+            "on linear dynamics fitted to the training part (model-based)"
+        ),
+        "projection": (
+            f"Abbeel & Ng 2004, projection: feature-expectation matching with the exact LQ "
+            f"oracle on linear dynamics fitted to the training part (model-based), γ = {g:g} "
+            "(assumed)"
+        ),
+        "max_margin": (
+            f"Abbeel & Ng 2004, max-margin: feature-expectation matching with the exact LQ "
+            f"oracle on linear dynamics fitted to the training part (model-based), γ = {g:g} "
+            "(assumed)"
+        ),
+        "girl": (
+            f"Pirotta & Restelli 2016: weights ({'unit sphere' if signed else 'simplex'}) under "
+            f"which the BC policy's G(PO)MDP gradient vanishes, γ = {g:g} (assumed); its "
+            "policy: the optimal affine policy on linear dynamics fitted to the training part"
+        ),
+    }
+
+
+@dataclass(frozen=True, eq=False)
+class _TrainingFit:
+    """The training rows and what every baseline shares, fitted to them once."""
+
+    states: FloatArray
+    """(n, d_s) training states."""
+    actions: FloatArray
+    """(n, d_a) training actions."""
+    next_states: FloatArray
+    """(n, d_s) training next states."""
+    dyn: Any
+    """The linear dynamics ``s' = A s + B a + c`` fitted to the rows."""
+    V: FloatArray
+    """(d_s, d_s) covariance of that fit's residuals."""
+    forms: FloatArray
+    """The reward features' quadratic forms."""
+    coef: FloatArray
+    """(d_s + 1, d_a) affine least-squares fit of the actions on ``[s, 1]``."""
+    noise: float
+    """The demonstrations' action noise (the residual std of that fit)."""
+    windows: Any
+    """Equal-length trajectories cut from the rows (:func:`demonstration_windows`), or None."""
+    window_note: str
+    """How the windows were cut, or why there are none."""
+
+
+def _fit_training_rows(
+    states: FloatArray,
+    actions: FloatArray,
+    next_states: FloatArray,
+    ends: Any,
+    reward_features: Any,
+    dyn: Any,
+    d: int,
+    g: float,
+) -> _TrainingFit:
+    """The dynamics' residual covariance, the action noise and the windows of the training rows
+    (``d = d_s + d_a``)."""
+    resid = next_states - (states @ dyn.A.T + actions @ dyn.B.T + dyn.c)
+    dof = max(len(states) - (d + 1), 1)
+    V = resid.T @ resid / dof
+    forms = np.asarray(reward_features.matrices, dtype=np.float64)
+    # The demonstrations' action noise: the residual of an affine least-squares fit.
+    X = np.hstack([states, np.ones((len(states), 1))])
+    coef, *_ = np.linalg.lstsq(X, actions, rcond=None)
+    dof_a = max(len(states) - X.shape[1], 1)
+    noise = float(np.sqrt(np.sum((actions - X @ coef) ** 2) / (dof_a * actions.shape[1])))
+    windows, window_note = demonstration_windows(
+        states, actions, next_states, ends, max_length=_effective_horizon(g)
+    )
+    return _TrainingFit(
+        states, actions, next_states, dyn, V, forms, coef, noise, windows, window_note
+    )
+
+
+def _fit_baseline(
+    b: str,
+    fit: _TrainingFit,
+    reward_features: Any,
+    policy_features: Callable[[FloatArray], Any] | None,
+    g: float,
+    signed: bool,
+    start: FloatArray | None,
+) -> tuple[_Affine, str | None]:
+    """Baseline ``b``'s policy and note; :class:`_SkipError` when its assumptions do not hold."""
+    if b == "maxent":
+        return _maxent(
+            fit.states, fit.actions, fit.next_states, fit.dyn, fit.forms, g, signed, start
+        )
+    if fit.windows is None:
+        raise _SkipError(f"no trajectories: {fit.window_note}")
+    if b in ("projection", "max_margin"):
+        return _apprenticeship(
+            b,
+            fit.windows,
+            fit.window_note,
+            reward_features,
+            fit.dyn,
+            fit.V,
+            fit.forms,
+            g,
+            fit.coef,
+            fit.noise,
+        )
+    if policy_features is None:
+        raise _SkipError("the learner's policy class is not linear in features")
+    return _girl(
+        fit.windows,
+        fit.window_note,
+        fit.states,
+        fit.actions,
+        reward_features,
+        policy_features,
+        fit.dyn,
+        fit.forms,
+        g,
+        signed,
+    )
+
+
+def _baseline_arm(
+    b: str,
+    description: str,
+    fit: _TrainingFit,
+    reward_features: Any,
+    policy_features: Callable[[FloatArray], Any] | None,
+    g: float,
+    signed: bool,
+    start: FloatArray | None,
+) -> ArmPolicy:
+    """Baseline ``b`` as an :class:`ArmPolicy`: its policy, or None and the one-line reason."""
+    try:
+        policy, note = _fit_baseline(b, fit, reward_features, policy_features, g, signed, start)
+    except (_SkipError, FrugalError) as exc:
+        return ArmPolicy(_ARM_NAMES[b], description, None, f"skipped: {exc}")
+    except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
+        # A numerical failure inside a baseline's optimizer: reported, never a traceback.
+        why = f"skipped: {type(exc).__name__}: {' '.join(str(exc).split())}"
+        return ArmPolicy(_ARM_NAMES[b], description, None, why)
+    return ArmPolicy(_ARM_NAMES[b], description, policy, note)
+
+
 def baseline_arms(
     names: Sequence[str],
     *,
@@ -481,40 +642,11 @@ def baseline_arms(
     from frugalrl.irl.features import QuadraticFormFeatures
     from frugalrl.irl.validation import fit_linear_dynamics
 
-    unknown = sorted(set(names) - set(BASELINE_NAMES))
-    if unknown:
-        raise ParameterError(
-            f"unknown baseline {unknown[0]!r}; choose from {', '.join(BASELINE_NAMES)}"
-        )
-    if not 0.0 <= float(gamma) < 1.0:
-        raise ParameterError(f"the baselines' discount must lie in [0, 1), got {gamma!r}")
-    names = [b for b in BASELINE_NAMES if b in names]
+    names = _baseline_names(names, gamma)
     if not names:
         return []
     g = float(gamma)
-    weights = "signed weights" if signed else "weights on the simplex"
-    desc = {
-        "maxent": (
-            f"Ziebart et al. 2008, linear-quadratic: maximum likelihood of the demonstrated "
-            f"actions under the soft-optimal policy of r_w ({weights}) at γ = {g:g} (assumed) "
-            "on linear dynamics fitted to the training part (model-based)"
-        ),
-        "projection": (
-            f"Abbeel & Ng 2004, projection: feature-expectation matching with the exact LQ "
-            f"oracle on linear dynamics fitted to the training part (model-based), γ = {g:g} "
-            "(assumed)"
-        ),
-        "max_margin": (
-            f"Abbeel & Ng 2004, max-margin: feature-expectation matching with the exact LQ "
-            f"oracle on linear dynamics fitted to the training part (model-based), γ = {g:g} "
-            "(assumed)"
-        ),
-        "girl": (
-            f"Pirotta & Restelli 2016: weights ({'unit sphere' if signed else 'simplex'}) under "
-            f"which the BC policy's G(PO)MDP gradient vanishes, γ = {g:g} (assumed); its "
-            "policy: the optimal affine policy on linear dynamics fitted to the training part"
-        ),
-    }
+    desc = _baseline_descriptions(g, signed)
 
     def skipped(reason: str) -> list[ArmPolicy]:
         return [ArmPolicy(_ARM_NAMES[b], desc[b], None, "skipped: " + reason) for b in names]
@@ -530,56 +662,11 @@ def baseline_arms(
         dyn = fit_linear_dynamics(train)
     except FrugalError as exc:
         return skipped(f"linear dynamics cannot be fitted to the training part: {exc}")
-    resid = next_states - (states @ dyn.A.T + actions @ dyn.B.T + dyn.c)
-    dof = max(len(states) - (d_s + d_a + 1), 1)
-    V = resid.T @ resid / dof
-    forms = np.asarray(reward_features.matrices, dtype=np.float64)
-    # The demonstrations' action noise: the residual of an affine least-squares fit.
-    X = np.hstack([states, np.ones((len(states), 1))])
-    coef, *_ = np.linalg.lstsq(X, actions, rcond=None)
-    dof_a = max(len(states) - X.shape[1], 1)
-    noise = float(np.sqrt(np.sum((actions - X @ coef) ** 2) / (dof_a * actions.shape[1])))
-    windows, window_note = demonstration_windows(
-        states, actions, next_states, ends, max_length=_effective_horizon(g)
-    )
-    out: list[ArmPolicy] = []
-    for b in names:
-        try:
-            if b == "maxent":
-                policy, note = _maxent(states, actions, next_states, dyn, forms, g, signed, start)
-            elif b in ("projection", "max_margin"):
-                if windows is None:
-                    raise _SkipError(f"no trajectories: {window_note}")
-                policy, note = _apprenticeship(
-                    b, windows, window_note, reward_features, dyn, V, forms, g, coef, noise
-                )
-            else:
-                if windows is None:
-                    raise _SkipError(f"no trajectories: {window_note}")
-                if policy_features is None:
-                    raise _SkipError("the learner's policy class is not linear in features")
-                policy, note = _girl(
-                    windows,
-                    window_note,
-                    states,
-                    actions,
-                    reward_features,
-                    policy_features,
-                    dyn,
-                    forms,
-                    g,
-                    signed,
-                )
-        except (_SkipError, FrugalError) as exc:
-            out.append(ArmPolicy(_ARM_NAMES[b], desc[b], None, f"skipped: {exc}"))
-            continue
-        except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
-            # A numerical failure inside a baseline's optimizer: reported, never a traceback.
-            why = f"skipped: {type(exc).__name__}: {' '.join(str(exc).split())}"
-            out.append(ArmPolicy(_ARM_NAMES[b], desc[b], None, why))
-            continue
-        out.append(ArmPolicy(_ARM_NAMES[b], desc[b], policy, note))
-    return out
+    fit = _fit_training_rows(states, actions, next_states, ends, reward_features, dyn, d_s + d_a, g)
+    return [
+        _baseline_arm(b, desc[b], fit, reward_features, policy_features, g, signed, start)
+        for b in names
+    ]
 
 
 class _SkipError(Exception):

@@ -497,6 +497,163 @@ def _train(
     return etas, used
 
 
+def _trajectories(cfg: ForwardValidationConfig, horizon: int) -> int:
+    """Trajectories per update the budget allows (:class:`ParameterError` below one)."""
+    if cfg.samples < horizon:
+        raise ParameterError(
+            f"samples ({cfg.samples}) cannot pay for one trajectory of horizon {horizon}; raise "
+            "samples or lower horizon"
+        )
+    return min(cfg.trajectories_per_update, cfg.samples // horizon)
+
+
+def _identity(u: FloatArray) -> FloatArray:
+    """Actions as they are (a user env clips them to its own Box bounds)."""
+    return u
+
+
+@dataclass(frozen=True, eq=False)
+class _LearnerEnv:
+    """Where the forward learner runs."""
+
+    rollout: Any
+    """The rollout back-end: the fitted model or a :class:`GymnasiumRollout` over the env."""
+    model: _FittedLinearModel | None
+    """The fitted model (None in a user env)."""
+    environment: str
+    """Its description in the result."""
+    clip: Callable[[FloatArray], FloatArray]
+    """What the reward sees of an action: the model's clipping to its box, or the action."""
+
+
+def _learner_env(
+    env: Any, data: Triplets, cfg: ForwardValidationConfig, d_s: int, d_a: int
+) -> _LearnerEnv:
+    """The model of the demonstrations (``env`` None) or copies of the user's env."""
+    if env is None:
+        model = _FittedLinearModel(data, process_noise=cfg.process_noise, box_scale=cfg.box_scale)
+        environment = f"linear dynamics fitted to {len(data)} demonstration rows"
+        return _LearnerEnv(model, model, environment, model.clip_actions)
+    template, environment = _make_env(env)
+    rollout = GymnasiumRollout(lambda: copy.deepcopy(template))  # the user's env stays as is
+    if rollout.state_dim != d_s or rollout.action_dim != d_a:
+        raise ShapeError(
+            f"the env has {rollout.state_dim}-D observations and {rollout.action_dim}-D "
+            f"actions, the demonstrations {d_s}-D states and {d_a}-D actions"
+        )
+    return _LearnerEnv(rollout, None, environment, _identity)
+
+
+def _linear_reward(
+    reward_features: StateActionFeatureFn, th: FloatArray, clip: Callable[[FloatArray], FloatArray]
+) -> RewardFn:
+    """The learned reward ``r_θ(s, a) = φ(s, clip(a))·θ`` as a batched :data:`RewardFn`."""
+
+    def reward_fn(s: FloatArray, a: FloatArray, s_next: FloatArray) -> FloatArray:
+        del s_next
+        phi = np.asarray(reward_features(s, clip(a)), dtype=np.float64).reshape(s.shape[0], -1)
+        return np.asarray(phi @ th, dtype=np.float64)
+
+    return reward_fn
+
+
+def _start_states(
+    learner: _LearnerEnv, data: Triplets, n: int, start_rng: np.random.Generator
+) -> Callable[[], FloatArray]:
+    """The ``n`` fixed start states of every update: demonstrated states drawn once (model), or
+    the same ``n`` reset seeds (user env)."""
+    if learner.model is not None:
+        pick = start_rng.choice(len(data), size=n, replace=n > len(data))
+        fixed = np.array(np.asarray(data.obs)[pick], dtype=np.float64)
+
+        def starts() -> FloatArray:
+            return fixed
+
+        return starts
+    assert isinstance(learner.rollout, GymnasiumRollout)
+    gym_rollout = learner.rollout
+    seeds = start_rng.integers(0, 2**31 - 1, size=n)
+
+    def reset_starts() -> FloatArray:
+        return gym_rollout.reset_from_seeds(seeds)
+
+    return reset_starts
+
+
+def _message(
+    used: int,
+    horizon: int,
+    environment: str,
+    clipped: float,
+    gap: float,
+    gain_error: float,
+    flagged: bool,
+    tol: float,
+) -> str:
+    """The one-line verdict of a learner that did not diverge."""
+    where = f"REINFORCE, {used} samples of horizon {horizon}, in {environment}"
+    if clipped > 0:
+        where += f"; {100 * clipped:.1f} % of the model's steps clipped to its box"
+    detail = f"gap to the demonstrations' affine fit {100 * gap:.1f} %, gain error "
+    detail += f"{100 * gain_error:.1f} %"
+    if flagged:
+        return (
+            f"FLAGGED: the policy the forward learner ({where}) learns on the learned reward is "
+            f"far from the demonstrations ({detail} > {100 * tol:g} %)"
+        )
+    return (
+        f"the policy the forward learner ({where}) learns on the learned reward matches the "
+        f"demonstrations within {100 * tol:g} % ({detail})"
+    )
+
+
+def _score(
+    policy: LinearGaussianPolicy,
+    etas: FloatArray,
+    data: Triplets,
+    cfg: ForwardValidationConfig,
+    environment: str,
+    horizon: int,
+    used: int,
+    clipped: float,
+) -> ForwardValidation:
+    """Average the last iterates into the trained policy and score it against the demonstrations'
+    affine fit on their states (module docstring, step 4)."""
+    tol = float(cfg.tolerance)
+    k = max(1, math.ceil(cfg.average_last * etas.shape[0]))
+    eta = etas[-k:].mean(axis=0)
+    trained = policy.with_params(eta)
+    with np.errstate(over="ignore", invalid="ignore"):
+        acts = np.asarray(trained.mean(data.obs), dtype=np.float64)
+    if not np.all(np.isfinite(acts)):
+        return _diverged(environment, horizon, clipped, tol, "its policy's actions overflow")
+    Ke, ke = _affine_fit(np.asarray(data.obs), np.asarray(data.acts))
+    fit = data.obs @ Ke.T + ke
+    scale = max(float(np.mean(np.linalg.norm(fit, axis=1))), 1e-12)
+    gap = float(np.mean(np.linalg.norm(acts - fit, axis=1))) / scale
+    Kp, kp = _affine_fit(np.asarray(data.obs), acts)
+    gain_error = float(np.linalg.norm(Kp - Ke) / max(float(np.linalg.norm(Ke)), 1e-12))
+    flagged = not gap <= tol
+    return ForwardValidation(
+        trained,
+        environment,
+        int(used),
+        horizon,
+        gap,
+        gain_error,
+        clipped,
+        flagged,
+        tol,
+        _message(used, horizon, environment, clipped, gap, gain_error, flagged, tol),
+        tuple(float(v) for v in eta),
+        distance=gap * scale,
+        policy_gain=_mat(Kp),
+        policy_offset=_vec(kp),
+        expert_gain=_mat(Ke),
+        expert_offset=_vec(ke),
+    )
+
+
 # -- the validation -------------------------------------------------------------------------------
 
 
@@ -549,38 +706,9 @@ def forward_validate(
     d_s, d_a = data.obs_dim, data.act_dim
     pclass = _policy_class(policy_features, d_s, d_a)
     horizon = cfg.horizon if cfg.horizon is not None else forward_horizon(g, cfg.max_horizon)
-    tol = float(cfg.tolerance)
-    if cfg.samples < horizon:
-        raise ParameterError(
-            f"samples ({cfg.samples}) cannot pay for one trajectory of horizon {horizon}; raise "
-            "samples or lower horizon"
-        )
-    n = min(cfg.trajectories_per_update, cfg.samples // horizon)
-
-    model: _FittedLinearModel | None = None
-    rollout: Any
-    if env is None:
-        model = _FittedLinearModel(data, process_noise=cfg.process_noise, box_scale=cfg.box_scale)
-        rollout = model
-        environment = f"linear dynamics fitted to {len(data)} demonstration rows"
-        clip = model.clip_actions
-    else:
-        template, environment = _make_env(env)
-        rollout = GymnasiumRollout(lambda: copy.deepcopy(template))  # the user's env stays as is
-        if rollout.state_dim != d_s or rollout.action_dim != d_a:
-            raise ShapeError(
-                f"the env has {rollout.state_dim}-D observations and {rollout.action_dim}-D "
-                f"actions, the demonstrations {d_s}-D states and {d_a}-D actions"
-            )
-
-        def clip(u: FloatArray) -> FloatArray:
-            return u
-
-    def reward_fn(s: FloatArray, a: FloatArray, s_next: FloatArray) -> FloatArray:
-        del s_next
-        phi = np.asarray(reward_features(s, clip(a)), dtype=np.float64).reshape(s.shape[0], -1)
-        return np.asarray(phi @ th, dtype=np.float64)
-
+    n = _trajectories(cfg, horizon)
+    learner = _learner_env(env, data, cfg, d_s, d_a)
+    reward_fn = _linear_reward(reward_features, th, learner.clip)
     std = cfg.policy_std * np.maximum(np.std(data.acts, axis=0), 1e-6)
     policy = LinearGaussianPolicy(
         n_features=pclass.feature_dim,
@@ -590,76 +718,14 @@ def forward_validate(
     )
     train_ss, start_ss = np.random.SeedSequence(int(seed)).spawn(2)
     rng = np.random.default_rng(train_ss)
-    start_rng = np.random.default_rng(start_ss)
-    if model is not None:
-        pick = start_rng.choice(len(data), size=n, replace=n > len(data))
-        fixed = np.array(np.asarray(data.obs)[pick], dtype=np.float64)
-
-        def starts() -> FloatArray:
-            return fixed
-
-    else:
-        assert isinstance(rollout, GymnasiumRollout)
-        gym_rollout = rollout
-        seeds = start_rng.integers(0, 2**31 - 1, size=n)
-
-        def starts() -> FloatArray:
-            return gym_rollout.reset_from_seeds(seeds)
-
+    starts = _start_states(learner, data, n, np.random.default_rng(start_ss))
+    rollout, model, environment = learner.rollout, learner.model, learner.environment
     try:
         with np.errstate(over="ignore", invalid="ignore"):
             etas, used = _train(policy, rollout, starts, reward_fn, g, horizon, n, cfg, rng)
     except NonFiniteError as exc:
-        return _diverged(environment, horizon, _clipped(model), tol, str(exc))
+        return _diverged(environment, horizon, _clipped(model), float(cfg.tolerance), str(exc))
     finally:
         if isinstance(rollout, GymnasiumRollout):
             rollout.close()
-    clipped = _clipped(model)
-
-    k = max(1, math.ceil(cfg.average_last * etas.shape[0]))
-    eta = etas[-k:].mean(axis=0)
-    trained = policy.with_params(eta)
-    with np.errstate(over="ignore", invalid="ignore"):
-        acts = np.asarray(trained.mean(data.obs), dtype=np.float64)
-    if not np.all(np.isfinite(acts)):
-        return _diverged(environment, horizon, clipped, tol, "its policy's actions overflow")
-    Ke, ke = _affine_fit(np.asarray(data.obs), np.asarray(data.acts))
-    fit = data.obs @ Ke.T + ke
-    scale = max(float(np.mean(np.linalg.norm(fit, axis=1))), 1e-12)
-    gap = float(np.mean(np.linalg.norm(acts - fit, axis=1))) / scale
-    Kp, kp = _affine_fit(np.asarray(data.obs), acts)
-    gain_error = float(np.linalg.norm(Kp - Ke) / max(float(np.linalg.norm(Ke)), 1e-12))
-    flagged = not gap <= tol
-    where = f"REINFORCE, {used} samples of horizon {horizon}, in {environment}"
-    if clipped > 0:
-        where += f"; {100 * clipped:.1f} % of the model's steps clipped to its box"
-    detail = f"gap to the demonstrations' affine fit {100 * gap:.1f} %, gain error "
-    detail += f"{100 * gain_error:.1f} %"
-    if flagged:
-        message = (
-            f"FLAGGED: the policy the forward learner ({where}) learns on the learned reward is "
-            f"far from the demonstrations ({detail} > {100 * tol:g} %)"
-        )
-    else:
-        message = (
-            f"the policy the forward learner ({where}) learns on the learned reward matches the "
-            f"demonstrations within {100 * tol:g} % ({detail})"
-        )
-    return ForwardValidation(
-        trained,
-        environment,
-        int(used),
-        horizon,
-        gap,
-        gain_error,
-        clipped,
-        flagged,
-        tol,
-        message,
-        tuple(float(v) for v in eta),
-        distance=gap * scale,
-        policy_gain=_mat(Kp),
-        policy_offset=_vec(kp),
-        expert_gain=_mat(Ke),
-        expert_offset=_vec(ke),
-    )
+    return _score(policy, etas, data, cfg, environment, horizon, used, _clipped(model))

@@ -645,6 +645,233 @@ def _state_rows(name: str, x: ArrayLike, d: int) -> FloatArray:
     return arr
 
 
+@dataclass(frozen=True, eq=False)
+class _Evaluator:
+    """The evaluation of :func:`reinforce`: the mean policy from fixed states, common noise."""
+
+    rollout: BatchRollout
+    """The rollout back-end."""
+    states: _InitialStates
+    """Where the evaluation rollouts start (fixed states or fixed reset seeds)."""
+    rng: np.random.Generator
+    """Generator handed to :meth:`_InitialStates.draw` (unused once the states are fixed)."""
+    n_eval: int
+    """Number of evaluation rollouts."""
+    noise_seed: int
+    """Seed of the env noise, the same at every evaluation (common random numbers)."""
+    horizon: int
+    """Length of the evaluation rollouts."""
+    gamma: float
+    """Discount of the evaluation return."""
+    reward_fn: RewardFn | None
+    """Evaluation reward; None uses the env's reward."""
+
+    def __call__(self, pol: LinearGaussianPolicy, k: int) -> float:
+        """Mean evaluation return of the mean (deterministic) policy ``pol`` after update ``k``."""
+        x0 = self.states.draw(self.n_eval, self.rng)
+        batch = _rollout(
+            self.rollout,
+            pol,
+            x0,
+            self.horizon,
+            np.random.default_rng(self.noise_seed),
+            self.reward_fn,
+            deterministic=True,
+            what=f"evaluation after update {k}",
+        )
+        value = float(np.mean(discounted_returns(batch.rewards, self.gamma, mask=batch.valid)))
+        if not np.isfinite(value):
+            raise NonFiniteError(f"evaluation after update {k}: the return is {value}")
+        return value
+
+
+def _make_evaluator(
+    rollout: BatchRollout,
+    config: ReinforceConfig,
+    d: int,
+    eval_states: ArrayLike | None,
+    eval_reward_fn: RewardFn | None,
+    eval_ss: np.random.SeedSequence,
+    noise_ss: np.random.SeedSequence,
+) -> _Evaluator:
+    """Fix the evaluation states (given, or drawn once) and the evaluation noise seed."""
+    eval_rng = np.random.default_rng(eval_ss)
+    if eval_states is not None:
+        if isinstance(rollout, GymnasiumRollout):
+            raise ConfigError("eval_states cannot be set in a Gymnasium env; use n_eval_states")
+        evaluation = _InitialStates(
+            rollout, _state_rows("eval_states", eval_states, d), None, eval_rng
+        )
+        n_eval = evaluation.states.shape[0] if evaluation.states is not None else 0
+    else:
+        evaluation = _InitialStates(rollout, None, config.n_eval_states, eval_rng)
+        n_eval = config.n_eval_states
+    eval_noise_seed = int(np.random.default_rng(noise_ss).integers(0, _SEED_MAX))
+    eval_horizon = config.eval_horizon or config.horizon
+    eval_gamma = config.gamma if config.eval_gamma is None else config.eval_gamma
+    return _Evaluator(
+        rollout,
+        evaluation,
+        eval_rng,
+        n_eval,
+        eval_noise_seed,
+        eval_horizon,
+        eval_gamma,
+        eval_reward_fn,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class _Step:
+    """The outcome of one policy-gradient update of :func:`reinforce`."""
+
+    policy: LinearGaussianPolicy
+    """The policy after the update."""
+    eta: FloatArray
+    """Its parameters."""
+    adam_m: FloatArray
+    """Adam's first-moment estimate after the update (unchanged under SGD)."""
+    adam_v: FloatArray
+    """Adam's second-moment estimate after the update (unchanged under SGD)."""
+    used: int
+    """Samples (env steps that happened) the update's batch cost."""
+    norm: float
+    """Norm of the gradient estimate before clipping."""
+    alpha: float
+    """Step size α_k of the update."""
+    train_return: float
+    """Mean training return ``R(τ)`` of the batch."""
+
+
+def _clipped_gradient(
+    policy: LinearGaussianPolicy,
+    batch: _Batch,
+    config: ReinforceConfig,
+    eta: FloatArray,
+    k: int,
+) -> tuple[FloatArray, float]:
+    """The gradient estimate of update ``k`` (clipped to ``max_grad_norm``) and its raw norm."""
+    grad = policy_gradient(
+        _scores(policy, batch),
+        batch.rewards,
+        config.gamma,
+        valid=batch.valid,
+        baseline=config.baseline,
+        estimator=config.estimator,
+    )
+    norm = float(np.linalg.norm(grad))
+    if not np.isfinite(norm):
+        raise NonFiniteError(
+            f"update {k}: the gradient estimate is not finite (η = {eta.tolist()}); "
+            "lower learning_rate or set max_grad_norm"
+        )
+    if config.max_grad_norm is not None and norm > config.max_grad_norm:
+        grad = grad * (config.max_grad_norm / norm)
+    return grad, norm
+
+
+def _ascent(
+    eta: FloatArray,
+    grad: FloatArray,
+    adam_m: FloatArray,
+    adam_v: FloatArray,
+    alpha: float,
+    config: ReinforceConfig,
+    k: int,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """One ascent step (2.38) of update ``k``, plain or Adam: ``(η, adam_m, adam_v)`` after it."""
+    if config.optimizer == "adam":
+        b1, b2 = config.adam_beta1, config.adam_beta2
+        adam_m = b1 * adam_m + (1 - b1) * grad
+        adam_v = b2 * adam_v + (1 - b2) * grad * grad
+        m_hat = adam_m / (1 - b1 ** (k + 1))
+        v_hat = adam_v / (1 - b2 ** (k + 1))
+        eta = eta + alpha * m_hat / (np.sqrt(v_hat) + config.adam_eps)
+    else:
+        eta = eta + alpha * grad
+    if not np.all(np.isfinite(eta)):
+        raise NonFiniteError(
+            f"update {k}: the policy parameters became non-finite; lower learning_rate"
+        )
+    return eta, adam_m, adam_v
+
+
+def _update(
+    rollout: BatchRollout,
+    policy: LinearGaussianPolicy,
+    x0: FloatArray,
+    rng: np.random.Generator,
+    reward_fn: RewardFn | None,
+    config: ReinforceConfig,
+    k: int,
+    eta: FloatArray,
+    adam_m: FloatArray,
+    adam_v: FloatArray,
+) -> _Step:
+    """Update ``k``: roll out trajectories from ``x0``, estimate the gradient, take one step."""
+    batch = _rollout(
+        rollout, policy, x0, config.horizon, rng, reward_fn, deterministic=False, what=f"update {k}"
+    )
+    used = int(batch.valid.sum())
+    grad, norm = _clipped_gradient(policy, batch, config, eta, k)
+    alpha = config.step_size(k)
+    eta, adam_m, adam_v = _ascent(eta, grad, adam_m, adam_v, alpha, config, k)
+    policy = policy.with_params(eta)
+    train_return = float(np.mean(discounted_returns(batch.rewards, config.gamma, mask=batch.valid)))
+    return _Step(policy, eta, adam_m, adam_v, used, norm, alpha, train_return)
+
+
+@dataclass(frozen=True, eq=False)
+class _RunLog:
+    """What a :func:`reinforce` run records (the lists grow as it goes)."""
+
+    samples: list[int]
+    """Samples used at each evaluation point."""
+    updates: list[int]
+    """Updates done at each evaluation point."""
+    params: list[FloatArray]
+    """Policy parameters at each evaluation point."""
+    returns: list[float]
+    """Evaluation return at each evaluation point."""
+    train_returns: list[float]
+    """Mean training return of each update's batch."""
+    grad_norms: list[float]
+    """Norm of each update's gradient estimate before clipping."""
+
+    def add_point(self, samples: int, k: int, eta: FloatArray, value: float) -> None:
+        """Append an evaluation point."""
+        self.samples.append(samples)
+        self.updates.append(k)
+        self.params.append(eta.copy())
+        self.returns.append(value)
+
+    def curve(self) -> LearningCurve:
+        """The learning curve of the evaluation points."""
+        return LearningCurve(
+            np.asarray(self.samples),
+            np.asarray(self.updates),
+            np.vstack(self.params),
+            np.asarray(self.returns),
+        )
+
+
+def _log_point(logger: Any, log: _RunLog, step: _Step, k: int, samples: int) -> None:
+    """Record the last evaluation point and update in an SB3 logger and dump it."""
+    logger.record("eval/return", log.returns[-1])
+    logger.record("train/return", log.train_returns[-1])
+    logger.record("train/grad_norm", step.norm)
+    logger.record("train/learning_rate", step.alpha)
+    logger.record("train/updates", k)
+    logger.dump(step=samples)
+
+
+def _progress_bar(total: int) -> Any:
+    """A tqdm progress bar over ``total`` samples."""
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc="REINFORCE", unit="sample")
+
+
 def reinforce(
     env: BatchRollout | gym.Env[Any, Any] | gym.vector.VectorEnv[Any, Any, Any],
     policy: LinearGaussianPolicy,
@@ -696,60 +923,18 @@ def reinforce(
     initial = _InitialStates(
         rollout, fixed, config.fixed_init_states, np.random.default_rng(init_ss)
     )
-
-    eval_rng = np.random.default_rng(eval_ss)
-    if eval_states is not None:
-        if isinstance(rollout, GymnasiumRollout):
-            raise ConfigError("eval_states cannot be set in a Gymnasium env; use n_eval_states")
-        evaluation = _InitialStates(
-            rollout, _state_rows("eval_states", eval_states, d), None, eval_rng
-        )
-        n_eval = evaluation.states.shape[0] if evaluation.states is not None else 0
-    else:
-        evaluation = _InitialStates(rollout, None, config.n_eval_states, eval_rng)
-        n_eval = config.n_eval_states
-    eval_noise_seed = int(np.random.default_rng(noise_ss).integers(0, _SEED_MAX))
-    eval_horizon = config.eval_horizon or config.horizon
-    eval_gamma = config.gamma if config.eval_gamma is None else config.eval_gamma
-
-    def evaluate(pol: LinearGaussianPolicy, k: int) -> float:
-        x0 = evaluation.draw(n_eval, eval_rng)
-        batch = _rollout(
-            rollout,
-            pol,
-            x0,
-            eval_horizon,
-            np.random.default_rng(eval_noise_seed),
-            eval_reward_fn,
-            deterministic=True,
-            what=f"evaluation after update {k}",
-        )
-        value = float(np.mean(discounted_returns(batch.rewards, eval_gamma, mask=batch.valid)))
-        if not np.isfinite(value):
-            raise NonFiniteError(f"evaluation after update {k}: the return is {value}")
-        return value
+    evaluate = _make_evaluator(rollout, config, d, eval_states, eval_reward_fn, eval_ss, noise_ss)
 
     H, n_per = config.horizon, config.trajectories_per_update
     eta = policy.params.copy()
     adam_m = np.zeros_like(eta)
     adam_v = np.zeros_like(eta)
     samples = 0
-    curve_samples, curve_updates, curve_params, curve_returns = (
-        [0],
-        [0],
-        [eta.copy()],
-        [evaluate(policy, 0)],
-    )
+    log = _RunLog([0], [0], [eta.copy()], [evaluate(policy, 0)], [], [])
     if logger is not None:
-        logger.record("eval/return", curve_returns[0])
+        logger.record("eval/return", log.returns[0])
         logger.dump(step=0)
-    train_returns: list[float] = []
-    grad_norms: list[float] = []
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=config.sample_budget, desc="REINFORCE", unit="sample")
+    bar = _progress_bar(config.sample_budget) if progress else None
     k = 0
     try:
         while True:
@@ -757,71 +942,27 @@ def reinforce(
             if n < 1:
                 break
             x0 = initial.draw(n, rng)
-            batch = _rollout(
-                rollout, policy, x0, H, rng, reward_fn, deterministic=False, what=f"update {k}"
-            )
-            used = int(batch.valid.sum())
-            samples += used
-            grad = policy_gradient(
-                _scores(policy, batch),
-                batch.rewards,
-                config.gamma,
-                valid=batch.valid,
-                baseline=config.baseline,
-                estimator=config.estimator,
-            )
-            norm = float(np.linalg.norm(grad))
-            if not np.isfinite(norm):
-                raise NonFiniteError(
-                    f"update {k}: the gradient estimate is not finite (η = {eta.tolist()}); "
-                    "lower learning_rate or set max_grad_norm"
-                )
-            if config.max_grad_norm is not None and norm > config.max_grad_norm:
-                grad = grad * (config.max_grad_norm / norm)
-            alpha = config.step_size(k)
-            if config.optimizer == "adam":
-                b1, b2 = config.adam_beta1, config.adam_beta2
-                adam_m = b1 * adam_m + (1 - b1) * grad
-                adam_v = b2 * adam_v + (1 - b2) * grad * grad
-                m_hat = adam_m / (1 - b1 ** (k + 1))
-                v_hat = adam_v / (1 - b2 ** (k + 1))
-                eta = eta + alpha * m_hat / (np.sqrt(v_hat) + config.adam_eps)
-            else:
-                eta = eta + alpha * grad
-            if not np.all(np.isfinite(eta)):
-                raise NonFiniteError(
-                    f"update {k}: the policy parameters became non-finite; lower learning_rate"
-                )
-            policy = policy.with_params(eta)
-            train_returns.append(
-                float(np.mean(discounted_returns(batch.rewards, config.gamma, mask=batch.valid)))
-            )
-            grad_norms.append(norm)
+            step = _update(rollout, policy, x0, rng, reward_fn, config, k, eta, adam_m, adam_v)
+            policy, eta, adam_m, adam_v = step.policy, step.eta, step.adam_m, step.adam_v
+            samples += step.used
+            log.train_returns.append(step.train_return)
+            log.grad_norms.append(step.norm)
             k += 1
             last = min(n_per, (config.sample_budget - samples) // H) < 1
             if k % config.eval_every == 0 or last:
-                curve_samples.append(samples)
-                curve_updates.append(k)
-                curve_params.append(eta.copy())
-                curve_returns.append(evaluate(policy, k))
+                log.add_point(samples, k, eta, evaluate(policy, k))
                 if logger is not None:
-                    logger.record("eval/return", curve_returns[-1])
-                    logger.record("train/return", train_returns[-1])
-                    logger.record("train/grad_norm", norm)
-                    logger.record("train/learning_rate", alpha)
-                    logger.record("train/updates", k)
-                    logger.dump(step=samples)
+                    _log_point(logger, log, step, k, samples)
             if bar is not None:
-                bar.update(used)
+                bar.update(step.used)
     finally:
         if bar is not None:
             bar.close()
-    curve = LearningCurve(
-        np.asarray(curve_samples),
-        np.asarray(curve_updates),
-        np.vstack(curve_params),
-        np.asarray(curve_returns),
-    )
     return ReinforceResult(
-        curve, policy, config, samples, np.asarray(train_returns), np.asarray(grad_norms)
+        log.curve(),
+        policy,
+        config,
+        samples,
+        np.asarray(log.train_returns),
+        np.asarray(log.grad_norms),
     )
