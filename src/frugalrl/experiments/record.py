@@ -347,6 +347,10 @@ def render_markdown(records: Mapping[str, RecordEntry]) -> str:
         "Wall times come from the run's own manifest (summed over its sessions) unless marked "
         "*typed*: those were typed by hand with `--wall-seconds` before issue 20 removed it.",
         "",
+        "A run is deterministic on one machine. Numbers of models trained adversarially (the "
+        "GAAN, the mappings) also depend on the machine's float kernels: a re-run elsewhere gives "
+        "the same verdicts with other digits (measured in docs/transfer.md, tl-prediction).",
+        "",
         "| experiment | thesis | status | verdict | preset | seeds | wall time |",
         "|---|---|---|---|---|---|---|",
     ]
