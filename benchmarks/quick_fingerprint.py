@@ -74,7 +74,9 @@ def _csv_without_times(path: Path) -> str:
         for i in timed:
             if i < len(row):
                 row[i] = "<time>"
-    return "\n".join(",".join(r) for r in rows) + "\n"
+    buffer = io.StringIO()
+    csv.writer(buffer, lineterminator="\n").writerows(rows)
+    return buffer.getvalue()
 
 
 def rendered_text(out: Path) -> str:

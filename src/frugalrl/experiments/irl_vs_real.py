@@ -363,8 +363,10 @@ def _early_text(env: Mapping[str, Any], k: str) -> str:
     return f"{m:.3f}" + (f" ({seed_ci_label(n)} {lo:.3f} to {hi:.3f})" if np.isfinite(lo) else "")
 
 
-def render(config: IRLvsRealConfig, summary: IRLvsRealSummary, verdict: Verdict) -> Outcome:
-    """Fig 3.2's two figures, the curve and run tables, key numbers and the measured prose."""
+def _figures_and_tables(
+    config: IRLvsRealConfig, summary: IRLvsRealSummary
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Fig 3.2's two figures (learned gain, return) and the curve and run tables."""
     eta_panels, ret_panels, eta_lines = [], [], []
     tables: dict[str, Any] = {}
     for env in ENVS:
@@ -391,17 +393,42 @@ def render(config: IRLvsRealConfig, summary: IRLvsRealSummary, verdict: Verdict)
         ("env", "reward", "run", "gamma", "final_eta", "samples_to_tolerance_of_env_optimum"),
         list(summary.run_rows),
     )
+    return {"parameter": fig_eta, "return": fig_ret}, tables
 
+
+def _key_numbers(summary: IRLvsRealSummary, checks: Mapping[str, bool]) -> dict[str, Any]:
+    """The headline figures of the summary and the report."""
+    same, pert = summary.envs["same"], summary.envs["perturbed"]
+    return {
+        "same env: both recover the optimum": checks["both_recover"],
+        "same env: IRL needs fewer samples": checks["irl_fewer_samples"],
+        "perturbed: real recovers its optimum": checks["real_correct"],
+        "IRL solves flagged by validation": same["irl"]["flagged_solves"]
+        + pert["irl"]["flagged_solves"],
+        "same env: BC (0 samples) within tolerance": (
+            f"{same['bc']['within_tolerance']}/{same['bc']['n_runs']}"
+        ),
+        "perturbed: BC (0 samples) within tolerance": (
+            f"{pert['bc']['within_tolerance']}/{pert['bc']['n_runs']}"
+        ),
+        "perturbed: IRL better at early samples": checks["irl_early"],
+        "perturbed: real overtakes at": fmt_samples(pert["return_crossover"]["samples"])
+        if checks["real_overtakes"]
+        else pert["return_crossover"]["kind"],
+    }
+
+
+def _measured(config: IRLvsRealConfig, summary: IRLvsRealSummary, verdict: Verdict) -> str:
+    """:data:`_MEASURED` filled with the summary's numbers and the verdict's checks."""
     same, pert = summary.envs["same"], summary.envs["perturbed"]
     checks = verdict.checks
     g_stars = same["irl"]["gamma_star"] + pert["irl"]["gamma_star"]
-    n_flagged = same["irl"]["flagged_solves"] + pert["irl"]["flagged_solves"]
     tol = f"{config.tolerance:.0%}"
-    measured = _MEASURED.format(
+    return _MEASURED.format(
         gamma_median=f"{np.median(g_stars):.2f}",
         gamma_min=f"{min(g_stars):.2f}",
         gamma_max=f"{max(g_stars):.2f}",
-        n_flagged=n_flagged,
+        n_flagged=same["irl"]["flagged_solves"] + pert["irl"]["flagged_solves"],
         n_solves=len(g_stars),
         same_opt=f"{same['optimal_eta']:.3f}",
         same_irl=ci_text(same["irl"]["final_eta"], digits=3),
@@ -426,28 +453,17 @@ def render(config: IRLvsRealConfig, summary: IRLvsRealSummary, verdict: Verdict)
         bc_pert=pert["bc"]["within_tolerance"],
         bc_pert_runs=pert["bc"]["n_runs"],
     )
-    overtakes = checks["real_overtakes"]
+
+
+def render(config: IRLvsRealConfig, summary: IRLvsRealSummary, verdict: Verdict) -> Outcome:
+    """Fig 3.2's two figures, the curve and run tables, key numbers and the measured prose."""
+    figures, tables = _figures_and_tables(config, summary)
     return Outcome(
         results={"expert_eta": summary.expert_eta, "envs": dict(summary.envs)},
-        measured=measured,
-        figures={"parameter": fig_eta, "return": fig_ret},
+        measured=_measured(config, summary, verdict),
+        figures=figures,
         tables=tables,
-        key_numbers={
-            "same env: both recover the optimum": checks["both_recover"],
-            "same env: IRL needs fewer samples": checks["irl_fewer_samples"],
-            "perturbed: real recovers its optimum": checks["real_correct"],
-            "IRL solves flagged by validation": n_flagged,
-            "same env: BC (0 samples) within tolerance": (
-                f"{same['bc']['within_tolerance']}/{same['bc']['n_runs']}"
-            ),
-            "perturbed: BC (0 samples) within tolerance": (
-                f"{pert['bc']['within_tolerance']}/{pert['bc']['n_runs']}"
-            ),
-            "perturbed: IRL better at early samples": checks["irl_early"],
-            "perturbed: real overtakes at": fmt_samples(pert["return_crossover"]["samples"])
-            if overtakes
-            else pert["return_crossover"]["kind"],
-        },
+        key_numbers=_key_numbers(summary, verdict.checks),
         reproduced=verdict.reproduced,
         notes=_NOTES.format(tol=f"{config.tolerance:g}"),
     )
