@@ -36,6 +36,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from frugalrl.config import apply_overrides, validate
 from frugalrl.control import MPCPolicy, PlannerConfig, run_episodes, summarize_episodes
 from frugalrl.control.online import control_with_refits
 from frugalrl.data.cache import exploration_triplets
@@ -149,6 +150,13 @@ def main() -> None:
         "--eval-every", type=int, default=2500, help="mc-sac: transitions per evaluation"
     )
     p.add_argument("--tuned", action="store_true", help="pendulum-sac: RL Zoo's learning rate 1e-3")
+    p.add_argument(
+        "--plan",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="pendulum: a PlannerConfig field (repeatable), e.g. --plan samples=600",
+    )
     p.add_argument("--out", default=None)
     a = p.parse_args()
     torch.set_num_threads(1)
@@ -197,12 +205,16 @@ def main() -> None:
                 )
     elif a.what == "pendulum":
         pend = "Pendulum-v1"
-        cfg = PlannerConfig(horizon=30)
+        fields = dict(kv.split("=", 1) for kv in a.plan)
+        cfg = validate(
+            PlannerConfig, apply_overrides(PlannerConfig, {"horizon": 30}, fields), where="--plan "
+        )
         for kind in (a.kinds or "mlp_delta_small").split(","):
             for L in [int(x) for x in (a.sizes or "2000").split(",")]:
                 for seed in range(a.first_seed, a.first_seed + a.seeds):
                     rows = exploration_triplets(pend, L, seed, use_cache=False)
-                    _emit(a.out, _static(pend, rows, kind, "none", cfg, seed, a.episodes or 10))
+                    line = _static(pend, rows, kind, "none", cfg, seed, a.episodes or 10)
+                    _emit(a.out, {**line, **({"planner": fields} if fields else {})})
     elif a.what == "mc-sac":
         for seed in range(a.first_seed, a.first_seed + a.seeds):
             _emit(a.out, _mc_sac(seed, a.steps, a.eval_every, a.episodes or 20))

@@ -59,12 +59,20 @@ def make_env(pole_mass: float = 1.0, gravity: float = 1.0) -> gym.Env[Any, Any]:
     return env
 
 
-def box_rows(env: gym.Env[Any, Any], n: int, rng: np.random.Generator) -> Triplets:
-    """``n`` rows from states uniform over :data:`BOX` × uniform forces, one simulator step each
-    (a loop over rows: the MuJoCo state is set per row)."""
+def box_rows(
+    env: gym.Env[Any, Any],
+    n: int,
+    rng: np.random.Generator,
+    low: np.ndarray | None = None,
+    high: np.ndarray | None = None,
+) -> Triplets:
+    """``n`` rows from states uniform over :data:`BOX` (or ``[low, high]``) × uniform forces, one
+    simulator step each (a loop over rows: the MuJoCo state is set per row)."""
     inner: Any = env.unwrapped
     env.reset(seed=int(rng.integers(2**31 - 1)))
-    obs = rng.uniform(BOX[:, 0], BOX[:, 1], size=(n, 4))
+    low = BOX[:, 0] if low is None else low
+    high = BOX[:, 1] if high is None else high
+    obs = rng.uniform(low, high, size=(n, 4))
     acts = rng.uniform(-3.0, 3.0, size=(n, 1))
     nxt = np.empty_like(obs)
     for i in range(n):

@@ -26,11 +26,12 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from frugalrl.data import save_npz
+from frugalrl.data import Triplets, save_npz
 from frugalrl.data.collect import collect
 from frugalrl.experiments.transfer_physics_shift import uniform_box_rows
 from frugalrl.models import load_predictor
@@ -39,11 +40,7 @@ from frugalrl.models import load_predictor
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--g", type=float, default=14.0)
-    p.add_argument("--L", type=int, default=200)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--source-rows", type=int, default=10_000)
-    p.add_argument("--work", default="/tmp/frugalrl-user-path")
-    p.add_argument("--method", action="append", default=None)
+    add_common_arguments(p, L=200, work="/tmp/frugalrl-user-path")
     a = p.parse_args()
     work = Path(a.work) / f"g{a.g:g}-L{a.L}-seed{a.seed}"
     work.mkdir(parents=True, exist_ok=True)
@@ -64,6 +61,51 @@ def main() -> None:
         target,
         metadata={"env_id": "Pendulum-v1", "env_kwargs": {"g": a.g}},
     )
+    report, wall, cpu = run_transfer_cli(work, a.seed, a.method)
+    head = run_summary(f"Pendulum-v1 g={a.g:g}", a, report, wall, cpu)
+    print(json.dumps(head), flush=True)
+    test_env = gym.make("Pendulum-v1", g=a.g)
+    test = uniform_box_rows(test_env, 20_000, np.random.default_rng(10_000 + a.seed))
+    for row in candidate_rows(work / "out", report, test):
+        print(json.dumps({"target": head["target"], "L": a.L, "seed": a.seed, **row}), flush=True)
+
+
+def add_common_arguments(p: argparse.ArgumentParser, *, L: int, work: str) -> None:
+    """The arguments every user-path benchmark takes: --L, --seed, --source-rows, --work,
+    --method."""
+    p.add_argument("--L", type=int, default=L)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--source-rows", type=int, default=10_000)
+    p.add_argument("--work", default=work)
+    p.add_argument("--method", action="append", default=None)
+
+
+def run_summary(
+    target: str, a: argparse.Namespace, report: dict[str, Any], wall: float, cpu: float
+) -> dict[str, Any]:
+    """The run's JSON line: the target, sizes, methods, wall/CPU seconds, the recommendation."""
+    return {
+        "target": target,
+        "L": a.L,
+        "target_rows": report["target"]["rows"],
+        "seed": a.seed,
+        "source_rows": a.source_rows,
+        "methods": report["methods"],
+        "wall_seconds": round(wall, 1),
+        "cpu_seconds": round(cpu, 1),
+        "recommended": report["recommended_model"],
+        "best_target_only": report["best_target_only"],
+        "best_transfer": report["best_transfer"],
+        "warnings": report["warnings"],
+    }
+
+
+def run_transfer_cli(
+    work: Path, seed: int, methods: list[str] | None
+) -> tuple[dict[str, Any], float, float]:
+    """``frugalrl transfer --source work/source.npz --target work/target.npz --out work/out`` at
+    its defaults (one thread; ``--method`` for each of ``methods``); returns its results.json,
+    wall seconds and CPU seconds."""
     out = work / "out"
     cmd = [
         str(Path(sys.executable).with_name("frugalrl")),
@@ -77,9 +119,9 @@ def main() -> None:
         "--force",
         "--no-progress",
         "--seed-list",
-        str(a.seed),
+        str(seed),
     ]
-    for m in a.method or []:
+    for m in methods or []:
         cmd += ["--method", m]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -89,41 +131,29 @@ def main() -> None:
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode != 0:
         sys.exit(f"frugalrl transfer failed ({done.returncode}): {done.stderr.strip()}")
-    report = json.loads((out / "results.json").read_text())
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    head = {
-        "target": f"Pendulum-v1 g={a.g:g}",
-        "L": a.L,
-        "target_rows": report["target"]["rows"],
-        "seed": a.seed,
-        "source_rows": a.source_rows,
-        "methods": report["methods"],
-        "wall_seconds": round(wall, 1),
-        "cpu_seconds": round(cpu, 1),
-        "recommended": report["recommended_model"],
-        "best_target_only": report["best_target_only"],
-        "best_transfer": report["best_transfer"],
-        "warnings": report["warnings"],
-    }
-    print(json.dumps(head), flush=True)
-    test_env = gym.make("Pendulum-v1", g=a.g)
-    test = uniform_box_rows(test_env, 20_000, np.random.default_rng(10_000 + a.seed))
+    return json.loads((out / "results.json").read_text()), wall, cpu
+
+
+def candidate_rows(out: Path, report: dict[str, Any], test: Triplets) -> list[dict[str, Any]]:
+    """One row per saved candidate bundle: its validation and held-out medians (normalized, from
+    results.json) and its median Euclidean one-step error on ``test`` (observation units)."""
+    rows = []
     for label, folder in report["outputs"]["candidates"].items():
         model = load_predictor(out / folder)
         pred = model.predict(test.obs, test.acts)
         box = float(np.median(np.linalg.norm(pred - test.next_obs, axis=1)))
-        row = {
-            "target": head["target"],
-            "L": a.L,
-            "seed": a.seed,
-            "model": label,
-            "method": report["candidate_methods"][label],
-            "recommended": label == report["recommended_model"],
-            "validation_median": round(report["validation_errors"][label]["median"], 5),
-            "held_out_median": round(report["errors"][label]["median"], 5),
-            "box_median_error": round(box, 4),
-        }
-        print(json.dumps(row), flush=True)
+        rows.append(
+            {
+                "model": label,
+                "method": report["candidate_methods"][label],
+                "recommended": label == report["recommended_model"],
+                "validation_median": round(report["validation_errors"][label]["median"], 5),
+                "held_out_median": round(report["errors"][label]["median"], 5),
+                "box_median_error": round(box, 4),
+            }
+        )
+    return rows
 
 
 if __name__ == "__main__":
