@@ -272,6 +272,54 @@ def run_control(
         FrugalError: any bad input (module docstring), before anything is written.
     """
     started = time.perf_counter()
+    seed, frac, cfg = _check_control_args(
+        model, data, config, overrides, episodes, seed, held_out_fraction, allow_large, refit
+    )
+    out_dir = Path(out)
+    check_out_dir(out_dir, force=force)
+    from frugalrl.envs.ids import check_env_id
+
+    env_id = check_env_id(env_id, allow_import=allow_import, what="--env")
+    task = task_for(env_id, shaping=shaping)
+    plan_seed = child_seeds(seed, 3)[2]
+    env = _check_env(env_id, task)
+    try:
+        # Load and check everything before writing anything.
+        prepared = _prepare_model(
+            model, data, env_id, task, cfg, seed, frac, plan_seed, allow_import=allow_import
+        )
+        can_terminate = task.terminates
+        with hold_out_folders([out_dir]):
+            if prepared.fitted is not None:
+                save_predictor(out_dir / "model", prepared.bundle)
+            bundle, batch, refits = _control_episodes(
+                env, task, cfg, prepared, env_id, episodes, seed, plan_seed, progress, refit
+            )
+            summary = _control_summary(batch, refits, can_terminate=can_terminate, seed=seed)
+            seconds = time.perf_counter() - started
+            report = _report(
+                env_id, task, cfg, bundle, summary, prepared.fitted, model, seed, seconds
+            )
+            _write_control_outputs(out_dir, report, batch, env_id, can_terminate)
+    finally:
+        env.close()
+    return report
+
+
+def _check_control_args(
+    model: PathLike | None,
+    data: PathLike | None,
+    config: PlannerConfig | None,
+    overrides: Mapping[str, Any] | None,
+    episodes: int,
+    seed: int,
+    held_out_fraction: float,
+    allow_large: bool,
+    refit: bool,
+) -> tuple[int, float, PlannerConfig]:
+    """Check the arguments of :func:`run_control` that need no env (in this order: ``refit``,
+    ``model`` / ``data``, ``episodes``, ``seed``, ``held_out_fraction``, the planner config);
+    returns the checked seed, held-out fraction and planner config."""
     if refit and data is None:
         raise ConfigError(f"{COMMAND} --refit needs --data (the rows to refit on)")
     if (model is None) == (data is None):
@@ -292,82 +340,128 @@ def run_control(
     cfg = config if config is not None else planner_config_from(overrides, allow_large=allow_large)
     if not isinstance(cfg, PlannerConfig):
         raise ParameterError(f"config must be a PlannerConfig, got {type(cfg).__name__}")
-    out_dir = Path(out)
-    check_out_dir(out_dir, force=force)
-    from frugalrl.envs.ids import check_env_id
+    return seed, frac, cfg
 
-    env_id = check_env_id(env_id, allow_import=allow_import, what="--env")
-    task = task_for(env_id, shaping=shaping)
-    plan_seed = child_seeds(seed, 3)[2]
-    env = _check_env(env_id, task)
-    try:
-        # Load and check everything before writing anything.
-        fitted: dict[str, Any] | None = None
-        if model is not None:
-            bundle = _load_model(model, env_id, task)
+
+@dataclasses.dataclass(frozen=True)
+class _PreparedModel:
+    """The model :func:`run_control` plans with, loaded or fitted and checked."""
+
+    bundle: TargetModel
+    """The model bundle (loaded with ``--model`` or fitted on ``--data``)."""
+    fitted: dict[str, Any] | None
+    """The report of the fit on ``--data`` (``None``: loaded with ``--model``)."""
+    all_rows: Any
+    """Every row of ``--data`` in env units (``None`` with ``--model``)."""
+    policy: MPCPolicy
+    """The MPC policy planning on ``bundle``."""
+
+
+def _prepare_model(
+    model: PathLike | None,
+    data: PathLike | None,
+    env_id: str,
+    task: TaskSpec,
+    cfg: PlannerConfig,
+    seed: int,
+    frac: float,
+    plan_seed: int,
+    *,
+    allow_import: bool,
+) -> _PreparedModel:
+    """Load the bundle ``model`` or fit one on ``data``, and build the MPC policy on it (on one
+    torch thread; it checks the dimensions and probes the model)."""
+    fitted: dict[str, Any] | None = None
+    all_rows: Any = None
+    if model is not None:
+        bundle = _load_model(model, env_id, task)
+    else:
+        assert data is not None
+        bundle, fitted, all_rows = _fit_on_data(
+            data,
+            env_id,
+            task,
+            seed=seed,
+            held_out_fraction=frac,
+            allow_import=allow_import,
+        )
+    with torch_threads(1):
+        policy = MPCPolicy(bundle, task, cfg, seed=plan_seed)  # checks dims, probes it
+    return _PreparedModel(bundle=bundle, fitted=fitted, all_rows=all_rows, policy=policy)
+
+
+def _control_episodes(
+    env: Any,
+    task: TaskSpec,
+    cfg: PlannerConfig,
+    prepared: _PreparedModel,
+    env_id: str,
+    episodes: int,
+    seed: int,
+    plan_seed: int,
+    progress: bool,
+    refit: bool,
+) -> tuple[TargetModel, EpisodeBatch, list[dict[str, Any]] | None]:
+    """Run the real episodes on one torch thread: with the prepared policy, or (``refit``)
+    refitting the model before every episode after the first. Returns the last model, the
+    episodes and the refit records (``None`` without ``refit``)."""
+    bundle = prepared.bundle
+    refits: list[dict[str, Any]] | None = None
+    with torch_threads(1):
+        if refit:
+            records, bundle, batch = control_with_refits(
+                env,
+                task,
+                prepared.all_rows,
+                spec=bundle.spec,
+                episodes=episodes,
+                config=cfg,
+                seed=plan_seed,
+                progress=progress,
+            )
+            refits = [dataclasses.asdict(r) for r in records]
         else:
-            assert data is not None
-            bundle, fitted, all_rows = _fit_on_data(
-                data,
-                env_id,
-                task,
+            batch = run_episodes(
+                prepared.policy,
+                env,
+                episodes,
                 seed=seed,
-                held_out_fraction=frac,
-                allow_import=allow_import,
+                progress=progress,
+                label=f"control {env_id}",
             )
-        with torch_threads(1):
-            policy = MPCPolicy(bundle, task, cfg, seed=plan_seed)  # checks dims, probes it
-        can_terminate = task.terminates
-        with hold_out_folders([out_dir]):
-            if fitted is not None:
-                save_predictor(out_dir / "model", bundle)
-            refits: list[dict[str, Any]] | None = None
-            with torch_threads(1):
-                if refit:
-                    records, bundle, batch = control_with_refits(
-                        env,
-                        task,
-                        all_rows,
-                        spec=bundle.spec,
-                        episodes=episodes,
-                        config=cfg,
-                        seed=plan_seed,
-                        progress=progress,
-                    )
-                    refits = [dataclasses.asdict(r) for r in records]
-                else:
-                    batch = run_episodes(
-                        policy,
-                        env,
-                        episodes,
-                        seed=seed,
-                        progress=progress,
-                        label=f"control {env_id}",
-                    )
-            summary = summarize_episodes(batch, can_terminate=can_terminate, seed=seed)
-            if refits is not None:
-                summary["refits"] = refits
-                summary["real_transitions_total"] = refits[-1]["model_rows"] + refits[-1]["steps"]
-            report = _report(
-                env_id,
-                task,
-                cfg,
-                bundle,
-                summary,
-                fitted,
-                model,
-                seed,
-                time.perf_counter() - started,
-            )
-            # Everything is rendered before the first of the three files is written.
-            figure = _figure_png(batch, env_id, can_terminate)
-            text = _summary_md(report)
-            atomic_write_json(out_dir / "results.json", report)
-            atomic_write_text(out_dir / "summary.md", text)
-            atomic_write_bytes(out_dir / "trajectories.png", figure)
-    finally:
-        env.close()
-    return report
+    return bundle, batch, refits
+
+
+def _control_summary(
+    batch: EpisodeBatch,
+    refits: list[dict[str, Any]] | None,
+    *,
+    can_terminate: bool,
+    seed: int,
+) -> dict[str, Any]:
+    """The episodes' summary, with the refit records and the real transitions in total when
+    the model was refitted."""
+    summary = summarize_episodes(batch, can_terminate=can_terminate, seed=seed)
+    if refits is not None:
+        summary["refits"] = refits
+        summary["real_transitions_total"] = refits[-1]["model_rows"] + refits[-1]["steps"]
+    return summary
+
+
+def _write_control_outputs(
+    out_dir: Path,
+    report: Mapping[str, Any],
+    batch: EpisodeBatch,
+    env_id: str,
+    can_terminate: bool,
+) -> None:
+    """Write ``results.json``, ``summary.md`` and ``trajectories.png`` into ``out_dir``."""
+    # Everything is rendered before the first of the three files is written.
+    figure = _figure_png(batch, env_id, can_terminate)
+    text = _summary_md(report)
+    atomic_write_json(out_dir / "results.json", report)
+    atomic_write_text(out_dir / "summary.md", text)
+    atomic_write_bytes(out_dir / "trajectories.png", figure)
 
 
 def _report(

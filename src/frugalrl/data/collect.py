@@ -177,6 +177,137 @@ def _make_actor(
     )
 
 
+@dataclass(frozen=True)
+class _Budget:
+    """The checked step/episode budget of one :func:`collect` call."""
+
+    n_steps: int | None
+    """Total steps to collect (``None``: count episodes instead)."""
+    n_episodes: int | None
+    """Complete episodes to collect (``None``: count steps instead)."""
+    max_episode_steps: int | None
+    """Cut every episode after this many steps (``None``: no cut of our own)."""
+
+
+@dataclass(frozen=True)
+class _Rollout:
+    """How :func:`collect` turns observations into stored rows and env actions."""
+
+    obs_codec: _Codec
+    """Codec of the observation space."""
+    act_codec: _Codec
+    """Codec of the action space."""
+    noise_std: FloatArray
+    """Std of the Gaussian action noise, one value per action column."""
+    noisy: bool
+    """Whether any ``noise_std`` entry is positive (noise is drawn only then)."""
+    low: FloatArray | None
+    """Lower Box action bounds, flattened (``None``: not a Box action space)."""
+    high: FloatArray | None
+    """Upper Box action bounds, flattened (``None``: not a Box action space)."""
+    actor: Callable[[Any], FloatArray]
+    """Raw observation → stored action row, before noise."""
+
+
+def _check_budget(
+    env: Any,
+    rng: Any,
+    n_steps: int | None,
+    n_episodes: int | None,
+    max_episode_steps: int | None,
+) -> _Budget:
+    """Check ``env``, ``rng`` and the budget arguments of :func:`collect`, in that order."""
+    if not isinstance(env, gym.Env):
+        raise ParameterError(f"env must be a gymnasium.Env, got {type(env).__name__}")
+    if not isinstance(rng, np.random.Generator):
+        raise ParameterError(
+            f"rng must be a numpy.random.Generator (np.random.default_rng(seed)), "
+            f"got {type(rng).__name__}"
+        )
+    n_steps = _check_count("n_steps", n_steps)
+    n_episodes = _check_count("n_episodes", n_episodes)
+    max_episode_steps = _check_count("max_episode_steps", max_episode_steps)
+    if (n_steps is None) == (n_episodes is None):
+        raise ParameterError("give exactly one of n_steps and n_episodes")
+    return _Budget(n_steps, n_episodes, max_episode_steps)
+
+
+def _make_rollout(
+    env: gym.Env[Any, Any], policy: Policy, rng: np.random.Generator, action_noise_std: ArrayLike
+) -> _Rollout:
+    """The codecs, checked noise, action bounds and actor of one :func:`collect` call."""
+    obs_codec = _Codec.of(env.observation_space, "observation")
+    act_codec = _Codec.of(env.action_space, "action")
+    noise_std = _noise_std(action_noise_std, act_codec)
+    noisy = bool(np.any(noise_std > 0))
+    box = act_codec.space if isinstance(act_codec.space, spaces.Box) else None
+    low = None if box is None else box.low.reshape(-1).astype(np.float64)
+    high = None if box is None else box.high.reshape(-1).astype(np.float64)
+    actor = _make_actor(policy, act_codec, rng)
+    return _Rollout(obs_codec, act_codec, noise_std, noisy, low, high, actor)
+
+
+def _choose_action(
+    roll: _Rollout, raw_obs: Any, rng: np.random.Generator
+) -> tuple[Any, FloatArray]:
+    """The action for ``raw_obs``: the value passed to the env and its stored row (noise added
+    from ``rng``, then clipped to Box bounds, then cast to the space)."""
+    act = roll.actor(raw_obs)
+    if roll.noisy:
+        act = act + roll.noise_std * rng.standard_normal(roll.act_codec.dim)
+    if roll.low is not None and roll.high is not None:
+        act = np.clip(act, roll.low, roll.high)
+    env_act = roll.act_codec.to_env(act)
+    return env_act, roll.act_codec.to_row(env_act)  # store exactly what the env received
+
+
+def _run_episode(
+    env: gym.Env[Any, Any],
+    roll: _Rollout,
+    budget: _Budget,
+    rng: np.random.Generator,
+    steps_done: int,
+    bar: Any,
+) -> tuple[Transitions, int]:
+    """Reset ``env`` (seed drawn from ``rng``) and roll out one episode until it terminates,
+    truncates or is cut; returns it and the updated total of steps done."""
+    n_steps, max_episode_steps = budget.n_steps, budget.max_episode_steps
+    raw_obs, _ = env.reset(seed=int(rng.integers(_SEED_HIGH)))
+    obs_rows: list[FloatArray] = []
+    act_rows: list[FloatArray] = []
+    next_rows: list[FloatArray] = []
+    rews: list[float] = []
+    terms: list[bool] = []
+    truncs: list[bool] = []
+    while True:
+        env_act, act = _choose_action(roll, raw_obs, rng)
+        raw_next, reward, terminated, truncated, _ = env.step(env_act)
+        steps_done += 1
+        cut = (max_episode_steps is not None and len(rews) + 1 >= max_episode_steps) or (
+            n_steps is not None and steps_done >= n_steps
+        )
+        obs_rows.append(roll.obs_codec.to_row(raw_obs))
+        act_rows.append(act)
+        next_rows.append(roll.obs_codec.to_row(raw_next))
+        rews.append(float(reward))
+        terms.append(bool(terminated))
+        truncs.append(bool(truncated) or (cut and not terminated))
+        if n_steps is not None:
+            bar.update(1)
+        if terms[-1] or truncs[-1]:
+            break
+        raw_obs = raw_next
+    episode = Transitions(
+        np.array(obs_rows),
+        np.array(act_rows),
+        np.array(rews),
+        np.array(next_rows),
+        np.array(terms),
+        np.array(truncs),
+    )
+    return episode, steps_done
+
+
 def collect(
     env: gym.Env[Any, Any],
     policy: Policy = None,
@@ -214,27 +345,9 @@ def collect(
         The episodes in collection order; ``terminated``/``truncated`` are as the env reported,
         plus ``truncated`` where this function cut an episode that had not terminated.
     """
-    if not isinstance(env, gym.Env):
-        raise ParameterError(f"env must be a gymnasium.Env, got {type(env).__name__}")
-    if not isinstance(rng, np.random.Generator):
-        raise ParameterError(
-            f"rng must be a numpy.random.Generator (np.random.default_rng(seed)), "
-            f"got {type(rng).__name__}"
-        )
-    n_steps = _check_count("n_steps", n_steps)
-    n_episodes = _check_count("n_episodes", n_episodes)
-    max_episode_steps = _check_count("max_episode_steps", max_episode_steps)
-    if (n_steps is None) == (n_episodes is None):
-        raise ParameterError("give exactly one of n_steps and n_episodes")
-    obs_codec = _Codec.of(env.observation_space, "observation")
-    act_codec = _Codec.of(env.action_space, "action")
-    noise_std = _noise_std(action_noise_std, act_codec)
-    noisy = bool(np.any(noise_std > 0))
-    box = act_codec.space if isinstance(act_codec.space, spaces.Box) else None
-    low = None if box is None else box.low.reshape(-1).astype(np.float64)
-    high = None if box is None else box.high.reshape(-1).astype(np.float64)
-    actor = _make_actor(policy, act_codec, rng)
-
+    budget = _check_budget(env, rng, n_steps, n_episodes, max_episode_steps)
+    roll = _make_rollout(env, policy, rng, action_noise_std)
+    n_steps, n_episodes = budget.n_steps, budget.n_episodes
     total = n_steps if n_steps is not None else n_episodes
     episodes: list[Transitions] = []
     steps_done = 0
@@ -244,47 +357,8 @@ def collect(
         while (n_steps is None or steps_done < n_steps) and (
             n_episodes is None or len(episodes) < n_episodes
         ):
-            raw_obs, _ = env.reset(seed=int(rng.integers(_SEED_HIGH)))
-            obs_rows: list[FloatArray] = []
-            act_rows: list[FloatArray] = []
-            next_rows: list[FloatArray] = []
-            rews: list[float] = []
-            terms: list[bool] = []
-            truncs: list[bool] = []
-            while True:
-                act = actor(raw_obs)
-                if noisy:
-                    act = act + noise_std * rng.standard_normal(act_codec.dim)
-                if low is not None and high is not None:
-                    act = np.clip(act, low, high)
-                env_act = act_codec.to_env(act)
-                act = act_codec.to_row(env_act)  # store exactly what the env received
-                raw_next, reward, terminated, truncated, _ = env.step(env_act)
-                steps_done += 1
-                cut = (max_episode_steps is not None and len(rews) + 1 >= max_episode_steps) or (
-                    n_steps is not None and steps_done >= n_steps
-                )
-                obs_rows.append(obs_codec.to_row(raw_obs))
-                act_rows.append(act)
-                next_rows.append(obs_codec.to_row(raw_next))
-                rews.append(float(reward))
-                terms.append(bool(terminated))
-                truncs.append(bool(truncated) or (cut and not terminated))
-                if n_steps is not None:
-                    bar.update(1)
-                if terms[-1] or truncs[-1]:
-                    break
-                raw_obs = raw_next
-            episodes.append(
-                Transitions(
-                    np.array(obs_rows),
-                    np.array(act_rows),
-                    np.array(rews),
-                    np.array(next_rows),
-                    np.array(terms),
-                    np.array(truncs),
-                )
-            )
+            episode, steps_done = _run_episode(env, roll, budget, rng, steps_done, bar)
+            episodes.append(episode)
             if n_episodes is not None:
                 bar.update(1)
     return Trajectories(tuple(episodes))

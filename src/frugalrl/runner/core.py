@@ -21,7 +21,7 @@ import os
 import platform
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from multiprocessing import get_context
@@ -204,6 +204,78 @@ def run_experiment(
     """
     start = time.perf_counter()
     exp = get_experiment(name)
+    plan = _check_run_args(
+        exp,
+        name,
+        config,
+        seeds,
+        backend=backend,
+        workers=workers,
+        threads_per_worker=threads_per_worker,
+        preset=preset,
+        resume=resume,
+        ray_address=ray_address,
+        progress=progress,
+    )
+    units = exp.units(config, plan.seeds)
+    _check_units(units)
+    cfg_dict = config_to_dict(config)
+    store = RunStore(out_dir)
+    manifest = _new_manifest(exp, name, config, cfg_dict, plan)
+    previous = store.open(manifest, resume=resume, force=force)
+    sessions = _past_sessions(previous, store.root)
+    outcome, n_computed = _run_guarded(
+        exp, config, cfg_dict, units, store, manifest, plan, start=start, sessions=sessions
+    )
+    return RunSummary(
+        out_dir=Path(out_dir),
+        outcome=outcome,
+        n_units=len(units),
+        n_computed=n_computed,
+        seconds=time.perf_counter() - start,
+        preset=plan.preset,
+        verdict=verdict_label(outcome.reproduced, plan.preset),
+    )
+
+
+@dataclass(frozen=True)
+class _RunPlan:
+    """The checked arguments of :func:`run_experiment`."""
+
+    seeds: list[int]
+    """The run seeds (at least one)."""
+    workers: int
+    """Processes (local) or CPUs for a local Ray (at least one)."""
+    preset: Preset
+    """The preset recorded for the run (given or detected)."""
+    backend: Backend
+    """Where the units run."""
+    threads_per_worker: int
+    """Torch/OpenMP threads in each worker (at least one)."""
+    resume: bool
+    """Skip units already stored in the output folder."""
+    ray_address: str | None
+    """Address of an existing Ray cluster (``None``: a local Ray)."""
+    progress: bool
+    """Show a progress bar."""
+
+
+def _check_run_args(
+    exp: Experiment,
+    name: str,
+    config: Any,
+    seeds: Sequence[int] | None,
+    *,
+    backend: Backend,
+    workers: int | None,
+    threads_per_worker: int,
+    preset: Preset | None,
+    resume: bool,
+    ray_address: str | None,
+    progress: bool,
+) -> _RunPlan:
+    """Check the arguments of :func:`run_experiment` (in this order: config type, seeds,
+    backend, workers, threads, preset), filling in the default seeds, workers and preset."""
     if not isinstance(config, exp.config_cls):
         raise ConfigError(f"{name} takes a {exp.config_cls.__name__}, got {type(config).__name__}")
     seeds = list(range(exp.default_seeds)) if seeds is None else [int(s) for s in seeds]
@@ -220,22 +292,32 @@ def run_experiment(
         preset = _detect_preset(exp, config, len(seeds))
     if preset not in PRESETS:
         raise ConfigError(f"unknown preset {preset!r}; use one of {', '.join(PRESETS)}")
-    units = exp.units(config, seeds)
-    _check_units(units)
-    cfg_dict = config_to_dict(config)
-    store = RunStore(out_dir)
-    manifest = {
-        "experiment": name,
-        "config": cfg_dict,
-        "config_hash": config_hash(config),
-        "preset": preset,
-        "overrides": _overrides(exp, config, preset),
-        "seeds": seeds,
-        "default_seeds": exp.quick_seeds if preset == "quick" else exp.default_seeds,
-        **_provenance(),
-    }
-    previous = store.open(manifest, resume=resume, force=force)
-    sessions = _past_sessions(previous, store.root)
+    return _RunPlan(
+        seeds=seeds,
+        workers=workers,
+        preset=preset,
+        backend=backend,
+        threads_per_worker=threads_per_worker,
+        resume=resume,
+        ray_address=ray_address,
+        progress=progress,
+    )
+
+
+def _run_guarded(
+    exp: Experiment,
+    config: Any,
+    cfg_dict: dict[str, Any],
+    units: list[Unit],
+    store: RunStore,
+    manifest: dict[str, Any],
+    plan: _RunPlan,
+    *,
+    start: float,
+    sessions: list[dict[str, Any]],
+) -> tuple[Outcome, int]:
+    """:func:`_run_locked` in the opened ``store``, which is closed after it (and discarded if
+    it failed); a failure after units were saved first records the unfinished session."""
     timed: list[bool] = []  # set once the manifest holds this session's timing
     failed = True
     try:
@@ -246,36 +328,56 @@ def run_experiment(
             units,
             store,
             manifest,
-            resume=resume,
-            backend=backend,
-            workers=workers,
-            ray_address=ray_address,
-            progress=progress,
-            threads_per_worker=threads_per_worker,
+            resume=plan.resume,
+            backend=plan.backend,
+            workers=plan.workers,
+            ray_address=plan.ray_address,
+            progress=plan.progress,
+            threads_per_worker=plan.threads_per_worker,
             start=start,
             sessions=sessions,
             timed=timed,
         )
         failed = False
     except BaseException:
-        if store.n_saved and not timed:  # units were saved: their session's time counts
-            with contextlib.suppress(Exception):
-                session = _session(manifest, start, store.n_saved, finished=False)
-                store.write_manifest({**manifest, **_timing([*sessions, session])})
+        _record_unfinished_session(store, manifest, start, sessions, timed)
         raise
     finally:
         # A run that fails before it saved a unit removes what it created (the manifest, an
         # empty units/, the folder), so the corrected rerun is not refused.
         store.close(discard=failed)
-    return RunSummary(
-        out_dir=Path(out_dir),
-        outcome=outcome,
-        n_units=len(units),
-        n_computed=n_computed,
-        seconds=time.perf_counter() - start,
-        preset=preset,
-        verdict=verdict_label(outcome.reproduced, preset),
-    )
+    return outcome, n_computed
+
+
+def _new_manifest(
+    exp: Experiment, name: str, config: Any, cfg_dict: dict[str, Any], plan: _RunPlan
+) -> dict[str, Any]:
+    """The manifest of a new session of the run: what is run, and where and when."""
+    return {
+        "experiment": name,
+        "config": cfg_dict,
+        "config_hash": config_hash(config),
+        "preset": plan.preset,
+        "overrides": _overrides(exp, config, plan.preset),
+        "seeds": plan.seeds,
+        "default_seeds": exp.quick_seeds if plan.preset == "quick" else exp.default_seeds,
+        **_provenance(),
+    }
+
+
+def _record_unfinished_session(
+    store: RunStore,
+    manifest: Mapping[str, Any],
+    start: float,
+    sessions: list[dict[str, Any]],
+    timed: list[bool],
+) -> None:
+    """After a failure: if units were saved (and the manifest does not hold this session's
+    timing yet), record the session, unfinished, so its time counts; errors are ignored."""
+    if store.n_saved and not timed:  # units were saved: their session's time counts
+        with contextlib.suppress(Exception):
+            session = _session(manifest, start, store.n_saved, finished=False)
+            store.write_manifest({**manifest, **_timing([*sessions, session])})
 
 
 def _session(
@@ -397,15 +499,11 @@ def _run_locked(
     sessions: list[dict[str, Any]],
     timed: list[bool],
 ) -> tuple[Outcome, int]:
-    name = exp.name
-    results: dict[str, UnitResult] = {}
-    todo: list[Unit] = []
-    for unit in units:
-        stored = store.load_unit(unit.key) if resume else None
-        if stored is None:
-            todo.append(unit)
-        else:
-            results[unit.key] = stored
+    """Run the units not already stored (all of them without ``resume``) on ``backend``, saving
+    each as it finishes, then aggregate and write the timed manifest and the outputs; returns
+    the outcome and the number of units computed now. ``timed`` gets an entry once the manifest
+    holds this session's timing."""
+    results, todo = _split_stored(units, store, resume=resume)
 
     def finish(unit: Unit, result: UnitResult, seconds: float) -> None:
         store.save_unit(
@@ -416,73 +514,161 @@ def _run_locked(
     bar = tqdm(
         total=len(units),
         initial=len(units) - len(todo),
-        desc=name,
+        desc=exp.name,
         unit="unit",
         disable=not progress,
         leave=False,
     )
     try:
-        if backend == "serial" or (backend == "local" and (workers == 1 or len(todo) <= 1)):
-            for unit in todo:
-                res, secs = run_unit_by_name(
-                    name, cfg_dict, unit, threads=threads_per_worker, progress=progress
-                )
-                finish(unit, res, secs)
-                bar.update(1)
-        elif backend == "local":
-            pool = ProcessPoolExecutor(
-                max_workers=min(workers, len(todo)),
-                mp_context=get_context("spawn"),
-                initializer=init_worker,
-                initargs=(os.getpid(), threads_per_worker),
-            )
-            try:
-                pending: dict[Future[tuple[UnitResult, float]], Unit] = {
-                    pool.submit(run_unit_by_name, name, cfg_dict, u, threads=threads_per_worker): u
-                    for u in todo
-                }
-                while pending:
-                    done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                    for fut in done:
-                        unit = pending.pop(fut)
-                        res, secs = fut.result()
-                        finish(unit, res, secs)
-                        bar.update(1)
-            except BaseException:
-                _terminate_pool(pool)
-                raise
-            pool.shutdown(wait=True)
-        else:
-            ray = _ray_runner(ray_address, workers)
-            remote = ray.remote(num_cpus=threads_per_worker)(run_unit_by_name)
-            refs = {remote.remote(name, cfg_dict, u, threads=threads_per_worker): u for u in todo}
-            while refs:
-                done, _ = ray.wait(list(refs), num_returns=1)
-                for ref in done:
-                    unit = refs.pop(ref)
-                    res, secs = ray.get(ref)
-                    finish(unit, res, secs)
-                    bar.update(1)
+        _compute_units(
+            exp.name,
+            cfg_dict,
+            todo,
+            finish,
+            bar,
+            backend=backend,
+            workers=workers,
+            ray_address=ray_address,
+            progress=progress,
+            threads_per_worker=threads_per_worker,
+        )
     finally:
         bar.close()
 
     ordered = {u.key: results[u.key] for u in units}
     outcome = exp.aggregate(config, ordered)
+    timing = _run_timing(units, store, manifest, start, sessions, n_computed=len(todo))
+    store.write_manifest({**manifest, **timing})
+    timed.append(True)
+    write_outcome(exp, config, outcome, store.root, {**manifest, **timing})
+    return outcome, len(todo)
+
+
+def _split_stored(
+    units: list[Unit], store: RunStore, *, resume: bool
+) -> tuple[dict[str, UnitResult], list[Unit]]:
+    """The results already stored (by key; none without ``resume``) and the units to compute."""
+    results: dict[str, UnitResult] = {}
+    todo: list[Unit] = []
+    for unit in units:
+        stored = store.load_unit(unit.key) if resume else None
+        if stored is None:
+            todo.append(unit)
+        else:
+            results[unit.key] = stored
+    return results, todo
+
+
+_Finish = Callable[[Unit, UnitResult, float], None]
+
+
+def _compute_units(
+    name: str,
+    cfg_dict: dict[str, Any],
+    todo: list[Unit],
+    finish: _Finish,
+    bar: Any,
+    *,
+    backend: Backend,
+    workers: int,
+    ray_address: str | None,
+    progress: bool,
+    threads_per_worker: int,
+) -> None:
+    """Compute ``todo`` on ``backend`` (in this process when serial, or local with one worker
+    or at most one unit), calling ``finish`` and advancing ``bar`` as each unit finishes."""
+    if backend == "serial" or (backend == "local" and (workers == 1 or len(todo) <= 1)):
+        for unit in todo:
+            res, secs = run_unit_by_name(
+                name, cfg_dict, unit, threads=threads_per_worker, progress=progress
+            )
+            finish(unit, res, secs)
+            bar.update(1)
+    elif backend == "local":
+        _compute_on_pool(name, cfg_dict, todo, finish, bar, workers, threads_per_worker)
+    else:
+        _compute_on_ray(name, cfg_dict, todo, finish, bar, ray_address, workers, threads_per_worker)
+
+
+def _compute_on_pool(
+    name: str,
+    cfg_dict: dict[str, Any],
+    todo: list[Unit],
+    finish: _Finish,
+    bar: Any,
+    workers: int,
+    threads_per_worker: int,
+) -> None:
+    """Compute ``todo`` on a local pool of spawned workers; an error or interrupt stops them."""
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, len(todo)),
+        mp_context=get_context("spawn"),
+        initializer=init_worker,
+        initargs=(os.getpid(), threads_per_worker),
+    )
+    try:
+        pending: dict[Future[tuple[UnitResult, float]], Unit] = {
+            pool.submit(run_unit_by_name, name, cfg_dict, u, threads=threads_per_worker): u
+            for u in todo
+        }
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                unit = pending.pop(fut)
+                res, secs = fut.result()
+                finish(unit, res, secs)
+                bar.update(1)
+    except BaseException:
+        _terminate_pool(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _compute_on_ray(
+    name: str,
+    cfg_dict: dict[str, Any],
+    todo: list[Unit],
+    finish: _Finish,
+    bar: Any,
+    ray_address: str | None,
+    workers: int,
+    threads_per_worker: int,
+) -> None:
+    """Compute ``todo`` as Ray tasks (:func:`_ray_runner` connects or starts Ray)."""
+    ray = _ray_runner(ray_address, workers)
+    remote = ray.remote(num_cpus=threads_per_worker)(run_unit_by_name)
+    refs = {remote.remote(name, cfg_dict, u, threads=threads_per_worker): u for u in todo}
+    while refs:
+        done, _ = ray.wait(list(refs), num_returns=1)
+        for ref in done:
+            unit = refs.pop(ref)
+            res, secs = ray.get(ref)
+            finish(unit, res, secs)
+            bar.update(1)
+
+
+def _run_timing(
+    units: list[Unit],
+    store: RunStore,
+    manifest: Mapping[str, Any],
+    start: float,
+    sessions: list[dict[str, Any]],
+    *,
+    n_computed: int,
+) -> dict[str, Any]:
+    """The timing fields of the finished run's manifest: its sessions (this one included), the
+    summed wall time of its units as stored, and its unit counts."""
     unit_seconds = 0.0
     for u in units:
         meta = store.unit_meta(u.key) or {}
         took = meta.get("seconds")
         unit_seconds += float(took) if isinstance(took, int | float) else 0.0
-    timing = {
-        **_timing([*sessions, _session(manifest, start, len(todo))]),
+    return {
+        **_timing([*sessions, _session(manifest, start, n_computed)]),
         "unit_seconds": round(unit_seconds, 3),
         "n_units": len(units),
-        "n_computed": len(todo),
+        "n_computed": n_computed,
     }
-    store.write_manifest({**manifest, **timing})
-    timed.append(True)
-    write_outcome(exp, config, outcome, store.root, {**manifest, **timing})
-    return outcome, len(todo)
 
 
 def _fmt(value: Any) -> str:
@@ -504,30 +690,12 @@ def write_outcome(
     too deeply) writes nothing; ``results.json`` is written last. ``manifest["preset"]`` decides
     the verdict (:func:`~frugalrl.experiments.base.verdict_label`).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     preset: Preset = manifest.get("preset", "full")
     verdict = verdict_label(outcome.reproduced, preset)
     files: dict[str, bytes] = {}
-    figure_files = []
-    for fname, fig in outcome.figures.items():
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-        plt.close(fig)
-        files[f"{fname}.png"] = buf.getvalue()
-        figure_files.append(f"{fname}.png")
-    table_files = []
-    for tname, (header, rows) in outcome.tables.items():
-        sio = io.StringIO()
-        writer = csv.writer(sio)
-        writer.writerow(list(header))
-        for row in rows:
-            writer.writerow([to_jsonable(v) for v in row])
-        files[f"{tname}.csv"] = sio.getvalue().encode()
-        table_files.append(f"{tname}.csv")
+    figure_files = _render_figures(plt, outcome, files)
+    table_files = _render_tables(outcome, files)
     seeds = list(manifest.get("seeds", []))
     doc = {
         "experiment": exp.name,
@@ -554,6 +722,61 @@ def write_outcome(
         results_text = json.dumps(to_jsonable(doc), indent=2, allow_nan=False) + "\n"
     except (TypeError, ValueError) as exc:
         raise OutputError(f"the results of {exp.name} cannot be written as JSON: {exc}") from None
+    lines = _summary_lines(exp, outcome, manifest, preset, verdict, seeds, figure_files)
+    files["summary.md"] = ("\n".join(lines) + "\n").encode()
+    for fname, data in files.items():
+        atomic_write_bytes(out_dir / fname, data)
+    atomic_write_text(out_dir / "results.json", results_text)
+
+
+def _pyplot() -> Any:
+    """``matplotlib.pyplot`` on the non-interactive Agg backend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _render_figures(plt: Any, outcome: Outcome, files: dict[str, bytes]) -> list[str]:
+    """Render each figure of ``outcome`` as PNG bytes into ``files`` (closing it with
+    ``plt``); returns the file names in order."""
+    figure_files = []
+    for fname, fig in outcome.figures.items():
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        files[f"{fname}.png"] = buf.getvalue()
+        figure_files.append(f"{fname}.png")
+    return figure_files
+
+
+def _render_tables(outcome: Outcome, files: dict[str, bytes]) -> list[str]:
+    """Render each table of ``outcome`` as CSV bytes into ``files``; returns the file names."""
+    table_files = []
+    for tname, (header, rows) in outcome.tables.items():
+        sio = io.StringIO()
+        writer = csv.writer(sio)
+        writer.writerow(list(header))
+        for row in rows:
+            writer.writerow([to_jsonable(v) for v in row])
+        files[f"{tname}.csv"] = sio.getvalue().encode()
+        table_files.append(f"{tname}.csv")
+    return table_files
+
+
+def _summary_lines(
+    exp: Experiment,
+    outcome: Outcome,
+    manifest: Mapping[str, Any],
+    preset: Preset,
+    verdict: str,
+    seeds: list[Any],
+    figure_files: list[str],
+) -> list[str]:
+    """The lines of ``summary.md``: claim, measured, verdict, preset, key numbers, notes,
+    figures and a closing line of config hash, wall time and version."""
     lines = [
         f"# {exp.title} ({exp.thesis_ref})",
         "",
@@ -563,6 +786,26 @@ def write_outcome(
         "",
         f"**Verdict.** {verdict}",
         "",
+        _preset_line(manifest, preset, seeds),
+        "",
+    ]
+    if outcome.key_numbers:
+        lines += ["| quantity | value |", "|---|---|"]
+        lines += [
+            f"| {_md_cell(k)} | {_md_cell(_fmt(v))} |" for k, v in outcome.key_numbers.items()
+        ]
+        lines.append("")
+    if outcome.notes:
+        lines += ["**Notes.** " + outcome.notes, ""]
+    lines += [f"![{f}]({f})" for f in figure_files]
+    lines += ["", _footer_line(manifest, preset, seeds)]
+    return lines
+
+
+def _preset_line(manifest: Mapping[str, Any], preset: Preset, seeds: list[Any]) -> str:
+    """The ``**Preset.**`` line of ``summary.md``: preset, seeds, the thesis's number of runs
+    when a full run has fewer, and the overrides."""
+    return (
         f"**Preset.** {preset}"
         + (
             " (a small, fast configuration: its numbers are indicative, not a reproduction)"
@@ -578,21 +821,15 @@ def write_outcome(
             else ""
         )
         + (f"; overrides {manifest.get('overrides')}" if manifest.get("overrides") else "")
-        + ".",
-        "",
-    ]
-    if outcome.key_numbers:
-        lines += ["| quantity | value |", "|---|---|"]
-        lines += [
-            f"| {_md_cell(k)} | {_md_cell(_fmt(v))} |" for k, v in outcome.key_numbers.items()
-        ]
-        lines.append("")
-    if outcome.notes:
-        lines += ["**Notes.** " + outcome.notes, ""]
-    lines += [f"![{f}]({f})" for f in figure_files]
+        + "."
+    )
+
+
+def _footer_line(manifest: Mapping[str, Any], preset: Preset, seeds: list[Any]) -> str:
+    """The last line of ``summary.md``: config hash, preset, seeds, wall time (and sessions)
+    when known, and the frugalrl version."""
     wall = manifest.get("wall_seconds")
-    lines += [
-        "",
+    return (
         f"Config hash `{manifest.get('config_hash')}`, preset {preset}, seeds {seeds}, "
         + (f"wall time {float(wall):.1f} s" if isinstance(wall, int | float) else "")
         + (
@@ -601,9 +838,5 @@ def write_outcome(
             else ""
         )
         + (", " if isinstance(wall, int | float) else "")
-        + f"frugalrl {manifest.get('frugalrl_version')}.",
-    ]
-    files["summary.md"] = ("\n".join(lines) + "\n").encode()
-    for fname, data in files.items():
-        atomic_write_bytes(out_dir / fname, data)
-    atomic_write_text(out_dir / "results.json", results_text)
+        + f"frugalrl {manifest.get('frugalrl_version')}."
+    )
