@@ -985,6 +985,161 @@ class StructuredResult:
     """The seed the run was started with."""
 
 
+class _Laps:
+    """Wall-clock seconds per phase of :func:`fit_structured` (the keys of
+    :attr:`StructuredHistory.seconds`), accumulated by :meth:`lap`."""
+
+    def __init__(self) -> None:
+        """All phases at zero; the clock starts now."""
+        self.seconds = {
+            "transition": 0.0,
+            "gw": 0.0,
+            "pretrain": 0.0,
+            "mapping": 0.0,
+            "discriminator": 0.0,
+        }
+        self.clock = time.perf_counter()
+
+    def lap(self, phase: str) -> None:
+        """Charge the time since the previous lap (or the start) to ``phase``."""
+        now = time.perf_counter()
+        self.seconds[phase] += now - self.clock
+        self.clock = now
+
+
+def _structured_model(
+    target: Triplets,
+    cfg: StructuredMappingConfig,
+    transition_model: TransitionModel | None,
+    seed: int,
+) -> tuple[TransitionModel, FloatArray]:
+    """``T̂_T`` and its per-epoch loss: trained on ``target`` when ``transition_model`` is None,
+    else the given model, checked against the target's dims, in eval mode (empty history)."""
+    if transition_model is None:
+        t_cfg = replace(cfg.transition, torch_threads=cfg.torch_threads)
+        return fit_transition_model(target, t_cfg, seed=seed)
+    return _check_model(transition_model, TripletDims.of(target)).eval(), np.empty(0)
+
+
+def _make_support(cfg: StructuredMappingConfig, target: Triplets) -> _Support | None:
+    """The target ``(s, a)`` reference of the support weights (``support_weighting="knn"``)."""
+    if cfg.support_weighting != "knn":
+        return None
+    ref = to_tensor(np.hstack([target.obs, target.acts]))
+    return _Support(ref, cfg.support_k, _support_bandwidth(ref, cfg.support_k, cfg.support_scale))
+
+
+def _initial_pairs(
+    cfg: StructuredMappingConfig,
+    source: Triplets,
+    target: Triplets,
+    model: TransitionModel,
+    support: _Support | None,
+    seed: int,
+) -> tuple[_Pairs | None, float | None]:
+    """The GW correspondence of ``init="gw"`` (oriented when ``cfg.orient``) and the
+    orientation score; (None, None) for a random initialisation."""
+    pairs, orient_score = None, None
+    if cfg.init == "gw":
+        pairs = _gw_pairs(source, target, cfg.gw, np.random.default_rng(seed))
+        if cfg.orient:
+            pairs, orient_score = _orient_pairs(pairs, source, model, support, cfg.state_map)
+    return pairs, orient_score
+
+
+def _pretrained_discriminator(
+    cfg: StructuredMappingConfig,
+    real: torch.Tensor,
+    tgt_dims: TripletDims,
+    seed: int,
+    g_d: torch.Generator,
+) -> tuple[nn.Module | None, FloatArray]:
+    """``D̂_T`` on ``φ`` features pre-trained on ``real`` against :func:`_negatives`, and its
+    per-epoch loss; (None, empty) when ``lambda_d`` is 0."""
+    if not cfg.lambda_d > 0:
+        return None, np.empty(0)
+    parts = _feature_parts(tgt_dims, cfg.discriminator_input)
+    disc = BranchedMLP(parts, 1, cfg.network, generator=make_generator(seed))
+    g_neg = make_generator(seed ^ 1)
+    pre_opt = adam(list(disc.parameters()), cfg.discriminator_pretrain.lr)
+    pre_hist = _train_discriminator(
+        disc,
+        real,
+        lambda: _negatives(real, tgt_dims.obs_dim, g_neg),
+        cfg.discriminator_pretrain,
+        g_d,
+        pre_opt,
+    )
+    return disc, pre_hist
+
+
+@dataclass(frozen=True, eq=False)
+class _AdversarialRecords:
+    """Per-iteration records of the alternating map / discriminator training."""
+
+    mapping: FloatArray
+    """(iterations, epochs, 4) total and three terms of the structured (4.34) per epoch."""
+    discriminator_loss: FloatArray
+    """(iterations, epochs) ``−(4.32)`` per epoch (no epochs without a discriminator)."""
+    accuracy_before: FloatArray
+    """(iterations,) balanced accuracy before each discriminator step (NaN without one)."""
+    accuracy_after: FloatArray
+    """(iterations,) the same after the step."""
+
+
+def _alternate(
+    cfg: StructuredMappingConfig,
+    maps: InterTaskMaps,
+    model: TransitionModel,
+    disc: nn.Module | None,
+    z_s: torch.Tensor,
+    real: torch.Tensor,
+    support: _Support | None,
+    g_map: torch.Generator,
+    g_d: torch.Generator,
+    lap: Callable[[str], None],
+) -> _AdversarialRecords:
+    """Algorithm 3's loop on the structured maps: per iteration, the map epochs with ``T̂_T``
+    and ``D̂_T`` frozen, then (with a discriminator) its epochs on ``real`` vs ``φ(M(z_S))``."""
+    map_opt = adam(list(maps.parameters()), cfg.mapping.lr)
+    d_opt = adam(list(disc.parameters()), cfg.discriminator_adversarial.lr) if disc else None
+    n_it = cfg.adversarial_iterations
+    m_hist = np.zeros((n_it, cfg.mapping.epochs, 4))
+    d_hist = np.zeros((n_it, cfg.discriminator_adversarial.epochs if disc else 0))
+    acc_b, acc_a = np.full(n_it, np.nan), np.full(n_it, np.nan)
+    model_fn: Callable[[torch.Tensor, torch.Tensor], torch.Tensor] = model
+    tgt_dims, kind = maps.target, cfg.discriminator_input
+
+    def loss(idx: torch.Tensor) -> AutoencoderLoss:
+        return structured_loss(maps, model_fn, disc, z_s[idx], cfg, support=support)
+
+    frozen_modules = [model] + ([disc] if disc is not None else [])
+    for it in range(n_it):
+        maps.train()
+        with frozen(*frozen_modules):
+            m_hist[it] = run_epochs(
+                map_opt,
+                z_s.shape[0],
+                cfg.mapping.batch_size,
+                cfg.mapping.epochs,
+                loss,
+                g_map,
+                what="inter-task mapping",
+                n_terms=4,
+            )
+        lap("mapping")
+        if disc is not None and d_opt is not None:
+            with torch.no_grad():
+                fake = discriminator_features(maps.encode(z_s), tgt_dims, kind)
+            acc_b[it] = _accuracy(disc, real, fake)
+            d_hist[it] = _train_discriminator(
+                disc, real, _constant(fake), cfg.discriminator_adversarial, g_d, d_opt
+            )
+            acc_a[it] = _accuracy(disc, real, fake)
+        lap("discriminator")
+    return _AdversarialRecords(m_hist, d_hist, acc_b, acc_a)
+
+
 def fit_structured(
     source: Triplets,
     target: Triplets,
@@ -1007,93 +1162,25 @@ def fit_structured(
     seed = check_seed(seed)
     src_dims, tgt_dims = TripletDims.of(source), TripletDims.of(target)
     s_model, s_gw, s_init, s_disc, s_map, s_adv = child_seeds(seed, 6)
-    seconds = {"transition": 0.0, "gw": 0.0, "pretrain": 0.0, "mapping": 0.0, "discriminator": 0.0}
-    clock = [time.perf_counter()]
-
-    def lap(phase: str) -> None:
-        now = time.perf_counter()
-        seconds[phase] += now - clock[0]
-        clock[0] = now
+    laps = _Laps()
 
     with torch_threads(cfg.torch_threads):
-        if transition_model is None:
-            t_cfg = replace(cfg.transition, torch_threads=cfg.torch_threads)
-            model, t_hist = fit_transition_model(target, t_cfg, seed=s_model)
-        else:
-            model, t_hist = _check_model(transition_model, tgt_dims).eval(), np.empty(0)
-        lap("transition")
-        support = None
-        if cfg.support_weighting == "knn":
-            ref = to_tensor(np.hstack([target.obs, target.acts]))
-            support = _Support(
-                ref, cfg.support_k, _support_bandwidth(ref, cfg.support_k, cfg.support_scale)
-            )
-        pairs, orient_score = None, None
-        if cfg.init == "gw":
-            pairs = _gw_pairs(source, target, cfg.gw, np.random.default_rng(s_gw))
-            if cfg.orient:
-                pairs, orient_score = _orient_pairs(pairs, source, model, support, cfg.state_map)
-        lap("gw")
+        model, t_hist = _structured_model(target, cfg, transition_model, s_model)
+        laps.lap("transition")
+        support = _make_support(cfg, target)
+        pairs, orient_score = _initial_pairs(cfg, source, target, model, support, s_gw)
+        laps.lap("gw")
         maps, assignment = _build_maps(cfg, src_dims, tgt_dims, pairs, make_generator(s_init))
         z_s, z_t = to_tensor(source.stacked()), to_tensor(target.stacked())
-        kind = cfg.discriminator_input
-        real = discriminator_features(z_t, tgt_dims, kind)
-        use_disc = cfg.lambda_d > 0
-        disc: nn.Module | None = None
-        pre_hist: FloatArray = np.empty(0)
+        real = discriminator_features(z_t, tgt_dims, cfg.discriminator_input)
         g_d = make_generator(s_adv)
-        if use_disc:
-            disc = BranchedMLP(
-                _feature_parts(tgt_dims, kind), 1, cfg.network, generator=make_generator(s_disc)
-            )
-            g_neg = make_generator(s_disc ^ 1)
-            pre_opt = adam(list(disc.parameters()), cfg.discriminator_pretrain.lr)
-            pre_hist = _train_discriminator(
-                disc,
-                real,
-                lambda: _negatives(real, tgt_dims.obs_dim, g_neg),
-                cfg.discriminator_pretrain,
-                g_d,
-                pre_opt,
-            )
-        lap("pretrain")
-        map_opt = adam(list(maps.parameters()), cfg.mapping.lr)
-        d_opt = adam(list(disc.parameters()), cfg.discriminator_adversarial.lr) if disc else None
-        g_map = make_generator(s_map)
-        n_it = cfg.adversarial_iterations
-        m_hist = np.zeros((n_it, cfg.mapping.epochs, 4))
-        d_hist = np.zeros((n_it, cfg.discriminator_adversarial.epochs if disc else 0))
-        acc_b, acc_a = np.full(n_it, np.nan), np.full(n_it, np.nan)
-        model_fn: Callable[[torch.Tensor, torch.Tensor], torch.Tensor] = model
+        disc, pre_hist = _pretrained_discriminator(cfg, real, tgt_dims, s_disc, g_d)
+        laps.lap("pretrain")
+        records = _alternate(
+            cfg, maps, model, disc, z_s, real, support, make_generator(s_map), g_d, laps.lap
+        )
 
-        def loss(idx: torch.Tensor) -> AutoencoderLoss:
-            return structured_loss(maps, model_fn, disc, z_s[idx], cfg, support=support)
-
-        frozen_modules = [model] + ([disc] if disc is not None else [])
-        for it in range(n_it):
-            maps.train()
-            with frozen(*frozen_modules):
-                m_hist[it] = run_epochs(
-                    map_opt,
-                    len(source),
-                    cfg.mapping.batch_size,
-                    cfg.mapping.epochs,
-                    loss,
-                    g_map,
-                    what="inter-task mapping",
-                    n_terms=4,
-                )
-            lap("mapping")
-            if disc is not None and d_opt is not None:
-                with torch.no_grad():
-                    fake = discriminator_features(maps.encode(z_s), tgt_dims, kind)
-                acc_b[it] = _accuracy(disc, real, fake)
-                d_hist[it] = _train_discriminator(
-                    disc, real, _constant(fake), cfg.discriminator_adversarial, g_d, d_opt
-                )
-                acc_a[it] = _accuracy(disc, real, fake)
-            lap("discriminator")
-
+    m_hist = records.mapping
     history = StructuredHistory(
         transition_loss=t_hist,
         pretrain_loss=pre_hist,
@@ -1101,13 +1188,13 @@ def fit_structured(
         mapping_reconstruction=m_hist[..., 1],
         mapping_model=m_hist[..., 2],
         mapping_adversarial=m_hist[..., 3],
-        discriminator_loss=d_hist,
-        discriminator_accuracy_before=acc_b,
-        discriminator_accuracy=acc_a,
+        discriminator_loss=records.discriminator_loss,
+        discriminator_accuracy_before=records.accuracy_before,
+        discriminator_accuracy=records.accuracy_after,
         gw_cost=pairs.cost if pairs is not None else None,
         orientation_score=orient_score,
         state_assignment=assignment,
-        seconds=seconds,
+        seconds=laps.seconds,
     )
     return StructuredResult(
         StructuredMapping(maps, torch_threads=cfg.torch_threads), model, history, seed

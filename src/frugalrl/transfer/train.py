@@ -526,6 +526,119 @@ def _epoch_means(record: torch.Tensor, sizes: torch.Tensor, what: str) -> FloatA
     return out
 
 
+class _PhaseClock:
+    """Wall-clock and process-CPU seconds per training phase of :func:`fit_gaan`, accumulated
+    by :meth:`lap` (the keys of :attr:`GAANHistory.seconds`)."""
+
+    def __init__(self) -> None:
+        """All phases at zero; the clocks start now."""
+        self.seconds = {
+            "transition": 0.0,
+            "pretrain": 0.0,
+            "autoencoder": 0.0,
+            "discriminator": 0.0,
+            "mapping": 0.0,
+            "diagnostics": 0.0,
+        }
+        self.cpu_seconds = dict(self.seconds)
+        self.clock, self.cpu_clock = time.perf_counter(), time.process_time()
+
+    def lap(self, phase: str) -> None:
+        """Charge the time since the previous lap (or the start) to ``phase``."""
+        now, cpu_now = time.perf_counter(), time.process_time()
+        self.seconds[phase] += now - self.clock
+        self.cpu_seconds[phase] += cpu_now - self.cpu_clock
+        self.clock, self.cpu_clock = now, cpu_now
+
+
+def _checked_inputs(
+    source: Triplets,
+    target: Triplets,
+    config: GAANConfig | None,
+    seed: int,
+    true_step: TrueStep | None,
+) -> tuple[GAANConfig, Triplets, Triplets, int]:
+    """The validated (config, source, target, seed) of :func:`fit_gaan` (the default config for
+    None); checks in this order: config, source, target, seed, ``true_step`` (None or
+    callable)."""
+    cfg = config if config is not None else GAANConfig()
+    _check_config(cfg, GAANConfig)
+    source = _check_triplets("source", source)
+    target = _check_triplets("target", target)
+    seed = check_seed(seed)
+    if true_step is not None and not callable(true_step):
+        raise ParameterError(
+            f"true_step must be a callable (obs, acts) -> next obs, got {type(true_step).__name__}"
+        )
+    return cfg, source, target, seed
+
+
+def _held_out(
+    source: Triplets, target: Triplets, cfg: GAANConfig, seed: int
+) -> tuple[Triplets, Triplets, Triplets | None, Triplets | None]:
+    """(training source, training target, held-out source, held-out target): the validation
+    split of ``cfg.validation_fraction`` (source first, one generator seeded by ``seed``), or
+    the data unchanged and no held-out sets when it is 0."""
+    if not cfg.validation_fraction > 0:
+        return source, target, None, None
+    split_rng = np.random.default_rng(seed)
+    source, source_val = _split(source, cfg.validation_fraction, split_rng)
+    target, target_val = _split(target, cfg.validation_fraction, split_rng)
+    return source, target, source_val, target_val
+
+
+def _target_model(
+    target: Triplets,
+    cfg: GAANConfig,
+    transition_model: TransitionModel | None,
+    seed: int,
+) -> tuple[TransitionModel, FloatArray]:
+    """``T̂_T`` and its per-epoch training loss (line 6): trained on ``target`` when
+    ``transition_model`` is None, else the given model checked against the target's dims, moved
+    to the device and put in eval mode (with an empty history)."""
+    if transition_model is None:
+        t_cfg = replace(cfg.transition, torch_threads=cfg.torch_threads, device=cfg.device)
+        return fit_transition_model(target, t_cfg, seed=seed)
+    if not isinstance(transition_model, TransitionModel):
+        raise ParameterError(
+            f"transition_model must be a TransitionModel, got {type(transition_model).__name__}"
+        )
+    tgt_dims = TripletDims.of(target)
+    if transition_model.dims != tgt_dims:
+        raise ShapeError(
+            f"the transition model is for obs_dim={transition_model.obs_dim}, "
+            f"act_dim={transition_model.act_dim}, but the target triplets have "
+            f"obs_dim={tgt_dims.obs_dim}, act_dim={tgt_dims.act_dim}"
+        )
+    return transition_model.to(cfg.device).eval(), np.empty(0)
+
+
+def _pretrain_against(
+    autoencoder: TripletAutoencoder,
+    z_s: torch.Tensor,
+    target: Triplets,
+    cfg: GAANConfig,
+    seed: int,
+) -> tuple[Discriminator, FloatArray]:
+    """``D̂_T`` pre-trained on ``target`` (line 7) and its per-epoch loss; with
+    ``pretrain_negatives="encoder"`` the negatives are the untrained encoder's ``M(D_S)``."""
+    negatives = None
+    if cfg.pretrain_negatives == "encoder":
+        tgt_dims = TripletDims.of(target)
+        with torch.no_grad():
+            negatives = Triplets.from_stacked(
+                autoencoder.encoder(z_s).double().cpu().numpy(),
+                tgt_dims.obs_dim,
+                tgt_dims.act_dim,
+            )
+    return pretrain_discriminator(target, cfg, seed=seed, negatives=negatives)
+
+
+def _optional_tensor(triplets: Triplets | None, device: str) -> torch.Tensor | None:
+    """Stacked ``triplets`` as a tensor on ``device``; None stays None."""
+    return None if triplets is None else to_tensor(triplets.stacked(), device)
+
+
 def fit_gaan(
     source: Triplets,
     target: Triplets,
@@ -558,78 +671,24 @@ def fit_gaan(
     modules up to float32 rounding; the minibatch order is the same as the reference's
     (the test oracle `tests/transfer/reference_gaan.py`), so the two agree to rounding noise.
     """
-    cfg = config if config is not None else GAANConfig()
-    _check_config(cfg, GAANConfig)
-    source = _check_triplets("source", source)
-    target = _check_triplets("target", target)
-    seed = check_seed(seed)
+    cfg, source, target, seed = _checked_inputs(source, target, config, seed, true_step)
     src_dims, tgt_dims = TripletDims.of(source), TripletDims.of(target)
     s_model, s_disc, s_ae, s_ae_batches, s_disc_batches, s_split = child_seeds(seed, 6)
-    if true_step is not None and not callable(true_step):
-        raise ParameterError(
-            f"true_step must be a callable (obs, acts) -> next obs, got {type(true_step).__name__}"
-        )
-    validate = cfg.validation_fraction > 0
-    source_val = target_val = None
-    if validate:
-        split_rng = np.random.default_rng(s_split)
-        source, source_val = _split(source, cfg.validation_fraction, split_rng)
-        target, target_val = _split(target, cfg.validation_fraction, split_rng)
+    source, target, source_val, target_val = _held_out(source, target, cfg, s_split)
     dev = cfg.device
-    seconds = {
-        "transition": 0.0,
-        "pretrain": 0.0,
-        "autoencoder": 0.0,
-        "discriminator": 0.0,
-        "mapping": 0.0,
-        "diagnostics": 0.0,
-    }
-    cpu_seconds = dict(seconds)
-    clock, cpu_clock = time.perf_counter(), time.process_time()
-
-    def lap(phase: str) -> None:
-        nonlocal clock, cpu_clock
-        now, cpu_now = time.perf_counter(), time.process_time()
-        seconds[phase] += now - clock
-        cpu_seconds[phase] += cpu_now - cpu_clock
-        clock, cpu_clock = now, cpu_now
+    clock = _PhaseClock()
 
     with torch_threads(cfg.torch_threads):
-        if transition_model is None:
-            t_cfg = replace(cfg.transition, torch_threads=cfg.torch_threads, device=dev)
-            model, t_hist = fit_transition_model(target, t_cfg, seed=s_model)
-        else:
-            if not isinstance(transition_model, TransitionModel):
-                raise ParameterError(
-                    "transition_model must be a TransitionModel, got "
-                    f"{type(transition_model).__name__}"
-                )
-            if transition_model.dims != tgt_dims:
-                raise ShapeError(
-                    f"the transition model is for obs_dim={transition_model.obs_dim}, "
-                    f"act_dim={transition_model.act_dim}, but the target triplets have "
-                    f"obs_dim={tgt_dims.obs_dim}, act_dim={tgt_dims.act_dim}"
-                )
-            model, t_hist = transition_model.to(dev).eval(), np.empty(0)
-        lap("transition")
-
+        model, t_hist = _target_model(target, cfg, transition_model, s_model)
+        clock.lap("transition")
         autoencoder = TripletAutoencoder(
             src_dims, tgt_dims, network=cfg.network, generator=make_generator(s_ae)
         ).to(dev)
         z_s = to_tensor(source.stacked(), dev)
         z_t = to_tensor(target.stacked(), dev)
-        negatives = None
-        if cfg.pretrain_negatives == "encoder":
-            with torch.no_grad():
-                negatives = Triplets.from_stacked(
-                    autoencoder.encoder(z_s).double().cpu().numpy(),
-                    tgt_dims.obs_dim,
-                    tgt_dims.act_dim,
-                )
-        disc, pre_hist = pretrain_discriminator(target, cfg, seed=s_disc, negatives=negatives)
-        lap("pretrain")
+        disc, pre_hist = _pretrain_against(autoencoder, z_s, target, cfg, s_disc)
+        clock.lap("pretrain")
         diagnose = _Diagnostics.build(source, target, seed, dev, true_step)
-
         with torch.no_grad(), flush_denormals():
             loop = _adversarial_loop(
                 cfg,
@@ -638,29 +697,19 @@ def fit_gaan(
                 disc,
                 z_s,
                 z_t,
-                None if source_val is None else to_tensor(source_val.stacked(), dev),
-                None if target_val is None else to_tensor(target_val.stacked(), dev),
+                _optional_tensor(source_val, dev),
+                _optional_tensor(target_val, dev),
                 make_generator(s_ae_batches, dev),
                 make_generator(s_disc_batches, dev),
-                lap,
+                clock.lap,
                 progress,
                 diagnose,
             )
 
     history = GAANHistory(
-        transition_loss=t_hist,
-        pretrain_loss=pre_hist,
-        seconds=seconds,
-        cpu_seconds=cpu_seconds,
-        **loop,
+        t_hist, pre_hist, seconds=clock.seconds, cpu_seconds=clock.cpu_seconds, **loop
     )
-    return GAANResult(
-        mapping=Mapping(autoencoder.eval(), cfg),
-        transition_model=model,
-        discriminator=disc.eval(),
-        history=history,
-        seed=seed,
-    )
+    return GAANResult(Mapping(autoencoder.eval(), cfg), model, disc.eval(), history, seed)
 
 
 class _Diagnostics:
@@ -713,6 +762,122 @@ class _Diagnostics:
             rec["mapped_true_step_error"].append(true_step_error(obs, acts, nxt, self.true_step))
 
 
+@dataclass(frozen=True, eq=False)
+class _Batching:
+    """Minibatch layout of one training phase of the adversarial loop."""
+
+    rows: int
+    """Rows shuffled by one ``torch.randperm`` per epoch."""
+    settings: TrainSettings
+    """Batch size and epochs of the phase."""
+    sizes: torch.Tensor
+    """(batches,) the size of each minibatch of an epoch (the last may be smaller)."""
+    device: torch.device
+    """Device of the shuffles and of the per-batch records."""
+
+    @classmethod
+    def of(cls, rows: int, settings: TrainSettings, device: torch.device) -> _Batching:
+        """The layout of ``rows`` rows in minibatches of ``settings.batch_size``."""
+        sizes = torch.tensor([len(b) for b in torch.split(torch.arange(rows), settings.batch_size)])
+        return cls(rows, settings, sizes, device)
+
+
+def _autoencoder_epochs(fast: FastGAAN, batching: _Batching, g_ae: torch.Generator) -> FloatArray:
+    """Line 9: the epochs of (4.34) with ``T̂_T`` and ``D̂_T`` fixed, every epoch's shuffle
+    drawn first as the reference does; (epochs, 4) size-weighted means of the four terms."""
+    dev = batching.device
+    epochs, batch_size = batching.settings.epochs, batching.settings.batch_size
+    perms = [torch.randperm(batching.rows, generator=g_ae, device=dev) for _ in range(epochs)]
+    ae_rec = torch.empty(epochs, len(batching.sizes), 4, device=dev)
+    for e, perm in enumerate(perms):
+        for b, idx in enumerate(torch.split(perm, batch_size)):
+            fast.autoencoder_step(idx, ae_rec[e, b])
+    return _epoch_means(ae_rec, batching.sizes, "autoencoder")
+
+
+def _discriminator_epochs(
+    fast: FastGAAN, mapped: torch.Tensor, batching: _Batching, g_d: torch.Generator
+) -> FloatArray:
+    """Line 12: the epochs of ``D̂_T`` on ``D_T`` vs ``mapped`` (a shuffle drawn per epoch);
+    (epochs,) size-weighted mean losses."""
+    dev = batching.device
+    epochs, batch_size = batching.settings.epochs, batching.settings.batch_size
+    x, y, w = fast.discriminator_data(mapped)
+    d_rec = torch.empty(epochs, len(batching.sizes), 1, device=dev)
+    for e in range(epochs):
+        perm = torch.randperm(batching.rows, generator=g_d, device=dev)
+        for b, idx in enumerate(torch.split(perm, batch_size)):
+            fast.discriminator_step(x, y, w, idx, d_rec[e, b, 0])
+    return _epoch_means(d_rec, batching.sizes, "discriminator")[:, 0]
+
+
+def _record_iteration(
+    rec: dict[str, list[Any]],
+    ae_hist: FloatArray,
+    d_hist: FloatArray,
+    acc_before: tuple[float, float, float],
+    acc_after: tuple[float, float, float],
+    obj_before: FloatArray,
+    obj_after: FloatArray,
+) -> None:
+    """Append one iteration's training records (losses, accuracies, objectives) to ``rec``."""
+    for key, value in (
+        ("autoencoder_total", ae_hist[:, 0]),
+        ("autoencoder_reconstruction", ae_hist[:, 1]),
+        ("autoencoder_model", ae_hist[:, 2]),
+        ("autoencoder_adversarial", ae_hist[:, 3]),
+        ("discriminator_loss", d_hist),
+        ("discriminator_accuracy_before", acc_before[0]),
+        ("discriminator_accuracy", acc_after[0]),
+        ("discriminator_class_accuracy", [acc_before[1:], acc_after[1:]]),
+        ("objective_before", obj_before),
+        ("objective_after", obj_after),
+    ):
+        rec[key].append(value)
+
+
+@dataclass(eq=False)
+class _EarlyStop:
+    """Best-iteration tracking and the convergence test on the held-out objective."""
+
+    best_value: float = np.inf
+    """Lowest held-out objective so far."""
+    best_it: int = -1
+    """Iteration of ``best_value`` (without validation: the last iteration run)."""
+    since_best: int = 0
+    """Iterations since the last relative improvement of at least the tolerance."""
+    converged: bool = False
+    """Whether the patience ran out before the last iteration."""
+    best_state: list[torch.Tensor] = field(default_factory=list)
+    """Snapshot of the fused networks at ``best_it`` (empty without validation)."""
+
+    def update(self, it: int, val_obj: FloatArray, tolerance: float, fast: FastGAAN) -> None:
+        """Count iterations without a relative improvement of ``tolerance`` and snapshot the
+        networks at each new best held-out objective ``val_obj[0]``."""
+        if val_obj[0] < self.best_value * (1 - tolerance) or self.best_it < 0:
+            self.since_best = 0
+        else:
+            self.since_best += 1
+        if val_obj[0] < self.best_value:
+            self.best_value, self.best_it = float(val_obj[0]), it
+            self.best_state = fast.snapshot()
+
+
+def _record_validation(
+    rec: dict[str, list[Any]],
+    fast: FastGAAN,
+    val3: torch.Tensor,
+    val_t3: torch.Tensor,
+    val_before: tuple[float, float, float],
+) -> FloatArray:
+    """Append the held-out objective and accuracies to ``rec``; returns the objective."""
+    val_obj = fast.objective(val3)
+    rec["validation_objective"].append(val_obj)
+    rec["validation_accuracy_before"].append(val_before[0])
+    rec["validation_accuracy"].append(fast.accuracy(val_t3, fast.map_source(val3))[0])
+    return val_obj
+
+
 def _adversarial_loop(
     cfg: GAANConfig,
     autoencoder: TripletAutoencoder,
@@ -732,26 +897,18 @@ def _adversarial_loop(
     ``autoencoder`` and ``disc`` and returns the per-iteration records for :class:`GAANHistory`
     (with ``diagnose``, also the mapping diagnostics of each iteration's ``M(D_S)``)."""
     fast = FastGAAN(autoencoder, model, disc, cfg, z_s, z_t)
-    n_s, n_d = z_s.shape[0], z_s.shape[0] + z_t.shape[0]
-    ae_set, d_set = cfg.autoencoder, cfg.discriminator_adversarial
-    ae_sizes = torch.tensor([len(b) for b in torch.split(torch.arange(n_s), ae_set.batch_size)])
-    dev = z_s.device
-    d_sizes = torch.tensor([len(b) for b in torch.split(torch.arange(n_d), d_set.batch_size)])
+    ae_batching = _Batching.of(z_s.shape[0], cfg.autoencoder, z_s.device)
+    d_batching = _Batching.of(
+        z_s.shape[0] + z_t.shape[0], cfg.discriminator_adversarial, z_s.device
+    )
     val3 = None if z_s_val is None else fast.enc.pad_input(z_s_val)
     val_t3 = None if z_t_val is None else fast.disc.pad_input(z_t_val)
     rec: dict[str, list[Any]] = {k: [] for k in _HISTORY_ARRAYS}
-    best_value, best_it, since_best, converged = np.inf, -1, 0, False
-    best_state: list[torch.Tensor] = []
+    stop = _EarlyStop()
 
     bar = tqdm(range(cfg.adversarial_iterations), desc="GAAN", unit="it", disable=not progress)
     for it in bar:
-        # line 9: (4.34) with T̂_T and D̂_T fixed; the epochs' shuffles drawn as the reference does
-        perms = [torch.randperm(n_s, generator=g_ae, device=dev) for _ in range(ae_set.epochs)]
-        ae_rec = torch.empty(ae_set.epochs, len(ae_sizes), 4, device=dev)
-        for e, perm in enumerate(perms):
-            for b, idx in enumerate(torch.split(perm, ae_set.batch_size)):
-                fast.autoencoder_step(idx, ae_rec[e, b])
-        ae_hist = _epoch_means(ae_rec, ae_sizes, "autoencoder")
+        ae_hist = _autoencoder_epochs(fast, ae_batching, g_ae)
         lap("autoencoder")
         mapped = fast.map_source()  # lines 10-11: D̂_T ← M(D_S)
         lap("mapping")
@@ -763,56 +920,30 @@ def _adversarial_loop(
         val_before = None
         if val3 is not None and val_t3 is not None:
             val_before = fast.accuracy(val_t3, fast.map_source(val3))
-        x, y, w = fast.discriminator_data(mapped)  # line 12
-        d_rec = torch.empty(d_set.epochs, len(d_sizes), 1, device=dev)
-        for e in range(d_set.epochs):
-            perm = torch.randperm(n_d, generator=g_d, device=dev)
-            for b, idx in enumerate(torch.split(perm, d_set.batch_size)):
-                fast.discriminator_step(x, y, w, idx, d_rec[e, b, 0])
-        d_hist = _epoch_means(d_rec, d_sizes, "discriminator")[:, 0]
+        d_hist = _discriminator_epochs(fast, mapped, d_batching, g_d)
         acc_after = fast.accuracy(fast.zt3, mapped)
-        for key, value in (
-            ("autoencoder_total", ae_hist[:, 0]),
-            ("autoencoder_reconstruction", ae_hist[:, 1]),
-            ("autoencoder_model", ae_hist[:, 2]),
-            ("autoencoder_adversarial", ae_hist[:, 3]),
-            ("discriminator_loss", d_hist),
-            ("discriminator_accuracy_before", acc_before[0]),
-            ("discriminator_accuracy", acc_after[0]),
-            ("discriminator_class_accuracy", [acc_before[1:], acc_after[1:]]),
-            ("objective_before", obj_before),
-            ("objective_after", fast.objective(fast.zs3)),
-        ):
-            rec[key].append(value)
+        obj_after = fast.objective(fast.zs3)
+        _record_iteration(rec, ae_hist, d_hist, acc_before, acc_after, obj_before, obj_after)
         if val3 is not None and val_t3 is not None and val_before is not None:
-            val_obj = fast.objective(val3)
-            rec["validation_objective"].append(val_obj)
-            rec["validation_accuracy_before"].append(val_before[0])
-            rec["validation_accuracy"].append(fast.accuracy(val_t3, fast.map_source(val3))[0])
-            if val_obj[0] < best_value * (1 - cfg.convergence_tolerance) or best_it < 0:
-                since_best = 0
-            else:
-                since_best += 1
-            if val_obj[0] < best_value:
-                best_value, best_it = float(val_obj[0]), it
-                best_state = fast.snapshot()
+            val_obj = _record_validation(rec, fast, val3, val_t3, val_before)
+            stop.update(it, val_obj, cfg.convergence_tolerance, fast)
         else:
-            best_it = it
+            stop.best_it = it
         lap("discriminator")
-        if progress and ae_set.epochs:
+        if progress and cfg.autoencoder.epochs:
             bar.set_postfix(ae=f"{ae_hist[-1, 0]:.4g}", acc=f"{acc_after[0]:.2f}")
-        if val3 is not None and since_best >= cfg.convergence_patience:
-            converged = it + 1 < cfg.adversarial_iterations
+        if val3 is not None and stop.since_best >= cfg.convergence_patience:
+            stop.converged = it + 1 < cfg.adversarial_iterations
             break
     bar.close()
-    if best_state:
-        fast.restore(best_state)
+    if stop.best_state:
+        fast.restore(stop.best_state)
     fast.store()
     out: dict[str, Any] = {
         k: v for k, v in rec.items() if k not in ("transition_loss", "pretrain_loss")
     }
-    out["best_iteration"] = best_it
-    out["converged"] = converged
+    out["best_iteration"] = stop.best_it
+    out["converged"] = stop.converged
     return out
 
 
