@@ -32,6 +32,7 @@ aggregation/slack/distance fields of :class:`~frugalrl.irl.IRLProblem`.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -144,6 +145,128 @@ def expert_and_features(
     return expert, phi, info
 
 
+@dataclass(frozen=True)
+class _Formulation:
+    """The ψ and learner options of :func:`lqg_irl_problem` after the preset is applied."""
+
+    psi_linear: bool
+    """Whether ψ has linear terms."""
+    psi_constant: bool
+    """Whether ψ has a constant term."""
+    policy_offset: bool
+    """Whether the learner is ``π_η(s) = η [s; 1]`` (else ``η s``)."""
+
+
+@dataclass(frozen=True)
+class _Sampling:
+    """The checked data-collection settings of :func:`lqg_irl_problem`."""
+
+    n_starts: int
+    """Initial states of ``D_LSTD``."""
+    horizon: int
+    """Steps followed from each initial state."""
+    n_irl: int
+    """States of ``D_IRL``."""
+    noise: float
+    """``expert_noise`` as given (a standard deviation or a variance)."""
+    std: float
+    """Standard deviation of the expert's action noise."""
+
+
+def _formulation(
+    preset: IRLPreset,
+    psi_linear: bool | None,
+    psi_constant: bool | None,
+    policy_offset: bool | None,
+) -> _Formulation:
+    """The preset's ψ and learner options, overridden by the explicit ones."""
+    if preset not in IRL_PRESETS:
+        raise ParameterError(f"preset must be one of {list(IRL_PRESETS)}, got {preset!r}")
+    chosen = IRL_PRESETS[preset]
+    return _Formulation(
+        chosen["psi_linear"] if psi_linear is None else bool(psi_linear),
+        chosen["psi_constant"] if psi_constant is None else bool(psi_constant),
+        chosen["policy_offset"] if policy_offset is None else bool(policy_offset),
+    )
+
+
+def _sampling(
+    n_lstd_starts: int,
+    horizon: int,
+    n_irl: int,
+    expert_noise: float,
+    noise_is_variance: bool,
+    init_low: float,
+    init_high: float,
+) -> _Sampling:
+    """Check the data-collection settings and derive the action-noise standard deviation."""
+    n_starts = _count("n_lstd_starts", n_lstd_starts)
+    h = _count("horizon", horizon)
+    n_i = _count("n_irl", n_irl)
+    noise = float(expert_noise)
+    if noise != 0.0:
+        check_positive("expert_noise", noise)
+    std = math.sqrt(noise) if noise_is_variance else noise
+    if not init_high > init_low:
+        raise ParameterError(f"init_high must be > init_low, got [{init_low}, {init_high}]")
+    return _Sampling(n_starts, h, n_i, noise, std)
+
+
+def _expert_rollouts(
+    system: LQGSystem,
+    expert: LinearPolicy,
+    sampling: _Sampling,
+    init_low: float,
+    init_high: float,
+    rng: np.random.Generator,
+) -> Triplets:
+    """``D_LSTD``: the noisy expert followed for ``horizon`` steps from uniform initial states."""
+    n_starts, m = sampling.n_starts, system.action_dim
+    sim = BatchedLQG(system, init_low=init_low, init_high=init_high)
+    s = sim.reset(n_starts, rng)
+    obs, acts, nxt = [], [], []
+    for _ in range(sampling.horizon):
+        a = expert(s) + sampling.std * rng.standard_normal((n_starts, m))
+        s_next, _r = sim.step(s, a, rng)
+        obs.append(s)
+        acts.append(a)
+        nxt.append(s_next)
+        s = s_next
+    return Triplets(np.vstack(obs), np.vstack(acts), np.vstack(nxt))
+
+
+def _setting_info(
+    system: LQGSystem,
+    setting_name: str,
+    preset: IRLPreset,
+    sampling: _Sampling,
+    noise_is_variance: bool,
+    init_low: float,
+    init_high: float,
+    form: _Formulation,
+) -> dict[str, Any]:
+    """The entries of ``problem.info`` describing the system, the data and the formulation."""
+    return {
+        "setting": str(setting_name),
+        "preset": preset,
+        "A": system.A.tolist(),
+        "B": system.B.tolist(),
+        "Q": system.Q.tolist(),
+        "R": system.R.tolist(),
+        "V": system.V.tolist(),
+        "n_lstd_starts": sampling.n_starts,
+        "horizon": sampling.horizon,
+        "expert_noise": sampling.noise,
+        "noise_is_variance": bool(noise_is_variance),
+        "action_noise_std": sampling.std,
+        "n_irl": sampling.n_irl,
+        "init_range": [float(init_low), float(init_high)],
+        "psi_linear": bool(form.psi_linear),
+        "psi_constant": bool(form.psi_constant),
+        "policy_offset": bool(form.policy_offset),
+    }
+
+
 def lqg_irl_problem(
     system: LQGSystem,
     goal: Any,
@@ -207,70 +330,33 @@ def lqg_irl_problem(
             :class:`~frugalrl.irl.IRLProblem` fields.
         setting_name: label stored as ``problem.info["setting"]``.
     """
-    if preset not in IRL_PRESETS:
-        raise ParameterError(f"preset must be one of {list(IRL_PRESETS)}, got {preset!r}")
-    chosen = IRL_PRESETS[preset]
-    psi_linear = chosen["psi_linear"] if psi_linear is None else bool(psi_linear)
-    psi_constant = chosen["psi_constant"] if psi_constant is None else bool(psi_constant)
-    policy_offset = chosen["policy_offset"] if policy_offset is None else bool(policy_offset)
-    n_starts = _count("n_lstd_starts", n_lstd_starts)
-    h = _count("horizon", horizon)
-    n_i = _count("n_irl", n_irl)
-    noise = float(expert_noise)
-    if noise != 0.0:
-        check_positive("expert_noise", noise)
-    std = math.sqrt(noise) if noise_is_variance else noise
-    if not init_high > init_low:
-        raise ParameterError(f"init_high must be > init_low, got [{init_low}, {init_high}]")
+    form = _formulation(preset, psi_linear, psi_constant, policy_offset)
+    sampling = _sampling(
+        n_lstd_starts, horizon, n_irl, expert_noise, noise_is_variance, init_low, init_high
+    )
     expert, phi, info = expert_and_features(
         system,
         goal,
         gamma_expert=gamma_expert,
         q_feature_gamma=q_feature_gamma,
         q_feature_policy=q_feature_policy,
-        policy_offset=policy_offset,
+        policy_offset=form.policy_offset,
     )
     n, m = system.state_dim, system.action_dim
-    sim = BatchedLQG(system, init_low=init_low, init_high=init_high)
-    s = sim.reset(n_starts, rng)
-    obs, acts, nxt = [], [], []
-    for _ in range(h):
-        a = expert(s) + std * rng.standard_normal((n_starts, m))
-        s_next, _r = sim.step(s, a, rng)
-        obs.append(s)
-        acts.append(a)
-        nxt.append(s_next)
-        s = s_next
-    lstd = Triplets(np.vstack(obs), np.vstack(acts), np.vstack(nxt))
-    irl_states = rng.uniform(init_low, init_high, size=(n_i, n))
+    lstd = _expert_rollouts(system, expert, sampling, init_low, init_high, rng)
+    irl_states = rng.uniform(init_low, init_high, size=(sampling.n_irl, n))
     info.update(
-        {
-            "setting": str(setting_name),
-            "preset": preset,
-            "A": system.A.tolist(),
-            "B": system.B.tolist(),
-            "Q": system.Q.tolist(),
-            "R": system.R.tolist(),
-            "V": system.V.tolist(),
-            "n_lstd_starts": n_starts,
-            "horizon": h,
-            "expert_noise": noise,
-            "noise_is_variance": bool(noise_is_variance),
-            "action_noise_std": std,
-            "n_irl": n_i,
-            "init_range": [float(init_low), float(init_high)],
-            "psi_linear": bool(psi_linear),
-            "psi_constant": bool(psi_constant),
-            "policy_offset": bool(policy_offset),
-        }
+        _setting_info(
+            system, setting_name, preset, sampling, noise_is_variance, init_low, init_high, form
+        )
     )
     return IRLProblem(
         expert=expert,
         lstd=lstd,
         irl_states=irl_states,
         reward_features=phi,
-        q_features=QuadraticQFeatures(linear=psi_linear, constant=psi_constant),
-        policy=LinearPolicyClass.identity(n, m, offset=policy_offset),
+        q_features=QuadraticQFeatures(linear=form.psi_linear, constant=form.psi_constant),
+        policy=LinearPolicyClass.identity(n, m, offset=form.policy_offset),
         N=N,
         M=M,
         c1=c1,

@@ -511,9 +511,170 @@ def _sampling_step(
     return None, radius
 
 
+_Step = tuple[FloatArray, float, PotentialGradient, float]
+"""An accepted step of the outer loop: ``(θ, γ, F and its gradient there, scale t)``."""
+
+
+@dataclass
+class _Iterate:
+    """The changing state of one :func:`_descend` run between iterations."""
+
+    theta: FloatArray
+    """Current θ."""
+    gamma: float
+    """Current γ."""
+    cur: PotentialGradient
+    """``F`` and its envelope gradient at ``(θ, γ)``."""
+    t: float
+    """Scale of the joint (θ, γ) gradient steps."""
+    t_g: float = 0.0
+    """Scale of the γ-only steps."""
+    radius: float = 0.0
+    """Current gradient-sampling radius."""
+    kink_mode: bool = False
+    """Whether the last step that moved was a gradient-sampling step (the next one tries one
+    first)."""
+
+
+def _initial_scale(opts: OuterOptions, cur: PotentialGradient) -> float:
+    """The scale ``t`` that makes the first trial step ``initial_step`` long (α-scaled)."""
+    gnorm = math.sqrt(
+        opts.step_theta**2 * float(cur.dtheta @ cur.dtheta) + opts.step_gamma**2 * cur.dgamma**2
+    )
+    return opts.initial_step / gnorm if gnorm > 0 else 1.0
+
+
+def _lower_bound_reason(
+    problem: IRLProblem, opts: OuterOptions, cur: PotentialGradient
+) -> str | None:
+    """Report the progress of an iteration; the reason to stop when ``F`` is at its lower bound
+    (``ftol``, or a single-point feasible set when the expert is representable), else None."""
+    F = cur.solution.value
+    _tick(1, phase="outer loop", F=f"{F:.4g}")
+    if opts.ftol >= F:
+        return f"F = {F:.3g} reached its lower bound 0"
+    if (
+        not cur.differentiable
+        and math.isinf(cur.solution.multiplier)
+        and problem.expert_representable
+    ):
+        # The feasible set is a single point, which must be η^E (it is always feasible when
+        # the expert is in the class): F = f(η^E) is F's lower bound everywhere.
+        return (
+            "global minimum (to rounding): the feasible set is numerically the single point "
+            "η^E, so F = f(η^E), F's lower bound"
+        )
+    return None
+
+
+def _kink_step(st: _Stepper, it: _Iterate, run: _Run, rng: np.random.Generator) -> _Step | None:
+    """In kink mode, a gradient-sampling step first: on success the radius grows back (up to
+    ``sampling_radius``); on failure kink mode ends and the radius is reset."""
+    opts = st.opts
+    step, it.radius = _sampling_step(st, it.theta, it.gamma, it.cur, it.radius, rng)
+    if step is not None:
+        run.n_sampling_steps += 1
+        it.radius = min(it.radius * 2.0, opts.sampling_radius)
+    else:
+        it.kink_mode = False
+        it.radius = opts.sampling_radius
+    return step
+
+
+def _sampling_fallback(
+    st: _Stepper, it: _Iterate, run: _Run, rng: np.random.Generator, why: str
+) -> _Step | str:
+    """A gradient-sampling step after the gradient step failed for reason ``why`` (entering kink
+    mode), or the reason to stop (``nonsmooth=False``, or no descent direction was found)."""
+    opts = st.opts
+    if not opts.nonsmooth:
+        return why + "; stopped (nonsmooth=False)"
+    step, it.radius = _sampling_step(st, it.theta, it.gamma, it.cur, it.radius, rng)
+    if step is None:
+        return (
+            why + "; no descent direction from sampled gradients down to radius "
+            f"{opts.xtol:g}: Clarke-stationary within tolerance"
+        )
+    run.n_sampling_steps += 1
+    it.kink_mode = True
+    return step
+
+
+def _accept(st: _Stepper, it: _Iterate, run: _Run, step: _Step) -> None:
+    """Move to an accepted ``step`` (growing ``t``), then try a γ-only step with its own scale."""
+    opts = st.opts
+    it.theta, it.gamma, it.cur, it.t = step
+    _record(run, step)
+    it.t *= opts.grow
+    if opts.gamma_steps and it.cur.differentiable and it.cur.dgamma != 0.0:
+        # A γ-only step with its own scale: kinks of F in θ (the inner maximizer switching
+        # cells) cap the joint step, while F is smooth along γ (docs/irl.md).
+        it.t_g = max(it.t_g, it.t)
+        g_step = st.search(
+            it.theta,
+            it.gamma,
+            it.cur.solution.value,
+            np.zeros_like(it.theta),
+            it.cur.dgamma,
+            it.t_g,
+            6,
+        )
+        if g_step is not None:
+            it.theta, it.gamma, it.cur, it.t_g = g_step
+            _record(run, g_step)
+            it.t_g *= opts.grow
+        else:
+            it.t_g = it.t
+
+
+def _take_step(st: _Stepper, it: _Iterate, run: _Run, rng: np.random.Generator) -> str | None:
+    """One iteration's move (a sampling step in kink mode, else a projected-gradient step, else
+    a sampling step), recorded in ``run``; the reason to stop instead, if any."""
+    opts = st.opts
+    cur = it.cur
+    step = None
+    why = ""
+    if it.kink_mode and opts.nonsmooth:
+        step = _kink_step(st, it, run, rng)
+    if step is None and cur.differentiable:
+        th_full, ga_full = st.move(it.theta, it.gamma, cur.dtheta, cur.dgamma, it.t)
+        if math.sqrt(st.dist2(th_full - it.theta, ga_full - it.gamma)) / it.t <= opts.gtol:
+            return "stationary: gradient mapping below gtol"
+        step = st.search(it.theta, it.gamma, cur.solution.value, cur.dtheta, cur.dgamma, it.t)
+        why = "the gradient step found no decrease (a kink of F)"
+    elif step is None:
+        why = (
+            "F is not differentiable here ("
+            + (cur.solution.reason or "single-point feasible set")
+            + ")"
+        )
+    if step is None:
+        fallback = _sampling_fallback(st, it, run, rng, why)
+        if isinstance(fallback, str):
+            return fallback
+        step = fallback
+    _accept(st, it, run, step)
+    return None
+
+
+def _stall_reason(opts: OuterOptions, run: _Run) -> str | None:
+    """The reason to stop when ``F`` fell by at most ``rtol·F`` over the last ``stall_window``
+    accepted iterations, else None."""
+    w = opts.stall_window
+    if opts.rtol > 0 and len(run.value) > w:
+        drop = run.value[-w - 1] - run.value[-1]
+        if drop <= opts.rtol * abs(run.value[-1]):
+            return (
+                f"F fell by {drop:.3g} (≤ rtol·F = {opts.rtol:g}·{run.value[-1]:.4g}) over the "
+                f"last {w} iterations"
+            )
+    return None
+
+
 def _descend(
     problem: IRLProblem, theta0: FloatArray, gamma0: float, opts: OuterOptions, which: Any
 ) -> _Run:
+    """One run of the outer loop (3.57) from ``(θ₀, γ₀)`` (projected onto Θ × [0, γ_max])."""
     st = _Stepper(problem, opts, which)
     theta = project_theta(theta0, problem.theta_set)
     gamma = project_gamma(gamma0, problem.gamma_max)
@@ -525,95 +686,16 @@ def _descend(
         run.reason = f"the start point has F = {cur.solution.value} ({cur.solution.reason})"
         return run
     rng = np.random.default_rng(opts.seed)
-    radius = opts.sampling_radius
-    kink_mode = False
-    t_g = 0.0
-    gnorm = math.sqrt(
-        opts.step_theta**2 * float(cur.dtheta @ cur.dtheta) + opts.step_gamma**2 * cur.dgamma**2
-    )
-    t = opts.initial_step / gnorm if gnorm > 0 else 1.0
+    it = _Iterate(theta, gamma, cur, _initial_scale(opts, cur), radius=opts.sampling_radius)
     for _ in range(opts.max_iter):
-        F = cur.solution.value
-        _tick(1, phase="outer loop", F=f"{F:.4g}")
-        if opts.ftol >= F:
-            run.converged, run.reason = True, f"F = {F:.3g} reached its lower bound 0"
+        reason = _lower_bound_reason(problem, opts, it.cur)
+        if reason is None:
+            reason = _take_step(st, it, run, rng)
+        if reason is None:
+            reason = _stall_reason(opts, run)
+        if reason is not None:
+            run.converged, run.reason = True, reason
             return run
-        if (
-            not cur.differentiable
-            and math.isinf(cur.solution.multiplier)
-            and problem.expert_representable
-        ):
-            # The feasible set is a single point, which must be η^E (it is always feasible when
-            # the expert is in the class): F = f(η^E) is F's lower bound everywhere.
-            run.converged = True
-            run.reason = (
-                "global minimum (to rounding): the feasible set is numerically the single point "
-                "η^E, so F = f(η^E), F's lower bound"
-            )
-            return run
-        step = None
-        why = ""
-        if kink_mode and opts.nonsmooth:
-            step, radius = _sampling_step(st, theta, gamma, cur, radius, rng)
-            if step is not None:
-                run.n_sampling_steps += 1
-                radius = min(radius * 2.0, opts.sampling_radius)
-            else:
-                kink_mode = False
-                radius = opts.sampling_radius
-        if step is None and cur.differentiable:
-            th_full, ga_full = st.move(theta, gamma, cur.dtheta, cur.dgamma, t)
-            if math.sqrt(st.dist2(th_full - theta, ga_full - gamma)) / t <= opts.gtol:
-                run.converged, run.reason = True, "stationary: gradient mapping below gtol"
-                return run
-            step = st.search(theta, gamma, F, cur.dtheta, cur.dgamma, t)
-            why = "the gradient step found no decrease (a kink of F)"
-        elif step is None:
-            why = (
-                "F is not differentiable here ("
-                + (cur.solution.reason or "single-point feasible set")
-                + ")"
-            )
-        if step is None:
-            if not opts.nonsmooth:
-                run.converged, run.reason = True, why + "; stopped (nonsmooth=False)"
-                return run
-            step, radius = _sampling_step(st, theta, gamma, cur, radius, rng)
-            if step is None:
-                run.converged = True
-                run.reason = (
-                    why + "; no descent direction from sampled gradients down to radius "
-                    f"{opts.xtol:g}: Clarke-stationary within tolerance"
-                )
-                return run
-            run.n_sampling_steps += 1
-            kink_mode = True
-        theta, gamma, cur, t = step
-        _record(run, step)
-        t *= opts.grow
-        if opts.gamma_steps and cur.differentiable and cur.dgamma != 0.0:
-            # A γ-only step with its own scale: kinks of F in θ (the inner maximizer switching
-            # cells) cap the joint step, while F is smooth along γ (docs/irl.md).
-            t_g = max(t_g, t)
-            g_step = st.search(
-                theta, gamma, cur.solution.value, np.zeros_like(theta), cur.dgamma, t_g, 6
-            )
-            if g_step is not None:
-                theta, gamma, cur, t_g = g_step
-                _record(run, g_step)
-                t_g *= opts.grow
-            else:
-                t_g = t
-        w = opts.stall_window
-        if opts.rtol > 0 and len(run.value) > w:
-            drop = run.value[-w - 1] - run.value[-1]
-            if drop <= opts.rtol * abs(run.value[-1]):
-                run.converged = True
-                run.reason = (
-                    f"F fell by {drop:.3g} (≤ rtol·F = {opts.rtol:g}·{run.value[-1]:.4g}) over the "
-                    f"last {w} iterations"
-                )
-                return run
     run.reason = f"iteration cap max_iter={opts.max_iter} reached"
     return run
 
@@ -671,6 +753,141 @@ def _settings(problem: IRLProblem, opts: OuterOptions, extra: dict[str, Any]) ->
     return {"problem": problem.summary(), "outer": dataclasses.asdict(opts), **extra}
 
 
+@dataclass(frozen=True, eq=False)
+class _Selection:
+    """The runs of :func:`solve_irl` and the one returned."""
+
+    runs: list[_Run]
+    """Every run, in the order of ``start_points``."""
+    checks: list[IRLValidation | None]
+    """Validation of each run's final point (None where ``F`` is infinite)."""
+    start_points: FloatArray
+    """(R, d_θ + 1) start points ``(θ, γ)`` of the runs."""
+    finals: FloatArray
+    """(R,) final ``F`` of each run (``∞`` where it is infinite)."""
+    pick: int
+    """Index of the returned run."""
+    extra_tried: int
+    """Runs started from further points because the first pick's validation was flagged."""
+
+
+def _checked_starts(
+    problem: IRLProblem, starts: Sequence[tuple[Any, float]] | None
+) -> list[tuple[FloatArray, float]]:
+    """The start points of :func:`solve_irl` (the default one when omitted), checked."""
+    pts = list(starts) if starts is not None else [_default_start(problem)]
+    if not pts:
+        raise ParameterError("starts must hold at least one (theta, gamma) pair")
+    checked = []
+    for theta0, gamma0 in pts:
+        th0 = problem.check_theta(theta0)
+        g0 = float(gamma0)
+        if not (math.isfinite(g0) and 0 <= g0 < 1):
+            raise ParameterError(f"a start γ must lie in [0, 1), got {gamma0!r}")
+        checked.append((th0, g0))
+    return checked
+
+
+def _raise_if_all_infinite(
+    checked: Sequence[tuple[FloatArray, float]], runs: Sequence[_Run], finals: FloatArray
+) -> None:
+    """Raise :class:`InfeasibleError` (saying how to start elsewhere) when every run ended at an
+    infinite ``F``."""
+    if not np.any(np.isfinite(finals)):
+        tried = ", ".join(f"(θ={np.round(th, 3).tolist()}, γ={g:.3g})" for th, g in checked)
+        raise InfeasibleError(
+            "F is infinite at every start point: "
+            + "; ".join(r.reason for r in runs)
+            + f". Tried {tried}; start where F is finite: [solver] start_theta and start_gamma "
+            "in a frugalrl irl config, starts=[(theta, gamma)] in Python, or method = "
+            '"grid_refine", which starts from the best point of a grid'
+        )
+
+
+def _run_and_select(
+    problem: IRLProblem,
+    opts: OuterOptions,
+    which: Any,
+    checked: Sequence[tuple[FloatArray, float]],
+) -> _Selection:
+    """Descend from every start, validate the runs and pick the best; when the pick's validation
+    is flagged, first descend from further starts (:func:`_extra_starts`)."""
+    runs: list[_Run] = []
+    start_arr: list[FloatArray] = []
+    for th0, g0 in checked:
+        start_arr.append(np.concatenate([th0, [g0]]))
+        runs.append(_descend(problem, th0, g0, opts, which))
+    finals = _finals(runs)
+    _raise_if_all_infinite(checked, runs, finals)
+    checks: list[IRLValidation | None] = [_validate_run(problem, r) for r in runs]
+    pick = _pick(problem, opts, finals, checks)
+    extra_tried = 0
+    chk = checks[pick]
+    if chk is not None and chk.flagged and opts.validation_restarts > 0:
+        for th0, g0 in _extra_starts(problem, opts, which, np.array(start_arr)):
+            start_arr.append(np.concatenate([th0, [g0]]))
+            run = _descend(problem, th0, g0, opts, which)
+            runs.append(run)
+            checks.append(_validate_run(problem, run))
+            extra_tried += 1
+        finals = _finals(runs)
+        pick = _pick(problem, opts, finals, checks)
+    return _Selection(runs, checks, np.array(start_arr), finals, pick, extra_tried)
+
+
+def _history(run: _Run) -> IRLHistory:
+    """The iterates of ``run`` as arrays."""
+    return IRLHistory(
+        np.array(run.theta),
+        np.array(run.gamma),
+        np.array(run.value),
+        np.array(run.gtheta),
+        np.array(run.ggamma),
+        np.array(run.step),
+    )
+
+
+def _result(
+    problem: IRLProblem,
+    opts: OuterOptions,
+    sel: _Selection,
+    extra_settings: dict[str, Any] | None,
+) -> IRLResult:
+    """The :class:`IRLResult` of the picked run of ``sel``."""
+    best = sel.runs[sel.pick]
+    validation = sel.checks[sel.pick]
+    sol: InnerSolution = best.final.solution
+    assert sol.eta is not None
+    history = _history(best)
+    rf = problem.reward_features
+    extra = {
+        "n_sampling_steps": best.n_sampling_steps,
+        "validation_restarts": {
+            "tried": sel.extra_tried,
+            "picked_start": int(sel.pick),
+            "flagged_runs": int(sum(1 for c in sel.checks if c is not None and c.flagged)),
+        },
+        **(extra_settings or {}),
+    }
+    return IRLResult(
+        theta=sol.theta,
+        gamma=sol.gamma,
+        eta=sol.eta,
+        value=sol.value,
+        multiplier=sol.multiplier,
+        inner_status=sol.status,
+        converged=best.converged,
+        stop_reason=best.reason,
+        n_iterations=len(best.theta) - 1,
+        history=history,
+        start_points=sel.start_points,
+        start_values=sel.finals,
+        settings=_settings(problem, opts, extra),
+        reward_features=rf if isinstance(rf, QuadraticFormFeatures) else None,
+        validation=validation,
+    )
+
+
 def solve_irl(
     problem: IRLProblem,
     *,
@@ -691,83 +908,9 @@ def solve_irl(
     """
     opts = options or OuterOptions()
     which = resolve_solver(problem, opts.solver)
-    pts = list(starts) if starts is not None else [_default_start(problem)]
-    if not pts:
-        raise ParameterError("starts must hold at least one (theta, gamma) pair")
-    runs: list[_Run] = []
-    start_arr: list[FloatArray] = []
-    checked = []
-    for theta0, gamma0 in pts:
-        th0 = problem.check_theta(theta0)
-        g0 = float(gamma0)
-        if not (math.isfinite(g0) and 0 <= g0 < 1):
-            raise ParameterError(f"a start γ must lie in [0, 1), got {gamma0!r}")
-        checked.append((th0, g0))
-    for th0, g0 in checked:
-        start_arr.append(np.concatenate([th0, [g0]]))
-        runs.append(_descend(problem, th0, g0, opts, which))
-    finals = _finals(runs)
-    if not np.any(np.isfinite(finals)):
-        tried = ", ".join(f"(θ={np.round(th, 3).tolist()}, γ={g:.3g})" for th, g in checked)
-        raise InfeasibleError(
-            "F is infinite at every start point: "
-            + "; ".join(r.reason for r in runs)
-            + f". Tried {tried}; start where F is finite: [solver] start_theta and start_gamma "
-            "in a frugalrl irl config, starts=[(theta, gamma)] in Python, or method = "
-            '"grid_refine", which starts from the best point of a grid'
-        )
-    checks: list[IRLValidation | None] = [_validate_run(problem, r) for r in runs]
-    pick = _pick(problem, opts, finals, checks)
-    extra_tried = 0
-    chk = checks[pick]
-    if chk is not None and chk.flagged and opts.validation_restarts > 0:
-        for th0, g0 in _extra_starts(problem, opts, which, np.array(start_arr)):
-            start_arr.append(np.concatenate([th0, [g0]]))
-            run = _descend(problem, th0, g0, opts, which)
-            runs.append(run)
-            checks.append(_validate_run(problem, run))
-            extra_tried += 1
-        finals = _finals(runs)
-        pick = _pick(problem, opts, finals, checks)
-    best = runs[pick]
-    validation = checks[pick]
-    sol: InnerSolution = best.final.solution
-    assert sol.eta is not None
-    history = IRLHistory(
-        np.array(best.theta),
-        np.array(best.gamma),
-        np.array(best.value),
-        np.array(best.gtheta),
-        np.array(best.ggamma),
-        np.array(best.step),
-    )
-    rf = problem.reward_features
-    extra = {
-        "n_sampling_steps": best.n_sampling_steps,
-        "validation_restarts": {
-            "tried": extra_tried,
-            "picked_start": int(pick),
-            "flagged_runs": int(sum(1 for c in checks if c is not None and c.flagged)),
-        },
-        **(_extra_settings or {}),
-    }
-    return IRLResult(
-        theta=sol.theta,
-        gamma=sol.gamma,
-        eta=sol.eta,
-        value=sol.value,
-        multiplier=sol.multiplier,
-        inner_status=sol.status,
-        converged=best.converged,
-        stop_reason=best.reason,
-        n_iterations=len(best.theta) - 1,
-        history=history,
-        start_points=np.array(start_arr),
-        start_values=finals,
-        settings=_settings(problem, opts, extra),
-        reward_features=rf if isinstance(rf, QuadraticFormFeatures) else None,
-        validation=validation,
-    )
+    checked = _checked_starts(problem, starts)
+    selection = _run_and_select(problem, opts, which, checked)
+    return _result(problem, opts, selection, _extra_settings)
 
 
 def _finals(runs: Sequence[_Run]) -> FloatArray:

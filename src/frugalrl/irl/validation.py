@@ -344,6 +344,108 @@ def _unavailable_message(has_forms: bool, has_dynamics: bool, dynamics_note: str
     return f"not validated: {why}, and no policy_oracle (forward learner) was given"
 
 
+@dataclass(frozen=True, eq=False)
+class _ExpertReference:
+    """What a learned reward's policy is compared with: the expert's actions on D_IRL."""
+
+    scale: float
+    """Mean action norm of the expert (at least 1e-12): the unit of the relative W₂."""
+    gain: FloatArray
+    """Gain ``K^E`` of the affine least-squares fit of the expert."""
+    offset: FloatArray
+    """Offset ``k^E`` of that fit."""
+
+
+def _riccati_validation(
+    theta: FloatArray,
+    gamma: float,
+    value: float,
+    irl_states: FloatArray,
+    expert_actions: FloatArray,
+    reward_matrices: FloatArray,
+    dynamics: LinearDynamics,
+    ref: _ExpertReference,
+    tolerance: float,
+    recover_expert: bool,
+) -> IRLValidation:
+    """The closed-form validation: the Riccati policy of ``(r_θ, γ)`` beside the expert (flagged
+    when the learned reward has no optimal policy)."""
+    method = "lqg_riccati" if dynamics.source == "known" else "lqg_riccati_fitted"
+    H = np.einsum("k,kij->ij", np.asarray(theta, dtype=np.float64), reward_matrices)
+    Ke, ke = ref.gain, ref.offset
+    try:
+        K, k = lqg_optimal_affine_policy(dynamics, H, gamma)
+    except ParameterError as exc:
+        return IRLValidation(
+            method,
+            True,
+            f"FLAGGED: {exc} (θ* = {np.round(theta, 4).tolist()}, γ* = {gamma:.4g})",
+            float(tolerance),
+            None,
+            None,
+            None,
+            expert_gain=_mat(Ke),
+            expert_offset=_vec(ke),
+        )
+    acts = irl_states @ (-K).T + k
+    w2 = float(np.mean(np.linalg.norm(acts - expert_actions, axis=1)))
+    gain_err = float(np.linalg.norm(-K - Ke) / max(float(np.linalg.norm(Ke)), 1e-12))
+    what = "the optimal policy of the learned reward" + (
+        " (Riccati on the known dynamics)"
+        if method == "lqg_riccati"
+        else " (Riccati on dynamics fitted to D_LSTD)"
+    )
+    scale = ref.scale
+    flagged, msg = _flag_message(what, w2 / scale, gain_err, tolerance, value, recover_expert)
+    return IRLValidation(
+        method,
+        flagged,
+        msg,
+        float(tolerance),
+        w2,
+        w2 / scale,
+        gain_err,
+        policy_gain=_mat(-K),
+        policy_offset=_vec(k),
+        expert_gain=_mat(Ke),
+        expert_offset=_vec(ke),
+    )
+
+
+def _oracle_validation(
+    theta: FloatArray,
+    gamma: float,
+    value: float,
+    irl_states: FloatArray,
+    expert_actions: FloatArray,
+    oracle: PolicyOracle,
+    scale: float,
+    tolerance: float,
+    recover_expert: bool,
+) -> IRLValidation:
+    """The forward-learner validation: the ``oracle``'s policy on ``(r_θ, γ)`` beside the expert
+    (the oracle's non-frugalrl errors and non-finite actions raise :class:`ParameterError`)."""
+    try:
+        policy = oracle(np.asarray(theta, dtype=np.float64).copy(), float(gamma))
+        acts = np.asarray(policy(irl_states), dtype=np.float64).reshape(expert_actions.shape)
+    except FrugalError:
+        raise
+    except Exception as exc:
+        raise ParameterError(f"the policy oracle failed: {exc}") from exc
+    if not np.all(np.isfinite(acts)):
+        raise ParameterError("the policy oracle's policy returned NaN or infinite actions")
+    w2 = float(np.mean(np.linalg.norm(acts - expert_actions, axis=1)))
+    flagged, msg = _flag_message(
+        "the policy the forward learner learns on the learned reward",
+        w2 / scale,
+        None,
+        tolerance,
+        value,
+        recover_expert,
+    )
+    return IRLValidation("forward_learner", flagged, msg, float(tolerance), w2, w2 / scale, None)
+
+
 def validate_reward(
     *,
     theta: FloatArray,
@@ -373,65 +475,29 @@ def validate_reward(
     scale = max(ref, 1e-12)
     Ke, ke, _ = _affine_fit(irl_states, expert_actions)
     if reward_matrices is not None and dynamics is not None:
-        method = "lqg_riccati" if dynamics.source == "known" else "lqg_riccati_fitted"
-        H = np.einsum("k,kij->ij", np.asarray(theta, dtype=np.float64), reward_matrices)
-        try:
-            K, k = lqg_optimal_affine_policy(dynamics, H, gamma)
-        except ParameterError as exc:
-            return IRLValidation(
-                method,
-                True,
-                f"FLAGGED: {exc} (θ* = {np.round(theta, 4).tolist()}, γ* = {gamma:.4g})",
-                float(tolerance),
-                None,
-                None,
-                None,
-                expert_gain=_mat(Ke),
-                expert_offset=_vec(ke),
-            )
-        acts = irl_states @ (-K).T + k
-        w2 = float(np.mean(np.linalg.norm(acts - expert_actions, axis=1)))
-        gain_err = float(np.linalg.norm(-K - Ke) / max(float(np.linalg.norm(Ke)), 1e-12))
-        what = "the optimal policy of the learned reward" + (
-            " (Riccati on the known dynamics)"
-            if method == "lqg_riccati"
-            else " (Riccati on dynamics fitted to D_LSTD)"
-        )
-        flagged, msg = _flag_message(what, w2 / scale, gain_err, tolerance, value, recover_expert)
-        return IRLValidation(
-            method,
-            flagged,
-            msg,
-            float(tolerance),
-            w2,
-            w2 / scale,
-            gain_err,
-            policy_gain=_mat(-K),
-            policy_offset=_vec(k),
-            expert_gain=_mat(Ke),
-            expert_offset=_vec(ke),
-        )
-    if oracle is not None:
-        try:
-            policy = oracle(np.asarray(theta, dtype=np.float64).copy(), float(gamma))
-            acts = np.asarray(policy(irl_states), dtype=np.float64).reshape(expert_actions.shape)
-        except FrugalError:
-            raise
-        except Exception as exc:
-            raise ParameterError(f"the policy oracle failed: {exc}") from exc
-        if not np.all(np.isfinite(acts)):
-            raise ParameterError("the policy oracle's policy returned NaN or infinite actions")
-        w2 = float(np.mean(np.linalg.norm(acts - expert_actions, axis=1)))
-        flagged, msg = _flag_message(
-            "the policy the forward learner learns on the learned reward",
-            w2 / scale,
-            None,
-            tolerance,
+        return _riccati_validation(
+            theta,
+            gamma,
             value,
+            irl_states,
+            expert_actions,
+            reward_matrices,
+            dynamics,
+            _ExpertReference(scale, Ke, ke),
+            tolerance,
             recover_expert,
         )
-        return IRLValidation(
-            "forward_learner", flagged, msg, float(tolerance), w2, w2 / scale, None
+    if oracle is not None:
+        return _oracle_validation(
+            theta,
+            gamma,
+            value,
+            irl_states,
+            expert_actions,
+            oracle,
+            scale,
+            tolerance,
+            recover_expert,
         )
     return IRLValidation(
         "unavailable",
