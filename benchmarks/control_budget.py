@@ -231,6 +231,11 @@ def main() -> None:
             mean, std = evaluate_policy(
                 agent, gym.make("Pendulum-v1"), n_eval_episodes=a.episodes or 20
             )
+            # The same seeded real starts as the MPC lines of this seed (run_episodes, seed
+            # 1000 + seed), for a paired comparison.
+            paired = run_episodes(
+                agent, gym.make("Pendulum-v1"), a.episodes or 20, seed=1000 + seed
+            )
             _emit(
                 a.out,
                 {
@@ -240,6 +245,7 @@ def main() -> None:
                     "real_transitions": a.steps,
                     "mean_return": round(float(mean), 2),
                     "std": round(float(std), 2),
+                    "paired_mean_return": round(float(np.mean(paired.returns)), 2),
                     "wall_s": round(time.perf_counter() - t0, 1),
                 },
             )
