@@ -661,7 +661,6 @@ def render(
     config: ControlBudgetConfig, summary: ControlBudgetSummary, verdict: ControlBudgetVerdict
 ) -> Outcome:
     """The success figure and table, key numbers, the measured prose and the notes."""
-    decision = verdict
     notes = _NOTES.format(
         n_seeds=summary.n_seeds,
         episodes=config.episodes,
@@ -674,12 +673,12 @@ def render(
     )
     caveat = settings_note(config)
     return Outcome(
-        results=_results(config, summary, decision),
-        measured=_measured(config, summary, decision),
+        results=_results(config, summary, verdict),
+        measured=_measured(config, summary, verdict),
         figures={"control_budget": _figure(summary)},
         tables={"success": (_TABLE_HEADER, list(summary.rows))},
-        key_numbers=_key_numbers(summary, decision),
-        reproduced=decision.reproduced,
+        key_numbers=_key_numbers(summary, verdict),
+        reproduced=verdict.reproduced,
         notes=caveat + " " + notes if caveat else notes,
     )
 

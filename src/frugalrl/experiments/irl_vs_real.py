@@ -222,6 +222,11 @@ class IRLvsRealSummary:
     run_rows: Sequence[tuple[Any, ...]]
     """One row per (env, reward, run): γ, final η, samples to tolerance."""
 
+    @property
+    def flagged_solves(self) -> int:
+        """IRL solves (both envs) that the validation flagged as far from the expert."""
+        return sum(int(self.envs[env]["irl"]["flagged_solves"]) for env in ENVS)
+
     def verdict_stats(self) -> IRLvsRealStats:
         """The numbers :func:`irl_vs_real_verdict` decides on."""
         same, pert = self.envs["same"], self.envs["perturbed"]
@@ -403,8 +408,7 @@ def _key_numbers(summary: IRLvsRealSummary, checks: Mapping[str, bool]) -> dict[
         "same env: both recover the optimum": checks["both_recover"],
         "same env: IRL needs fewer samples": checks["irl_fewer_samples"],
         "perturbed: real recovers its optimum": checks["real_correct"],
-        "IRL solves flagged by validation": same["irl"]["flagged_solves"]
-        + pert["irl"]["flagged_solves"],
+        "IRL solves flagged by validation": summary.flagged_solves,
         "same env: BC (0 samples) within tolerance": (
             f"{same['bc']['within_tolerance']}/{same['bc']['n_runs']}"
         ),
@@ -428,7 +432,7 @@ def _measured(config: IRLvsRealConfig, summary: IRLvsRealSummary, verdict: Verdi
         gamma_median=f"{np.median(g_stars):.2f}",
         gamma_min=f"{min(g_stars):.2f}",
         gamma_max=f"{max(g_stars):.2f}",
-        n_flagged=same["irl"]["flagged_solves"] + pert["irl"]["flagged_solves"],
+        n_flagged=summary.flagged_solves,
         n_solves=len(g_stars),
         same_opt=f"{same['optimal_eta']:.3f}",
         same_irl=ci_text(same["irl"]["final_eta"], digits=3),

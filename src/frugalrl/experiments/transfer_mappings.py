@@ -581,7 +581,6 @@ def _results(summary: MappingsSummary, v: MappingsVerdict) -> dict[str, Any]:
 
 def render(config: MappingsConfig, summary: MappingsSummary, verdict: MappingsVerdict) -> Outcome:
     """The errors table, key numbers, the measured prose and the notes."""
-    v = verdict
     sizes = summary.target_sizes
     notes = _NOTES.format(
         normalization=config.normalization,
@@ -592,8 +591,8 @@ def render(config: MappingsConfig, summary: MappingsSummary, verdict: MappingsVe
     if caveat:
         notes = caveat + " " + notes
     return Outcome(
-        results=_results(summary, v),
-        measured=_measured(config, summary, v),
+        results=_results(summary, verdict),
+        measured=_measured(config, summary, verdict),
         tables={
             "errors": (
                 ("model", "box ratio to T_L", "box coverage", "random-exploration", "uniform box"),
@@ -601,11 +600,11 @@ def render(config: MappingsConfig, summary: MappingsSummary, verdict: MappingsVe
             )
         },
         key_numbers={
-            **{f"chosen mapping L={L}": v.chosen[L] for L in sizes},
-            **{f"chosen box ratio L={L}": summary.box_ratio[v.chosen[L]] for L in sizes},
-            **{f"oracle box ratio L={L}": summary.box_ratio[v.oracle[L]] for L in sizes},
+            **{f"chosen mapping L={L}": verdict.chosen[L] for L in sizes},
+            **{f"chosen box ratio L={L}": summary.box_ratio[verdict.chosen[L]] for L in sizes},
+            **{f"oracle box ratio L={L}": summary.box_ratio[verdict.oracle[L]] for L in sizes},
         },
-        reproduced=v.reproduced,
+        reproduced=verdict.reproduced,
         notes=notes,
     )
 

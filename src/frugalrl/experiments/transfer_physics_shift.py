@@ -927,7 +927,6 @@ def render(
     config: PhysicsShiftConfig, summary: PhysicsShiftSummary, verdict: PhysicsShiftVerdict
 ) -> Outcome:
     """The error-vs-L figure, the four tables, key numbers, the measured prose and the notes."""
-    v = verdict
     notes = _NOTES.format(
         control_size=config.control_size,
         control_horizon=config.control_horizon,
@@ -939,12 +938,12 @@ def render(
     if caveat:
         notes = caveat + " " + notes
     return Outcome(
-        results=_results(summary, v),
-        measured=_measured(config, summary, v),
+        results=_results(summary, verdict),
+        measured=_measured(config, summary, verdict),
         figures={"physics_shift": _figure(config, summary)},
-        tables=_tables(summary, v),
-        key_numbers=_key_numbers(summary, v),
-        reproduced=v.reproduced,
+        tables=_tables(summary, verdict),
+        key_numbers=_key_numbers(summary, verdict),
+        reproduced=verdict.reproduced,
         notes=notes,
     )
 
