@@ -171,11 +171,15 @@ def uniform_box_triplets(
     return Triplets(obs, acts, next_obs)
 
 
-def _state_setter(env: gym.Env[Any, Any], env_id: str, dim: int) -> Callable[[FloatArray], None]:
+def _state_setter(
+    env: gym.Env[Any, Any], env_id: str, obs: FloatArray
+) -> Callable[[FloatArray], None]:
     """A function that puts the unwrapped env in the state whose observation is its argument:
     the ``state`` attribute of a classic-control env, or ``set_state(qpos, qvel)`` of a MuJoCo env
-    whose observation is ``(qpos, qvel)`` (InvertedPendulum). Anything else is refused."""
+    whose observation is ``(qpos, qvel)`` (InvertedPendulum; checked on ``obs[0]``). Anything
+    else is refused."""
     inner: Any = env.unwrapped
+    dim = obs.shape[1]
     if hasattr(inner, "state"):
         if np.asarray(inner.state).size != dim:
             raise ParameterError(
@@ -195,6 +199,14 @@ def _state_setter(env: gym.Env[Any, Any], env_id: str, dim: int) -> Callable[[Fl
             def put_mujoco(s: FloatArray) -> None:
                 inner.set_state(s[:nq], s[nq:])
 
+            if obs.shape[0]:
+                put_mujoco(obs[0])
+                seen = np.asarray(inner._get_obs(), dtype=np.float64).reshape(-1)
+                if seen.shape != obs[0].shape or not np.allclose(seen, obs[0], atol=1e-9):
+                    raise ParameterError(
+                        f"{env_id}'s observation is not (qpos, qvel) after set_state; "
+                        "uniform-box test sets need observation = state"
+                    )
             return put_mujoco
         raise ParameterError(
             f"{env_id}'s observation ({dim} entries) is not its MuJoCo state (qpos, qvel: "
@@ -213,15 +225,7 @@ def _step_from(
     unwrapped env put in that state by :func:`_state_setter`); returns the actions as the env
     received them and the next observations."""
     inner: Any = env.unwrapped
-    put = _state_setter(env, env_id, obs.shape[1])
-    if hasattr(inner, "_get_obs") and not hasattr(inner, "state") and obs.shape[0]:
-        put(obs[0])
-        seen = np.asarray(inner._get_obs(), dtype=np.float64).reshape(-1)
-        if seen.shape != obs[0].shape or not np.allclose(seen, obs[0], atol=1e-9):
-            raise ParameterError(
-                f"{env_id}'s observation is not (qpos, qvel) after set_state; uniform-box test "
-                "sets need observation = state"
-            )
+    put = _state_setter(env, env_id, obs)
     act_dtype = env.action_space.dtype
     act_shape = env.action_space.shape
     next_obs = np.empty_like(obs)
