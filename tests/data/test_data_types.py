@@ -141,3 +141,14 @@ def test_integer_index_gives_one_row() -> None:
     assert z[0].obs.shape == (1, 3)
     np.testing.assert_array_equal(z[-1].obs, obs[-1:])
     np.testing.assert_array_equal(z[np.int64(2)].next_obs, obs[2:3] + 1)
+    np.testing.assert_array_equal(z[-2].obs, obs[2:3])
+
+
+def test_out_of_range_row_raises_so_iteration_stops() -> None:
+    obs = np.arange(6.0).reshape(3, 2)
+    z = Triplets(obs, np.zeros((3, 1)), obs)
+    for bad in (3, -4):
+        with pytest.raises(IndexError, match="out of range"):
+            z[bad]
+    rows = list(z)  # a sequence's iteration: it stops at the first IndexError
+    assert [r.obs.tolist() for r in rows] == [[[0.0, 1.0]], [[2.0, 3.0]], [[4.0, 5.0]]]

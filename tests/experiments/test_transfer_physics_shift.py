@@ -9,11 +9,22 @@ from frugalrl.errors import ConfigError
 from frugalrl.experiments import get_experiment, resolve_config
 from frugalrl.experiments.base import Unit, UnitContext
 from frugalrl.experiments.transfer_physics_shift import (
+    CROSS_MODELS,
+    CROSS_TRANSFER,
+    IP_BOX,
     MODELS,
     SHIFTS,
     TEST_SETS,
+    TRANSFER,
     PhysicsShiftConfig,
+    PhysicsShiftStats,
+    controller_state_rows,
+    gaan_mapped_rows,
+    lqr_gain,
+    make_inverted_pendulum,
+    make_mountain_car,
     make_pendulum,
+    physics_shift_verdict,
     swingup_torque,
     validation_split,
 )
@@ -38,8 +49,16 @@ def test_registered_with_a_quick_preset() -> None:
     quick = resolve_config(exp.config_cls, preset=exp.quick)
     assert quick.control_size in quick.target_sizes
     full = PhysicsShiftConfig()
-    assert full.shifts == ("g11", "g14", "m1.3") and full.target_sizes == (20, 50, 100, 200, 300)
+    assert full.shifts == ("g11", "g14", "m1.3", "ip-pole3", "mc-power")
+    assert full.target_sizes == (20, 50, 100, 200, 300)
+    # the cross-domain GAAN at Table 4.2's settings
+    gaan = (full.autoencoder_epochs, full.disc_pretrain_epochs, full.disc_adversarial_epochs)
+    assert gaan == (68, 23, 18) and full.adversarial_iterations == 20
     assert (full.source_rows, full.ceiling_rows, full.test_rows) == (10_000, 10_000, 5000)
+    # the long cross-domain units are scheduled first; every (shift, seed) once
+    keys = [u.key for u in exp.units(full, [0, 1])]
+    assert keys[:2] == ["shift=mc-power/seed=0", "shift=mc-power/seed=1"]
+    assert sorted(keys) == sorted(f"shift={sh}/seed={s}" for sh in full.shifts for s in (0, 1))
 
 
 @pytest.mark.parametrize(
@@ -114,3 +133,107 @@ def test_same_seed_gives_the_same_unit_result() -> None:
     # persistence does not depend on L
     p = MODELS.index("persistence")
     np.testing.assert_array_equal(errors[p, 0], errors[p, 1])
+
+
+GAAN_TINY = {
+    "disc_pretrain_epochs": 1,
+    "disc_adversarial_epochs": 1,
+    "autoencoder_epochs": 1,
+    "adversarial_iterations": 1,
+}
+
+
+@pytest.mark.parametrize(("shift", "labels"), [("ip-pole3", MODELS), ("mc-power", CROSS_MODELS)])
+def test_mujoco_and_cross_domain_units_are_deterministic(shift: str, labels: tuple[str]) -> None:
+    pytest.importorskip("mujoco")
+    exp = get_experiment("tl-physics-shift")
+    config = resolve_config(exp.config_cls, overrides={**TINY, **GAAN_TINY, "shifts": shift})
+    unit = Unit(key=f"shift={shift}/seed=0", seed=0, params={"shift": shift})
+
+    def run() -> dict[str, object]:
+        return exp.run_unit(config, unit, UnitContext(rng=np.random.default_rng(1), seed=1))
+
+    a, b = run(), run()
+    assert a["models"] == list(labels)
+    errors = np.asarray(a["errors"])
+    assert errors.shape == (len(labels), 2, len(TEST_SETS)) and np.all(np.isfinite(errors))
+    np.testing.assert_array_equal(errors, np.asarray(b["errors"]))
+    ca = a["control"]
+    assert isinstance(ca, dict)
+    assert ca["transfer"]["model"] in labels[3:] and ca["target_only"]["model"] in labels[1:3]
+    assert ca["transfer"]["returns"] == b["control"]["transfer"]["returns"]  # type: ignore[index]
+    assert ca["objective"] == (
+        "MountainCarContinuous-v0 reward + terminal height (10·sin 3x)"
+        if shift == "mc-power"
+        else "InvertedPendulum-v5 reward"
+    )
+
+
+def test_changed_simulators_carry_their_physics() -> None:
+    pytest.importorskip("mujoco")
+    heavy, plain = make_inverted_pendulum(3.0), make_inverted_pendulum()
+    pole = heavy.unwrapped.model.body("pole").id  # type: ignore[attr-defined]
+    ratio = heavy.unwrapped.model.body_mass[pole] / plain.unwrapped.model.body_mass[pole]  # type: ignore[attr-defined]
+    assert ratio == pytest.approx(3.0)
+    assert make_mountain_car(0.0025).unwrapped.power == 0.0025  # type: ignore[attr-defined]
+
+
+def test_lqr_gain_of_exact_linear_rows_is_the_riccati_gain() -> None:
+    from scipy.linalg import solve_discrete_are
+
+    from frugalrl.data.types import Triplets
+
+    a = np.array([[1.0, 0.1], [0.0, 1.0]])
+    b = np.array([[0.0], [0.1]])
+    rng = np.random.default_rng(0)
+    obs, acts = rng.normal(size=(50, 2)), rng.normal(size=(50, 1))
+    k = lqr_gain(Triplets(obs, acts, obs @ a.T + acts @ b.T), action_weight=0.1)
+    p = solve_discrete_are(a, b, np.eye(2), 0.1 * np.eye(1))
+    np.testing.assert_allclose(k, np.linalg.solve(0.1 + b.T @ p @ b, b.T @ p @ a), atol=1e-8)
+
+
+def test_lqr_balances_the_heavy_pole_and_controller_rows_follow_it() -> None:
+    pytest.importorskip("mujoco")
+    from frugalrl.experiments.transfer_physics_shift import ip_box_rows
+
+    env = make_inverted_pendulum(3.0)
+    rng = np.random.default_rng(0)
+    k = lqr_gain(ip_box_rows(env, 2000, rng))
+    obs, _ = env.reset(seed=1)
+    for _ in range(300):
+        u = np.clip(-k @ obs, -3.0, 3.0).astype(np.float32)
+        obs, _, terminated, _, _ = env.step(u)
+        assert not terminated
+    rows = controller_state_rows(env, lambda o: -k @ o, 150, rng, noise_std=0.5, max_steps=100)
+    assert rows.obs.shape == (150, 4) and rows.acts.shape == (150, 1)
+    assert np.all(np.abs(rows.obs[:, 1]) <= 0.2 + 1e-9)  # states of episodes still alive
+    assert np.all(np.abs(rows.acts) <= 3.0)
+
+
+def test_gaan_mapping_puts_source_rows_in_target_units() -> None:
+    from frugalrl.experiments.transfer_physics_shift import mc_box_rows, uniform_box_rows
+
+    config = resolve_config(PhysicsShiftConfig, overrides={**GAAN_TINY, "transition_epochs": 1})
+    source = uniform_box_rows(make_pendulum(10.0, 1.0), 200, np.random.default_rng(0))
+    target = mc_box_rows(make_mountain_car(0.0025), 60, np.random.default_rng(1))
+    a = gaan_mapped_rows(config, source, target, seed=3)
+    b = gaan_mapped_rows(config, source, target, seed=3)
+    assert a.obs.shape == (200, 2) and a.acts.shape == (200, 1) and a.next_obs.shape == (200, 2)
+    assert np.all(np.isfinite(a.obs))
+    np.testing.assert_array_equal(a.obs, b.obs)
+
+
+def test_verdict_reads_the_cross_domain_models_of_their_shift() -> None:
+    ci = (0.01, 0.005, 0.015)
+    bad = (0.2, 0.1, 0.3)
+    box = {
+        "mc-power": {**{k: [bad] for k in MODELS[:3]}, **{k: [ci] for k in CROSS_TRANSFER}},
+        "g14": {**{k: [bad] for k in MODELS[:3]}, **{k: [bad] for k in TRANSFER}},
+    }
+    v = physics_shift_verdict(PhysicsShiftStats(target_sizes=(50,), box_error=box))
+    assert v.halves == {"mc-power": True, "g14": False} and not v.aim_met
+    assert v.best["mc-power"][50][0] in CROSS_TRANSFER
+
+
+def test_ip_box_is_inside_the_termination_angle() -> None:
+    assert IP_BOX.shape == (4, 2) and IP_BOX[1, 1] == 0.2

@@ -115,3 +115,55 @@ def test_inverted_pendulum_heavy_pole_is_told_apart_by_the_physics_check(tmp_pat
     kwargs = {"xml_file": str(heavy)}
     assert simulator_mismatch(rows, env_id="InvertedPendulum-v5", env_kwargs=kwargs) < 1e-6
     assert simulator_mismatch(rows, env_id="InvertedPendulum-v5") > 1e-2
+
+
+def test_box_triplets_of_an_env_instance_equal_the_id_version() -> None:
+    from frugalrl.models import box_triplets_of
+
+    by_id = uniform_box_triplets(
+        40, rng=np.random.default_rng(4), env_id="FrugalTestSetState-v0", low=[-1, -2], high=[1, 2]
+    )
+    env = gym.make("FrugalTestSetState-v0")
+    mine = box_triplets_of(env, 40, rng=np.random.default_rng(4), low=[-1, -2], high=[1, 2])
+    for name in ("obs", "acts", "next_obs"):
+        np.testing.assert_array_equal(getattr(by_id, name), getattr(mine, name))
+    with pytest.raises(ParameterError, match="unbounded"):
+        box_triplets_of(env, 5, rng=np.random.default_rng(0))
+
+
+def test_step_from_states_steps_each_row_and_refuses_bad_shapes() -> None:
+    from frugalrl.models import step_from_states
+
+    env = gym.make("FrugalTestSetState-v0", gain=2.0)
+    env.reset(seed=0)
+    obs = np.array([[0.0, 1.0], [1.0, -1.0]])
+    rows = step_from_states(env, obs, np.array([[0.5], [-1.0]]))
+    np.testing.assert_allclose(rows.next_obs, [[0.1, 1.1], [0.9, -1.2]])
+    with pytest.raises(ParameterError, match="arrays"):
+        step_from_states(env, obs, np.zeros(2))
+
+
+def test_inverted_pendulum_task_matches_the_real_env() -> None:
+    pytest.importorskip("mujoco")
+    from frugalrl.models import task_for
+
+    task = task_for("InvertedPendulum-v5")
+    assert task.objective == "InvertedPendulum-v5 reward" and not task.terminates
+    env = gym.make("InvertedPendulum-v5")
+    obs, _ = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    seen_end = False
+    for _ in range(200):
+        a = rng.uniform(-3.0, 3.0, size=1)
+        nxt, r, terminated, _, _ = env.step(a.astype(np.float32))
+        want = task.terminated(np.asarray(nxt, dtype=np.float64).reshape(1, -1))
+        assert bool(want[0]) == terminated
+        got = task.reward(obs.reshape(1, -1), a.reshape(1, -1), nxt.reshape(1, -1), want)
+        assert float(got[0]) == float(r)
+        obs = nxt
+        if terminated:
+            seen_end = True
+            obs, _ = env.reset(seed=int(rng.integers(100)))
+    assert seen_end  # the random forces did topple the pole at least once
+    starts = task.initial_state(np.random.default_rng(1), 500)
+    assert starts.shape == (500, 4) and np.all(np.abs(starts) <= 0.01)

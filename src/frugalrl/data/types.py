@@ -39,11 +39,15 @@ def _rows2d(name: str, x: Any) -> FloatArray:
     return arr
 
 
-def _row_index(idx: Any) -> Any:
-    """An integer index selects one row but keeps the 2-D shape."""
+def _row_index(idx: Any, n: int) -> Any:
+    """An integer index selects one row but keeps the 2-D shape; out of range it raises
+    ``IndexError``, as a sequence does (so iterating over a dataset stops)."""
     if isinstance(idx, int | np.integer):
         i = int(idx)
-        return slice(i, i + 1) if i != -1 else slice(-1, None)
+        if not -n <= i < n:
+            raise IndexError(f"row {i} is out of range for a dataset of {n} rows")
+        i %= n
+        return slice(i, i + 1)
     return idx
 
 
@@ -91,7 +95,7 @@ class _RowDataset:
 
     def __getitem__(self, idx: Any) -> Self:
         """Rows ``idx`` (an integer keeps one row, 2-D)."""
-        idx = _row_index(idx)
+        idx = _row_index(idx, len(self))
         return type(self)(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
 
     def require_nonempty(self) -> Self:

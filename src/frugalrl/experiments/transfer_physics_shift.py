@@ -1,11 +1,18 @@
 """``tl-physics-shift``: transfer where the target budget bites (issue 17 part 2; indicative).
 
-The source is the standard Pendulum-v1 (g = 10, m = 1); each target is Pendulum-v1 with changed
-physics (:data:`SHIFTS`: ``g11`` g = 11, a small shift; ``g14`` g = 14, a large one; ``m1.3``
-mass 1.3 — Pendulum-v1's constructor takes only g, so the mass is set on ``env.unwrapped`` after
-``gymnasium.make``). Source and target share their state and action spaces, so no mapping is
-needed: the source model only has to be told how the target differs
-(:mod:`frugalrl.transfer.corrections`).
+Five source → target pairs (:data:`SHIFT_TITLES`). Three Pendulum pairs: the source is the
+standard Pendulum-v1 (g = 10, m = 1), each target Pendulum-v1 with changed physics
+(:data:`SHIFTS`: ``g11`` g = 11, a small shift; ``g14`` g = 14, a large one; ``m1.3`` mass 1.3 —
+Pendulum-v1's constructor takes only g, so the mass is set on ``env.unwrapped`` after
+``gymnasium.make``). One MuJoCo pair, ``ip-pole3``: InvertedPendulum-v5 with a 3× heavier pole
+(set on the MuJoCo model after ``make``) from the standard one (needs the ``[mujoco]`` extra; a
+clear error without it). In these four the source and target share their state and action
+spaces, so no mapping is needed: the source model only has to be told how the target differs
+(:mod:`frugalrl.transfer.corrections`). One cross-domain pair, ``mc-power``: continuous Mountain
+Car with power 0.0025 from the standard Pendulum-v1; the source rows reach the target through
+the thesis's GAAN (Algorithm 3, Table 4.2's settings, :func:`gaan_mapped_rows`) fitted on the
+``L`` target rows, and the same five transfer models are made from the mapped rows
+(:data:`CROSS_TRANSFER`; the thesis's mix is the pooled one).
 
 A unit is (shift, seed). It fits the source Δs MLP once, on ``source_rows`` source rows from
 states uniform over θ ∈ [−π, π], θ̇ ∈ [−8, 8] × uniform torques, and reuses it at every target
@@ -42,17 +49,21 @@ here with the documented settings (300 samples × 4 iterations; ``docs/control.m
 model steps; on a Δs MLP of 10 000 g = 14 rows the same three episodes returned −118, −340,
 −216 with them and −118, −342, −214 with 300 × 4) and 2 episodes per model.
 
-Cost, measured here (``--seeds 1 --set shifts=…``, one core, the machine shared with other
-jobs): one full unit took 171 s for m = 1.3 with the default 2 episodes per model (119 s of
-fits — the source, the ceiling and six pooled ≈ 10 000-row fits dominate — and 53 s of MPC at
-31 ms per control step) and 277 s for g = 14 with 3 episodes (≈ 190 s of fits on a busier
-machine, ≈ 87 s of MPC: 84 ms per step on the MLP-corrected model chosen there, 31 ms on a
-plain Δs MLP). So the default run (3 shifts × 5 seeds = 15 units) takes ≈ 45-65 min on one
-core, about half that with ``--workers 2``.
+Per pair, the rows: the Pendulum pairs as above; ``ip-pole3`` draws its source rows, its box
+test and its ceiling rows from :data:`IP_BOX` (MuJoCo ``set_state``), its task test from
+balancing episodes of an LQR controller that knows the target (:func:`lqr_gain` on 2 000 box
+rows, action noise 0.5), and controls episodes of :data:`IP_CONTROL_STEPS` steps; ``mc-power``
+draws its box test and ceiling rows from Mountain Car's observation box, its task test from
+energy-pumping episodes, and plans with the recorded ``height`` shaping (``docs/control.md``).
 
-Not included: a cross-domain pair (Pendulum → MountainCarContinuous with power 0.0025, which
-needs a mapping and the GAAN machinery of the other ``tl-*`` experiments, hours per run) and a
-MuJoCo pair (``mujoco`` is not installed in this environment).
+Cost, measured here for the Pendulum pairs (``--seeds 1 --set shifts=…``, one core, the machine
+shared with other jobs): one full unit took 171 s for m = 1.3 with the default 2 episodes per
+model (119 s of fits — the source, the ceiling and six pooled ≈ 10 000-row fits dominate — and
+53 s of MPC at 31 ms per control step) and 277 s for g = 14 with 3 episodes (≈ 190 s of fits on
+a busier machine, ≈ 87 s of MPC: 84 ms per step on the MLP-corrected model chosen there, 31 ms
+on a plain Δs MLP). The ``mc-power`` unit fits a Table-4.2 GAAN at every ``L`` and once more
+for the validation split (six fits on 10 000 source rows), so it costs several times a Pendulum
+unit; ``docs/transfer.md`` gives the measured figures of the new pairs where they exist.
 """
 
 from __future__ import annotations
@@ -91,6 +102,8 @@ if TYPE_CHECKING:
 
 __all__ = [
     "CEILING",
+    "CROSS_MODELS",
+    "CROSS_TRANSFER",
     "MODELS",
     "SHIFTS",
     "TARGET_ONLY",
@@ -99,21 +112,46 @@ __all__ = [
     "PhysicsShiftConfig",
     "PhysicsShiftStats",
     "PhysicsShiftVerdict",
+    "gaan_mapped_rows",
+    "make_inverted_pendulum",
+    "make_mountain_car",
     "make_pendulum",
+    "pair",
     "physics_shift_verdict",
     "swingup_torque",
     "validation_split",
 ]
 
-ShiftName = Literal["g11", "g14", "m1.3"]
+ShiftName = Literal["g11", "g14", "m1.3", "ip-pole3", "mc-power"]
 SHIFTS: dict[str, tuple[float, float]] = {
     "g11": (11.0, 1.0),
     "g14": (14.0, 1.0),
     "m1.3": (10.0, 1.3),
 }
-"""Shift name → (g, m) of the target Pendulum-v1 (the source is g = 10, m = 1)."""
-SHIFT_TITLES = {"g11": "g = 11 (small shift)", "g14": "g = 14 (large shift)", "m1.3": "m = 1.3"}
+"""Pendulum shift name → (g, m) of the target Pendulum-v1 (the source is g = 10, m = 1)."""
+IP_POLE_MASS = 3.0
+"""``ip-pole3``: the target InvertedPendulum-v5's pole mass, × the standard one."""
+MC_POWER = 0.0025
+"""``mc-power``: the target Mountain Car's engine power (the standard one is 0.0015)."""
+SHIFT_TITLES = {
+    "g11": "g = 11 (small shift)",
+    "g14": "g = 14 (large shift)",
+    "m1.3": "m = 1.3",
+    "ip-pole3": "InvertedPendulum-v5, pole mass ×3",
+    "mc-power": "Pendulum → Mountain Car, power 0.0025 (cross-domain)",
+}
+CROSS_DOMAIN = frozenset({"mc-power"})
+"""Shifts whose source lives in other spaces than the target: the source rows reach the target
+through the thesis's GAAN mapping (Algorithm 3), fitted on the L target rows."""
 TASK = "Pendulum-v1"
+IP_ID = "InvertedPendulum-v5"
+MC_ID = "MountainCarContinuous-v0"
+IP_BOX = np.array([[-1.0, 1.0], [-0.2, 0.2], [-2.0, 2.0], [-4.0, 4.0]])
+"""Bounds of InvertedPendulum's ``(x, θ, ẋ, θ̇)`` for its source rows and its box test (θ within
+the env's termination angle; ``benchmarks/transfer_mujoco.py``'s box)."""
+IP_CONTROL_STEPS = 300
+"""Step limit of the InvertedPendulum control episodes (the env's own is 1000; 300 steps keep
+a unit's MPC near the Pendulum's cost; the return counts the steps balanced)."""
 
 TARGET_ONLY: tuple[str, ...] = ("persistence", "linear LS", "Δs MLP (target)")
 """Models that see only the L target rows (persistence sees none)."""
@@ -125,7 +163,18 @@ TRANSFER: tuple[str, ...] = (
     "source fine-tuned",
 )
 """Models that use the source rows (the source model alone is zero-shot transfer)."""
+CROSS_TRANSFER: tuple[str, ...] = (
+    "GAAN-mapped source model alone",
+    "GAAN mix (target + mapped rows)",
+    "GAAN mapping + linear correction",
+    "GAAN mapping + MLP correction",
+    "GAAN-mapped model fine-tuned",
+)
+"""The transfer models of a cross-domain shift, one per :data:`TRANSFER` model in the same
+order, made the same way from the GAAN-mapped source rows instead of the raw ones (the mapping
+as the prior, corrected by the target rows; the thesis's mix is the pooled one)."""
 MODELS: tuple[str, ...] = TARGET_ONLY + TRANSFER
+CROSS_MODELS: tuple[str, ...] = TARGET_ONLY + CROSS_TRANSFER
 CEILING = "ceiling (Δs MLP, many target rows)"
 TEST_SETS: tuple[str, ...] = ("uniform_box", "random_exploration", "task_trajectories")
 """The test sets, in table order; the verdict uses ``uniform_box``."""
@@ -141,8 +190,12 @@ CONTROL_TOLERANCE = 0.1
 class PhysicsShiftConfig:
     """Settings of ``tl-physics-shift`` (issue 17 part 2; no thesis figure)."""
 
-    shifts: tuple[ShiftName, ...] = ("g11", "g14", "m1.3")
-    """Target physics (:data:`SHIFTS`): ``g11`` (g = 11), ``g14`` (g = 14), ``m1.3`` (m = 1.3)."""
+    shifts: tuple[ShiftName, ...] = ("g11", "g14", "m1.3", "ip-pole3", "mc-power")
+    """Source → target pairs (:data:`SHIFT_TITLES`): Pendulum-v1 with ``g11`` (g = 11),
+    ``g14`` (g = 14), ``m1.3`` (m = 1.3) from the standard one; ``ip-pole3``: MuJoCo
+    InvertedPendulum-v5 with a 3× heavier pole from the standard one (needs ``[mujoco]``);
+    ``mc-power``: continuous Mountain Car with power 0.0025 from the standard Pendulum-v1
+    (cross-domain, through the GAAN mapping)."""
     source_rows: Rows = 10_000
     """Rows of the standard Pendulum-v1 from the uniform box (θ ∈ [−π, π], θ̇ ∈ [−8, 8],
     uniform torques), for the source model and pooling."""
@@ -174,6 +227,15 @@ class PhysicsShiftConfig:
     full run near an hour)."""
     control_iterations: Count = 3
     """CEM refinements per control step (``PlannerConfig``'s default is 4)."""
+    disc_pretrain_epochs: Epochs = 23
+    """``mc-power``'s GAAN: discriminator pre-training epochs (Table 4.2: 23)."""
+    disc_adversarial_epochs: Epochs = 18
+    """``mc-power``'s GAAN: discriminator epochs per adversarial iteration (Table 4.2: 18)."""
+    autoencoder_epochs: Epochs = 68
+    """``mc-power``'s GAAN: autoencoder epochs per adversarial iteration (Table 4.2: 68)."""
+    adversarial_iterations: Count = 20
+    """``mc-power``'s GAAN: iterations of Algorithm 3's loop (Table 4.2: 20); its transition
+    model ``T̂_T`` trains ``transition_epochs`` epochs."""
 
     def __post_init__(self) -> None:
         if not self.shifts:
@@ -310,13 +372,207 @@ def validation_split(n_rows: int, episode_length: int, fraction: float) -> int:
 
 
 # --------------------------------------------------------------------------------------------
+# the other pairs: MuJoCo InvertedPendulum and the cross-domain Mountain Car
+
+
+def make_inverted_pendulum(
+    pole_mass: float = 1.0, *, max_episode_steps: int | None = None
+) -> gym.Env[Any, Any]:
+    """``gymnasium.make("InvertedPendulum-v5")`` with the pole's mass × ``pole_mass`` (set on
+    the MuJoCo model after ``make``: the id takes no mass argument)."""
+    import gymnasium as gym
+
+    steps = None if max_episode_steps is None else int(max_episode_steps)
+    try:
+        env = gym.make(IP_ID, max_episode_steps=steps)
+    except (ImportError, gym.error.DependencyNotInstalled) as exc:
+        raise ConfigError(
+            f"the ip-pole3 shift needs MuJoCo ({exc}); pip install -e '.[mujoco]' or leave "
+            "ip-pole3 out of shifts"
+        ) from None
+    model: Any = env.unwrapped.model  # type: ignore[attr-defined]
+    model.body_mass[model.body("pole").id] *= float(pole_mass)
+    return env
+
+
+def make_mountain_car(power: float = 0.0015) -> gym.Env[Any, Any]:
+    """``gymnasium.make("MountainCarContinuous-v0")`` with its engine ``power`` changed (set on
+    the unwrapped env: the id takes no power argument)."""
+    import gymnasium as gym
+
+    env = gym.make(MC_ID)
+    env.unwrapped.power = float(power)  # type: ignore[attr-defined]
+    return env
+
+
+def ip_box_rows(env: gym.Env[Any, Any], n: int, rng: np.random.Generator) -> Triplets:
+    """``n`` rows from states uniform over :data:`IP_BOX` × uniform forces (MuJoCo
+    ``set_state``, one step each)."""
+    from frugalrl.models.testsets import box_triplets_of
+
+    return box_triplets_of(env, n, rng=rng, low=IP_BOX[:, 0], high=IP_BOX[:, 1])
+
+
+def mc_box_rows(env: gym.Env[Any, Any], n: int, rng: np.random.Generator) -> Triplets:
+    """``n`` rows from states uniform over Mountain Car's observation box × uniform actions."""
+    from frugalrl.models.testsets import box_triplets_of
+
+    return box_triplets_of(env, n, rng=rng)
+
+
+def lqr_gain(rows: Triplets, *, action_weight: float = 0.1) -> np.ndarray:
+    """The discrete LQR gain ``K`` (``u = −K s``, cost ``sᵀs + action_weight uᵀu``) of the
+    linear least-squares fit ``s′ ≈ A s + B u + c`` of ``rows`` (scipy's DARE solver)."""
+    from scipy.linalg import solve_discrete_are
+
+    from frugalrl.models import fit_linear_model
+
+    lin = fit_linear_model(rows)
+    d_s = rows.obs.shape[1]
+    w = np.asarray(lin.weights, dtype=np.float64)  # rows [s, a, 1] → s′
+    a_mat, b_mat = w[:d_s].T, w[d_s:-1].T
+    q, r = np.eye(d_s), action_weight * np.eye(b_mat.shape[1])
+    p = solve_discrete_are(a_mat, b_mat, q, r)
+    return np.asarray(np.linalg.solve(r + b_mat.T @ p @ b_mat, b_mat.T @ p @ a_mat))
+
+
+def controller_state_rows(
+    env: gym.Env[Any, Any],
+    controller: Any,
+    n: int,
+    rng: np.random.Generator,
+    *,
+    noise_std: float = 0.0,
+    max_steps: int = 200,
+) -> Triplets:
+    """``n`` rows at the states of ``controller`` episodes in ``env`` (from its own reset, at most
+    ``max_steps`` steps, Gaussian action noise of ``noise_std`` × the action range's half-width),
+    with uniform actions at those states (one step of ``env`` from each; observation = state)."""
+    from frugalrl.models.testsets import step_from_states
+
+    low, high = env.action_space.low, env.action_space.high  # type: ignore[attr-defined]
+    half = (np.asarray(high, dtype=np.float64) - low) / 2.0
+    states: list[np.ndarray] = []
+    while len(states) < n:
+        obs, _ = env.reset(seed=int(rng.integers(2**31 - 1)))
+        for _ in range(max_steps):
+            states.append(np.asarray(obs, dtype=np.float64).reshape(-1))
+            u = np.asarray(controller(obs), dtype=np.float64) + noise_std * half * rng.normal(
+                size=half.shape
+            )
+            obs, _, terminated, truncated, _ = env.step(np.clip(u, low, high).astype(np.float32))
+            if terminated or truncated:
+                break
+    pick = np.stack(states)[rng.permutation(len(states))[:n]]
+    acts = rng.uniform(low, high, size=(n, half.size))
+    env.reset(seed=int(rng.integers(2**31 - 1)))
+    return step_from_states(env, pick, acts)
+
+
+def _ip_task_rows(env: gym.Env[Any, Any], n: int, rng: np.random.Generator) -> Triplets:
+    """States along balancing episodes of an LQR controller that knows the target (its gain from
+    a linear fit of 2 000 box rows of the target), with action noise 0.5 (× 3 N) so that the
+    states spread over the task; uniform forces at those states."""
+    k = lqr_gain(ip_box_rows(env, 2000, rng))
+    return controller_state_rows(
+        env, lambda o: -k @ np.asarray(o, dtype=np.float64), n, rng, noise_std=0.5, max_steps=200
+    )
+
+
+def _mc_task_rows(env: gym.Env[Any, Any], n: int, rng: np.random.Generator) -> Triplets:
+    """States along energy-pumping episodes (``a = sign(v)``, which reaches the goal) in the
+    target Mountain Car; uniform actions at those states."""
+    from frugalrl.models.testsets import energy_pumping_action
+
+    return controller_state_rows(env, energy_pumping_action, n, rng, max_steps=999)
+
+
+@dataclass(frozen=True)
+class _Pair:
+    """How one shift builds its systems and test rows (:func:`pair`)."""
+
+    source_env: Any
+    """() → the source simulator."""
+    target_env: Any
+    """() → the target simulator."""
+    control_env: Any
+    """() → the real target env of the control episodes."""
+    source_box: Any
+    """(env, n, rng) → source rows from the source's state box."""
+    target_box: Any
+    """(env, n, rng) → rows from the target's state box (the box test and the ceiling)."""
+    task_rows: Any
+    """(env, n, rng) → rows at the states of a controller's episodes in the target."""
+    task: str
+    """Gymnasium id of the target's task (the MPC objective; recorded in the bundles)."""
+    shaping: str
+    """Planning shaping of the task (:func:`frugalrl.models.task_for`)."""
+    source_key: str
+    """Seed role of the source rows: pairs with the same source share them within a seed."""
+    parameters: dict[str, Any]
+    """What ``results.json`` records about the shift."""
+
+
+def pair(shift: str) -> _Pair:
+    """The systems and samplers of ``shift`` (:data:`SHIFT_TITLES`)."""
+    from functools import partial
+
+    if shift in SHIFTS:
+        g, m = SHIFTS[shift]
+        return _Pair(
+            source_env=partial(make_pendulum, 10.0, 1.0),
+            target_env=partial(make_pendulum, g, m),
+            control_env=partial(make_pendulum, g, m),
+            source_box=uniform_box_rows,
+            target_box=uniform_box_rows,
+            task_rows=lambda env, n, rng: task_trajectory_rows(env, g, m, n, rng),
+            task=TASK,
+            shaping="none",
+            source_key="source",
+            parameters={"g": g, "m": m},
+        )
+    if shift == "ip-pole3":
+        return _Pair(
+            source_env=make_inverted_pendulum,
+            target_env=partial(make_inverted_pendulum, IP_POLE_MASS),
+            control_env=partial(
+                make_inverted_pendulum, IP_POLE_MASS, max_episode_steps=IP_CONTROL_STEPS
+            ),
+            source_box=ip_box_rows,
+            target_box=ip_box_rows,
+            task_rows=_ip_task_rows,
+            task=IP_ID,
+            shaping="none",
+            source_key="source-ip",
+            parameters={"env": IP_ID, "pole_mass_factor": IP_POLE_MASS},
+        )
+    if shift == "mc-power":
+        return _Pair(
+            source_env=partial(make_pendulum, 10.0, 1.0),
+            target_env=partial(make_mountain_car, MC_POWER),
+            control_env=partial(make_mountain_car, MC_POWER),
+            source_box=uniform_box_rows,
+            target_box=mc_box_rows,
+            task_rows=_mc_task_rows,
+            task=MC_ID,
+            shaping="height",
+            source_key="source",
+            parameters={"source": TASK, "env": MC_ID, "power": MC_POWER},
+        )
+    raise ConfigError(f"unknown shift {shift!r}; use one of {list(SHIFT_TITLES)}")
+
+
+# --------------------------------------------------------------------------------------------
 # one unit
 
 
 def _units(config: PhysicsShiftConfig, seeds: Sequence[int]) -> list[Unit]:
+    """One unit per (shift, seed); the cross-domain shifts (a GAAN fit per ``L``, the longest
+    units) come first so that a pool of workers does not end on them."""
+    order = sorted(config.shifts, key=lambda sh: sh not in CROSS_DOMAIN)
     return [
         Unit(key=f"shift={sh}/seed={s}", seed=s, params={"shift": sh})
-        for sh in config.shifts
+        for sh in order
         for s in seeds
     ]
 
@@ -348,6 +604,7 @@ def _fit_models(
     source: Triplets,
     rows: Triplets,
     seed: int,
+    task: str = TASK,
 ) -> dict[str, Predictor]:
     """Every model of :data:`MODELS` on the target ``rows`` (the source model is given)."""
     from frugalrl.models import PersistencePredictor, fit_linear_model, fit_predictor
@@ -358,11 +615,11 @@ def _fit_models(
         "persistence": PersistencePredictor(),
         "linear LS": fit_linear_model(rows),
         "Δs MLP (target)": fit_predictor(
-            spec, rows, seed=derive_seed(seed, "target-mlp"), task=TASK
+            spec, rows, seed=derive_seed(seed, "target-mlp"), task=task
         ),
         "source Δs MLP alone": f_source,
         "pooling (source + target)": fit_pooled(
-            spec, source, rows, seed=derive_seed(seed, "pooled"), task=TASK
+            spec, source, rows, seed=derive_seed(seed, "pooled"), task=task
         ),
         "source + linear correction": fit_source_correction(f_source, rows, residual="linear"),
         "source + MLP correction": fit_source_correction(
@@ -374,6 +631,66 @@ def _fit_models(
     }
 
 
+def _gaan_config(config: PhysicsShiftConfig) -> Any:
+    """Table 4.2's :class:`~frugalrl.transfer.GAANConfig` with the config's epochs."""
+    from dataclasses import replace
+
+    from frugalrl.transfer.config import GAANConfig
+
+    base = GAANConfig()
+    return replace(
+        base,
+        transition=replace(
+            base.transition, train=replace(base.transition.train, epochs=config.transition_epochs)
+        ),
+        discriminator_pretrain=replace(
+            base.discriminator_pretrain, epochs=config.disc_pretrain_epochs
+        ),
+        discriminator_adversarial=replace(
+            base.discriminator_adversarial, epochs=config.disc_adversarial_epochs
+        ),
+        autoencoder=replace(base.autoencoder, epochs=config.autoencoder_epochs),
+        adversarial_iterations=config.adversarial_iterations,
+    )
+
+
+def gaan_mapped_rows(
+    config: PhysicsShiftConfig, source: Triplets, rows: Triplets, seed: int
+) -> Triplets:
+    """The source rows mapped into the target by Algorithm 3's GAAN fitted on the target
+    ``rows``: each domain z-scored on its own rows, the mapping learned and applied in those
+    units, the result brought back to the target's env units."""
+    from frugalrl.data.normalize import TripletNormalizer
+    from frugalrl.transfer import fit_gaan
+
+    s_norm = TripletNormalizer.from_data(source, kind="zscore")
+    t_norm = TripletNormalizer.from_data(rows, kind="zscore")
+    z_source = s_norm.transform(source)
+    fit = fit_gaan(z_source, t_norm.transform(rows), _gaan_config(config), seed=seed)
+    mapped: Triplets = t_norm.inverse_transform(fit.mapping.to_target(z_source))
+    return mapped
+
+
+def _cross_models(
+    config: PhysicsShiftConfig,
+    spec: PredictorSpec,
+    source: Triplets,
+    rows: Triplets,
+    seed: int,
+    task: str,
+) -> dict[str, Predictor]:
+    """Every model of :data:`CROSS_MODELS` on the target ``rows``: the GAAN maps the source
+    into the target on these rows, and the transfer models are :data:`TRANSFER`'s made from the
+    mapped rows and a Δs MLP fitted on them (the mapping as the prior)."""
+    from frugalrl.models import fit_predictor
+
+    mapped = gaan_mapped_rows(config, source, rows, derive_seed(seed, "gaan"))
+    f_mapped = fit_predictor(spec, mapped, seed=derive_seed(seed, "mapped-model"), task=task)
+    models = _fit_models(spec, f_mapped, mapped, rows, seed, task)
+    rename = dict(zip(TRANSFER, CROSS_TRANSFER, strict=True))
+    return {rename.get(k, k): v for k, v in models.items()}
+
+
 def _run_unit(config: PhysicsShiftConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
     # torch loads when a unit runs, not on `frugalrl list`
     from frugalrl.data.collect import random_exploration_triplets
@@ -381,42 +698,57 @@ def _run_unit(config: PhysicsShiftConfig, unit: Unit, ctx: UnitContext) -> UnitR
 
     t0 = time.perf_counter()
     seed, shift = unit.seed, str(unit.params["shift"])
-    g, m = SHIFTS[shift]
+    systems = pair(shift)
     spec = _delta_spec(config)
+    task = systems.task
 
     def rng(*role: str) -> np.random.Generator:
         return np.random.default_rng(derive_seed(seed, shift, *role))
 
-    source = uniform_box_rows(
-        make_pendulum(10.0, 1.0),
+    source = systems.source_box(
+        systems.source_env(),
         config.source_rows,
-        np.random.default_rng(derive_seed(seed, "source")),
+        np.random.default_rng(derive_seed(seed, systems.source_key)),
     )
-    # the same source model for every shift of a run seed
-    f_source = fit_predictor(spec, source, seed=derive_seed(seed, "source-model"), task=TASK)
-    env = make_pendulum(g, m)
+    cross = shift in CROSS_DOMAIN
+    labels = CROSS_MODELS if cross else MODELS
+    if cross:
+
+        def fit_at(rows: Triplets, s: int) -> dict[str, Predictor]:
+            return _cross_models(config, spec, source, rows, s, task)
+
+    else:
+        # the same source model for every Pendulum shift of a run seed
+        f_source = fit_predictor(
+            spec, source, seed=derive_seed(seed, f"{systems.source_key}-model"), task=task
+        )
+
+        def fit_at(rows: Triplets, s: int) -> dict[str, Predictor]:
+            return _fit_models(spec, f_source, source, rows, s, task)
+
+    env = systems.target_env()
     sizes = list(config.target_sizes)
     ep = config.target_episode_length
     pool = random_exploration_triplets(env, sizes[-1], rng=rng("target"), episode_length=ep)
     n = config.test_rows
     tests = {
-        "uniform_box": uniform_box_rows(env, n, rng("test-box")),
+        "uniform_box": systems.target_box(env, n, rng("test-box")),
         "random_exploration": random_exploration_triplets(
             env, n, rng=rng("test-exploration"), episode_length=ep
         ),
-        "task_trajectories": task_trajectory_rows(env, g, m, n, rng("test-task")),
+        "task_trajectories": systems.task_rows(env, n, rng("test-task")),
     }
     ceiling = fit_predictor(
         spec,
-        uniform_box_rows(env, config.ceiling_rows, rng("ceiling-rows")),
+        systems.target_box(env, config.ceiling_rows, rng("ceiling-rows")),
         seed=derive_seed(seed, shift, "ceiling"),
-        task=TASK,
+        task=task,
     )
-    errors = np.empty((len(MODELS), len(sizes), len(TEST_SETS)))
+    errors = np.empty((len(labels), len(sizes), len(TEST_SETS)))
     at_control: dict[str, Predictor] = {}
     for j, L in enumerate(sizes):
-        models = _fit_models(spec, f_source, source, pool[:L], derive_seed(seed, shift, L))
-        for i, lab in enumerate(MODELS):
+        models = fit_at(pool[:L], derive_seed(seed, shift, L))
+        for i, lab in enumerate(labels):
             for k, name in enumerate(TEST_SETS):
                 errors[i, j, k] = median_error(models[lab], tests[name])
         if config.control_size == L:
@@ -424,7 +756,7 @@ def _run_unit(config: PhysicsShiftConfig, unit: Unit, ctx: UnitContext) -> UnitR
     out: UnitResult = {
         "shift": shift,
         "target_sizes": sizes,
-        "models": list(MODELS),
+        "models": list(labels),
         "test_sets": list(TEST_SETS),
         "errors": errors,
         "ceiling_errors": np.asarray([median_error(ceiling, tests[k]) for k in TEST_SETS]),
@@ -433,14 +765,13 @@ def _run_unit(config: PhysicsShiftConfig, unit: Unit, ctx: UnitContext) -> UnitR
     if config.control_episodes > 0:
         out["control"] = _control(
             config,
-            spec,
-            f_source,
-            source,
+            fit_at,
+            labels,
             pool[: config.control_size],
             at_control,
             ceiling,
             derive_seed(seed, shift, "control"),
-            make_pendulum(g, m),
+            systems,
         )
     out["seconds"] = time.perf_counter() - t0
     return out
@@ -448,31 +779,37 @@ def _run_unit(config: PhysicsShiftConfig, unit: Unit, ctx: UnitContext) -> UnitR
 
 def _control(
     config: PhysicsShiftConfig,
-    spec: PredictorSpec,
-    f_source: Any,
-    source: Triplets,
+    fit_at: Any,
+    labels: Sequence[str],
     rows: Triplets,
     full: Mapping[str, Predictor],
     ceiling: Predictor,
     seed: int,
-    env: gym.Env[Any, Any],
+    systems: _Pair,
 ) -> dict[str, Any]:
-    """Choose the best transfer and target-only models on the validation split, then run MPC
-    with them and with the ceiling on the real target env (same episode seeds)."""
+    """Choose the best transfer and target-only models on the validation split (``fit_at``
+    refits every model of ``labels`` on its training part), then run MPC with them and with the
+    ceiling on the real target env (same episode seeds)."""
     from frugalrl.control import MPCPolicy, run_episodes, summarize_episodes
     from frugalrl.models import task_for
 
     n_train = validation_split(len(rows), config.target_episode_length, config.validation_fraction)
-    val_models = _fit_models(spec, f_source, source, rows[:n_train], derive_seed(seed, "val"))
+    val_models = fit_at(rows[:n_train], derive_seed(seed, "val"))
     held = rows[n_train:]
-    val = {lab: median_error(val_models[lab], held) for lab in MODELS if lab != "persistence"}
+    val = {lab: median_error(val_models[lab], held) for lab in labels if lab != "persistence"}
+    transfer = [k for k in labels if k not in TARGET_ONLY]
     chosen = {
-        "transfer": min(TRANSFER, key=lambda k: val[k]),
+        "transfer": min(transfer, key=lambda k: val[k]),
         "target_only": min((k for k in TARGET_ONLY if k != "persistence"), key=lambda k: val[k]),
     }
-    task = task_for(TASK)
+    task = task_for(systems.task, shaping=systems.shaping)
     planner = config.planner()
-    out: dict[str, Any] = {"validation_error": val, "validation_rows": len(held)}
+    out: dict[str, Any] = {
+        "validation_error": val,
+        "validation_rows": len(held),
+        "objective": task.objective,
+    }
+    env = systems.control_env()
     for role, model in (
         ("transfer", full[chosen["transfer"]]),
         ("target_only", full[chosen["target_only"]]),
@@ -482,7 +819,7 @@ def _control(
         batch = run_episodes(
             policy, env, config.control_episodes, seed=derive_seed(seed, "episodes")
         )
-        s = summarize_episodes(batch, can_terminate=False)
+        s = summarize_episodes(batch, can_terminate=task.terminates)
         out[role] = {
             "model": chosen.get(role, CEILING),
             "mean_return": s["mean_return"],
@@ -507,8 +844,8 @@ class PhysicsShiftStats:
     """The target budgets L, increasing."""
     box_error: Mapping[str, Mapping[str, Sequence[CI]]]
     """Shift → model → per L, the uniform-box median error: mean over seeds with its CI."""
-    transfer_models: tuple[str, ...] = TRANSFER
-    """The models that count as transfer."""
+    transfer_models: tuple[str, ...] = TRANSFER + CROSS_TRANSFER
+    """The models that count as transfer (a shift's results hold one of the two groups)."""
     target_only_models: tuple[str, ...] = TARGET_ONLY
     """The models that count as target only."""
     control_return: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
@@ -679,7 +1016,7 @@ def _add_shift(
     acc.ceiling[sh] = _ci(ceil[:, box])
     acc.box_error[sh] = {}
     acc.curves[sh] = {}
-    for i, lab in enumerate(MODELS):
+    for i, lab in enumerate(runs[0].get("models", MODELS)):
         acc.box_error[sh][lab] = [_ci(err[:, i, j, box]) for j in range(len(sizes))]
         acc.curves[sh][lab] = CurveStats.from_runs(
             [xs] * len(runs), list(err[:, i, :, box]), allow_single=True
@@ -762,7 +1099,10 @@ _NOTES = (
     "the L = {control_size} target rows only. The planner is CEM with horizon "
     "{control_horizon}, {control_samples} samples × "
     "{control_iterations} iterations, {control_episodes} episode(s) per "
-    "model. Cross-domain and MuJoCo pairs are not included (see the module docstring)."
+    "model. The cross-domain shift's transfer models are made from the source rows mapped "
+    "into the target by the GAAN (Algorithm 3) fitted on the same L target rows "
+    "({gaan} epochs of autoencoder / discriminator pre-training / adversarial discriminator × "
+    "iterations); its errors are in the target's units like every other shift's."
 )
 """The notes; :func:`render` fills them and puts :func:`settings_note`'s caveat first."""
 
@@ -838,17 +1178,22 @@ def _figure(config: PhysicsShiftConfig, summary: PhysicsShiftSummary) -> Any:
             {f"ceiling: Δs MLP on {config.ceiling_rows} rows": summary.ceiling[sh][0]}
             for sh in summary.shifts
         ],
-        suptitle="Pendulum-v1 physics shift: error vs target rows (log-log)",
+        suptitle="Physics shifts: error vs target rows (log-log)",
     )
+    shown: set[bool] = set()  # one legend per model set: same-space, cross-domain
     for i, ax in enumerate(getattr(fig, "axes", [])):
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xticks(sizes, [str(L) for L in sizes])
         ax.xaxis.set_minor_formatter(NullFormatter())
         legend = ax.get_legend()
-        if i > 0 and legend is not None:
-            legend.remove()  # one legend: the curves are the same in every panel
-        elif legend is not None:
+        if legend is None:
+            continue
+        kind = i < len(summary.shifts) and summary.shifts[i] in CROSS_DOMAIN
+        if kind in shown:
+            legend.remove()
+        else:
+            shown.add(kind)
             ax.legend(fontsize=6, loc="lower left")
     return fig
 
@@ -906,7 +1251,7 @@ def _results(summary: PhysicsShiftSummary, v: PhysicsShiftVerdict) -> dict[str, 
     """The machine-readable results (``results.json``)."""
     return {
         "target_sizes": list(summary.target_sizes),
-        "shifts": {sh: {"g": SHIFTS[sh][0], "m": SHIFTS[sh][1]} for sh in summary.shifts},
+        "shifts": {sh: pair(sh).parameters for sh in summary.shifts},
         "box_error": {
             sh: {lab: [list(c) for c in by_l] for lab, by_l in by.items()}
             for sh, by in summary.box_error.items()
@@ -933,6 +1278,8 @@ def render(
         control_samples=config.control_samples,
         control_iterations=config.control_iterations,
         control_episodes=config.control_episodes,
+        gaan=f"{config.autoencoder_epochs} / {config.disc_pretrain_epochs} / "
+        f"{config.disc_adversarial_epochs} × {config.adversarial_iterations}",
     )
     caveat = settings_note(config)
     if caveat:
@@ -951,13 +1298,14 @@ def render(
 register(
     Experiment(
         name="tl-physics-shift",
-        title="Transfer where the budget bites: Pendulum-v1 with changed physics",
+        title="Transfer where the budget bites: targets with changed physics",
         thesis_ref="issue 17, not in the thesis",
-        claim="With the source and target in the same spaces and only the physics changed "
-        "(Pendulum-v1, g = 11 or 14, or m = 1.3), a source model corrected, fine-tuned or pooled "
-        "with L ≤ 200 target rows has at most half the one-step error of the best target-only "
-        "model on the uniform state box, and MPC on it returns within 10 % of MPC on a model "
-        "of 10 000 target rows.",
+        claim="With only the physics changed (Pendulum-v1 with g = 11 or 14 or m = 1.3, "
+        "MuJoCo InvertedPendulum-v5 with a 3× heavier pole) or another domain as the source "
+        "(Pendulum → Mountain Car with power 0.0025, through the GAAN mapping), a source model "
+        "corrected, fine-tuned or pooled with L ≤ 200 target rows has at most half the "
+        "one-step error of the best target-only model on the uniform state box, and MPC on it "
+        "returns within 10 % of MPC on a model of 10 000 target rows.",
         config_cls=PhysicsShiftConfig,
         units=_units,
         run_unit=_run_unit,
@@ -972,6 +1320,10 @@ register(
             "control_horizon": 10,
             "control_samples": 20,
             "control_iterations": 1,
+            "disc_pretrain_epochs": 1,
+            "disc_adversarial_epochs": 1,
+            "autoencoder_epochs": 1,
+            "adversarial_iterations": 1,
         },
         default_seeds=5,
         quick_seeds=2,

@@ -76,6 +76,7 @@ from frugalrl.models.target_models import (
 from frugalrl.models.tasks import (
     SHAPINGS,
     TaskSpec,
+    inverted_pendulum_task,
     known_tasks,
     lqg_task,
     mountain_car_task,
@@ -85,10 +86,12 @@ from frugalrl.models.tasks import (
 )
 from frugalrl.models.testsets import (
     TEST_SET_NAMES,
+    box_triplets_of,
     build_test_sets,
     goal_trajectory_triplets,
     random_exploration_test_triplets,
     simulator_mismatch,
+    step_from_states,
     uniform_box_triplets,
 )
 from frugalrl.models.training import fit_transition_model, pool
@@ -120,6 +123,7 @@ __all__ = [
     "TransitionModelConfig",
     "TripletDims",
     "UncertaintyGuard",
+    "box_triplets_of",
     "build_test_sets",
     "compare_predictors",
     "decode_discrete_actions",
@@ -131,6 +135,7 @@ __all__ = [
     "fit_predictor",
     "fit_transition_model",
     "goal_trajectory_triplets",
+    "inverted_pendulum_task",
     "known_tasks",
     "load_predictor",
     "lqg_task",
@@ -148,6 +153,7 @@ __all__ = [
     "select_predictor",
     "simulator_mismatch",
     "split_by_episode",
+    "step_from_states",
     "target_only_specs",
     "task_for",
     "uniform_box_triplets",

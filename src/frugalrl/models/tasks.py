@@ -8,6 +8,7 @@ Built-in specs, by Gymnasium id (:func:`task_for`):
 
 - ``MountainCarContinuous-v0``: :func:`mountain_car_task` (thesis Appendix A.2, eqs. A.12-A.17);
 - ``Pendulum-v1``: :func:`pendulum_task` (gymnasium ``pendulum.py``);
+- ``InvertedPendulum-v5``: :func:`inverted_pendulum_task` (MuJoCo; reward 1 per balanced step);
 - frugalrl's LQG ids (``frugalrl/ScalarLQG-v0``, ``frugalrl/PitchControl-v0``, …) and any
   :class:`~frugalrl.envs.LQGEnv`: :func:`lqg_task` of the env's system (App. A.1).
 
@@ -42,6 +43,7 @@ from frugalrl.errors import FrugalError, ParameterError, ShapeError
 __all__ = [
     "SHAPINGS",
     "TaskSpec",
+    "inverted_pendulum_task",
     "known_tasks",
     "lqg_task",
     "mountain_car_task",
@@ -306,6 +308,50 @@ def pendulum_task(*, max_episode_steps: int = 200) -> TaskSpec:
     )
 
 
+# ---- InvertedPendulum-v5 (gymnasium mujoco/inverted_pendulum_v5.py) ---------------------------
+
+INVERTED_PENDULUM_ID = "InvertedPendulum-v5"
+_IP_MAX_FORCE, _IP_MAX_ANGLE, _IP_RESET_NOISE = 3.0, 0.2, 0.01
+
+
+def _ip_initial_state(rng: np.random.Generator, n: int) -> FloatArray:
+    # qpos = qvel = 0 (the model's init) plus U(−0.01, 0.01) noise on each entry
+    return np.asarray(rng.uniform(-_IP_RESET_NOISE, _IP_RESET_NOISE, size=(n, 4)))
+
+
+def _ip_terminated(next_obs: FloatArray) -> BoolArray:
+    finite = np.isfinite(next_obs).all(axis=1)
+    return np.asarray(~finite | (np.abs(next_obs[:, 1]) > _IP_MAX_ANGLE), dtype=np.bool_)
+
+
+def _ip_reward(
+    obs: FloatArray, acts: FloatArray, next_obs: FloatArray, terminated: BoolArray
+) -> FloatArray:
+    # v5: reward = int(not terminated), one per step the pole stays within 0.2 rad
+    return np.asarray(~np.asarray(terminated, dtype=np.bool_), dtype=np.float64)
+
+
+def inverted_pendulum_task(*, max_episode_steps: int = 1000) -> TaskSpec:
+    """Gymnasium's ``InvertedPendulum-v5`` (MuJoCo): observation ``(x, θ, ẋ, θ̇)`` (unbounded),
+    force in ``[−3, 3]``; start at rest upright plus ``U(−0.01, 0.01)`` on each entry; reward 1
+    per step while ``|θ| ≤ 0.2`` (v5: ``int(not terminated)``), terminated when ``|θ| > 0.2`` or
+    the state is not finite, truncated after 1000 steps. Termination is a failure here, so
+    ``terminates`` is False: the task is judged by return (steps balanced)."""
+    inf = np.full(4, np.inf)
+    return TaskSpec(
+        obs_low=-inf,
+        obs_high=inf,
+        act_low=np.array([-_IP_MAX_FORCE]),
+        act_high=np.array([_IP_MAX_FORCE]),
+        initial_state=_ip_initial_state,
+        reward=_ip_reward,
+        terminated=_ip_terminated,
+        max_episode_steps=max_episode_steps,
+        name=INVERTED_PENDULUM_ID,
+        terminates=False,
+    )
+
+
 # ---- LQG (App. A.1) ----------------------------------------------------------------------------
 
 
@@ -382,12 +428,17 @@ def _lqg_task_of_env(env: Any, name: str) -> TaskSpec:
 
 TaskFactory = Callable[..., TaskSpec]
 
-SHAPINGS: dict[str, tuple[str, ...]] = {MOUNTAIN_CAR_ID: _MC_SHAPINGS, PENDULUM_ID: ("none",)}
+SHAPINGS: dict[str, tuple[str, ...]] = {
+    MOUNTAIN_CAR_ID: _MC_SHAPINGS,
+    PENDULUM_ID: ("none",),
+    INVERTED_PENDULUM_ID: ("none",),
+}
 """The shaping names each built-in task offers (``"none"`` everywhere)."""
 
 _FACTORIES: dict[str, TaskFactory] = {
     MOUNTAIN_CAR_ID: mountain_car_task,
     PENDULUM_ID: pendulum_task,
+    INVERTED_PENDULUM_ID: inverted_pendulum_task,
 }
 _LQG_PREFIX = "frugalrl/"
 

@@ -40,12 +40,14 @@ from frugalrl.errors import ConfigError, ParameterError
 __all__ = [
     "DEFAULT_ENV_ID",
     "TEST_SET_NAMES",
+    "box_triplets_of",
     "build_test_sets",
     "energy_pumping_action",
     "goal_trajectory_triplets",
     "random_exploration_test_triplets",
     "simulator_mismatch",
     "state_box",
+    "step_from_states",
     "uniform_box_triplets",
 ]
 
@@ -149,26 +151,63 @@ def uniform_box_triplets(
     _check_rng(rng)
     env = _make(env_id, env_kwargs)
     try:
-        if low is None or high is None:
-            box_low, box_high = _box(env.observation_space, "observation", env_id)
-        if low is not None:
-            box_low = np.asarray(low, dtype=np.float64).reshape(-1)
-        if high is not None:
-            box_high = np.asarray(high, dtype=np.float64).reshape(-1)
-        if box_low.shape != box_high.shape or not np.all(box_low <= box_high):
-            raise ParameterError(
-                f"the state box needs low <= high of equal sizes, got {box_low} and {box_high}"
-            )
-        if not (np.all(np.isfinite(box_low)) and np.all(np.isfinite(box_high))):
-            raise ParameterError("the state box bounds must be finite")
-        a_low, a_high = _box(env.action_space, "action", env_id)
-        obs = rng.uniform(box_low, box_high, size=(n, box_low.size))
-        acts = rng.uniform(a_low, a_high, size=(n, a_low.size))
-        env.reset(seed=int(rng.integers(_SEED_HIGH)))
-        acts, next_obs = _step_from(env, env_id, obs, acts)
+        return box_triplets_of(env, n, rng=rng, low=low, high=high)
     finally:
         env.close()
+
+
+def box_triplets_of(
+    env: gym.Env[Any, Any],
+    n: int,
+    *,
+    rng: np.random.Generator,
+    low: ArrayLike | None = None,
+    high: ArrayLike | None = None,
+) -> Triplets:
+    """:func:`uniform_box_triplets` on an env you built yourself (e.g. one whose physics a
+    factory changed after ``gym.make``): states uniform over ``[low, high]`` (default: the
+    observation box), actions uniform over the action box, one step of ``env`` from each."""
+    n = _count("n", n)
+    _check_rng(rng)
+    env_id = _env_name(env)
+    if low is None or high is None:
+        box_low, box_high = _box(env.observation_space, "observation", env_id)
+    if low is not None:
+        box_low = np.asarray(low, dtype=np.float64).reshape(-1)
+    if high is not None:
+        box_high = np.asarray(high, dtype=np.float64).reshape(-1)
+    if box_low.shape != box_high.shape or not np.all(box_low <= box_high):
+        raise ParameterError(
+            f"the state box needs low <= high of equal sizes, got {box_low} and {box_high}"
+        )
+    if not (np.all(np.isfinite(box_low)) and np.all(np.isfinite(box_high))):
+        raise ParameterError("the state box bounds must be finite")
+    a_low, a_high = _box(env.action_space, "action", env_id)
+    obs = rng.uniform(box_low, box_high, size=(n, box_low.size))
+    acts = rng.uniform(a_low, a_high, size=(n, a_low.size))
+    env.reset(seed=int(rng.integers(_SEED_HIGH)))
+    acts, next_obs = _step_from(env, env_id, obs, acts)
     return Triplets(obs, acts, next_obs)
+
+
+def step_from_states(env: gym.Env[Any, Any], obs: ArrayLike, acts: ArrayLike) -> Triplets:
+    """One real step of ``env`` from each state ``obs[i]`` with action ``acts[i]``: the
+    unwrapped env is put in the state (its ``state`` attribute, or MuJoCo's ``set_state(qpos,
+    qvel)``), so this works for envs whose observation is their state. Call ``env.reset`` once
+    before. Returns the triplets, actions as the env received them."""
+    o = np.asarray(obs, dtype=np.float64)
+    a = np.asarray(acts, dtype=np.float64)
+    if o.ndim != 2 or a.ndim != 2 or o.shape[0] != a.shape[0]:
+        raise ParameterError(
+            f"obs and acts must be (n, d_s) and (n, d_a) arrays, got {o.shape} and {a.shape}"
+        )
+    a, next_obs = _step_from(env, _env_name(env), o, a)
+    return Triplets(o, a, next_obs)
+
+
+def _env_name(env: gym.Env[Any, Any]) -> str:
+    spec = getattr(env, "spec", None)
+    return str(getattr(spec, "id", None) or type(env.unwrapped).__name__)
 
 
 def _state_setter(
