@@ -27,6 +27,14 @@ def test_a_long_sentence_is_cut_at_its_semicolons_and_nothing_is_lost() -> None:
     assert prose_lines("a; b; c.") == [(0, "a; b; c.")]
 
 
+def test_a_semicolon_inside_brackets_does_not_cut() -> None:
+    part = "X" + "x" * (LONG_SENTENCE // 2)
+    text = f"{part} (ratio 0.1; ceiling 0.2) [a; b]; {part}; end."
+    lines = prose_lines(text)
+    assert lines == [(0, f"{part} (ratio 0.1; ceiling 0.2) [a; b]"), (1, part), (1, "end.")]
+    assert "; ".join(line for _, line in lines) == text
+
+
 def test_markdown_prose() -> None:
     assert markdown_prose("Measured", "One sentence.") == ["**Measured.** One sentence."]
     assert markdown_prose("Measured", "") == ["**Measured.**"]

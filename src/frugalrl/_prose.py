@@ -33,14 +33,31 @@ def _sentences(text: str) -> list[str]:
     return [s for s in out if s]
 
 
+def _top_level_parts(sentence: str) -> list[str]:
+    """``sentence`` cut at the ``"; "`` that lie outside every bracket: a ``;`` inside
+    ``(…)`` or ``[…]`` belongs to its parenthesis and stays with it."""
+    parts: list[str] = []
+    depth, start = 0, 0
+    for i, ch in enumerate(sentence):
+        if ch in "([":
+            depth += 1
+        elif ch in ")]":
+            depth = max(depth - 1, 0)
+        elif ch == ";" and depth == 0 and sentence.startswith("; ", i):
+            parts.append(sentence[start:i].strip())
+            start = i + 2
+    parts.append(sentence[start:].strip())
+    return parts
+
+
 def prose_lines(text: str) -> list[tuple[int, str]]:
     """``text`` as ``(depth, line)`` pairs: each sentence at depth 0; a sentence longer than
     :data:`LONG_SENTENCE` characters becomes its first ``;``-part at depth 0 and the other parts
-    at depth 1. Joining the lines back (sentences with a space, parts with ``"; "``) gives the
+    at depth 1 (a ``;`` inside brackets does not cut). Joining the lines back (sentences with a space, parts with ``"; "``) gives the
     text with its whitespace normalized."""
     lines: list[tuple[int, str]] = []
     for sentence in _sentences(" ".join(str(text).split())):
-        parts = [p.strip() for p in sentence.split("; ")] if len(sentence) > LONG_SENTENCE else []
+        parts = _top_level_parts(sentence) if len(sentence) > LONG_SENTENCE else []
         if len(parts) > 1:
             lines.append((0, parts[0]))
             lines += [(1, p) for p in parts[1:] if p]
