@@ -71,7 +71,9 @@ def test_each_member_on_its_own_rows_gives_the_full_computations_rows(kind: str)
             nxt, spread = rollout.step(s, a, member, disagreement=False)
         finally:
             rollout._fn = full
-        np.testing.assert_allclose(nxt, expected, rtol=0, atol=1e-12)
+        # the networks run in float32 (as trained): grouping the rows changes the BLAS blocking,
+        # so the rows agree to float32 rounding, far below a wrong member's error (≈ 1e-2)
+        np.testing.assert_allclose(nxt, expected, rtol=0, atol=1e-6)
         assert not spread.any()
         # with the disagreement the full path runs, as before
         nxt, spread = rollout.step(s, a, member)

@@ -72,8 +72,8 @@ def _numpy_layers(
     layers: list[tuple[FloatArray, FloatArray, Callable[[FloatArray], FloatArray] | None]] = []
     for module in seq:
         if isinstance(module, torch.nn.Linear):
-            w = module.weight.detach().cpu().numpy().astype(np.float64).T
-            b = module.bias.detach().cpu().numpy().astype(np.float64)
+            w = np.ascontiguousarray(module.weight.detach().cpu().numpy().astype(np.float32).T)
+            b = module.bias.detach().cpu().numpy().astype(np.float32)
             layers.append((w, b, None))
         elif type(module).__name__ in _NUMPY_ACTIVATIONS and layers:
             w, b, _ = layers[-1]
@@ -92,9 +92,12 @@ def _run_layers(layers: Any, x: FloatArray) -> FloatArray:
 
 
 def _numpy_net(core: Any) -> Callable[[FloatArray, FloatArray], FloatArray] | None:
-    """A small transition network evaluated in float64 numpy (the planner's hot path: one
-    call per horizon step on a few hundred rows, where torch's per-call overhead dominates);
-    None for activations other than ReLU/tanh."""
+    """A small transition network evaluated in numpy (the planner's hot path: one call per
+    horizon step on a few hundred rows, where torch's per-call overhead dominates); None for
+    activations other than ReLU/tanh. The layers run in float32, the precision the network was
+    trained and is saved in (agreeing with its torch forward pass to float32 rounding, ≈ 1e-7
+    relative; about 1.5–3× faster than float64 at the thesis's sizes), and the delta is added
+    to the float64 state."""
     branches = [_numpy_layers(b) for b in core.net.branches]
     trunk = _numpy_layers(core.net.trunk)
     if trunk is None or any(b is None for b in branches):
@@ -103,8 +106,9 @@ def _numpy_net(core: Any) -> Callable[[FloatArray, FloatArray], FloatArray] | No
     delta = core.predict_delta
 
     def net(o: FloatArray, a: FloatArray) -> FloatArray:
-        hidden = np.concatenate([_run_layers(b_s, o), _run_layers(b_a, a)], axis=1)
-        out = _run_layers(trunk, hidden)
+        o32, a32 = o.astype(np.float32), a.astype(np.float32)
+        hidden = np.concatenate([_run_layers(b_s, o32), _run_layers(b_a, a32)], axis=1)
+        out = _run_layers(trunk, hidden).astype(np.float64)
         return o + out if delta else out
 
     return net
