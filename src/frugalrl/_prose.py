@@ -53,8 +53,8 @@ def _top_level_parts(sentence: str) -> list[str]:
 def prose_lines(text: str) -> list[tuple[int, str]]:
     """``text`` as ``(depth, line)`` pairs: each sentence at depth 0; a sentence longer than
     :data:`LONG_SENTENCE` characters becomes its first ``;``-part at depth 0 and the other parts
-    at depth 1 (a ``;`` inside brackets does not cut). Joining the lines back (sentences with a space, parts with ``"; "``) gives the
-    text with its whitespace normalized."""
+    at depth 1 (a ``;`` inside brackets does not cut). Joining the lines back (sentences with a
+    space, parts with ``"; "``) gives the text with its whitespace normalized."""
     lines: list[tuple[int, str]] = []
     for sentence in _sentences(" ".join(str(text).split())):
         parts = _top_level_parts(sentence) if len(sentence) > LONG_SENTENCE else []

@@ -48,13 +48,14 @@ def test_quick_preset_runs_and_writes_outputs(name: str, tmp_path: Path) -> None
 
 def _check_physics_shift(doc: dict, config: object) -> None:
     """Every shift has a box error per model and L, the ratio table and the three MPC runs."""
-    from frugalrl.experiments.transfer_physics_shift import MODELS
+    from frugalrl.experiments.transfer_physics_shift import CROSS_DOMAIN, CROSS_MODELS, MODELS
 
     res = doc["results"]
     sizes = list(config.target_sizes)  # type: ignore[attr-defined]
     assert set(res["box_error"]) == set(config.shifts)  # type: ignore[attr-defined]
-    for by_model in res["box_error"].values():
-        assert set(by_model) == set(MODELS)
+    for shift, by_model in res["box_error"].items():
+        # a cross-domain pair's transfer models are made from the GAAN-mapped rows
+        assert set(by_model) == set(CROSS_MODELS if shift in CROSS_DOMAIN else MODELS)
         assert all(len(v) == len(sizes) and v[0][0] > 0 for v in by_model.values())
     assert "ratio.csv" in doc["tables"] and "physics_shift.png" in doc["figures"]
     for control in res["control"].values():

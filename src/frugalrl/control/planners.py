@@ -58,18 +58,19 @@ def _affine_of(normalizer: Any, dim: int) -> tuple[FloatArray, FloatArray]:
     return -f0 * scale, scale
 
 
-_NUMPY_ACTIVATIONS: dict[str, Callable[[FloatArray], FloatArray]] = {
+Float32 = NDArray[np.float32]
+_Layer = tuple[Float32, Float32, Callable[[Float32], Float32] | None]
+
+_NUMPY_ACTIVATIONS: dict[str, Callable[[Float32], Float32]] = {
     "ReLU": lambda x: np.maximum(x, 0.0),
     "Tanh": np.tanh,
 }
 
 
-def _numpy_layers(
-    seq: Any,
-) -> list[tuple[FloatArray, FloatArray, Callable[[FloatArray], FloatArray] | None]] | None:
+def _numpy_layers(seq: Any) -> list[_Layer] | None:
     import torch
 
-    layers: list[tuple[FloatArray, FloatArray, Callable[[FloatArray], FloatArray] | None]] = []
+    layers: list[_Layer] = []
     for module in seq:
         if isinstance(module, torch.nn.Linear):
             w = np.ascontiguousarray(module.weight.detach().cpu().numpy().astype(np.float32).T)
@@ -83,7 +84,7 @@ def _numpy_layers(
     return layers
 
 
-def _run_layers(layers: Any, x: FloatArray) -> FloatArray:
+def _run_layers(layers: list[_Layer], x: Float32) -> Float32:
     for w, b, act in layers:
         x = x @ w + b
         if act is not None:
@@ -96,13 +97,12 @@ def _numpy_net(core: Any) -> Callable[[FloatArray, FloatArray], FloatArray] | No
     horizon step on a few hundred rows, where torch's per-call overhead dominates); None for
     activations other than ReLU/tanh. The layers run in float32, the precision the network was
     trained and is saved in (agreeing with its torch forward pass to float32 rounding, ≈ 1e-7
-    relative; about 1.5–3× faster than float64 at the thesis's sizes), and the delta is added
-    to the float64 state."""
-    branches = [_numpy_layers(b) for b in core.net.branches]
+    relative; 1.5–2.3× faster than float64 in ``docs/control.md``'s paired runs), and the delta
+    is added to the float64 state."""
+    b_s, b_a = (_numpy_layers(b) for b in core.net.branches)
     trunk = _numpy_layers(core.net.trunk)
-    if trunk is None or any(b is None for b in branches):
+    if trunk is None or b_s is None or b_a is None:
         return None
-    b_s, b_a = branches
     delta = core.predict_delta
 
     def net(o: FloatArray, a: FloatArray) -> FloatArray:
