@@ -31,7 +31,7 @@ from __future__ import annotations
 import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -91,6 +91,7 @@ __all__ = [
     "exploration_triplets",
     "fit_normalizer",
     "gaan_config",
+    "gaan_with_epochs",
     "mixed_training_set",
     "model_errors",
     "model_label",
@@ -197,19 +198,31 @@ def check_target_sizes(name: str, sizes: Sequence[int], pool: int) -> None:
             )
 
 
-def gaan_config(config: TransferConfig) -> GAANConfig:
-    """The :class:`GAANConfig` of Table 4.2 with the experiment's epochs and choices."""
+class GAANEpochs(Protocol):
+    """The five GAAN training lengths an experiment config sets (Table 4.2's defaults)."""
+
+    @property
+    def transition_epochs(self) -> int: ...
+    @property
+    def disc_pretrain_epochs(self) -> int: ...
+    @property
+    def disc_adversarial_epochs(self) -> int: ...
+    @property
+    def autoencoder_epochs(self) -> int: ...
+    @property
+    def adversarial_iterations(self) -> int: ...
+
+
+def gaan_with_epochs(config: GAANEpochs) -> GAANConfig:
+    """The :class:`GAANConfig` of Table 4.2 with ``config``'s epochs and iterations."""
     from frugalrl.transfer.config import GAANConfig
 
     base = GAANConfig()
-    transition = replace(
-        base.transition,
-        train=replace(base.transition.train, epochs=config.transition_epochs),
-        predict_delta=config.predict_delta,
-    )
     return replace(
         base,
-        transition=transition,
+        transition=replace(
+            base.transition, train=replace(base.transition.train, epochs=config.transition_epochs)
+        ),
         discriminator_pretrain=replace(
             base.discriminator_pretrain, epochs=config.disc_pretrain_epochs
         ),
@@ -218,6 +231,15 @@ def gaan_config(config: TransferConfig) -> GAANConfig:
         ),
         autoencoder=replace(base.autoencoder, epochs=config.autoencoder_epochs),
         adversarial_iterations=config.adversarial_iterations,
+    )
+
+
+def gaan_config(config: TransferConfig) -> GAANConfig:
+    """The :class:`GAANConfig` of Table 4.2 with the experiment's epochs and choices."""
+    base = gaan_with_epochs(config)
+    return replace(
+        base,
+        transition=replace(base.transition, predict_delta=config.predict_delta),
         pretrain_negatives=config.pretrain_negatives,
         loss_reduction=config.loss_reduction,
     )

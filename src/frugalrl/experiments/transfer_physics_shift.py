@@ -90,7 +90,7 @@ from frugalrl.experiments.base import (
     UnitResult,
     register,
 )
-from frugalrl.experiments.transfer_common import derive_seed, settings_note
+from frugalrl.experiments.transfer_common import derive_seed, gaan_with_epochs, settings_note
 from frugalrl.experiments.verdicts import Verdict
 
 if TYPE_CHECKING:
@@ -631,29 +631,6 @@ def _fit_models(
     }
 
 
-def _gaan_config(config: PhysicsShiftConfig) -> Any:
-    """Table 4.2's :class:`~frugalrl.transfer.GAANConfig` with the config's epochs."""
-    from dataclasses import replace
-
-    from frugalrl.transfer.config import GAANConfig
-
-    base = GAANConfig()
-    return replace(
-        base,
-        transition=replace(
-            base.transition, train=replace(base.transition.train, epochs=config.transition_epochs)
-        ),
-        discriminator_pretrain=replace(
-            base.discriminator_pretrain, epochs=config.disc_pretrain_epochs
-        ),
-        discriminator_adversarial=replace(
-            base.discriminator_adversarial, epochs=config.disc_adversarial_epochs
-        ),
-        autoencoder=replace(base.autoencoder, epochs=config.autoencoder_epochs),
-        adversarial_iterations=config.adversarial_iterations,
-    )
-
-
 def gaan_mapped_rows(
     config: PhysicsShiftConfig, source: Triplets, rows: Triplets, seed: int
 ) -> Triplets:
@@ -666,7 +643,7 @@ def gaan_mapped_rows(
     s_norm = TripletNormalizer.from_data(source, kind="zscore")
     t_norm = TripletNormalizer.from_data(rows, kind="zscore")
     z_source = s_norm.transform(source)
-    fit = fit_gaan(z_source, t_norm.transform(rows), _gaan_config(config), seed=seed)
+    fit = fit_gaan(z_source, t_norm.transform(rows), gaan_with_epochs(config), seed=seed)
     mapped: Triplets = t_norm.inverse_transform(fit.mapping.to_target(z_source))
     return mapped
 
