@@ -14,6 +14,7 @@ from frugalrl.experiments.transfer_physics_shift import (
     IP_BOX,
     MODELS,
     SHIFTS,
+    TARGET_ONLY_EXTRA,
     TEST_SETS,
     TRANSFER,
     PhysicsShiftConfig,
@@ -24,8 +25,11 @@ from frugalrl.experiments.transfer_physics_shift import (
     make_inverted_pendulum,
     make_mountain_car,
     make_pendulum,
+    median_error,
     physics_shift_verdict,
+    shift_data,
     swingup_torque,
+    target_only_extra_errors,
     validation_split,
 )
 
@@ -133,6 +137,29 @@ def test_same_seed_gives_the_same_unit_result() -> None:
     # persistence does not depend on L
     p = MODELS.index("persistence")
     np.testing.assert_array_equal(errors[p, 0], errors[p, 1])
+
+
+def test_shift_data_are_the_units_rows_and_the_extra_classes_are_scored_on_them() -> None:
+    """The benchmark of the extra target-only classes scores them on the recorded unit's own
+    rows: a linear LS refitted on :func:`shift_data`'s pool gives the unit's linear LS errors."""
+    from frugalrl.models import fit_linear_model
+
+    exp = get_experiment("tl-physics-shift")
+    config = resolve_config(exp.config_cls, overrides={**TINY, "control_episodes": 0})
+    unit = Unit(key="shift=m1.3/seed=3", seed=3, params={"shift": "m1.3"})
+    out = exp.run_unit(config, unit, UnitContext(rng=np.random.default_rng(1), seed=1))
+    pool, tests = shift_data(config, "m1.3", 3)
+    assert len(pool) == 40 and set(tests) == set(TEST_SETS)
+    i = MODELS.index("linear LS")
+    for j, L in enumerate(config.target_sizes):
+        model = fit_linear_model(pool[:L])
+        got = [median_error(model, tests[k]) for k in TEST_SETS]
+        np.testing.assert_allclose(got, np.asarray(out["errors"])[i, j], rtol=1e-12)
+    extra = target_only_extra_errors(config, "m1.3", 3)
+    assert extra.shape == (len(TARGET_ONLY_EXTRA), 2, len(TEST_SETS))
+    assert np.all(np.isfinite(extra)) and np.all(extra > 0)
+    np.testing.assert_array_equal(extra, target_only_extra_errors(config, "m1.3", 3))
+    assert not np.array_equal(extra, target_only_extra_errors(config, "m1.3", 4))
 
 
 GAAN_TINY = {

@@ -107,6 +107,7 @@ __all__ = [
     "MODELS",
     "SHIFTS",
     "TARGET_ONLY",
+    "TARGET_ONLY_EXTRA",
     "TEST_SETS",
     "TRANSFER",
     "PhysicsShiftConfig",
@@ -118,7 +119,9 @@ __all__ = [
     "make_pendulum",
     "pair",
     "physics_shift_verdict",
+    "shift_data",
     "swingup_torque",
+    "target_only_extra_errors",
     "validation_split",
 ]
 
@@ -173,6 +176,13 @@ CROSS_TRANSFER: tuple[str, ...] = (
 """The transfer models of a cross-domain shift, one per :data:`TRANSFER` model in the same
 order, made the same way from the GAAN-mapped source rows instead of the raw ones (the mapping
 as the prior, corrected by the target rows; the thesis's mix is the pooled one)."""
+TARGET_ONLY_EXTRA: tuple[str, ...] = ("linear + residual MLP (target)", "Δs ensemble (target)")
+"""Target-only classes of the library's protocol that the default run does not fit (issue 17
+asks for every class; adding them to :data:`TARGET_ONLY` changes the config's models and
+needs a full re-run): :func:`target_only_extra_errors` measures them on the unit's own rows
+and test sets, ``benchmarks/physics_shift_target_only.py`` records them beside the run."""
+EXTRA_ENSEMBLE_SIZE = 5
+"""Members of the :data:`TARGET_ONLY_EXTRA` bootstrap ensemble of Δs MLPs (the protocol's)."""
 MODELS: tuple[str, ...] = TARGET_ONLY + TRANSFER
 CROSS_MODELS: tuple[str, ...] = TARGET_ONLY + CROSS_TRANSFER
 CEILING = "ceiling (Δs MLP, many target rows)"
@@ -668,9 +678,67 @@ def _cross_models(
     return {rename.get(k, k): v for k, v in models.items()}
 
 
+def shift_data(
+    config: PhysicsShiftConfig, shift: str, seed: int, env: gym.Env[Any, Any] | None = None
+) -> tuple[Triplets, dict[str, Triplets]]:
+    """The target rows and test sets of unit ``(shift, seed)``: the random-exploration pool
+    whose first ``L`` rows are the target budget ``L`` (``max(target_sizes)`` rows, episodes of
+    ``target_episode_length``) and the three test sets of :data:`TEST_SETS` (``test_rows``
+    each), drawn from ``env`` (a new target simulator of ``shift`` when None). Each draw has its
+    own seed, so the rows are the same whoever asks for them."""
+    from frugalrl.data.collect import random_exploration_triplets
+
+    systems = pair(shift)
+    if env is None:
+        env = systems.target_env()
+
+    def rng(role: str) -> np.random.Generator:
+        return np.random.default_rng(derive_seed(seed, shift, role))
+
+    ep = config.target_episode_length
+    pool = random_exploration_triplets(
+        env, max(config.target_sizes), rng=rng("target"), episode_length=ep
+    )
+    n = config.test_rows
+    tests = {
+        "uniform_box": systems.target_box(env, n, rng("test-box")),
+        "random_exploration": random_exploration_triplets(
+            env, n, rng=rng("test-exploration"), episode_length=ep
+        ),
+        "task_trajectories": systems.task_rows(env, n, rng("test-task")),
+    }
+    return pool, tests
+
+
+def target_only_extra_errors(config: PhysicsShiftConfig, shift: str, seed: int) -> np.ndarray:
+    """Median one-step errors of the :data:`TARGET_ONLY_EXTRA` classes in unit ``(shift,
+    seed)``, shape ``(len(TARGET_ONLY_EXTRA), len(target_sizes), len(TEST_SETS))``, on exactly
+    the unit's target rows and test sets (:func:`shift_data`), so that they stand beside the
+    recorded models' errors (``benchmarks/physics_shift_target_only.py``)."""
+    from dataclasses import replace
+
+    from frugalrl.models import fit_predictor
+
+    spec = _delta_spec(config)
+    specs = {
+        TARGET_ONLY_EXTRA[0]: replace(spec, kind="linear_residual"),
+        TARGET_ONLY_EXTRA[1]: replace(spec, ensemble_size=EXTRA_ENSEMBLE_SIZE),
+    }
+    task = pair(shift).task
+    pool, tests = shift_data(config, shift, seed)
+    sizes = list(config.target_sizes)
+    errors = np.empty((len(TARGET_ONLY_EXTRA), len(sizes), len(TEST_SETS)))
+    for j, L in enumerate(sizes):
+        for i, lab in enumerate(TARGET_ONLY_EXTRA):
+            s = derive_seed(seed, shift, L, lab)
+            model = fit_predictor(specs[lab], pool[:L], seed=s, task=task)
+            for k, name in enumerate(TEST_SETS):
+                errors[i, j, k] = median_error(model, tests[name])
+    return errors
+
+
 def _run_unit(config: PhysicsShiftConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
     # torch loads when a unit runs, not on `frugalrl list`
-    from frugalrl.data.collect import random_exploration_triplets
     from frugalrl.models import fit_predictor
 
     t0 = time.perf_counter()
@@ -705,16 +773,7 @@ def _run_unit(config: PhysicsShiftConfig, unit: Unit, ctx: UnitContext) -> UnitR
 
     env = systems.target_env()
     sizes = list(config.target_sizes)
-    ep = config.target_episode_length
-    pool = random_exploration_triplets(env, sizes[-1], rng=rng("target"), episode_length=ep)
-    n = config.test_rows
-    tests = {
-        "uniform_box": systems.target_box(env, n, rng("test-box")),
-        "random_exploration": random_exploration_triplets(
-            env, n, rng=rng("test-exploration"), episode_length=ep
-        ),
-        "task_trajectories": systems.task_rows(env, n, rng("test-task")),
-    }
+    pool, tests = shift_data(config, shift, seed, env)
     ceiling = fit_predictor(
         spec,
         systems.target_box(env, config.ceiling_rows, rng("ceiling-rows")),
