@@ -12,7 +12,9 @@ from frugalrl.experiments.transfer_physics_shift import (
     CROSS_MODELS,
     CROSS_TRANSFER,
     IP_BOX,
+    MAPPING_PRIORS,
     MODELS,
+    PRIOR_MODELS,
     SHIFTS,
     TARGET_ONLY_EXTRA,
     TEST_SETS,
@@ -25,6 +27,7 @@ from frugalrl.experiments.transfer_physics_shift import (
     make_inverted_pendulum,
     make_mountain_car,
     make_pendulum,
+    mapping_prior_errors,
     median_error,
     physics_shift_verdict,
     shift_data,
@@ -168,6 +171,27 @@ GAAN_TINY = {
     "autoencoder_epochs": 1,
     "adversarial_iterations": 1,
 }
+
+
+def test_structured_and_gw_priors_on_the_cross_domain_rows() -> None:
+    config = resolve_config(
+        PhysicsShiftConfig, overrides={**TINY, **GAAN_TINY, "shifts": "mc-power"}
+    )
+    out = mapping_prior_errors(config, "mc-power", 0, sizes=[40])
+    assert set(out) == {f"{k} {m}" for k in MAPPING_PRIORS for m in PRIOR_MODELS}
+    for errors in out.values():
+        assert errors.shape == (1, len(TEST_SETS)) and np.all(np.isfinite(errors))
+    again = mapping_prior_errors(config, "mc-power", 0, kinds=["gw"], sizes=[40])
+    np.testing.assert_array_equal(again["gw + MLP correction"], out["gw + MLP correction"])
+    # the correction fitted on the target rows beats the mapped model alone on the box
+    box = TEST_SETS.index("uniform_box")
+    assert out["gw + linear correction"][0, box] < out["gw mapped model alone"][0, box]
+    with pytest.raises(ConfigError, match="cross-domain"):
+        mapping_prior_errors(config, "g14", 0)
+    with pytest.raises(ConfigError, match="target_sizes"):
+        mapping_prior_errors(config, "mc-power", 0, sizes=[30])
+    with pytest.raises(ConfigError, match="mapping kinds"):
+        mapping_prior_errors(config, "mc-power", 0, kinds=["gaan"])  # type: ignore[list-item]
 
 
 @pytest.mark.parametrize(("shift", "labels"), [("ip-pole3", MODELS), ("mc-power", CROSS_MODELS)])

@@ -104,7 +104,9 @@ __all__ = [
     "CEILING",
     "CROSS_MODELS",
     "CROSS_TRANSFER",
+    "MAPPING_PRIORS",
     "MODELS",
+    "PRIOR_MODELS",
     "SHIFTS",
     "TARGET_ONLY",
     "TARGET_ONLY_EXTRA",
@@ -117,9 +119,12 @@ __all__ = [
     "make_inverted_pendulum",
     "make_mountain_car",
     "make_pendulum",
+    "mapped_rows",
+    "mapping_prior_errors",
     "pair",
     "physics_shift_verdict",
     "shift_data",
+    "source_rows",
     "swingup_torque",
     "target_only_extra_errors",
     "validation_split",
@@ -183,6 +188,12 @@ needs a full re-run): :func:`target_only_extra_errors` measures them on the unit
 and test sets, ``benchmarks/physics_shift_target_only.py`` records them beside the run."""
 EXTRA_ENSEMBLE_SIZE = 5
 """Members of the :data:`TARGET_ONLY_EXTRA` bootstrap ensemble of Δs MLPs (the protocol's)."""
+MappingPriorKind = Literal["structured", "gw"]
+MAPPING_PRIORS: tuple[MappingPriorKind, ...] = ("structured", "gw")
+"""The library's other mappings, measured as the prior of a cross-domain pair beside the
+default run (:func:`mapping_prior_errors`, ``benchmarks/physics_shift_mappings.py``)."""
+PRIOR_MODELS: tuple[str, ...] = ("mapped model alone", "+ linear correction", "+ MLP correction")
+"""The models :func:`mapping_prior_errors` makes of each mapping's rows."""
 MODELS: tuple[str, ...] = TARGET_ONLY + TRANSFER
 CROSS_MODELS: tuple[str, ...] = TARGET_ONLY + CROSS_TRANSFER
 CEILING = "ceiling (Δs MLP, many target rows)"
@@ -658,6 +669,91 @@ def gaan_mapped_rows(
     return mapped
 
 
+def mapped_rows(
+    kind: MappingPriorKind,
+    config: PhysicsShiftConfig,
+    source: Triplets,
+    rows: Triplets,
+    seed: int,
+) -> Triplets:
+    """The source rows mapped into the target by ``kind`` (``"structured"``: the
+    dynamics-consistent affine map; ``"gw"``: the Gromov–Wasserstein correspondence — the
+    mappings of ``frugalrl transfer --method structured|gw``, their default settings and the
+    experiment's GAAN training for ``T̂_T``), fitted on the target ``rows`` in z-scored units as
+    :func:`gaan_mapped_rows` does, brought back to the target's env units."""
+    from frugalrl.data.normalize import TripletNormalizer
+    from frugalrl.transfer.methods import MAPPING_KINDS
+    from frugalrl.transfer.structured import MappingConfig, fit_mapping
+
+    if kind not in MAPPING_PRIORS:
+        raise ConfigError(f"mapping kind must be one of {list(MAPPING_PRIORS)}, got {kind!r}")
+    s_norm = TripletNormalizer.from_data(source, kind="zscore")
+    t_norm = TripletNormalizer.from_data(rows, kind="zscore")
+    z_source = s_norm.transform(source)
+    fitted = fit_mapping(
+        MAPPING_KINDS[kind],  # type: ignore[arg-type]
+        z_source,
+        t_norm.transform(rows),
+        MappingConfig(gaan=gaan_with_epochs(config)),
+        np.random.default_rng(seed),
+    )
+    mapped: Triplets = t_norm.inverse_transform(fitted.to_target(z_source))
+    return mapped
+
+
+def mapping_prior_errors(
+    config: PhysicsShiftConfig,
+    shift: str,
+    seed: int,
+    kinds: Sequence[MappingPriorKind] = MAPPING_PRIORS,
+    sizes: Sequence[int] | None = None,
+) -> dict[str, np.ndarray]:
+    """The other mappings as the prior, on a cross-domain unit's own rows and test sets
+    (:func:`source_rows`, :func:`shift_data`): for each ``kind`` of :data:`MAPPING_PRIORS` and
+    each ``L``, the source mapped on the first ``L`` target rows (:func:`mapped_rows`), a Δs
+    MLP fitted on the mapped rows, and that model alone and corrected by the ``L`` rows (linear
+    and MLP residual) — :data:`PRIOR_MODELS`, the GAAN's ``mapping alone / + linear / + MLP
+    correction`` with another mapping. ``sizes``: the budgets ``L`` to measure, a subset of
+    ``target_sizes`` (default all; the rows are the same prefixes of the unit's pool). Returns
+    ``{f"{kind} {model}": errors}``, each of shape ``(len(sizes), len(TEST_SETS))``."""
+    from frugalrl.models import fit_predictor
+    from frugalrl.transfer import fit_source_correction
+
+    if shift not in CROSS_DOMAIN:
+        raise ConfigError(f"mapping priors are for the cross-domain shifts {sorted(CROSS_DOMAIN)}")
+    spec = _delta_spec(config)
+    task = pair(shift).task
+    source = source_rows(config, shift, seed)
+    pool, tests = shift_data(config, shift, seed)
+    sizes = list(config.target_sizes if sizes is None else sizes)
+    if not sizes or not set(sizes) <= set(config.target_sizes):
+        raise ConfigError(f"sizes must be among target_sizes {config.target_sizes!r}: {sizes!r}")
+    bad = [k for k in kinds if k not in MAPPING_PRIORS]
+    if bad:
+        raise ConfigError(f"mapping kinds must be among {list(MAPPING_PRIORS)}, got {bad!r}")
+    out = {f"{k} {m}": np.empty((len(sizes), len(TEST_SETS))) for k in kinds for m in PRIOR_MODELS}
+    for j, L in enumerate(sizes):
+        rows, s = pool[:L], derive_seed(seed, shift, L)
+        for kind in kinds:
+            mapped = mapped_rows(kind, config, source, rows, derive_seed(s, kind))
+            prior = fit_predictor(spec, mapped, seed=derive_seed(s, kind, "model"), task=task)
+            models = {
+                PRIOR_MODELS[0]: prior,
+                PRIOR_MODELS[1]: fit_source_correction(prior, rows, residual="linear"),
+                PRIOR_MODELS[2]: fit_source_correction(
+                    prior,
+                    rows,
+                    residual="mlp",
+                    transition=spec.transition,
+                    seed=derive_seed(s, kind, "correction"),
+                ),
+            }
+            for m, model in models.items():
+                for k, name in enumerate(TEST_SETS):
+                    out[f"{kind} {m}"][j, k] = median_error(model, tests[name])
+    return out
+
+
 def _cross_models(
     config: PhysicsShiftConfig,
     spec: PredictorSpec,
@@ -676,6 +772,17 @@ def _cross_models(
     models = _fit_models(spec, f_mapped, mapped, rows, seed, task)
     rename = dict(zip(TRANSFER, CROSS_TRANSFER, strict=True))
     return {rename.get(k, k): v for k, v in models.items()}
+
+
+def source_rows(config: PhysicsShiftConfig, shift: str, seed: int) -> Triplets:
+    """The ``source_rows`` source rows of unit ``(shift, seed)``, from the source's state box
+    (pairs with the same source share them within a seed)."""
+    systems = pair(shift)
+    return systems.source_box(  # type: ignore[no-any-return]
+        systems.source_env(),
+        config.source_rows,
+        np.random.default_rng(derive_seed(seed, systems.source_key)),
+    )
 
 
 def shift_data(
@@ -750,11 +857,7 @@ def _run_unit(config: PhysicsShiftConfig, unit: Unit, ctx: UnitContext) -> UnitR
     def rng(*role: str) -> np.random.Generator:
         return np.random.default_rng(derive_seed(seed, shift, *role))
 
-    source = systems.source_box(
-        systems.source_env(),
-        config.source_rows,
-        np.random.default_rng(derive_seed(seed, systems.source_key)),
-    )
+    source = source_rows(config, shift, seed)
     cross = shift in CROSS_DOMAIN
     labels = CROSS_MODELS if cross else MODELS
     if cross:
