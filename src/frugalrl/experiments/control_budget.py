@@ -27,9 +27,11 @@ benchmarks' numbers: 50/50 real successes from L = 20 for ``simulator+correction
 
 The reference is real-env DDPG in the ``tl-control`` record (``results/records.json``, data
 ``results/tl-control/results.json``: ``real_curves.success["real env"]``, 20 evaluation
-episodes per iteration of 600 transitions): the five runs first reach 90 % success at
-iterations 7, 10, 18, 7 and 8, mean 10 → ≈ 6 000 real transitions
-(:data:`DDPG_TRANSITIONS_TO_90`). It is a documented constant, not read at run time (the
+episodes per iteration of 600 transitions): in the record this constant was taken from
+(2026-12-16) the five runs first reached 90 % success at iterations 7, 10, 18, 7 and 8, mean
+10 → ≈ 6 000 real transitions (:data:`DDPG_TRANSITIONS_TO_90`); in the current one (2026-12-25,
+another machine) at 9, 14, 12, 9 and 8, mean 10.4 → ≈ 6 200, the same to within one
+iteration. It is a documented constant, not read at run time (the
 record lives in the repository, not beside an installed library), and it is context in the
 measured text only, never part of the verdict.
 
@@ -122,8 +124,8 @@ REACH_SUCCESS = 0.9
 DDPG_TRANSITIONS_TO_90 = 6000
 """Real transitions real-env DDPG needed to first reach 90 % real success, from the
 ``tl-control`` record (mean over its 5 runs of the first iteration at ≥ 90 %, 10, × 600
-transitions per iteration; module docstring). Context in the measured text, not in the
-verdict."""
+transitions per iteration; 10.4 in the current record; module docstring). Context in the
+measured text, not in the verdict."""
 
 
 @dataclass(frozen=True)
