@@ -3,6 +3,8 @@
     python benchmarks/control_budget.py mc-static  [--seeds 2] [--episodes 5] [--out FILE]
     python benchmarks/control_budget.py mc-refit   [--seeds 2] [--episodes 6] [--out FILE]
     python benchmarks/control_budget.py pendulum   [--seeds 2] [--episodes 10] [--out FILE]
+    python benchmarks/control_budget.py pendulum-refit [--sizes 1000] [--refits 5] [--seeds 2]
+        [--episodes 10] [--out FILE]
     python benchmarks/control_budget.py pendulum-sac [--steps 20000] [--tuned] [--out FILE]
     python benchmarks/control_budget.py mc-sac [--seeds 2] [--steps 50000] [--out FILE]
 
@@ -13,6 +15,12 @@ for each L, model class and shaping; ``episodes`` real episodes per seed.
 ``mc-refit``: the same from L = 50 rows, refitting after every real episode
 (:func:`frugalrl.control.online.control_with_refits`).
 ``pendulum``: Pendulum-v1 from L random rows (episodes of 200 uniform torques), horizon 30.
+``pendulum-refit``: Pendulum-v1 from L random rows (``--sizes``, one value, default 1 000),
+then ``--refits`` MPC episodes of 200 steps in the real env, the model refitted on every real
+row before each (:func:`frugalrl.control.online.control_with_refits`), then the model refitted
+on all of them (L + 200 × refits real rows; 2 000 by default) planned with over ``episodes``
+fresh real episodes, the same seeded starts as ``pendulum``'s (the data-collection loop of
+model-based RL, PETS-style, with the real-transition count fixed in advance).
 ``pendulum-sac``: SB3 SAC on the real Pendulum-v1 (the model-free yardstick), final return;
 ``--tuned`` uses RL Zoo's tuned setting for Pendulum-v1 (learning rate 1e-3) instead of SB3's
 defaults.
@@ -136,7 +144,10 @@ def _static(
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("what", choices=["mc-static", "mc-refit", "pendulum", "pendulum-sac", "mc-sac"])
+    p.add_argument(
+        "what",
+        choices=["mc-static", "mc-refit", "pendulum", "pendulum-refit", "pendulum-sac", "mc-sac"],
+    )
     p.add_argument("--seeds", type=int, default=2)
     p.add_argument(
         "--first-seed", type=int, default=0, help="seeds first-seed .. first-seed+seeds-1"
@@ -149,6 +160,7 @@ def main() -> None:
     p.add_argument(
         "--eval-every", type=int, default=2500, help="mc-sac: transitions per evaluation"
     )
+    p.add_argument("--refits", type=int, default=5, help="pendulum-refit: MPC episodes")
     p.add_argument("--tuned", action="store_true", help="pendulum-sac: RL Zoo's learning rate 1e-3")
     p.add_argument(
         "--plan",
@@ -215,6 +227,49 @@ def main() -> None:
                     rows = exploration_triplets(pend, L, seed, use_cache=False)
                     line = _static(pend, rows, kind, "none", cfg, seed, a.episodes or 10)
                     _emit(a.out, {**line, **({"planner": fields} if fields else {})})
+    elif a.what == "pendulum-refit":
+        pend = "Pendulum-v1"
+        fields = dict(kv.split("=", 1) for kv in a.plan)
+        cfg = validate(
+            PlannerConfig, apply_overrides(PlannerConfig, {"horizon": 30}, fields), where="--plan "
+        )
+        task = task_for(pend)
+        L0 = int(a.sizes or "1000")
+        for kind in (a.kinds or "mlp_delta_small").split(","):
+            for seed in range(a.first_seed, a.first_seed + a.seeds):
+                t0 = time.perf_counter()
+                rows = exploration_triplets(pend, L0, seed, use_cache=False)
+                # refits + 1 episodes: the model of the last one is fitted on L0 + 200 × refits
+                # rows; that episode's own rows are not used.
+                recs, model, _ = control_with_refits(
+                    gym.make(pend),
+                    task,
+                    rows,
+                    spec=KINDS[kind],
+                    episodes=a.refits + 1,
+                    config=cfg,
+                    seed=seed,
+                )
+                n = a.episodes or 10
+                batch = run_episodes(
+                    MPCPolicy(model, task, cfg, seed=seed), gym.make(pend), n, seed=1000 + seed
+                )
+                summary = summarize_episodes(batch, can_terminate=False)
+                line = {
+                    "env": pend,
+                    "mode": "refit after every episode, then a fixed model",
+                    "L0": L0,
+                    "real_transitions": recs[-1].model_rows,
+                    "model": kind,
+                    "objective": task.objective,
+                    "seed": seed,
+                    "refit_episode_returns": [round(r.episode_return, 2) for r in recs],
+                    "episodes": n,
+                    "mean_return": round(summary["mean_return"], 2),
+                    "plan_ms_median": round(summary["plan_ms_median"], 1),
+                    "wall_s": round(time.perf_counter() - t0, 1),
+                }
+                _emit(a.out, {**line, **({"planner": fields} if fields else {})})
     elif a.what == "mc-sac":
         for seed in range(a.first_seed, a.first_seed + a.seeds):
             _emit(a.out, _mc_sac(seed, a.steps, a.eval_every, a.episodes or 20))
