@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -21,3 +22,14 @@ def rng() -> np.random.Generator:
 def _dataset_cache(tmp_path_factory: pytest.TempPathFactory) -> None:
     """Generated datasets go to a temporary cache, never to the user's ~/.cache."""
     os.environ["FRUGALRL_CACHE"] = str(tmp_path_factory.mktemp("frugalrl-cache"))
+
+
+@pytest.fixture(autouse=True)
+def _close_figures() -> Iterator[None]:
+    """Close the figures a test left open (experiments' ``render`` returns open figures that
+    the runner closes after saving; a test calling ``render`` directly does not)."""
+    yield
+    import sys
+
+    if "matplotlib.pyplot" in sys.modules:
+        sys.modules["matplotlib.pyplot"].close("all")

@@ -225,7 +225,9 @@ def test_the_planner_runs_under_sb3_evaluate_policy_and_run_episodes() -> None:
     mpc = MPCPolicy(model, config=PlannerConfig(horizon=5, samples=16, iterations=1, elites=4))
     assert mpc.task.name == "MountainCarContinuous-v0"  # recorded by fit_predictor(task=...)
     env = gym.make("MountainCarContinuous-v0", max_episode_steps=15)
-    mean, _ = evaluate_policy(mpc, env, n_eval_episodes=1)  # type: ignore[arg-type]
+    from stable_baselines3.common.monitor import Monitor
+
+    mean, _ = evaluate_policy(mpc, Monitor(env), n_eval_episodes=1)  # type: ignore[arg-type]
     assert np.isfinite(mean)
     batch = run_episodes(mpc, env, 2, seed=0)
     assert batch.episodes == 2 and list(batch.steps) == [15, 15]
