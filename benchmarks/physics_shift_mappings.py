@@ -19,16 +19,14 @@ and the target-only linear + residual of ``physics_shift_target_only.py`` (when 
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
+from physics_shift_target_only import append_line, ci_cell, lines, recorded_run
 
-from frugalrl.evaluation.stats import seed_ci
-from frugalrl.experiments.config import config_hash
 from frugalrl.experiments.transfer_physics_shift import (
     MAPPING_PRIORS,
     PRIOR_MODELS,
@@ -39,7 +37,6 @@ from frugalrl.experiments.transfer_physics_shift import (
 )
 
 REPO = Path(__file__).resolve().parents[1]
-RECORD = REPO / "results" / "tl-physics-shift" / "results.json"
 EXTRA = REPO / "results" / "transfer" / "physics_shift_target_only.jsonl"
 OUT = REPO / "results" / "transfer" / "physics_shift_mappings.jsonl"
 SHIFT = "mc-power"
@@ -51,13 +48,6 @@ GAAN = {
 """The recorded GAAN model of each :data:`PRIOR_MODELS` entry."""
 
 
-def _lines(path: Path, digest: str) -> list[dict[str, Any]]:
-    if not path.is_file():
-        return []
-    rows = [json.loads(t) for t in path.read_text(encoding="utf-8").splitlines() if t.strip()]
-    return [r for r in rows if r["config_hash"] == digest]
-
-
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--seeds", default="0,1,2,3,4")
@@ -67,18 +57,12 @@ def main() -> None:
     a = p.parse_args()
     torch.set_num_threads(1)
     config = PhysicsShiftConfig()
-    digest = config_hash(config)
-    record = json.loads(RECORD.read_text(encoding="utf-8"))
-    if record["provenance"]["config_hash"] != digest:
-        raise SystemExit(
-            f"the recorded run's config hash {record['provenance']['config_hash']} is not the "
-            f"defaults' {digest}: re-record tl-physics-shift first"
-        )
+    record, digest = recorded_run(config)
     sizes = [int(x) for x in a.sizes.split(",")]
     kinds = a.kinds.split(",")
     done = {
         int(r["seed"]): r
-        for r in _lines(a.out, digest)
+        for r in lines(a.out, digest)
         if r["sizes"] == sizes and r["kinds"] == kinds
     }
     for seed in (int(s) for s in a.seeds.split(",")):
@@ -96,18 +80,10 @@ def main() -> None:
             "errors": {k: v.tolist() for k, v in errors.items()},
             "seconds": round(time.perf_counter() - t0, 1),
         }
-        a.out.parent.mkdir(parents=True, exist_ok=True)
-        with a.out.open("a", encoding="utf-8") as f:
-            f.write(json.dumps(row) + "\n")
+        append_line(a.out, row)
         done[seed] = row
         print(f"{SHIFT} seed {seed}: {row['seconds']} s", flush=True)
     _table(record["results"], list(done.values()), kinds, sizes, list(config.target_sizes), digest)
-
-
-def _cell(values: np.ndarray) -> str:
-    mean, low, high = seed_ci(values)
-    lo, hi = (mean if b is None else b for b in (low, high))
-    return f"{mean:.3g} [{lo:.3g}, {hi:.3g}]"
 
 
 def _table(
@@ -122,7 +98,7 @@ def _table(
         return
     box = TEST_SETS.index("uniform_box")
     rec = recorded["box_error"][SHIFT]  # model → per L [mean, low, high]
-    extra = [r for r in _lines(EXTRA, digest) if r["shift"] == SHIFT]
+    extra = [r for r in lines(EXTRA, digest) if r["shift"] == SHIFT]
     residual = TARGET_ONLY_EXTRA.index("linear + residual MLP (target)")
     print(f"{SHIFT}, uniform-box error, mean over {len(rows)} seeds [95 % bootstrap CI]")
     print("| L | model | " + " | ".join(["GAAN (recorded)", *kinds]) + " |")
@@ -133,14 +109,14 @@ def _table(
             g = rec[GAAN[m]][jj]
             cells = [f"{g[0]:.3g} [{g[1]:.3g}, {g[2]:.3g}]"]
             cells += [
-                _cell(np.asarray([r["errors"][f"{k} {m}"][j][box] for r in rows])) for k in kinds
+                ci_cell(np.asarray([r["errors"][f"{k} {m}"][j][box] for r in rows])) for k in kinds
             ]
             print(f"| {L} | {m} | " + " | ".join(cells) + " |")
         lin = rec["linear LS"][jj]
         print(f"| {L} | linear LS (target only, recorded) | {lin[0]:.3g} |")
         if extra:
             vals = np.asarray([r["errors"][residual][jj][box] for r in extra])
-            print(f"| {L} | linear + residual MLP (target only) | {_cell(vals)} |")
+            print(f"| {L} | linear + residual MLP (target only) | {ci_cell(vals)} |")
 
 
 if __name__ == "__main__":

@@ -43,38 +43,53 @@ RECORD = REPO / "results" / "tl-physics-shift" / "results.json"
 OUT = REPO / "results" / "transfer" / "physics_shift_target_only.jsonl"
 
 
-def _done(out: Path, digest: str) -> dict[tuple[str, int], dict[str, Any]]:
-    lines: dict[tuple[str, int], dict[str, Any]] = {}
-    if out.is_file():
-        for text in out.read_text(encoding="utf-8").splitlines():
-            row = json.loads(text)
-            if row["config_hash"] == digest:
-                lines[(row["shift"], int(row["seed"]))] = row
-    return lines
+def recorded_run(config: PhysicsShiftConfig) -> tuple[dict[str, Any], str]:
+    """The recorded run's ``results.json`` and the config hash of ``config``; exits when the
+    record was not made at that config (its rows would not be the ones measured here)."""
+    digest = config_hash(config)
+    record: dict[str, Any] = json.loads(RECORD.read_text(encoding="utf-8"))
+    if record["provenance"]["config_hash"] != digest:
+        raise SystemExit(
+            f"the recorded run's config hash {record['provenance']['config_hash']} is not the "
+            f"defaults' {digest}: re-record tl-physics-shift first"
+        )
+    return record, digest
+
+
+def lines(path: Path, digest: str) -> list[dict[str, Any]]:
+    """The JSON lines of ``path`` measured at config hash ``digest`` (none if no file)."""
+    if not path.is_file():
+        return []
+    rows = [json.loads(t) for t in path.read_text(encoding="utf-8").splitlines() if t.strip()]
+    return [r for r in rows if r["config_hash"] == digest]
+
+
+def append_line(path: Path, row: dict[str, Any]) -> None:
+    """Append ``row`` to the JSON-lines file ``path`` (made with its folder if missing)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("a", encoding="utf-8") as f:
+        f.write(json.dumps(row) + "\n")
+
+
+def ci_cell(values: Any) -> str:
+    """``mean [low, high]`` of one value per seed (:func:`seed_ci`; one seed: its value)."""
+    mean, low, high = seed_ci(values)
+    lo, hi = (mean if b is None else b for b in (low, high))
+    return f"{mean:.3g} [{lo:.3g}, {hi:.3g}]"
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--shifts", default="g11,g14,m1.3,ip-pole3,mc-power")
     p.add_argument("--seeds", default="0,1,2,3,4")
-    p.add_argument(
-        "--out",
-        type=Path,
-        default=REPO / "results" / "transfer" / "physics_shift_target_only.jsonl",
-    )
+    p.add_argument("--out", type=Path, default=OUT)
     a = p.parse_args()
     torch.set_num_threads(1)
     config = PhysicsShiftConfig()
-    digest = config_hash(config)
-    record = json.loads(RECORD.read_text(encoding="utf-8"))
-    if record["provenance"]["config_hash"] != digest:
-        raise SystemExit(
-            f"the recorded run's config hash {record['provenance']['config_hash']} is not the "
-            f"defaults' {digest}: re-record tl-physics-shift first"
-        )
+    record, digest = recorded_run(config)
     shifts = a.shifts.split(",")
     seeds = [int(s) for s in a.seeds.split(",")]
-    done = _done(a.out, digest)
+    done = {(r["shift"], int(r["seed"])): r for r in lines(a.out, digest)}
     for shift in shifts:
         for seed in seeds:
             if (shift, seed) in done:
@@ -91,9 +106,7 @@ def main() -> None:
                 "errors": errors.tolist(),
                 "seconds": round(time.perf_counter() - t0, 1),
             }
-            a.out.parent.mkdir(parents=True, exist_ok=True)
-            with a.out.open("a", encoding="utf-8") as f:
-                f.write(json.dumps(row) + "\n")
+            append_line(a.out, row)
             done[(shift, seed)] = row
             print(f"{shift} seed {seed}: {row['seconds']} s", flush=True)
     _table(record["results"], done, shifts, seeds, list(config.target_sizes))
@@ -127,7 +140,7 @@ def _table(
                 mean, low, high = seed_ci(err[:, i, j, box])
                 lo, hi = (mean if b is None else b for b in (low, high))
                 target[lab] = (mean, lo, hi)
-                cells.append(f"{mean:.3g} [{lo:.3g}, {hi:.3g}]")
+                cells.append(ci_cell(err[:, i, j, box]))
             tname = min(TARGET_ONLY, key=lambda m: target[m][0])
             best = min(target, key=lambda m: target[m][0])
             transfer = {m: v[j] for m, v in rec.items() if m not in TARGET_ONLY}
