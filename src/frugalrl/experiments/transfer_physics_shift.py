@@ -652,21 +652,32 @@ def _fit_models(
     }
 
 
+def _map_in_zscore_units(source: Triplets, rows: Triplets, fit_map: Any) -> Triplets:
+    """``fit_map(z_source, z_rows) -> z_mapped`` applied with each domain z-scored on its own
+    rows, the result brought back to the target's env units."""
+    from frugalrl.data.normalize import TripletNormalizer
+
+    s_norm = TripletNormalizer.from_data(source, kind="zscore")
+    t_norm = TripletNormalizer.from_data(rows, kind="zscore")
+    mapped: Triplets = t_norm.inverse_transform(
+        fit_map(s_norm.transform(source), t_norm.transform(rows))
+    )
+    return mapped
+
+
 def gaan_mapped_rows(
     config: PhysicsShiftConfig, source: Triplets, rows: Triplets, seed: int
 ) -> Triplets:
     """The source rows mapped into the target by Algorithm 3's GAAN fitted on the target
     ``rows``: each domain z-scored on its own rows, the mapping learned and applied in those
     units, the result brought back to the target's env units."""
-    from frugalrl.data.normalize import TripletNormalizer
     from frugalrl.transfer import fit_gaan
 
-    s_norm = TripletNormalizer.from_data(source, kind="zscore")
-    t_norm = TripletNormalizer.from_data(rows, kind="zscore")
-    z_source = s_norm.transform(source)
-    fit = fit_gaan(z_source, t_norm.transform(rows), gaan_with_epochs(config), seed=seed)
-    mapped: Triplets = t_norm.inverse_transform(fit.mapping.to_target(z_source))
-    return mapped
+    def fit_map(z_source: Triplets, z_rows: Triplets) -> Triplets:
+        fit = fit_gaan(z_source, z_rows, gaan_with_epochs(config), seed=seed)
+        return fit.mapping.to_target(z_source)
+
+    return _map_in_zscore_units(source, rows, fit_map)
 
 
 def mapped_rows(
@@ -681,24 +692,23 @@ def mapped_rows(
     mappings of ``frugalrl transfer --method structured|gw``, their default settings and the
     experiment's GAAN training for ``T̂_T``), fitted on the target ``rows`` in z-scored units as
     :func:`gaan_mapped_rows` does, brought back to the target's env units."""
-    from frugalrl.data.normalize import TripletNormalizer
     from frugalrl.transfer.methods import MAPPING_KINDS
     from frugalrl.transfer.structured import MappingConfig, fit_mapping
 
     if kind not in MAPPING_PRIORS:
         raise ConfigError(f"mapping kind must be one of {list(MAPPING_PRIORS)}, got {kind!r}")
-    s_norm = TripletNormalizer.from_data(source, kind="zscore")
-    t_norm = TripletNormalizer.from_data(rows, kind="zscore")
-    z_source = s_norm.transform(source)
-    fitted = fit_mapping(
-        MAPPING_KINDS[kind],  # type: ignore[arg-type]
-        z_source,
-        t_norm.transform(rows),
-        MappingConfig(gaan=gaan_with_epochs(config)),
-        np.random.default_rng(seed),
-    )
-    mapped: Triplets = t_norm.inverse_transform(fitted.to_target(z_source))
-    return mapped
+
+    def fit_map(z_source: Triplets, z_rows: Triplets) -> Triplets:
+        fitted = fit_mapping(
+            MAPPING_KINDS[kind],  # type: ignore[arg-type]
+            z_source,
+            z_rows,
+            MappingConfig(gaan=gaan_with_epochs(config)),
+            np.random.default_rng(seed),
+        )
+        return fitted.to_target(z_source)
+
+    return _map_in_zscore_units(source, rows, fit_map)
 
 
 def mapping_prior_errors(
