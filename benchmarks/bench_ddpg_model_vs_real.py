@@ -12,13 +12,12 @@ import gymnasium as gym
 import numpy as np
 
 from frugalrl.data import random_exploration_triplets
-from frugalrl.models import mountain_car_task
+from frugalrl.models import ModelEnv, fit_transition_model, mountain_car_task
 from frugalrl.models.config import (
     TrainSettings,
     TransitionModelConfig,
 )
 from frugalrl.rl import THESIS_DDPG, train_ddpg
-from frugalrl.transfer import ModelEnv, fit_transition_model
 
 MC_TASK = mountain_car_task()
 

@@ -33,23 +33,19 @@ import torch
 
 from frugalrl._io import atomic_write_json
 from frugalrl.data.types import Triplets
-from frugalrl.models import mountain_car_task
-from frugalrl.transfer import (
+from frugalrl.models import (
     BranchedMLP,
-    Discriminator,
-    GAANConfig,
-    GAANResult,
     ModelEnv,
     ModelVecEnv,
     TrainSettings,
     TransitionModel,
-    TripletAutoencoder,
     TripletDims,
-    fit_gaan,
     fit_transition_model,
+    mountain_car_task,
     pool,
     prediction_errors,
 )
+from frugalrl.transfer import Discriminator, GAANConfig, GAANResult, TripletAutoencoder, fit_gaan
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the test oracle lives in tests/
 from tests.transfer.reference_gaan import fit_gaan_reference

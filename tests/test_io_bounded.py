@@ -106,15 +106,14 @@ def _artefacts(root: Path) -> None:
 
     from frugalrl.data.types import Triplets
     from frugalrl.irl.result import FORMAT_NAME, FORMAT_VERSION
-    from frugalrl.transfer import (
+    from frugalrl.models import (
         PredictorSpec,
         TransitionModel,
         TripletDims,
         fit_predictor,
-        save_mapping,
         save_predictor,
-        save_transition_model,
     )
+    from frugalrl.transfer import save_mapping, save_transition_model
     from frugalrl.transfer.mapping import Mapping
     from frugalrl.transfer.models import TripletAutoencoder
 
@@ -142,9 +141,8 @@ _CHILD = textwrap.dedent(
     from frugalrl.errors import DataFormatError
     from frugalrl.irl import IRLResult
     from frugalrl.rl.ddpg import load_ddpg_policy
-    from frugalrl.transfer import (
-        ModelEnv, ModelVecEnv, load_mapping, load_predictor, load_transition_model,
-    )
+    from frugalrl.transfer import load_mapping, load_transition_model
+    from frugalrl.models import ModelEnv, ModelVecEnv, load_predictor
 
     root = Path(sys.argv[1])
 

@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import pytest
 
-from frugalrl.transfer import GAANConfig, TrainSettings
+from frugalrl.models import TrainSettings
+from frugalrl.transfer import GAANConfig
 
 from .._domains import (
     TINY_TRANSITION,

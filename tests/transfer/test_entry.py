@@ -22,7 +22,8 @@ from frugalrl.errors import (
     FrugalError,
     ParameterError,
 )
-from frugalrl.transfer import load_mapping, load_predictor
+from frugalrl.models import load_predictor
+from frugalrl.transfer import load_mapping
 from frugalrl.transfer.entry import (
     add_arguments,
     gaan_config_from_overrides,

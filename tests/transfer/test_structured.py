@@ -11,14 +11,14 @@ import torch
 
 from frugalrl.data import Triplets
 from frugalrl.errors import EmptyDataError, FrugalError, ParameterError, ShapeError
-from frugalrl.models.networks import TripletDims
-from frugalrl.transfer import (
+from frugalrl.models import (
     TrainSettings,
     TransitionModelConfig,
     fit_linear_model,
     fit_transition_model,
     prediction_errors,
 )
+from frugalrl.models.networks import TripletDims
 from frugalrl.transfer.gw import GWConfig, barycentric_targets, gw_coupling
 from frugalrl.transfer.structured import (
     FittedMapping,

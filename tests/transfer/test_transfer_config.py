@@ -9,7 +9,8 @@ from dataclasses import replace
 import pytest
 
 from frugalrl.errors import ConfigError, ParameterError
-from frugalrl.transfer import GAANConfig, NetworkConfig, TrainSettings, TransitionModelConfig
+from frugalrl.models import NetworkConfig, TrainSettings, TransitionModelConfig
+from frugalrl.transfer import GAANConfig
 from frugalrl.transfer.gw import GWConfig
 from frugalrl.transfer.structured import StructuredMappingConfig
 

@@ -13,16 +13,13 @@ import torch
 
 from frugalrl.data.types import Triplets
 from frugalrl.errors import ConfigError, EmptyDataError, ParameterError
+from frugalrl.models import NetworkConfig, TrainSettings, TransitionModel, TripletDims
 from frugalrl.transfer import (
     Discriminator,
     GAANConfig,
     GAANHistory,
     Mapping,
-    NetworkConfig,
-    TrainSettings,
-    TransitionModel,
     TripletAutoencoder,
-    TripletDims,
     autoencoder_loss,
     fit_gaan,
 )

@@ -10,12 +10,10 @@ import pytest
 
 from frugalrl.data.types import Triplets
 from frugalrl.errors import DataFormatError, ParameterError
+from frugalrl.models import NetworkConfig, TransitionModel, TripletDims
 from frugalrl.models.bundles import _meta_digest
 from frugalrl.transfer import (
     GAANConfig,
-    NetworkConfig,
-    TransitionModel,
-    TripletDims,
     fit_gaan,
     load_mapping,
     load_transition_model,

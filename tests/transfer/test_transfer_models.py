@@ -11,14 +11,8 @@ from torch import nn
 
 from frugalrl.data.types import Triplets
 from frugalrl.errors import ShapeError
-from frugalrl.transfer import (
-    Discriminator,
-    Mapping,
-    NetworkConfig,
-    TransitionModel,
-    TripletAutoencoder,
-    TripletDims,
-)
+from frugalrl.models import NetworkConfig, TransitionModel, TripletDims
+from frugalrl.transfer import Discriminator, Mapping, TripletAutoencoder
 
 dims_st = st.builds(TripletDims, st.integers(1, 5), st.integers(1, 4))
 

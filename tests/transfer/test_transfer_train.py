@@ -11,27 +11,29 @@ import torch
 
 from frugalrl.data.types import Triplets
 from frugalrl.errors import EmptyDataError, NonFiniteError, ParameterError, ShapeError
-from frugalrl.models._torch import frozen, torch_threads
-from frugalrl.transfer import (
-    Discriminator,
-    GAANConfig,
+from frugalrl.models import (
     NetworkConfig,
     TrainSettings,
     TransitionModel,
     TransitionModelConfig,
-    TripletAutoencoder,
     TripletDims,
+    fit_transition_model,
+    pool,
+    prediction_errors,
+    reference_predictors,
+)
+from frugalrl.models._torch import frozen, torch_threads
+from frugalrl.transfer import (
+    Discriminator,
+    GAANConfig,
+    TripletAutoencoder,
     autoencoder_loss,
     discriminator_accuracy,
     discriminator_loss,
     fit_gaan,
     fit_multi_source,
-    fit_transition_model,
     make_negatives,
-    pool,
-    prediction_errors,
     pretrain_discriminator,
-    reference_predictors,
 )
 
 SMALL = NetworkConfig(branch_hidden=(8, 16), trunk_hidden=(8,))

@@ -126,7 +126,7 @@ class Triplets(_RowDataset):
     """(n, d_s) states ``s``."""
     acts: FloatArray
     """(n, d_a) actions ``a`` (discrete actions as float codes: see
-    :func:`frugalrl.transfer.encode_discrete_actions`; :func:`frugalrl.data.collect` stores the
+    :func:`frugalrl.data.encode_discrete_actions`; :func:`frugalrl.data.collect` stores the
     index)."""
     next_obs: FloatArray
     """(n, d_s) successor states ``s'``."""

@@ -388,7 +388,7 @@ def reference_errors(train: Triplets, test: Triplets) -> dict[str, FloatArray]:
 
 
 def model_errors(predictor: Predictor, test: Triplets) -> FloatArray:
-    """Per-sample test errors of one model (:func:`frugalrl.transfer.prediction_errors`)."""
+    """Per-sample test errors of one model (:func:`frugalrl.models.prediction_errors`)."""
     from frugalrl.models.predictors import prediction_errors
 
     return prediction_errors(predictor, test)

@@ -3,8 +3,8 @@ then tested in the real env (thesis §4.3.2.2, Figs 4.6-4.7, Table 4.3; SPEC §7
 
 The generative models are ``T_300``, ``T_5000``, ``T_pend_300^5000``, ``T_cp_300^5000`` and
 ``T_multi_300^10000`` (built as in ``tl-prediction`` with 300 target triplets), each wrapped as a
-:class:`~frugalrl.transfer.ModelEnv` with the real task's reward, termination, start states and
-bounds (:func:`~frugalrl.transfer.mountain_car_task`); DDPG (the Table 4.3 preset,
+:class:`~frugalrl.models.ModelEnv` with the real task's reward, termination, start states and
+bounds (:func:`~frugalrl.models.mountain_car_task`); DDPG (the Table 4.3 preset,
 :data:`~frugalrl.rl.ddpg.THESIS_DDPG`: 20 iterations × 600 transitions) is trained in each and in
 the real ``MountainCarContinuous-v0``. Fig 4.6: per iteration, the mean return of the last (up to)
 100 training episodes (RLlib's ``episode_reward_mean``). Fig 4.7: each policy runs 500 real
@@ -186,10 +186,10 @@ class ControlConfig(TransferConfig):
     ensemble_size: Count = 1
     """Members of each generative model (1: a single network, the thesis's). With more, every
     model (``T_300``, ``T_5000``, the transfer models) is a bootstrap ensemble of the same
-    class (:func:`frugalrl.transfer.fit_predictor`), needed by the guard below."""
+    class (:func:`frugalrl.models.fit_predictor`), needed by the guard below."""
     guard_penalty: NonNegativeFloat = 0.0
     """MOPO-style reward penalty λ: DDPG sees ``r − λ·u(s, a)`` inside a model, ``u`` the
-    ensemble disagreement (:class:`frugalrl.transfer.UncertaintyGuard`; needs
+    ensemble disagreement (:class:`frugalrl.models.UncertaintyGuard`; needs
     ``ensemble_size > 1``)."""
     guard_max_disagreement: PositiveFloat | None = None
     """Truncate model rollouts where the disagreement exceeds this (None: never; needs
@@ -197,7 +197,7 @@ class ControlConfig(TransferConfig):
     guard_quantile: UnitInterval | None = None
     """Calibrate the truncation threshold instead of fixing it: cut model rollouts where the
     ensemble disagrees more than the given quantile of its disagreement on the model's own
-    training rows (:meth:`frugalrl.transfer.UncertaintyGuard.calibrated`; e.g. 0.99; needs
+    training rows (:meth:`frugalrl.models.UncertaintyGuard.calibrated`; e.g. 0.99; needs
     ``ensemble_size > 1``; excludes ``guard_max_disagreement``). None: no calibration."""
     fail_below: UnitInterval = 0.5
     """A policy "fails" (the claim about ``T_300``) if its success rate is below this."""

@@ -94,7 +94,7 @@ from frugalrl.models.testsets import (
     step_from_states,
     uniform_box_triplets,
 )
-from frugalrl.models.training import fit_transition_model, pool
+from frugalrl.models.training import fit_transition_model, pool, transition_loss
 
 __all__ = [
     "MODEL_ENV_ID",
@@ -156,5 +156,6 @@ __all__ = [
     "step_from_states",
     "target_only_specs",
     "task_for",
+    "transition_loss",
     "uniform_box_triplets",
 ]

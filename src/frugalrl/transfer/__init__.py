@@ -1,73 +1,32 @@
 """Cross-domain instance transfer with a generative adversarial autoencoder (GAAN; thesis §4.3,
-Algorithm 3, Table 4.2; SPEC §6).
+Algorithm 3, Table 4.2; SPEC §6), and the source corrections the field uses.
 
 Work on normalized triplets (:class:`frugalrl.data.Triplets`): learn a target transition model
-(:func:`fit_transition_model`, 4.30), then an inter-task mapping from a source domain to the target
-(:func:`fit_gaan`, 4.29-4.34), use the :class:`Mapping` to turn plentiful source triplets into
-synthetic target ones, :func:`pool` them with the few real target triplets, and train a transition
-model on the pool. :class:`ModelEnv` / :class:`ModelVecEnv` turn a learned model into an
-environment (continuous Mountain Car reward, termination and start states by default) that
-stable-baselines3 trains in unchanged; importing this package registers ``ModelEnv`` with Gymnasium
-as ``frugalrl/ModelEnv-v0``. :func:`prediction_errors` with the persistence and linear
-references measures models (§4.3.2.1). :mod:`frugalrl.transfer.io` saves and loads mappings and
-transition models.
+(:func:`frugalrl.models.fit_transition_model`, 4.30), then an inter-task mapping from a source
+domain to the target (:func:`fit_gaan`, 4.29-4.34), use the :class:`Mapping` to turn plentiful
+source triplets into synthetic target ones, pool them with the few real target triplets
+(:func:`frugalrl.models.pool`), and train a transition model on the pool.
 :func:`fit_mapping` selects among Algorithm 3 and the dynamics-consistent mappings of
 :mod:`frugalrl.transfer.structured` (one state map for ``s`` and ``s'``, an action map; GW
-alignment in :mod:`frugalrl.transfer.gw`).
-Target-model classes (persistence, linear LS, s′/Δs MLPs, linear + residual MLP, bootstrap
-ensembles) are fitted by :func:`fit_predictor` into a :class:`TargetModel` that predicts in the
-env's units and is saved as one bundle (:func:`save_predictor` / :func:`load_predictor`,
-``ModelEnv.load(dir)``); :func:`select_predictor` chooses one on validation data.
+alignment in :mod:`frugalrl.transfer.gw`). :func:`fit_pooled`, :func:`fit_source_correction`
+and :func:`fit_finetuned` correct a source model with the target rows instead
+(:mod:`frugalrl.transfer.corrections`). :mod:`frugalrl.transfer.io` saves and loads mappings
+and transition models.
 
-The learned dynamics models (everything above but the mappings: target models, predictors,
-:class:`ModelEnv`, bundles, :class:`TransitionModel` and its training) live in
-:mod:`frugalrl.models`, which this package builds on; their names are re-exported here.
+The learned dynamics models (target-model classes, predictors, ``ModelEnv``, bundles,
+``TransitionModel`` and its training) live in :mod:`frugalrl.models`, which this package
+builds on. ``__all__`` lists this package's own subject, the mappings and the corrections; the
+model names it exported before (``frugalrl.transfer.fit_predictor``, ``.ModelEnv``, …,
+:data:`MOVED_TO_MODELS`) still resolve, with a :class:`DeprecationWarning` naming their home.
 """
 
 from __future__ import annotations
 
-# The learned dynamics models (target-model classes, predictors, action encodings, ModelEnv,
-# bundles IO, TransitionModel and its config and training) now live in frugalrl.models; they are
-# re-exported here under their old names so that existing scripts keep working.
-from frugalrl.models.actions import (
-    decode_discrete_actions,
-    encode_discrete_actions,
-    encoded_action_dim,
-)
-from frugalrl.models.config import NetworkConfig, TrainSettings, TransitionModelConfig
-from frugalrl.models.model_env import (
-    MODEL_ENV_ID,
-    ArrayNormalizer,
-    IdentityNormalizer,
-    ModelEnv,
-    ModelVecEnv,
-    TaskSpec,
-    UncertaintyGuard,
-    mountain_car_task,
-)
-from frugalrl.models.networks import BranchedMLP, TransitionModel, TripletDims
-from frugalrl.models.predictors import (
-    LinearPredictor,
-    PersistencePredictor,
-    Predictor,
-    compare_predictors,
-    fit_linear_model,
-    prediction_errors,
-    reference_predictors,
-)
-from frugalrl.models.target_models import (
-    PREDICTOR_KINDS,
-    ActionEncoding,
-    PredictorSpec,
-    Selection,
-    TargetModel,
-    episode_split,
-    fit_predictor,
-    load_predictor,
-    save_predictor,
-    select_predictor,
-)
-from frugalrl.models.training import fit_transition_model, pool, transition_loss
+import warnings
+from typing import Any
+
+# importing frugalrl.models registers ModelEnv with Gymnasium (``frugalrl/ModelEnv-v0``)
+import frugalrl.models as _models
 from frugalrl.transfer.config import GAANConfig
 from frugalrl.transfer.corrections import (
     CORRECTIONS,
@@ -106,72 +65,92 @@ from frugalrl.transfer.train import (
     pretrain_discriminator,
 )
 
+MOVED_TO_MODELS: frozenset[str] = frozenset(
+    {
+        "MODEL_ENV_ID",
+        "PREDICTOR_KINDS",
+        "ActionEncoding",
+        "ArrayNormalizer",
+        "BranchedMLP",
+        "IdentityNormalizer",
+        "LinearPredictor",
+        "ModelEnv",
+        "ModelVecEnv",
+        "NetworkConfig",
+        "PersistencePredictor",
+        "Predictor",
+        "PredictorSpec",
+        "Selection",
+        "TargetModel",
+        "TaskSpec",
+        "TrainSettings",
+        "TransitionModel",
+        "TransitionModelConfig",
+        "TripletDims",
+        "UncertaintyGuard",
+        "compare_predictors",
+        "decode_discrete_actions",
+        "encode_discrete_actions",
+        "encoded_action_dim",
+        "episode_split",
+        "fit_linear_model",
+        "fit_predictor",
+        "fit_transition_model",
+        "load_predictor",
+        "mountain_car_task",
+        "pool",
+        "prediction_errors",
+        "reference_predictors",
+        "save_predictor",
+        "select_predictor",
+        "transition_loss",
+    }
+)
+"""Names this package exported before the learned dynamics models moved to
+:mod:`frugalrl.models` (issue 20); they resolve through :func:`__getattr__` with a warning."""
+
+
+def __getattr__(name: str) -> Any:
+    if name in MOVED_TO_MODELS:
+        warnings.warn(
+            f"frugalrl.transfer.{name} is a learned-dynamics-model name: import it from "
+            f"frugalrl.models (frugalrl.transfer keeps only the mappings and corrections)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return getattr(_models, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 __all__ = [
     "CORRECTIONS",
-    "MODEL_ENV_ID",
-    "PREDICTOR_KINDS",
-    "ActionEncoding",
-    "ArrayNormalizer",
     "AutoencoderLoss",
-    "BranchedMLP",
     "Discriminator",
     "FittedMapping",
     "GAANConfig",
     "GAANHistory",
     "GAANResult",
     "GWConfig",
-    "IdentityNormalizer",
-    "LinearPredictor",
     "Mapping",
     "MappingConfig",
-    "ModelEnv",
-    "ModelVecEnv",
-    "NetworkConfig",
-    "PersistencePredictor",
-    "Predictor",
-    "PredictorSpec",
-    "Selection",
     "SourceCorrection",
     "StructuredMapping",
     "StructuredMappingConfig",
-    "TargetModel",
-    "TaskSpec",
-    "TrainSettings",
-    "TransitionModel",
-    "TransitionModelConfig",
     "TripletAutoencoder",
-    "TripletDims",
-    "UncertaintyGuard",
     "autoencoder_loss",
-    "compare_predictors",
-    "decode_discrete_actions",
     "discriminator_accuracy",
     "discriminator_loss",
-    "encode_discrete_actions",
-    "encoded_action_dim",
-    "episode_split",
     "fit_finetuned",
     "fit_gaan",
-    "fit_linear_model",
     "fit_mapping",
     "fit_multi_source",
     "fit_pooled",
-    "fit_predictor",
     "fit_source_correction",
     "fit_structured",
-    "fit_transition_model",
     "load_mapping",
-    "load_predictor",
     "load_transition_model",
     "make_negatives",
-    "mountain_car_task",
-    "pool",
-    "prediction_errors",
     "pretrain_discriminator",
-    "reference_predictors",
     "save_mapping",
-    "save_predictor",
     "save_transition_model",
-    "select_predictor",
-    "transition_loss",
 ]

@@ -32,14 +32,14 @@ dataset, :func:`run_transfer`
    and GW mappings, :func:`~frugalrl.transfer.io.save_structured_mapping`), ``model/`` — the
    recommended model refitted on the training and validation rows (plus its synthetic rows), as
    a self-contained bundle with its normalizer
-   (:func:`~frugalrl.transfer.save_predictor`; ``load_predictor`` / ``ModelEnv.load`` read it)
+   (:func:`~frugalrl.models.save_predictor`; ``load_predictor`` / ``ModelEnv.load`` read it)
    — and a report: ``results.json``, ``summary.md`` and ``errors.png``.
 
 Files and normalizers: a file with a saved :class:`~frugalrl.data.TripletNormalizer` is taken to
 hold data already normalized by it (what ``save_npz(path, norm.transform(x), normalizer=norm)``
 writes), unless its metadata says ``"normalized": false``, in which case the normalizer is applied.
 Discrete actions are used as stored (the index as one column; for more than two actions one-hot
-encode them first, :func:`~frugalrl.transfer.encode_discrete_actions`).
+encode them first, :func:`~frugalrl.data.encode_discrete_actions`).
 
 Bad input — a missing, corrupt or truncated file, NaN or infinite values, a dataset without rows,
 a saved normalizer whose dimensions differ from its data, a target too small to split, an unknown
@@ -1326,7 +1326,7 @@ def _summary_outputs(report: Mapping[str, Any]) -> list[str]:
     return [
         f"Recommended model (lowest validation median): **{report['recommended_model']}**, "
         f"saved as a bundle in `{out['model']}/` (trained on {out['model_trained_on']}; load "
-        "it with `frugalrl.transfer.load_predictor` or `ModelEnv.load`).",
+        "it with `frugalrl.models.load_predictor` or `ModelEnv.load`).",
         "",
         "Every candidate, as fitted on the training split, is saved as a bundle in "
         "`candidates/` (the folder of each is in `results.json`, `outputs.candidates`).",
