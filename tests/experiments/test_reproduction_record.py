@@ -13,7 +13,6 @@ from frugalrl.experiments.record import (
     DOC_FILE,
     RECORD_FILE,
     WALL_FROM_RESULTS,
-    WALL_TYPED,
     RecordEntry,
     add_run,
     check_records,
@@ -207,14 +206,23 @@ def test_cli_refuses_a_typed_wall_time(tmp_path: Path, capsys: pytest.CaptureFix
         add_run(root, run, wall_seconds=1.5)  # type: ignore[call-arg]
 
 
-def test_committed_wall_times_say_where_they_came_from() -> None:
+def test_committed_wall_times_are_generated() -> None:
+    """No wall time in the record is typed by hand: each comes from the run's manifest or, for a
+    run folder from before issue 20, equals the stored results.json's own (last-session) value."""
+    sources = set()
     for entry in load_records(REPO).values():
-        if entry.wall_seconds is not None:
-            assert entry.wall_source in ("manifest", WALL_FROM_RESULTS) or (
-                entry.wall_source or ""
-            ).startswith(WALL_TYPED), entry.experiment
+        if entry.wall_seconds is None:
+            continue
+        sources.add(entry.wall_source)
+        assert entry.wall_source in ("manifest", WALL_FROM_RESULTS), entry.experiment
+        if entry.wall_source == WALL_FROM_RESULTS:
+            assert entry.data, entry.experiment
+            stored = json.loads((REPO / "results" / entry.data).read_text(encoding="utf-8"))
+            assert entry.wall_seconds == stored["provenance"]["wall_seconds"], entry.experiment
+            assert entry.compute_seconds == round(stored["provenance"]["unit_seconds"], 1)
+    assert "manifest" in sources
     doc = (REPO / DOC_FILE).read_text(encoding="utf-8")
-    assert "(typed by hand (--wall-seconds, before issue 20)" in doc
+    assert "typed by hand (" not in doc and "(typed)" not in doc
 
 
 def test_a_changed_config_is_custom_and_flagged(tmp_path: Path) -> None:

@@ -13,8 +13,8 @@ marks an experiment as stale; ``frugalrl record --render`` rewrites the markdown
 Only generated numbers enter the record (issue 20): the wall time and the unit compute time come
 from the run's own ``manifest.json``, where the runner sums the wall time over the run's sessions
 (a ``--resume`` that only re-aggregates keeps the original run's time). ``wall_source`` says where
-an entry's wall time came from; entries recorded before issue 20 keep their hand-typed values,
-labelled as such.
+an entry's wall time came from. A run folder from before issue 20, whose manifest holds no
+session timing, gives its ``results.json`` wall time: that run's last session only, labelled so.
 """
 
 from __future__ import annotations
@@ -39,7 +39,6 @@ __all__ = [
     "RECORD_FILE",
     "WALL_FROM_MANIFEST",
     "WALL_FROM_RESULTS",
-    "WALL_TYPED",
     "RecordEntry",
     "add_run",
     "check_records",
@@ -67,8 +66,6 @@ WALL_FROM_MANIFEST = "manifest"
 """``wall_source`` of a wall time read from the run's ``manifest.json``."""
 WALL_FROM_RESULTS = "results.json (a run folder from before issue 20: its last session only)"
 """``wall_source`` of a run folder whose manifest holds no timing (written before issue 20)."""
-WALL_TYPED = "typed by hand (--wall-seconds, before issue 20)"
-"""``wall_source`` of the entries whose wall time was typed on the command line."""
 
 
 @dataclass(frozen=True)
@@ -101,8 +98,7 @@ class RecordEntry:
     """Sum of the units' own run times (CPU-seconds of work at one thread per unit)."""
     wall_source: str | None = None
     """Where ``wall_seconds`` came from: ``"manifest"`` (the run's own ``manifest.json``),
-    :data:`WALL_FROM_RESULTS` (a run folder from before issue 20), or, for entries recorded
-    before issue 20, :data:`WALL_TYPED`."""
+    or :data:`WALL_FROM_RESULTS` (a run folder from before issue 20: its last session only)."""
     machine: str = ""
     """Platform and core count of the machine that ran it."""
     versions: Mapping[str, str] = field(default_factory=dict)
@@ -344,8 +340,10 @@ def render_markdown(records: Mapping[str, RecordEntry]) -> str:
         "with the reason. The test suite checks that every experiment has an entry whose hash "
         "matches its current defaults or is marked stale.",
         "",
-        "Wall times come from the run's own manifest (summed over its sessions) unless marked "
-        "*typed*: those were typed by hand with `--wall-seconds` before issue 20 removed it.",
+        "Wall times come from the run's own manifest (summed over its sessions); one marked "
+        "*last session* comes from the `results.json` of a run folder written before the runner "
+        "kept session timing (issue 20), and covers only the session that finished the run. No "
+        "wall time is typed by hand.",
         "",
         "A run is deterministic on one machine. Numbers of models trained adversarially (the "
         "GAAN, the mappings) also depend on the machine's float kernels: a re-run elsewhere gives "
@@ -357,8 +355,8 @@ def render_markdown(records: Mapping[str, RecordEntry]) -> str:
     for name in sorted(records):
         e = records[name]
         wall = f"{e.wall_seconds / 60:.1f} min" if e.wall_seconds else "—"
-        if e.wall_seconds and e.wall_source and e.wall_source.startswith("typed"):
-            wall += " (typed)"
+        if e.wall_seconds and e.wall_source == WALL_FROM_RESULTS:
+            wall += " (last session)"
         lines.append(
             f"| [{name}](#{name}) | {_cell(e.thesis_ref)} | {e.status} | {_cell(e.verdict or '—')}"
             f" | {e.preset or '—'} | {len(e.seeds) or '—'} | {wall} |"
