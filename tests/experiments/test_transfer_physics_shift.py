@@ -12,27 +12,26 @@ from frugalrl.experiments.transfer_physics_shift import (
     CROSS_MODELS,
     CROSS_TRANSFER,
     IP_BOX,
-    MAPPING_PRIORS,
     MODELS,
     PRIOR_MODELS,
     SHIFTS,
-    TARGET_ONLY_EXTRA,
+    TARGET_ONLY,
     TEST_SETS,
     TRANSFER,
     PhysicsShiftConfig,
     PhysicsShiftStats,
     controller_state_rows,
+    cross_models,
     gaan_mapped_rows,
     lqr_gain,
     make_inverted_pendulum,
     make_mountain_car,
     make_pendulum,
-    mapping_prior_errors,
     median_error,
     physics_shift_verdict,
+    prior_labels,
     shift_data,
     swingup_torque,
-    target_only_extra_errors,
     validation_split,
 )
 
@@ -73,6 +72,8 @@ def test_registered_with_a_quick_preset() -> None:
     [
         ({"shifts": "g20"}, "shifts"),
         ({"shifts": "g14,g14"}, "repeat"),
+        ({"mapping_priors": "gw,gw"}, "repeat"),
+        ({"mapping_priors": "gaan"}, "mapping_priors"),
         ({"target_sizes": "200,100"}, "increasing"),
         ({"control_size": "150"}, "control_size"),
         ({"validation_fraction": "1.5"}, "validation_fraction"),
@@ -142,9 +143,9 @@ def test_same_seed_gives_the_same_unit_result() -> None:
     np.testing.assert_array_equal(errors[p, 0], errors[p, 1])
 
 
-def test_shift_data_are_the_units_rows_and_the_extra_classes_are_scored_on_them() -> None:
-    """The benchmark of the extra target-only classes scores them on the recorded unit's own
-    rows: a linear LS refitted on :func:`shift_data`'s pool gives the unit's linear LS errors."""
+def test_shift_data_are_the_units_rows_and_every_target_only_class_is_fitted() -> None:
+    """:func:`shift_data` gives the unit's own rows (a linear LS refitted on its pool gives the
+    unit's linear LS errors), and the unit fits every target-only class of the protocol."""
     from frugalrl.models import fit_linear_model
 
     exp = get_experiment("tl-physics-shift")
@@ -153,16 +154,18 @@ def test_shift_data_are_the_units_rows_and_the_extra_classes_are_scored_on_them(
     out = exp.run_unit(config, unit, UnitContext(rng=np.random.default_rng(1), seed=1))
     pool, tests = shift_data(config, "m1.3", 3)
     assert len(pool) == 40 and set(tests) == set(TEST_SETS)
+    errors = np.asarray(out["errors"])
     i = MODELS.index("linear LS")
     for j, L in enumerate(config.target_sizes):
         model = fit_linear_model(pool[:L])
         got = [median_error(model, tests[k]) for k in TEST_SETS]
-        np.testing.assert_allclose(got, np.asarray(out["errors"])[i, j], rtol=1e-12)
-    extra = target_only_extra_errors(config, "m1.3", 3)
-    assert extra.shape == (len(TARGET_ONLY_EXTRA), 2, len(TEST_SETS))
-    assert np.all(np.isfinite(extra)) and np.all(extra > 0)
-    np.testing.assert_array_equal(extra, target_only_extra_errors(config, "m1.3", 3))
-    assert not np.array_equal(extra, target_only_extra_errors(config, "m1.3", 4))
+        np.testing.assert_allclose(got, errors[i, j], rtol=1e-12)
+    assert out["models"][: len(TARGET_ONLY)] == list(TARGET_ONLY)
+    assert {"linear + residual MLP (target)", "Δs ensemble (target)"} <= set(TARGET_ONLY)
+    only = errors[: len(TARGET_ONLY)]
+    assert np.all(np.isfinite(only)) and np.all(only > 0)
+    # five different classes give five different errors on the box
+    assert len(set(only[:, 1, 0].tolist())) == len(TARGET_ONLY)
 
 
 GAAN_TINY = {
@@ -173,25 +176,40 @@ GAAN_TINY = {
 }
 
 
-def test_structured_and_gw_priors_on_the_cross_domain_rows() -> None:
+def test_cross_domain_models_follow_the_mapping_priors() -> None:
+    assert cross_models(PhysicsShiftConfig()) == CROSS_MODELS
+    assert prior_labels(["gw"]) == tuple(f"GW {m}" for m in PRIOR_MODELS)
+    assert CROSS_MODELS[-6:] == prior_labels(["structured", "gw"])
+    gaan_only = resolve_config(PhysicsShiftConfig, overrides={"mapping_priors": ""})
+    assert gaan_only.mapping_priors == ()
+    assert cross_models(gaan_only) == TARGET_ONLY + CROSS_TRANSFER
+
+
+def test_structured_and_gw_priors_are_corrected_by_the_target_rows() -> None:
+    """Each prior mapping's model alone and corrected, on a cross-domain unit's own rows: the
+    linear correction fitted on the target rows beats the mapped model alone on the box."""
+    from frugalrl.experiments.transfer_physics_shift import (
+        _delta_spec,
+        _prior_models,
+        pair,
+        source_rows,
+    )
+
     config = resolve_config(
         PhysicsShiftConfig, overrides={**TINY, **GAAN_TINY, "shifts": "mc-power"}
     )
-    out = mapping_prior_errors(config, "mc-power", 0, sizes=[40])
-    assert set(out) == {f"{k} {m}" for k in MAPPING_PRIORS for m in PRIOR_MODELS}
-    for errors in out.values():
-        assert errors.shape == (1, len(TEST_SETS)) and np.all(np.isfinite(errors))
-    again = mapping_prior_errors(config, "mc-power", 0, kinds=["gw"], sizes=[40])
-    np.testing.assert_array_equal(again["gw + MLP correction"], out["gw + MLP correction"])
-    # the correction fitted on the target rows beats the mapped model alone on the box
-    box = TEST_SETS.index("uniform_box")
-    assert out["gw + linear correction"][0, box] < out["gw mapped model alone"][0, box]
-    with pytest.raises(ConfigError, match="cross-domain"):
-        mapping_prior_errors(config, "g14", 0)
-    with pytest.raises(ConfigError, match="target_sizes"):
-        mapping_prior_errors(config, "mc-power", 0, sizes=[30])
-    with pytest.raises(ConfigError, match="mapping kinds"):
-        mapping_prior_errors(config, "mc-power", 0, kinds=["gaan"])  # type: ignore[list-item]
+    source = source_rows(config, "mc-power", 0)
+    pool, tests = shift_data(config, "mc-power", 0)
+    task, spec = pair("mc-power").task, _delta_spec(config)
+    for kind in ("structured", "gw"):
+        models = _prior_models(kind, config, spec, source, pool[:40], 5, task)  # type: ignore[arg-type]
+        assert tuple(models) == prior_labels([kind])
+        err = {k: median_error(m, tests["uniform_box"]) for k, m in models.items()}
+        assert all(np.isfinite(e) and e > 0 for e in err.values())
+        name = prior_labels([kind])
+        assert err[name[1]] < err[name[0]]
+        again = _prior_models(kind, config, spec, source, pool[:40], 5, task)  # type: ignore[arg-type]
+        assert median_error(again[name[2]], tests["uniform_box"]) == err[name[2]]
 
 
 @pytest.mark.parametrize(("shift", "labels"), [("ip-pole3", MODELS), ("mc-power", CROSS_MODELS)])
@@ -209,9 +227,10 @@ def test_mujoco_and_cross_domain_units_are_deterministic(shift: str, labels: tup
     errors = np.asarray(a["errors"])
     assert errors.shape == (len(labels), 2, len(TEST_SETS)) and np.all(np.isfinite(errors))
     np.testing.assert_array_equal(errors, np.asarray(b["errors"]))
-    ca = a["control"]
+    ca, n_only = a["control"], len(TARGET_ONLY)
     assert isinstance(ca, dict)
-    assert ca["transfer"]["model"] in labels[3:] and ca["target_only"]["model"] in labels[1:3]
+    assert ca["transfer"]["model"] in labels[n_only:]
+    assert ca["target_only"]["model"] in labels[1:n_only]
     assert ca["transfer"]["returns"] == b["control"]["transfer"]["returns"]  # type: ignore[index]
     assert ca["objective"] == (
         "MountainCarContinuous-v0 reward + terminal height (10·sin 3x)"
@@ -278,8 +297,8 @@ def test_verdict_reads_the_cross_domain_models_of_their_shift() -> None:
     ci = (0.01, 0.005, 0.015)
     bad = (0.2, 0.1, 0.3)
     box = {
-        "mc-power": {**{k: [bad] for k in MODELS[:3]}, **{k: [ci] for k in CROSS_TRANSFER}},
-        "g14": {**{k: [bad] for k in MODELS[:3]}, **{k: [bad] for k in TRANSFER}},
+        "mc-power": {**{k: [bad] for k in TARGET_ONLY}, **{k: [ci] for k in CROSS_TRANSFER}},
+        "g14": {**{k: [bad] for k in TARGET_ONLY}, **{k: [bad] for k in TRANSFER}},
     }
     v = physics_shift_verdict(PhysicsShiftStats(target_sizes=(50,), box_error=box))
     assert v.halves == {"mc-power": True, "g14": False} and not v.aim_met

@@ -12,7 +12,9 @@ spaces, so no mapping is needed: the source model only has to be told how the ta
 Car with power 0.0025 from the standard Pendulum-v1; the source rows reach the target through
 the thesis's GAAN (Algorithm 3, Table 4.2's settings, :func:`gaan_mapped_rows`) fitted on the
 ``L`` target rows, and the same five transfer models are made from the mapped rows
-(:data:`CROSS_TRANSFER`; the thesis's mix is the pooled one).
+(:data:`CROSS_TRANSFER`; the thesis's mix is the pooled one); the library's two other mappings
+(``mapping_priors``: the structured affine map and the Gromov–Wasserstein correspondence) are
+used as the prior the same way, alone and corrected by the target rows (:data:`PRIOR_MODELS`).
 
 A unit is (shift, seed). It fits the source Δs MLP once, on ``source_rows`` source rows from
 states uniform over θ ∈ [−π, π], θ̇ ∈ [−8, 8] × uniform torques, and reuses it at every target
@@ -20,7 +22,9 @@ budget ``L``. The ``L`` target rows are the first ``L`` rows of one random-explo
 the target (episodes of ``target_episode_length`` uniform torques from the env's own reset), so
 the sets are nested. At each ``L`` the models are:
 
-- target only: persistence, linear least squares, a Δs MLP (``PredictorSpec("mlp_delta")``);
+- target only: persistence, linear least squares, a Δs MLP (``PredictorSpec("mlp_delta")``),
+  linear least squares + an MLP residual (``"linear_residual"``) and a bootstrap ensemble of
+  five Δs MLPs — every target-only class of the protocol;
 - transfer: the source Δs MLP alone (zero-shot), pooling (one Δs MLP on source + target rows,
   :func:`~frugalrl.transfer.fit_pooled`), the source with a linear and with an MLP correction
   (:func:`~frugalrl.transfer.fit_source_correction`), the source fine-tuned on the target rows
@@ -104,29 +108,30 @@ __all__ = [
     "CEILING",
     "CROSS_MODELS",
     "CROSS_TRANSFER",
+    "ENSEMBLE_SIZE",
     "MAPPING_PRIORS",
     "MODELS",
     "PRIOR_MODELS",
+    "PRIOR_TITLES",
     "SHIFTS",
     "TARGET_ONLY",
-    "TARGET_ONLY_EXTRA",
     "TEST_SETS",
     "TRANSFER",
     "PhysicsShiftConfig",
     "PhysicsShiftStats",
     "PhysicsShiftVerdict",
+    "cross_models",
     "gaan_mapped_rows",
     "make_inverted_pendulum",
     "make_mountain_car",
     "make_pendulum",
     "mapped_rows",
-    "mapping_prior_errors",
     "pair",
     "physics_shift_verdict",
+    "prior_labels",
     "shift_data",
     "source_rows",
     "swingup_torque",
-    "target_only_extra_errors",
     "validation_split",
 ]
 
@@ -161,8 +166,18 @@ IP_CONTROL_STEPS = 300
 """Step limit of the InvertedPendulum control episodes (the env's own is 1000; 300 steps keep
 a unit's MPC near the Pendulum's cost; the return counts the steps balanced)."""
 
-TARGET_ONLY: tuple[str, ...] = ("persistence", "linear LS", "Δs MLP (target)")
-"""Models that see only the L target rows (persistence sees none)."""
+TARGET_ONLY: tuple[str, ...] = (
+    "persistence",
+    "linear LS",
+    "Δs MLP (target)",
+    "linear + residual MLP (target)",
+    "Δs ensemble (target)",
+)
+"""Models that see only the L target rows (persistence sees none): every target-only class of
+the library's protocol (``PredictorSpec`` kinds ``linear``, ``mlp_delta``, ``linear_residual``
+and a bootstrap ensemble of :data:`ENSEMBLE_SIZE` Δs MLPs)."""
+ENSEMBLE_SIZE = 5
+"""Members of the target-only bootstrap ensemble of Δs MLPs (the protocol's)."""
 TRANSFER: tuple[str, ...] = (
     "source Δs MLP alone",
     "pooling (source + target)",
@@ -181,21 +196,31 @@ CROSS_TRANSFER: tuple[str, ...] = (
 """The transfer models of a cross-domain shift, one per :data:`TRANSFER` model in the same
 order, made the same way from the GAAN-mapped source rows instead of the raw ones (the mapping
 as the prior, corrected by the target rows; the thesis's mix is the pooled one)."""
-TARGET_ONLY_EXTRA: tuple[str, ...] = ("linear + residual MLP (target)", "Δs ensemble (target)")
-"""Target-only classes of the library's protocol that the default run does not fit (issue 17
-asks for every class; adding them to :data:`TARGET_ONLY` changes the config's models and
-needs a full re-run): :func:`target_only_extra_errors` measures them on the unit's own rows
-and test sets, ``benchmarks/physics_shift_target_only.py`` records them beside the run."""
-EXTRA_ENSEMBLE_SIZE = 5
-"""Members of the :data:`TARGET_ONLY_EXTRA` bootstrap ensemble of Δs MLPs (the protocol's)."""
 MappingPriorKind = Literal["structured", "gw"]
 MAPPING_PRIORS: tuple[MappingPriorKind, ...] = ("structured", "gw")
-"""The library's other mappings, measured as the prior of a cross-domain pair beside the
-default run (:func:`mapping_prior_errors`, ``benchmarks/physics_shift_mappings.py``)."""
-PRIOR_MODELS: tuple[str, ...] = ("mapped model alone", "+ linear correction", "+ MLP correction")
-"""The models :func:`mapping_prior_errors` makes of each mapping's rows."""
+"""The library's other mappings (``frugalrl transfer --method structured|gw``), used as the
+prior of a cross-domain shift beside the GAAN (``mapping_priors``; :func:`mapped_rows`)."""
+PRIOR_TITLES: dict[str, str] = {"structured": "structured", "gw": "GW"}
+"""How a mapping kind of :data:`MAPPING_PRIORS` is named in the model labels."""
+PRIOR_MODELS: tuple[str, ...] = (
+    "mapped model alone",
+    "mapping + linear correction",
+    "mapping + MLP correction",
+)
+"""The models made of each prior mapping's rows: a Δs MLP fitted on them, alone and corrected
+by the L target rows (the GAAN's ``CROSS_TRANSFER`` models 0, 2 and 3 with another mapping)."""
+
+
+def prior_labels(kinds: Sequence[str] = MAPPING_PRIORS) -> tuple[str, ...]:
+    """The model labels of the prior mappings ``kinds``: ``"structured mapped model alone"``,
+    ``"GW mapping + MLP correction"``, … (kind-major, :data:`PRIOR_MODELS` order)."""
+    return tuple(f"{PRIOR_TITLES[k]} {m}" for k in kinds for m in PRIOR_MODELS)
+
+
 MODELS: tuple[str, ...] = TARGET_ONLY + TRANSFER
-CROSS_MODELS: tuple[str, ...] = TARGET_ONLY + CROSS_TRANSFER
+"""The models of a same-space shift, in table order."""
+CROSS_MODELS: tuple[str, ...] = TARGET_ONLY + CROSS_TRANSFER + prior_labels()
+"""The models of a cross-domain shift at the default ``mapping_priors``, in table order."""
 CEILING = "ceiling (Δs MLP, many target rows)"
 TEST_SETS: tuple[str, ...] = ("uniform_box", "random_exploration", "task_trajectories")
 """The test sets, in table order; the verdict uses ``uniform_box``."""
@@ -257,12 +282,18 @@ class PhysicsShiftConfig:
     adversarial_iterations: Count = 20
     """``mc-power``'s GAAN: iterations of Algorithm 3's loop (Table 4.2: 20); its transition
     model ``T̂_T`` trains ``transition_epochs`` epochs."""
+    mapping_priors: tuple[MappingPriorKind, ...] = MAPPING_PRIORS
+    """``mc-power``'s other mappings used as the prior beside the GAAN (:data:`MAPPING_PRIORS`:
+    ``structured``, ``gw``; each adds :data:`PRIOR_MODELS`' three models, a mapping fit per L;
+    empty: the GAAN alone)."""
 
     def __post_init__(self) -> None:
         if not self.shifts:
             raise ConfigError("shifts must name at least one shift")
-        if len(set(self.shifts)) != len(self.shifts):
-            raise ConfigError(f"shifts must not repeat: {self.shifts!r}")
+        for name in ("shifts", "mapping_priors"):
+            values = getattr(self, name)
+            if len(set(values)) != len(values):
+                raise ConfigError(f"{name} must not repeat: {values!r}")
         sizes = list(self.target_sizes)
         if not sizes or sizes != sorted(set(sizes)):
             raise ConfigError(f"target_sizes must be strictly increasing: {self.target_sizes!r}")
@@ -628,6 +659,8 @@ def _fit_models(
     task: str = TASK,
 ) -> dict[str, Predictor]:
     """Every model of :data:`MODELS` on the target ``rows`` (the source model is given)."""
+    from dataclasses import replace
+
     from frugalrl.models import PersistencePredictor, fit_linear_model, fit_predictor
     from frugalrl.transfer import fit_finetuned, fit_pooled, fit_source_correction
 
@@ -637,6 +670,18 @@ def _fit_models(
         "linear LS": fit_linear_model(rows),
         "Δs MLP (target)": fit_predictor(
             spec, rows, seed=derive_seed(seed, "target-mlp"), task=task
+        ),
+        "linear + residual MLP (target)": fit_predictor(
+            replace(spec, kind="linear_residual"),
+            rows,
+            seed=derive_seed(seed, "target-linear-residual"),
+            task=task,
+        ),
+        "Δs ensemble (target)": fit_predictor(
+            replace(spec, ensemble_size=ENSEMBLE_SIZE),
+            rows,
+            seed=derive_seed(seed, "target-ensemble"),
+            task=task,
         ),
         "source Δs MLP alone": f_source,
         "pooling (source + target)": fit_pooled(
@@ -711,57 +756,35 @@ def mapped_rows(
     return _map_in_zscore_units(source, rows, fit_map)
 
 
-def mapping_prior_errors(
+def _prior_models(
+    kind: MappingPriorKind,
     config: PhysicsShiftConfig,
-    shift: str,
+    spec: PredictorSpec,
+    source: Triplets,
+    rows: Triplets,
     seed: int,
-    kinds: Sequence[MappingPriorKind] = MAPPING_PRIORS,
-    sizes: Sequence[int] | None = None,
-) -> dict[str, np.ndarray]:
-    """The other mappings as the prior, on a cross-domain unit's own rows and test sets
-    (:func:`source_rows`, :func:`shift_data`): for each ``kind`` of :data:`MAPPING_PRIORS` and
-    each ``L``, the source mapped on the first ``L`` target rows (:func:`mapped_rows`), a Δs
-    MLP fitted on the mapped rows, and that model alone and corrected by the ``L`` rows (linear
-    and MLP residual) — :data:`PRIOR_MODELS`, the GAAN's ``mapping alone / + linear / + MLP
-    correction`` with another mapping. ``sizes``: the budgets ``L`` to measure, a subset of
-    ``target_sizes`` (default all; the rows are the same prefixes of the unit's pool). Returns
-    ``{f"{kind} {model}": errors}``, each of shape ``(len(sizes), len(TEST_SETS))``."""
+    task: str,
+) -> dict[str, Predictor]:
+    """The :data:`PRIOR_MODELS` of mapping ``kind`` on the target ``rows``: the source mapped
+    on them (:func:`mapped_rows`), a Δs MLP fitted on the mapped rows, alone and corrected by
+    the rows (linear and MLP residual), labelled as :func:`prior_labels`."""
     from frugalrl.models import fit_predictor
     from frugalrl.transfer import fit_source_correction
 
-    if shift not in CROSS_DOMAIN:
-        raise ConfigError(f"mapping priors are for the cross-domain shifts {sorted(CROSS_DOMAIN)}")
-    spec = _delta_spec(config)
-    task = pair(shift).task
-    source = source_rows(config, shift, seed)
-    pool, tests = shift_data(config, shift, seed)
-    sizes = list(config.target_sizes if sizes is None else sizes)
-    if not sizes or not set(sizes) <= set(config.target_sizes):
-        raise ConfigError(f"sizes must be among target_sizes {config.target_sizes!r}: {sizes!r}")
-    bad = [k for k in kinds if k not in MAPPING_PRIORS]
-    if bad:
-        raise ConfigError(f"mapping kinds must be among {list(MAPPING_PRIORS)}, got {bad!r}")
-    out = {f"{k} {m}": np.empty((len(sizes), len(TEST_SETS))) for k in kinds for m in PRIOR_MODELS}
-    for j, L in enumerate(sizes):
-        rows, s = pool[:L], derive_seed(seed, shift, L)
-        for kind in kinds:
-            mapped = mapped_rows(kind, config, source, rows, derive_seed(s, kind))
-            prior = fit_predictor(spec, mapped, seed=derive_seed(s, kind, "model"), task=task)
-            models = {
-                PRIOR_MODELS[0]: prior,
-                PRIOR_MODELS[1]: fit_source_correction(prior, rows, residual="linear"),
-                PRIOR_MODELS[2]: fit_source_correction(
-                    prior,
-                    rows,
-                    residual="mlp",
-                    transition=spec.transition,
-                    seed=derive_seed(s, kind, "correction"),
-                ),
-            }
-            for m, model in models.items():
-                for k, name in enumerate(TEST_SETS):
-                    out[f"{kind} {m}"][j, k] = median_error(model, tests[name])
-    return out
+    mapped = mapped_rows(kind, config, source, rows, derive_seed(seed, kind))
+    prior = fit_predictor(spec, mapped, seed=derive_seed(seed, kind, "model"), task=task)
+    models = (
+        prior,
+        fit_source_correction(prior, rows, residual="linear"),
+        fit_source_correction(
+            prior,
+            rows,
+            residual="mlp",
+            transition=spec.transition,
+            seed=derive_seed(seed, kind, "correction"),
+        ),
+    )
+    return dict(zip(prior_labels([kind]), models, strict=True))
 
 
 def _cross_models(
@@ -772,16 +795,26 @@ def _cross_models(
     seed: int,
     task: str,
 ) -> dict[str, Predictor]:
-    """Every model of :data:`CROSS_MODELS` on the target ``rows``: the GAAN maps the source
-    into the target on these rows, and the transfer models are :data:`TRANSFER`'s made from the
-    mapped rows and a Δs MLP fitted on them (the mapping as the prior)."""
+    """Every model of :func:`cross_models` on the target ``rows``: the GAAN maps the source
+    into the target on these rows, and its transfer models are :data:`TRANSFER`'s made from the
+    mapped rows and a Δs MLP fitted on them (the mapping as the prior); each mapping of
+    ``config.mapping_priors`` adds its :data:`PRIOR_MODELS`."""
     from frugalrl.models import fit_predictor
 
     mapped = gaan_mapped_rows(config, source, rows, derive_seed(seed, "gaan"))
     f_mapped = fit_predictor(spec, mapped, seed=derive_seed(seed, "mapped-model"), task=task)
     models = _fit_models(spec, f_mapped, mapped, rows, seed, task)
     rename = dict(zip(TRANSFER, CROSS_TRANSFER, strict=True))
-    return {rename.get(k, k): v for k, v in models.items()}
+    out = {rename.get(k, k): v for k, v in models.items()}
+    for kind in config.mapping_priors:
+        out.update(_prior_models(kind, config, spec, source, rows, seed, task))
+    return out
+
+
+def cross_models(config: PhysicsShiftConfig) -> tuple[str, ...]:
+    """The models of a cross-domain shift under ``config``, in table order: the target-only
+    ones, the GAAN's (:data:`CROSS_TRANSFER`) and those of ``config.mapping_priors``."""
+    return TARGET_ONLY + CROSS_TRANSFER + prior_labels(config.mapping_priors)
 
 
 def source_rows(config: PhysicsShiftConfig, shift: str, seed: int) -> Triplets:
@@ -827,33 +860,6 @@ def shift_data(
     return pool, tests
 
 
-def target_only_extra_errors(config: PhysicsShiftConfig, shift: str, seed: int) -> np.ndarray:
-    """Median one-step errors of the :data:`TARGET_ONLY_EXTRA` classes in unit ``(shift,
-    seed)``, shape ``(len(TARGET_ONLY_EXTRA), len(target_sizes), len(TEST_SETS))``, on exactly
-    the unit's target rows and test sets (:func:`shift_data`), so that they stand beside the
-    recorded models' errors (``benchmarks/physics_shift_target_only.py``)."""
-    from dataclasses import replace
-
-    from frugalrl.models import fit_predictor
-
-    spec = _delta_spec(config)
-    specs = {
-        TARGET_ONLY_EXTRA[0]: replace(spec, kind="linear_residual"),
-        TARGET_ONLY_EXTRA[1]: replace(spec, ensemble_size=EXTRA_ENSEMBLE_SIZE),
-    }
-    task = pair(shift).task
-    pool, tests = shift_data(config, shift, seed)
-    sizes = list(config.target_sizes)
-    errors = np.empty((len(TARGET_ONLY_EXTRA), len(sizes), len(TEST_SETS)))
-    for j, L in enumerate(sizes):
-        for i, lab in enumerate(TARGET_ONLY_EXTRA):
-            s = derive_seed(seed, shift, L, lab)
-            model = fit_predictor(specs[lab], pool[:L], seed=s, task=task)
-            for k, name in enumerate(TEST_SETS):
-                errors[i, j, k] = median_error(model, tests[name])
-    return errors
-
-
 def _run_unit(config: PhysicsShiftConfig, unit: Unit, ctx: UnitContext) -> UnitResult:
     # torch loads when a unit runs, not on `frugalrl list`
     from frugalrl.models import fit_predictor
@@ -869,7 +875,7 @@ def _run_unit(config: PhysicsShiftConfig, unit: Unit, ctx: UnitContext) -> UnitR
 
     source = source_rows(config, shift, seed)
     cross = shift in CROSS_DOMAIN
-    labels = CROSS_MODELS if cross else MODELS
+    labels = cross_models(config) if cross else MODELS
     if cross:
 
         def fit_at(rows: Triplets, s: int) -> dict[str, Predictor]:
@@ -993,7 +999,7 @@ class PhysicsShiftStats:
     """The target budgets L, increasing."""
     box_error: Mapping[str, Mapping[str, Sequence[CI]]]
     """Shift → model → per L, the uniform-box median error: mean over seeds with its CI."""
-    transfer_models: tuple[str, ...] = TRANSFER + CROSS_TRANSFER
+    transfer_models: tuple[str, ...] = TRANSFER + CROSS_TRANSFER + prior_labels()
     """The models that count as transfer (a shift's results hold one of the two groups)."""
     target_only_models: tuple[str, ...] = TARGET_ONLY
     """The models that count as target only."""
@@ -1251,7 +1257,8 @@ _NOTES = (
     "model. The cross-domain shift's transfer models are made from the source rows mapped "
     "into the target by the GAAN (Algorithm 3) fitted on the same L target rows "
     "({gaan} epochs of autoencoder / discriminator pre-training / adversarial discriminator × "
-    "iterations); its errors are in the target's units like every other shift's."
+    "iterations), and by each of the other mappings ({priors}) used as the prior the same "
+    "way; its errors are in the target's units like every other shift's."
 )
 """The notes; :func:`render` fills them and puts :func:`settings_note`'s caveat first."""
 
@@ -1429,6 +1436,7 @@ def render(
         control_episodes=config.control_episodes,
         gaan=f"{config.autoencoder_epochs} / {config.disc_pretrain_epochs} / "
         f"{config.disc_adversarial_epochs} × {config.adversarial_iterations}",
+        priors=", ".join(PRIOR_TITLES[k] for k in config.mapping_priors) or "none",
     )
     caveat = settings_note(config)
     if caveat:
