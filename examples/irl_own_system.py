@@ -38,8 +38,9 @@ from frugalrl.data import Trajectories, Transitions, save_npz
 from frugalrl.envs.lqg import affine_policy_value, optimal_gain
 from frugalrl.envs.lqg_env import LQGEnv
 from frugalrl.errors import NotStabilizableError
-from frugalrl.irl import IRLResult, LinearPolicyClass, fit_expert_policy
+from frugalrl.irl import IRLResult, fit_expert_policy
 from frugalrl.irl.entry import load_config, run_config, write_outputs
+from frugalrl.irl.policies import LinearPolicyClass
 from frugalrl.rl.policies import LinearGaussianPolicy
 from frugalrl.rl.reinforce import ReinforceConfig, reinforce
 

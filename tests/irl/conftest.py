@@ -12,11 +12,11 @@ from frugalrl.data.types import Triplets
 from frugalrl.irl import (
     IRLProblem,
     LinearPolicy,
-    LinearPolicyClass,
     QuadraticFormFeatures,
     QuadraticQFeatures,
     scalar_lqg_irl_problem,
 )
+from frugalrl.irl.policies import LinearPolicyClass
 
 
 @pytest.fixture(scope="module")

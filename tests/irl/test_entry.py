@@ -258,14 +258,17 @@ def test_demo_writer_is_deterministic(tmp_path: Path) -> None:
 
 def test_library_homes_are_re_exported() -> None:
     """Issue 20: the feature factory and the demonstration writer live in library modules
-    (``irl.lqg_features``, ``irl.demos``); ``irl.entry`` and ``frugalrl.irl`` re-export them."""
+    (``irl.lqg_features``, ``irl.demos``); ``irl.entry`` re-exports them, ``frugalrl.irl`` the
+    feature factory (the demo writer only with a warning: it is not in its curated API)."""
     import frugalrl.irl as irl
     import frugalrl.irl.entry as entry
     from frugalrl.irl import demos, lqg_features
 
     assert entry.lqg_reward_features is lqg_features.lqg_reward_features is irl.lqg_reward_features
     assert entry.LQGRewardFeatures is lqg_features.LQGRewardFeatures is irl.LQGRewardFeatures
-    assert entry.write_scalar_lqg_demo is demos.write_scalar_lqg_demo is irl.write_scalar_lqg_demo
+    assert entry.write_scalar_lqg_demo is demos.write_scalar_lqg_demo
+    with pytest.warns(DeprecationWarning, match="frugalrl.irl.demos"):
+        assert irl.write_scalar_lqg_demo is demos.write_scalar_lqg_demo
 
 
 def test_lqg_reward_features_is_a_feature_map() -> None:

@@ -238,7 +238,7 @@ def test_bad_seed(demos: Triplets, quadratic: Any, seed: Any) -> None:
 
 def test_bad_policy_features_and_env(demos: Triplets, quadratic: Any) -> None:
     from frugalrl.errors import ConfigError
-    from frugalrl.irl import LinearPolicyClass
+    from frugalrl.irl.policies import LinearPolicyClass
 
     with pytest.raises(ShapeError):
         forward_validate(

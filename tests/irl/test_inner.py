@@ -12,16 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from frugalrl.errors import ParameterError, ShapeError
-from frugalrl.irl import (
-    InnerOptions,
-    IRLProblem,
-    LinearPolicy,
-    LinearPolicyClass,
-    expert_q,
-    potential,
-    potential_gradient,
-    resolve_solver,
-)
+from frugalrl.irl import InnerOptions, IRLProblem, LinearPolicy, expert_q, potential
+from frugalrl.irl.inner import potential_gradient, resolve_solver
+from frugalrl.irl.policies import LinearPolicyClass
 
 
 def _interval_by_hand(p: IRLProblem, theta: np.ndarray, gamma: float) -> tuple[float, float]:

@@ -10,18 +10,16 @@ import pytest
 
 from frugalrl.errors import InfeasibleError, ParameterError, ShapeError
 from frugalrl.irl import (
-    STATUS_CODES,
     IRLProblem,
     OuterOptions,
     potential,
-    potential_gradient,
     potential_grid,
     scalar_lqg_irl_problem,
-    simplex_lattice,
     solve_irl,
     solve_irl_grid_refine,
-    two_feature_thetas,
 )
+from frugalrl.irl.inner import STATUS_CODES, potential_gradient
+from frugalrl.irl.outer import simplex_lattice, two_feature_thetas
 
 GAMMAS = np.linspace(0.0, 0.99, 100)
 THETA0 = np.linspace(0.0, 1.0, 101)

@@ -11,8 +11,6 @@ from frugalrl.envs.lqg import LQGSystem, affine_policy_q, optimal_gain
 from frugalrl.errors import EmptyDataError, IllConditionedError, ParameterError, ShapeError
 from frugalrl.irl import (
     InnerOptions,
-    LinearPolicyClass,
-    ParametricPolicy,
     expert_and_features,
     fit_expert_policy,
     lqg_irl_problem,
@@ -21,6 +19,7 @@ from frugalrl.irl import (
     solve_irl_grid_refine,
 )
 from frugalrl.irl.features import QuadraticFormFeatures
+from frugalrl.irl.policies import LinearPolicyClass, ParametricPolicy
 
 
 @settings(max_examples=25, deadline=None)

@@ -19,17 +19,8 @@ from frugalrl.errors import (
     ParameterError,
     ShapeError,
 )
-from frugalrl.irl import (
-    IRLProblem,
-    QuadraticQFeatures,
-    epsilon,
-    epsilon_dgamma,
-    expert_q,
-    project_ball,
-    project_gamma,
-    project_simplex,
-    scalar_lqg_irl_problem,
-)
+from frugalrl.irl import IRLProblem, QuadraticQFeatures, epsilon, expert_q, scalar_lqg_irl_problem
+from frugalrl.irl.problem import epsilon_dgamma, project_ball, project_gamma, project_simplex
 from frugalrl.rl.lstdq import lstdq_factorize
 
 # ---------------------------------------------------------------------------------- ε (3.52)

@@ -101,7 +101,6 @@ from frugalrl.experiments.verdicts import Verdict
 from frugalrl.features.quadratic import quadratic_features
 from frugalrl.irl import (
     IRLProblem,
-    LinearPolicyClass,
     OuterOptions,
     QuadraticFormFeatures,
     fit_expert_policy,
@@ -123,6 +122,7 @@ from frugalrl.irl.baselines import (
     policy_gradient_jacobians,
     sigma_girl,
 )
+from frugalrl.irl.policies import LinearPolicyClass
 from frugalrl.irl.validation import validate_reward
 from frugalrl.rl.policies import LinearGaussianPolicy
 from frugalrl.rl.reinforce import ReinforceConfig, reinforce

@@ -32,25 +32,31 @@ held-out demonstrations, ``frugalrl irl [compare]``),
 default, and ``"thesis-literal"``, the printed 3.55), :mod:`~frugalrl.irl.lqg_features` (the
 ``lqg_reward`` feature map of an LQG model), :mod:`~frugalrl.irl.demos` (the demonstrations of the
 shipped example). See ``docs/irl.md``.
+
+The package's ``__all__`` is the user path (problem, solve, result, validation, the thesis
+settings); the building blocks it exported before (projections, solver internals, protocol
+types) live in their submodules and still resolve here, with a :class:`DeprecationWarning`
+naming the submodule (:data:`MOVED_TO_SUBMODULES`).
 """
 
 from __future__ import annotations
 
-from frugalrl.irl.demos import write_scalar_lqg_demo
-from frugalrl.irl.features import QuadraticFormFeatures, QuadraticQFeatures, StateActionFeatureFn
-from frugalrl.irl.inner import (
-    STATUS_CODES,
-    InnerOptions,
-    InnerSolution,
-    InnerStatus,
-    PotentialGradient,
-    SolverName,
-    exact_solver_available,
-    potential,
-    potential_gradient,
-    resolve_solver,
+import importlib
+import warnings
+from typing import Any
+
+from frugalrl.irl.features import (
+    QuadraticFormFeatures,
+    QuadraticQFeatures,
 )
-from frugalrl.irl.lqg_features import LQGRewardFeatures, lqg_reward_features
+from frugalrl.irl.inner import (
+    InnerOptions,
+    potential,
+)
+from frugalrl.irl.lqg_features import (
+    LQGRewardFeatures,
+    lqg_reward_features,
+)
 from frugalrl.irl.lqg_settings import (
     DEFAULT_PRESET,
     IRL_PRESETS,
@@ -63,51 +69,81 @@ from frugalrl.irl.outer import (
     OuterOptions,
     PotentialGrid,
     potential_grid,
-    simplex_lattice,
     solve_irl,
     solve_irl_grid_refine,
-    solve_progress,
-    two_feature_thetas,
 )
 from frugalrl.irl.policies import (
     ExpertPolicy,
     LinearPolicy,
-    LinearPolicyClass,
-    ParametricPolicy,
-    StateFeatureFn,
     fit_expert_policy,
 )
 from frugalrl.irl.problem import (
-    Aggregate,
     Distance,
     ExpertQ,
-    InfeasibleAs,
     IRLProblem,
-    QuadraticInEta,
-    SlackScaling,
     ThetaSet,
     epsilon,
-    epsilon_dgamma,
     expert_q,
-    project_ball,
-    project_gamma,
-    project_simplex,
-    project_theta,
 )
-from frugalrl.irl.result import IRLHistory, IRLResult, LearnedReward, learned_reward_wrapper
+from frugalrl.irl.result import (
+    IRLHistory,
+    IRLResult,
+    LearnedReward,
+    learned_reward_wrapper,
+)
 from frugalrl.irl.validation import (
     IRLValidation,
     LinearDynamics,
-    PolicyOracle,
     fit_linear_dynamics,
     lqg_optimal_affine_policy,
 )
 
+MOVED_TO_SUBMODULES: dict[str, str] = {
+    "write_scalar_lqg_demo": "frugalrl.irl.demos",
+    "StateActionFeatureFn": "frugalrl.irl.features",
+    "InnerSolution": "frugalrl.irl.inner",
+    "InnerStatus": "frugalrl.irl.inner",
+    "PotentialGradient": "frugalrl.irl.inner",
+    "STATUS_CODES": "frugalrl.irl.inner",
+    "SolverName": "frugalrl.irl.inner",
+    "exact_solver_available": "frugalrl.irl.inner",
+    "potential_gradient": "frugalrl.irl.inner",
+    "resolve_solver": "frugalrl.irl.inner",
+    "simplex_lattice": "frugalrl.irl.outer",
+    "solve_progress": "frugalrl.irl.outer",
+    "two_feature_thetas": "frugalrl.irl.outer",
+    "LinearPolicyClass": "frugalrl.irl.policies",
+    "ParametricPolicy": "frugalrl.irl.policies",
+    "StateFeatureFn": "frugalrl.irl.policies",
+    "Aggregate": "frugalrl.irl.problem",
+    "InfeasibleAs": "frugalrl.irl.problem",
+    "QuadraticInEta": "frugalrl.irl.problem",
+    "SlackScaling": "frugalrl.irl.problem",
+    "epsilon_dgamma": "frugalrl.irl.problem",
+    "project_ball": "frugalrl.irl.problem",
+    "project_gamma": "frugalrl.irl.problem",
+    "project_simplex": "frugalrl.irl.problem",
+    "project_theta": "frugalrl.irl.problem",
+    "PolicyOracle": "frugalrl.irl.validation",
+}
+"""Names ``frugalrl.irl`` exported before its API was curated (issue 20), with their home."""
+
+
+def __getattr__(name: str) -> Any:
+    home = MOVED_TO_SUBMODULES.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    warnings.warn(
+        f"frugalrl.irl.{name} is a building block: import it from {home}",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    return getattr(importlib.import_module(home), name)
+
+
 __all__ = [
     "DEFAULT_PRESET",
     "IRL_PRESETS",
-    "STATUS_CODES",
-    "Aggregate",
     "Distance",
     "ExpertPolicy",
     "ExpertQ",
@@ -116,31 +152,17 @@ __all__ = [
     "IRLProblem",
     "IRLResult",
     "IRLValidation",
-    "InfeasibleAs",
     "InnerOptions",
-    "InnerSolution",
-    "InnerStatus",
     "LQGRewardFeatures",
     "LearnedReward",
     "LinearDynamics",
     "LinearPolicy",
-    "LinearPolicyClass",
     "OuterOptions",
-    "ParametricPolicy",
-    "PolicyOracle",
-    "PotentialGradient",
     "PotentialGrid",
     "QuadraticFormFeatures",
-    "QuadraticInEta",
     "QuadraticQFeatures",
-    "SlackScaling",
-    "SolverName",
-    "StateActionFeatureFn",
-    "StateFeatureFn",
     "ThetaSet",
     "epsilon",
-    "epsilon_dgamma",
-    "exact_solver_available",
     "expert_and_features",
     "expert_q",
     "fit_expert_policy",
@@ -150,18 +172,8 @@ __all__ = [
     "lqg_optimal_affine_policy",
     "lqg_reward_features",
     "potential",
-    "potential_gradient",
     "potential_grid",
-    "project_ball",
-    "project_gamma",
-    "project_simplex",
-    "project_theta",
-    "resolve_solver",
     "scalar_lqg_irl_problem",
-    "simplex_lattice",
     "solve_irl",
     "solve_irl_grid_refine",
-    "solve_progress",
-    "two_feature_thetas",
-    "write_scalar_lqg_demo",
 ]

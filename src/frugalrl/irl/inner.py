@@ -4,24 +4,24 @@
 ``F(θ, γ) = max_{η : g(θ, γ, η) ≤ 0} f(η)`` with ``f`` and ``g`` of (3.55) (see
 :mod:`frugalrl.irl.problem`). Two solvers, which agree where both apply (tested):
 
-- ``"exact"``: when ``π_η`` is linear in ``η`` (:class:`~frugalrl.irl.LinearPolicyClass`) and
-  ``ψ`` is quadratic in the action, ``agg_s Q̂(s, π_η(s))`` is a quadratic ``ηᵀPη + pᵀη + c`` and
-  the feasible set ``{η : g ≤ 0}`` is the quadric ``{(η - m)ᵀE(η - m) ≤ ρ}`` with ``E = -P``.
-  If ``E`` is not positive definite, ``Q̂`` is not concave along some policy direction and the
-  set is unbounded: ``F = +∞``. If ``ρ < 0`` it is empty (possible only when the expert is not in
-  the learner's class). Otherwise it is an ellipsoid and ``f``, a convex function of ``η``, is
-  maximized on its boundary: for a scalar ``η`` at one of the two interval ends (any distance);
-  for a vector ``η`` with the squared distance W₂², by the S-lemma / trust-region secular
-  equation ``Σ β_i² / (μ - λ_i)² = 1`` (global, with the "hard case"), vectorized over a batch
-  of ``(θ, γ)`` points; for a vector ``η`` with the printed W₂ (one action dimension, expert in
-  the class, ``d_η ≤ 3``) by enumerating the cells of the sign arrangement
-  (:mod:`frugalrl.irl.w2`: the maximum of a convex piecewise linear function on an ellipsoid).
+- ``"exact"``: when ``π_η`` is linear in ``η`` (:class:`~frugalrl.irl.policies.LinearPolicyClass`)
+  and ``ψ`` is quadratic in the action, ``agg_s Q̂(s, π_η(s))`` is a quadratic ``ηᵀPη + pᵀη + c``
+  and the feasible set ``{η : g ≤ 0}`` is the quadric ``{(η - m)ᵀE(η - m) ≤ ρ}`` with ``E = -P``. If
+  ``E`` is not positive definite, ``Q̂`` is not concave along some policy direction and the set is
+  unbounded: ``F = +∞``. If ``ρ < 0`` it is empty (possible only when the expert is not in the
+  learner's class). Otherwise it is an ellipsoid and ``f``, a convex function of ``η``, is maximized
+  on its boundary: for a scalar ``η`` at one of the two interval ends (any distance); for a vector
+  ``η`` with the squared distance W₂², by the S-lemma / trust-region secular equation ``Σ β_i² / (μ
+  - λ_i)² = 1`` (global, with the "hard case"), vectorized over a batch of ``(θ, γ)`` points; for a
+  vector ``η`` with the printed W₂ (one action dimension, expert in the class, ``d_η ≤ 3``) by
+  enumerating the cells of the sign arrangement (:mod:`frugalrl.irl.w2`: the maximum of a convex
+  piecewise linear function on an ellipsoid).
 - ``"ascent"``: W₂ with one action dimension where the enumeration does not apply (``d_η ≥ 4``):
   the monotone sign-fixing ascent of :func:`frugalrl.irl.w2.w2_ascent` from 64 boundary points
   (a local maximum per start, no certificate).
-- ``"general"``: any :class:`~frugalrl.irl.ParametricPolicy` and any ``ψ``: SLSQP from several
-  starting points (the expert's ``η`` and random perturbations of it at three scales) inside a
-  box around the expert's ``η``; an optimum on the box boundary is reported as unbounded. This
+- ``"general"``: any :class:`~frugalrl.irl.policies.ParametricPolicy` and any ``ψ``: SLSQP from
+  several starting points (the expert's ``η`` and random perturbations of it at three scales) inside
+  a box around the expert's ``η``; an optimum on the box boundary is reported as unbounded. This
   reaches an ε'-approximate maximum (§3.4.2.5) when one of the starts lies in its basin.
 
 Gradient (3.56) by the envelope theorem at the active constraint (SPEC §5): with ``λ*`` the KKT

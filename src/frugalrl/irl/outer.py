@@ -5,7 +5,7 @@
   needs one LSTDQ factorization per γ and is vectorized over every θ.
 - :func:`solve_irl` runs the projected-gradient iteration (3.57): ``θ ← proj_Θ(θ - t α_θ dF/dθ)``
   and ``γ ← proj_[0, γ_max](γ - t α_γ dF/dγ)`` with the envelope-theorem derivatives of
-  :func:`frugalrl.irl.potential_gradient`. The learning rates of (3.57) are ``t·α_θ`` and
+  :func:`frugalrl.irl.inner.potential_gradient`. The learning rates of (3.57) are ``t·α_θ`` and
   ``t·α_γ``: ``α`` are fixed preconditioners and the scale ``t`` is adapted by an Armijo
   backtracking line search (grown after each accepted step), because ``F`` is nonconvex and not
   differentiable everywhere (it has cusps where the feasible set degenerates). It stops on a
@@ -136,7 +136,8 @@ class PotentialGrid:
     etas: FloatArray
     """(G, T, d_η) maximizers ``η*`` (zeros where ``status`` is not optimal)."""
     status: Any
-    """(G, T) int8 :data:`~frugalrl.irl.STATUS_CODES`: 0 optimal, 1 unbounded, 2 infeasible."""
+    """(G, T) int8 :data:`~frugalrl.irl.inner.STATUS_CODES`: 0 optimal, 1 unbounded,
+    2 infeasible."""
     multipliers: FloatArray
     """(G, T) KKT multipliers ``λ*``."""
     solver: str
