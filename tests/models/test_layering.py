@@ -2,7 +2,7 @@
 ``frugalrl.transfer`` (the mappings), so control and transfer can both build on it; the low
 packages ``frugalrl.data`` and ``frugalrl.evaluation`` (the dataset cache, time to goal, the
 protocol tables) import only the packages below them, never ``models``, ``transfer`` or
-``experiments``."""
+``experiments``; ``frugalrl.control`` never names ``frugalrl.transfer`` either."""
 
 from __future__ import annotations
 
@@ -50,9 +50,13 @@ def test_importing_models_loads_no_transfer_module() -> None:
     assert out.strip() == "[]"
 
 
-def test_no_models_source_names_transfer() -> None:
-    """Function-level imports count too (the subprocess check only sees module-level ones)."""
-    for path in sorted(MODELS.glob("*.py")):
+@pytest.mark.parametrize("package", [MODELS, MODELS.parent / "control"], ids=["models", "control"])
+def test_no_models_or_control_source_names_transfer(package: Path) -> None:
+    """Function-level imports count too (the subprocess check only sees module-level ones);
+    control plans on learned models and needs nothing from the mappings."""
+    paths = sorted(package.glob("*.py"))
+    assert paths, package
+    for path in paths:
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.ImportFrom) and node.module:
                 assert not node.module.startswith("frugalrl.transfer"), (path.name, node.module)

@@ -4,8 +4,10 @@ Each experiment module summarizes its unit results into a small frozen dataclass
 its rule uses (e.g. :class:`~frugalrl.experiments.transfer_control.ControlStats`) and passes them to
 a pure, documented verdict function (e.g.
 :func:`~frugalrl.experiments.transfer_control.control_verdict`) that returns a :class:`Verdict`.
-The rendering (figures, tables, prose) stays in the module's ``_aggregate``; only the decision
-lives in the verdict function, so it can be read and tested on tiny hand-made statistics.
+Each module's :class:`~frugalrl.experiments.base.Aggregation` runs the three steps in order
+(``summarize`` → ``decide`` → ``render``); the rendering (figures, tables, prose) decides nothing,
+and only the verdict function decides, so the rule can be read and tested on tiny hand-made
+statistics.
 """
 
 from __future__ import annotations
