@@ -124,6 +124,22 @@ def test_a_failed_session_that_saved_units_counts_in_the_wall_time(tmp_path: Pat
     assert done["wall_seconds"] == pytest.approx(sum(s["wall_seconds"] for s in done["sessions"]))
 
 
+def test_a_resume_that_fails_before_its_first_unit_keeps_the_earlier_sessions(
+    tmp_path: Path,
+) -> None:
+    """A resume interrupted before it computed a unit must not drop the time of the sessions
+    that computed the saved units (it rewrites the manifest at its start)."""
+    with pytest.raises(ParameterError, match="seed 1"):
+        _run(tmp_path, fail_from=1, seeds=[0, 1])
+    first = json.loads((tmp_path / "manifest.json").read_text())["sessions"]
+    with pytest.raises(ParameterError, match="seed 1"):
+        _run(tmp_path, fail_from=1, seeds=[0, 1], resume=True)
+    after = json.loads((tmp_path / "manifest.json").read_text())
+    assert after["sessions"][0] == first[0]
+    assert [s["n_computed"] for s in after["sessions"]] == [1, 0]
+    assert after["wall_seconds"] == pytest.approx(sum(s["wall_seconds"] for s in after["sessions"]))
+
+
 def test_a_failed_resume_keeps_the_run(tmp_path: Path) -> None:
     _run(tmp_path, fail_from=1, seeds=[0])
     before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}

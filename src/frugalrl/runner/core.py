@@ -372,9 +372,11 @@ def _record_unfinished_session(
     sessions: list[dict[str, Any]],
     timed: list[bool],
 ) -> None:
-    """After a failure: if units were saved (and the manifest does not hold this session's
-    timing yet), record the session, unfinished, so its time counts; errors are ignored."""
-    if store.n_saved and not timed:  # units were saved: their session's time counts
+    """After a failure: if units were saved, or earlier sessions are on record (a resume), and
+    the manifest does not hold this session's timing yet, record the session, unfinished, so its
+    time counts and a resume interrupted before its first unit keeps the earlier sessions' time;
+    errors are ignored."""
+    if (store.n_saved or sessions) and not timed:
         with contextlib.suppress(Exception):
             session = _session(manifest, start, store.n_saved, finished=False)
             store.write_manifest({**manifest, **_timing([*sessions, session])})
