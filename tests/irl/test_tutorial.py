@@ -4,10 +4,9 @@ recommendation and the three true costs."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
-import sys
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
@@ -16,23 +15,11 @@ import pytest
 from frugalrl.data.io import load_npz
 from frugalrl.data.types import Trajectories
 
-SCRIPT = Path(__file__).resolve().parents[2] / "examples" / "irl_own_system.py"
-
-
-def _load_script(monkeypatch: pytest.MonkeyPatch) -> ModuleType:
-    """Import the example as a module (registered in sys.modules for its dataclass)."""
-    spec = importlib.util.spec_from_file_location("irl_own_system", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, spec.name, module)
-    spec.loader.exec_module(module)
-    return module
-
 
 def test_tutorial_quick(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], load_example: Callable[[str], ModuleType]
 ) -> None:
-    script = _load_script(monkeypatch)
+    script = load_example("irl_own_system")
     out = tmp_path / "tutorial"
     costs = script.main(["--quick", "--out", str(out), "--seed", "0"])
     printed = capsys.readouterr().out

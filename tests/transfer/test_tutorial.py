@@ -4,9 +4,8 @@ model on validation data, saves it, and plans with it on the real machine."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
@@ -15,22 +14,11 @@ import pytest
 from frugalrl.data.io import load_npz
 from frugalrl.data.types import Trajectories, Triplets
 
-SCRIPT = Path(__file__).resolve().parents[2] / "examples" / "transfer_own_system.py"
-
-
-def _load_script(monkeypatch: pytest.MonkeyPatch) -> ModuleType:
-    spec = importlib.util.spec_from_file_location("transfer_own_system", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, spec.name, module)
-    spec.loader.exec_module(module)
-    return module
-
 
 def test_tutorial_quick(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], load_example: Callable[[str], ModuleType]
 ) -> None:
-    script = _load_script(monkeypatch)
+    script = load_example("transfer_own_system")
     out = tmp_path / "tutorial"
     done = script.main(["--quick", "--out", str(out), "--seed", "0"])
     printed = capsys.readouterr().out
@@ -76,12 +64,12 @@ def test_tutorial_quick(
     assert all(math.isfinite(r) and r <= 0 for r in returns.values())  # Pendulum's reward ≤ 0
 
 
-def test_exact_machine_is_the_machines_step(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_exact_machine_is_the_machines_step(load_example: Callable[[str], ModuleType]) -> None:
     """The tutorial's reference model is the changed-gravity Pendulum-v1 step itself."""
     import gymnasium as gym
     import numpy as np
 
-    script = _load_script(monkeypatch)
+    script = load_example("transfer_own_system")
     env = gym.make("Pendulum-v1", **script.TARGET_PHYSICS)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
