@@ -48,7 +48,12 @@ def test_quick_preset_runs_and_writes_outputs(name: str, tmp_path: Path) -> None
 
 def _check_physics_shift(doc: dict, config: object) -> None:
     """Every shift has a box error per model and L, the ratio table and the three MPC runs."""
-    from frugalrl.experiments.transfer_physics_shift import CROSS_DOMAIN, CROSS_MODELS, MODELS
+    from frugalrl.experiments.transfer_physics_shift import (
+        CEILING,
+        CROSS_DOMAIN,
+        CROSS_MODELS,
+        MODELS,
+    )
 
     res = doc["results"]
     sizes = list(config.target_sizes)  # type: ignore[attr-defined]
@@ -58,6 +63,15 @@ def _check_physics_shift(doc: dict, config: object) -> None:
         assert set(by_model) == set(CROSS_MODELS if shift in CROSS_DOMAIN else MODELS)
         assert all(len(v) == len(sizes) and v[0][0] > 0 for v in by_model.values())
     assert "ratio.csv" in doc["tables"] and "physics_shift.png" in doc["figures"]
+    # the three test sets in results.json, every model at every L (the ceiling at its own rows)
+    for shift, by_set in res["test_set_error"].items():
+        assert set(by_set) == {"uniform_box", "random_exploration", "task_trajectories"}
+        for by_model in by_set.values():
+            assert set(by_model) - {CEILING} <= set(res["box_error"][shift])
+            assert all(v > 0 for m, by_l in by_model.items() for v in by_l.values())
+        box = by_set["uniform_box"]
+        for model, cis in res["box_error"][shift].items():
+            assert [box[model][str(L)] for L in sizes] == pytest.approx([c[0] for c in cis])
     for control in res["control"].values():
         assert set(control) == {"transfer", "target_only", "ceiling"}
     assert res["aim_met"] in (True, False)

@@ -162,6 +162,7 @@ def test_a_resumed_re_aggregation_keeps_the_original_wall_time(tmp_path: Path) -
     run = _selftest_run(tmp_path)
     manifest = json.loads((run / "manifest.json").read_text())
     manifest["sessions"][0]["wall_seconds"] = 1000.0  # as if the units had taken 1000 s
+    manifest["sessions"][0]["started"] = "2026-01-01T00:00:00+0000"
     manifest["wall_seconds"] = 1000.0
     (run / "manifest.json").write_text(json.dumps(manifest))
     assert _resume(run) == 0  # nothing computed: only the aggregation runs again
@@ -174,6 +175,8 @@ def test_a_resumed_re_aggregation_keeps_the_original_wall_time(tmp_path: Path) -
     assert "over 2 sessions" in (run / "summary.md").read_text(encoding="utf-8")
     entry = add_run(tmp_path / "repo", run, command="x")
     assert entry.wall_seconds == after["wall_seconds"] and entry.wall_source == "manifest"
+    # the record names when the run began, not when its last session did
+    assert entry.recorded == "2026-01-01T00:00:00+0000" == after["sessions"][0]["started"]
 
 
 def test_a_resume_of_a_folder_from_before_issue_20_counts_its_results_wall_time(

@@ -48,11 +48,16 @@ def band_caption(curves: Mapping[str, CurveStats]) -> str:
     return f"bands: {level} CI of the mean, {', '.join(methods)}; {n_text} runs{few}"
 
 
-def _draw_bands(ax: Any, curves: Mapping[str, CurveStats], confidence_label: bool) -> None:
+def _draw_bands(
+    ax: Any,
+    curves: Mapping[str, CurveStats],
+    confidence_label: bool,
+    styles: Mapping[str, Mapping[str, Any]] | None = None,
+) -> None:
     for label, c in curves.items():
         few = c.n_runs < FEW_RUNS
         text = f"{label} (n={c.n_runs}{f' < {FEW_RUNS}' if few else ''})"
-        (line,) = ax.plot(c.x, c.mean, label=text, lw=1.6)
+        (line,) = ax.plot(c.x, c.mean, label=text, **{"lw": 1.6, **(styles or {}).get(label, {})})
         if c.n_runs > 1 and np.all(np.isfinite(c.lo)):
             ax.fill_between(
                 c.x,
@@ -82,17 +87,19 @@ def band_figure(
     *,
     hlines: Sequence[Mapping[str, float]] | None = None,
     suptitle: str | None = None,
+    styles: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> Any:
     """One panel per ``(title, {label: CurveStats}, xlabel, ylabel)``: mean curves with CI bands,
     each panel captioned with the interval method and the number of runs (:func:`band_caption`).
 
     ``hlines[i]`` maps a label to a horizontal reference line drawn in panel i (e.g. the expert
-    parameter).
+    parameter). ``styles`` maps a curve label to ``Axes.plot`` keywords (``color``, ``ls``, …),
+    so a curve keeps its look across panels; its band takes the line's colour.
     """
     fig, axes = new_figure(len(panels))
     for i, (title, curves, xlabel, ylabel) in enumerate(panels):
         ax = axes[i]
-        _draw_bands(ax, curves, confidence_label=True)
+        _draw_bands(ax, curves, confidence_label=True, styles=styles)
         for label, y in (hlines[i] if hlines and i < len(hlines) else {}).items():
             ax.axhline(y, color="k", ls="--", lw=1, label=label)
         ax.set_title(title, fontsize=10)

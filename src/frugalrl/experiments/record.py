@@ -250,8 +250,18 @@ def entry_from_run(run_dir: str | Path, *, command: str = "") -> RecordEntry:
             k: str(manifest[k]) for k in ("frugalrl_version", "python", "numpy") if k in manifest
         },
         key_numbers=dict(results.get("key_numbers") or {}),
-        recorded=str(manifest.get("time", "")),
+        recorded=_first_start(manifest),
     )
+
+
+def _first_start(manifest: Mapping[str, Any]) -> str:
+    """When the run's first session started: a resumed run's manifest ``time`` is its last
+    session's start."""
+    sessions = manifest.get("sessions")
+    first = sessions[0] if isinstance(sessions, list) and sessions else None
+    if isinstance(first, dict) and first.get("started"):
+        return str(first["started"])
+    return str(manifest.get("time", ""))
 
 
 def add_run(

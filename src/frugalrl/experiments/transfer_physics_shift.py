@@ -66,8 +66,10 @@ model (119 s of fits — the source, the ceiling and six pooled ≈ 10 000-row f
 53 s of MPC at 31 ms per control step) and 277 s for g = 14 with 3 episodes (≈ 190 s of fits on
 a busier machine, ≈ 87 s of MPC: 84 ms per step on the MLP-corrected model chosen there, 31 ms
 on a plain Δs MLP). The ``mc-power`` unit fits a Table-4.2 GAAN at every ``L`` and once more
-for the validation split (six fits on 10 000 source rows), so it costs several times a Pendulum
-unit; ``docs/transfer.md`` gives the measured figures of the new pairs where they exist.
+for the validation split (six fits on 10 000 source rows) and maps the source by the structured
+and GW mappings, so it costs many times a Pendulum unit. In the full run at the current defaults
+(2 workers) a Pendulum or MuJoCo unit took 164–221 s and an ``mc-power`` unit 2 793–3 410 s;
+``docs/transfer.md`` gives the breakdown.
 """
 
 from __future__ import annotations
@@ -1316,10 +1318,24 @@ def _measured(
 
 
 def _figure(config: PhysicsShiftConfig, summary: PhysicsShiftSummary) -> Any:
-    """Error against L per shift, log-log, with the ceiling as a line."""
+    """Error against L per shift, log-log, with the ceiling as a line: target-only classes
+    dashed, transfer models solid, each model in one colour in every panel, and one legend per
+    model set (same-space, cross-domain) below its first panel."""
+    import matplotlib as mpl
     from matplotlib.ticker import NullFormatter
 
     sizes = list(summary.target_sizes)
+    # target-only classes in tab10's first five colours, dashed; each model set's transfer
+    # models (never in one panel with the other set's) in the next thirteen, solid
+    tab10 = [mpl.colormaps["tab10"](i) for i in range(10)]
+    dark2 = [mpl.colormaps["Dark2"](i) for i in range(8)]
+    styles: dict[str, dict[str, Any]] = {
+        lab: {"color": tab10[i], "ls": "--"} for i, lab in enumerate(TARGET_ONLY)
+    }
+    for model_set in (MODELS, CROSS_MODELS):
+        transfer = [lab for lab in model_set if lab not in TARGET_ONLY]
+        palette = (*tab10[5:], *dark2)
+        styles |= {lab: {"color": palette[i % len(palette)]} for i, lab in enumerate(transfer)}
     fig = band_figure(
         [
             (
@@ -1334,7 +1350,9 @@ def _figure(config: PhysicsShiftConfig, summary: PhysicsShiftSummary) -> Any:
             {f"ceiling: Δs MLP on {config.ceiling_rows} rows": summary.ceiling[sh][0]}
             for sh in summary.shifts
         ],
-        suptitle="Physics shifts: error vs target rows (log-log)",
+        suptitle="Physics shifts: error vs target rows (log-log; dashed: target only, "
+        "solid: transfer)",
+        styles=styles,
     )
     shown: set[bool] = set()  # one legend per model set: same-space, cross-domain
     for i, ax in enumerate(getattr(fig, "axes", [])):
@@ -1345,12 +1363,11 @@ def _figure(config: PhysicsShiftConfig, summary: PhysicsShiftSummary) -> Any:
         legend = ax.get_legend()
         if legend is None:
             continue
+        legend.remove()
         kind = i < len(summary.shifts) and summary.shifts[i] in CROSS_DOMAIN
-        if kind in shown:
-            legend.remove()
-        else:
+        if kind not in shown:
             shown.add(kind)
-            ax.legend(fontsize=6, loc="lower left")
+            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.16), ncol=2)
     return fig
 
 
@@ -1403,6 +1420,14 @@ def _key_numbers(summary: PhysicsShiftSummary, v: PhysicsShiftVerdict) -> dict[s
     return key_numbers
 
 
+def _test_set_error(summary: PhysicsShiftSummary) -> dict[str, Any]:
+    """Shift → test set → model → {L: mean median error over seeds} (the ceiling at its rows)."""
+    out: dict[str, Any] = {}
+    for sh, L, model, test_set, mean in summary.set_rows:
+        out.setdefault(sh, {}).setdefault(test_set, {}).setdefault(model, {})[str(L)] = mean
+    return out
+
+
 def _results(summary: PhysicsShiftSummary, v: PhysicsShiftVerdict) -> dict[str, Any]:
     """The machine-readable results (``results.json``)."""
     return {
@@ -1413,6 +1438,7 @@ def _results(summary: PhysicsShiftSummary, v: PhysicsShiftVerdict) -> dict[str, 
             for sh, by in summary.box_error.items()
         },
         "ceiling_box_error": {sh: list(c) for sh, c in summary.ceiling.items()},
+        "test_set_error": _test_set_error(summary),
         "best": {sh: {str(L): list(b) for L, b in best.items()} for sh, best in v.best.items()},
         "halves": dict(v.halves),
         "halves_at": dict(v.halves_at),
