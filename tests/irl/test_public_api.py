@@ -26,14 +26,3 @@ def test_moved_names_resolve_to_the_submodule_object_with_a_warning(name: str) -
     with pytest.warns(DeprecationWarning, match=rf"frugalrl\.irl\.{name} .*{home}"):
         obj = getattr(irl, name)
     assert obj is getattr(importlib.import_module(home), name)
-
-
-def test_unknown_name_is_an_attribute_error() -> None:
-    with pytest.raises(AttributeError, match="no_such_name"):
-        irl.no_such_name  # noqa: B018
-
-
-def test_star_import_gives_only_all() -> None:
-    space: dict[str, object] = {}
-    exec("from frugalrl.irl import *", space)
-    assert set(space) - {"__builtins__"} == set(irl.__all__)

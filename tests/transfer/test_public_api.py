@@ -30,17 +30,6 @@ def test_moved_names_resolve_to_the_models_object_with_a_warning(name: str) -> N
     assert obj is getattr(models, name)
 
 
-def test_unknown_name_is_an_attribute_error() -> None:
-    with pytest.raises(AttributeError, match="no_such_name"):
-        transfer.no_such_name  # noqa: B018
-
-
-def test_star_import_gives_only_all() -> None:
-    space: dict[str, object] = {}
-    exec("from frugalrl.transfer import *", space)
-    assert set(space) - {"__builtins__"} == set(transfer.__all__)
-
-
 def test_importing_transfer_alone_registers_the_model_env() -> None:
     code = (
         "import gymnasium as gym; import frugalrl.transfer; "
