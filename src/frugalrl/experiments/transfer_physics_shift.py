@@ -1332,9 +1332,9 @@ def _figure(config: PhysicsShiftConfig, summary: PhysicsShiftSummary) -> Any:
     styles: dict[str, dict[str, Any]] = {
         lab: {"color": tab10[i], "ls": "--"} for i, lab in enumerate(TARGET_ONLY)
     }
+    palette = (*tab10[5:], *dark2)
     for model_set in (MODELS, CROSS_MODELS):
         transfer = [lab for lab in model_set if lab not in TARGET_ONLY]
-        palette = (*tab10[5:], *dark2)
         styles |= {lab: {"color": palette[i % len(palette)]} for i, lab in enumerate(transfer)}
     fig = band_figure(
         [
